@@ -1,0 +1,112 @@
+"""Articular contact: the thesis's contact law mapped onto Drake, and a system that reports
+contact force per compartment (medial / lateral / patellofemoral) from the plant's contact results.
+
+Thesis Eq. 3.3–3.6 (ADAMS IMPACT): ``Fn = k g + STEP(g, 0, 0, dmax, cmax) dg/dt`` with
+k = 10 000 N/mm, dmax = 1 mm, cmax = 100 N·s/mm, frictionless. Drake's SAP solver models compliant
+point contact as ``Fn = k g + (tau_d k) dg/dt`` (linear Kelvin–Voigt, ``drake:relaxation_time``
+tau_d). Beyond dmax the ADAMS damping is the constant cmax, so the equivalent is
+``tau_d = cmax / k = 1e5 N·s/m / 1e7 N/m = 0.01 s``. (Below 1 mm of penetration ADAMS ramps the
+damping up from zero; SAP's is constant. At the ~0.01–0.03 mm penetrations of these loads the
+damping force is negligible either way.)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.plant import ContactResults
+from pydrake.systems.framework import LeafSystem
+
+#: ADAMS IMPACT parameters of the thesis (SI).
+THESIS_CONTACT_STIFFNESS_N_PER_M = 10_000.0 * 1e3  # 10 000 N/mm
+THESIS_CONTACT_DMAX_M = 1e-3  # 1 mm
+THESIS_CONTACT_CMAX_N_S_PER_M = 100.0 * 1e3  # 100 N·s/mm
+
+
+def sap_relaxation_time(stiffness_N_per_m: float = THESIS_CONTACT_STIFFNESS_N_PER_M,
+                        damping_N_s_per_m: float = THESIS_CONTACT_CMAX_N_S_PER_M) -> float:
+    """Drake SAP relaxation time (s) equivalent to a linear contact damping c at stiffness k."""
+    return damping_N_s_per_m / stiffness_N_per_m
+
+
+def impact_force(penetration_m, rate_m_per_s, k=THESIS_CONTACT_STIFFNESS_N_PER_M,
+                 dmax=THESIS_CONTACT_DMAX_M, cmax=THESIS_CONTACT_CMAX_N_S_PER_M):
+    """The ADAMS IMPACT normal force (N) of the thesis, for reference and tests.
+
+    ``STEP`` is ADAMS's cubic step from 0 at g=0 to cmax at g=dmax; no force when separated."""
+    g = np.asarray(penetration_m, dtype=float)
+    s = np.clip(g / dmax, 0.0, 1.0)
+    c = cmax * s * s * (3.0 - 2.0 * s)
+    return np.where(g > 0.0, k * g + c * np.asarray(rate_m_per_s, dtype=float), 0.0)
+
+
+#: Compartments reported, in output order. A geometry belongs to the first compartment whose
+#: name appears in the geometry's name.
+COMPARTMENTS = ("medial", "lateral", "patellofemoral")
+#: Values per compartment in the output vector: |force| (N), max penetration (m), centre of
+#: pressure (x, y, z in world, m).
+PER_COMPARTMENT = 5
+
+
+class ContactReporter(LeafSystem):
+    """Reads the plant's ``contact_results`` and outputs, per compartment, the contact force
+    magnitude (N), the largest penetration (m; point contact only, 0 for hydroelastic) and the
+    force-weighted centre of pressure in world (m). Works for point and hydroelastic contact.
+
+    Only connect it to loggers: on a continuous plant, feeding it back would make a loop.
+    """
+
+    def __init__(self, plant, scene_graph):
+        super().__init__()
+        inspector = scene_graph.model_inspector()
+        self._compartment_of = {}
+        for gid in inspector.GetAllGeometryIds():
+            name = inspector.GetName(gid).lower()
+            for i, comp in enumerate(COMPARTMENTS):
+                if comp in name:
+                    self._compartment_of[gid] = i
+                    break
+        self._contact = self.DeclareAbstractInputPort("contact_results", plant.get_contact_results_output_port().Allocate())
+        n = len(COMPARTMENTS) * PER_COMPARTMENT
+        self.DeclareVectorOutputPort("contact", n, self._calc)
+
+    def compartment(self, id_a, id_b) -> int | None:
+        c = self._compartment_of.get(id_a)
+        return c if c is not None else self._compartment_of.get(id_b)
+
+    def _calc(self, context, output):
+        results: ContactResults = self._contact.Eval(context)
+        n = len(COMPARTMENTS)
+        force = np.zeros(n)
+        depth = np.zeros(n)
+        cop = np.zeros((n, 3))
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            pair = info.point_pair()
+            c = self.compartment(pair.id_A, pair.id_B)
+            if c is None:
+                continue
+            f = np.linalg.norm(info.contact_force())
+            force[c] += f
+            depth[c] = max(depth[c], pair.depth)
+            cop[c] += f * info.contact_point()
+        for i in range(results.num_hydroelastic_contacts()):
+            info = results.hydroelastic_contact_info(i)
+            surface = info.contact_surface()
+            c = self.compartment(surface.id_M(), surface.id_N())
+            if c is None:
+                continue
+            f = np.linalg.norm(info.F_Ac_W().translational())
+            force[c] += f
+            cop[c] += f * surface.centroid()
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cop = np.where(force[:, None] > 1e-9, cop / force[:, None], np.nan)
+        out = np.column_stack([force, depth, cop]).reshape(-1)
+        output.SetFromVector(out)
+
+
+def contact_columns() -> list[str]:
+    """Column names (with units) matching :class:`ContactReporter`'s output vector."""
+    cols = []
+    for comp in COMPARTMENTS:
+        cols += [f"contact_{comp}_N", f"penetration_{comp}_m", f"cop_{comp}_x_m", f"cop_{comp}_y_m", f"cop_{comp}_z_m"]
+    return cols

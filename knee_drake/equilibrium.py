@@ -1,0 +1,83 @@
+"""Static equilibrium of the tibia: the sum of every force and moment acting on it.
+
+Used to check (and report) that a pose found by dynamic relaxation really is static: ligament
+forces + contact forces + gravity + the rig's holding torque must cancel."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from knee_drake.knee import IDX_FLEXION
+from knee_drake.kinematics import JCS_FRAME_ROTATION
+
+
+def tibia_wrenches(sim, context) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Each load group on the tibia as (force N, moment about the tibia origin N·m), in world."""
+    knee = sim.knee
+    plant = knee.plant
+    pc = plant.GetMyContextFromRoot(context)
+    X_WT = knee.tibia.EvalPoseInWorld(pc)
+    o = X_WT.translation()
+    tibia_index = knee.tibia.index()
+    out = {}
+
+    f = np.zeros(3)
+    m = np.zeros(3)
+    lig_ctx = knee.ligaments.GetMyContextFromRoot(context)
+    for sf in knee.ligaments.GetOutputPort("spatial_forces").Eval(lig_ctx):
+        if sf.body_index != tibia_index:
+            continue
+        p = X_WT.multiply(sf.p_BoBq_B)
+        f += sf.F_Bq_W.translational()
+        m += sf.F_Bq_W.rotational() + np.cross(p - o, sf.F_Bq_W.translational())
+    out["ligaments"] = (f, m)
+
+    f = np.zeros(3)
+    m = np.zeros(3)
+    results = plant.get_contact_results_output_port().Eval(pc)
+    for i in range(results.num_point_pair_contacts()):
+        info = results.point_pair_contact_info(i)
+        sign = 1.0 if info.bodyB_index() == tibia_index else (-1.0 if info.bodyA_index() == tibia_index else 0.0)
+        fc = sign * info.contact_force()
+        f += fc
+        m += np.cross(info.contact_point() - o, fc)
+    for i in range(results.num_hydroelastic_contacts()):
+        info = results.hydroelastic_contact_info(i)
+        surface = info.contact_surface()
+        body_m = plant.GetBodyFromFrameId(knee.scene_graph.model_inspector().GetFrameId(surface.id_M()))
+        sign = 1.0 if body_m.index() == tibia_index else -1.0  # F_Ac_W acts on the body of M
+        F = info.F_Ac_W()
+        fc = sign * F.translational()
+        f += fc
+        m += sign * F.rotational() + np.cross(surface.centroid() - o, fc)
+    out["contact"] = (f, m)
+
+    mass = knee.tibia.get_mass(pc)
+    com = X_WT.multiply(knee.tibia.CalcCenterOfMassInBodyFrame(pc))
+    g = plant.gravity_field().gravity_vector()
+    out["gravity"] = (mass * g, np.cross(com - o, mass * g))
+
+    f = np.zeros(3)
+    m = np.zeros(3)
+    if sim.driver is not None:
+        tau = sim.driver.torque(sim.driver.GetMyContextFromRoot(context))
+        R_WF = knee.femur.EvalPoseInWorld(pc).rotation()
+        axis = (R_WF @ JCS_FRAME_ROTATION).matrix()[:, IDX_FLEXION]
+        m = tau * axis
+    out["rig"] = (f, m)
+    return out
+
+
+def tibia_force_balance(sim, context) -> dict:
+    """Net force (N) and moment (N·m, about the tibia origin) on the tibia, with the largest
+    single contribution for scale; ``relative`` = |net| / largest."""
+    w = tibia_wrenches(sim, context)
+    f = sum(v[0] for v in w.values())
+    m = sum(v[1] for v in w.values())
+    f_scale = max(np.linalg.norm(v[0]) for v in w.values())
+    m_scale = max(np.linalg.norm(v[1]) for v in w.values())
+    return {"net_force_N": float(np.linalg.norm(f)), "net_moment_N_m": float(np.linalg.norm(m)),
+            "largest_force_N": float(f_scale), "largest_moment_N_m": float(m_scale),
+            "relative_force": float(np.linalg.norm(f) / max(f_scale, 1e-12)),
+            "relative_moment": float(np.linalg.norm(m) / max(m_scale, 1e-12)),
+            "groups": {k: {"force_N": v[0].tolist(), "moment_N_m": v[1].tolist()} for k, v in w.items()}}

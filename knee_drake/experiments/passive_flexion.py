@@ -1,0 +1,166 @@
+"""E1 passive flexion under gravity (0→90°) and E2 ligament relative length vs flexion.
+
+Protocol (thesis §3.1–3.2): femur fixed horizontal (supine), tibia 6-DOF. Phase 1 finds the 0° pose
+by static equilibrium: flexion held at 0° by the rig, the five other coordinates free, until the
+tibia is at rest under gravity, ligaments and contact (dynamic relaxation; the residual velocity
+and force balance are reported). Phase 2 is either
+
+- ``gravity`` (the thesis's): the hold is released and the tibia falls into flexion; joint damping
+  (``knee.joint_angular_damping_N_m_s``) lets it settle; the analysis uses the first fall 0→peak;
+- ``quasi_static``: the rig drives flexion slowly (``sweep_rate_deg_per_s``) to the target while the
+  secondary coordinates stay free; the analysis uses the sweep.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from knee_drake import targets
+from knee_drake.equilibrium import tibia_force_balance
+from knee_drake.experiments.common import analysis_on_flexion_grid, isometry_table
+from knee_drake.loading import FlexionSchedule
+from knee_drake.runs import ExperimentResult
+from knee_drake.simulation import build_knee_sim, logged, simulate, timeseries_table
+
+
+def schedule_for(config) -> tuple[FlexionSchedule, float]:
+    """The flexion schedule and the total simulated time (s) of a passive-flexion config."""
+    settle = config.settle_time_s
+    if config.mode == "gravity":
+        return FlexionSchedule([(settle, "hold", 0.0), (settle + config.duration_s, "free", None)]), settle + config.duration_s
+    target = np.radians(config.target_flexion_deg)
+    rate = np.radians(config.sweep_rate_deg_per_s)
+    t_sweep = target / rate
+    total = settle + t_sweep + 0.25
+    return FlexionSchedule([(settle, "hold", 0.0), (settle + t_sweep, "ramp", (0.0, rate, target)),
+                            (total, "hold", target)]), total
+
+
+def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
+    """Run E1/E2 for ``scenario`` (a :class:`knee_drake.scenarios.Scenario`)."""
+    cfg = scenario.passive_flexion
+    if meshcat is None and scenario.output.meshcat_html:
+        from knee_drake.visualization import make_meshcat
+
+        meshcat = make_meshcat()
+    schedule, total = schedule_for(cfg)
+    sim = build_knee_sim(scenario, schedule=schedule, meshcat=meshcat)
+    context = sim.diagram.CreateDefaultContext()
+    sim.knee.set_jcs(sim.knee.plant.GetMyMutableContextFromRoot(context))
+    if meshcat is not None:
+        meshcat.StartRecording(set_visualizations_while_recording=False)
+
+    def report(fraction, label):
+        if progress is not None:
+            progress(fraction, label)
+
+    # Phase 1: static equilibrium at 0°.
+    simulate(sim, context, cfg.settle_time_s, scenario.simulator_config,
+             progress=lambda f, _: report(0.1 * f, "equilibrium at 0°"))
+    plant_ctx = sim.knee.plant.GetMyContextFromRoot(context)
+    balance = tibia_force_balance(sim, context)
+    v0 = sim.knee.plant.GetVelocities(plant_ctx)
+    # Phase 2: the fall (or the sweep).
+    simulate(sim, context, total - cfg.settle_time_s, scenario.simulator_config,
+             progress=lambda f, _: report(0.1 + 0.85 * f, cfg.mode))
+    times, logs = logged(sim, context)
+    table = timeseries_table(sim, times, logs, t_offset=cfg.settle_time_s)
+    keep = table["time_s"] >= -1e-9
+    table = {k: v[keep] for k, v in table.items()}
+    replay = None
+    if meshcat is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        replay = meshcat.StaticHtml()
+
+    summary = summarise(scenario, sim, table, balance, v0)
+    from knee_drake import plotting
+
+    figures = plotting.passive_flexion_figures(table, summary, sim.knee.ligaments.bundle_names) if scenario.output.plots else {}
+    report(1.0, "done")
+    return ExperimentResult(timeseries=table, summary=summary, figures=figures, replay_html=replay)
+
+
+def analysis_window(table, mode: str) -> np.ndarray:
+    """Boolean mask of the samples used for results vs flexion: the first fall 0→peak (gravity) or
+    the sweep up to its end (quasi-static)."""
+    flex = table["flexion_deg"]
+    i_peak = int(np.argmax(flex))
+    mask = np.zeros(len(flex), dtype=bool)
+    mask[: i_peak + 1] = True
+    return mask
+
+
+def summarise(scenario, sim, table, balance, v0) -> dict:
+    """The JSON summary: E1 peaks beside the thesis and the bands, E2 isometry, health facts."""
+    cfg = scenario.passive_flexion
+    knee = sim.knee
+    window = analysis_window(table, cfg.mode)
+    grid = analysis_on_flexion_grid(table, window, step_deg=1.0, max_deg=90.0)
+    flex = table["flexion_deg"]
+    names = knee.ligaments.bundle_names
+    reached = float(np.max(flex))
+    final = float(flex[-1])
+    tail = table["time_s"] >= table["time_s"][-1] - 0.5
+    if cfg.mode == "gravity":  # at rest: flexion varies < 1° over the last 0.5 s
+        settled = bool(np.ptp(flex[tail]) < 1.0)
+    else:  # the rig reached its target
+        settled = bool(abs(final - cfg.target_flexion_deg) < 1.0)
+    model = knee.articular
+    to90 = grid["flexion_deg"] <= 90.0 + 1e-9
+    ir = grid["internal_rotation_deg"][to90]
+    add = grid["adduction_deg"][to90]
+    at90 = {k: float(v[-1]) for k, v in grid.items()} if grid["flexion_deg"][-1] >= 89.5 else None
+    med0 = float(grid["contact_medial_N"][0])
+    lat0 = float(grid["contact_lateral_N"][0])
+    lat_zero = _first_zero(grid["flexion_deg"], grid["contact_lateral_N"])
+    med_zero = _first_zero(grid["flexion_deg"], grid["contact_medial_N"])
+    total_contact = grid["contact_medial_N"] + grid["contact_lateral_N"]
+    strain_cols = [f"strain_{n}" for n in names]
+    max_strain = {n: float(np.max(table[c][window])) for n, c in zip(names, strain_cols)}
+    peak_ir = float(ir[np.argmax(np.abs(ir))])
+    peak_add = float(add[np.argmax(np.abs(add))])
+    comparisons = [
+        targets.compare("e1_peak_internal_rotation", peak_ir, model=model),
+        targets.compare("e1_peak_adduction", peak_add, model=model),
+        targets.compare("e1_posterior_shift", -at90["ref_anterior_mm"] if at90 else None, model=model),
+        targets.compare("e1_proximal_shift", at90["ref_proximal_mm"] if at90 else None, model=model),
+        targets.compare("e1_medial_shift", at90["ref_medial_mm"] if at90 else None, model=model),
+        targets.compare("e1_max_contact_force", float(np.max(total_contact)), model=model),
+        targets.compare("e1_max_contact_force_flexion", float(grid["flexion_deg"][np.argmax(total_contact)]), model=model),
+        targets.compare("e1_lateral_contact_zero_flexion", lat_zero, model=model),
+    ]
+    isometry = isometry_table(grid, names, tolerance=0.05)
+    summary = {
+        "experiment": "passive_flexion",
+        "mode": cfg.mode,
+        "knee": {"anatomy": knee.anatomy.name, "articular": knee.articular,
+                 "condition": scenario.knee.ligaments.condition, "bundles": names},
+        "reached_flexion_deg": reached,
+        "final_flexion_deg": final,
+        "settled": settled,
+        "locked_before_80deg": reached < 80.0,
+        "equilibrium_0deg": {**balance, "max_speed_at_release": float(np.max(np.abs(v0)))},
+        "internal_rotation_deg": {"peak": peak_ir, "min": float(np.min(ir)), "max": float(np.max(ir)),
+                                  "at_90": at90["internal_rotation_deg"] if at90 else None},
+        "adduction_deg": {"peak": peak_add, "min": float(np.min(add)), "max": float(np.max(add))},
+        "reference_point_at_90_mm": ({"posterior": -at90["ref_anterior_mm"], "proximal": at90["ref_proximal_mm"],
+                                      "medial": at90["ref_medial_mm"]} if at90 else None),
+        "contact_N": {"medial_at_0": med0, "lateral_at_0": lat0, "max_total": float(np.max(total_contact)),
+                      "medial_gt_lateral_at_0": med0 > lat0,
+                      "total_falls_with_flexion": bool(total_contact[-1] < total_contact[0]) if len(total_contact) else None,
+                      "lateral_zero_at_deg": lat_zero, "medial_zero_at_deg": med_zero},
+        "max_strain": max_strain,
+        "max_strain_overall": max(max_strain.values()) if max_strain else 0.0,
+        "isometry": isometry,
+        "isometric_bundles": [n for n in names if isometry[n]["isometric"]],
+        "thesis_isometric_bundles": ["aACL", "aPCL", "aMCL", "dMCL"],
+        "comparisons": comparisons,
+    }
+    return summary
+
+
+def _first_zero(flexion, force, threshold_N=1.0):
+    """First flexion angle (deg) at which a compartment force falls below ``threshold_N``."""
+    below = np.nonzero(np.asarray(force) < threshold_N)[0]
+    return float(flexion[below[0]]) if len(below) else None

@@ -1,0 +1,602 @@
+"""Ligament bundles: the Eq. 3.2 force law, bundle data, surgery edits and a
+vectorised Drake ``LeafSystem`` applying bundle tensions to a ``MultibodyPlant``.
+
+Units are SI throughout (m, N, s); only ``load_bundles`` reads the mm-based CSV
+format of ``docs/architecture.md`` and converts it.
+
+Force law (MISSION.md §3, Wismans/Blankevoort, OpenSim ``Blankevoort1991Ligament``
+with transition strain 2·eps1)::
+
+    eps = (L - L0) / L0
+    F = 0                          for eps <= 0
+    F = K1 (L - L0)^2              for 0 < eps <= 2 eps1
+    F = K2 (L - (1 + eps1) L0)     for eps > 2 eps1,   K2 = 4 K1 eps1 L0 (C1 continuity)
+"""
+
+
+import csv
+import dataclasses
+import math
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce, SpatialVelocity
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from knee_drake.errors import KneeDrakeError
+
+__all__ = [
+    "blankevoort_force",
+    "strain",
+    "k1_from_k2",
+    "k2_from_k1",
+    "k2_from_linear_stiffness",
+    "damping_force",
+    "Bundle",
+    "load_bundles",
+    "LigamentEdit",
+    "CONDITIONS",
+    "apply_edits",
+    "LigamentSystem",
+]
+
+DEFAULT_EPS1 = 0.03
+
+# ---------------------------------------------------------------------------
+# Pure force law (vectorised numpy)
+# ---------------------------------------------------------------------------
+
+
+def strain(length_m, slack_length_m):
+    """Engineering strain (L - L0)/L0 (dimensionless); broadcasts over arrays."""
+    length = np.asarray(length_m, dtype=float)
+    slack = np.asarray(slack_length_m, dtype=float)
+    return (length - slack) / slack
+
+
+def blankevoort_force(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1=DEFAULT_EPS1):
+    """Elastic tension (N) of Eq. 3.2 for bundle length(s) ``length_m`` (m).
+
+    ``k1_N_per_m2`` is K1 (N/m²) of the toe region, ``k2_N_per_m`` is K2 (N/m) of the
+    linear region, ``eps1`` half the transition strain. Zero in compression/slack.
+    All arguments broadcast; returns a float for scalar input, else an array.
+    """
+    length = np.asarray(length_m, dtype=float)
+    slack = np.asarray(slack_length_m, dtype=float)
+    k1 = np.asarray(k1_N_per_m2, dtype=float)
+    k2 = np.asarray(k2_N_per_m, dtype=float)
+    eps1 = np.asarray(eps1, dtype=float)
+    stretch = length - slack
+    eps = stretch / slack
+    toe = k1 * stretch**2
+    linear = k2 * (length - (1.0 + eps1) * slack)
+    force = np.where(eps <= 0.0, 0.0, np.where(eps <= 2.0 * eps1, toe, linear))
+    return force[()] if force.ndim == 0 else force
+
+
+def k1_from_k2(k2_N_per_m, slack_length_m, eps1=DEFAULT_EPS1):
+    """K1 (N/m²) making the law C1-continuous: K1 = K2 / (4 eps1 L0)."""
+    return np.asarray(k2_N_per_m, float) / (4.0 * eps1 * np.asarray(slack_length_m, float))
+
+
+def k2_from_k1(k1_N_per_m2, slack_length_m, eps1=DEFAULT_EPS1):
+    """K2 (N/m) from K1 (N/m²): K2 = 4 K1 eps1 L0."""
+    return 4.0 * np.asarray(k1_N_per_m2, float) * eps1 * np.asarray(slack_length_m, float)
+
+
+def k2_from_linear_stiffness(k_N_per_strain, slack_length_m):
+    """K2 (N/m) from OpenSim's linear stiffness k (N per unit strain): K2 = k / L0."""
+    return np.asarray(k_N_per_strain, float) / np.asarray(slack_length_m, float)
+
+
+def damping_force(strain, lengthening_rate_m_per_s, c_N_s_per_m):
+    """Damping tension (N) = c·dL/dt, only while taut (strain > 0) and lengthening.
+
+    Never compressive: zero when slack or shortening.
+    """
+    eps = np.asarray(strain, dtype=float)
+    rate = np.asarray(lengthening_rate_m_per_s, dtype=float)
+    c = np.asarray(c_N_s_per_m, dtype=float)
+    force = np.where((eps > 0.0) & (rate > 0.0), c * rate, 0.0)
+    return force[()] if force.ndim == 0 else force
+
+
+def _as_point(p, what: str) -> np.ndarray:
+    arr = np.asarray(p, dtype=float).reshape(-1)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise KneeDrakeError(f"{what}: expected 3 finite numbers, got {p!r}")
+    return arr
+
+
+# ---------------------------------------------------------------------------
+# Bundle data
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class Bundle:
+    """One ligament bundle as a straight line element between two bodies (SI).
+
+    ``p_a_m``/``p_b_m`` are the attachment points (m) in the frames of ``body_a``
+    and ``body_b`` (body names in the plant, e.g. "femur" and "tibia").
+    ``k1`` in N/m², ``k2`` in N/m, ``damping_N_s_per_m`` in N·s/m.
+    """
+
+    name: str
+    body_a: str
+    p_a_m: np.ndarray
+    body_b: str
+    p_b_m: np.ndarray
+    slack_length_m: float
+    k1: float
+    k2: float
+    eps1: float = DEFAULT_EPS1
+    damping_N_s_per_m: float = 0.0
+    source: str = ""
+
+    def __post_init__(self):
+        object.__setattr__(self, "p_a_m", _as_point(self.p_a_m, f"bundle {self.name}: p_a_m"))
+        object.__setattr__(self, "p_b_m", _as_point(self.p_b_m, f"bundle {self.name}: p_b_m"))
+        for fname in ("slack_length_m", "k1", "k2", "eps1"):
+            value = float(getattr(self, fname))
+            if not (math.isfinite(value) and value > 0.0):
+                raise KneeDrakeError(f"bundle {self.name}: {fname} must be > 0, got {value}")
+            object.__setattr__(self, fname, value)
+        damping = float(self.damping_N_s_per_m)
+        if not (math.isfinite(damping) and damping >= 0.0):
+            raise KneeDrakeError(f"bundle {self.name}: damping_N_s_per_m must be >= 0, got {damping}")
+        object.__setattr__(self, "damping_N_s_per_m", damping)
+
+    def _key(self):
+        return (self.name, self.body_a, tuple(self.p_a_m), self.body_b, tuple(self.p_b_m),
+                self.slack_length_m, self.k1, self.k2, self.eps1, self.damping_N_s_per_m, self.source)
+
+    def __eq__(self, other):
+        return isinstance(other, Bundle) and self._key() == other._key()
+
+    def __hash__(self):
+        return hash(self._key())
+
+    @property
+    def linear_stiffness_N_per_strain(self) -> float:
+        """OpenSim-style linear stiffness k = K2·L0 (N per unit strain)."""
+        return self.k2 * self.slack_length_m
+
+    def force(self, length_m):
+        """Elastic tension (N) at length(s) ``length_m`` (m)."""
+        return blankevoort_force(length_m, self.slack_length_m, self.k1, self.k2, self.eps1)
+
+    def reference_length_m(self) -> float:
+        """Straight length (m) with both body frames coincident (the reference pose)."""
+        return float(np.linalg.norm(self.p_a_m - self.p_b_m))
+
+
+_REQUIRED_COLUMNS = (
+    "name",
+    "femur_x_mm", "femur_y_mm", "femur_z_mm",
+    "tibia_x_mm", "tibia_y_mm", "tibia_z_mm",
+    "slack_length_mm", "k_N_per_strain", "k1_N_per_mm2", "k2_N_per_mm", "eps1",
+)
+_POSITIVE_COLUMNS = ("slack_length_mm", "k_N_per_strain", "k1_N_per_mm2", "k2_N_per_mm", "eps1")
+
+
+def load_bundles(csv_path, body_a: str = "femur", body_b: str = "tibia",
+                 damping_N_s_per_m: float = 0.0) -> list[Bundle]:
+    """Read bundles from a ``ligaments.csv`` (mm, N/mm, N/mm² columns) into SI ``Bundle``s.
+
+    The femur point goes on ``body_a``, the tibia point on ``body_b``. An optional
+    ``damping_N_s_per_m`` column overrides the ``damping_N_s_per_m`` argument.
+    Blank lines and lines starting with ``#`` are skipped. Raises ``KneeDrakeError``
+    naming the file, the row (1-based data row, header and comments not counted), the
+    bundle and the column, for every problem found in the file at once.
+    """
+    path = os.fspath(csv_path)
+    if not os.path.isfile(path):
+        raise KneeDrakeError(f"{path}: ligament file not found")
+    with open(path, newline="", encoding="utf-8") as handle:
+        lines = [ln for ln in handle if ln.strip() and not ln.lstrip().startswith("#")]
+    reader = csv.DictReader(lines)
+    header = [h.strip() for h in (reader.fieldnames or [])]
+    reader.fieldnames = header
+    missing = [c for c in _REQUIRED_COLUMNS if c not in header]
+    if missing:
+        raise KneeDrakeError(
+            f"{path}: missing column(s) {', '.join(missing)}; found: {', '.join(header) or '(none)'}")
+
+    problems: list[str] = []
+    bundles: list[Bundle] = []
+    seen: dict[str, int] = {}
+    for row_number, row in enumerate(reader, start=1):
+        where = f"{path}: row {row_number}"
+        name = (row.get("name") or "").strip()
+        if not name:
+            problems.append(f"{where}, column name: empty bundle name")
+            continue
+        where = f"{where} ({name})"
+        if name in seen:
+            problems.append(f"{where}, column name: duplicate bundle name '{name}' "
+                            f"(first at row {seen[name]})")
+            continue
+        seen[name] = row_number
+        values: dict[str, float] = {}
+        numeric_cols = list(_REQUIRED_COLUMNS[1:])
+        if "damping_N_s_per_m" in header and (row.get("damping_N_s_per_m") or "").strip():
+            numeric_cols.append("damping_N_s_per_m")
+        ok = True
+        for col in numeric_cols:
+            text = (row.get(col) or "").strip()
+            try:
+                value = float(text)
+            except ValueError:
+                problems.append(f"{where}, column {col}: not a number: {text!r}")
+                ok = False
+                continue
+            if not math.isfinite(value):
+                problems.append(f"{where}, column {col}: not finite: {text!r}")
+                ok = False
+                continue
+            if col in _POSITIVE_COLUMNS and value <= 0.0:
+                problems.append(f"{where}, column {col}: must be > 0, got {value}")
+                ok = False
+            if col == "damping_N_s_per_m" and value < 0.0:
+                problems.append(f"{where}, column {col}: must be >= 0, got {value}")
+                ok = False
+            values[col] = value
+        if not ok:
+            continue
+        bundles.append(Bundle(
+            name=name,
+            body_a=body_a,
+            p_a_m=np.array([values["femur_x_mm"], values["femur_y_mm"], values["femur_z_mm"]]) * 1e-3,
+            body_b=body_b,
+            p_b_m=np.array([values["tibia_x_mm"], values["tibia_y_mm"], values["tibia_z_mm"]]) * 1e-3,
+            slack_length_m=values["slack_length_mm"] * 1e-3,
+            k1=values["k1_N_per_mm2"] * 1e6,
+            k2=values["k2_N_per_mm"] * 1e3,
+            eps1=values["eps1"],
+            damping_N_s_per_m=values.get("damping_N_s_per_m", damping_N_s_per_m),
+            source=(row.get("source") or "").strip() or path,
+        ))
+    if problems:
+        raise KneeDrakeError(f"{path}: {len(problems)} problem(s) in ligament file", problems)
+    if not bundles:
+        raise KneeDrakeError(f"{path}: no bundles (file has a header but no rows)")
+    return bundles
+
+
+# ---------------------------------------------------------------------------
+# Surgery edits
+# ---------------------------------------------------------------------------
+
+CONDITIONS: dict[str, list[str]] = {
+    "intact": [],
+    "no_acl": ["aACL", "pACL"],
+    "no_aacl": ["aACL"],
+    "no_pcl": ["aPCL", "pPCL"],
+}
+
+
+@dataclass
+class LigamentEdit:
+    """One surgical edit of a bundle (YAML-loadable with ``yaml_load_typed``).
+
+    - ``remove``: cut the bundle.
+    - ``slack_length_scale``: multiply L0 (K2 kept, K1 recomputed for continuity).
+    - ``stiffness_scale``: multiply K1 and K2.
+    - ``femur_offset_mm`` / ``tibia_offset_mm``: move the attachment on body_a / body_b (mm,
+      in that body's frame).
+    - ``graft_stiffness_N_per_strain``: replace with a graft of linear stiffness k (N/strain):
+      K2 = k/L0, K1 = K2/(4 eps1 L0); None = keep the native stiffness.
+    - ``graft_pretension_N``: set L0 so the bundle carries this tension (N) at the reference
+      pose (femur and tibia frames coincident), from the (edited) attachment points; None = keep.
+
+    Order of application: offsets, graft stiffness, pretension, slack scale, stiffness scale.
+    """
+
+    bundle: str = ""
+    remove: bool = False
+    slack_length_scale: float = 1.0
+    stiffness_scale: float = 1.0
+    femur_offset_mm: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    tibia_offset_mm: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    graft_stiffness_N_per_strain: float | None = None
+    graft_pretension_N: float | None = None
+
+
+def _slack_for_tension(reference_length_m: float, tension_N: float, k_N_per_strain: float,
+                       eps1: float) -> float:
+    """Slack length L0 (m) at which a bundle of linear stiffness k (N/strain) carries
+    ``tension_N`` at length ``reference_length_m``. Solves F(L; L0) = T, with
+    K2 = k/L0 and K1 = K2/(4 eps1 L0), i.e. in strain: toe F = k eps²/(4 eps1),
+    linear F = k (eps - eps1)."""
+    if tension_N == 0.0:
+        return reference_length_m
+    eps_toe = math.sqrt(4.0 * eps1 * tension_N / k_N_per_strain)
+    eps = eps_toe if eps_toe <= 2.0 * eps1 else tension_N / k_N_per_strain + eps1
+    return reference_length_m / (1.0 + eps)
+
+
+def _check_positive(value, what: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise KneeDrakeError(f"{what}: expected a number, got {value!r}") from None
+    if not (math.isfinite(x) and x > 0.0):
+        raise KneeDrakeError(f"{what}: must be > 0, got {value!r}")
+    return x
+
+
+def _offset(value, what: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise KneeDrakeError(f"{what}: expected 3 numbers (mm), got {value!r}") from None
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise KneeDrakeError(f"{what}: expected 3 numbers (mm), got {value!r}")
+    return arr * 1e-3
+
+
+def _apply_one(b: Bundle, edit: LigamentEdit, where: str) -> Bundle:
+    slack_scale = _check_positive(edit.slack_length_scale, f"{where}.slack_length_scale")
+    stiff_scale = _check_positive(edit.stiffness_scale, f"{where}.stiffness_scale")
+    p_a = b.p_a_m + _offset(edit.femur_offset_mm, f"{where}.femur_offset_mm")
+    p_b = b.p_b_m + _offset(edit.tibia_offset_mm, f"{where}.tibia_offset_mm")
+    slack, k1, k2 = b.slack_length_m, b.k1, b.k2
+    k_lin = k2 * slack
+    if edit.graft_stiffness_N_per_strain is not None:
+        k_lin = _check_positive(edit.graft_stiffness_N_per_strain,
+                                f"{where}.graft_stiffness_N_per_strain")
+        k2 = k_lin / slack
+        k1 = k2 / (4.0 * b.eps1 * slack)
+    if edit.graft_pretension_N is not None:
+        try:
+            tension = float(edit.graft_pretension_N)
+        except (TypeError, ValueError):
+            raise KneeDrakeError(f"{where}.graft_pretension_N: expected a number, "
+                                 f"got {edit.graft_pretension_N!r}") from None
+        if not (math.isfinite(tension) and tension >= 0.0):
+            raise KneeDrakeError(f"{where}.graft_pretension_N: must be >= 0, got {tension}")
+        ref_length = float(np.linalg.norm(p_a - p_b))
+        if ref_length <= 0.0:
+            raise KneeDrakeError(f"{where}: attachment points coincide; cannot set pretension")
+        slack = _slack_for_tension(ref_length, tension, k_lin, b.eps1)
+        k2 = k_lin / slack
+        k1 = k2 / (4.0 * b.eps1 * slack)
+    if slack_scale != 1.0:
+        slack *= slack_scale
+        k1 = k2 / (4.0 * b.eps1 * slack)  # keep K2 (N/m), restore C1 continuity
+    k1 *= stiff_scale
+    k2 *= stiff_scale
+    return dataclasses.replace(b, p_a_m=p_a, p_b_m=p_b, slack_length_m=slack, k1=k1, k2=k2)
+
+
+def apply_edits(bundles: list[Bundle], edits: list[LigamentEdit] | None = None,
+                condition: str = "intact") -> list[Bundle]:
+    """Return new bundles after a named ``condition`` (see ``CONDITIONS``) and ``edits``.
+
+    The condition's removals happen first; then edits apply in order. Errors name the
+    edit as ``ligaments.edits[i]...``. Editing a removed bundle is an error.
+    """
+    edits = list(edits or [])
+    if condition not in CONDITIONS:
+        raise KneeDrakeError(f"ligaments.condition: unknown condition {condition!r}; "
+                             f"known: {', '.join(CONDITIONS)}")
+    by_name = {b.name: b for b in bundles}
+    order = [b.name for b in bundles]
+    known = ", ".join(order)
+    removed: dict[str, str] = {}
+    for name in CONDITIONS[condition]:
+        if name not in by_name:
+            raise KneeDrakeError(f"ligaments.condition: condition {condition!r} removes "
+                                 f"'{name}', which is not a bundle; known: {known}")
+        removed[name] = f"condition {condition!r}"
+    for i, edit in enumerate(edits):
+        where = f"ligaments.edits[{i}]"
+        if not isinstance(edit, LigamentEdit):
+            raise KneeDrakeError(f"{where}: expected a LigamentEdit, got {type(edit).__name__}")
+        if edit.bundle not in by_name:
+            raise KneeDrakeError(f"{where}.bundle: unknown bundle {edit.bundle!r}; known: {known}")
+        if edit.bundle in removed:
+            raise KneeDrakeError(f"{where}.bundle: bundle {edit.bundle!r} was already removed "
+                                 f"by {removed[edit.bundle]}")
+        if edit.remove:
+            removed[edit.bundle] = where
+            continue
+        by_name[edit.bundle] = _apply_one(by_name[edit.bundle], edit, where)
+    return [by_name[n] for n in order if n not in removed]
+
+
+# ---------------------------------------------------------------------------
+# Drake system
+# ---------------------------------------------------------------------------
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n,3) arrays (np.cross is ~5x slower for small n)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+class _LigamentState:
+    """Cached per-context results (arrays of length n, SI) plus the force list."""
+
+    __slots__ = ("length", "strain", "force", "rate", "spatial_forces")
+
+    def __init__(self, n: int):
+        self.length = np.zeros(n)
+        self.strain = np.zeros(n)
+        self.force = np.zeros(n)
+        self.rate = np.zeros(n)
+        self.spatial_forces = []
+
+
+class LigamentSystem(LeafSystem):
+    """Applies bundle tensions (Eq. 3.2 + taut-lengthening damping) to a plant.
+
+    Inputs:  ``body_poses`` (list[RigidTransform], from
+             ``plant.get_body_poses_output_port()``), ``body_spatial_velocities``
+             (list[SpatialVelocity], from ``plant.get_body_spatial_velocities_output_port()``).
+    Outputs: ``spatial_forces`` (list[ExternallyAppliedSpatialForce], to
+             ``plant.get_applied_spatial_force_input_port()``), ``length`` (m),
+             ``strain`` (-), ``force`` (N, total tension incl. damping),
+             ``lengthening_rate`` (m/s); vectors ordered as ``bundle_names``.
+
+    The tension pulls body_b towards body_a along the line between the attachment
+    points and body_a the opposite way. The forces of all bundles on one body are
+    summed into one spatial force about that body's origin (equivalent to applying
+    each at its attachment point; one ``ExternallyAppliedSpatialForce`` per body).
+    All results are computed once per context in a cache entry.
+    """
+
+    def __init__(self, plant, bundles: list[Bundle]):
+        super().__init__()
+        bundles = list(bundles)
+        self.bundles = bundles
+        self.bundle_names = [b.name for b in bundles]
+        if len(set(self.bundle_names)) != len(self.bundle_names):
+            raise KneeDrakeError("LigamentSystem: duplicate bundle names in "
+                                 f"{self.bundle_names}")
+        n = len(bundles)
+        self._n = n
+        body_index = {}
+        for b in bundles:
+            for body_name in (b.body_a, b.body_b):
+                if body_name not in body_index:
+                    if not plant.HasBodyNamed(body_name):
+                        raise KneeDrakeError(f"bundle {b.name}: no body named "
+                                             f"'{body_name}' in the plant")
+                    body_index[body_name] = int(plant.GetBodyByName(body_name).index())
+        # Unique bodies used, and per-bundle indices into that list.
+        self._body_indices = np.array(sorted(set(body_index.values())), dtype=int)
+        slot = {bi: k for k, bi in enumerate(self._body_indices)}
+        self._ia = np.array([slot[body_index[b.body_a]] for b in bundles], dtype=int)
+        self._ib = np.array([slot[body_index[b.body_b]] for b in bundles], dtype=int)
+        self._pa = np.array([b.p_a_m for b in bundles], dtype=float).reshape(n, 3)
+        self._pb = np.array([b.p_b_m for b in bundles], dtype=float).reshape(n, 3)
+        self._slack = np.array([b.slack_length_m for b in bundles], dtype=float)
+        self._k1 = np.array([b.k1 for b in bundles], dtype=float)
+        self._k2 = np.array([b.k2 for b in bundles], dtype=float)
+        self._eps1 = np.array([b.eps1 for b in bundles], dtype=float)
+        self._c = np.array([b.damping_N_s_per_m for b in bundles], dtype=float)
+        self._index = {name: i for i, name in enumerate(self.bundle_names)}
+        # Precomputed arrays for the hot path.
+        k = len(self._body_indices)
+        self._body_index_list = [int(bi) for bi in self._body_indices]
+        self._slots = np.concatenate([self._ia, self._ib])
+        self._points = np.concatenate([self._pa, self._pb])
+        self._incidence = np.zeros((k, 2 * n))
+        self._incidence[self._slots, np.arange(2 * n)] = 1.0
+        self._eps_t = 2.0 * self._eps1
+        self._slack_lin = (1.0 + self._eps1) * self._slack
+        self._R = np.zeros((k, 3, 3))
+        self._pvw = np.zeros((k, 3, 3))
+        self._zero3 = np.zeros(3)
+
+        self._poses_port = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()]))
+        self._velocities_port = self.DeclareAbstractInputPort(
+            "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
+        self._cache = self.DeclareCacheEntry(
+            "ligament_state",
+            ValueProducer(allocate=lambda: AbstractValue.Make(_LigamentState(n)),
+                          calc=self._calc_state),
+            {self._poses_port.ticket(), self._velocities_port.ticket()})
+        prereq = {self._cache.ticket()}
+        self.DeclareAbstractOutputPort(
+            "spatial_forces",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc_spatial_forces, prerequisites_of_calc=prereq)
+        for port_name, attr in (("length", "length"), ("strain", "strain"),
+                                ("force", "force"), ("lengthening_rate", "rate")):
+            self.DeclareVectorOutputPort(
+                port_name, BasicVector(n), self._make_vector_calc(attr),
+                prerequisites_of_calc=prereq)
+
+    # -- public helpers -------------------------------------------------
+    def index(self, name: str) -> int:
+        """Position of bundle ``name`` in the output vectors."""
+        try:
+            return self._index[name]
+        except KeyError:
+            raise KneeDrakeError(f"unknown bundle {name!r}; known: "
+                                 f"{', '.join(self.bundle_names)}") from None
+
+    def get_body_poses_input_port(self):
+        return self._poses_port
+
+    def get_body_spatial_velocities_input_port(self):
+        return self._velocities_port
+
+    def get_spatial_forces_output_port(self):
+        return self.GetOutputPort("spatial_forces")
+
+    def eval_state(self, context) -> _LigamentState:
+        """The cached per-context results (length, strain, force, rate arrays)."""
+        return self._cache.Eval(context)
+
+    # -- computation ----------------------------------------------------
+    def _calc_state(self, context, abstract_value):
+        state = abstract_value.get_mutable_value()
+        n = self._n
+        poses = self._poses_port.Eval(context)
+        vels = self._velocities_port.Eval(context)
+        R = self._R
+        pvw = self._pvw  # rows: (k, 3 [p, v, w], 3)
+        for j, bi in enumerate(self._body_index_list):
+            X = poses[bi]
+            R[j] = X.rotation().matrix()
+            V = vels[bi]
+            pvw[j, 0] = X.translation()
+            pvw[j, 1] = V.translational()
+            pvw[j, 2] = V.rotational()
+        # All 2n attachment points at once: first the n on body_a, then the n on body_b.
+        S = self._slots
+        r = np.einsum("mij,mj->mi", R[S], self._points)  # body origin -> point, world
+        g = pvw[S]
+        pos = g[:, 0] + r
+        vel = g[:, 1] + _cross(g[:, 2], r)
+        d = pos[:n] - pos[n:]  # from the body_b point to the body_a point
+        dv = vel[:n] - vel[n:]
+        length = np.sqrt(np.einsum("ni,ni->n", d, d))
+        u = d / np.maximum(length, 1e-12)[:, None]
+        rate = np.einsum("ni,ni->n", u, dv)
+        stretch = length - self._slack
+        eps = stretch / self._slack
+        elastic = np.where(eps <= self._eps_t, self._k1 * stretch * stretch,
+                           self._k2 * (length - self._slack_lin))
+        tension = np.where(eps > 0.0, elastic, 0.0)
+        tension = tension + np.where((eps > 0.0) & (rate > 0.0), self._c * rate, 0.0)
+        f_b = tension[:, None] * u  # force on body_b (towards a); body_a gets -f_b
+        f_all = np.concatenate([-f_b, f_b])
+        force_sum = self._incidence @ f_all
+        torque_sum = self._incidence @ _cross(r, f_all)
+        forces = []
+        for j, bi in enumerate(self._body_index_list):
+            if bi == 0:  # the world body: nothing to push
+                continue
+            ext = ExternallyAppliedSpatialForce()
+            ext.body_index = BodyIndex(bi)
+            ext.p_BoBq_B = self._zero3
+            ext.F_Bq_W = SpatialForce(torque_sum[j], force_sum[j])
+            forces.append(ext)
+        state.length = length
+        state.strain = eps
+        state.force = tension
+        state.rate = rate
+        state.spatial_forces = forces
+
+    def _calc_spatial_forces(self, context, output):
+        output.set_value(self._cache.Eval(context).spatial_forces)
+
+    def _make_vector_calc(self, attr):
+        def calc(context, output):
+            output.SetFromVector(getattr(self._cache.Eval(context), attr))
+        return calc

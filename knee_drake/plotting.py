@@ -1,0 +1,122 @@
+"""Figures shaped like the thesis's: results against knee flexion, one quantity group per figure.
+
+Figure builders return matplotlib ``Figure`` objects (Agg backend, no display needed); the run
+folder writer saves them as PNG."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from knee_drake.experiments.common import analysis_on_flexion_grid  # noqa: E402
+
+
+def _band(ax, comparison, label=None):
+    """Shade a literature band and mark the thesis value, from a targets.compare() dict."""
+    if not comparison:
+        return
+    band = comparison.get("band")
+    if band:
+        ax.axhspan(band[0], band[1], color="0.85", alpha=0.6, zorder=0, label=label or "literature band")
+
+
+def _comparison(summary, key):
+    for c in summary.get("comparisons", []):
+        if c.get("key") == key:
+            return c
+    return None
+
+
+def passive_flexion_figures(table: dict, summary: dict, bundle_names) -> dict:
+    """Figures of E1/E2: time history, rotations (Fig 4.3), translations (Fig 4.4), contact forces
+    (Fig 4.5), bundle forces, and relative bundle lengths (Fig 3.3)."""
+    figs = {}
+    mask = np.zeros(len(table["flexion_deg"]), dtype=bool)
+    mask[: int(np.argmax(table["flexion_deg"])) + 1] = True
+    grid = analysis_on_flexion_grid(table, mask, step_deg=0.5, max_deg=120.0)
+    flex = grid["flexion_deg"]
+    variant = f"{summary['knee']['articular']} knee, {summary['knee']['condition']}, {summary['mode']}"
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(table["time_s"], table["flexion_deg"], "k")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("flexion (deg)")
+    ax.set_title(f"Passive flexion vs time ({variant})")
+    ax.grid(alpha=0.3)
+    figs["flexion_vs_time"] = fig
+
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    axs[0].plot(flex, grid["internal_rotation_deg"], "b", label="model")
+    _band(axs[0], _comparison(summary, "e1_peak_internal_rotation"), "band of peak IR (8.5–37°)")
+    axs[0].set_ylabel("internal (+) / external (−) rotation (deg)")
+    axs[0].set_title("Tibial axial rotation (cf. thesis Fig 4.3)")
+    axs[1].plot(flex, grid["adduction_deg"], "r", label="model")
+    _band(axs[1], _comparison(summary, "e1_peak_adduction"), "band (±9°)")
+    axs[1].set_ylabel("adduction (+) / abduction (−) (deg)")
+    axs[1].set_title("Ab/adduction (cf. thesis Fig 4.3)")
+    for ax in axs:
+        ax.set_xlabel("knee flexion (deg)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(variant, fontsize=9)
+    fig.tight_layout()
+    figs["rotations_vs_flexion"] = fig
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.plot(flex, grid["ref_anterior_mm"], label="anterior (+) / posterior (−)")
+    ax.plot(flex, grid["ref_proximal_mm"], label="proximal (+) / distal (−)")
+    ax.plot(flex, grid["ref_medial_mm"], label="medial (+) / lateral (−)")
+    for key, sign, colour in (("e1_posterior_shift", -1, "C0"), ("e1_proximal_shift", 1, "C1"),
+                              ("e1_medial_shift", 1, "C2")):
+        c = _comparison(summary, key)
+        if c and c.get("band"):
+            lo, hi = sorted(sign * np.asarray(c["band"], dtype=float))
+            ax.errorbar([90.0], [(lo + hi) / 2], yerr=[[(hi - lo) / 2]], color=colour, capsize=4, fmt="none")
+    ax.set_xlabel("knee flexion (deg)")
+    ax.set_ylabel("translation of the reference point (mm)")
+    ax.set_title("Reference point (tibial pACL attachment) translation (cf. Fig 4.4)\nbars at 90°: literature bands")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    figs["translations_vs_flexion"] = fig
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for comp, colour in (("medial", "C0"), ("lateral", "C3"), ("patellofemoral", "C2")):
+        col = f"contact_{comp}_N"
+        if col in grid:
+            ax.plot(flex, grid[col], colour, label=comp)
+    ax.set_xlabel("knee flexion (deg)")
+    ax.set_ylabel("contact force (N)")
+    ax.set_title("Tibiofemoral contact force (cf. Fig 4.5)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    figs["contact_vs_flexion"] = fig
+
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for i, name in enumerate(bundle_names):
+        ax.plot(flex, grid[f"force_{name}_N"], color=plt.cm.tab20(i % 20), label=name)
+    ax.set_xlabel("knee flexion (deg)")
+    ax.set_ylabel("bundle force (N)")
+    ax.set_title("Ligament bundle forces")
+    ax.grid(alpha=0.3)
+    ax.legend(ncol=3, fontsize=7)
+    figs["ligament_forces_vs_flexion"] = fig
+
+    fig, ax = plt.subplots(figsize=(8, 5))
+    top = min(90.0, float(flex[-1]))
+    sel = flex <= top + 1e-9
+    for i, name in enumerate(bundle_names):
+        length = grid[f"length_{name}_mm"][sel]
+        iso = summary["isometry"][name]["isometric"]
+        ax.plot(flex[sel], length / length[0], color=plt.cm.tab20(i % 20), lw=2.2 if iso else 1.0,
+                ls="-" if iso else "--", label=f"{name}{' (isometric)' if iso else ''}")
+    ax.axhspan(0.95, 1.05, color="0.85", alpha=0.6, zorder=0, label="±5 % isometry band")
+    ax.set_xlabel("knee flexion (deg)")
+    ax.set_ylabel("relative length L / L(0°)")
+    ax.set_title("Ligament relative length vs flexion (cf. thesis Fig 3.3)")
+    ax.grid(alpha=0.3)
+    ax.legend(ncol=3, fontsize=7)
+    figs["relative_length_vs_flexion"] = fig
+    return figs

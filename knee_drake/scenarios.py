@@ -1,0 +1,589 @@
+"""Scenarios: the YAML description of one experiment run.
+
+A scenario file is a YAML mapping whose keys are the fields of :class:`Scenario`; every
+field has a default, so a file names only what it changes (``{}`` is a valid scenario).
+Loading follows Drake's ``examples/hardware_sim`` pattern (``yaml_load_typed`` with
+``defaults=Scenario()``), with a schema check in front of it so that every mistake is
+reported as a :class:`~knee_drake.errors.KneeDrakeError` naming the file and the key path::
+
+    scenario = load_scenario("scenarios/passive_flexion.yaml",
+                             overrides=["passive_flexion.mode=quasi_static",
+                                        "knee.ligaments.edits[0].stiffness_scale=2"])
+    validate_scenario(scenario, source="scenarios/passive_flexion.yaml")
+    print(scenario_to_yaml(scenario))
+
+Units follow the field names (``_deg``, ``_mm``, ``_N``, ``_s``); the plant and simulator
+sections are Drake's own ``MultibodyPlantConfig`` and ``SimulatorConfig`` (SI).
+"""
+
+import copy
+import dataclasses as dc
+import math
+import re
+import types
+import typing
+from pathlib import Path
+
+import yaml
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.analysis import SimulatorConfig
+
+from knee_drake.errors import KneeDrakeError
+from knee_drake.ligaments import LigamentEdit
+
+
+def _resolve_annotations(cls):
+    """Drake's ``yaml_load_typed``/``yaml_dump_typed`` read ``dataclasses.fields(cls)[i].type``
+    and fail on string annotations (a module with ``from __future__ import annotations``).
+    Replace them by the types they name; a no-op for classes with real annotations."""
+    hints = typing.get_type_hints(cls)
+    for f in dc.fields(cls):
+        if isinstance(f.type, str):
+            f.type = hints[f.name]
+    return cls
+
+
+_resolve_annotations(LigamentEdit)
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+SDF_DIR = REPO_ROOT / "sdf"
+SCENARIOS_DIR = REPO_ROOT / "scenarios"
+
+CONDITIONS = ("intact", "no_acl", "no_aacl", "no_pcl")
+ARTICULAR_MODELS = ("spherical", "constraint_based", "mesh")
+PASSIVE_FLEXION_MODES = ("gravity", "quasi_static")
+DRAWER_DIRECTIONS = ("anterior", "posterior")
+FLEXION_RANGE_DEG = (-10.0, 140.0)
+MAX_TIME_STEP_S = 0.01
+
+
+# ---------------------------------------------------------------------------
+# Schema
+# ---------------------------------------------------------------------------
+
+
+@dc.dataclass
+class LigamentsConfig:
+    """Which bundles exist and how they are edited (see ``knee_drake.ligaments``)."""
+
+    # intact | no_acl (aACL + pACL removed) | no_aacl | no_pcl (aPCL + pPCL removed).
+    condition: str = "intact"
+    # Surgical edits applied in order after the condition's removals.
+    edits: list[LigamentEdit] = dc.field(default_factory=list)
+    # Per-bundle damping (N·s/m), active only while the bundle is taut and lengthening.
+    damping_N_s_per_m: float = 0.0
+
+
+@dc.dataclass
+class KneeConfig:
+    """The knee model: anatomy data set, articular model and passive elements."""
+
+    # A folder under sdf/ holding ligaments.csv, contact.yaml, body.yaml, SDF, meshes.
+    anatomy: str = "lenhart2015"
+    # spherical (M1) | constraint_based (M2) | mesh (hydroelastic meshes).
+    articular: str = "spherical"
+    # Add the patella, patellar and quadriceps tendons (M3).
+    patella: bool = False
+    # Angular damping on the femur->tibia joint (N·m·s/rad); ~2 settles the fall near 90°.
+    joint_angular_damping_N_m_s: float = 2.0
+    ligaments: LigamentsConfig = dc.field(default_factory=LigamentsConfig)
+
+
+@dc.dataclass
+class PassiveFlexionConfig:
+    """E1/E2: passive flexion 0 -> target under gravity, or a quasi-static sweep."""
+
+    # gravity: the tibia falls freely; quasi_static: flexion is driven slowly.
+    mode: str = "gravity"
+    duration_s: float = 4.0
+    target_flexion_deg: float = 90.0
+    # Static-equilibrium search at 0° flexion before the fall (s of simulated settling).
+    settle_time_s: float = 0.5
+    # Flexion rate of the quasi-static sweep.
+    sweep_rate_deg_per_s: float = 30.0
+
+
+@dc.dataclass
+class DrawerConfig:
+    """E4/E5: anterior (or posterior) drawer at several flexion angles."""
+
+    flexion_deg: list[float] = dc.field(default_factory=lambda: [0.0, 30.0, 60.0, 90.0])
+    load_N: float = 100.0
+    direction: str = "anterior"
+    # E5: internal (+) / external (-) torque about the tibial long axis, applied first.
+    axial_torque_N_m: float = 0.0
+    ramp_s: float = 0.5
+    hold_s: float = 0.5
+    conditions: list[str] = dc.field(default_factory=lambda: ["intact", "no_acl"])
+
+
+@dc.dataclass
+class OutputConfig:
+    """What the run folder receives."""
+
+    # Period of the logged time series (s).
+    sample_period_s: float = 0.01
+    # Record a self-contained Meshcat replay (replay.html).
+    meshcat_html: bool = False
+    plots: bool = True
+
+
+def _default_plant_config() -> MultibodyPlantConfig:
+    # adjacent_bodies_collision_filters=True (Drake's default) silently removes the
+    # femur-tibia contact once a joint connects them (MISSION.md §7).
+    return MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap",
+                                adjacent_bodies_collision_filters=False)
+
+
+def _default_simulator_config() -> SimulatorConfig:
+    return SimulatorConfig(target_realtime_rate=0.0)
+
+
+@dc.dataclass
+class Scenario:
+    """One named experiment run. Every field has a default."""
+
+    name: str = ""
+    description: str = ""
+    # A key of knee_drake.experiments.EXPERIMENTS.
+    experiment: str = "passive_flexion"
+    knee: KneeConfig = dc.field(default_factory=KneeConfig)
+    passive_flexion: PassiveFlexionConfig = dc.field(default_factory=PassiveFlexionConfig)
+    drawer: DrawerConfig = dc.field(default_factory=DrawerConfig)
+    output: OutputConfig = dc.field(default_factory=OutputConfig)
+    plant_config: MultibodyPlantConfig = dc.field(default_factory=_default_plant_config)
+    simulator_config: SimulatorConfig = dc.field(default_factory=_default_simulator_config)
+
+
+# ---------------------------------------------------------------------------
+# Schema introspection (dataclasses and Drake's bound config structs)
+# ---------------------------------------------------------------------------
+
+
+def _schema_fields(schema) -> dict[str, typing.Any] | None:
+    """``{field name: type}`` for a dataclass or a pydrake config struct, else None."""
+    if dc.is_dataclass(schema) and isinstance(schema, type):
+        hints = typing.get_type_hints(schema)
+        return {f.name: hints[f.name] for f in dc.fields(schema)}
+    fields = getattr(schema, "__fields__", None)
+    if isinstance(schema, type) and isinstance(fields, tuple):
+        return {f.name: f.type for f in fields}
+    return None
+
+
+def _is_optional(tp) -> tuple[bool, typing.Any]:
+    origin = typing.get_origin(tp)
+    if origin is typing.Union or origin is types.UnionType:
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if len(args) == 1 and len(typing.get_args(tp)) == 2:
+            return True, args[0]
+    return False, tp
+
+
+def _type_name(tp) -> str:
+    optional, inner = _is_optional(tp)
+    if optional:
+        return f"{_type_name(inner)} or null"
+    if typing.get_origin(tp) is list:
+        (arg,) = typing.get_args(tp)
+        return f"a list of {_type_name(arg)}"
+    if _schema_fields(tp) is not None:
+        return "a mapping"
+    return {float: "a number", int: "an integer", bool: "true/false", str: "a string"}.get(
+        tp, getattr(tp, "__name__", str(tp)))
+
+
+def _describe(value) -> str:
+    text = repr(value)
+    if len(text) > 60:
+        text = text[:57] + "..."
+    return f"{text} ({type(value).__name__})" if not isinstance(value, str) else text
+
+
+def _as_float(value):
+    """Accept ints, floats and number-like strings (YAML 1.1 reads ``1e-3`` as a string)."""
+    if isinstance(value, bool):
+        return None
+    try:
+        if isinstance(value, (int, float)):
+            return float(value)
+        if isinstance(value, str):
+            return float(value.strip())
+    except (ValueError, OverflowError):
+        return None
+    return None
+
+
+def _check_data(data, tp, path: str, problems: list[str]):
+    """Check plain YAML data against the schema type ``tp``; return normalised data
+    (floats as floats) and append one message per problem, naming the key path."""
+    where = path or "(top level)"
+    optional, inner = _is_optional(tp)
+    if optional:
+        if data is None:
+            return None
+        tp = inner
+    fields = _schema_fields(tp)
+    if fields is not None:
+        if not isinstance(data, dict):
+            problems.append(f"{where}: expected a mapping with keys {', '.join(fields)}, "
+                            f"got {_describe(data)}")
+            return None
+        out = {}
+        for key, value in data.items():
+            sub = f"{path}.{key}" if path else str(key)
+            if key not in fields:
+                section = path or "the top level"
+                problems.append(f"{sub}: unknown key {key!r} in {section}; valid keys: "
+                                f"{', '.join(fields)}")
+                continue
+            checked = _check_data(value, fields[key], sub, problems)
+            out[key] = checked
+        return out
+    if typing.get_origin(tp) is list:
+        (arg,) = typing.get_args(tp)
+        if not isinstance(data, list):
+            problems.append(f"{where}: expected {_type_name(tp)}, got {_describe(data)}")
+            return None
+        return [_check_data(v, arg, f"{path}[{i}]", problems) for i, v in enumerate(data)]
+    if tp is float:
+        x = _as_float(data)
+        if x is None:
+            problems.append(f"{where}: expected a number, got {_describe(data)}")
+        return x
+    if tp is int:
+        if isinstance(data, bool) or not isinstance(data, int):
+            problems.append(f"{where}: expected an integer, got {_describe(data)}")
+            return None
+        return data
+    if tp is bool:
+        if not isinstance(data, bool):
+            problems.append(f"{where}: expected true or false, got {_describe(data)}")
+            return None
+        return data
+    if tp is str:
+        if not isinstance(data, str):
+            problems.append(f"{where}: expected a string, got {_describe(data)}")
+            return None
+        return data
+    problems.append(f"{where}: unsupported schema type {tp!r} (a knee_drake bug)")
+    return None
+
+
+# ---------------------------------------------------------------------------
+# Overrides: --set key.path[index]=value
+# ---------------------------------------------------------------------------
+
+_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
+
+
+def _parse_key_path(key: str) -> list[str | int]:
+    steps: list[str | int] = []
+    for part in key.split("."):
+        m = _TOKEN.match(part.strip())
+        if not m:
+            raise ValueError(f"malformed key path {key!r} (expected e.g. "
+                             f"knee.ligaments.edits[0].stiffness_scale)")
+        steps.append(m.group(1))
+        steps.extend(int(i) for i in re.findall(r"\[(\d+)\]", m.group(2)))
+    return steps
+
+
+def _plain_defaults(schema_instance) -> dict:
+    return yaml.safe_load(yaml_dump_typed(schema_instance)) or {}
+
+
+def _apply_override(raw: dict, defaults: dict, text: str) -> None:
+    """Apply one ``key=value`` override to the raw mapping (in place)."""
+    if "=" not in text:
+        raise KneeDrakeError(f"--set {text!r}: expected key=value, "
+                             f"e.g. passive_flexion.mode=quasi_static")
+    key, value_text = text.split("=", 1)
+    key = key.strip()
+    try:
+        steps = _parse_key_path(key)
+    except ValueError as e:
+        raise KneeDrakeError(f"--set {text!r}: {e}") from None
+    try:
+        value = yaml.safe_load(value_text) if value_text.strip() else ""
+    except yaml.YAMLError as e:
+        raise KneeDrakeError(f"--set {key}: value {value_text!r} is not valid YAML "
+                             f"({_yaml_problem(e)})") from None
+    tp = Scenario
+    node, dnode = raw, defaults
+    walked = ""
+    for i, step in enumerate(steps):
+        last = i == len(steps) - 1
+        if isinstance(step, str):
+            fields = _schema_fields(_is_optional(tp)[1])
+            if fields is None:
+                raise KneeDrakeError(f"--set {key}: {walked} has no keys (it is "
+                                     f"{_type_name(tp)})")
+            if step not in fields:
+                raise KneeDrakeError(f"--set {key}: unknown key {step!r} in "
+                                     f"{walked or 'the top level'}; valid keys: "
+                                     f"{', '.join(fields)}")
+            walked = f"{walked}.{step}" if walked else step
+            tp = fields[step]
+            dsub = dnode.get(step) if isinstance(dnode, dict) else None
+            if last:
+                node[step] = value
+                return
+            if not isinstance(node.get(step), (dict, list)):
+                node[step] = copy.deepcopy(dsub) if isinstance(dsub, (dict, list)) else (
+                    [] if typing.get_origin(_is_optional(tp)[1]) is list else {})
+            node, dnode = node[step], dsub
+        else:
+            if typing.get_origin(_is_optional(tp)[1]) is not list or not isinstance(node, list):
+                raise KneeDrakeError(f"--set {key}: {walked} is not a list")
+            (tp,) = typing.get_args(_is_optional(tp)[1])
+            if step > len(node):
+                raise KneeDrakeError(f"--set {key}: index {step} out of range; {walked} has "
+                                     f"{len(node)} item(s) (use [{len(node)}] to append)")
+            if step == len(node):
+                node.append({} if _schema_fields(tp) is not None else None)
+            dsub = dnode[step] if isinstance(dnode, list) and step < len(dnode) else None
+            walked = f"{walked}[{step}]"
+            if last:
+                node[step] = value
+                return
+            if not isinstance(node[step], (dict, list)):
+                node[step] = {}
+            node, dnode = node[step], dsub
+
+
+# ---------------------------------------------------------------------------
+# Loading and dumping
+# ---------------------------------------------------------------------------
+
+
+def _yaml_problem(e: yaml.YAMLError) -> str:
+    mark = getattr(e, "problem_mark", None)
+    problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+    if mark is not None:
+        return f"line {mark.line + 1}, column {mark.column + 1}: {problem}"
+    return str(problem)
+
+
+def load_scenario(path, overrides: typing.Sequence[str] = ()) -> Scenario:
+    """Read a scenario YAML file, apply ``key=value`` overrides and return a ``Scenario``.
+
+    Raises ``KneeDrakeError`` (naming the file and every bad key) for a missing, empty or
+    malformed file, unknown keys (listing the valid ones) and wrong value types. Range and
+    enum checks are :func:`validate_scenario`'s job.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise KneeDrakeError(f"{path}: scenario file not found")
+    if not path.is_file():
+        raise KneeDrakeError(f"{path}: not a file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise KneeDrakeError(f"{path}: cannot read scenario file ({e})") from None
+    return load_scenario_text(text, source=str(path), overrides=overrides)
+
+
+def load_scenario_text(text: str, source: str = "<string>",
+                       overrides: typing.Sequence[str] = ()) -> Scenario:
+    """Like :func:`load_scenario` for YAML text; ``source`` names it in messages."""
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise KneeDrakeError(f"{source}: malformed YAML: {_yaml_problem(e)}") from None
+    if raw is None:
+        raise KneeDrakeError(f"{source}: empty scenario file (write {{}} for all defaults)")
+    if not isinstance(raw, dict):
+        raise KneeDrakeError(f"{source}: a scenario must be a YAML mapping of keys "
+                             f"({', '.join(_schema_fields(Scenario))}), got "
+                             f"{type(raw).__name__}")
+    if overrides:
+        defaults = _plain_defaults(Scenario())
+        for item in overrides:
+            try:
+                _apply_override(raw, defaults, item)
+            except KneeDrakeError as e:
+                raise KneeDrakeError(f"{source}: {e}") from None
+    problems: list[str] = []
+    checked = _check_data(raw, Scenario, "", problems)
+    if problems:
+        what = "scenario" + (" (with --set overrides)" if overrides else "")
+        raise KneeDrakeError(f"{source}: {len(problems)} problem(s) in {what}",
+                             [f"{source}: {p}" for p in problems])
+    try:
+        return yaml_load_typed(schema=Scenario, data=yaml.safe_dump(checked),
+                               defaults=Scenario())
+    except (RuntimeError, ValueError, TypeError, AssertionError, yaml.YAMLError) as e:
+        raise KneeDrakeError(f"{source}: cannot load scenario: {e}") from None
+
+
+def scenario_to_yaml(scenario: Scenario) -> str:
+    """The fully resolved scenario as YAML (every field, defaults included)."""
+    return yaml_dump_typed(scenario)
+
+
+# ---------------------------------------------------------------------------
+# Validation
+# ---------------------------------------------------------------------------
+
+
+def _experiment_names() -> list[str]:
+    from knee_drake.experiments import EXPERIMENTS
+    return list(EXPERIMENTS)
+
+
+def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
+    """Check ranges, enums and cross-references; raise one ``KneeDrakeError`` listing
+    every problem as ``<source>: <key path>: <what is wrong>``. Returns the scenario."""
+    problems: list[str] = []
+
+    def bad(key: str, msg: str):
+        problems.append(f"{key}: {msg}")
+
+    def show(value) -> str:
+        if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
+            return str(int(value))
+        return repr(value)
+
+    def number(key, value, *, gt=None, ge=None, le=None, lo_hi=None):
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            bad(key, f"expected a number, got {show(value)}")
+            return
+        if not math.isfinite(x):
+            bad(key, f"must be finite, got {show(value)}")
+        elif gt is not None and not x > gt:
+            bad(key, f"must be > {gt:g}, got {show(value)}")
+        elif ge is not None and not x >= ge:
+            bad(key, f"must be >= {ge:g}, got {show(value)}")
+        elif le is not None and not x <= le:
+            bad(key, f"must be <= {le:g}, got {show(value)}")
+        elif lo_hi is not None and not lo_hi[0] <= x <= lo_hi[1]:
+            bad(key, f"must be within [{lo_hi[0]:g}, {lo_hi[1]:g}], got {show(value)}")
+
+    def enum(key, value, allowed):
+        if value not in allowed:
+            bad(key, f"must be one of {', '.join(allowed)}, got {value!r}")
+
+    s = scenario
+    if not isinstance(s.name, str) or not re.fullmatch(r"[A-Za-z0-9_.\-]*", s.name):
+        bad("name", f"may hold only letters, digits, '_', '-', '.' (it names the run "
+                    f"folder), got {s.name!r}")
+    try:
+        experiments = _experiment_names()
+    except ImportError as e:  # pragma: no cover - broken installation
+        experiments = []
+        bad("experiment", f"cannot read the experiment registry ({e})")
+    if experiments:
+        enum("experiment", s.experiment, experiments)
+
+    k = s.knee
+    anatomy_ok = isinstance(k.anatomy, str) and bool(k.anatomy) and "/" not in k.anatomy \
+        and "\\" not in k.anatomy and k.anatomy not in (".", "..")
+    if not anatomy_ok or not (SDF_DIR / k.anatomy).is_dir():
+        found = sorted(p.name for p in SDF_DIR.iterdir() if p.is_dir()) if SDF_DIR.is_dir() \
+            else []
+        bad("knee.anatomy", f"no folder {k.anatomy!r} under {SDF_DIR}; found: "
+                            f"{', '.join(found) or '(none)'}")
+        anatomy_ok = False
+    enum("knee.articular", k.articular, ARTICULAR_MODELS)
+    number("knee.joint_angular_damping_N_m_s", k.joint_angular_damping_N_m_s, ge=0)
+    lig = k.ligaments
+    enum("knee.ligaments.condition", lig.condition, CONDITIONS)
+    number("knee.ligaments.damping_N_s_per_m", lig.damping_N_s_per_m, ge=0)
+    edits_ok = True
+    for i, e in enumerate(lig.edits):
+        key = f"knee.ligaments.edits[{i}]"
+        n0 = len(problems)
+        if not e.bundle:
+            bad(f"{key}.bundle", "a bundle name is required")
+        number(f"{key}.slack_length_scale", e.slack_length_scale, gt=0)
+        number(f"{key}.stiffness_scale", e.stiffness_scale, gt=0)
+        for name in ("femur_offset_mm", "tibia_offset_mm"):
+            off = getattr(e, name)
+            try:
+                ok = len(off) == 3 and all(math.isfinite(float(v)) for v in off)
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                bad(f"{key}.{name}", f"expected 3 finite numbers (mm), got {list(off)!r}")
+        if e.graft_stiffness_N_per_strain is not None:
+            number(f"{key}.graft_stiffness_N_per_strain", e.graft_stiffness_N_per_strain, gt=0)
+        if e.graft_pretension_N is not None:
+            number(f"{key}.graft_pretension_N", e.graft_pretension_N, ge=0)
+        edits_ok = edits_ok and len(problems) == n0
+    csv_path = SDF_DIR / k.anatomy / "ligaments.csv" if anatomy_ok else None
+    if edits_ok and lig.condition in CONDITIONS and csv_path is not None and csv_path.is_file():
+        # Bundle names are known only to the anatomy: let the ligament module judge.
+        from knee_drake.ligaments import apply_edits, load_bundles
+        try:
+            apply_edits(load_bundles(csv_path), lig.edits, lig.condition)
+        except KneeDrakeError as err:
+            msg = str(err)
+            problems.append(f"knee.{msg}" if msg.startswith("ligaments.") else msg)
+
+    pf = s.passive_flexion
+    enum("passive_flexion.mode", pf.mode, PASSIVE_FLEXION_MODES)
+    number("passive_flexion.duration_s", pf.duration_s, gt=0)
+    number("passive_flexion.target_flexion_deg", pf.target_flexion_deg, lo_hi=FLEXION_RANGE_DEG)
+    number("passive_flexion.settle_time_s", pf.settle_time_s, ge=0)
+    number("passive_flexion.sweep_rate_deg_per_s", pf.sweep_rate_deg_per_s, gt=0)
+
+    d = s.drawer
+    if not d.flexion_deg:
+        bad("drawer.flexion_deg", "needs at least one angle")
+    for i, a in enumerate(d.flexion_deg):
+        number(f"drawer.flexion_deg[{i}]", a, lo_hi=FLEXION_RANGE_DEG)
+    number("drawer.load_N", d.load_N, ge=0)
+    enum("drawer.direction", d.direction, DRAWER_DIRECTIONS)
+    number("drawer.axial_torque_N_m", d.axial_torque_N_m)
+    number("drawer.ramp_s", d.ramp_s, gt=0)
+    number("drawer.hold_s", d.hold_s, gt=0)
+    if not d.conditions:
+        bad("drawer.conditions", "needs at least one condition")
+    for i, c in enumerate(d.conditions):
+        enum(f"drawer.conditions[{i}]", c, CONDITIONS)
+
+    o = s.output
+    number("output.sample_period_s", o.sample_period_s, gt=0)
+
+    p = s.plant_config
+    if not (isinstance(p.time_step, (int, float)) and 0 < p.time_step <= MAX_TIME_STEP_S):
+        bad("plant_config.time_step", f"must be > 0 and <= {MAX_TIME_STEP_S:g} s (a discrete "
+                                      f"plant; SAP at 1e-3 is the tested choice), got "
+                                      f"{p.time_step!r}")
+    number("plant_config.penetration_allowance", p.penetration_allowance, gt=0)
+    number("plant_config.stiction_tolerance", p.stiction_tolerance, gt=0)
+    enum("plant_config.discrete_contact_approximation", p.discrete_contact_approximation,
+         ("sap", "similar", "lagged"))
+    enum("plant_config.contact_model", p.contact_model,
+         ("point", "hydroelastic", "hydroelastic_with_fallback"))
+    enum("plant_config.contact_surface_representation", p.contact_surface_representation,
+         ("polygon", "triangle"))
+    if p.adjacent_bodies_collision_filters:
+        bad("plant_config.adjacent_bodies_collision_filters",
+            "must be false: true silently removes the femur-tibia contact once a joint "
+            "connects them")
+
+    sc = s.simulator_config
+    from pydrake.systems.analysis import GetIntegrationSchemes
+    enum("simulator_config.integration_scheme", sc.integration_scheme,
+         list(GetIntegrationSchemes()))
+    number("simulator_config.max_step_size", sc.max_step_size, gt=0)
+    number("simulator_config.accuracy", sc.accuracy, gt=0)
+    number("simulator_config.target_realtime_rate", sc.target_realtime_rate, ge=0)
+    number("simulator_config.start_time", sc.start_time, ge=0)
+
+    if problems:
+        raise KneeDrakeError(f"{source}: {len(problems)} problem(s) in scenario",
+                             [f"{source}: {p}" for p in problems])
+    return scenario
+
+
+def load_and_validate(path, overrides: typing.Sequence[str] = ()) -> Scenario:
+    """:func:`load_scenario` then :func:`validate_scenario`."""
+    scenario = load_scenario(path, overrides)
+    validate_scenario(scenario, source=str(path))
+    return scenario

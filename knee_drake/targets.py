@@ -1,0 +1,221 @@
+"""What results are compared with: the thesis's values and the literature bands it cites
+(MISSION.md §6), as data.
+
+``TARGETS[key]`` is a :class:`Target`; ``compare(key, value, model=None)`` returns the row an
+experiment puts in ``summary["comparisons"]``::
+
+    {"key", "quantity", "value", "unit", "thesis", "band", "inside", "note"}
+
+``inside`` is True/False when the target has a band, None when it has none (or the value
+is missing / not finite). For qualitative targets (``thesis_value`` a sentence, no band) an
+experiment may pass a bool ``value`` (finding reproduced or not); ``inside`` is then that bool.
+
+Sign conventions are MISSION.md §5: internal rotation +, adduction (varus) +; reference-point
+shifts are reported as the magnitude in the named direction (posterior shift 34 mm = the
+pACL tibial attachment moved 34 mm posterior). Where a band is our reading of the thesis's
+words (not a number it states), the note says ``band: our reading``.
+"""
+
+import dataclasses as dc
+import math
+
+from knee_drake.errors import KneeDrakeError
+
+_BW_THESIS_N = 80.0 * 9.81  # the thesis's full-body subject, 80 kg (MISSION.md §3)
+
+
+@dc.dataclass(frozen=True)
+class Target:
+    quantity: str
+    unit: str
+    # The thesis's number (or a sentence for a qualitative finding).
+    thesis_value: float | str
+    # Literature band (lo, hi) in ``unit``, or None when the thesis gives none.
+    band: tuple[float, float] | None = None
+    note: str = ""
+    # Model-specific thesis values, keyed like KneeConfig.articular or a condition name;
+    # ``thesis_value`` is the default.
+    thesis_by_model: dict | None = None
+
+    def thesis_for(self, model: str | None = None):
+        if model is not None and self.thesis_by_model and model in self.thesis_by_model:
+            return self.thesis_by_model[model]
+        return self.thesis_value
+
+
+def _t(quantity, unit, thesis, band=None, note="", by_model=None) -> Target:
+    return Target(quantity, unit, thesis, band, note, by_model)
+
+
+_E4_ANGLES = (0, 30, 60, 90)
+_E4_INTACT = (0.9, 3.2, 2.9, 2.1)
+_E4_NO_ACL = (5.1, 9.0, 7.3, 8.1)
+
+TARGETS: dict[str, Target] = {
+    # --- E1 passive flexion 0 -> 90° ------------------------------------------------
+    "e1_peak_internal_rotation": _t(
+        "E1 peak tibial internal rotation, 0-90°", "deg", 27.0, (8.5, 37.0),
+        "thesis 27° spherical, 24° constraint-based; band 8.5-37° across the studies the "
+        "thesis cites",
+        {"spherical": 27.0, "constraint_based": 24.0}),
+    "e1_peak_adduction": _t(
+        "E1 peak adduction (+) / abduction (-), 0-90°", "deg", -3.2, (-9.0, 9.0),
+        "thesis -3.2° spherical, -1.2° constraint-based; band '9° adduction ... 9° "
+        "abduction' as given in the thesis",
+        {"spherical": -3.2, "constraint_based": -1.2}),
+    "e1_posterior_shift": _t(
+        "E1 reference point (tibial pACL) posterior shift at 90°", "mm", 34.4, (34.0, 39.0),
+        "band '~34-39 mm' taken literally"),
+    "e1_proximal_shift": _t(
+        "E1 reference point (tibial pACL) proximal shift at 90°", "mm", 8.7, (6.0, 24.0)),
+    "e1_medial_shift": _t(
+        "E1 reference point (tibial pACL) medial shift at 90°", "mm", 4.6, (2.0, 9.0)),
+    "e1_max_contact_force": _t(
+        "E1 maximum tibiofemoral contact force (thesis: at 0°)", "N", 205.0, None,
+        "decreasing with flexion; Abdel-Rahman reports the same profile at 60, 100 and "
+        "140 N loads, so no band on the magnitude"),
+    "e1_max_contact_force_flexion": _t(
+        "E1 flexion at the maximum contact force", "deg", 0.0, None),
+    "e1_lateral_contact_zero_flexion": _t(
+        "E1 flexion where the lateral contact force reaches 0", "deg", 32.0, None,
+        "constraint-based model"),
+    # --- E2 isometry --------------------------------------------------------------
+    "e2_relative_length_range": _t(
+        "E2 bundle relative length change over 0-90° (isometric if inside)", "1", 0.05,
+        (-0.05, 0.05), "thesis isometry criterion: within ±5 % of the reference length; "
+        "pass the largest |L/L_ref - 1| signed"),
+    # --- E3 knee extension exercise -----------------------------------------------
+    "e3_patella_peak_flexion": _t(
+        "E3 peak patellar flexion during extension", "deg", 63.0, None,
+        "Caruntu & Hefzy: initial patellar flexion 65°"),
+    "e3_patella_peak_rotation": _t("E3 peak patellar rotation", "deg", 4.0, None),
+    "e3_patella_peak_tilt": _t("E3 peak patellar tilt", "deg", 2.5, None),
+    "e3_patella_translation_direction": _t(
+        "E3 patellar translation direction", "", "lateral, proximal, posterior", None),
+    "e3_tf_contact_medial_peak": _t(
+        "E3 peak medial tibiofemoral contact force", "N", 500.0, None,
+        "Caruntu & Hefzy: ~600 N"),
+    "e3_tf_contact_lateral_peak": _t(
+        "E3 peak lateral tibiofemoral contact force", "N", 200.0, None,
+        "Caruntu & Hefzy: ~352 N"),
+    "e3_medial_over_lateral": _t(
+        "E3 medial / lateral contact force ratio (over >= 30° of extension)", "1", 2.0, None,
+        "thesis: medial ~2x lateral"),
+    # --- E4 anterior drawer (filled below) -----------------------------------------
+    "e4_peak_laxity_flexion": _t(
+        "E4 flexion of the largest intact anterior translation", "deg", 30.0, (15.0, 45.0),
+        "band: our reading of 'laxity greatest near 30°' as 30 ± 15°"),
+    # --- E5 rotational drawer --------------------------------------------------------
+    "e5_rotation_effect_no_acl": _t(
+        "E5 no-ACL anterior translation: internal < neutral < external rotation", "",
+        "anterior translation lower with internal, higher with external rotation (no ACL)",
+        None, "qualitative: pass value=True if reproduced"),
+    # --- E6 gait -------------------------------------------------------------------------
+    "e6_grf_peak1_BW": _t(
+        "E6 first vertical GRF peak (right)", "BW", round(2238.0 / _BW_THESIS_N, 3),
+        (1.1, 1.3),
+        "thesis 1210 N (revolute knee), 2238 N (knee model), 2201 N (no aACL) for an 80 kg "
+        "subject, converted to body weights; band ~1.1-1.3 BW for normal gait",
+        {"revolute": round(1210.0 / _BW_THESIS_N, 3), "intact": round(2238.0 / _BW_THESIS_N, 3),
+         "no_aacl": round(2201.0 / _BW_THESIS_N, 3)}),
+    "e6_grf_peak2_BW": _t(
+        "E6 second vertical GRF peak (right)", "BW", round(1834.0 / _BW_THESIS_N, 3),
+        (1.1, 1.3),
+        "thesis 701 N (revolute knee), 1834 N (knee model), 1771 N (no aACL), 80 kg subject",
+        {"revolute": round(701.0 / _BW_THESIS_N, 3), "intact": round(1834.0 / _BW_THESIS_N, 3),
+         "no_aacl": round(1771.0 / _BW_THESIS_N, 3)}),
+    "e6_grf_peak1_N": _t(
+        "E6 first vertical GRF peak (right)", "N", 2238.0, None, "no band in N (depends on "
+        "body mass); see e6_grf_peak1_BW",
+        {"revolute": 1210.0, "intact": 2238.0, "no_aacl": 2201.0}),
+    "e6_grf_peak2_N": _t(
+        "E6 second vertical GRF peak (right)", "N", 1834.0, None, "see e6_grf_peak2_BW",
+        {"revolute": 701.0, "intact": 1834.0, "no_aacl": 1771.0}),
+    "e6_terminal_swing_ant_translation": _t(
+        "E6 anterior tibial translation in terminal swing (intact)", "mm", 5.5, None),
+    "e6_terminal_swing_external_rotation": _t(
+        "E6 tibial external rotation in terminal swing", "deg", 22.0, None,
+        "thesis 22° intact vs 15.7° no aACL; Andriacchi: the ACL-deficient knee has less "
+        "external rotation before heel strike",
+        {"intact": 22.0, "no_aacl": 15.7}),
+}
+
+for _angle, _intact, _no_acl in zip(_E4_ANGLES, _E4_INTACT, _E4_NO_ACL):
+    TARGETS[f"e4_intact_ant_translation_{_angle}"] = _t(
+        f"E4 anterior translation at {_angle}°, intact, 100 N", "mm", _intact, (0.0, 6.0),
+        "band: our reading of the thesis's '~3 mm intact' as 0-6 mm (3 mm ± 100 %), i.e. "
+        "an intact knee translates forward by at most about twice the typical value")
+    TARGETS[f"e4_no_acl_ant_translation_{_angle}"] = _t(
+        f"E4 anterior translation at {_angle}°, no ACL, 100 N", "mm", _no_acl, None,
+        "the literature bound is on the increase over intact: see "
+        f"e4_acl_increase_{_angle}")
+    TARGETS[f"e4_acl_increase_{_angle}"] = _t(
+        f"E4 increase of anterior translation without the ACL at {_angle}°", "mm",
+        round(_no_acl - _intact, 3), (0.0, 7.0),
+        "band: our reading of 'up to ~7 mm more than intact' as 0-7 mm; thesis value = "
+        "its no-ACL minus intact")
+
+
+def compare(key: str, value, model: str | None = None) -> dict:
+    """Compare one result with ``TARGETS[key]``; ``model`` picks a model-specific thesis
+    value (e.g. "spherical", "constraint_based", "intact", "no_aacl")."""
+    if key not in TARGETS:
+        raise KneeDrakeError(f"targets: unknown target {key!r}; known: {', '.join(TARGETS)}")
+    t = TARGETS[key]
+    inside = None
+    if isinstance(value, bool):
+        out_value = value
+        if t.band is None:
+            inside = value
+    elif value is None:
+        out_value = None
+    else:
+        try:
+            out_value = float(value)
+        except (TypeError, ValueError):
+            raise KneeDrakeError(f"targets: {key}: value must be a number or bool, "
+                                 f"got {value!r}") from None
+        if t.band is not None and math.isfinite(out_value):
+            inside = bool(t.band[0] <= out_value <= t.band[1])
+    return {
+        "key": key,
+        "quantity": t.quantity,
+        "value": out_value,
+        "unit": t.unit,
+        "thesis": t.thesis_for(model),
+        "band": list(t.band) if t.band is not None else None,
+        "inside": inside,
+        "note": t.note,
+    }
+
+
+def _fmt(x) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, float):
+        return "nan" if math.isnan(x) else f"{x:.4g}"
+    return str(x)
+
+
+def format_comparisons(rows: list[dict]) -> str:
+    """A plain-text table of ``compare`` rows: quantity, ours, thesis, band, verdict."""
+    if not rows:
+        return "(no comparisons)"
+    table = [("quantity", "unit", "ours", "thesis", "band", "inside?")]
+    for r in rows:
+        band = r.get("band")
+        band_s = f"{_fmt(band[0])} .. {_fmt(band[1])}" if band else "-"
+        inside = r.get("inside")
+        verdict = "inside" if inside is True else "OUTSIDE" if inside is False else ""
+        thesis = r.get("thesis")
+        thesis_s = _fmt(thesis)
+        if isinstance(thesis, str) and len(thesis_s) > 40:
+            thesis_s = thesis_s[:37] + "..."
+        table.append((str(r.get("quantity", r.get("key", "?"))), str(r.get("unit", "")),
+                      _fmt(r.get("value")), thesis_s, band_s, verdict))
+    widths = [max(len(row[i]) for row in table) for i in range(len(table[0]))]
+    lines = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip() for row in table]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
