@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
 #: Default PD gains of the flexion hold: stiff enough to hold the tibia (~7 N·m of gravity torque
@@ -78,3 +79,104 @@ class FlexionDriver(LeafSystem):
 
     def _calc_torque(self, context, output):
         output.SetFromVector([self.torque(context)])
+
+
+class LoadProfile:
+    """Piecewise-linear magnitude of a load over time: ``knots`` = [(t_s, value), ...] with
+    increasing times; constant before the first and after the last knot."""
+
+    def __init__(self, knots: list[tuple[float, float]]):
+        self.knots = [(float(t), float(v)) for t, v in knots] or [(0.0, 0.0)]
+        self._t = np.array([k[0] for k in self.knots])
+        self._v = np.array([k[1] for k in self.knots])
+        if np.any(np.diff(self._t) < 0):
+            raise ValueError("LoadProfile: knot times must not decrease")
+
+    def __call__(self, t: float) -> float:
+        return float(np.interp(t, self._t, self._v))
+
+
+class TibialLoad(LeafSystem):
+    """The examiner's hand on the tibia (drawer, Lachman, rotational drawer).
+
+    A force of magnitude ``force_profile(t)`` (N) applied at ``point_T_m`` (tibia frame, m; the
+    tibial tuberosity by default in :mod:`knee_drake.experiments.drawer`) along the tibia-fixed
+    direction ``direction_T`` (unit vector in the tibia frame; +x = anterior, so a negative
+    magnitude pulls posteriorly), plus a torque of ``torque_profile(t)`` (N·m) about the tibial
+    long axis (tibia +y; + = internal rotation of the right tibia, MISSION.md §5). Both follow the
+    tibia as it moves (the hand moves with the leg). Optionally ``weight_support``: a force
+    −m g at the tibia centre of mass, i.e. the examiner / table carries the weight of the leg.
+
+    Input ``body_poses`` (the plant's); outputs ``spatial_forces`` (list of
+    ``ExternallyAppliedSpatialForce``, for a spare input of ``KneeModel.force_mux``) and
+    ``load`` = [force N, torque N·m, force_x_W, force_y_W, force_z_W] for logging."""
+
+    def __init__(self, plant, tibia, point_T_m, direction_T=(1.0, 0.0, 0.0),
+                 force_profile=None, torque_profile=None, axis_T=(0.0, 1.0, 0.0),
+                 weight_support: bool = False):
+        super().__init__()
+        from pydrake.common.value import AbstractValue
+        from pydrake.multibody.math import SpatialForce
+        from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+
+        self._SpatialForce = SpatialForce
+        self._Applied = ExternallyAppliedSpatialForce
+        self._tibia_index = tibia.index()
+        self._point = np.asarray(point_T_m, dtype=float).reshape(3)
+        d = np.asarray(direction_T, dtype=float).reshape(3)
+        self._direction = d / np.linalg.norm(d)
+        a = np.asarray(axis_T, dtype=float).reshape(3)
+        self._axis = a / np.linalg.norm(a)
+        self._force = force_profile or (lambda t: 0.0)
+        self._torque = torque_profile or (lambda t: 0.0)
+        ctx = plant.CreateDefaultContext()
+        self._weight = None
+        if weight_support:
+            mass = tibia.get_mass(ctx)
+            self._com_T = np.asarray(tibia.CalcCenterOfMassInBodyFrame(ctx), dtype=float)
+            self._weight = -mass * np.asarray(plant.gravity_field().gravity_vector(), dtype=float)
+        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+                                       self._calc_forces)
+        self.DeclareVectorOutputPort("load", 5, self._calc_load)
+
+    def get_body_poses_input_port(self):
+        return self._poses
+
+    def wrench_W(self, context):
+        """(force N, torque N·m, point of application in world m) of the hand load now (weight
+        support excluded)."""
+        X_WT = self._poses.Eval(context)[int(self._tibia_index)]
+        R = X_WT.rotation().matrix()
+        t = context.get_time()
+        f = self._force(t) * (R @ self._direction)
+        tau = self._torque(t) * (R @ self._axis)
+        return f, tau, X_WT.multiply(self._point)
+
+    def _calc_forces(self, context, output):
+        f, tau, _ = self.wrench_W(context)
+        out = []
+        sf = self._Applied()
+        sf.body_index = self._tibia_index
+        sf.p_BoBq_B = self._point
+        sf.F_Bq_W = self._SpatialForce(tau, f)
+        out.append(sf)
+        if self._weight is not None:
+            w = self._Applied()
+            w.body_index = self._tibia_index
+            w.p_BoBq_B = self._com_T
+            w.F_Bq_W = self._SpatialForce(np.zeros(3), self._weight)
+            out.append(w)
+        output.set_value(out)
+
+    def _calc_load(self, context, output):
+        f, _, _ = self.wrench_W(context)
+        t = context.get_time()
+        output.SetFromVector([self._force(t), self._torque(t), *f])
+
+    def support_wrench_W(self, context):
+        """(force N, point in world m) of the weight support, or None."""
+        if self._weight is None:
+            return None
+        X_WT = self._poses.Eval(context)[int(self._tibia_index)]
+        return self._weight, X_WT.multiply(self._com_T)

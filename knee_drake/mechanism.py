@@ -308,12 +308,28 @@ def _project(constraints, flex, y, iters=20, tol_mm=1e-10):
         if np.max(np.abs(r)) < tol_mm:
             break
         J = _jac_mm(constraints, flex, y)
-        y = y - np.linalg.lstsq(J, r, rcond=None)[0]
+        if not (np.all(np.isfinite(J)) and np.all(np.isfinite(r))):
+            break
+        try:
+            y = y - np.linalg.lstsq(J, r, rcond=None)[0]
+        except np.linalg.LinAlgError:
+            break
     return y
 
 
 def _solve_at(constraints, flex, y0, energy, tol_mm):
-    """Solve the 5 free coordinates at fixed flexion from y0. Returns (y, max|r| mm, fun)."""
+    """Solve the 5 free coordinates at fixed flexion from y0. Returns (y, max|r| mm, fun);
+    numerical failures come back as an infinite residual (the caller then sub-steps / reports)."""
+    try:
+        y, err, fun = _solve_at_raw(constraints, flex, y0, energy, tol_mm)
+    except (np.linalg.LinAlgError, ValueError, FloatingPointError):
+        return np.asarray(y0, dtype=float), float("inf"), float("nan")
+    if not (np.all(np.isfinite(y)) and np.isfinite(err)):
+        return np.asarray(y0, dtype=float), float("inf"), float("nan")
+    return y, err, fun
+
+
+def _solve_at_raw(constraints, flex, y0, energy, tol_mm):
     k = len(constraints)
     if energy is not None and k < 5:
         E = lambda y: energy(_q_of(flex, y))  # noqa: E731
@@ -384,14 +400,29 @@ def solve_path(
     flex_prev = grid[0]
     out_q, out_r, out_s, out_e = [], [], [], []
 
+    y_last = [y]
+
     def fail(angle_deg, y_here, why):
         culprits = _conflict_report(constraints, math.radians(angle_deg), y_here, energy, tol_mm)
         r = _res_mm(constraints, math.radians(angle_deg), y_here)
-        worst = ", ".join(f"{n}: {v:+.3f} mm" for n, v in sorted(zip(names, r), key=lambda z: -abs(z[1]))[:4])
-        msg = (f"mechanism locks at flexion {angle_deg:.2f} deg ({why}); constraints: {', '.join(names)}. "
-               f"Largest residuals of the best fit: {worst}.")
-        if culprits:
+        worst = ", ".join(f"{n}: {v:+.3g} mm" for n, v in sorted(zip(names, r), key=lambda z: -abs(z[1]))[:4])
+        msg = f"mechanism locks at flexion {angle_deg:.2f} deg ({why}); constraints: {', '.join(names)}."
+        if np.max(np.abs(r)) > tol_mm:
+            msg += f" Largest residuals of the best fit: {worst}."
+        if culprits and len(culprits) < len(names):
             msg += f" Conflicting constraints (removing any one of them frees the motion): {', '.join(culprits)}."
+        # the constraints that become dependent: left singular vector of the smallest singular
+        # value of the constraint Jacobian at the last accepted pose
+        J = _jac_mm(constraints, math.radians(angle_deg), y_last[0])
+        U, S, _ = np.linalg.svd(J, full_matrices=True)
+        if len(S) and J.shape[0] <= 5:
+            u = np.abs(U[:, len(S) - 1])
+            dep = [names[i] for i in np.argsort(-u) if u[i] > 0.2]
+            msg += (f" Jacobian singular values {np.array2string(S, precision=3)} (mm/rad); the constraints "
+                    f"becoming dependent (rank drop / end of the branch): {', '.join(dep)}.")
+        elif not culprits or len(culprits) == len(names):
+            msg += (" Over-constrained: removing any one constraint leaves a solvable set, so the conflict "
+                    "involves all of " + ", ".join(names) + ".")
         raise KneeDrakeError(msg)
 
     # first point: solve from y (q0 or zeros)
@@ -399,6 +430,7 @@ def solve_path(
     if err > tol_mm:
         fail(grid[0], y, f"no pose satisfies the constraints, max residual {err:.3g} mm")
     dy_rate = None  # dy/dflexion (per degree) for the predictor
+    y_last[0] = y
     for idx, f_deg in enumerate(grid):
         if idx > 0:
             f_a, y_a = flex_prev, y
@@ -414,13 +446,15 @@ def solve_path(
                 if err <= tol_mm and not jump:
                     dy_rate = (y_b - y_a) / h
                     f_a, y_a, e = f_b, y_b, e_b
+                    y_last[0] = y_a
                     if f_a == f_deg:
                         break
                     step = math.copysign(min(abs(step) * 2, abs(f_deg - f_a)), step)
                     continue
                 step /= 2.0
                 if abs(step) < min_substep_deg:
-                    why = (f"no pose within {tol_m:.1e} m (max residual {err:.3g} mm)" if err > tol_mm
+                    why = ((f"no pose within {tol_m:.1e} m (max residual {err:.3g} mm)" if np.isfinite(err)
+                            else "the solver did not converge") if err > tol_mm
                            else "the solution jumps (branch change / singular configuration)")
                     fail(f_b, y_b if err > tol_mm else y_a, why)
             y = y_a

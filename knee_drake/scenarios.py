@@ -116,6 +116,21 @@ class DrawerConfig:
     ramp_s: float = 0.5
     hold_s: float = 0.5
     conditions: list[str] = dc.field(default_factory=lambda: ["intact", "no_acl"])
+    # E5: one sub-test per torque (N·m, + internal); empty = [axial_torque_N_m].
+    axial_torques_N_m: list[float] = dc.field(default_factory=list)
+    # Time over which the axial torque is ramped in, then held for as long again (s).
+    torque_ramp_s: float = 0.5
+    # Rate of the quasi-static move 0° -> test angle (the rig drives flexion; 5 DOF free).
+    flexion_rate_deg_per_s: float = 60.0
+    # Settling (static equilibrium) at 0° and at the test angle before loading (s).
+    settle_s: float = 0.5
+    # Lachman / KT-1000 style: after the hold at +load_N, ramp through 0 to -load_N and hold.
+    bidirectional: bool = False
+    # Point of application in the tibia frame (mm); empty = the tibial tuberosity (mean tibial
+    # insertion of the patellar tendon, Lenhart PT1-6; see knee_drake.experiments.drawer).
+    load_point_mm: list[float] = dc.field(default_factory=list)
+    # The examiner / table carries the leg's weight (a force -m g at the tibia COM).
+    support_limb_weight: bool = False
 
 
 @dc.dataclass
@@ -307,7 +322,7 @@ def _apply_override(raw: dict, defaults: dict, text: str) -> None:
         raise KneeDrakeError(f"--set {text!r}: {e}") from None
     try:
         value = yaml.safe_load(value_text) if value_text.strip() else ""
-    except yaml.YAMLError as e:
+    except (yaml.YAMLError, ValueError, RecursionError) as e:
         raise KneeDrakeError(f"--set {key}: value {value_text!r} is not valid YAML "
                              f"({_yaml_problem(e)})") from None
     tp = Scenario
@@ -320,6 +335,9 @@ def _apply_override(raw: dict, defaults: dict, text: str) -> None:
             if fields is None:
                 raise KneeDrakeError(f"--set {key}: {walked} has no keys (it is "
                                      f"{_type_name(tp)})")
+            if not isinstance(node, dict):
+                raise KneeDrakeError(f"--set {key}: {walked} is {_describe(node)}, "
+                                     f"not a mapping; cannot set {step!r} in it")
             if step not in fields:
                 raise KneeDrakeError(f"--set {key}: unknown key {step!r} in "
                                      f"{walked or 'the top level'}; valid keys: "
@@ -358,9 +376,9 @@ def _apply_override(raw: dict, defaults: dict, text: str) -> None:
 # ---------------------------------------------------------------------------
 
 
-def _yaml_problem(e: yaml.YAMLError) -> str:
+def _yaml_problem(e: Exception) -> str:
     mark = getattr(e, "problem_mark", None)
-    problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+    problem = getattr(e, "problem", None) or (str(e).splitlines() or [type(e).__name__])[0]
     if mark is not None:
         return f"line {mark.line + 1}, column {mark.column + 1}: {problem}"
     return str(problem)
@@ -390,7 +408,7 @@ def load_scenario_text(text: str, source: str = "<string>",
     """Like :func:`load_scenario` for YAML text; ``source`` names it in messages."""
     try:
         raw = yaml.safe_load(text)
-    except yaml.YAMLError as e:
+    except (yaml.YAMLError, ValueError, RecursionError) as e:  # PyYAML can raise ValueError
         raise KneeDrakeError(f"{source}: malformed YAML: {_yaml_problem(e)}") from None
     if raw is None:
         raise KneeDrakeError(f"{source}: empty scenario file (write {{}} for all defaults)")
@@ -545,6 +563,17 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
         bad("drawer.conditions", "needs at least one condition")
     for i, c in enumerate(d.conditions):
         enum(f"drawer.conditions[{i}]", c, CONDITIONS)
+    for i, tq in enumerate(d.axial_torques_N_m):
+        number(f"drawer.axial_torques_N_m[{i}]", tq, lo_hi=(-50.0, 50.0))
+    number("drawer.torque_ramp_s", d.torque_ramp_s, gt=0)
+    number("drawer.flexion_rate_deg_per_s", d.flexion_rate_deg_per_s, gt=0)
+    number("drawer.settle_s", d.settle_s, gt=0)
+    if d.load_point_mm and len(d.load_point_mm) != 3:
+        bad("drawer.load_point_mm", f"expected 3 numbers (mm, tibia frame) or an empty list "
+                                    f"(the tibial tuberosity), got {list(d.load_point_mm)!r}")
+    elif d.load_point_mm:
+        for i, v in enumerate(d.load_point_mm):
+            number(f"drawer.load_point_mm[{i}]", v, lo_hi=(-300.0, 300.0))
 
     o = s.output
     number("output.sample_period_s", o.sample_period_s, gt=0)

@@ -164,11 +164,18 @@ def knee_kinematics(knee: KneeModel, states: np.ndarray):
 
 
 def timeseries_table(sim: KneeSim, times, logs, t_offset=0.0) -> dict[str, np.ndarray]:
-    """One table in report units (mm, deg, N), unit in each column name."""
+    """One table in report units (mm, deg, N), unit in each column name; time is shifted so the
+    analysed motion starts at 0 (``t_offset``), and the reference-point translations are the
+    displacement from the reference point's position at that instant."""
     knee = sim.knee
     angles, R, p = knee_kinematics(knee, logs["state"])
+    # Translations are measured from the reference point's position at the start of the
+    # analysed motion (the equilibrium 0° pose at t_offset), not from the MRI pose.
     ref = knee.anatomy.reference_point_m
-    trans = reference_point_translation((R, p), ref, ref)
+    i0 = int(np.searchsorted(times, t_offset - 1e-9))
+    i0 = min(i0, len(times) - 1)
+    ref0_F = R[i0] @ ref + p[i0]
+    trans = reference_point_translation((R, p), ref, ref0_F)
     table = {"time_s": times - t_offset,
              "flexion_deg": np.degrees(angles[:, 0]),
              "adduction_deg": np.degrees(angles[:, 1]),

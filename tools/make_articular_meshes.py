@@ -303,8 +303,10 @@ def remesh_height_field_once(top: trimesh.Trimesh, h: float | None) -> trimesh.T
     return out
 
 
-def decimate_open(m: trimesh.Trimesh, target_faces: int | None) -> trimesh.Trimesh:
-    if target_faces is None or target_faces >= len(m.faces):
+def decimate_open(m: trimesh.Trimesh, target_faces: int) -> trimesh.Trimesh:
+    """Quadric decimation (PyPI fast_simplification) of an open surface; face orientation is
+    kept (checked against the input's mean normal)."""
+    if target_faces >= len(m.faces):
         return m
     import fast_simplification
     vs, fs = fast_simplification.simplify(np.asarray(m.vertices), np.asarray(m.faces, np.int64),
@@ -312,11 +314,9 @@ def decimate_open(m: trimesh.Trimesh, target_faces: int | None) -> trimesh.Trime
                                           agg=5)
     out = trimesh.Trimesh(vs, fs, process=True)
     out.remove_unreferenced_vertices()
-    # keep the largest connected piece (decimation must not split the surface)
-    parts = out.split(only_watertight=False)
-    out = max(parts, key=lambda p: len(p.faces))
-    if out.face_normals[:, 1].mean() < 0:
-        out.invert()
+    mean_in = (m.face_normals * m.area_faces[:, None]).sum(0)
+    mean_out = (out.face_normals * out.area_faces[:, None]).sum(0)
+    assert mean_in @ mean_out > 0, "decimation flipped the surface orientation"
     return out
 
 
@@ -449,14 +449,21 @@ def sdf_text(manifest: dict, resolution: str = DEFAULT_RESOLUTION, mesh_dir: str
        {manifest['femur_layer']['lateral']['thickness_mm']:.3f} mm: each condyle just touches its
        tibial cartilage at 0 deg), rigid hydroelastic. -->
 <sdf version="1.9" xmlns:drake="http://drake.mit.edu">
-  <model name="knee_mesh">
+  <model name="knee">
     <link name="femur">
-      <!-- welded to the world by the knee builder; mass is nominal -->
+      <!-- welded to the world by the knee builder; inertia as knee_spherical.sdf -->
       <inertial>
-        <mass>1.0</mass>
-        <inertia><ixx>0.001</ixx><iyy>0.001</iyy><izz>0.001</izz><ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia>
+        <mass>10.0</mass>
+        <inertia><ixx>0.12</ixx><iyy>0.025</iyy><izz>0.12</izz><ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia>
       </inertial>
-      <visual name="femur_subchondral"><geometry><mesh><uri>{mesh_dir}/femur_subchondral.obj</uri></mesh></geometry></visual>
+      <visual name="femur_subchondral">
+        <geometry><mesh><uri>{mesh_dir}/femur_subchondral.obj</uri></mesh></geometry>
+        <material><diffuse>0.89 0.85 0.79 1</diffuse></material>
+      </visual>
+      <visual name="femur_articular">
+        <geometry><mesh><uri>{fem}</uri></mesh></geometry>
+        <material><diffuse>0.55 0.70 0.90 0.5</diffuse></material>
+      </visual>
       <collision name="femur_articular">
         <!-- {r['femur']['faces']} triangles, condylar region (face centroid x <= {X_TROCHLEA_MM} mm) -->
         <geometry><mesh><uri>{fem}</uri></mesh></geometry>
@@ -470,15 +477,25 @@ def sdf_text(manifest: dict, resolution: str = DEFAULT_RESOLUTION, mesh_dir: str
       </collision>
     </link>
     <link name="tibia">
-      <!-- mass 4 kg, COM (0.006, -0.173, 0) m, inertia about the COM in the tibia frame -->
+      <!-- as knee_spherical.sdf: mass 4 kg, COM (0.006, -0.173133, 0) m, inertia about the COM,
+           tibia frame (body.yaml) -->
       <inertial>
-        <pose>0.006 -0.173 0 0 0 0</pose>
+        <pose>0.006000 -0.173133 0.000000 0 0 0</pose>
         <mass>4.0</mass>
         <inertia><ixx>0.0672</ixx><iyy>0.005334</iyy><izz>0.0672</izz><ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia>
       </inertial>
-      <visual name="tibia_bone"><geometry><mesh><uri>{mesh_dir}/tibia_bone.obj</uri></mesh></geometry></visual>
-      <visual name="tibia_cartilage"><geometry><mesh><uri>{mesh_dir}/tibia_cartilage.obj</uri></mesh></geometry></visual>
-      <visual name="fibula"><geometry><mesh><uri>{mesh_dir}/fibula.obj</uri></mesh></geometry></visual>{tib("medial")}{tib("lateral")}
+      <visual name="tibia_bone">
+        <geometry><mesh><uri>{mesh_dir}/tibia_bone.obj</uri></mesh></geometry>
+        <material><diffuse>0.89 0.85 0.79 1</diffuse></material>
+      </visual>
+      <visual name="tibia_cartilage">
+        <geometry><mesh><uri>{mesh_dir}/tibia_cartilage.obj</uri></mesh></geometry>
+        <material><diffuse>0.55 0.70 0.90 0.8</diffuse></material>
+      </visual>
+      <visual name="fibula_bone">
+        <geometry><mesh><uri>{mesh_dir}/fibula_bone.obj</uri></mesh></geometry>
+        <material><diffuse>0.89 0.85 0.79 1</diffuse></material>
+      </visual>{tib("medial")}{tib("lateral")}
     </link>
   </model>
 </sdf>
@@ -529,10 +546,7 @@ def build(geometry: Path, out: Path) -> dict:
     for res, cfg in RESOLUTIONS.items():
         entry = {}
         keep = int(round(cfg["femur_fraction"] * len(cond.faces)))
-        fc = decimate_open(cond, keep) if cfg["femur_fraction"] < 1 else cond
-        # decimate_open flips to +y mean normal; the condylar surface's outward normals point down
-        if fc.face_normals[:, 1].mean() > 0:
-            fc.invert()
+        fc = decimate_open(cond, keep)
         ffile = f"femur_articular{suffix(res)}.obj"
         write_obj(out / ffile, fc.vertices, fc.faces, hdr + f"\ncondylar region, resolution {res}")
         entry["femur"] = dict(file=ffile, faces=int(len(fc.faces)),
@@ -576,7 +590,15 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--geometry", type=Path, default=DEFAULT_GEOMETRY)
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    ap.add_argument("--sdf-only", action="store_true",
+                    help="rewrite knee_mesh.sdf / variants.yaml from the existing manifest")
     a = ap.parse_args()
+    if a.sdf_only:
+        import yaml
+        manifest = yaml.safe_load((a.out / "articular_meshes.yaml").read_text())
+        (a.out.parent / "knee_mesh.sdf").write_text(sdf_text(manifest))
+        (a.out.parent / "variants.yaml").write_text(VARIANTS_YAML)
+        return
     build(a.geometry, a.out)
 
 

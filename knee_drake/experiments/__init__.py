@@ -23,6 +23,7 @@ from knee_drake.errors import KneeDrakeError
 
 EXPERIMENTS: dict[str, str] = {
     "passive_flexion": "knee_drake.experiments.passive_flexion",
+    "drawer": "knee_drake.experiments.drawer",
 }
 
 

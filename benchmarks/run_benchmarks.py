@@ -1,0 +1,356 @@
+"""Benchmark every shipped scenario: wall time, simulated time, real-time factor, steps, peak
+memory, and the cost of the ligament force system relative to the bare plant.
+
+    python benchmarks/run_benchmarks.py [--repeat 3] [--only NAME ...] [--quick]
+
+Writes ``benchmarks/RESULTS.md`` and ``benchmarks/results.json``. Each scenario runs in its own
+child process (a failing or crashing experiment is skipped with its reason; peak memory is that
+process's maximum resident set size). Scenarios are discovered from ``scenarios/*.yaml``.
+
+Measurements per scenario (best of ``--repeat`` for times):
+
+- ``experiment``: the scenario's experiment ``run()`` exactly as ``knee-drake run`` calls it
+  (plots off, no Meshcat, no run folder written): build + simulate + analysis.
+- ``simulate``: the part of it spent inside :func:`knee_drake.simulation.simulate` (Drake
+  stepping with all force systems, loggers and health monitor), its simulated time and steps.
+- ``bare`` / ``ligaments``: the same plant (same SDF, contact model, time step, integrator, joint
+  damping, gravity), from the 0° reference pose, simulated for the same simulated time with
+  (``ligaments``) and without (``bare``) the LigamentSystem, and nothing else in the diagram (no
+  loggers, driver, reporter or monitor). ``ratio = ligaments / bare`` is the cost of the Python
+  force system. Without ligaments the tibia drops away from the femur (contact + gravity only), so
+  the bare plant sees less contact work than the real run: the ratio is an upper bound on the
+  ligament system's share.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+import traceback
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+HERE = Path(__file__).resolve().parent
+
+
+# ---------------------------------------------------------------------------
+# Child: measure one scenario
+# ---------------------------------------------------------------------------
+
+
+class _SimulateRecorder:
+    """Wraps ``knee_drake.simulation.simulate`` to add up wall time, simulated time and steps."""
+
+    def __init__(self):
+        import knee_drake.simulation as simulation
+
+        self.original = simulation.simulate
+        self.reset()
+        recorder = self
+
+        def simulate(sim, context, duration_s, simulator_config, *args, **kwargs):
+            t = time.perf_counter()
+            simulator = recorder.original(sim, context, duration_s, simulator_config, *args, **kwargs)
+            recorder.wall_s += time.perf_counter() - t
+            recorder.sim_s += float(duration_s)
+            recorder.steps += int(simulator.get_num_steps_taken())
+            recorder.discrete_updates += int(simulator.get_num_discrete_updates())
+            recorder.calls += 1
+            return simulator
+
+        simulation.simulate = simulate
+        # Modules that did ``from knee_drake.simulation import simulate`` before us.
+        for name, mod in list(sys.modules.items()):
+            if name.startswith("knee_drake.experiments.") and getattr(mod, "simulate", None) is self.original:
+                mod.simulate = simulate
+
+    def reset(self):
+        self.wall_s = 0.0
+        self.sim_s = 0.0
+        self.steps = 0
+        self.discrete_updates = 0
+        self.calls = 0
+
+
+def build_plain_diagram(scenario, with_ligaments):
+    """Plant (+ optional LigamentSystem) only, as :func:`knee_drake.knee.add_knee` builds it.
+    ``with_ligaments``: False (bare plant), True (the scenario's bundles) or "empty" (a
+    LigamentSystem with no bundles: the cost of the Python callback alone)."""
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import AddMultibodyPlant
+    from pydrake.multibody.tree import FixedOffsetFrame, RpyFloatingJoint
+    from pydrake.systems.framework import DiagramBuilder
+
+    from knee_drake.anatomy import load_anatomy
+    from knee_drake.kinematics import JCS_FRAME_ROTATION
+    from knee_drake.knee import R_WORLD_FEMUR_SUPINE, build_bundles, knee_plant_config
+    from knee_drake.ligaments import LigamentSystem
+
+    kc = scenario.knee
+    anatomy = load_anatomy(kc.anatomy)
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(knee_plant_config(scenario.plant_config, kc.articular), builder)
+    parser = Parser(plant)
+    parser.package_map().PopulateFromFolder(str(anatomy.folder))
+    parser.AddModels(str(anatomy.sdf_path(kc.articular)))
+    femur = plant.GetBodyByName("femur")
+    tibia = plant.GetBodyByName("tibia")
+    plant.WeldFrames(plant.world_frame(), femur.body_frame(), RigidTransform(R_WORLD_FEMUR_SUPINE, [0, 0, 0]))
+    X_J = RigidTransform(JCS_FRAME_ROTATION, [0.0, 0.0, 0.0])
+    ff = plant.AddFrame(FixedOffsetFrame("femur_jcs", femur.body_frame(), X_J))
+    ft = plant.AddFrame(FixedOffsetFrame("tibia_jcs", tibia.body_frame(), X_J))
+    plant.AddJoint(RpyFloatingJoint("knee_jcs", ff, ft, angular_damping=float(kc.joint_angular_damping_N_m_s),
+                                    translational_damping=0.0))
+    plant.Finalize()
+    if with_ligaments:
+        bundles = [] if with_ligaments == "empty" else build_bundles(anatomy, kc.ligaments)
+        lig = builder.AddSystem(LigamentSystem(plant, bundles))
+        builder.Connect(plant.get_body_poses_output_port(), lig.GetInputPort("body_poses"))
+        builder.Connect(plant.get_body_spatial_velocities_output_port(), lig.GetInputPort("body_spatial_velocities"))
+        builder.Connect(lig.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
+    return builder.Build()
+
+
+def time_plain(scenario, sim_time_s: float, with_ligaments) -> dict:
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+    diagram = build_plain_diagram(scenario, with_ligaments)
+    context = diagram.CreateDefaultContext()
+    simulator = Simulator(diagram, context)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    simulator.Initialize()
+    t = time.perf_counter()
+    status = "ok"
+    try:
+        simulator.AdvanceTo(sim_time_s)
+    except RuntimeError as e:  # e.g. an integrator giving up
+        status = f"failed at t = {context.get_time():.3f} s: {str(e).splitlines()[0]}"
+    wall = time.perf_counter() - t
+    return {"wall_s": wall, "sim_s": context.get_time(), "steps": simulator.get_num_steps_taken(),
+            "status": status}
+
+
+def child_main(path: str, repeat: int) -> dict:
+    import warnings
+
+    warnings.filterwarnings("ignore")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from knee_drake.experiments import get_experiment
+    from knee_drake.scenarios import load_scenario, validate_scenario
+
+    out = {"scenario": Path(path).stem, "file": str(Path(path).relative_to(REPO)) if Path(path).is_relative_to(REPO) else path}
+    scenario = load_scenario(path)
+    validate_scenario(scenario, source=path)
+    scenario.output.plots = False
+    scenario.output.meshcat_html = False
+    out["experiment"] = scenario.experiment
+    out["articular"] = scenario.knee.articular
+    out["condition"] = scenario.knee.ligaments.condition
+    out["time_step_s"] = scenario.plant_config.time_step
+    out["integration_scheme"] = scenario.simulator_config.integration_scheme if scenario.plant_config.time_step == 0 else "discrete (SAP)"
+    recorder = _SimulateRecorder()
+    run = get_experiment(scenario.experiment)
+    runs = []
+    for _ in range(repeat):
+        recorder.reset()
+        t = time.perf_counter()
+        run(scenario)
+        wall = time.perf_counter() - t
+        runs.append({"wall_s": wall, "simulate_wall_s": recorder.wall_s, "sim_s": recorder.sim_s,
+                     "steps": recorder.steps, "discrete_updates": recorder.discrete_updates,
+                     "simulate_calls": recorder.calls})
+    best = min(runs, key=lambda r: r["wall_s"])
+    out["experiment_runs"] = runs
+    out["wall_s"] = best["wall_s"]
+    out["simulate_wall_s"] = min(r["simulate_wall_s"] for r in runs)
+    out["sim_s"] = best["sim_s"]
+    out["steps"] = best["steps"]
+    out["rtf"] = best["sim_s"] / best["wall_s"] if best["wall_s"] > 0 else None
+    out["rtf_simulate"] = best["sim_s"] / out["simulate_wall_s"] if out["simulate_wall_s"] > 0 else None
+    out["us_per_step"] = 1e6 * out["simulate_wall_s"] / out["steps"] if out["steps"] else None
+    # Force-system cost: plant alone vs plant + ligaments, same simulated time.
+    sim_time = best["sim_s"] or 1.0
+    try:
+        bare = min((time_plain(scenario, sim_time, False) for _ in range(repeat)), key=lambda r: r["wall_s"])
+        lig = min((time_plain(scenario, sim_time, True) for _ in range(repeat)), key=lambda r: r["wall_s"])
+        empty = min((time_plain(scenario, sim_time, "empty") for _ in range(repeat)), key=lambda r: r["wall_s"])
+        out["bare"] = bare
+        out["empty_ligament_system"] = empty
+        out["ligaments_only"] = lig
+        out["ligament_cost_ratio"] = lig["wall_s"] / bare["wall_s"] if bare["wall_s"] > 0 else None
+        out["ligament_us_per_step"] = 1e6 * (lig["wall_s"] - bare["wall_s"]) / max(lig["steps"], 1)
+        out["python_callback_us_per_step"] = 1e6 * (empty["wall_s"] - bare["wall_s"]) / max(empty["steps"], 1)
+        out["full_over_bare_ratio"] = out["simulate_wall_s"] / bare["wall_s"] if bare["wall_s"] > 0 else None
+    except Exception as e:  # the bare model may not exist for some articular variant
+        out["bare_error"] = f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"
+    out["peak_rss_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return out
+
+
+# ---------------------------------------------------------------------------
+# Parent: discover, run children, write the report
+# ---------------------------------------------------------------------------
+
+
+def machine_info() -> dict:
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        import pydrake
+
+        drake = getattr(pydrake, "__version__", None)
+        if drake is None:
+            from importlib.metadata import version
+
+            drake = version("drake")
+    except Exception:
+        drake = "unknown"
+    try:
+        commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
+                                text=True, timeout=10).stdout.strip() or None
+        dirty = bool(subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no"],
+                                    capture_output=True, text=True, timeout=10).stdout.strip())
+    except Exception:
+        commit, dirty = None, None
+    try:
+        load = os.getloadavg()
+    except OSError:
+        load = None
+    return {"nproc": os.cpu_count(), "cpu": cpu, "python": platform.python_version(), "drake": drake,
+            "platform": platform.platform(), "date_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+            "commit": commit, "dirty": dirty, "loadavg_at_start": load}
+
+
+def _fmt(x, spec=".2f", none="–"):
+    return none if x is None else format(x, spec)
+
+
+def write_markdown(results: list[dict], machine: dict, path: Path, repeat: int, total_wall: float) -> None:
+    lines = ["# Benchmarks", "",
+             f"Generated by `make benchmark` (`python benchmarks/run_benchmarks.py`) — best of {repeat} runs per "
+             f"scenario, each scenario in its own process; whole run {total_wall:.0f} s.", "",
+             "## Machine", "",
+             f"- CPU: {machine['cpu']} × {machine['nproc']} (`nproc`)",
+             f"- Python {machine['python']}, Drake {machine['drake']}, {machine['platform']}",
+             f"- date: {machine['date_utc']}; commit {machine['commit']}{' (dirty tree)' if machine['dirty'] else ''}",
+             f"- load average at start: {', '.join(f'{x:.2f}' for x in machine['loadavg_at_start']) if machine['loadavg_at_start'] else '?'} "
+             "(a shared machine: other jobs inflate wall times; best-of-N reduces, not removes, that noise)", "",
+             "## Scenarios", "",
+             "| scenario | experiment | time step / scheme | sim time (s) | wall (s) | real-time factor | "
+             "steps | µs/step | simulate wall (s) | peak RSS (MB) | bare plant (s) | plant + empty LeafSystem (s) | "
+             "plant + ligaments (s) | ratio ligaments/bare | ligaments µs/step | full/bare |",
+             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    skipped = []
+    for r in results:
+        if "error" in r:
+            skipped.append(r)
+            continue
+        ts = f"{1e3 * r['time_step_s']:g} ms SAP" if r["time_step_s"] else f"{r['integration_scheme']}"
+        bare = r.get("bare", {})
+        lig = r.get("ligaments_only", {})
+        empty = r.get("empty_ligament_system", {})
+        lines.append(
+            f"| {r['scenario']} | {r['experiment']} | {ts} | {_fmt(r['sim_s'])} | {_fmt(r['wall_s'])} | "
+            f"{_fmt(r['rtf'])} | {r['steps']} | {_fmt(r['us_per_step'], '.0f')} | {_fmt(r['simulate_wall_s'])} | "
+            f"{_fmt(r['peak_rss_MB'], '.0f')} | {_fmt(bare.get('wall_s'), '.3f')} | {_fmt(empty.get('wall_s'), '.3f')} | "
+            f"{_fmt(lig.get('wall_s'), '.3f')} | {_fmt(r.get('ligament_cost_ratio'))} | "
+            f"{_fmt(r.get('ligament_us_per_step'), '.0f')} | {_fmt(r.get('full_over_bare_ratio'))} |")
+    lines += ["", "Columns:", "",
+              "- **wall**: the experiment's `run()` as `knee-drake run` calls it (plots, Meshcat and the run "
+              "folder off): building the diagram, the simulation phases and the analysis.",
+              "- **real-time factor** = simulated time / wall (> 1: faster than real time).",
+              "- **steps**: discrete plant updates (time-stepping plant) or integrator steps (continuous plant).",
+              "- **simulate wall**: time inside `knee_drake.simulation.simulate` (Drake stepping with every "
+              "force system, logger and the health monitor); **µs/step** = simulate wall / steps.",
+              "- **bare plant**: the same MultibodyPlant (same SDF, contact, time step, joint damping, gravity) "
+              "alone, from the 0° pose, for the same simulated time; **plant + ligaments**: with the "
+              "`LigamentSystem` added and nothing else; **plant + empty LeafSystem**: a `LigamentSystem` with no "
+              "bundles (the price of one Python callback per step); **ligaments µs/step** = (plant + ligaments − "
+              "bare) / steps. Without ligaments the tibia drops off the femur, so the "
+              "bare plant does less contact work: the ratios are upper bounds on the force systems' cost.",
+              "- **full/bare**: simulate wall of the real run (ligaments, flexion driver, contact reporter, "
+              "loggers, health monitor) over the bare plant.",
+              "- **peak RSS**: maximum resident set size of the benchmark process (includes importing Drake, "
+              "~150–200 MB by itself).", ""]
+    if skipped:
+        lines += ["## Skipped", ""]
+        for r in skipped:
+            lines.append(f"- `{r['scenario']}`: {r['error']}")
+        lines.append("")
+    lines += ["Speed–accuracy of the integrator choices: [speed_accuracy.md](speed_accuracy.md). "
+              "OpenSim side by side: [opensim_comparison.md](opensim_comparison.md).", ""]
+    path.write_text("\n".join(lines), encoding="utf-8")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3, help="runs per scenario; the best is reported")
+    ap.add_argument("--only", nargs="*", help="scenario names (stems) to run")
+    ap.add_argument("--timeout", type=float, default=150.0, help="per-scenario timeout (s)")
+    ap.add_argument("--out", default=str(HERE), help="folder for RESULTS.md and results.json")
+    ap.add_argument("--child", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+
+    if args.child:
+        try:
+            result = child_main(args.child, args.repeat)
+        except Exception as e:
+            msg = str(e).strip().splitlines()
+            result = {"scenario": Path(args.child).stem,
+                      "error": f"{type(e).__name__}: {msg[0] if msg else ''}",
+                      "traceback": traceback.format_exc()}
+        print("@@RESULT@@" + json.dumps(result, default=float))
+        return 0
+
+    files = sorted((REPO / "scenarios").glob("*.yaml"))
+    if args.only:
+        files = [f for f in files if f.stem in set(args.only)]
+    machine = machine_info()
+    results = []
+    t_all = time.perf_counter()
+    for f in files:
+        print(f"[benchmark] {f.stem} ...", file=sys.stderr, flush=True)
+        t = time.perf_counter()
+        try:
+            proc = subprocess.run([sys.executable, __file__, "--child", str(f), "--repeat", str(args.repeat)],
+                                  capture_output=True, text=True, timeout=args.timeout, cwd=str(REPO))
+            marker = [ln for ln in proc.stdout.splitlines() if ln.startswith("@@RESULT@@")]
+            if marker:
+                r = json.loads(marker[-1][len("@@RESULT@@"):])
+            else:
+                tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+                r = {"scenario": f.stem, "error": f"process exited with code {proc.returncode}: {tail}"}
+        except subprocess.TimeoutExpired:
+            r = {"scenario": f.stem, "error": f"skipped: longer than the {args.timeout:.0f} s benchmark timeout"}
+        r["benchmark_wall_s"] = time.perf_counter() - t
+        status = r.get("error") or f"wall {r['wall_s']:.2f} s, RTF {r['rtf']:.2f}"
+        print(f"[benchmark] {f.stem}: {status}", file=sys.stderr, flush=True)
+        results.append(r)
+    total = time.perf_counter() - t_all
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps({"machine": machine, "repeat": args.repeat, "total_wall_s": total,
+                                                  "scenarios": results}, indent=2, default=float), encoding="utf-8")
+    write_markdown(results, machine, out / "RESULTS.md", args.repeat, total)
+    print(f"wrote {out / 'RESULTS.md'} and {out / 'results.json'} ({total:.0f} s)", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

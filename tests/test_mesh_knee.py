@@ -1,0 +1,173 @@
+"""The `mesh` articular variant (hydroelastic cartilage contact), committed files only.
+
+Meshes and SDF come from tools/make_articular_meshes.py; the static-load set-up is
+tools/mesh_resolution_study.static_load (the same one that wrote docs/mesh_resolution.md).
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+SDF_DIR = REPO / "sdf" / "lenhart2015"
+MESH_DIR = SDF_DIR / "meshes"
+MANIFEST = yaml.safe_load((MESH_DIR / "articular_meshes.yaml").read_text())
+VTK_FILES = [t["file"] for r in MANIFEST["resolutions"].values() for t in r["tibia"].values()]
+OBJ_FILES = [r["femur"]["file"] for r in MANIFEST["resolutions"].values()] + ["femur_trochlea.obj"]
+
+sys.path.insert(0, str(REPO / "tools"))
+
+
+def read_vtk(path: Path):
+    tok = path.read_text().split()
+    i = tok.index("POINTS")
+    n = int(tok[i + 1])
+    pts = np.array(tok[i + 3:i + 3 + 3 * n], dtype=float).reshape(n, 3)
+    j = tok.index("CELLS")
+    m = int(tok[j + 1])
+    cells = np.array(tok[j + 3:j + 3 + 5 * m], dtype=np.int64).reshape(m, 5)
+    k = tok.index("CELL_TYPES")
+    types = np.array(tok[k + 2:k + 2 + m], dtype=int)
+    return pts, cells, types
+
+
+def boundary(tets):
+    f = np.vstack([tets[:, [0, 1, 2]], tets[:, [0, 1, 3]], tets[:, [0, 2, 3]], tets[:, [1, 2, 3]]])
+    s = np.sort(f, axis=1)
+    u, cnt = np.unique(s, axis=0, return_counts=True)
+    assert cnt.max() <= 2, "a face is shared by more than two tets"
+    return u[cnt == 1]
+
+
+@pytest.mark.parametrize("name", VTK_FILES)
+def test_tet_mesh_valid(name):
+    pts, cells, types = read_vtk(MESH_DIR / name)
+    assert np.all(cells[:, 0] == 4) and np.all(types == 10), "linear tetrahedra only"
+    tets = cells[:, 1:]
+    a, b, c, d = (pts[tets[:, k]] for k in range(4))
+    vol = np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
+    assert vol.min() > 1e-15, f"inverted or degenerate tet: min volume {vol.min():.3e} m^3"
+    assert np.unique(tets).size == len(pts), "unreferenced vertices"
+    bf = boundary(tets)
+    # closed 2-manifold boundary: every boundary edge in exactly two boundary faces
+    e = np.sort(np.vstack([bf[:, [0, 1]], bf[:, [1, 2]], bf[:, [0, 2]]]), axis=1)
+    _, ecnt = np.unique(e, axis=0, return_counts=True)
+    assert np.all(ecnt == 2)
+    # every tet has an interior vertex (else Drake's pressure field is 0 in it)
+    on_b = np.zeros(len(pts), bool)
+    on_b[np.unique(bf)] = True
+    assert not np.all(on_b[tets], axis=1).any()
+    # a ~3 mm layer of ~1000 mm^2
+    assert 2.5e-6 < vol.sum() < 3.5e-6
+    entry = next(t for r in MANIFEST["resolutions"].values() for t in r["tibia"].values()
+                 if t["file"] == name)
+    assert entry["tets"] == len(tets)
+    assert (MESH_DIR / name).stat().st_size < 3e6
+
+
+@pytest.mark.parametrize("name", [v for v in VTK_FILES if v.count("_") == 2])
+def test_drake_reads_default_tet_meshes(name):
+    """Drake's own VTK reader accepts the file, and its RefineVolumeMesh finds nothing to refine."""
+    from pydrake.geometry import MeshSource, RefineVolumeMeshIntoVtkFileContents
+    txt = RefineVolumeMeshIntoVtkFileContents(MeshSource(str(MESH_DIR / name)))
+    tok = txt.split()
+    ncells = int(tok[tok.index("CELLS") + 1])
+    assert ncells == read_vtk(MESH_DIR / name)[1].shape[0]
+
+
+@pytest.mark.parametrize("name", OBJ_FILES)
+def test_femur_surfaces(name):
+    import trimesh
+    m = trimesh.load(str(MESH_DIR / name), process=False)
+    assert m.is_winding_consistent
+    assert (MESH_DIR / name).stat().st_size < 3e6
+    if name.startswith("femur_articular"):
+        assert len(m.split(only_watertight=False)) == 1
+        # outward normals: the condylar region faces distally/posteriorly on average
+        n = (m.face_normals * m.area_faces[:, None]).sum(0)
+        assert n[1] < 0 and n[0] < 0
+        assert m.triangles_center[:, 0].max() <= 0.0151
+    else:
+        assert m.triangles_center[:, 0].min() > 0.0149
+
+
+def test_modulus_mapping_in_manifest_and_sdf():
+    mat = MANIFEST["material"]
+    E, nu, h = mat["E_Pa"], mat["nu"], mat["h_tibia_m"] + mat["h_femur_lenhart_m"]
+    K = (1 - nu) * E / ((1 + nu) * (1 - 2 * nu) * h)
+    assert K == pytest.approx(mat["K_foundation_Pa_per_m"], rel=1e-12)
+    assert K == pytest.approx(6.3218e9, rel=1e-4)
+    sdf = (SDF_DIR / "knee_mesh.sdf").read_text()
+    for t in MANIFEST["resolutions"][MANIFEST["default_resolution"]]["tibia"].values():
+        assert t["hydroelastic_modulus_Pa"] == pytest.approx(K * t["H_m"], rel=1e-12)
+        assert f"{t['hydroelastic_modulus_Pa']:.6e}" in sdf
+        assert t["file"] in sdf
+        assert 1.2 < t["H_mm"] < 1.6  # half the 3 mm layer, less the discretisation
+    assert "<drake:rigid_hydroelastic/>" in sdf and sdf.count("<drake:compliant_hydroelastic/>") == 2
+
+
+def test_variants_yaml():
+    v = yaml.safe_load((SDF_DIR / "variants.yaml").read_text())
+    assert v["mesh"]["contact_model"] == "hydroelastic_with_fallback"
+    assert v["spherical"]["contact_model"] == "point"
+    assert all(x["adjacent_bodies_collision_filters"] is False for x in v.values())
+
+
+def _zero_pose_force(q_m: float) -> float:
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.multibody.tree import PrismaticJoint
+    from pydrake.systems.framework import DiagramBuilder
+    from mesh_resolution_study import PLANT_CONFIG
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(**PLANT_CONFIG), builder)
+    Parser(plant).AddModels(str(SDF_DIR / "knee_mesh.sdf"))
+    femur, tibia = plant.GetBodyByName("femur"), plant.GetBodyByName("tibia")
+    plant.WeldFrames(plant.world_frame(), femur.body_frame(), RigidTransform())
+    j = plant.AddJoint(PrismaticJoint("y", femur.body_frame(), tibia.body_frame(), [0, 1, 0]))
+    plant.Finalize()
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    pctx = plant.GetMyMutableContextFromRoot(ctx)
+    j.set_translation(pctx, q_m)
+    res = plant.get_contact_results_output_port().Eval(pctx)
+    return sum(res.hydroelastic_contact_info(i).F_Ac_W().translational()[1]
+               for i in range(res.num_hydroelastic_contacts()))
+
+
+def test_zero_pose_just_touches():
+    """The femoral layer was sized to touch at 0 deg: ~no force at q=0, force when pressed up."""
+    assert abs(_zero_pose_force(-0.05e-3)) < 1e-9
+    assert abs(_zero_pose_force(0.0)) < 1.0
+    assert abs(_zero_pose_force(0.2e-3)) > 5.0
+
+
+def test_static_compressive_load_300N():
+    from mesh_resolution_study import static_load
+    r = static_load(SDF_DIR / "knee_mesh.sdf", 300.0)
+    print({k: v for k, v in r.items() if k != "compartments"})
+    for k, c in r["compartments"].items():
+        print(k, c)
+    assert r["balance_error"] < 0.01
+    assert abs(r["v_mm_s"]) < 1e-2  # settled
+    med = -r["compartments"]["medial"]["force_y_N"]
+    lat = -r["compartments"]["lateral"]["force_y_N"]
+    assert med > 30 and lat > 30  # both compartments carry load
+    assert 0 < r["penetration_mm"] < 3.0  # less than the tibial cartilage thickness
+    # and inside the monotone part of Drake's distance field (< H)
+    H = min(t["H_mm"] for t in MANIFEST["resolutions"]["medium"]["tibia"].values())
+    assert r["penetration_mm"] < H
+    # regression against the committed study (runs are bitwise repeatable; loose anyway)
+    assert r["penetration_mm"] == pytest.approx(0.6275, abs=0.02)
+    assert med / (med + lat) == pytest.approx(125.6 / 300, abs=0.02)
+
+
+def test_resolution_study_committed():
+    text = (REPO / "docs" / "mesh_resolution.md").read_text()
+    for res in ("coarse", "medium", "fine"):
+        assert f"| {res} |" in text

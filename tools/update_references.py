@@ -1,0 +1,43 @@
+"""Regenerate the scenario regression references (tests/references/*.json).
+
+    python tools/update_references.py [SCENARIO_NAME ...] [--full]
+
+Each reference stores the overrides its test run uses (a shortened run for the default test
+command; ``--full`` writes the full-duration reference used by ``--run-slow``) and the flattened
+summary. Review the diff of the JSON before committing: a changed number is a changed result."""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "tests"))
+import regression  # noqa: E402
+
+#: Overrides that shorten each scenario for the default test command (empty: runs in full).
+SHORT_OVERRIDES: dict[str, list[str]] = {}
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("names", nargs="*")
+    p.add_argument("--full", action="store_true")
+    args = p.parse_args(argv)
+    paths = sorted((REPO / "scenarios").glob("*.yaml"))
+    if args.names:
+        paths = [q for q in paths if q.stem in args.names]
+    for path in paths:
+        existing = regression.reference_path(path.stem, False)
+        overrides = [] if args.full else SHORT_OVERRIDES.get(path.stem)
+        if overrides is None:
+            overrides = json.loads(existing.read_text())["overrides"] if existing.exists() else []
+        flat = regression.flatten(regression.run_summary(path, overrides))
+        out = regression.reference_path(path.stem, args.full)
+        out.write_text(json.dumps({"scenario": f"scenarios/{path.name}", "overrides": overrides, "values": flat},
+                                  indent=1, sort_keys=True) + "\n")
+        print(f"wrote {out.relative_to(REPO)} ({len(flat)} values)")
+
+
+if __name__ == "__main__":
+    main()
