@@ -4,6 +4,8 @@
     knee-drake run FILE [--set k=v ...] [--out DIR] [--force] [--meshcat-html] [--debug]
     knee-drake rerun RUN_DIR [--out DIR] [--force]  run a run folder's scenario.yaml again
     knee-drake show RUN_DIR                       STATUS, files and the comparison table
+    knee-drake export-osim [--scenario FILE] [--out FILE.osim]  the knee as an OpenSim 4.x model
+    knee-drake report [RUN_DIR ...] [--out DIR]   validation report (HTML + Markdown) vs the thesis
 
 ``FILE`` may also be a scenario name (``knee-drake run passive_flexion`` finds
 ``scenarios/passive_flexion.yaml``). Exit codes: 0 ok, 2 user error (bad scenario, bad
@@ -217,6 +219,30 @@ def cmd_show(args) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    from knee_drake.report import DEFAULT_OUT, make_report
+    result = make_report(args.run_dirs, out_dir=Path(args.out) if args.out else DEFAULT_OUT,
+                         runs_dir=Path(args.runs_dir) if args.runs_dir else None,
+                         overrides=args.set or [])
+    print(f"report:  {result['html']}")
+    print(f"         {result['md']} (+ {len(result['images'])} images in "
+          f"{result['md'].parent / 'images'})")
+    for run in result["runs"]:
+        print(f"  run {run.name}: {run.status} ({run.path})")
+    return 0
+
+
+def cmd_export_osim(args) -> int:
+    from knee_drake.opensim_export import export_osim
+    from knee_drake.scenarios import load_scenario
+    path = _resolve_scenario_path(args.scenario)
+    scenario = load_scenario(path, args.set or [])
+    out = Path(args.out) if args.out else Path(f"{scenario.name or path.stem}.osim")
+    written = export_osim(scenario, out, source=str(path))
+    print(f"wrote {written} (OpenSim 4.x model; run it with the optional extra: pip install 'knee-drake[opensim]')")
+    return 0
+
+
 # ---------------------------------------------------------------------------
 # Entry point
 # ---------------------------------------------------------------------------
@@ -269,6 +295,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir")
     p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
     p.set_defaults(func=cmd_show)
+
+    p = sub.add_parser("report", help="validation report (HTML + Markdown) against the thesis")
+    p.add_argument("run_dirs", nargs="*", metavar="RUN_DIR",
+                   help="run folders to report on (default: run the report's scenarios first)")
+    p.add_argument("--out", help="report folder (default docs/report/)")
+    p.add_argument("--runs-dir", help="where to run the scenarios when no RUN_DIR is given "
+                                      "(default runs/report-<YYYYmmdd-HHMMSS>)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a field of every scenario run (only without RUN_DIRs), "
+                        "e.g. --set passive_flexion.duration_s=2")
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("export-osim", help="write the scenario's tibiofemoral knee as an OpenSim .osim model")
+    p.add_argument("--scenario", default="passive_flexion",
+                   help="scenario YAML file or name (default passive_flexion); its knee section is exported")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario field (repeatable)")
+    p.add_argument("--out", help="output .osim file (default <scenario name>.osim)")
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
+    p.set_defaults(func=cmd_export_osim)
     return parser
 
 

@@ -12,6 +12,10 @@ from pydrake.systems.framework import LeafSystem
 #: Bundle radius drawn (m) and the force (N) at which a bundle is drawn fully red.
 BUNDLE_RADIUS_M = 1.2e-3
 FULL_RED_N = 150.0
+#: Default camera (world frame, m): anterolateral and slightly above the knee, looking at the
+#: joint line, so the whole 0-90° fall stays in view (the femur is welded supine at the origin).
+CAMERA_POSITION_M = (0.1, -0.17, 0.045)
+CAMERA_TARGET_M = (0.03, 0.0, -0.035)
 
 
 def make_meshcat() -> Meshcat:
@@ -81,4 +85,8 @@ def add_visualization(builder, knee, meshcat: Meshcat):
     builder.Connect(knee.plant.get_body_poses_output_port(), vis.GetInputPort("body_poses"))
     # Look at the knee from the lateral side.
     meshcat.SetProperty("/Background", "visible", False)
+    # The grid and axes are metres wide; the knee is 10 cm: hide them and frame the knee.
+    meshcat.SetProperty("/Grid", "visible", False)
+    meshcat.SetProperty("/Axes", "visible", False)
+    meshcat.SetCameraPose(list(CAMERA_POSITION_M), list(CAMERA_TARGET_M))
     return vis

@@ -270,3 +270,39 @@ def test_python_dash_m_user_error_subprocess(tmp_path):
         assert "knee.ligaments.condition: expected a string" in proc.stderr
         assert "knee.ligaments.edits[0].stiffness_scale: expected a number" in proc.stderr
     assert not (tmp_path / "runs").exists()
+
+
+_SLOW_FAKE = """
+import sys, time, types
+from knee_drake import cli, experiments, scenarios
+scenarios.SDF_DIR = __import__("pathlib").Path(sys.argv[1])
+def run(scenario, progress=None):
+    print("ready", flush=True)
+    time.sleep(60)
+m = types.ModuleType("slowfake"); m.run = run; sys.modules["slowfake"] = m
+experiments.EXPERIMENTS["slow"] = "slowfake"
+sys.exit(cli.main(sys.argv[2:]))
+"""
+
+
+@pytest.mark.parametrize("signame, code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_signal_leaves_incomplete_folder_subprocess(tmp_path, signame, code):
+    import signal
+    (tmp_path / "sdf" / "lenhart2015").mkdir(parents=True)
+    (tmp_path / "slow.yaml").write_text("name: slow\nexperiment: slow\n")
+    (tmp_path / "driver.py").write_text(_SLOW_FAKE)
+    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.Popen(
+        [sys.executable, "driver.py", str(tmp_path / "sdf"), "run", "slow.yaml", "--out", "r"],
+        cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+        proc.send_signal(getattr(signal, signame))
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == code, err
+    assert "Traceback" not in err
+    assert runs.read_status(tmp_path / "r") == "INCOMPLETE"
+    assert not list(tmp_path.glob("r.tmp-*"))

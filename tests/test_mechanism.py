@@ -216,3 +216,17 @@ def test_committed_condyle_outputs():
         path_rows = list(csv.DictReader(fh))
     L = np.array([[float(r[f"length_{n}_mm"]) for n in LINKS4] for r in path_rows])
     assert np.ptp(L, axis=0).max() < 1e-5  # mm
+
+
+def test_point_on_surface_equals_link_for_a_sphere():
+    """A tibial point on a femoral sphere (PointOnSurface with a sphere SDF) is the same
+    constraint as a rigid link from the sphere centre."""
+    c, r, p_t = np.array([0.0, 0.01, -0.02]), 0.025, np.array([0.0, -0.015, -0.02])
+    q = np.array([0.3, 0.02, 0.1, -0.004, 0.001, 0.0])
+    R, t = mech.pose(q)
+    r_now = float(np.linalg.norm(R @ p_t + t - c))
+    s = mech.PointOnSurface("on_sphere", p_t, lambda p: float(np.linalg.norm(p - c) - r_now))
+    link = mech.Link("link", c, p_t, r_now)
+    assert mech.residuals([s], q)[0] == pytest.approx(0.0, abs=1e-15)
+    q2 = q + [0, 0.01, 0.02, 0.001, 0, 0]
+    assert mech.residuals([s], q2)[0] == pytest.approx(mech.residuals([link], q2)[0], abs=1e-15)

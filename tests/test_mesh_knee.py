@@ -117,34 +117,23 @@ def test_variants_yaml():
     assert all(x["adjacent_bodies_collision_filters"] is False for x in v.values())
 
 
-def _zero_pose_force(q_m: float) -> float:
-    from pydrake.math import RigidTransform
-    from pydrake.multibody.parsing import Parser
-    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
-    from pydrake.multibody.tree import PrismaticJoint
-    from pydrake.systems.framework import DiagramBuilder
-    from mesh_resolution_study import PLANT_CONFIG
-    builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(**PLANT_CONFIG), builder)
-    Parser(plant).AddModels(str(SDF_DIR / "knee_mesh.sdf"))
-    femur, tibia = plant.GetBodyByName("femur"), plant.GetBodyByName("tibia")
-    plant.WeldFrames(plant.world_frame(), femur.body_frame(), RigidTransform())
-    j = plant.AddJoint(PrismaticJoint("y", femur.body_frame(), tibia.body_frame(), [0, 1, 0]))
-    plant.Finalize()
-    diagram = builder.Build()
-    ctx = diagram.CreateDefaultContext()
-    pctx = plant.GetMyMutableContextFromRoot(ctx)
-    j.set_translation(pctx, q_m)
-    res = plant.get_contact_results_output_port().Eval(pctx)
-    return sum(res.hydroelastic_contact_info(i).F_Ac_W().translational()[1]
-               for i in range(res.num_hydroelastic_contacts()))
+def _elastic_force(q_m: float) -> dict:
+    from mesh_resolution_study import pressure_integral_force
+    return pressure_integral_force(SDF_DIR / "knee_mesh.sdf", q_m)
 
 
 def test_zero_pose_just_touches():
-    """The femoral layer was sized to touch at 0 deg: ~no force at q=0, force when pressed up."""
-    assert abs(_zero_pose_force(-0.05e-3)) < 1e-9
-    assert abs(_zero_pose_force(0.0)) < 1.0
-    assert abs(_zero_pose_force(0.2e-3)) > 5.0
+    """The femoral layer was sized to touch at 0 deg: no force below, ~0 at q=0, rising above."""
+    assert sum(_elastic_force(-0.05e-3).values()) == 0.0
+    assert sum(_elastic_force(0.0).values()) < 1.0
+    f1, f2 = _elastic_force(0.2e-3), _elastic_force(0.4e-3)
+    assert all(f2[k] > f1[k] > 1.0 for k in f1)  # both compartments, increasing with the approach
+
+
+def test_static_equilibrium_matches_pressure_integral():
+    """At the settled SAP state the pressure integral alone balances the 300 N load."""
+    f = _elastic_force(0.6275e-3)
+    assert sum(f.values()) == pytest.approx(300.0, rel=0.01)
 
 
 def test_static_compressive_load_300N():

@@ -117,6 +117,48 @@ def static_load(sdf: str | Path, load_N: float = 300.0, duration_s: float = 0.4,
                 penetration_mm=q * 1e3, build_s=t_build, sim_s=t_sim, sim_duration_s=duration_s)
 
 
+def pressure_integral_force(sdf: str | Path, q_m: float) -> dict:
+    """Compressive force (N, +: femur pushes tibia down) per compartment from integrating Drake's
+    hydroelastic pressure over the contact surfaces (SceneGraph query, no dynamics) with the tibia
+    translated q_m superiorly from the 0 deg pose. (The plant's contact-results port of a discrete
+    plant reports the SAP *step* impulse / dt instead, which includes dissipation.)"""
+    from pydrake.geometry import HydroelasticContactRepresentation
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.multibody.tree import PrismaticJoint
+    from pydrake.systems.framework import DiagramBuilder
+    builder = DiagramBuilder()
+    plant, sg = AddMultibodyPlant(MultibodyPlantConfig(**PLANT_CONFIG), builder)
+    if isinstance(sdf, Path) or not sdf.lstrip().startswith("<"):
+        Parser(plant).AddModels(str(sdf))
+    else:
+        with tempfile.TemporaryDirectory() as d:
+            (Path(d) / "k.sdf").write_text(sdf)
+            Parser(plant).AddModels(str(Path(d) / "k.sdf"))
+    femur, tibia = plant.GetBodyByName("femur"), plant.GetBodyByName("tibia")
+    plant.WeldFrames(plant.world_frame(), femur.body_frame(), RigidTransform())
+    j = plant.AddJoint(PrismaticJoint("y", femur.body_frame(), tibia.body_frame(), [0, 1, 0]))
+    plant.Finalize()
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    j.set_translation(plant.GetMyMutableContextFromRoot(ctx), q_m)
+    qo = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(ctx))
+    insp = sg.model_inspector()
+    out = {"medial": 0.0, "lateral": 0.0}
+    for srf in qo.ComputeContactSurfaces(HydroelasticContactRepresentation.kPolygon):
+        mesh, e = srf.poly_mesh_W(), srf.poly_e_MN()
+        F = np.zeros(3)
+        for f in range(mesh.num_faces()):
+            c = mesh.element_centroid(f)
+            F += e.EvaluateCartesian(f, c) * mesh.area(f) * mesh.face_normal(f)
+        tib_id = srf.id_M() if plant.GetBodyFromFrameId(insp.GetFrameId(srf.id_M())) == tibia \
+            else srf.id_N()
+        key = "medial" if "medial" in insp.GetName(tib_id) else "lateral"
+        out[key] += abs(F[1])  # the normal points from one body into the other; magnitude
+    return out
+
+
 def main():
     import yaml
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -167,6 +209,17 @@ def main():
             f"{r['sim_s']:.2f} | {r['build_s']:.2f} |")
     lines += ["", "Simulated duration 0.4 s (400 SAP steps) per row. Residual tibial speed at the end: " +
               ", ".join(f"{r['res']} {r['v_mm_s']:.2e} mm/s" for r in rows) + ".", ""]
+    lines += ["## Force-approach curve (default = medium meshes)", "",
+              "Compressive force from integrating Drake's hydroelastic pressure over the contact",
+              "surfaces (SceneGraph query, no dynamics) with the tibia translated q superiorly from",
+              "the 0 deg pose; `EF equivalent` = what a flat layer would need: the slope",
+              f"K = {K:.4e} Pa/m means 1 MPa per {1e6 / K * 1e3:.3f} mm of approach.", "",
+              "| q (mm) | medial (N) | lateral (N) | total (N) |", "|---|---|---|---|"]
+    default_sdf = sdf_for_resolution("medium")
+    for qmm in (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0):
+        f = pressure_integral_force(default_sdf, qmm * 1e-3)
+        lines.append(f"| {qmm:.1f} | {f['medial']:.1f} | {f['lateral']:.1f} | {f['medial'] + f['lateral']:.1f} |")
+    lines.append("")
     text = "\n".join(lines)
     print(text)
     if not a.no_write:

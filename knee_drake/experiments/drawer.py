@@ -1,0 +1,586 @@
+"""E4/E5 clinical laxity tests: anterior drawer, Lachman, rotational drawer, posterior drawer.
+
+The rig (thesis §3.3.2.1, Fig 3.17; MISSION.md §2 E4/E5, §3 "drawer")
+-----------------------------------------------------------------------
+- Femur fixed horizontal (supine, as in every knee-only experiment), tibia 6-DOF.
+- **How the knee is held at the test angle.** The thesis restrained the foot with a ground-fixed
+  link in contact with the tibia. Here the rig holds the *flexion coordinate only*
+  (:class:`knee_drake.loading.FlexionDriver`, a stiff PD torque about the femoral flexion axis); the
+  other five coordinates (ab/adduction, internal rotation, three translations) are free. Why: a
+  foot link pinned to the ground would also restrain rotation and translation in amounts set by
+  an arbitrary contact geometry (and would carry part of the drawer load), whereas a clinical
+  examiner holds the leg at an angle and lets the tibia translate and rotate; the flexion hold
+  only supplies the flexion moment of the applied load and gravity (reported as the "rig" group
+  of the force balance: it is a pure moment about the flexion axis, no force).
+- **The load** (:class:`knee_drake.loading.TibialLoad`): a force at the tibial tuberosity along
+  the tibia's own anterior axis (tibia +x; −x for a posterior drawer), moving with the tibia,
+  ramped 0 → ``load_N`` over ``ramp_s`` and held for ``hold_s``; optionally first an axial torque
+  about the tibial long axis (rotational drawer, + = internal).
+- **The tuberosity** is the mean tibial insertion of the six Lenhart patellar-tendon fibres
+  PT1–PT6 (``sdf/<anatomy>/ligament_fibres.csv``): (34.9, −48.2, 13.5) mm in ``tibia_proximal_r``
+  for lenhart2015, the most anterior bony prominence of the tibia mesh at that height (the mesh's
+  anterior surface reaches x = 36.5 mm at y = −48 mm). It lies ~30 mm below the plateau
+  (cartilage top y ≈ −18 mm), not the thesis's "about 5 cm" of its own anatomy; the point is a
+  scenario field (``drawer.load_point_mm``). With the flexion held by the rig, the height of the
+  point changes the flexion moment the rig supplies, not the drawer translation to first order.
+- **Gravity** acts as in the supine set-up (the thesis's ADAMS model had it too); with
+  ``support_limb_weight: true`` the examiner/table carries the leg weight instead.
+
+Procedure per sub-test (condition × axial torque × flexion angle)
+------------------------------------------------------------------
+1. Settle at 0° (``settle_s``), flexion held, five DOF free (static equilibrium).
+2. Move quasi-statically 0° → test angle at ``flexion_rate_deg_per_s``; settle ``settle_s``.
+3. Rotational drawer only: ramp the axial torque in over ``torque_ramp_s``, hold as long again.
+4. Record the unloaded reference pose (mean of the last 0.1 s).
+5. Ramp the load 0 → ``load_N`` over ``ramp_s``; hold ``hold_s``; the loaded state is the mean of
+   the last 0.1 s of the hold. ``bidirectional`` (Lachman / KT-1000): then ramp to −``load_N``
+   over 2 ``ramp_s`` and hold again.
+
+Anterior translation = displacement of the reference point (tibial pACL attachment) between the
+unloaded and loaded states, measured along the tibia's anterior axis at the unloaded pose (the
+direction of the drawer; equal to the JCS floating axis to within the ab/adduction angle). The
+change of its anterior coordinate on the *femur's* axes (MISSION.md §5, E1's convention) is also
+reported (``translation_femur_axes_mm``), but it is not the drawer measure: at 90° flexion the
+femur's anterior axis is perpendicular to the tibia's, so it reads ~0 whatever the tibia does. Also:
+the load–displacement curve over the ramp, the coupled internal-rotation change, every bundle's
+force, contact forces, each bundle's share of the load and the tibia's force balance at the hold.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import time
+
+import numpy as np
+
+from knee_drake import targets
+from knee_drake.equilibrium import tibia_wrenches
+from knee_drake.errors import SimulationFailed
+from knee_drake.ligaments import CONDITIONS
+from knee_drake.loading import FlexionSchedule, LoadProfile, TibialLoad
+from knee_drake.runs import ExperimentResult
+from knee_drake.simulation import build_knee_sim, logged, simulate, timeseries_table
+
+#: Lenhart fibres whose tibial insertions define the tibial tuberosity.
+TUBEROSITY_FIBRES = ("PT1", "PT2", "PT3", "PT4", "PT5", "PT6")
+#: Averaging window of the unloaded and loaded states (s).
+AVERAGE_WINDOW_S = 0.1
+#: A state counts as settled when the reference point moves less than this (mm) and the tibia
+#: rotates less than this (deg) within the averaging window.
+SETTLED_MM = 0.1
+SETTLED_DEG = 0.5
+#: Thesis values (MISSION.md §6) for the comparisons of the anterior-drawer battery.
+THESIS_ANGLES = (0.0, 30.0, 60.0, 90.0)
+THESIS_TRANSLATION_MM = {"intact": (0.9, 3.2, 2.9, 2.1), "no_acl": (5.1, 9.0, 7.3, 8.1)}
+CONDITION_CODES = {name: i for i, name in enumerate(CONDITIONS)}
+
+
+def tuberosity_point_m(anatomy) -> np.ndarray:
+    """The tibial tuberosity in the tibia frame (m): mean tibial insertion of PT1–PT6."""
+    path = anatomy.folder / "ligament_fibres.csv"
+    pts = []
+    if path.is_file():
+        with open(path, newline="") as f:
+            for row in csv.DictReader(f):
+                if row["name"] in TUBEROSITY_FIBRES:
+                    pts.append([float(row[f"tibia_{a}_mm"]) for a in "xyz"])
+    if len(pts) != len(TUBEROSITY_FIBRES):
+        from knee_drake.errors import KneeDrakeError
+
+        raise KneeDrakeError(f"drawer.load_point_mm: anatomy {anatomy.name!r} has no patellar-tendon "
+                             f"fibres {', '.join(TUBEROSITY_FIBRES)} in {path.name}; give the point explicitly")
+    return 1e-3 * np.mean(np.array(pts), axis=0)
+
+
+def torques_of(cfg) -> list[float]:
+    return [float(t) for t in cfg.axial_torques_N_m] or [float(cfg.axial_torque_N_m)]
+
+
+def subtests(cfg) -> list[dict]:
+    """Every sub-test of a drawer config, in run order."""
+    out = []
+    for cond in cfg.conditions:
+        for tq in torques_of(cfg):
+            for flex in cfg.flexion_deg:
+                out.append({"test": len(out), "condition": cond, "axial_torque_N_m": tq, "flexion_deg": float(flex)})
+    return out
+
+
+def protocol(cfg, flexion_deg: float, torque_N_m: float) -> dict:
+    """Phase end times (s) of one sub-test, its flexion schedule and load profiles."""
+    sign = 1.0 if cfg.direction == "anterior" else -1.0
+    target = np.radians(flexion_deg)
+    rate = np.radians(cfg.flexion_rate_deg_per_s) * (1.0 if target >= 0 else -1.0)
+    t0 = cfg.settle_s
+    t_at = t0 + abs(target / rate) if target else t0
+    t_settled = t_at + cfg.settle_s
+    t_ref = t_settled + (2.0 * cfg.torque_ramp_s if torque_N_m else 0.0)
+    t_loaded = t_ref + cfg.ramp_s
+    t_hold = t_loaded + cfg.hold_s
+    knots = [(0.0, 0.0), (t_ref, 0.0), (t_loaded, sign * cfg.load_N), (t_hold, sign * cfg.load_N)]
+    t_end = t_hold
+    t_rev = t_rev_hold = None
+    if cfg.bidirectional:
+        t_rev = t_hold + 2.0 * cfg.ramp_s
+        t_rev_hold = t_rev + cfg.hold_s
+        knots += [(t_rev, -sign * cfg.load_N), (t_rev_hold, -sign * cfg.load_N)]
+        t_end = t_rev_hold
+    phases = [(t0, "hold", 0.0)]
+    if target:
+        phases.append((t_at, "ramp", (0.0, rate, target)))
+    phases.append((t_end, "hold", target))
+    torque = LoadProfile([(0.0, 0.0), (t_settled, 0.0), (t_settled + cfg.torque_ramp_s, torque_N_m)])
+    return {"t_at": t_at, "t_settled": t_settled, "t_ref": t_ref, "t_loaded": t_loaded, "t_hold": t_hold,
+            "t_reverse": t_rev, "t_reverse_hold": t_rev_hold, "t_end": t_end, "sign": sign,
+            "schedule": FlexionSchedule(phases), "force": LoadProfile(knots), "torque": torque}
+
+
+def _scenario_for(scenario, condition: str):
+    s = copy.deepcopy(scenario)
+    s.knee.ligaments.condition = condition
+    return s
+
+
+def _bundle_restraint(knee, X_FT_R, X_FT_p, forces, direction_F) -> np.ndarray:
+    """Component of each bundle's force on the tibia opposing a load along ``direction_F``
+    (femur frame), N. Tension pulls the tibial attachment towards the femoral one."""
+    out = np.zeros(len(knee.bundles))
+    for j, b in enumerate(knee.bundles):
+        p_b = X_FT_p + X_FT_R @ b.p_b_m
+        u = b.p_a_m - p_b
+        n = np.linalg.norm(u)
+        if n > 0:
+            out[j] = -forces[j] * float(u @ direction_F) / n
+    return out
+
+
+def run_subtest(scenario, test: dict, progress=None) -> dict:
+    """One sub-test: returns {"table": timeseries, "row": summary row}."""
+    cfg = scenario.drawer
+    sc = _scenario_for(scenario, test["condition"])
+    pr = protocol(cfg, test["flexion_deg"], test["axial_torque_N_m"])
+    handles = {}
+
+    def extra(builder, knee):
+        from pydrake.systems.primitives import LogVectorOutput
+
+        point = (np.asarray(cfg.load_point_mm, dtype=float) * 1e-3 if cfg.load_point_mm
+                 else tuberosity_point_m(knee.anatomy))
+        load = builder.AddNamedSystem("tibial_load", TibialLoad(
+            knee.plant, knee.tibia, point, direction_T=(1.0, 0.0, 0.0), force_profile=pr["force"],
+            torque_profile=pr["torque"], weight_support=cfg.support_limb_weight))
+        builder.Connect(knee.plant.get_body_poses_output_port(), load.get_body_poses_input_port())
+        builder.Connect(load.GetOutputPort("spatial_forces"), knee.spare_force_inputs[0])
+        handles["load"] = load
+        handles["point"] = point
+        return {"load": LogVectorOutput(load.GetOutputPort("load"), builder, sc.output.sample_period_s)}
+
+    wall0 = time.perf_counter()
+    sim = build_knee_sim(sc, schedule=pr["schedule"], extra_systems=extra, num_extra_force_inputs=1)
+    knee = sim.knee
+    context = sim.diagram.CreateDefaultContext()
+    knee.set_jcs(knee.plant.GetMyMutableContextFromRoot(context))
+
+    def report(f, label):
+        if progress is not None:
+            progress(min(1.0, f), label)
+
+    label = (f"{test['condition']} {test['flexion_deg']:g}°"
+             + (f" torque {test['axial_torque_N_m']:+g} N·m" if test["axial_torque_N_m"] else ""))
+    total = pr["t_end"]
+    done = {"t": 0.0}
+
+    def run_to(t_end, what):
+        t_start = context.get_time()
+        span = t_end - t_start
+        if span <= 0:
+            return
+        simulate(sim, context, span, sc.simulator_config,
+                 progress=lambda f, _: report((t_start + f * span) / total, f"{label}: {what}"))
+
+    try:
+        run_to(pr["t_ref"], "to the angle, settle")
+        unloaded_eq = _balance(sim, context, handles["load"])
+        run_to(pr["t_hold"], "load and hold")
+        loaded_eq = _balance(sim, context, handles["load"])
+        v_loaded = float(np.max(np.abs(knee.plant.GetVelocities(knee.plant.GetMyContextFromRoot(context)))))
+        reverse_eq = None
+        if cfg.bidirectional:
+            run_to(pr["t_end"], "reverse load and hold")
+            reverse_eq = _balance(sim, context, handles["load"])
+    except SimulationFailed as e:
+        times, logs = logged(sim, context)
+        raise SimulationFailed(f"drawer sub-test {test['test']} ({label}): {e}",
+                               partial=timeseries_table(sim, times, logs)) from None
+    times, logs = logged(sim, context)
+    table = timeseries_table(sim, times, logs)
+    table["load_N"] = logs["load"][:, 0]
+    table["axial_torque_N_m"] = logs["load"][:, 1]
+    wall = time.perf_counter() - wall0
+
+    t = table["time_s"]
+
+    def window(t_end):
+        return (t > t_end - AVERAGE_WINDOW_S - 1e-9) & (t <= t_end + 1e-9)
+
+    def mean_at(col, t_end):
+        return float(np.mean(table[col][window(t_end)]))
+
+    w_ref, w_load = window(pr["t_ref"]), window(pr["t_hold"])
+    from knee_drake.simulation import knee_kinematics
+
+    _, R, p = knee_kinematics(knee, logs["state"])
+    # Translation of the reference point (tibial pACL attachment) along the tibia's anterior axis
+    # at the unloaded reference pose (the drawer's own direction; the JCS floating axis to within
+    # the ab/adduction angle). On the femur's anterior axis (MISSION.md §5, E1's convention) a
+    # drawer at 90° would read ~cos 90° = 0 of it, so that column is kept only as a secondary one.
+    ref_T = knee.anatomy.reference_point_m
+    p_ref_F = p + R @ ref_T
+    R_ref = _mean_rotation(R[w_ref])
+    axes_ref = R_ref  # columns: tibial x (anterior), y (proximal), z (lateral) on femur axes
+    d_ref = p_ref_F - p_ref_F[w_ref].mean(axis=0)
+    tib = 1e3 * d_ref @ axes_ref  # (n,3): anterior, proximal, lateral along the reference tibia axes
+    table["translation_mm"] = tib[:, 0]
+    table["translation_tibial_proximal_mm"] = tib[:, 1]
+    table["translation_tibial_lateral_mm"] = tib[:, 2]
+    ref_ant = mean_at("ref_anterior_mm", pr["t_ref"])
+    table["translation_femur_axes_mm"] = table["ref_anterior_mm"] - ref_ant
+    names = knee.ligaments.bundle_names
+    translation = mean_at("translation_mm", pr["t_hold"])
+    ir_change = mean_at("internal_rotation_deg", pr["t_hold"]) - mean_at("internal_rotation_deg", pr["t_ref"])
+
+    # Load sharing: change (loaded − unloaded) of each bundle's force component opposing the load.
+
+    def restraint(mask):
+        R_m, p_m = R[mask].mean(axis=0), p[mask].mean(axis=0)  # small-motion mean of the window
+        d_F = R_m @ np.array([pr["sign"], 0.0, 0.0])
+        f = logs["force"][mask].mean(axis=0)
+        return _bundle_restraint(knee, R_m, p_m, f, d_F)
+
+    d_restraint = restraint(w_load) - restraint(w_ref)
+    share = {n: float(d_restraint[j] / cfg.load_N) if cfg.load_N else None for j, n in enumerate(names)}
+    acl = [n for n in ("aACL", "pACL") if n in names]
+    pcl = [n for n in ("aPCL", "pPCL") if n in names]
+    ramp = (t >= pr["t_ref"] - 1e-9) & (t <= pr["t_loaded"] + 1e-9)
+    curve_idx = np.nonzero((t >= pr["t_ref"] - 1e-9) & (t <= pr["t_end"] + 1e-9))[0]
+    step = max(1, len(curve_idx) // 40)
+    curve_idx = curve_idx[::step]
+    row = {
+        **test,
+        "condition_code": CONDITION_CODES.get(test["condition"], -1),
+        "direction": cfg.direction,
+        "load_N": float(cfg.load_N),
+        "load_point_mm": (1e3 * np.asarray(handles["point"])).tolist(),
+        "translation_mm": translation,
+        "translation_in_load_direction_mm": pr["sign"] * translation,
+        "translation_femur_anterior_axis_mm": mean_at("translation_femur_axes_mm", pr["t_hold"]),
+        "translation_tibial_axes_mm": {"anterior": translation,
+                                       "proximal": mean_at("translation_tibial_proximal_mm", pr["t_hold"]),
+                                       "lateral": mean_at("translation_tibial_lateral_mm", pr["t_hold"])},
+        "internal_rotation_change_deg": ir_change,
+        "adduction_change_deg": mean_at("adduction_deg", pr["t_hold"]) - mean_at("adduction_deg", pr["t_ref"]),
+        "unloaded": {k: mean_at(k, pr["t_ref"]) for k in ("flexion_deg", "adduction_deg", "internal_rotation_deg",
+                                                           "ref_anterior_mm", "ref_proximal_mm", "ref_medial_mm")},
+        "loaded": {k: mean_at(k, pr["t_hold"]) for k in ("flexion_deg", "adduction_deg", "internal_rotation_deg",
+                                                          "ref_anterior_mm", "ref_proximal_mm", "ref_medial_mm")},
+        "bundle_forces_N": {n: mean_at(f"force_{n}_N", pr["t_hold"]) for n in names},
+        "bundle_forces_unloaded_N": {n: mean_at(f"force_{n}_N", pr["t_ref"]) for n in names},
+        "contact_N": {c: mean_at(f"contact_{c}_N", pr["t_hold"]) for c in ("medial", "lateral")},
+        "contact_unloaded_N": {c: mean_at(f"contact_{c}_N", pr["t_ref"]) for c in ("medial", "lateral")},
+        "load_share_fraction": share,
+        "acl_load_share": float(sum(share[n] for n in acl)) if acl else 0.0,
+        "pcl_load_share": float(sum(share[n] for n in pcl)) if pcl else 0.0,
+        "translation_peak_mm": float(np.max(pr["sign"] * table["translation_mm"][ramp | w_load]) * pr["sign"]),
+        "max_speed_at_hold": v_loaded,
+        # Peak-to-peak motion inside the averaging windows: how static the two states are.
+        "drift_unloaded_mm": float(np.ptp(table["translation_mm"][w_ref])),
+        "drift_loaded_mm": float(np.ptp(table["translation_mm"][w_load])),
+        "drift_loaded_internal_rotation_deg": float(np.ptp(table["internal_rotation_deg"][w_load])),
+        "settled": bool(np.ptp(table["translation_mm"][w_load]) < SETTLED_MM
+                        and np.ptp(table["translation_mm"][w_ref]) < SETTLED_MM
+                        and np.ptp(table["internal_rotation_deg"][w_load]) < SETTLED_DEG),
+        "equilibrium_unloaded": unloaded_eq,
+        "equilibrium_loaded": loaded_eq,
+        "load_displacement": {"load_N": table["load_N"][curve_idx].tolist(),
+                              "translation_mm": table["translation_mm"][curve_idx].tolist()},
+        "t_reference_s": pr["t_ref"],
+        "t_loaded_s": pr["t_loaded"],
+        "t_end_s": pr["t_end"],
+    }
+    if reverse_eq is not None:
+        rev = mean_at("translation_mm", pr["t_end"])
+        row["reverse_translation_mm"] = rev
+        row["total_ap_laxity_mm"] = abs(translation - rev)
+        row["equilibrium_reverse"] = reverse_eq
+        row["bundle_forces_reverse_N"] = {n: mean_at(f"force_{n}_N", pr["t_end"]) for n in names}
+    n = len(t)
+    table["test"] = np.full(n, float(test["test"]))
+    table["condition_code"] = np.full(n, float(row["condition_code"]))
+    table["test_flexion_deg"] = np.full(n, test["flexion_deg"])
+    table["test_axial_torque_N_m"] = np.full(n, test["axial_torque_N_m"])
+    return {"table": table, "row": row, "bundles": names, "wall_time_s": wall}
+
+
+def _mean_rotation(R: np.ndarray) -> np.ndarray:
+    """The rotation nearest to the mean of a few nearby rotation matrices (SVD projection)."""
+    U, _, Vt = np.linalg.svd(np.mean(R, axis=0))
+    M = U @ Vt
+    if np.linalg.det(M) < 0:
+        U[:, -1] *= -1
+        M = U @ Vt
+    return M
+
+
+def _balance(sim, context, load_system) -> dict:
+    """Force balance on the tibia (world; moments about the tibia origin) with the applied hand
+    load (and weight support) as the group ``applied``."""
+    w = tibia_wrenches(sim, context)
+    knee = sim.knee
+    pc = knee.plant.GetMyContextFromRoot(context)
+    o = knee.tibia.EvalPoseInWorld(pc).translation()
+    lctx = load_system.GetMyContextFromRoot(context)
+    f, tau, p = load_system.wrench_W(lctx)
+    fa, ma = f.copy(), tau + np.cross(p - o, f)
+    sup = load_system.support_wrench_W(lctx)
+    if sup is not None:
+        fa = fa + sup[0]
+        ma = ma + np.cross(sup[1] - o, sup[0])
+    w["applied"] = (fa, ma)
+    f_net = sum(v[0] for v in w.values())
+    m_net = sum(v[1] for v in w.values())
+    f_scale = max(np.linalg.norm(v[0]) for v in w.values())
+    m_scale = max(np.linalg.norm(v[1]) for v in w.values())
+    return {"net_force_N": float(np.linalg.norm(f_net)), "net_moment_N_m": float(np.linalg.norm(m_net)),
+            "largest_force_N": float(f_scale), "largest_moment_N_m": float(m_scale),
+            "relative_force": float(np.linalg.norm(f_net) / max(f_scale, 1e-12)),
+            "relative_moment": float(np.linalg.norm(m_net) / max(m_scale, 1e-12)),
+            "groups": {k: {"force_N": v[0].tolist(), "moment_N_m": v[1].tolist()} for k, v in w.items()}}
+
+
+def _concat(tables: list[dict], all_bundles: list[str]) -> dict:
+    """One table from the sub-tests' tables; a bundle absent from a sub-test (removed) has force 0
+    and NaN strain/length there."""
+    cols = []
+    for t in tables:
+        for k in t:
+            if k not in cols:
+                cols.append(k)
+    out = {}
+    for k in cols:
+        parts = []
+        for t in tables:
+            n = len(t["time_s"])
+            if k in t:
+                parts.append(np.asarray(t[k], dtype=float))
+            else:
+                parts.append(np.zeros(n) if k.startswith("force_") else np.full(n, np.nan))
+        out[k] = np.concatenate(parts)
+    lead = ["test", "condition_code", "test_flexion_deg", "test_axial_torque_N_m", "time_s", "load_N",
+            "axial_torque_N_m", "translation_mm", "translation_femur_axes_mm"]
+    return {k: out[k] for k in lead + [c for c in cols if c not in lead]}
+
+
+def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
+    """Run every sub-test of ``scenario.drawer`` (conditions × axial torques × angles)."""
+    cfg = scenario.drawer
+    tests = subtests(cfg)
+    results = []
+    wall0 = time.perf_counter()
+    for i, test in enumerate(tests):
+        def sub_progress(f, msg, i=i):
+            if progress is not None:
+                progress((i + f) / len(tests), f"sub-test {i + 1}/{len(tests)}: {msg}")
+        results.append(run_subtest(scenario, test, sub_progress))
+    wall = time.perf_counter() - wall0
+    all_bundles = []
+    for r in results:
+        for n in r["bundles"]:
+            if n not in all_bundles:
+                all_bundles.append(n)
+    table = _concat([r["table"] for r in results], all_bundles)
+    rows = [r["row"] for r in results]
+    summary = summarise(scenario, rows, wall, [r["wall_time_s"] for r in results])
+    figures = drawer_figures(table, summary) if scenario.output.plots else {}
+    if progress is not None:
+        progress(1.0, "done")
+    return ExperimentResult(timeseries=table, summary=summary, figures=figures)
+
+
+def _find(rows, condition, flexion, torque=0.0):
+    for r in rows:
+        if r["condition"] == condition and abs(r["flexion_deg"] - flexion) < 1e-9 and abs(r["axial_torque_N_m"] - torque) < 1e-9:
+            return r
+    return None
+
+
+def summarise(scenario, rows, wall_s, per_test_wall_s=()) -> dict:
+    cfg = scenario.drawer
+    anterior = cfg.direction == "anterior"
+    comparisons = []
+    findings = {}
+    thesis_load = abs(cfg.load_N - 100.0) < 1e-9 and anterior and not cfg.bidirectional
+    # E4 battery comparisons (neutral torque rows only).
+    if thesis_load:
+        for cond in ("intact", "no_acl"):
+            for a in THESIS_ANGLES:
+                r = _find(rows, cond, a)
+                if r is not None:
+                    comparisons.append(targets.compare(f"e4_{cond}_ant_translation_{int(a)}", r["translation_mm"]))
+        for a in THESIS_ANGLES:
+            ri, rn = _find(rows, "intact", a), _find(rows, "no_acl", a)
+            if ri is not None and rn is not None:
+                comparisons.append(targets.compare(f"e4_acl_increase_{int(a)}", rn["translation_mm"] - ri["translation_mm"]))
+        intact = [r for r in rows if r["condition"] == "intact" and r["axial_torque_N_m"] == 0.0]
+        if len(intact) >= 3:
+            peak = max(intact, key=lambda r: r["translation_mm"])
+            comparisons.append(targets.compare("e4_peak_laxity_flexion", peak["flexion_deg"]))
+    # Qualitative findings.
+    neutral = [r for r in rows if r["axial_torque_N_m"] == 0.0]
+    for cond in sorted({r["condition"] for r in neutral}):
+        near = [r for r in neutral if r["condition"] == cond and 20.0 <= r["flexion_deg"] <= 30.0]
+        at90 = _find(rows, cond, 90.0)
+        if near and at90 is not None:
+            findings[f"{cond}_laxity_larger_near_20_30_than_90"] = bool(
+                max(r["translation_in_load_direction_mm"] for r in near) > at90["translation_in_load_direction_mm"])
+    pairs = [(r, _find(rows, "no_acl", r["flexion_deg"], r["axial_torque_N_m"])) for r in rows if r["condition"] == "intact"]
+    pairs = [(a, b) for a, b in pairs if b is not None]
+    if pairs and anterior:
+        findings["acl_removal_increases_translation_every_angle"] = bool(
+            all(b["translation_mm"] > a["translation_mm"] for a, b in pairs))
+    intact_rows = [r for r in neutral if r["condition"] == "intact"]
+    if intact_rows and anterior:
+        findings["acl_carries_most_anterior_load_intact"] = bool(all(r["acl_load_share"] > 0.5 for r in intact_rows))
+        findings["acl_load_share_intact_by_flexion"] = {f"{r['flexion_deg']:g}": r["acl_load_share"] for r in intact_rows}
+    if not anterior and intact_rows:
+        findings["pcl_carries_most_posterior_load_intact"] = bool(all(r["pcl_load_share"] > 0.5 for r in intact_rows))
+        findings["pcl_load_share_intact_by_flexion"] = {f"{r['flexion_deg']:g}": r["pcl_load_share"] for r in intact_rows}
+        pp = [(r, _find(rows, "no_pcl", r["flexion_deg"])) for r in intact_rows]
+        pp = [(a, b) for a, b in pp if b is not None]
+        if pp:
+            findings["pcl_removal_increases_posterior_translation_every_angle"] = bool(
+                all(b["translation_in_load_direction_mm"] > a["translation_in_load_direction_mm"] for a, b in pp))
+    torques = torques_of(cfg)
+    if any(t > 0 for t in torques) and any(t < 0 for t in torques):
+        rot = {}
+        for cond in cfg.conditions:
+            for a in cfg.flexion_deg:
+                ints = [_find(rows, cond, a, t) for t in torques if t > 0]
+                exts = [_find(rows, cond, a, t) for t in torques if t < 0]
+                neu = _find(rows, cond, a, 0.0)
+                ti = min(r["translation_mm"] for r in ints)
+                te = max(r["translation_mm"] for r in exts)
+                entry = {"internal_mm": ti, "external_mm": te, "neutral_mm": neu["translation_mm"] if neu else None,
+                         # The thesis's ordering: internal < neutral < external (neutral skipped if not run).
+                         "internal_lower_external_higher": bool(ti < te if neu is None else ti < neu["translation_mm"] < te),
+                         "internal_lower_than_external": bool(ti < te)}
+                rot[f"{cond}_{a:g}"] = entry
+        findings["rotational"] = rot
+        key = next((k for k in rot if k.startswith("no_acl_")), None)
+        if key is not None:
+            findings["no_acl_translation_lower_internal_higher_external"] = rot[key]["internal_lower_external_higher"]
+            findings["no_acl_translation_internal_lower_than_external"] = rot[key]["internal_lower_than_external"]
+            comparisons.append(targets.compare("e5_rotation_effect_no_acl", rot[key]["internal_lower_external_higher"]))
+    table_rows = [{k: r[k] for k in ("test", "condition", "flexion_deg", "axial_torque_N_m", "load_N", "direction",
+                                     "translation_mm", "internal_rotation_change_deg", "bundle_forces_N", "contact_N",
+                                     "translation_femur_anterior_axis_mm", "acl_load_share", "pcl_load_share", "settled")}
+                  | ({"reverse_translation_mm": r["reverse_translation_mm"], "total_ap_laxity_mm": r["total_ap_laxity_mm"]}
+                     if "reverse_translation_mm" in r else {})
+                  for r in rows]
+    worst_eq = max(r["equilibrium_loaded"]["relative_force"] for r in rows)
+    findings["all_tests_settled"] = bool(all(r["settled"] for r in rows))
+    return {
+        "experiment": "drawer",
+        "knee": {"anatomy": scenario.knee.anatomy, "articular": scenario.knee.articular,
+                 "conditions": list(cfg.conditions), "edits": len(scenario.knee.ligaments.edits)},
+        "rig": {"flexion_hold": "FlexionDriver PD on the flexion coordinate; 5 DOF free",
+                "load_point_mm": rows[0]["load_point_mm"] if rows else None,
+                "load_direction": "tibia +x (anterior)" if anterior else "tibia -x (posterior)",
+                "support_limb_weight": bool(cfg.support_limb_weight),
+                "gravity": "supine (femur horizontal)" if not cfg.support_limb_weight else "carried by the examiner"},
+        "table": table_rows,
+        "tests": rows,
+        "findings": findings,
+        "equilibrium_worst_relative_force_at_hold": worst_eq,
+        "comparisons": comparisons,
+        # Wall times are not results (the regression suite ignores keys starting "wall_time").
+        "wall_time_s": {"total": wall_s, "per_test": list(per_test_wall_s)},
+    }
+
+
+# ---------------------------------------------------------------------------
+# Figures (Figs 4.12–4.14 of the thesis, load–displacement curves)
+# ---------------------------------------------------------------------------
+
+
+def drawer_figures(table: dict, summary: dict) -> dict:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figs = {}
+    rows = summary["tests"]
+    neutral = [r for r in rows if r["axial_torque_N_m"] == 0.0]
+    conds = [c for c in dict.fromkeys(r["condition"] for r in neutral)]
+    if neutral and len({r["flexion_deg"] for r in neutral}) > 1:
+        fig, axes = plt.subplots(1, len(conds), figsize=(5.0 * len(conds), 4.0), squeeze=False)
+        for ax, cond in zip(axes[0], conds):
+            rs = sorted([r for r in neutral if r["condition"] == cond], key=lambda r: r["flexion_deg"])
+            x = np.array([r["flexion_deg"] for r in rs])
+            y = np.array([r["translation_in_load_direction_mm"] for r in rs])
+            w = 6.0
+            ax.bar(x - w / 2, y, width=w, color="tab:red" if cond == "intact" else "tab:blue", label="knee_drake")
+            thesis = THESIS_TRANSLATION_MM.get(cond) if summary["rig"]["load_direction"].endswith("(anterior)") else None
+            if thesis and abs(rs[0]["load_N"] - 100.0) < 1e-9:
+                ax.bar(np.array(THESIS_ANGLES) + w / 2, thesis, width=w, color="0.6", label="thesis (ADAMS)")
+                if cond == "intact":
+                    ax.axhspan(0.0, 6.0, color="0.9", zorder=0, label="band 0-6 mm (our reading)")
+            for xi, yi in zip(x, y):
+                ax.text(xi - w / 2, yi, f"{yi:.1f}", ha="center", va="bottom", fontsize=8)
+            ax.set_xticks(sorted(set(x) | set(THESIS_ANGLES if thesis else ())))
+            ax.set_xlabel("knee flexion (deg)")
+            ax.set_ylabel(f"{'anterior' if 'anterior' in summary['rig']['load_direction'] else 'posterior'} "
+                          f"translation of the tibial pACL point (mm)")
+            ax.set_title(f"{cond}: {rs[0]['load_N']:g} N drawer")
+            ax.legend(fontsize=8)
+        fig.tight_layout()
+        figs["translation_vs_flexion"] = fig
+    # Load–displacement curves.
+    fig, ax = plt.subplots(figsize=(6.0, 4.5))
+    for r in rows:
+        m = (table["test"] == r["test"]) & (table["time_s"] >= r["t_reference_s"] - 1e-9)
+        lab = f"{r['condition']} {r['flexion_deg']:g}°" + (f" {r['axial_torque_N_m']:+g} N·m" if r["axial_torque_N_m"] else "")
+        ax.plot(table["translation_mm"][m], table["load_N"][m], "-", label=lab)
+    ax.axhline(0.0, color="0.7", lw=0.8)
+    ax.axvline(0.0, color="0.7", lw=0.8)
+    ax.set_xlabel("anterior translation of the tibial pACL point (mm)")
+    ax.set_ylabel("applied load (N, + anterior)")
+    ax.set_title("load-displacement")
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    figs["load_displacement"] = fig
+    # Rotational drawer (Fig 4.14).
+    rot_rows = [r for r in rows if r["axial_torque_N_m"] != 0.0]
+    if rot_rows:
+        torques = sorted({r["axial_torque_N_m"] for r in rows}, reverse=True)
+        conds = list(dict.fromkeys(r["condition"] for r in rows))
+        fig, ax = plt.subplots(figsize=(6.5, 4.5))
+        w = 0.8 / len(torques)
+        for k, tq in enumerate(torques):
+            ys = []
+            for cond in conds:
+                rr = [r for r in rows if r["condition"] == cond and r["axial_torque_N_m"] == tq]
+                ys.append(rr[0]["translation_mm"] if rr else np.nan)
+            name = "internal" if tq > 0 else "external" if tq < 0 else "neutral"
+            bars = ax.bar(np.arange(len(conds)) + (k - (len(torques) - 1) / 2) * w, ys, width=w,
+                          label=f"{name} ({tq:+g} N·m)")
+            for b, y in zip(bars, ys):
+                ax.text(b.get_x() + b.get_width() / 2, y, f"{y:.1f}", ha="center", va="bottom", fontsize=8)
+        ax.set_xticks(np.arange(len(conds)), conds)
+        ax.set_ylabel("anterior translation under the drawer load (mm)")
+        ax.set_title(f"rotational drawer at {rows[0]['flexion_deg']:g}° (Fig 4.14)")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        figs["rotational_drawer"] = fig
+    return figs

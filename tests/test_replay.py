@@ -1,0 +1,74 @@
+"""The Meshcat replay (replay.html) of a short run really draws the knee: opened in headless
+Chromium, its screenshot shows bone-coloured pixels on the white background, not a blank page.
+
+Needs the Debian package ``chromium`` (/usr/bin/chromium); skipped with a reason if absent."""
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from knee_drake import runs
+from knee_drake.experiments import passive_flexion
+from knee_drake.scenarios import SCENARIOS_DIR, load_scenario
+
+CHROMIUM = Path("/usr/bin/chromium")
+if not CHROMIUM.exists() and shutil.which("chromium"):
+    CHROMIUM = Path(shutil.which("chromium"))
+
+pytestmark = pytest.mark.skipif(not CHROMIUM.exists(),
+                                reason="headless Chromium not installed (/usr/bin/chromium; "
+                                       "Debian: apt-get install -y chromium)")
+
+WIDTH, HEIGHT = 800, 600
+
+
+@pytest.fixture(scope="module")
+def replay_run(tmp_path_factory):
+    scenario = load_scenario(SCENARIOS_DIR / "passive_flexion.yaml",
+                             ["passive_flexion.duration_s=0.5", "passive_flexion.settle_time_s=0.2",
+                              "output.meshcat_html=true", "output.plots=false"])
+    result = passive_flexion.run(scenario)
+    out = runs.write_run(scenario, result, tmp_path_factory.mktemp("replay") / "run")
+    return out
+
+
+def screenshot(html: Path, png: Path, profile: Path, budget_ms: int = 5000) -> np.ndarray:
+    cmd = [str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+           "--no-first-run", "--disable-background-networking", "--disable-component-update",
+           "--disable-sync", f"--user-data-dir={profile}", f"--screenshot={png}",
+           f"--window-size={WIDTH},{HEIGHT}", f"--virtual-time-budget={budget_ms}", html.resolve().as_uri()]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+    assert png.is_file(), f"chromium wrote no screenshot (exit {proc.returncode}):\n{proc.stderr[-2000:]}"
+    from PIL import Image
+
+    return np.asarray(Image.open(png).convert("RGB")).astype(int)
+
+
+def test_replay_html_is_self_contained(replay_run):
+    html = (replay_run / "replay.html").read_text(encoding="utf-8")
+    assert len(html) > 100_000  # the meshcat bundle and the recorded scene are inlined
+    assert "meshcat" in html.lower()
+    # offline: no script or stylesheet fetched from the network
+    assert "<script src=\"http" not in html and "<link href=\"http" not in html
+
+
+def test_replay_screenshot_shows_the_knee(replay_run, tmp_path):
+    img = screenshot(replay_run / "replay.html", tmp_path / "replay.png", tmp_path / "profile")
+    assert img.shape == (HEIGHT, WIDTH, 3)
+    # Ignore the "Open Controls" bar (top right).
+    scene = img[30:, :, :]
+    r, g, b = scene[..., 0], scene[..., 1], scene[..., 2]
+    background = (scene >= 250).all(axis=-1)
+    drawn = 1.0 - background.mean()
+    colours = len(np.unique(scene.reshape(-1, 3), axis=0))
+    # Bone (Lenhart meshes, off-white): light, warm grey, r >= g >= b, shaded.
+    bone = (r > 150) & (r < 250) & (r >= g) & (g >= b) & (r - b > 5) & (r - b < 40)
+    assert drawn > 0.01, f"replay looks blank: only {drawn:.2%} of the pixels differ from the background"
+    assert colours > 100, f"only {colours} distinct colours: no shaded 3-D scene"
+    assert bone.mean() > 0.005, f"no bone-coloured pixels ({bone.mean():.3%})"
+    # The knee is framed by the default camera: the drawn pixels sit around the centre.
+    rows, cols = np.nonzero(~background)
+    assert 0.2 * WIDTH < cols.mean() < 0.8 * WIDTH and 0.15 * HEIGHT < rows.mean() < 0.85 * HEIGHT
