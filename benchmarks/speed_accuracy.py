@@ -215,7 +215,54 @@ def write_markdown(report, path: Path):
         lines += ["", f"Fastest configuration within {TARGET_DEG}° on every angle: "
                   f"**{best['config']}** ({best['wall_s']:.2f} s)." if best else
                   f"No configuration stays within {TARGET_DEG}° on every angle.", ""]
+    lines += discussion(report)
     path.write_text("\n".join(lines), encoding="utf-8")
+
+
+def _row(m, kind, value):
+    return next((r for r in m.get("rows", []) if r["kind"] == kind and abs(r["value"] - value) < 1e-12), None)
+
+
+def discussion(report) -> list[str]:
+    """The justified choice per scenario, from the numbers above."""
+    out = ["## Discussion and choice", ""]
+    g = report["modes"].get("gravity", {})
+    q = report["modes"].get("quasi_static", {})
+    fails = [r["config"] for m in (g, q) for r in m.get("rows", []) if "error" in r]
+    out += [
+        "- **SAP error is first order in the time step and small**: every angle stays within a few hundredths of "
+        "a degree of the 0.1 ms reference up to 2 ms; the largest error is the timing of the fall (flexion vs "
+        "time), which halves with the step. The ligament and flexion-driver forces are explicit (Python "
+        "`LeafSystem`s evaluated once per step), so the step has a stability limit: "
+        + (", ".join(sorted(set(fails))) + " diverge (the health monitor stops them: the tibia flies off within "
+           "~50 ms); a spot check found 3 ms still stable and 4 ms diverging for both passive-flexion scenarios. "
+           if fails else "no configuration diverged. ")
+        + "2 ms therefore has a ~2× stability margin, 1 ms ~4×.",
+        "- **CENIC (continuous plant) converges to a slightly different trajectory**: its angle-vs-flexion curves "
+        "approach the SAP reference as the accuracy tightens (gravity: IR error "
+        + (f"{_row(g, 'cenic', 1e-2)['deviation']['internal_rotation_deg']:.2f}° at 1e-2 → "
+           f"{_row(g, 'cenic', 1e-6)['deviation']['internal_rotation_deg']:.3f}° at 1e-6"
+           if _row(g, 'cenic', 1e-2) and _row(g, 'cenic', 1e-6) and 'deviation' in _row(g, 'cenic', 1e-6) else "n/a")
+        + "), but flexion vs time stays ~1.8° away even at 1e-6 while SAP converges (error ∝ step) to the "
+        "reference: the two converge to different models. Most likely cause (not yet verified): the contact "
+        "dissipation — `relaxation_time` (0.01 s, linear Kelvin–Voigt) is used by SAP only, while a continuous plant "
+        "takes its point-contact damping from `hunt_crossley_dissipation`, which our SDF does not set. Check by "
+        "adding `drake:hunt_crossley_dissipation` to the SDF. The path vs flexion agrees, so this is a timing "
+        "difference of the fall, not a different knee. CENIC's wall time "
+        "hardly changes between 1e-2 and 1e-4 because the 10 ms logger publishes and the 50 ms progress chunks of "
+        "`simulate()` bound its steps, so its advantage over SAP 1 ms is ~2× here, not the ~5× of a bare model "
+        "(MISSION §7).",
+        "- **Choice, gravity fall (`passive_flexion`, `passive_flexion_no_acl`)**: SAP 2 ms — ~2× faster than "
+        "1 ms, within 0.3° on flexion(t) and 0.02° on IR/adduction vs flexion, 0.06 mm on translation; CENIC "
+        "is as fast but deviates by ~2° in flexion(t) for the contact-model reason above. Keys: "
+        "`plant_config: {time_step: 2.0e-3}`.",
+        "- **Choice, quasi-static sweep (`passive_flexion_quasistatic`)**: SAP 2 ms (all deviations ≤ 0.01°, "
+        "0.01 mm); CENIC 1e-2 is equally fast and within 0.2° but needs `plant_config.time_step: 0`, which "
+        "`validate_scenario` rejects today (it only accepts 0 < time_step ≤ 10 ms).",
+        "- Keep 1 ms where loads are larger or the model stiffer (drawer tests, mesh contact, constraint "
+        "models) until the same study is run for them; 2 ms is half the measured stability limit.",
+        ""]
+    return out
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ Every number in those files carries its source; this module only reads them.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,15 +19,38 @@ from knee_drake.errors import KneeDrakeError
 #: Root folder of the model data sets (``<repo>/sdf``).
 SDF_ROOT = Path(__file__).resolve().parents[1] / "sdf"
 
+#: Environment variable naming extra folders of data sets (``os.pathsep``-separated), searched
+#: after ``SDF_ROOT``: ``KNEE_DRAKE_SDF_PATH=/my/knees knee-drake run ...`` with
+#: ``knee.anatomy: my_knee`` loads ``/my/knees/my_knee/``.
+SDF_PATH_ENV = "KNEE_DRAKE_SDF_PATH"
+
+
+def extra_sdf_dirs() -> list[Path]:
+    """The folders listed in ``$KNEE_DRAKE_SDF_PATH`` (empty entries ignored)."""
+    text = os.environ.get(SDF_PATH_ENV, "")
+    return [Path(p) for p in text.split(os.pathsep) if p.strip()]
+
+
+def find_anatomy_folder(name: str, root: Path | None = None) -> Path | None:
+    """The folder of data set ``name``: ``<root or SDF_ROOT>/<name>`` or, failing that, the
+    first ``<dir>/<name>`` of ``$KNEE_DRAKE_SDF_PATH``; None when none is a folder."""
+    for base in [root or SDF_ROOT, *extra_sdf_dirs()]:
+        folder = base / name
+        if folder.is_dir():
+            return folder
+    return None
+
 #: Articular variants and the SDF file each one loads.
 ARTICULAR_VARIANTS = ("spherical", "constraint_based", "mesh")
 
 
 def available_anatomies() -> list[str]:
     """Names of the data sets under ``sdf/`` that have a ``ligaments.csv``."""
-    if not SDF_ROOT.is_dir():
-        return []
-    return sorted(p.name for p in SDF_ROOT.iterdir() if (p / "ligaments.csv").is_file())
+    names = set()
+    for base in [SDF_ROOT, *extra_sdf_dirs()]:
+        if base.is_dir():
+            names.update(p.name for p in base.iterdir() if (p / "ligaments.csv").is_file())
+    return sorted(names)
 
 
 @dataclass
@@ -79,7 +103,7 @@ def _read_yaml(path: Path) -> dict:
 
 def load_anatomy(name: str) -> Anatomy:
     """Load the data set ``sdf/<name>/``; raises :class:`KneeDrakeError` naming what is missing."""
-    folder = SDF_ROOT / name
+    folder = find_anatomy_folder(name) or SDF_ROOT / name
     if not (folder / "ligaments.csv").is_file():
         raise KneeDrakeError(
             f"knee.anatomy: unknown anatomy '{name}'; available: {', '.join(available_anatomies()) or 'none'}")

@@ -59,6 +59,14 @@ class KneeModel:
     force_mux: object
     #: Free inputs of ``force_mux`` that extra force systems (drawer loads, tendons) connect to.
     spare_force_inputs: list = field(default_factory=list)
+    #: M3 only (``knee.patella: true``), else None: the patella body, the femur→patella joint
+    #: (:mod:`knee_drake.patellofemoral` conventions), the tendon system, the quadriceps source and
+    #: the data/handles (:class:`knee_drake.patellofemoral.PatellaHandles`).
+    patella: object = None
+    patella_joint: object = None
+    tendons: object = None
+    quadriceps: object = None
+    patella_handles: object = None
 
     @property
     def q_start(self) -> int:
@@ -89,12 +97,14 @@ class KneeModel:
         return X_WF.inverse() @ X_WT
 
 
-def knee_plant_config(plant_config, articular: str):
+def knee_plant_config(plant_config, articular: str, patella: bool = False):
     """A copy of ``plant_config`` with what the knee needs: the variant's contact model and
     ``adjacent_bodies_collision_filters = False`` (True silently removes femur–tibia contact once
-    the joint connects them: MISSION.md §7)."""
+    the joint connects them: MISSION.md §7). With the patella the model is
+    ``hydroelastic_with_fallback`` (hydroelastic patellofemoral contact; point-contact geometries
+    such as the spherical knee's condyles fall back to point contact, unchanged)."""
     cfg = copy.deepcopy(plant_config)
-    cfg.contact_model = CONTACT_MODEL[articular]
+    cfg.contact_model = "hydroelastic_with_fallback" if patella else CONTACT_MODEL[articular]
     cfg.adjacent_bodies_collision_filters = False
     return cfg
 
@@ -115,15 +125,26 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
     ``knee_config`` is a :class:`knee_drake.scenarios.KneeConfig`; ``plant_config`` a
     ``MultibodyPlantConfig``. ``num_extra_force_inputs`` reserves inputs on the spatial-force
     multiplexer for other force systems (drawer load, tendons)."""
-    if knee_config.patella:
-        raise KneeDrakeError("knee.patella: the patellofemoral knee is not available yet in this version")
+    with_patella = bool(knee_config.patella)
     anatomy = load_anatomy(knee_config.anatomy)
     articular = knee_config.articular
     sdf = anatomy.sdf_path(articular)
-    plant, scene_graph = AddMultibodyPlant(knee_plant_config(plant_config, articular), builder)
+    link_boxes = sdf_link_mesh_boxes(sdf)  # also a clear error for a malformed .obj
+    pf_data = None
+    if with_patella:  # M3: knee_drake.patellofemoral
+        from knee_drake import patellofemoral as pf
+
+        pf_data = pf.load_patellofemoral(anatomy.folder)
+    plant, scene_graph = AddMultibodyPlant(knee_plant_config(plant_config, articular, with_patella), builder)
     parser = Parser(plant)
-    parser.package_map().PopulateFromFolder(str(anatomy.folder))
-    parser.AddModels(str(sdf))
+    try:
+        parser.package_map().PopulateFromFolder(str(anatomy.folder))
+        parser.AddModels(str(sdf))
+    except RuntimeError as e:
+        raise KneeDrakeError(f"{sdf}: Drake cannot load the knee model: {_first_lines(e)}") from None
+    for link in ("femur", "tibia"):
+        if not plant.HasBodyNamed(link):
+            raise KneeDrakeError(f"{sdf}: the model has no link named '{link}' (it needs 'femur' and 'tibia')")
     femur = plant.GetBodyByName("femur")
     tibia = plant.GetBodyByName("tibia")
     plant.WeldFrames(plant.world_frame(), femur.body_frame(), RigidTransform(R_WORLD_FEMUR_SUPINE, [0.0, 0.0, 0.0]))
@@ -133,19 +154,180 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
     joint = plant.AddJoint(RpyFloatingJoint("knee_jcs", frame_f, frame_t,
                                             angular_damping=float(knee_config.joint_angular_damping_N_m_s),
                                             translational_damping=0.0))
-    plant.Finalize()
+    pf_handles = pf.add_patella_bodies(plant, parser, femur, pf_data) if with_patella else None
+    try:
+        plant.Finalize()
+    except RuntimeError as e:
+        raise KneeDrakeError(f"{sdf}: Drake cannot finalize the knee model: {_first_lines(e)}") from None
+    if with_patella:
+        pf.filter_patella_collisions(plant, scene_graph, pf_handles, femur, tibia)
+
+    for body in (femur, tibia):
+        if not plant.GetCollisionGeometriesForBody(body):
+            raise KneeDrakeError(
+                f"{sdf}: link '{body.name()}' has no <collision> geometry: without the condyle/plateau "
+                f"contact the tibia would sink into the femur (restore the collision elements)")
 
     bundles = build_bundles(anatomy, knee_config.ligaments)
+    check_attachments(bundles, link_boxes, where=str(anatomy.ligaments_csv))
     ligaments = builder.AddNamedSystem("ligaments", LigamentSystem(plant, bundles))
     builder.Connect(plant.get_body_poses_output_port(), ligaments.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(),
                     ligaments.GetInputPort("body_spatial_velocities"))
-    mux = builder.AddNamedSystem("spatial_forces", ExternallyAppliedSpatialForceMultiplexer(1 + num_extra_force_inputs))
+    n_own = 2 if with_patella else 1
+    mux = builder.AddNamedSystem("spatial_forces", ExternallyAppliedSpatialForceMultiplexer(n_own + num_extra_force_inputs))
     builder.Connect(ligaments.GetOutputPort("spatial_forces"), mux.get_input_port(0))
     builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
+    tendons = quadriceps = None
+    if with_patella:
+        scale = pf_data.pt_slack_scale if pf_data.pt_slack_scale is not None else 1.0
+        tendons = builder.AddNamedSystem("tendons", pf.TendonSystem(plant, femur, tibia, pf_handles.patella, pf_data, scale))
+        builder.Connect(plant.get_body_poses_output_port(), tendons.GetInputPort("body_poses"))
+        builder.Connect(plant.get_body_spatial_velocities_output_port(), tendons.GetInputPort("body_spatial_velocities"))
+        builder.Connect(tendons.GetOutputPort("spatial_forces"), mux.get_input_port(1))
+        quadriceps = builder.AddNamedSystem("quadriceps", pf.QuadricepsForce(plant, joint.position_start() + IDX_FLEXION))
+        builder.Connect(plant.get_state_output_port(), quadriceps.GetInputPort("state"))
+        builder.Connect(quadriceps.GetOutputPort("force"), tendons.GetInputPort("quadriceps_force"))
     reporter = builder.AddNamedSystem("contact_reporter", ContactReporter(plant, scene_graph))
     builder.Connect(plant.get_contact_results_output_port(), reporter.get_input_port())
     return KneeModel(plant=plant, scene_graph=scene_graph, anatomy=anatomy, articular=articular, femur=femur,
                      tibia=tibia, joint=joint, bundles=bundles, ligaments=ligaments, contact_reporter=reporter,
-                     force_mux=mux, spare_force_inputs=[mux.get_input_port(i + 1) for i in range(num_extra_force_inputs)])
+                     force_mux=mux, spare_force_inputs=[mux.get_input_port(i + n_own) for i in range(num_extra_force_inputs)],
+                     patella=pf_handles.patella if pf_handles else None,
+                     patella_joint=pf_handles.joint if pf_handles else None,
+                     tendons=tendons, quadriceps=quadriceps, patella_handles=pf_handles)
 
+
+
+# ---------------------------------------------------------------------------
+# Data-file checks: meshes referenced by the SDF and ligament attachment points
+# ---------------------------------------------------------------------------
+
+#: Attachment points may lie this far outside their bone's mesh bounding box (m): the
+#: Lenhart points are up to ~5 mm outside the (partial) distal-femur mesh's box.
+ATTACHMENT_MARGIN_M = 0.010
+
+_BOX_CACHE: dict = {}
+
+
+def _first_lines(error, n: int = 3) -> str:
+    lines = [ln for ln in str(error).splitlines() if ln.strip()]
+    return " ".join(lines[:n]) or type(error).__name__
+
+
+def obj_bounding_box(path):
+    """(min, max) corners (m) of the vertices of a Wavefront .obj; raises KneeDrakeError
+    naming the file and line for a malformed or truncated file (bad vertex line, face index
+    beyond the vertices, no vertices or no faces)."""
+    from pathlib import Path
+
+    path = Path(path)
+    try:
+        stat = path.stat()
+    except OSError:
+        raise KneeDrakeError(f"{path}: mesh file not found") from None
+    key = (str(path), stat.st_mtime_ns, stat.st_size)
+    if key in _BOX_CACHE:
+        return _BOX_CACHE[key]
+    verts = []
+    n_faces = 0
+    try:
+        with open(path, encoding="utf-8", errors="strict") as handle:
+            for lineno, line in enumerate(handle, start=1):
+                parts = line.split()
+                if not parts:
+                    continue
+                if parts[0] == "v":
+                    try:
+                        xyz = [float(t) for t in parts[1:4]]
+                    except ValueError:
+                        xyz = []
+                    if len(xyz) != 3 or not all(np.isfinite(xyz)):
+                        raise KneeDrakeError(f"{path}: line {lineno}: malformed vertex {line.strip()[:60]!r} "
+                                             f"(truncated or corrupt mesh?)")
+                    verts.append(xyz)
+                elif parts[0] == "f":
+                    try:
+                        idx = [int(t.split("/")[0]) for t in parts[1:]]
+                    except ValueError:
+                        idx = []
+                    if len(idx) < 3 or any(i == 0 or abs(i) > len(verts) for i in idx):
+                        raise KneeDrakeError(f"{path}: line {lineno}: malformed face {line.strip()[:60]!r} "
+                                             f"({len(verts)} vertices read so far; truncated or corrupt mesh?)")
+                    n_faces += 1
+    except UnicodeDecodeError as e:
+        raise KneeDrakeError(f"{path}: not a text .obj mesh ({e})") from None
+    if not verts or not n_faces:
+        raise KneeDrakeError(f"{path}: mesh has {len(verts)} vertices and {n_faces} faces "
+                             f"(empty or truncated file?)")
+    v = np.asarray(verts)
+    box = (v.min(axis=0), v.max(axis=0))
+    _BOX_CACHE[key] = box
+    return box
+
+
+def sdf_link_mesh_boxes(sdf_path) -> dict:
+    """``{link name: (min, max)}``: the union of the bounding boxes (link frame, m) of the
+    .obj meshes each link of an SDFormat file references (visual and collision; ``<scale>``
+    and the geometry ``<pose>`` translation/rotation applied). Links without .obj meshes are
+    left out. A malformed .obj raises KneeDrakeError naming it; a malformed SDF is left to
+    Drake's parser."""
+    import xml.etree.ElementTree as ET
+    from pathlib import Path
+
+    from pydrake.math import RollPitchYaw
+
+    sdf_path = Path(sdf_path)
+    try:
+        root = ET.parse(sdf_path).getroot()
+    except (ET.ParseError, OSError):
+        return {}
+    boxes = {}
+    for link in root.iter("link"):
+        lo, hi = [], []
+        for geom_parent in list(link.iter("visual")) + list(link.iter("collision")):
+            mesh = geom_parent.find("geometry/mesh")
+            uri = mesh.findtext("uri", "").strip() if mesh is not None else ""
+            if not uri.lower().endswith(".obj"):
+                continue
+            uri = uri.removeprefix("file://")
+            if uri.startswith("package://"):
+                continue
+            mesh_path = (sdf_path.parent / uri) if not Path(uri).is_absolute() else Path(uri)
+            b_lo, b_hi = obj_bounding_box(mesh_path)
+            scale = np.array([float(t) for t in (mesh.findtext("scale") or "1 1 1").split()][:3])
+            corners = np.array([[x, y, z] for x in (b_lo[0], b_hi[0]) for y in (b_lo[1], b_hi[1])
+                                for z in (b_lo[2], b_hi[2])]) * scale
+            pose = [float(t) for t in (geom_parent.findtext("pose") or "0 0 0 0 0 0").split()]
+            pose += [0.0] * (6 - len(pose))
+            R = RollPitchYaw(pose[3:6]).ToRotationMatrix().matrix()
+            corners = corners @ R.T + np.array(pose[:3])
+            lo.append(corners.min(axis=0))
+            hi.append(corners.max(axis=0))
+        if lo:
+            boxes[link.get("name")] = (np.min(lo, axis=0), np.max(hi, axis=0))
+    return boxes
+
+
+def check_attachments(bundles, link_boxes: dict, margin_m: float = ATTACHMENT_MARGIN_M,
+                      where: str = "ligaments") -> None:
+    """Every bundle's attachment points must lie within their body's mesh bounding box (the
+    union of the link's meshes, e.g. tibia + fibula) grown by ``margin_m``; raises one
+    KneeDrakeError naming each bundle, the point and how far outside it lies."""
+    problems = []
+    for b in bundles:
+        for body, p, what in ((b.body_a, b.p_a_m, "femoral" if b.body_a == "femur" else b.body_a),
+                              (b.body_b, b.p_b_m, "tibial" if b.body_b == "tibia" else b.body_b)):
+            box = link_boxes.get(body)
+            if box is None:
+                continue
+            lo, hi = box[0] - margin_m, box[1] + margin_m
+            outside = float(np.max(np.concatenate([lo - p, p - hi])))
+            if outside > 0.0:
+                problems.append(
+                    f"bundle {b.name}: {what} attachment ({', '.join(f'{1e3 * v:.1f}' for v in p)}) mm lies "
+                    f"{1e3 * outside:.1f} mm outside the {body} meshes' bounding box "
+                    f"[{', '.join(f'{1e3 * v:.0f}' for v in box[0])}]..[{', '.join(f'{1e3 * v:.0f}' for v in box[1])}] mm "
+                    f"(+ {1e3 * margin_m:.0f} mm margin)")
+    if problems:
+        raise KneeDrakeError(f"{where}: {len(problems)} attachment point(s) off the bone", problems)

@@ -32,6 +32,7 @@ from knee_drake.errors import KneeDrakeError
 
 __all__ = [
     "blankevoort_force",
+    "blankevoort_energy",
     "strain",
     "k1_from_k2",
     "k2_from_k1",
@@ -77,6 +78,31 @@ def blankevoort_force(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1=DE
     linear = k2 * (length - (1.0 + eps1) * slack)
     force = np.where(eps <= 0.0, 0.0, np.where(eps <= 2.0 * eps1, toe, linear))
     return force[()] if force.ndim == 0 else force
+
+
+def blankevoort_energy(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1=DEFAULT_EPS1):
+    """Elastic strain energy (J) stored in a bundle at length(s) ``length_m``: the integral of
+    :func:`blankevoort_force` from the slack length L0 to L::
+
+        E = 0                                                   eps <= 0
+        E = K1 (L - L0)^3 / 3                                   0 < eps <= 2 eps1
+        E = K1 (2 eps1 L0)^3 / 3
+            + K2/2 [(L - (1 + eps1) L0)^2 - (eps1 L0)^2]        eps > 2 eps1
+
+    Same arguments and broadcasting as :func:`blankevoort_force`; C1 where K2 = 4 K1 eps1 L0."""
+    length = np.asarray(length_m, dtype=float)
+    slack = np.asarray(slack_length_m, dtype=float)
+    k1 = np.asarray(k1_N_per_m2, dtype=float)
+    k2 = np.asarray(k2_N_per_m, dtype=float)
+    eps1 = np.asarray(eps1, dtype=float)
+    stretch = length - slack
+    eps = stretch / slack
+    toe_end = 2.0 * eps1 * slack
+    toe = k1 * np.clip(stretch, 0.0, None) ** 3 / 3.0
+    linear = (k1 * toe_end**3 / 3.0
+              + 0.5 * k2 * ((length - (1.0 + eps1) * slack) ** 2 - (eps1 * slack) ** 2))
+    energy = np.where(eps <= 0.0, 0.0, np.where(eps <= 2.0 * eps1, toe, linear))
+    return energy[()] if energy.ndim == 0 else energy
 
 
 def k1_from_k2(k2_N_per_m, slack_length_m, eps1=DEFAULT_EPS1):

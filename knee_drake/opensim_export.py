@@ -307,6 +307,15 @@ def osim_tree(data: dict, source: str = "") -> ET.ElementTree:
     return ET.ElementTree(doc)
 
 
+def read_osim(path) -> ET.ElementTree:
+    """Parse an .osim file. OpenSim's class-name tags (``HuntCrossleyForce::ContactParametersSet``)
+    are legal XML 1.0 names but not namespace-well-formed, so ``ET.parse`` refuses them; this reads
+    the document with those tags renamed ``HuntCrossleyForce__ContactParametersSet`` (for inspection
+    only; write models with :func:`export_osim`)."""
+    text = Path(path).read_text(encoding="utf-8")
+    return ET.ElementTree(ET.fromstring(text.replace("::", "__")))
+
+
 def export_osim(scenario, out_path, source: str = "",
                 reference_force_N: float = DEFAULT_REFERENCE_FORCE_N) -> Path:
     """Write ``scenario``'s tibiofemoral knee as an OpenSim 4.x model to ``out_path``."""

@@ -132,19 +132,20 @@ SECTIONS: tuple[Section, ...] = (
         "the tibia at 90° before the anterior force.",
         (
             ThesisFigure(
-                "4.12", "Anterior displacement of the tibia in the drawer test, intact knee (red spheres) vs literature",
-                "Anterior translation at 0/30/60/90°: 0.9 / 3.2 / 2.9 / 2.1 mm for the intact knee, agreeing "
-                "with the in-vitro data drawn as vertical ranges and solid lines: laxity is greatest near 30° "
-                "(the Lachman position) and around 3 mm at most."),
-            ThesisFigure(
-                "4.13", "Anterior displacement of the tibia, ACL-deficient knee (blue spheres) vs literature",
-                "With aACL and pACL removed: 5.1 / 9.0 / 7.3 / 8.1 mm at 0/30/60/90° — larger at every "
-                "angle, as in vitro, where removing the ACL adds up to ~7 mm of anterior translation."),
+                "4.12 / 4.13", "Anterior displacement of the tibia in the drawer test vs the literature: intact "
+                "knee (4.12, red spheres) and ACL-deficient knee (4.13, blue spheres)",
+                "Fig 4.12: anterior translation of the reference point under 100 N at 0/30/60/90° — 0.9 / 3.2 / "
+                "2.9 / 2.1 mm for the intact knee, agreeing with the in-vitro data drawn as vertical ranges and "
+                "solid lines: laxity is greatest near 30° (the Lachman position) and about 3 mm at most. "
+                "Fig 4.13: with aACL and pACL removed, 5.1 / 9.0 / 7.3 / 8.1 mm — larger at every angle, as in "
+                "vitro, where removing the ACL adds up to ~7 mm of anterior translation.",
+                ("run", "translation_vs_flexion")),
             ThesisFigure(
                 "4.14", "Anterior translation with internal/external rotational force, intact and no-ACL",
                 "At 90°, a rotational force on the tibia's centre of mass (internal or external) followed by "
                 "the 100 N anterior force: without the ACL the anterior translation is reduced by the internal "
-                "and increased by the external rotational load, as reported in the literature."),
+                "and increased by the external rotational load, as reported in the literature.",
+                ("run", "rotational_drawer")),
         )),
     Section(
         "extension", "E3 — Knee extension exercise with the patella (§3.3.2, §4.2)",

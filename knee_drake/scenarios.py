@@ -134,6 +134,70 @@ class DrawerConfig:
 
 
 @dc.dataclass
+class GaitConfig:
+    """E6 on the full-body model (sdf/fullbody): standing, or tracking the recorded gait."""
+
+    # standing: the joint servos hold the posture; tracking: the joints follow the recorded IK
+    # angles and the pelvis a weak trajectory-marker spring (LifeMOD's inverse-dynamics stage).
+    mode: str = "standing"
+    # Standing: simulated time (s) and the band the pelvis height must stay within (mm).
+    standing_duration_s: float = 2.0
+    standing_band_mm: float = 20.0
+    # Tracking: the recorded trial (files under sdf/fullbody/subject01_walk/) and the segment used.
+    ik_file: str = "subject01_walk1_ik.mot"
+    grf_file: str = "subject01_walk1_grf.mot"
+    trc_file: str = "subject01_walk1.trc"
+    # subject01_walk1 is a treadmill trial: the belt speed (m/s) added to the pelvis progression;
+    # null = estimated from the midfoot markers during stance (~1.10 m/s).
+    belt_speed_m_s: typing.Optional[float] = None
+    start_s: float = 0.4
+    duration_s: float = 1.2
+    # Multiplies every joint servo's gains (knee_drake.fullbody.DEFAULT_GAINS).
+    gain_scale: float = 1.0
+    # The pelvis trajectory marker (weak spring-damper at the pelvis centre of mass).
+    pelvis_spring_N_per_m: float = 2000.0
+    pelvis_damping_N_s_per_m: float = 200.0
+    pelvis_spring_N_m_per_rad: float = 100.0
+    pelvis_damping_N_m_s_per_rad: float = 10.0
+    # How deep the lowest foot sphere starts in the ground (mm) when the model is placed.
+    ground_penetration_mm: float = 2.0
+
+
+GAIT_MODES = ("standing", "tracking")
+
+
+@dc.dataclass
+class ExtensionConfig:
+    """E3: knee extension exercise of the patello-tibio-femoral knee (needs knee.patella: true)."""
+
+    # Exercise time after the release (s); the quadriceps table's time axis is scaled to it.
+    duration_s: float = 1.0
+    # Initial state (thesis §3.3.2): tibial flexion / varus / internal rotation, patellar medial
+    # rotation / medial tilt (deg). Patellar flexion follows from the tendon (rolled along the
+    # groove until the PT is taut); the thesis's 61° is reported beside ours.
+    initial_flexion_deg: float = 89.8
+    initial_adduction_deg: float = 4.0
+    initial_internal_rotation_deg: float = 22.0
+    initial_patellar_rotation_deg: float = 0.25
+    initial_patellar_tilt_deg: float = 0.2
+    # Rig: 0 -> initial flexion (tibiofemoral knee only, quasi-static), then settling with the
+    # rig holding flexion and the quadriceps pre-load applied (s), then the release.
+    approach_rate_deg_per_s: float = 90.0
+    settle_s: float = 0.3
+    # Quadriceps forcing function: STAND-IN for Caruntu & Hefzy's (unpublished): samples
+    # (x = time fraction 0..1 of duration_s, or knee flexion in deg for mode "flexion"), N.
+    # Empty = the documented smooth bell (knee_drake.patellofemoral.default_quadriceps_table).
+    quadriceps_mode: str = "time"
+    quadriceps_x: list[float] = dc.field(default_factory=list)
+    quadriceps_force_N: list[float] = dc.field(default_factory=list)
+    quadriceps_interpolation: str = "polynomial"
+    # Scale the table to this mean (N); null keeps the table as given.
+    quadriceps_mean_N: float | None = 400.0
+    # The analysis stops when the knee first reaches this flexion (deg) or at duration_s.
+    stop_flexion_deg: float = 2.0
+
+
+@dc.dataclass
 class OutputConfig:
     """What the run folder receives."""
 
@@ -142,6 +206,23 @@ class OutputConfig:
     # Record a self-contained Meshcat replay (replay.html).
     meshcat_html: bool = False
     plots: bool = True
+
+
+@dc.dataclass
+class HealthConfig:
+    """Limits of the run-time health monitors (``knee_drake.simulation.HealthLimits``); a run
+    whose monitor trips stops with STATUS ``FAILED: monitor '<name>': ...`` and keeps its
+    partial time series."""
+
+    # Monitor 'penetration': deepest allowed condyle-plateau penetration (mm).
+    max_penetration_mm: float = 2.0
+    # Monitor 'ligament_strain': largest allowed bundle strain (rupture; dimensionless).
+    max_strain: float = 0.25
+    # Monitor 'separation': largest tibia-origin distance from the femur's (mm; dislocation).
+    max_separation_mm: float = 60.0
+    # Monitor 'energy_growth': allowed rise (J) of the knee's mechanical energy while no
+    # external work is done (flexion driver free, no extra loads); null disables it.
+    energy_growth_J: float | None = 0.5
 
 
 def _default_plant_config() -> MultibodyPlantConfig:
@@ -166,7 +247,10 @@ class Scenario:
     knee: KneeConfig = dc.field(default_factory=KneeConfig)
     passive_flexion: PassiveFlexionConfig = dc.field(default_factory=PassiveFlexionConfig)
     drawer: DrawerConfig = dc.field(default_factory=DrawerConfig)
+    gait: GaitConfig = dc.field(default_factory=GaitConfig)
+    extension: ExtensionConfig = dc.field(default_factory=ExtensionConfig)
     output: OutputConfig = dc.field(default_factory=OutputConfig)
+    health: HealthConfig = dc.field(default_factory=HealthConfig)
     plant_config: MultibodyPlantConfig = dc.field(default_factory=_default_plant_config)
     simulator_config: SimulatorConfig = dc.field(default_factory=_default_simulator_config)
 
@@ -500,9 +584,11 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
     k = s.knee
     anatomy_ok = isinstance(k.anatomy, str) and bool(k.anatomy) and "/" not in k.anatomy \
         and "\\" not in k.anatomy and k.anatomy not in (".", "..")
-    if not anatomy_ok or not (SDF_DIR / k.anatomy).is_dir():
-        found = sorted(p.name for p in SDF_DIR.iterdir() if p.is_dir()) if SDF_DIR.is_dir() \
-            else []
+    from knee_drake.anatomy import extra_sdf_dirs, find_anatomy_folder
+    anatomy_folder = find_anatomy_folder(k.anatomy, root=SDF_DIR) if anatomy_ok else None
+    if not anatomy_ok or anatomy_folder is None:
+        found = sorted({p.name for base in [SDF_DIR, *extra_sdf_dirs()] if base.is_dir()
+                        for p in base.iterdir() if p.is_dir()})
         bad("knee.anatomy", f"no folder {k.anatomy!r} under {SDF_DIR}; found: "
                             f"{', '.join(found) or '(none)'}")
         anatomy_ok = False
@@ -532,7 +618,7 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
         if e.graft_pretension_N is not None:
             number(f"{key}.graft_pretension_N", e.graft_pretension_N, ge=0)
         edits_ok = edits_ok and len(problems) == n0
-    csv_path = SDF_DIR / k.anatomy / "ligaments.csv" if anatomy_ok else None
+    csv_path = anatomy_folder / "ligaments.csv" if anatomy_ok else None
     if edits_ok and lig.condition in CONDITIONS and csv_path is not None and csv_path.is_file():
         # Bundle names are known only to the anatomy: let the ligament module judge.
         from knee_drake.ligaments import apply_edits, load_bundles
@@ -575,8 +661,36 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
         for i, v in enumerate(d.load_point_mm):
             number(f"drawer.load_point_mm[{i}]", v, lo_hi=(-300.0, 300.0))
 
+    g = s.gait
+    enum("gait.mode", g.mode, GAIT_MODES)
+    number("gait.standing_duration_s", g.standing_duration_s, gt=0)
+    number("gait.standing_band_mm", g.standing_band_mm, gt=0)
+    number("gait.start_s", g.start_s, ge=0)
+    number("gait.duration_s", g.duration_s, gt=0)
+    number("gait.gain_scale", g.gain_scale, gt=0)
+    for key in ("pelvis_spring_N_per_m", "pelvis_damping_N_s_per_m", "pelvis_spring_N_m_per_rad",
+                "pelvis_damping_N_m_s_per_rad"):
+        number(f"gait.{key}", getattr(g, key), ge=0)
+    number("gait.ground_penetration_mm", g.ground_penetration_mm, lo_hi=(0.0, 10.0))
+    if g.belt_speed_m_s is not None:
+        number("gait.belt_speed_m_s", g.belt_speed_m_s, lo_hi=(-5.0, 5.0))
+    for key in ("ik_file", "grf_file", "trc_file"):
+        name = getattr(g, key)
+        if not isinstance(name, str) or not name or "/" in name or "\\" in name or name.startswith("."):
+            bad(f"gait.{key}", f"a file name under sdf/fullbody/subject01_walk/, got {name!r}")
+        elif not (SDF_DIR / "fullbody" / "subject01_walk" / name).is_file():
+            bad(f"gait.{key}", f"no file {name!r} under {SDF_DIR / 'fullbody' / 'subject01_walk'}")
+
     o = s.output
     number("output.sample_period_s", o.sample_period_s, gt=0)
+
+    h = getattr(s, "health", None)
+    if h is not None:
+        number("health.max_penetration_mm", h.max_penetration_mm, gt=0)
+        number("health.max_strain", h.max_strain, gt=0)
+        number("health.max_separation_mm", h.max_separation_mm, gt=0)
+        if h.energy_growth_J is not None:
+            number("health.energy_growth_J", h.energy_growth_J, gt=0)
 
     p = s.plant_config
     if not (isinstance(p.time_step, (int, float)) and 0 < p.time_step <= MAX_TIME_STEP_S):
@@ -595,6 +709,26 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
         bad("plant_config.adjacent_bodies_collision_filters",
             "must be false: true silently removes the femur-tibia contact once a joint "
             "connects them")
+
+    e = s.extension
+    number("extension.duration_s", e.duration_s, gt=0)
+    number("extension.initial_flexion_deg", e.initial_flexion_deg, lo_hi=(0.0, 120.0))
+    for key in ("initial_adduction_deg", "initial_internal_rotation_deg", "initial_patellar_rotation_deg",
+                "initial_patellar_tilt_deg"):
+        number(f"extension.{key}", getattr(e, key), lo_hi=(-45.0, 45.0))
+    number("extension.approach_rate_deg_per_s", e.approach_rate_deg_per_s, gt=0)
+    number("extension.settle_s", e.settle_s, gt=0)
+    enum("extension.quadriceps_mode", e.quadriceps_mode, ("time", "flexion"))
+    enum("extension.quadriceps_interpolation", e.quadriceps_interpolation, ("polynomial", "linear", "pchip"))
+    if len(e.quadriceps_x) != len(e.quadriceps_force_N) or len(e.quadriceps_x) == 1:
+        bad("extension.quadriceps_x", "needs as many entries as quadriceps_force_N (>= 2), or both empty")
+    for i, v in enumerate(e.quadriceps_force_N):
+        number(f"extension.quadriceps_force_N[{i}]", v, ge=0)
+    if e.quadriceps_mean_N is not None:
+        number("extension.quadriceps_mean_N", e.quadriceps_mean_N, gt=0)
+    number("extension.stop_flexion_deg", e.stop_flexion_deg, lo_hi=(-20.0, 90.0))
+    if s.experiment == "extension" and not s.knee.patella:
+        bad("knee.patella", "the extension experiment needs the patello-tibio-femoral knee (knee.patella: true)")
 
     sc = s.simulator_config
     from pydrake.systems.analysis import GetIntegrationSchemes

@@ -20,12 +20,35 @@ from knee_drake.loading import FlexionDriver
 
 @dataclass
 class HealthLimits:
-    """Limits of the run-time health monitors (SI)."""
+    """Limits of the run-time health monitors (SI). A scenario sets them in its ``health:``
+    section (mm / J there); :meth:`from_scenario` converts."""
 
     max_penetration_m: float = 2e-3  # deeper than the cartilage layer: contact has failed
     max_strain: float = 0.25  # beyond this a real bundle ruptures; the law is meaningless
     max_separation_m: float = 0.06  # tibia origin this far from the femur's: dislocated
-    check_every_steps: int = 10
+    #: Check separation/strain/penetration/energy every this many steps; None = every
+    #: ``check_period_s`` of simulated time (every step for a coarse time step).
+    check_every_steps: int | None = None
+    check_period_s: float = 0.01
+    #: Monitor 'energy_growth': while no external work is done on the knee (flexion driver
+    #: "free" or absent, no extra force systems) its mechanical energy (tibia kinetic +
+    #: gravitational potential + ligament strain energy) can only fall (joint, ligament and
+    #: contact damping dissipate). It trips when the energy rises more than this above its
+    #: lowest value since the input power became zero. None disables it.
+    energy_growth_J: float | None = 0.5
+
+    @classmethod
+    def from_scenario(cls, scenario) -> "HealthLimits":
+        """The limits of ``scenario.health`` (a :class:`knee_drake.scenarios.HealthConfig`);
+        the defaults when the scenario has no such section."""
+        h = getattr(scenario, "health", None)
+        if h is None:
+            return cls()
+        growth = getattr(h, "energy_growth_J", cls.energy_growth_J)
+        return cls(max_penetration_m=1e-3 * float(h.max_penetration_mm),
+                   max_strain=float(h.max_strain),
+                   max_separation_m=1e-3 * float(h.max_separation_mm),
+                   energy_growth_J=None if growth is None else float(growth))
 
 
 @dataclass
@@ -68,7 +91,47 @@ def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_
 
         add_visualization(builder, knee, meshcat)
     diagram = builder.Build()
-    return KneeSim(diagram=diagram, knee=knee, driver=driver, loggers=loggers, meshcat=meshcat)
+    sim = KneeSim(diagram=diagram, knee=knee, driver=driver, loggers=loggers, meshcat=meshcat)
+    sim.extra["health"] = HealthLimits.from_scenario(scenario)
+    sim.extra["schedule"] = schedule
+    # Extra force systems (drawer loads, tendons) do work the energy monitor cannot see.
+    # The quadriceps (M3) does work too, and the tendons' elastic energy is not counted.
+    sim.extra["external_inputs"] = (extra_systems is not None or num_extra_force_inputs > 0
+                                    or getattr(knee, "quadriceps", None) is not None
+                                    or getattr(knee, "tendons", None) is not None)
+    return sim
+
+
+def knee_energy(sim: KneeSim, root_context) -> float:
+    """Mechanical energy (J) of the knee: kinetic + gravitational potential of the plant
+    (the femur is welded, so the tibia's) + the ligaments' elastic strain energy
+    (:func:`knee_drake.ligaments.blankevoort_energy`). Contact's elastic energy is not
+    included (the penalty layer is thin; it is returned as the tibia lifts off)."""
+    from knee_drake.ligaments import blankevoort_energy
+
+    plant = sim.knee.plant
+    pc = plant.GetMyContextFromRoot(root_context)
+    energy = plant.CalcKineticEnergy(pc) + plant.CalcPotentialEnergy(pc)
+    bundles = sim.knee.bundles
+    if bundles:
+        lig = sim.knee.ligaments
+        length = lig.GetOutputPort("length").Eval(lig.GetMyContextFromRoot(root_context))
+        params = sim.extra.get("_bundle_params")
+        if params is None:
+            params = tuple(np.array([getattr(b, f) for b in bundles])
+                           for f in ("slack_length_m", "k1", "k2", "eps1"))
+            sim.extra["_bundle_params"] = params
+        energy += float(np.sum(blankevoort_energy(length, *params)))
+    return float(energy)
+
+
+def input_power_is_zero(sim: KneeSim, t: float) -> bool:
+    """True when nothing outside the knee does work on it at time ``t``: no extra force
+    systems and the flexion driver (if any) is in a "free" phase."""
+    if sim.extra.get("external_inputs"):
+        return False
+    schedule = sim.extra.get("schedule")
+    return schedule is None or schedule(t) is None
 
 
 def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0):
@@ -77,6 +140,11 @@ def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0):
     reporter = sim.knee.contact_reporter
     names = ligaments.bundle_names
     counter = {"n": 0}
+    every = limits.check_every_steps
+    if every is None:
+        dt = plant.time_step()  # 0 for a continuous plant
+        every = max(1, int(round(limits.check_period_s / dt))) if dt > 0 else 1
+    energy_state = {"min": None}  # lowest energy since the input power became zero
 
     def monitor(root_context):
         counter["n"] += 1
@@ -84,23 +152,37 @@ def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0):
         x = plant.GetPositionsAndVelocities(pc)
         t = root_context.get_time() + t_offset
         if not np.all(np.isfinite(x)):
-            return EventStatus.Failed(None, f"monitor 'finite_state': NaN/Inf in the state at t = {t:.4f} s")
-        if counter["n"] % limits.check_every_steps:
+            return EventStatus.Failed(sim.diagram, f"monitor 'finite_state': NaN/Inf in the state at t = {t:.4f} s")
+        if counter["n"] % every:
             return EventStatus.DidNothing()
+        # Energy first: a numerical blow-up shows as energy growth before the tibia flies off.
+        if limits.energy_growth_J is not None:
+            if input_power_is_zero(sim, root_context.get_time()):
+                energy = knee_energy(sim, root_context)
+                low = energy_state["min"]
+                if low is None or energy < low:
+                    energy_state["min"] = energy
+                elif not energy - low <= limits.energy_growth_J:
+                    return EventStatus.Failed(sim.diagram, f"monitor 'energy_growth': knee energy rose {energy - low:.4g} J "
+                                                           f"(from {low:.4g} J to {energy:.4g} J) without external work at "
+                                                           f"t = {t:.4f} s (limit {limits.energy_growth_J:g} J)")
+            else:
+                energy_state["min"] = None
         p = plant.GetPositions(pc)[sim.knee.q_start + 3: sim.knee.q_start + 6]
-        if np.linalg.norm(p) > limits.max_separation_m:
-            return EventStatus.Failed(None, f"monitor 'separation': tibia origin {1e3 * np.linalg.norm(p):.1f} mm "
+        dist = float(np.sqrt(np.sum(np.square(np.clip(p, -1e9, 1e9)))))
+        if dist > limits.max_separation_m:
+            return EventStatus.Failed(sim.diagram, f"monitor 'separation': tibia origin {1e3 * dist:.4g} mm "
                                             f"from the femur's at t = {t:.4f} s (limit {1e3 * limits.max_separation_m:.0f} mm)")
         strain = ligaments.GetOutputPort("strain").Eval(ligaments.GetMyContextFromRoot(root_context))
         if len(strain) and np.max(strain) > limits.max_strain:
             i = int(np.argmax(strain))
-            return EventStatus.Failed(None, f"monitor 'ligament_strain': {names[i]} strain {strain[i]:.3f} at "
+            return EventStatus.Failed(sim.diagram, f"monitor 'ligament_strain': {names[i]} strain {strain[i]:.3f} at "
                                             f"t = {t:.4f} s exceeds the rupture limit {limits.max_strain}")
         contact = reporter.get_output_port().Eval(reporter.GetMyContextFromRoot(root_context))
         depth = contact.reshape(len(COMPARTMENTS), PER_COMPARTMENT)[:, 1]
         if np.max(depth) > limits.max_penetration_m:
             i = int(np.argmax(depth))
-            return EventStatus.Failed(None, f"monitor 'penetration': {COMPARTMENTS[i]} contact penetrates "
+            return EventStatus.Failed(sim.diagram, f"monitor 'penetration': {COMPARTMENTS[i]} contact penetrates "
                                             f"{1e3 * depth[i]:.2f} mm at t = {t:.4f} s (limit {1e3 * limits.max_penetration_m:.1f} mm)")
         return EventStatus.DidNothing()
 
@@ -108,28 +190,52 @@ def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0):
 
 
 def simulate(sim: KneeSim, context, duration_s: float, simulator_config, progress=None,
-             limits: HealthLimits | None = None, label: str = "simulate"):
+             limits: HealthLimits | None = None, label: str = "simulate", t_offset: float = 0.0):
     """Advance ``context`` by ``duration_s`` with health monitors; raises
-    :class:`SimulationFailed` (with the partial logs) when a monitor trips or the solver fails."""
+    :class:`SimulationFailed` when a monitor trips or the solver fails. The exception's
+    ``partial`` is the logged time series up to the failure (:func:`timeseries_table`, time
+    shifted by ``t_offset``), so the run folder can keep it. ``limits`` default to the
+    scenario's (``sim.extra["health"]``, set by :func:`build_knee_sim`)."""
     t0 = context.get_time()
+    limits = limits or sim.extra.get("health") or HealthLimits()
     simulator = Simulator(sim.diagram, context)
     ApplySimulatorConfig(simulator_config, simulator)
     context.SetTime(t0)  # ApplySimulatorConfig resets the clock; a later phase continues it
-    simulator.set_monitor(_health_monitor(sim, limits or HealthLimits()))
-    simulator.Initialize()
+    simulator.set_monitor(_health_monitor(sim, limits))
     t_end = t0 + duration_s
     n_chunks = max(1, int(np.ceil(duration_s / 0.05)))
     try:
+        simulator.Initialize()
         for k in range(1, n_chunks + 1):
             simulator.AdvanceTo(min(t_end, t0 + duration_s * k / n_chunks))
             if progress is not None:
                 progress(k / n_chunks, label)
     except RuntimeError as e:
         msg = str(e)
-        if "monitor" not in msg:
+        i = msg.find("monitor '")
+        if i >= 0:  # Drake wraps the monitor's description in its own sentence; keep ours
+            msg = msg[i:].rstrip().rstrip('".').rstrip()
+        else:
             msg = f"simulation failed at t = {context.get_time():.4f} s: {msg}"
-        raise SimulationFailed(msg, partial=None) from None
+        raise SimulationFailed(msg, partial=partial_table(sim, context, t_offset)) from None
     return simulator
+
+
+def partial_table(sim: KneeSim, context, t_offset: float = 0.0) -> dict | None:
+    """Best effort: the time series logged so far (None if nothing usable was logged)."""
+    try:
+        times, logs = logged(sim, context)
+        if times is None or len(times) == 0:
+            return None
+        # Keep the samples up to the first non-finite state (Drake refuses NaN positions).
+        finite = np.all(np.isfinite(logs["state"]), axis=1)
+        n = len(times) if np.all(finite) else int(np.argmin(finite))
+        if n == 0:
+            return None
+        logs = {k: v[:n] for k, v in logs.items()}
+        return timeseries_table(sim, times[:n], logs, t_offset=t_offset)
+    except (Exception, SystemExit):  # noqa: BLE001 - the failure message matters more
+        return None
 
 
 def logged(sim: KneeSim, context):

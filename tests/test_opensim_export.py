@@ -29,12 +29,23 @@ def exported(tmp_path_factory):
     return out
 
 
+def _parse(path):
+    """OpenSim tags such as ``HuntCrossleyForce::ContactParametersSet`` are legal XML 1.0 names but
+    not namespace-well-formed, which ElementTree's namespace-aware parser rejects: check XML 1.0
+    well-formedness with a plain expat parser, then read the structure with "::" renamed "__"."""
+    import xml.parsers.expat
+
+    text = open(path, encoding="utf-8").read()
+    xml.parsers.expat.ParserCreate().Parse(text, True)  # raises ExpatError if not well-formed
+    return ET.ElementTree(ET.fromstring(text.replace("::", "__")))
+
+
 def _ligaments(root):
     return {e.get("name"): e for e in root.iter("Blankevoort1991Ligament")}
 
 
 def test_xml_well_formed_with_12_ligaments_and_values(exported):
-    root = ET.parse(exported).getroot()
+    root = _parse(exported).getroot()
     assert root.tag == "OpenSimDocument"
     ligs = _ligaments(root)
     bundles = {b.name: b for b in load_anatomy("lenhart2015").bundles()}
@@ -55,12 +66,12 @@ def test_linear_stiffness_matches_the_csv(exported):
     import csv
 
     rows = {r["name"]: r for r in csv.DictReader(open(load_anatomy("lenhart2015").ligaments_csv))}
-    for name, e in _ligaments(ET.parse(exported).getroot()).items():
+    for name, e in _ligaments(_parse(exported).getroot()).items():
         assert float(e.find("linear_stiffness").text) == pytest.approx(float(rows[name]["k_N_per_strain"]), rel=1e-5)
 
 
 def test_joint_coordinates_and_axes(exported):
-    root = ET.parse(exported).getroot()
+    root = _parse(exported).getroot()
     (joint,) = [j for j in root.iter("CustomJoint") if j.get("name") == "knee_r"]
     names = [c.get("name") for c in joint.find("coordinates").findall("Coordinate")]
     assert names == list(COORDINATES)
@@ -73,7 +84,7 @@ def test_joint_coordinates_and_axes(exported):
 
 
 def test_contact_geometry_and_forces(exported):
-    root = ET.parse(exported).getroot()
+    root = _parse(exported).getroot()
     assert {e.get("name") for e in root.iter("ContactSphere")} == {"medial_condyle", "lateral_condyle"}
     assert {e.get("name") for e in root.iter("ContactHalfSpace")} == {"medial_plateau", "lateral_plateau"}
     pairs = sorted(e.find(".//geometry").text for e in root.iter("HuntCrossleyForce"))
@@ -97,7 +108,7 @@ def test_hunt_crossley_mapping_matches_linear_contact_at_reference_load():
 def test_scenario_edits_are_exported(tmp_path):
     out = tmp_path / "no_acl.osim"
     assert main(["export-osim", "--scenario", "passive_flexion_no_acl", "--out", str(out)]) == 0
-    names = set(_ligaments(ET.parse(out).getroot()))
+    names = set(_ligaments(_parse(out).getroot()))
     assert len(names) == 10 and not names & {"aACL", "pACL"}
 
 

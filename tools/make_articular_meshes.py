@@ -19,9 +19,10 @@ Outputs (sdf/lenhart2015/meshes/ unless --out):
 
 Method (see sdf/lenhart2015/README_mesh.md for the reasoning and numbers):
   * Tibial cartilage: the STL holds only the articular (top) surface of each compartment (an open
-    disc, one boundary loop). It is closed into a solid of the Lenhart model thickness (3 mm,
-    `Smith2018ContactMesh tibia_cartilage thickness` in lenhart2015.osim) by offsetting a copy along
-    the inward vertex normals and stitching the boundary loop with a side wall, then tetrahedralised
+    disc, one boundary loop). It is remeshed isotropically (spacing per resolution), closed into a
+    solid of the Lenhart model thickness (3 mm, `Smith2018ContactMesh tibia_cartilage thickness` in
+    lenhart2015.osim) by moving a copy of it along minus its mean normal (see close_layer) and
+    stitching the boundary loop with a side wall, then tetrahedralised
     with TetGen (PyPI `tetgen`), then refined with Drake's RefineVolumeMesh so that no tetrahedron has
     all four vertices on the boundary (such tets carry zero pressure in Drake's distance field).
   * Femoral articular surface: the subchondral femur offset outward along vertex normals by a
@@ -508,6 +509,11 @@ VARIANTS_YAML = """\
 # adjacent_bodies_collision_filters: false (the default true silently removes femur-tibia contact).
 spherical:
   sdf: knee_spherical.sdf
+  contact_model: point
+  discrete_contact_approximation: sap
+  adjacent_bodies_collision_filters: false
+constraint_based:
+  sdf: knee_constraint_based.sdf
   contact_model: point
   discrete_contact_approximation: sap
   adjacent_bodies_collision_filters: false

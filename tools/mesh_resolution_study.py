@@ -207,12 +207,13 @@ def main():
             f"{100 * r['balance_error']:.3f} % | {r['q_mm']:.4f} | {-cm['force_y_N']:.1f} | {-cl['force_y_N']:.1f} | "
             f"{fmt(cm['cop_tibia_mm'])} | {fmt(cl['cop_tibia_mm'])} | {cm['area_mm2']:.1f} / {cl['area_mm2']:.1f} | "
             f"{r['sim_s']:.2f} | {r['build_s']:.2f} |")
-    lines += ["", "Simulated duration 0.4 s (400 SAP steps) per row. Residual tibial speed at the end: " +
+    lines += ["", "Simulated duration 0.4 s (400 SAP steps) per row; wall times were measured on a shared "
+              "machine and vary with its load (up to ~2x between runs). Residual tibial speed at the end: " +
               ", ".join(f"{r['res']} {r['v_mm_s']:.2e} mm/s" for r in rows) + ".", ""]
     lines += ["## Force-approach curve (default = medium meshes)", "",
               "Compressive force from integrating Drake's hydroelastic pressure over the contact",
               "surfaces (SceneGraph query, no dynamics) with the tibia translated q superiorly from",
-              "the 0 deg pose; `EF equivalent` = what a flat layer would need: the slope",
+              "the 0 deg pose. For scale: the foundation slope",
               f"K = {K:.4e} Pa/m means 1 MPa per {1e6 / K * 1e3:.3f} mm of approach.", "",
               "| q (mm) | medial (N) | lateral (N) | total (N) |", "|---|---|---|---|"]
     default_sdf = sdf_for_resolution("medium")

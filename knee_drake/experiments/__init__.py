@@ -24,6 +24,8 @@ from knee_drake.errors import KneeDrakeError
 EXPERIMENTS: dict[str, str] = {
     "passive_flexion": "knee_drake.experiments.passive_flexion",
     "drawer": "knee_drake.experiments.drawer",
+    "gait": "knee_drake.experiments.gait",
+    "extension": "knee_drake.experiments.extension",
 }
 
 

@@ -15,8 +15,8 @@ def analysis_on_flexion_grid(table: dict, mask, step_deg: float = 1.0, max_deg: 
     top = min(max_deg, float(flex[-1]))
     start = max(0.0, float(flex[0]))
     grid = np.arange(np.ceil(start / step_deg) * step_deg, top + 1e-9, step_deg)
-    if len(grid) == 0:
-        grid = np.array([start])
+    if len(grid) == 0 or top - grid[-1] > 1e-6:  # end on the last angle reached
+        grid = np.append(grid, top)
     out = {"flexion_deg": grid}
     for name, col in table.items():
         if name == "flexion_deg":

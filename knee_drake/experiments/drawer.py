@@ -189,7 +189,6 @@ def run_subtest(scenario, test: dict, progress=None) -> dict:
     label = (f"{test['condition']} {test['flexion_deg']:g}°"
              + (f" torque {test['axial_torque_N_m']:+g} N·m" if test["axial_torque_N_m"] else ""))
     total = pr["t_end"]
-    done = {"t": 0.0}
 
     def run_to(t_end, what):
         t_start = context.get_time()
@@ -498,6 +497,12 @@ def summarise(scenario, rows, wall_s, per_test_wall_s=()) -> dict:
                 "load_direction": "tibia +x (anterior)" if anterior else "tibia -x (posterior)",
                 "support_limb_weight": bool(cfg.support_limb_weight),
                 "gravity": "supine (femur horizontal)" if not cfg.support_limb_weight else "carried by the examiner"},
+        # timeseries.csv holds every sub-test, one after the other: column ``test`` = the index
+        # in ``tests``, ``condition_code`` = the index below, ``test_flexion_deg`` and
+        # ``test_axial_torque_N_m`` = the sub-test's set-up; ``time_s`` restarts at 0 per test.
+        "condition_codes": dict(CONDITION_CODES),
+        "conditions_note": "drawer.conditions sets each sub-test's knee.ligaments.condition (the "
+                           "scenario's own condition is not used); knee.ligaments.edits apply to every sub-test",
         "table": table_rows,
         "tests": rows,
         "findings": findings,

@@ -6,6 +6,11 @@ spherical:
   contact_model: point
   discrete_contact_approximation: sap
   adjacent_bodies_collision_filters: false
+constraint_based:
+  sdf: knee_constraint_based.sdf
+  contact_model: point
+  discrete_contact_approximation: sap
+  adjacent_bodies_collision_filters: false
 mesh:
   sdf: knee_mesh.sdf
   contact_model: hydroelastic_with_fallback

@@ -1,0 +1,265 @@
+"""The constraint-based tibiofemoral model (M2, thesis §3.1): from mechanism to derived knee.
+
+Stages (each a function here, driven by ``tools/generate_constraint_condyles.py`` and by the
+``constraint_trace`` experiment):
+
+1. **mechanism** (:func:`build_mechanism`): rigid links + (optionally) contacts, solved 0→90° by
+   :func:`knee_drake.mechanism.solve_path`. Two structures (``reference``):
+
+   * ``thesis_4link`` — the thesis's: the isometric fibres aACL, aPCL, aMCL, dMCL (chosen by
+     ``tools/isometry_search.py`` along the spherical model's path, ``isometric_fibres.csv``) as
+     rigid links; the two remaining DOF at fixed flexion follow the quasi-static minimum energy
+     of the other bundles + gravity. Optional 5th link pACL or pPCL (``fifth_link``).
+   * ``surface_contact`` — a Feikes-style 1-DOF mechanism: 3 links (aACL, aPCL and aMCL, the
+     same fibres) + 2 **contacts**: the Table 3.1 tibial contact point of each compartment must
+     lie on the *real* femoral articular surface (Lenhart subchondral bone + cartilage layer,
+     ``meshes/femur_articular_coarse.obj``) — a :class:`ContactOnSurface` constraint with a signed
+     distance grid of the mesh. The contact points, not an energy, decide the rotation.
+     (``fifth_link`` adds dMCL / pACL / pPCL: over-constrained, it must lock with a clear error.)
+
+2. **trace** (:func:`knee_drake.condyles.generate_condyles`): the Table 3.1 points traced in the
+   femur frame → profile, sphere chain (1 mm spacing, 3 mm radius), tube mesh.
+
+3. **derived model** (:func:`write_constraint_sdf`): ``knee_spherical.sdf`` with the two condyle
+   spheres replaced by the sphere chains (point contact on the same plateau boxes), links replaced
+   by the 12 ligament bundles; run by ``knee.articular: constraint_based``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from knee_drake import mechanism as mech
+from knee_drake.condyles import ContactPoints, generate_condyles, table_3_1_contact_points
+from knee_drake.errors import KneeDrakeError
+from knee_drake.kinematics import jcs_angles
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: Mechanism structures (``constraint.reference``).
+REFERENCES = ("thesis_4link", "surface_contact")
+#: Links of each structure before an optional 5th.
+LINKS = {"thesis_4link": ["aACL", "aPCL", "aMCL", "dMCL"], "surface_contact": ["aACL", "aPCL", "aMCL"]}
+#: Optional 5th constraints (``constraint.fifth_link``): "" = none.
+FIFTH_LINKS = ("", "pACL", "pPCL", "dMCL")
+#: SDF file (in ``sdf/<anatomy>/``) of the derived model of each reference.
+SDF_NAME = {"thesis_4link": "knee_constraint_based.sdf",
+            "surface_contact": "knee_constraint_based_surface_contact.sdf"}
+#: Folder (in ``sdf/<anatomy>/``) of the generated condyles of each reference.
+OUT_DIR = {"thesis_4link": "constraint_based", "surface_contact": "constraint_based/surface_contact"}
+
+
+def anatomy_folder(anatomy: str = "lenhart2015") -> Path:
+    return ROOT / "sdf" / anatomy
+
+
+# ----------------------------------------------------------------------------------------------
+# Signed distance of the femoral articular surface (grid, trilinear)
+# ----------------------------------------------------------------------------------------------
+class GridSDF:
+    """Signed distance (m, + outside) of a closed triangle mesh, precomputed on a regular grid
+    (``trimesh.proximity.signed_distance``, cached as .npz next to the mesh) and interpolated
+    trilinearly. Only the box ``lo..hi`` around the condyles is sampled."""
+
+    def __init__(self, mesh_path, lo_m, hi_m, spacing_m=0.5e-3, cache=True):
+        mesh_path = Path(mesh_path)
+        lo, hi = np.asarray(lo_m, float), np.asarray(hi_m, float)
+        n = np.ceil((hi - lo) / spacing_m).astype(int) + 1
+        key = f"{mesh_path.stem}_sdf_{'_'.join(f'{v * 1e3:.0f}' for v in (*lo, *hi))}_{spacing_m * 1e6:.0f}um.npz"
+        cache_path = Path("/tmp") / key
+        self.lo, self.h, self.n = lo, spacing_m, n
+        if cache and cache_path.is_file():
+            self.values = np.load(cache_path)["values"]
+        else:
+            self.values = _signed_distance_grid(mesh_path, lo, n, spacing_m)
+            if cache:
+                np.savez_compressed(cache_path, values=self.values)
+
+    def __call__(self, p) -> float:
+        u = (np.asarray(p, float) - self.lo) / self.h
+        i = np.clip(np.floor(u).astype(int), 0, self.n - 2)
+        f = u - i
+        if np.any(u < 0) or np.any(u > self.n - 1):
+            raise KneeDrakeError(f"contact point {np.round(np.asarray(p) * 1e3, 2)} mm outside the "
+                                 f"femoral surface's distance grid")
+        v = self.values
+        x0, y0, z0 = i
+        fx, fy, fz = f
+        c00 = v[x0, y0, z0] * (1 - fx) + v[x0 + 1, y0, z0] * fx
+        c10 = v[x0, y0 + 1, z0] * (1 - fx) + v[x0 + 1, y0 + 1, z0] * fx
+        c01 = v[x0, y0, z0 + 1] * (1 - fx) + v[x0 + 1, y0, z0 + 1] * fx
+        c11 = v[x0, y0 + 1, z0 + 1] * (1 - fx) + v[x0 + 1, y0 + 1, z0 + 1] * fx
+        c0 = c00 * (1 - fy) + c10 * fy
+        c1 = c01 * (1 - fy) + c11 * fy
+        return float(c0 * (1 - fz) + c1 * fz)
+
+
+def _signed_distance_grid(mesh_path, lo, n, h, sample_spacing_m=0.15e-3):
+    """Signed distance (+ outside, along the outward face normal) at the grid nodes: distance to
+    the tangent plane of the nearest of a dense, even sample of the surface (the mesh is an open
+    surface patch, so no inside/outside test: the sign comes from the face normal). Error at a node
+    ~ spacing² / (8 R): < 1e-4 mm."""
+    import trimesh
+    from scipy.spatial import cKDTree
+
+    tm = trimesh.load(mesh_path, force="mesh", process=True)
+    count = int(tm.area / (sample_spacing_m ** 2)) + 1
+    pts, fid = trimesh.sample.sample_surface(tm, 2 * count, seed=0)
+    pts = np.vstack([pts, tm.vertices])
+    nrm = np.vstack([tm.face_normals[fid], tm.vertex_normals])
+    tree = cKDTree(pts)
+    axes = [lo[i] + h * np.arange(n[i]) for i in range(3)]
+    P = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    _, j = tree.query(P, workers=-1)
+    return np.einsum("ij,ij->i", P - pts[j], nrm[j]).reshape(n)
+
+
+def femur_surface_sdf(anatomy: str = "lenhart2015") -> GridSDF:
+    """Distance grid of the femoral articular surface (subchondral bone + stand-in cartilage
+    layer, ``meshes/femur_articular_coarse.obj``) over the distal condyles (femur frame)."""
+    return GridSDF(anatomy_folder(anatomy) / "meshes" / "femur_articular_coarse.obj",
+                   lo_m=(-0.032, -0.035, -0.045), hi_m=(0.022, 0.005, 0.045))
+
+
+@dataclass
+class ContactOnSurface:
+    """The Table 3.1 tibial contact point of one compartment (which moves with the flexion band)
+    lies on the femoral surface, offset by ``offset_m`` (its signed distance at the 0° pose, so the
+    0° pose is in contact: the thesis's 'matching the 0° contact point'). Flexion is read from R."""
+
+    name: str
+    side: str
+    contact_points: ContactPoints
+    sdf_femur: object
+    offset_m: float = 0.0
+
+    def residual(self, R, t) -> float:
+        flex_deg = math.degrees(jcs_angles(R)[0])
+        p_T = self.contact_points.point_at(self.side, flex_deg)
+        return float(self.sdf_femur(R @ p_T + t)) - self.offset_m
+
+
+# ----------------------------------------------------------------------------------------------
+# Mechanism
+# ----------------------------------------------------------------------------------------------
+def load_links(names, anatomy: str = "lenhart2015") -> list[mech.Link]:
+    rows = mech.load_fibres_csv(anatomy_folder(anatomy) / "isometric_fibres.csv")
+    missing = [n for n in names if n not in rows]
+    if missing:
+        raise KneeDrakeError(f"constraint: no isometric fibre for {', '.join(missing)} in isometric_fibres.csv; "
+                             f"have {', '.join(rows)}")
+    return [mech.Link(n, rows[n]["p_femur_m"], rows[n]["p_tibia_m"], float(rows[n]["length_mm"]) / 1000) for n in names]
+
+
+def contact_points(anatomy: str = "lenhart2015", max_flexion_deg: float = 90.0) -> ContactPoints:
+    folder = anatomy_folder(anatomy)
+    return table_3_1_contact_points(mech.spherical_contacts_from_yaml(folder / "contact.yaml"), max_flexion_deg)
+
+
+@dataclass
+class Mechanism:
+    reference: str
+    constraints: list
+    links: list
+    energy: object | None
+    contact_points: ContactPoints
+
+    @property
+    def names(self):
+        return [c.name for c in self.constraints]
+
+
+def build_mechanism(reference: str = "thesis_4link", fifth_link: str = "", anatomy: str = "lenhart2015",
+                    max_flexion_deg: float = 90.0) -> Mechanism:
+    if reference not in REFERENCES:
+        raise KneeDrakeError(f"constraint.reference: must be one of {', '.join(REFERENCES)}, got {reference!r}")
+    if fifth_link not in FIFTH_LINKS:
+        raise KneeDrakeError(f"constraint.fifth_link: must be one of {', '.join(repr(f) for f in FIFTH_LINKS)}, "
+                             f"got {fifth_link!r}")
+    names = list(LINKS[reference])
+    if fifth_link:
+        if fifth_link in names:
+            raise KneeDrakeError(f"constraint.fifth_link: {fifth_link} is already a link of {reference}")
+        names.append(fifth_link)
+    links = load_links(names, anatomy)
+    folder = anatomy_folder(anatomy)
+    cp = contact_points(anatomy, max_flexion_deg)
+    constraints = list(links)
+    energy = None
+    if reference == "surface_contact":
+        sdf = femur_surface_sdf(anatomy)
+        for side in ("medial", "lateral"):
+            off = sdf(cp.point_at(side, 0.0))
+            constraints.append(ContactOnSurface(f"{side}_contact", side, cp, sdf, off))
+    if len(constraints) < 5:
+        energy = mech.SumEnergy([mech.BundleEnergy(mech.bundles_from_csv(folder / "ligaments.csv", exclude=names)),
+                                 mech.GravityEnergy()])
+    return Mechanism(reference, constraints, links, energy, cp)
+
+
+def solve(mechanism: Mechanism, max_flexion_deg: float = 90.0, step_deg: float = 1.0) -> mech.Path:
+    """Solve the mechanism's path 0→max (raises KneeDrakeError when it locks)."""
+    grid = np.arange(0.0, max_flexion_deg + 1e-9, step_deg)
+    return mech.solve_path(mechanism.constraints, grid, energy=mechanism.energy)
+
+
+def trace(mechanism: Mechanism, path: mech.Path):
+    return generate_condyles(path, mechanism.contact_points)
+
+
+# ----------------------------------------------------------------------------------------------
+# Derived model (SDF)
+# ----------------------------------------------------------------------------------------------
+_PROX = """        <drake:proximity_properties>
+          <drake:point_contact_stiffness>{k:g}</drake:point_contact_stiffness>
+          <drake:relaxation_time>{tau:g}</drake:relaxation_time>
+          <drake:mu_dynamic>0</drake:mu_dynamic>
+          <drake:mu_static>0</drake:mu_static>
+        </drake:proximity_properties>"""
+
+
+def write_constraint_sdf(spheres: dict, radius_m: float, out_path, anatomy: str = "lenhart2015",
+                         note: str = "") -> Path:
+    """``knee_spherical.sdf`` with each condyle sphere replaced by a chain of spheres
+    (``spheres[side]`` (n, 3) centres, femur frame, m); tibia (plateau boxes), inertias and visuals
+    unchanged. Collision names ``<side>_condyle_sphere_NNN`` (the contact reporter groups by side)."""
+    folder = anatomy_folder(anatomy)
+    text = (folder / "knee_spherical.sdf").read_text()
+    m = re.search(r"<drake:point_contact_stiffness>([^<]+)<", text)
+    k = float(m.group(1)) if m else 1e7
+    m = re.search(r"<drake:relaxation_time>([^<]+)<", text)
+    tau = float(m.group(1)) if m else 0.01
+    blocks = []
+    for side in ("medial", "lateral"):
+        for i, c in enumerate(np.asarray(spheres[side])):
+            blocks.append(f'      <collision name="{side}_condyle_sphere_{i:03d}">\n'
+                          f"        <pose>{c[0]:.6f} {c[1]:.6f} {c[2]:.6f} 0 0 0</pose>\n"
+                          f"        <geometry><sphere><radius>{radius_m:.6f}</radius></sphere></geometry>\n"
+                          + _PROX.format(k=k, tau=tau) + "\n      </collision>")
+    pat = re.compile(r'      <collision name="(medial|lateral)_condyle">.*?</collision>\n', re.S)
+    if len(pat.findall(text)) != 2:
+        raise KneeDrakeError(f"{folder / 'knee_spherical.sdf'}: expected the two condyle sphere collisions")
+    first = True
+
+    def repl(_m):
+        nonlocal first
+        if first:
+            first = False
+            return "\n".join(blocks) + "\n"
+        return ""
+
+    text = pat.sub(repl, text)
+    header = ("<!-- Constraint-based knee (thesis model M2) on the Lenhart et al. 2015 anatomy, DERIVED MODEL.\n"
+              "     Written by tools/generate_constraint_condyles.py - do not edit. Same links, inertias,\n"
+              "     visuals and tibial plateau boxes as knee_spherical.sdf; the femoral condyles are the chains\n"
+              "     of spheres traced by the constraint mechanism (sdf/lenhart2015/constraint_based/README.md)\n"
+              f"     {note}\n     in point contact with the plateau boxes. -->\n")
+    text = re.sub(r"<!-- Spherical knee.*?-->\n", header, text, count=1, flags=re.S)
+    out_path = Path(out_path)
+    out_path.write_text(text)
+    return out_path

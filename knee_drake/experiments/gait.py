@@ -1,0 +1,613 @@
+"""E6 standing and walking on the full-body model (thesis §3.4, §4.4; first stage).
+
+Two modes (``scenario.gait.mode``):
+
+- ``standing`` (thesis Fig 3.18): the model (80 kg, 1.80 m, ``sdf/fullbody``) starts on the ground
+  in a standing posture and every joint's servo holds it; the pelvis is free (no trajectory
+  marker). The posture is the neutral pose with both ankles dorsiflexed by the angle that puts the
+  whole-body centre of mass above the middle of the feet's contact spheres (a rigid statue with the
+  centre of mass over the heels topples backwards). Holds when the pelvis height stays within
+  ``standing_band_mm`` of its start for the whole run.
+- ``tracking`` (LifeMOD's "inverse dynamics with motion agents"): the joints follow the recorded IK
+  trajectories of subject01's walk (``sdf/fullbody/subject01_walk/subject01_walk1_ik.mot``) and the
+  pelvis follows the recorded pelvis trajectory through a weak "trajectory marker" spring at the
+  pelvis centre of mass. The joint torques that produce the motion are recorded.
+
+How the motion is imposed (a choice, with reasons): LifeMOD's motion agents are massless bodies that
+move along the recorded trajectories, attached to the segments by spring bushings. Here every
+joint coordinate has a **PD servo** (Drake's implicit joint-actuator PD in SAP) tracking the IK
+angle and its rate: a spring-damper between the segment and its recorded pose, expressed in joint
+coordinates instead of Cartesian bushings. It is the same mechanism (the model moves "within the
+kinematic capabilities of the joints and the dynamics of the environment": the foot cannot
+penetrate the floor), and the implicit PD stays stable at the 1 ms step with stiff gains, which
+explicit bushing forces in Python do not (MISSION.md §7). The servo torque history *is* the
+recorded actuation (the "training" of the thesis). The pelvis marker is a 6-DOF spring-damper
+(``PelvisMarker``) applied as an external spatial force; its work is reported against the joints'
+work (it should be small: the feet, not the marker, should move the body).
+
+Recorded pelvis trajectory on this model: the recorded pelvis rotations are used as they are; the
+horizontal translations are scaled by the pelvis-height ratio of the two models
+(``model.yaml`` → ``subject01.pelvis_translation_scale``); the vertical translation is found per IK
+frame by placing the posed model so its lowest foot sphere just touches the ground (minus
+``ground_penetration_mm``): gait always has a foot on the ground, and this keeps the pelvis
+reference consistent with this model's segment lengths (the lab's floor height and the subject's
+segment lengths differ from ours; the thesis notes the same issue, §4.4).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.math import SpatialForce, SpatialVelocity
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlantConfig
+from pydrake.common.value import AbstractValue
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+from scipy.interpolate import CubicSpline
+
+from knee_drake import targets
+from knee_drake.errors import KneeDrakeError, SimulationFailed
+from knee_drake.fullbody import PELVIS_COORDS, WALK_DIR, add_full_body
+from knee_drake.gait_data import read_mot, read_trc
+from knee_drake.runs import ExperimentResult
+
+G = 9.81
+#: OpenSim ground -> Drake world (see tools/make_full_body.py).
+R_DO = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+
+def plant_config_for(scenario) -> MultibodyPlantConfig:
+    """The scenario's plant config with point contact (foot spheres on the ground plane)."""
+    import copy
+
+    cfg = copy.deepcopy(scenario.plant_config)
+    cfg.contact_model = "point"
+    return cfg
+
+
+def _rot(axis: str, a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    if axis == "x":
+        return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+    if axis == "y":
+        return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def pelvis_pose(p0_world, coords6) -> RigidTransform:
+    """World pose of the pelvis frame from the six pelvis coordinates (model convention: tx, ty,
+    tz along world x, z, −y from the standing position ``p0_world``; then tilt (z), list (x),
+    rotation (y) body-fixed, in OpenSim's pelvis axes)."""
+    tx, ty, tz, tilt, lst, rot = coords6
+    R = R_DO @ _rot("z", tilt) @ _rot("x", lst) @ _rot("y", rot)
+    return RigidTransform(RotationMatrix(R), np.asarray(p0_world) + np.array([tx, -tz, ty]))
+
+
+class PelvisMarker(LeafSystem):
+    """LifeMOD's pelvis "trajectory marker": a weak 6-DOF spring-damper pulling the pelvis centre of
+    mass towards its recorded trajectory. Output ``spatial_forces`` (to the plant) and ``wrench``
+    = [force (3, N, world), torque (3, N·m), power (W) done on the pelvis]."""
+
+    def __init__(self, plant, pelvis_body, t_grid, coords_grid, p0_world, k_lin, d_lin, k_rot, d_rot):
+        super().__init__()
+        self._body = pelvis_body
+        self._i = int(pelvis_body.index())
+        self._com = pelvis_body.default_com()
+        self._k, self._d, self._kr, self._dr = k_lin, d_lin, k_rot, d_rot
+        # Desired COM position and rotation on a fine grid, interpolated with cubic splines.
+        X = [pelvis_pose(p0_world, c) for c in coords_grid]
+        self._p = CubicSpline(t_grid, np.array([x.multiply(self._com) for x in X]), axis=0)
+        self._v = self._p.derivative()
+        self._coords = CubicSpline(t_grid, coords_grid, axis=0)
+        self._p0 = np.asarray(p0_world)
+        self._t0 = float(t_grid[0])
+        self._t1 = float(t_grid[-1])
+        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        self._vels = self.DeclareAbstractInputPort("body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
+        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+                                       self._calc_forces)
+        self.DeclareVectorOutputPort("wrench", 7, self._calc_wrench)
+
+    def _wrench(self, context):
+        t = min(max(context.get_time(), self._t0), self._t1)
+        X = self.get_input_port(0).Eval(context)[self._i]
+        V = self.get_input_port(1).Eval(context)[self._i]
+        p_com = X.multiply(self._com)
+        w = V.rotational()
+        v_com = V.translational() + np.cross(w, X.rotation().multiply(self._com))
+        Xd = pelvis_pose(self._p0, self._coords(t))
+        dt = 1e-3
+        Xd2 = pelvis_pose(self._p0, self._coords(min(t + dt, self._t1 + dt)))
+        w_des = (Xd2.rotation() @ Xd.rotation().inverse()).ToAngleAxis()
+        w_des = w_des.axis() * w_des.angle() / dt
+        F = -self._k * (p_com - self._p(t)) - self._d * (v_com - self._v(t))
+        err = (X.rotation() @ Xd.rotation().inverse()).ToAngleAxis()
+        tau = -self._kr * err.axis() * err.angle() - self._dr * (w - w_des)
+        power = float(F @ v_com + tau @ w)
+        return F, tau, power
+
+    def _calc_forces(self, context, output):
+        F, tau, _ = self._wrench(context)
+        f = ExternallyAppliedSpatialForce()
+        f.body_index = self._body.index()
+        f.p_BoBq_B = self._com
+        f.F_Bq_W = SpatialForce(tau, F)
+        output.set_value([f])
+
+    def _calc_wrench(self, context, output):
+        F, tau, power = self._wrench(context)
+        output.SetFromVector(np.concatenate([F, tau, [power]]))
+
+
+class FootForces(LeafSystem):
+    """Ground reaction force on each foot (world, N): [right (3), left (3)] summed over the contact
+    spheres of calcn/toes of each side (read from the plant's contact results; for logging only)."""
+
+    def __init__(self, plant, fullbody):
+        super().__init__()
+        self._plant = plant
+        sides = {}
+        for name in ("calcn_r", "toes_r", "calcn_l", "toes_l"):
+            sides[plant.GetBodyByName(name, fullbody.model).index()] = 0 if name.endswith("_r") else 1
+        self._sides = sides
+        self.DeclareAbstractInputPort("contact_results", plant.get_contact_results_output_port().Allocate())
+        self.DeclareVectorOutputPort("grf", 6, self._calc)
+
+    def _calc(self, context, output):
+        cr = self.get_input_port(0).Eval(context)
+        out = np.zeros(6)
+        for i in range(cr.num_point_pair_contacts()):
+            info = cr.point_pair_contact_info(i)
+            f = info.contact_force()  # on body B, world frame
+            for body, sign in ((info.bodyB_index(), 1.0), (info.bodyA_index(), -1.0)):
+                if body in self._sides:
+                    k = self._sides[body]
+                    out[3 * k: 3 * k + 3] += sign * f
+        output.SetFromVector(out)
+
+
+# ---------------------------------------------------------------------------
+# Recorded motion on this model
+# ---------------------------------------------------------------------------
+
+
+def load_ik(cfg):
+    path = WALK_DIR / cfg.ik_file
+    table = read_mot(path)
+    return table
+
+
+def foot_load_weights(cfg, t) -> np.ndarray:
+    """Recorded vertical GRF (N) of the right and left foot at times ``t``: (n, 2)."""
+    grf = read_mot(WALK_DIR / cfg.grf_file)
+    return np.column_stack([np.clip(np.interp(t, grf.time, grf["ground_force_vy"]), 0, None),
+                            np.clip(np.interp(t, grf.time, grf["1_ground_force_vy"]), 0, None)])
+
+
+def belt_speed(cfg) -> float:
+    """Treadmill belt speed (m/s, +: the walker progresses along +x overground). subject01_walk1 is
+    a treadmill trial: the recorded pelvis stays near x = 0.6 m while each stance foot moves
+    backwards. Unless ``gait.belt_speed_m_s`` is given, the speed is the median backward speed of
+    the midfoot markers while their foot carries > 80 % of the subject's weight."""
+    if cfg.belt_speed_m_s is not None:
+        return float(cfg.belt_speed_m_s)
+    markers = read_trc(WALK_DIR / cfg.trc_file)
+    grf = read_mot(WALK_DIR / cfg.grf_file)
+    weight = 72.6 * G
+    speeds = []
+    for marker, col in (("R.Midfoot.Sup", "ground_force_vy"), ("L.Midfoot.Sup", "1_ground_force_vy")):
+        x = markers.positions_m()[:, markers.markers.index(marker), 0]
+        vx = np.gradient(x, markers.time)
+        fy = np.interp(markers.time, grf.time, grf[col])
+        stance = fy > 0.8 * weight
+        speeds.extend(-vx[stance])
+    if not speeds:
+        raise KneeDrakeError(f"gait: cannot estimate the treadmill speed from {markers.path} (no stance found)")
+    return float(np.median(speeds))
+
+
+def reference_motion(fb, cfg):
+    """Desired coordinates on this model on the IK time grid: (t (n,), Q (n, n_coords)) in the
+    model's coordinate order (``fb.coordinates``), rad and m; the pelvis translations relative to
+    the model's standing position, the vertical one from the ground projection."""
+    table = load_ik(cfg)
+    t = table.time
+    t0 = cfg.start_s if cfg.start_s is not None and cfg.start_s >= 0 else t[0]
+    t1 = t0 + cfg.duration_s
+    if t0 < t[0] - 1e-9 or t1 > t[-1] + 1e-9:
+        raise KneeDrakeError(f"gait: start_s + duration_s = [{t0:g}, {t1:g}] s is outside the recorded "
+                             f"trial [{t[0]:g}, {t[-1]:g}] s ({table.path})")
+    names = fb.coordinates
+    missing = [n for n in names if n not in table]
+    if missing:
+        raise KneeDrakeError(f"{table.path}: no column for the model coordinates {missing}")
+    Q = np.column_stack([table.radians(n) for n in names])
+    scale = fb.data["subject01"]["pelvis_translation_scale"]
+    itx, ity, itz = (names.index(c) for c in PELVIS_COORDS[:3])
+    plant = fb.plant
+    ctx = plant.CreateDefaultContext()
+    pen = 1e-3 * cfg.ground_penetration_mm
+    # Vertical pelvis translation: lowest foot sphere on the ground (minus the penetration).
+    bottoms = []
+    for k in range(len(t)):
+        Q[k, itx] = Q[k, ity] = Q[k, itz] = 0.0
+        fb.set_coordinates(ctx, dict(zip(names, Q[k])))
+        Q[k, ity] = -fb.lowest_sphere_z(ctx) - pen
+        bottoms.append(fb.sphere_bottoms_world(ctx))
+    if cfg.pelvis_reference == "belt":
+        # Treadmill -> overground: the recorded pelvis translation plus the belt's travel.
+        belt = belt_speed(cfg)
+        Q[:, itx] = scale * (table.radians("pelvis_tx") - np.interp(t0, t, table.radians("pelvis_tx")) + belt * (t - t0))
+        Q[:, itz] = scale * (table.radians("pelvis_tz") - np.interp(t0, t, table.radians("pelvis_tz")))
+    else:
+        # Stance-foot odometry: the pelvis moves so that the loaded feet do not slide. Each foot's
+        # anchor is its lowest sphere; the pelvis velocity is minus the anchors' velocities
+        # relative to the pelvis, weighted by the recorded vertical GRF of each foot.
+        w = foot_load_weights(cfg, t)
+        vel = np.zeros((len(t), 3))
+        for k in range(len(t) - 1):
+            num = np.zeros(3)
+            den = 0.0
+            for side, wk in (("r", w[k, 0] + w[k + 1, 0]), ("l", w[k, 1] + w[k + 1, 1])):
+                keys = [n for n in bottoms[k] if n.endswith(tuple()) and f"_{side}_" in n]
+                anchor = min(keys, key=lambda n: bottoms[k][n][2])
+                num += wk * (bottoms[k + 1][anchor] - bottoms[k][anchor]) / (t[k + 1] - t[k])
+                den += wk
+            vel[k] = -num / den if den > 0 else (vel[k - 1] if k else 0.0)
+        vel[-1] = vel[-2]
+        # Integrate on the IK grid (world x forward, -y lateral = OpenSim +z).
+        p = np.zeros((len(t), 3))
+        p[1:] = np.cumsum(0.5 * (vel[1:] + vel[:-1]) * np.diff(t)[:, None], axis=0)
+        k0 = np.searchsorted(t, t0)
+        p -= p[min(k0, len(t) - 1)]
+        Q[:, itx] = p[:, 0]
+        Q[:, itz] = -p[:, 1]
+    return t, Q, (t0, t1)
+
+
+def standing_posture(fb, pen_m: float) -> dict:
+    """The standing posture: neutral joints except both ankles dorsiflexed by the angle a that puts
+    the whole-body centre of mass above the middle (fore-aft) of the feet's contact spheres, with
+    the feet flat (pelvis tilt −a: the whole body leans forward about the ankles as one piece) and
+    the lowest sphere ``pen_m`` into the ground."""
+    plant = fb.plant
+    ctx = plant.CreateDefaultContext()
+
+    def place(a):
+        pose = {n: 0.0 for n in fb.coordinates}
+        pose["ankle_angle_r"] = pose["ankle_angle_l"] = a
+        pose["pelvis_tilt"] = -a
+        fb.set_coordinates(ctx, pose)
+        return pose
+
+    def com_offset(a):
+        place(a)
+        bottoms = np.array(list(fb.sphere_bottoms_world(ctx).values()))
+        com = plant.CalcCenterOfMassPositionInWorld(ctx, [fb.model])
+        return com[0] - 0.5 * (bottoms[:, 0].min() + bottoms[:, 0].max())
+
+    lo, hi = -0.3, 0.3
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if com_offset(mid) > 0:
+            hi = mid
+        else:
+            lo = mid
+    pose = place(0.5 * (lo + hi))
+    pose["pelvis_ty"] = -fb.lowest_sphere_z(ctx) - pen_m
+    return pose
+
+
+# ---------------------------------------------------------------------------
+# Running
+# ---------------------------------------------------------------------------
+
+
+def _monitor(fb, min_pelvis_height_m):
+    plant = fb.plant
+    body = plant.GetBodyByName("pelvis", fb.model)
+
+    def monitor(root_context):
+        pc = plant.GetMyContextFromRoot(root_context)
+        x = plant.GetPositionsAndVelocities(pc)
+        t = root_context.get_time()
+        if not np.all(np.isfinite(x)):
+            return EventStatus.Failed(None, f"monitor 'finite_state': NaN/Inf in the state at t = {t:.3f} s")
+        z = body.EvalPoseInWorld(pc).translation()[2]
+        if z < min_pelvis_height_m:
+            return EventStatus.Failed(None, f"monitor 'fall': pelvis {z:.3f} m above the ground at t = {t:.3f} s "
+                                            f"(limit {min_pelvis_height_m:.2f} m): the model fell")
+        return EventStatus.DidNothing()
+
+    return monitor
+
+
+def _simulate(diagram, context, fb, t_end, scenario, progress, label, min_pelvis_height_m=0.5):
+    simulator = Simulator(diagram, context)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    simulator.set_monitor(_monitor(fb, min_pelvis_height_m))
+    simulator.Initialize()
+    n = max(1, int(np.ceil(t_end / 0.1)))
+    try:
+        for k in range(1, n + 1):
+            simulator.AdvanceTo(t_end * k / n)
+            if progress is not None:
+                progress(k / n, label)
+    except RuntimeError as e:
+        raise SimulationFailed(f"gait ({label}): {e}") from None
+    return simulator
+
+
+def run(scenario, progress=None) -> ExperimentResult:
+    cfg = scenario.gait
+    if cfg.mode == "standing":
+        return run_standing(scenario, progress)
+    if cfg.mode == "tracking":
+        return run_tracking(scenario, progress)
+    raise KneeDrakeError(f"gait.mode: must be standing or tracking, got {cfg.mode!r}")
+
+
+def run_standing(scenario, progress=None) -> ExperimentResult:
+    cfg = scenario.gait
+    builder = DiagramBuilder()
+    fb = add_full_body(builder, plant_config_for(scenario), gain_scale=cfg.gain_scale)
+    plant = fb.plant
+    pose = standing_posture(fb, 1e-3 * cfg.ground_penetration_mm)
+    qd = np.array([pose[n] for n in fb.actuated])
+    src = builder.AddNamedSystem("posture", ConstantVectorSource(np.concatenate([qd, np.zeros_like(qd)])))
+    builder.Connect(src.get_output_port(), plant.get_desired_state_input_port(fb.model))
+    period = scenario.output.sample_period_s
+    log_x = LogVectorOutput(plant.get_state_output_port(fb.model), builder, period)
+    log_u = LogVectorOutput(plant.get_net_actuation_output_port(fb.model), builder, period)
+    feet = builder.AddNamedSystem("foot_forces", FootForces(plant, fb))
+    builder.Connect(plant.get_contact_results_output_port(), feet.get_input_port(0))
+    log_f = LogVectorOutput(feet.get_output_port(0), builder, period)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    pc = plant.GetMyMutableContextFromRoot(context)
+    fb.set_coordinates(pc, pose)
+    _simulate(diagram, context, fb, cfg.standing_duration_s, scenario, progress, "standing")
+    times = log_x.FindLog(context).sample_times()
+    X = log_x.FindLog(context).data().T
+    U = log_u.FindLog(context).data().T
+    Fg = log_f.FindLog(context).data().T
+    pelvis = plant.GetBodyByName("pelvis", fb.model)
+    ctx = plant.CreateDefaultContext()
+    nq = plant.num_positions(fb.model)
+    zp, com = [], []
+    for x in X:
+        plant.SetPositions(ctx, fb.model, x[:nq])
+        zp.append(pelvis.EvalPoseInWorld(ctx).translation()[2])
+        com.append(plant.CalcCenterOfMassPositionInWorld(ctx, [fb.model]))
+    zp, com = np.array(zp), np.array(com)
+    table = {"time_s": times, "pelvis_height_m": zp, "com_x_m": com[:, 0], "com_y_m": com[:, 1], "com_z_m": com[:, 2],
+             "grf_right_z_N": Fg[:, 2], "grf_left_z_N": Fg[:, 5]}
+    for j, name in enumerate(fb.actuated):
+        table[f"{name}_deg"] = np.degrees(X[:, fb.index[name][0]])
+        table[f"{name}_torque_N_m"] = U[:, j]
+    band = 1e-3 * cfg.standing_band_mm
+    dev = float(np.max(np.abs(zp - zp[0])))
+    mass = fb.mass_kg(pc)
+    tail = times >= times[-1] - 0.5
+    summary = {
+        "experiment": "gait", "mode": "standing",
+        "model": {"mass_kg": mass, "standing_height_m": fb.data["standing"]["height_m"],
+                  "ankle_dorsiflexion_deg": float(np.degrees(pose["ankle_angle_r"]))},
+        "duration_s": float(times[-1]),
+        "pelvis_height_start_m": float(zp[0]), "pelvis_height_end_m": float(zp[-1]),
+        "pelvis_height_max_deviation_mm": 1e3 * dev, "band_mm": cfg.standing_band_mm,
+        "holds": bool(dev <= band),
+        "com_drift_mm": float(1e3 * np.linalg.norm(com[-1, :2] - com[0, :2])),
+        "grf_total_end_N": float(np.mean(Fg[tail, 2] + Fg[tail, 5])), "body_weight_N": mass * G,
+        "max_joint_torque_N_m": {n: float(np.max(np.abs(U[:, j]))) for j, n in enumerate(fb.actuated)},
+        "comparisons": [],
+    }
+    figures = {}
+    if scenario.output.plots:
+        figures = _standing_figures(table, summary)
+    return ExperimentResult(timeseries=table, summary=summary, figures=figures)
+
+
+def run_tracking(scenario, progress=None) -> ExperimentResult:
+    cfg = scenario.gait
+    builder = DiagramBuilder()
+    fb = add_full_body(builder, plant_config_for(scenario), gain_scale=cfg.gain_scale)
+    plant = fb.plant
+    t_ik, Q, (t0, t1) = reference_motion(fb, cfg)
+    names = fb.coordinates
+    spline = CubicSpline(t_ik, Q, axis=0)
+    dspline = spline.derivative()
+    # Desired actuated state [q, v] as a trajectory in simulation time (0 = t0 of the trial).
+    t_grid = np.arange(t0, t1 + 1e-9, 0.005)
+    ia = [names.index(n) for n in fb.actuated]
+    qd = spline(t_grid)[:, ia]
+    pp = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(t_grid - t0, qd.T, dspline(t_grid[0])[ia].reshape(-1, 1),
+                                                                  dspline(t_grid[-1])[ia].reshape(-1, 1))
+    traj = builder.AddNamedSystem("ik_targets", TrajectorySource(pp, output_derivative_order=1))
+    builder.Connect(traj.get_output_port(), plant.get_desired_state_input_port(fb.model))
+    # Pelvis trajectory marker.
+    ip = [names.index(c) for c in PELVIS_COORDS]
+    pelvis = plant.GetBodyByName("pelvis", fb.model)
+    ctx0 = plant.CreateDefaultContext()
+    p0 = pelvis.EvalPoseInWorld(ctx0).translation()
+    marker = builder.AddNamedSystem("pelvis_marker", PelvisMarker(
+        plant, pelvis, t_grid - t0, spline(t_grid)[:, ip], p0, cfg.pelvis_spring_N_per_m, cfg.pelvis_damping_N_s_per_m,
+        cfg.pelvis_spring_N_m_per_rad, cfg.pelvis_damping_N_m_s_per_rad))
+    builder.Connect(plant.get_body_poses_output_port(), marker.get_input_port(0))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), marker.get_input_port(1))
+    builder.Connect(marker.get_output_port(0), plant.get_applied_spatial_force_input_port())
+    period = scenario.output.sample_period_s
+    log_x = LogVectorOutput(plant.get_state_output_port(fb.model), builder, period)
+    log_u = LogVectorOutput(plant.get_net_actuation_output_port(fb.model), builder, period)
+    log_m = LogVectorOutput(marker.get_output_port(1), builder, period)
+    feet = builder.AddNamedSystem("foot_forces", FootForces(plant, fb))
+    builder.Connect(plant.get_contact_results_output_port(), feet.get_input_port(0))
+    log_f = LogVectorOutput(feet.get_output_port(0), builder, period)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    pc = plant.GetMyMutableContextFromRoot(context)
+    q_init = spline(t0)
+    v_init = dspline(t0)
+    q = plant.GetPositions(pc, fb.model).copy()
+    v = np.zeros(plant.num_velocities(fb.model))
+    for k, n in enumerate(names):
+        q[fb.index[n][0]] = q_init[k]
+        v[fb.index[n][1]] = v_init[k]
+    plant.SetPositions(pc, fb.model, q)
+    plant.SetVelocities(pc, fb.model, v)
+    duration = t1 - t0
+    _simulate(diagram, context, fb, duration, scenario, progress, "tracking")
+    times = log_x.FindLog(context).sample_times()
+    X = log_x.FindLog(context).data().T
+    U = log_u.FindLog(context).data().T
+    M = log_m.FindLog(context).data().T
+    Fg = log_f.FindLog(context).data().T
+    ref = spline(times + t0)
+    dref = dspline(times + t0)
+    table = {"time_s": times, "trial_time_s": times + t0}
+    rms = {}
+    for k, n in enumerate(names):
+        iq, iv = fb.index[n]
+        sim_q = X[:, iq]
+        if n in PELVIS_COORDS[:3]:
+            table[f"{n}_m"] = sim_q
+            table[f"{n}_ref_m"] = ref[:, k]
+            rms[n] = float(1e3 * np.sqrt(np.mean((sim_q - ref[:, k]) ** 2)))  # mm
+        else:
+            table[f"{n}_deg"] = np.degrees(sim_q)
+            table[f"{n}_ref_deg"] = np.degrees(ref[:, k])
+            rms[n] = float(np.degrees(np.sqrt(np.mean((sim_q - ref[:, k]) ** 2))))
+    for j, n in enumerate(fb.actuated):
+        table[f"{n}_torque_N_m"] = U[:, j]
+    for k, c in enumerate("xyz"):
+        table[f"pelvis_marker_force_{c}_N"] = M[:, k]
+    table["pelvis_marker_power_W"] = M[:, 6]
+    for k, c in enumerate("xyz"):
+        table[f"grf_right_{c}_N"] = Fg[:, k]
+        table[f"grf_left_{c}_N"] = Fg[:, 3 + k]
+    # Work: pelvis marker vs joint servos (absolute work).
+    nv = plant.num_velocities(fb.model)
+    qdot = np.column_stack([X[:, plant.num_positions(fb.model) + fb.index[n][1]] for n in fb.actuated])
+    joint_power = np.sum(np.abs(U * qdot), axis=1)
+    w_joints = float(np.trapezoid(joint_power, times))
+    w_marker = float(np.trapezoid(np.abs(M[:, 6]), times))
+    joints_only = [n for n in names if n not in PELVIS_COORDS]
+    rms_joints = float(np.sqrt(np.mean([rms[n] ** 2 for n in joints_only])))
+    mass = fb.mass_kg(pc)
+    bw = mass * G
+    fz_r = Fg[:, 2]
+    peaks = _two_peaks(times, fz_r)
+    grf_meas = _measured_grf(cfg, t0, t1)
+    summary = {
+        "experiment": "gait", "mode": "tracking",
+        "method": "PD joint servos (implicit, SAP) tracking the IK angles + weak pelvis trajectory-marker spring",
+        "trial": {"ik_file": cfg.ik_file, "start_s": t0, "end_s": t1, "belt_speed_m_s": belt_speed(cfg),
+                  "note": "treadmill trial; the belt travel is added to the pelvis progression"},
+        "model": {"mass_kg": mass, "body_weight_N": bw, "right_knee": "revolute (gait2354 knee_angle_r axis)"},
+        "rms_tracking_error": {"joints_deg": rms_joints, "per_coordinate": rms,
+                               "units": "deg (rotations), mm (pelvis_tx/ty/tz)"},
+        "max_tracking_error_deg": float(max(rms[n] for n in joints_only)),
+        "pelvis_marker": {"work_J": w_marker, "joint_work_J": w_joints,
+                          "work_ratio": w_marker / w_joints if w_joints > 0 else None,
+                          "max_force_N": float(np.max(np.linalg.norm(M[:, :3], axis=1))),
+                          "mean_force_z_N": float(np.mean(M[:, 2]))},
+        "joint_torque_peak_N_m": {n: float(np.max(np.abs(U[:, j]))) for j, n in enumerate(fb.actuated)},
+        "grf_right_vertical": {"peaks_N": peaks, "peaks_BW": [p / bw for p in peaks] if peaks else None,
+                               "max_N": float(np.max(fz_r)), "measured_subject01": grf_meas},
+        "comparisons": [
+            targets.compare("e6_grf_peak1_BW", peaks[0] / bw if peaks else None, model="revolute"),
+            targets.compare("e6_grf_peak2_BW", peaks[1] / bw if peaks and len(peaks) > 1 else None, model="revolute"),
+        ],
+    }
+    figures = _tracking_figures(table, summary, joints_only) if scenario.output.plots else {}
+    return ExperimentResult(timeseries=table, summary=summary, figures=figures)
+
+
+def _two_peaks(t, f, min_sep_s=0.15):
+    """The first two local maxima of the vertical GRF during the first stance with f > 50 N
+    (the loading-response and push-off peaks), in N; [] if there is no stance."""
+    on = f > 50.0
+    if not np.any(on):
+        return []
+    # first stance: contiguous run of on.
+    i0 = int(np.argmax(on))
+    i1 = i0
+    while i1 + 1 < len(f) and on[i1 + 1]:
+        i1 += 1
+    seg = f[i0: i1 + 1]
+    tt = t[i0: i1 + 1]
+    mid = len(seg) // 2
+    p1 = float(np.max(seg[:mid])) if mid > 0 else float(np.max(seg))
+    p2 = float(np.max(seg[mid:]))
+    return [p1, p2]
+
+
+def _measured_grf(cfg, t0, t1):
+    try:
+        grf = read_mot(WALK_DIR / cfg.grf_file)
+    except KneeDrakeError:
+        return None
+    t = grf.time
+    m = (t >= t0) & (t <= t1)
+    fy = grf["ground_force_vy"][m]
+    on = fy > 50
+    if not np.any(on):
+        return None
+    peaks = _two_peaks(t[m], fy)
+    return {"peaks_N": peaks, "subject_mass_kg": 72.6, "peaks_BW": [p / (72.6 * G) for p in peaks]}
+
+
+def _standing_figures(table, summary):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    t = table["time_s"]
+    ax[0].plot(t, 1e3 * (table["pelvis_height_m"] - table["pelvis_height_m"][0]))
+    b = summary["band_mm"]
+    ax[0].axhspan(-b, b, color="g", alpha=0.1, label=f"±{b:g} mm band")
+    ax[0].set_ylabel("pelvis height change (mm)")
+    ax[0].legend()
+    ax[1].plot(t, table["grf_right_z_N"], label="right")
+    ax[1].plot(t, table["grf_left_z_N"], label="left")
+    ax[1].axhline(summary["body_weight_N"] / 2, color="k", ls=":", label="BW/2")
+    ax[1].set_ylabel("vertical GRF (N)")
+    ax[1].set_xlabel("time (s)")
+    ax[1].legend()
+    fig.suptitle("Standing (thesis Fig 3.18): joint servos hold the posture")
+    return {"standing": fig}
+
+
+def _tracking_figures(table, summary, joints):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    show = ["hip_flexion_r", "knee_angle_r", "ankle_angle_r", "hip_flexion_l", "knee_angle_l", "ankle_angle_l"]
+    fig, axs = plt.subplots(3, 2, figsize=(10, 8), sharex=True)
+    t = table["trial_time_s"]
+    for ax, n in zip(axs.T.ravel(), show):
+        ax.plot(t, table[f"{n}_ref_deg"], "k--", label="IK (recorded)")
+        ax.plot(t, table[f"{n}_deg"], label="model")
+        ax.set_title(n)
+        ax.set_ylabel("deg")
+    axs[0, 0].legend()
+    fig.suptitle(f"Tracking the recorded gait: RMS error {summary['rms_tracking_error']['joints_deg']:.2f}° (all joints)")
+    fig2, ax = plt.subplots(figsize=(8, 4))
+    ax.plot(t, table["grf_right_z_N"], label="model right")
+    ax.plot(t, table["grf_left_z_N"], label="model left")
+    ax.set_xlabel("trial time (s)")
+    ax.set_ylabel("vertical GRF (N)")
+    ax.legend()
+    fig3, ax3 = plt.subplots(figsize=(8, 4))
+    for n in ("hip_flexion_r", "knee_angle_r", "ankle_angle_r"):
+        ax3.plot(t, table[f"{n}_torque_N_m"], label=n)
+    ax3.set_xlabel("trial time (s)")
+    ax3.set_ylabel("servo torque (N·m)")
+    ax3.legend()
+    return {"tracking_angles": fig, "grf_vertical": fig2, "joint_torques_right": fig3}

@@ -1,0 +1,137 @@
+"""The full-body model (thesis M4, §3.4): builder, coordinates, poses.
+
+``sdf/fullbody/`` holds the model derived from OpenSim's gait2354 by ``tools/make_full_body.py``
+(80 kg, 1.80 m; see its README). :func:`add_full_body` loads it into a ``MultibodyPlant`` with the
+ground, gives every actuated coordinate an implicit PD servo (the joint "controllers" that hold a
+posture or track recorded joint angles), filters collisions between body segments (only the foot
+spheres touch the ground) and returns a :class:`FullBody` with coordinate ↔ index maps.
+
+Coordinate names are OpenSim's (``hip_flexion_r``, ``knee_angle_r`` (negative = flexion), ...), so
+an IK ``.mot`` file maps one to one onto the model. The pelvis has 6 unactuated coordinates
+(``pelvis_tx/ty/tz`` along world x, z, −y, then ``pelvis_tilt/list/rotation``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlant
+from pydrake.multibody.tree import JointActuatorIndex, PdControllerGains
+
+from knee_drake.errors import KneeDrakeError
+
+FULLBODY_DIR = Path(__file__).resolve().parents[1] / "sdf" / "fullbody"
+WALK_DIR = FULLBODY_DIR / "subject01_walk"
+PELVIS_COORDS = ("pelvis_tx", "pelvis_ty", "pelvis_tz", "pelvis_tilt", "pelvis_list", "pelvis_rotation")
+
+#: Default PD servo gains per coordinate group (N·m/rad, N·m·s/rad). Measured: a third of these
+#: (ankle 800, knee 1000, hip 1500 N·m/rad) lets the standing model buckle forward slowly and
+#: fall within 2 s (the series compliance of ankle + mtp + knee + hip loses to gravity); these
+#: hold it (scenarios/standing.yaml) and track walking within a few degrees (1 ms SAP step).
+DEFAULT_GAINS = {
+    "hip": (4500.0, 180.0), "knee": (3000.0, 120.0), "ankle": (2400.0, 90.0), "subtalar": (900.0, 30.0),
+    "mtp": (300.0, 12.0), "lumbar": (4500.0, 180.0),
+}
+
+
+def _group(coord: str) -> str:
+    for g in DEFAULT_GAINS:
+        if coord.startswith(g):
+            return g
+    raise KneeDrakeError(f"fullbody: no gain group for coordinate {coord!r}")
+
+
+def load_model_data(folder: Path = FULLBODY_DIR) -> dict:
+    path = Path(folder) / "model.yaml"
+    if not path.is_file():
+        raise KneeDrakeError(f"{path}: full-body model data not found (run tools/make_full_body.py)")
+    return yaml.safe_load(path.read_text())
+
+
+@dataclass
+class FullBody:
+    plant: object
+    scene_graph: object
+    model: object
+    ground: object
+    data: dict
+    #: coordinate name -> (position index, velocity index) in the plant.
+    index: dict = field(default_factory=dict)
+    #: actuated coordinate names, in actuator order (the desired-state port's order).
+    actuated: list = field(default_factory=list)
+    gains: dict = field(default_factory=dict)
+
+    @property
+    def coordinates(self) -> list[str]:
+        return list(self.index)
+
+    def q_index(self, names) -> np.ndarray:
+        return np.array([self.index[n][0] for n in names], dtype=int)
+
+    def v_index(self, names) -> np.ndarray:
+        return np.array([self.index[n][1] for n in names], dtype=int)
+
+    def set_coordinates(self, plant_context, values: dict):
+        q = self.plant.GetPositions(plant_context).copy()
+        for name, value in values.items():
+            q[self.index[name][0]] = value
+        self.plant.SetPositions(plant_context, q)
+
+    def mass_kg(self, plant_context) -> float:
+        return float(self.plant.CalcTotalMass(plant_context, [self.model]))
+
+    def sphere_bottoms_world(self, plant_context) -> dict:
+        """World positions (m) of the lowest point of each foot contact sphere."""
+        r = self.data["contact_sphere_radius_m"]
+        out = {}
+        for body, spheres in self.data["contact_spheres"].items():
+            X = self.plant.GetBodyByName(body, self.model).EvalPoseInWorld(plant_context)
+            for name, c in spheres.items():
+                out[f"{body}_{name}"] = X.multiply(np.asarray(c)) - np.array([0.0, 0.0, r])
+        return out
+
+    def lowest_sphere_z(self, plant_context) -> float:
+        return float(min(p[2] for p in self.sphere_bottoms_world(plant_context).values()))
+
+
+def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: float = 1.0,
+                  folder: Path = FULLBODY_DIR) -> FullBody:
+    """Add plant + scene graph with the full body and the ground to ``builder`` (the plant is
+    finalized). ``gains`` maps a coordinate or a group (hip, knee, ankle, subtalar, mtp, lumbar) to
+    (kp, kd); ``gain_scale`` multiplies all of them."""
+    data = load_model_data(folder)
+    plant, scene_graph = AddMultibodyPlant(plant_config, builder)
+    parser = Parser(plant)
+    parser.package_map().PopulateFromFolder(str(folder))
+    (model,) = parser.AddModels(str(Path(folder) / "fullbody.sdf"))
+    (ground,) = parser.AddModels(str(Path(folder) / "ground.sdf"))
+    chosen = {}
+    for i in range(plant.num_actuators()):  # GetJointActuatorIndices() is empty before Finalize
+        act = plant.get_mutable_joint_actuator(JointActuatorIndex(i))
+        if act.model_instance() != model:
+            continue
+        coord = act.joint().name()
+        kp, kd = (gains or {}).get(coord, (gains or {}).get(_group(coord), DEFAULT_GAINS[_group(coord)]))
+        kp, kd = gain_scale * kp, gain_scale * kd
+        act.set_controller_gains(PdControllerGains(p=kp, d=kd))
+        chosen[coord] = (kp, kd)
+    plant.Finalize()
+    index = {}
+    for c in data["coordinates"]:
+        j = plant.GetJointByName(c["joint"], model)
+        index[c["name"]] = (j.position_start(), j.velocity_start())
+    actuated = [plant.get_joint_actuator(a).joint().name() for a in plant.GetJointActuatorIndices(model)]
+    # Only the foot spheres and the ground collide: exclude contact between body segments
+    # (explicitly, instead of plant_config.adjacent_bodies_collision_filters, which would also
+    # remove the femur-tibia contact of a detailed knee).
+    segs = GeometrySet()
+    for b in plant.GetBodyIndices(model):
+        segs.Add(plant.GetCollisionGeometriesForBody(plant.get_body(b)))
+    scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(segs))
+    return FullBody(plant=plant, scene_graph=scene_graph, model=model, ground=ground, data=data, index=index,
+                    actuated=actuated, gains=chosen)

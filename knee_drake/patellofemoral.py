@@ -1,0 +1,526 @@
+"""The patello-tibio-femoral knee (thesis model M3): patella body, patellofemoral contact, the
+patellar tendon (PT), the quadriceps tendon (QT) with its wrap on the femoral groove, and the
+quadriceps forcing function.
+
+Data: ``sdf/<anatomy>/patellofemoral.yaml`` and ``patella.sdf`` (written by
+``tools/derive_patellofemoral.py``; provenance in ``sdf/lenhart2015/README_patellofemoral.md``).
+
+Patellofemoral joint (femur → patella, ``RpyFloatingJoint`` "patellofemoral"). Both joint frames
+use the tibiofemoral JCS axes (x = +y long axis, y = +x anterior, z = −z medial; see
+:mod:`knee_drake.kinematics`); the femoral frame sits at the Lenhart MRI patella position, the
+patellar one at the patella origin (its COM), so all coordinates are 0 at the Lenhart MRI pose.
+``get_angles()`` = [roll, pitch, yaw] =
+
+- yaw   = **patellar flexion**, about the femoral medial–lateral axis (+ = flexion, the same sense
+  as knee flexion: the patella's superior pole tips anteriorly/distally);
+- pitch = **patellar medial rotation**, about the floating (antero-posterior) axis (+ = the
+  inferior pole moves medially);
+- roll  = **patellar medial tilt**, about the patellar long axis (+ = the anterior surface turns
+  medially, i.e. the lateral border lifts anteriorly);
+
+**Patellar shift** = displacement of the patella origin from its position at the start of the
+analysed motion, in femoral axes: lateral (+z), proximal (+y), posterior (−x).
+
+Tendons (one vectorised ``LeafSystem``, :class:`TendonSystem`):
+
+- PT: 3 straight tension-only linear elements tibial tuberosity → patella inferior pole,
+  ``F = kp (L − L0)`` for L > L0 (kp = 200 N/mm each, thesis) plus damping ``c dL/dt`` while taut
+  and lengthening. Slack lengths ``L0_i = s · L_ref_i`` (L_ref_i = element length at the Lenhart
+  MRI pose); the scale s is a numeric parameter of the system, solved so that PT force /
+  quadriceps force = 0.6 at the exercise's initial flexion (:func:`solve_pt_slack`).
+- QT: 3 tension-only springs (same stiffness) from the patella's superior pole to a massless
+  cross-bar that the quadriceps force pulls parallel to the femur (+y femur, the thesis's line
+  force). Each element runs in its own sagittal plane and wraps a cylinder fitted to the trochlear
+  groove (axis = femoral medial–lateral) whenever the straight path would cut it: the shortest path
+  from the attachment to a line parallel to the femur is tangent line + arc + the femoral line
+  (:func:`qt_paths`). The bar position solves Σ tensions = quadriceps force (exact, piecewise
+  linear), so the elements share the load by their stretch: patellar tilt/rotation change the
+  sharing (restoring moments). With a massless bar, element damping would not change the forces;
+  none is modelled.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import (CollisionFilterDeclaration, GeometrySet, Mesh, ProximityProperties,
+                              AddContactMaterial, AddRigidHydroelasticProperties)
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce, SpatialVelocity
+from pydrake.multibody.plant import CoulombFriction, ExternallyAppliedSpatialForce
+from pydrake.multibody.tree import BodyIndex, FixedOffsetFrame, RpyFloatingJoint
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from knee_drake.errors import KneeDrakeError
+from knee_drake.kinematics import JCS_FRAME_ROTATION
+
+PT_NAMES = ("PT_medial", "PT_central", "PT_lateral")
+QT_NAMES = ("QT_medial", "QT_central", "QT_lateral")
+TENDON_NAMES = PT_NAMES + QT_NAMES
+#: Nominal QT element slack (m). With a massless cross-bar it only shifts the bar, never the forces.
+QT_SLACK_M = 0.06
+#: The thesis's target PT force / quadriceps force at 90° flexion.
+PT_Q_RATIO_TARGET = 0.6
+
+
+# ------------------------------------------------------------------------------------------------
+# data
+# ------------------------------------------------------------------------------------------------
+@dataclass
+class PatellofemoralData:
+    folder: Path
+    patella_sdf: Path
+    placement_m: np.ndarray  # patella_r origin in femur at the MRI pose
+    trochlea_mesh: Path
+    trochlea_geometry: str
+    wrap_centre_m: np.ndarray  # (x, y) in femur
+    wrap_radius_m: float
+    pt_patella_m: np.ndarray  # (3, 3)
+    pt_tibia_m: np.ndarray
+    pt_k_N_per_m: float
+    pt_damping_N_s_per_m: float
+    pt_slack_scale: float | None
+    qt_patella_m: np.ndarray
+    qt_k_N_per_m: float
+    raw: dict
+
+    def pt_reference_lengths_m(self) -> np.ndarray:
+        """PT element lengths at the Lenhart MRI pose (knee 0°, patella at its pf_r default)."""
+        return np.linalg.norm(self.pt_patella_m + self.placement_m - self.pt_tibia_m, axis=1)
+
+
+def load_patellofemoral(folder) -> PatellofemoralData:
+    folder = Path(folder)
+    path = folder / "patellofemoral.yaml"
+    if not path.exists():
+        raise KneeDrakeError(f"knee.patella: the data set {folder.name!r} has no patellofemoral.yaml "
+                             "(run tools/derive_patellofemoral.py)")
+    d = yaml.safe_load(path.read_text())
+    mm = lambda v: 1e-3 * np.asarray(v, dtype=float)  # noqa: E731
+    pt = d["patellar_tendon"]
+    qt = d["quadriceps_tendon"]
+    wrap = d["trochlea"]["wrap_cylinder"]
+    slack = pt.get("slack") or {}
+    return PatellofemoralData(
+        folder=folder, patella_sdf=folder / d["patella"]["sdf"],
+        placement_m=mm(d["patella"]["placement_in_femur_mm"]),
+        trochlea_mesh=folder / d["trochlea"]["mesh"], trochlea_geometry=d["trochlea"]["geometry"],
+        wrap_centre_m=mm(wrap["centre_mm"]), wrap_radius_m=1e-3 * float(wrap["radius_mm"]),
+        pt_patella_m=np.array([mm(e["patella_mm"]) for e in pt["elements"]]),
+        pt_tibia_m=np.array([mm(e["tibia_mm"]) for e in pt["elements"]]),
+        pt_k_N_per_m=1e3 * float(pt["stiffness_N_per_mm"]),
+        pt_damping_N_s_per_m=float(pt.get("damping_N_s_per_m", 0.0)),
+        pt_slack_scale=(float(slack["scale"]) if slack.get("scale") is not None else None),
+        qt_patella_m=np.array([mm(e["patella_mm"]) for e in qt["elements"]]),
+        qt_k_N_per_m=1e3 * float(qt["stiffness_N_per_mm"]), raw=d)
+
+
+# ------------------------------------------------------------------------------------------------
+# pure tendon mechanics (numpy, SI)
+# ------------------------------------------------------------------------------------------------
+def tendon_force(length_m, slack_m, k_N_per_m):
+    """Tension-only linear law F = k (L − L0) for L > L0, else 0 (N); broadcasts."""
+    L = np.asarray(length_m, dtype=float)
+    out = np.where(L > slack_m, k_N_per_m * (L - np.asarray(slack_m, dtype=float)), 0.0)
+    return out[()] if out.ndim == 0 else out
+
+
+def qt_paths(points_xy, centre_xy, radius_m):
+    """Shortest paths from sagittal points (n, 2) (femur x, y) to a line parallel to +y that pass
+    outside the circle (centre, R), i.e. the wrap of the quadriceps tendon on the groove cylinder.
+
+    Returns ``offset`` (n,): path length to the level y = Y is ``Y + offset`` (for Y above the
+    circle's centre); ``direction`` (n, 2): unit direction of the path's first segment at the point;
+    ``wrapped`` (n,) bool; ``arc_m`` (n,) wrapped arc length. Unwrapped: offset = −y, direction +y.
+    The path leaves the circle at its anterior-most point (cx + R, cy). Continuous at the onset of
+    wrapping and never shorter than the straight path (Y − y)."""
+    p = np.atleast_2d(np.asarray(points_xy, dtype=float))
+    c = np.asarray(centre_xy, dtype=float)
+    R = float(radius_m)
+    dx, dy = p[:, 0] - c[0], p[:, 1] - c[1]
+    dist = np.maximum(np.hypot(dx, dy), R * (1.0 + 1e-12))
+    alpha = np.arctan2(dy, dx)
+    phi_t = alpha + np.arccos(R / dist)  # tangent point angle (the one on the way to phi = 0)
+    wrapped = phi_t < 0.0
+    seg = np.sqrt(dist * dist - R * R)
+    arc = np.where(wrapped, -R * phi_t, 0.0)
+    offset = np.where(wrapped, seg + arc - c[1], -p[:, 1])
+    tx = c[0] + R * np.cos(phi_t)
+    ty = c[1] + R * np.sin(phi_t)
+    u = np.column_stack([tx - p[:, 0], ty - p[:, 1]]) / np.maximum(seg, 1e-12)[:, None]
+    direction = np.where(wrapped[:, None], u, np.array([0.0, 1.0]))
+    return offset, direction, wrapped, arc
+
+
+def qt_slack_lengths(data: "PatellofemoralData") -> np.ndarray:
+    """QT element slack lengths (m): mean ``QT_SLACK_M``, differing by the attachments' proximal
+    offsets so that the three elements are equally stretched (share the force equally) at the
+    Lenhart MRI pose. (Equal slacks would put the whole force on the most distal attachment: with
+    200 N/mm springs, 1 mm of attachment offset is 200 N.)"""
+    y = data.qt_patella_m[:, 1] + data.placement_m[1]
+    return QT_SLACK_M - (y - y.mean())
+
+
+def solve_bar(e_m, k_N_per_m, force_N):
+    """Position Y of the massless cross-bar with Σ k·max(0, Y − e_i) = F (F ≥ 0); returns
+    (Y, tensions). F = 0 gives Y = min(e) and no tension."""
+    e = np.asarray(e_m, dtype=float)
+    F = max(float(force_N), 0.0)
+    order = np.argsort(e)
+    es = e[order]
+    Y = es[0]
+    csum = 0.0
+    for m in range(1, len(es) + 1):
+        csum += es[m - 1]
+        Y = (F / k_N_per_m + csum) / m
+        if m == len(es) or Y <= es[m]:
+            break
+    return Y, k_N_per_m * np.maximum(Y - e, 0.0)
+
+
+# ------------------------------------------------------------------------------------------------
+# the tendon system
+# ------------------------------------------------------------------------------------------------
+class _TendonState:
+    __slots__ = ("length", "force", "wrapped", "spatial_forces", "pt_total", "qt_force_on_patella_W")
+
+    def __init__(self):
+        self.length = np.zeros(6)
+        self.force = np.zeros(6)
+        self.wrapped = np.zeros(3)
+        self.spatial_forces = []
+        self.pt_total = 0.0
+        self.qt_force_on_patella_W = np.zeros(3)
+
+
+class TendonSystem(LeafSystem):
+    """PT (3 elements, tibia → patella) and QT (3 wrapped elements, patella → quadriceps bar).
+
+    Inputs: ``body_poses``, ``body_spatial_velocities`` (from the plant), ``quadriceps_force`` (N,
+    1-vector). Numeric parameter 0: the PT slack scale s (L0_i = s · L_ref_i).
+    Outputs: ``spatial_forces`` (to the plant), ``length`` (m, 6: PT medial/central/lateral then QT),
+    ``force`` (N, 6), ``qt_wrapped`` (3, 1 = wrapping the groove cylinder)."""
+
+    def __init__(self, plant, femur, tibia, patella, data: PatellofemoralData, pt_slack_scale: float):
+        super().__init__()
+        if not (math.isfinite(pt_slack_scale) and pt_slack_scale > 0):
+            raise KneeDrakeError(f"patellar tendon: slack scale must be > 0, got {pt_slack_scale}")
+        for what, k in (("patellar tendon stiffness", data.pt_k_N_per_m), ("quadriceps tendon stiffness", data.qt_k_N_per_m)):
+            if not (math.isfinite(k) and k > 0):
+                raise KneeDrakeError(f"{what} must be > 0 N/mm, got {k / 1e3}")
+        self.data = data
+        self.names = list(TENDON_NAMES)
+        self._if, self._it, self._ip = int(femur.index()), int(tibia.index()), int(patella.index())
+        self._L_ref = data.pt_reference_lengths_m()
+        self._qt_slack = qt_slack_lengths(data)
+        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        self._vels = self.DeclareAbstractInputPort("body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
+        self._quad = self.DeclareVectorInputPort("quadriceps_force", 1)
+        self._param = self.DeclareNumericParameter(BasicVector([float(pt_slack_scale)]))
+        self._cache = self.DeclareCacheEntry(
+            "tendon_state", ValueProducer(allocate=lambda: AbstractValue.Make(_TendonState()), calc=self._calc),
+            {self._poses.ticket(), self._vels.ticket(), self._quad.ticket(), self.all_parameters_ticket()})
+        prereq = {self._cache.ticket()}
+        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+                                       lambda c, o: o.set_value(self._cache.Eval(c).spatial_forces),
+                                       prerequisites_of_calc=prereq)
+        for name, n in (("length", 6), ("force", 6), ("qt_wrapped", 3)):
+            attr = {"qt_wrapped": "wrapped"}.get(name, name)
+            self.DeclareVectorOutputPort(name, BasicVector(n), self._vector_calc(attr), prerequisites_of_calc=prereq)
+
+    def _vector_calc(self, attr):
+        def calc(context, output):
+            output.SetFromVector(getattr(self._cache.Eval(context), attr))
+        return calc
+
+    # -- helpers -------------------------------------------------------------------------------
+    def pt_slack_m(self, context) -> np.ndarray:
+        return self.pt_slack_scale(context) * self._L_ref
+
+    def pt_slack_scale(self, context) -> float:
+        return float(context.get_numeric_parameter(0).GetAtIndex(0))
+
+    def set_pt_slack_scale(self, context, scale: float):
+        if not (math.isfinite(scale) and scale > 0):
+            raise KneeDrakeError(f"patellar tendon: slack scale must be > 0, got {scale}")
+        context.get_mutable_numeric_parameter(0).SetAtIndex(0, float(scale))
+
+    def eval_state(self, context) -> _TendonState:
+        return self._cache.Eval(context)
+
+    # -- computation ---------------------------------------------------------------------------
+    def _calc(self, context, value):
+        st = value.get_mutable_value()
+        d = self.data
+        poses = self._poses.Eval(context)
+        vels = self._vels.Eval(context)
+        F_quad = float(self._quad.Eval(context)[0])
+        Xf, Xt, Xp = poses[self._if], poses[self._it], poses[self._ip]
+        Rf, Rt, Rp = Xf.rotation().matrix(), Xt.rotation().matrix(), Xp.rotation().matrix()
+        pf, pt_, pp = Xf.translation(), Xt.translation(), Xp.translation()
+        Vt, Vp = vels[self._it], vels[self._ip]
+        # --- patellar tendon
+        rA = d.pt_patella_m @ Rp.T  # patella origin -> attachment, world
+        rB = d.pt_tibia_m @ Rt.T
+        A = pp + rA
+        B = pt_ + rB
+        vA = Vp.translational() + np.cross(Vp.rotational(), rA)
+        vB = Vt.translational() + np.cross(Vt.rotational(), rB)
+        dv = A - B
+        L = np.sqrt(np.einsum("ij,ij->i", dv, dv))
+        u = dv / L[:, None]
+        rate = np.einsum("ij,ij->i", u, vA - vB)
+        slack = self.pt_slack_scale(context) * self._L_ref
+        taut = L > slack
+        f_pt = np.where(taut, d.pt_k_N_per_m * (L - slack), 0.0)
+        f_pt = f_pt + np.where(taut & (rate > 0.0), d.pt_damping_N_s_per_m * rate, 0.0)
+        f_on_patella_pt = -f_pt[:, None] * u
+        # --- quadriceps tendon (femur frame, sagittal)
+        rQ = d.qt_patella_m @ Rp.T
+        Q_F = (pp + rQ - pf) @ Rf  # = Rf^T (Q_W - pf)
+        offset, direction, wrapped, _ = qt_paths(Q_F[:, :2], d.wrap_centre_m, d.wrap_radius_m)
+        Y, f_qt = solve_bar(self._qt_slack - offset, d.qt_k_N_per_m, F_quad)
+        L_qt = Y + offset
+        dir_F = np.column_stack([direction, np.zeros(3)])
+        f_on_patella_qt = f_qt[:, None] * (dir_F @ Rf.T)
+        # --- wrenches about body origins
+        fp = f_on_patella_pt.sum(0) + f_on_patella_qt.sum(0)
+        tp = np.cross(rA, f_on_patella_pt).sum(0) + np.cross(rQ, f_on_patella_qt).sum(0)
+        ft = -f_on_patella_pt.sum(0)
+        tt = np.cross(rB, -f_on_patella_pt).sum(0)
+        forces = []
+        for bi, tau, f in ((self._ip, tp, fp), (self._it, tt, ft)):
+            ext = ExternallyAppliedSpatialForce()
+            ext.body_index = BodyIndex(bi)
+            ext.p_BoBq_B = np.zeros(3)
+            ext.F_Bq_W = SpatialForce(tau, f)
+            forces.append(ext)
+        st.length = np.concatenate([L, L_qt])
+        st.force = np.concatenate([f_pt, f_qt])
+        st.wrapped = wrapped.astype(float)
+        st.spatial_forces = forces
+        st.pt_total = float(np.linalg.norm(f_on_patella_pt.sum(0)))
+        st.qt_force_on_patella_W = f_on_patella_qt.sum(0)
+
+
+# ------------------------------------------------------------------------------------------------
+# quadriceps forcing function
+# ------------------------------------------------------------------------------------------------
+def default_quadriceps_table(duration_s: float = 1.0, mean_N: float = 400.0, base_fraction: float = 0.625):
+    """The STAND-IN for Caruntu & Hefzy's (unpublished) forcing function: 7 samples of a smooth bell
+    F(t) = F0 + A sin(π t / T), F0 = base_fraction · mean, A chosen so the mean over [0, T] is
+    ``mean_N`` (the thesis fitted 7 samples with a 6th-order polynomial; so do we)."""
+    F0 = base_fraction * mean_N
+    A = (mean_N - F0) * math.pi / 2.0
+    t = np.linspace(0.0, duration_s, 7)
+    return t.tolist(), (F0 + A * np.sin(math.pi * t / duration_s)).tolist()
+
+
+class QuadricepsProfile:
+    """Quadriceps force (N) as a function of the exercise time (s) or of knee flexion (deg).
+
+    ``interpolation``: ``polynomial`` (least-squares polynomial of degree min(6, n − 1) through the
+    samples: the thesis's 6th-order fit of 7 samples), ``linear`` or ``pchip``. Outside the table the
+    end values hold. ``scale_to_mean_N`` rescales the table so its mean over the table range is
+    exactly that value (None keeps it)."""
+
+    def __init__(self, x, force_N, interpolation: str = "polynomial", mode: str = "time",
+                 scale_to_mean_N: float | None = None):
+        x = np.asarray(x, dtype=float)
+        f = np.asarray(force_N, dtype=float)
+        if x.ndim != 1 or x.shape != f.shape or len(x) < 2:
+            raise KneeDrakeError("quadriceps table: need >= 2 samples with matching x and force lists")
+        if np.any(np.diff(x) <= 0):
+            raise KneeDrakeError("quadriceps table: x (time or flexion) must increase strictly")
+        if mode not in ("time", "flexion"):
+            raise KneeDrakeError(f"quadriceps table: mode must be time or flexion, got {mode!r}")
+        if interpolation not in ("polynomial", "linear", "pchip"):
+            raise KneeDrakeError(f"quadriceps table: interpolation must be polynomial, linear or pchip, got {interpolation!r}")
+        if np.any(f < 0):
+            raise KneeDrakeError("quadriceps table: forces must be >= 0 N (a muscle pulls)")
+        self.x, self.mode, self.interpolation = x, mode, interpolation
+        self._fit(f)
+        if scale_to_mean_N is not None:
+            m = self.mean_N()
+            if m <= 0:
+                raise KneeDrakeError("quadriceps table: cannot scale an all-zero table to a mean")
+            self._fit(f * float(scale_to_mean_N) / m)
+
+    def _fit(self, f):
+        self.force = f
+        x = self.x
+        if self.interpolation == "polynomial":
+            self._u0, self._us = x[0], x[-1] - x[0]
+            self._poly = np.polyfit((x - self._u0) / self._us, f, min(6, len(x) - 1))
+        elif self.interpolation == "pchip":
+            from scipy.interpolate import PchipInterpolator
+
+            self._pchip = PchipInterpolator(x, f)
+
+    def __call__(self, x) -> float:
+        xc = float(np.clip(x, self.x[0], self.x[-1]))
+        if self.interpolation == "polynomial":
+            val = float(np.polyval(self._poly, (xc - self._u0) / self._us))
+        elif self.interpolation == "pchip":
+            val = float(self._pchip(xc))
+        else:
+            val = float(np.interp(xc, self.x, self.force))
+        return max(val, 0.0)
+
+    def mean_N(self) -> float:
+        xs = np.linspace(self.x[0], self.x[-1], 2001)
+        return float(np.trapezoid([self(v) for v in xs], xs) / (self.x[-1] - self.x[0]))
+
+
+class QuadricepsForce(LeafSystem):
+    """Source of the quadriceps force (N, 1-vector output ``force``).
+
+    Time mode: F = profile(t − t_start) (before t_start: profile at 0, the pre-load while the rig
+    holds the knee). Flexion mode: F = profile(knee flexion in deg), read from the plant state
+    (input ``state``; no feedthrough loop: the plant state has no direct feedthrough). With no
+    profile the force is 0."""
+
+    def __init__(self, plant, flexion_q_index: int, profile: QuadricepsProfile | None = None, t_start_s: float = 0.0):
+        super().__init__()
+        self.profile = profile
+        self.t_start_s = float(t_start_s)
+        self._iq = int(flexion_q_index)
+        self._state = self.DeclareVectorInputPort("state", plant.num_multibody_states())
+        self.DeclareVectorOutputPort("force", 1, self._calc)
+
+    def set_profile(self, profile: QuadricepsProfile | None, t_start_s: float = 0.0):
+        """Set before creating contexts (a Python-side setting, not context state)."""
+        self.profile = profile
+        self.t_start_s = float(t_start_s)
+
+    def force_at(self, t: float, flexion_rad: float = 0.0) -> float:
+        if self.profile is None:
+            return 0.0
+        if self.profile.mode == "flexion":
+            return self.profile(math.degrees(flexion_rad))
+        return self.profile(max(t - self.t_start_s, 0.0))
+
+    def _calc(self, context, output):
+        flex = 0.0
+        if self.profile is not None and self.profile.mode == "flexion":
+            flex = float(self._state.Eval(context)[self._iq])
+        output.SetAtIndex(0, self.force_at(context.get_time(), flex))
+
+
+# ------------------------------------------------------------------------------------------------
+# builder pieces
+# ------------------------------------------------------------------------------------------------
+@dataclass
+class PatellaHandles:
+    data: PatellofemoralData
+    patella: object
+    joint: RpyFloatingJoint
+    trochlea_id: object
+
+
+def add_patella_bodies(plant, parser, femur, data: PatellofemoralData) -> PatellaHandles:
+    """Before ``Finalize``: the patella model, the femur→patella joint and the rigid hydroelastic
+    trochlea on the femur (geometry name contains "patellofemoral" for the ContactReporter)."""
+    parser.AddModels(str(data.patella_sdf))
+    patella = plant.GetBodyByName("patella")
+    frame_f = plant.AddFrame(FixedOffsetFrame("femur_pf", femur.body_frame(),
+                                              RigidTransform(JCS_FRAME_ROTATION, data.placement_m)))
+    frame_p = plant.AddFrame(FixedOffsetFrame("patella_pf", patella.body_frame(),
+                                              RigidTransform(JCS_FRAME_ROTATION, [0.0, 0.0, 0.0])))
+    joint = plant.AddJoint(RpyFloatingJoint("patellofemoral", frame_f, frame_p, angular_damping=0.0,
+                                            translational_damping=0.0))
+    props = ProximityProperties()
+    AddRigidHydroelasticProperties(0.002, props)
+    AddContactMaterial(dissipation=1.0, point_stiffness=1e7, friction=CoulombFriction(0.0, 0.0), properties=props)
+    props.AddProperty("material", "relaxation_time", 0.01)
+    gid = plant.RegisterCollisionGeometry(femur, RigidTransform(), Mesh(str(data.trochlea_mesh)),
+                                          data.trochlea_geometry, props)
+    return PatellaHandles(data=data, patella=patella, joint=joint, trochlea_id=gid)
+
+
+def filter_patella_collisions(plant, scene_graph, handles: PatellaHandles, femur, tibia):
+    """After ``Finalize``: the patella touches only the trochlea, the trochlea only the patella."""
+    pat = plant.GetCollisionGeometriesForBody(handles.patella)
+    fem_other = [g for g in plant.GetCollisionGeometriesForBody(femur) if g != handles.trochlea_id]
+    tib = plant.GetCollisionGeometriesForBody(tibia)
+    mgr = scene_graph.collision_filter_manager()
+    if fem_other or tib:
+        mgr.Apply(CollisionFilterDeclaration().ExcludeBetween(GeometrySet(pat), GeometrySet(fem_other + tib)))
+    if tib:
+        mgr.Apply(CollisionFilterDeclaration().ExcludeBetween(GeometrySet([handles.trochlea_id]), GeometrySet(tib)))
+
+
+# ------------------------------------------------------------------------------------------------
+# patella kinematics
+# ------------------------------------------------------------------------------------------------
+def set_patella_pose(joint, plant_context, flexion=0.0, rotation=0.0, tilt=0.0, translation_m=(0.0, 0.0, 0.0)):
+    """Patella coordinates (rad; translation of the patella origin from the MRI position, femur axes, m)."""
+    joint.set_angles(plant_context, [tilt, rotation, flexion])
+    joint.SetTranslation(plant_context, JCS_FRAME_ROTATION.inverse().multiply(np.asarray(translation_m, dtype=float)))
+
+
+def patella_coordinates(joint, plant_context):
+    """(flexion, medial rotation, medial tilt) rad and the patella origin in femur axes relative to
+    the MRI position (m)."""
+    r, p, y = joint.get_angles(plant_context)
+    t = JCS_FRAME_ROTATION.multiply(np.asarray(joint.get_translation(plant_context)))
+    return np.array([y, p, r]), np.asarray(t)
+
+
+def place_patella_for_knee(knee, plant_context, target_mean_stretch_m=0.0):
+    """Initial patella pose for the current tibia pose: the patella rolled along the groove (a
+    rotation about the wrap-cylinder axis, applied to the MRI pose) until the mean PT length equals
+    its slack (+ ``target_mean_stretch_m``). Returns the roll angle (rad)."""
+    from scipy.optimize import brentq
+
+    h = knee.patella_handles
+    d = h.data
+    tend = knee.tendons
+    slack = d.pt_slack_scale if d.pt_slack_scale is not None else 1.0
+    X_FT = knee.X_FT(plant_context)
+    B = np.array([X_FT.multiply(p) for p in d.pt_tibia_m])
+    c = np.array([d.wrap_centre_m[0], d.wrap_centre_m[1], 0.0])
+    L0 = slack * d.pt_reference_lengths_m()
+
+    def pose(beta):
+        # rotation by beta about the femoral medial axis (-z) through the cylinder centre
+        cb, sb = math.cos(beta), math.sin(beta)
+        Rz = np.array([[cb, sb, 0.0], [-sb, cb, 0.0], [0.0, 0.0, 1.0]])  # Rz(-beta)
+        origin = c + Rz @ (d.placement_m - c)
+        return Rz, origin
+
+    def resid(beta):
+        Rz, o = pose(beta)
+        A = o + d.pt_patella_m @ Rz.T
+        return float(np.mean(np.linalg.norm(A - B, axis=1) - L0) - target_mean_stretch_m)
+
+    betas = np.radians(np.linspace(-30, 150, 181))
+    vals = np.array([resid(b) for b in betas])
+    sign = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]
+    if not len(sign):
+        raise KneeDrakeError(
+            "patellar tendon: no patella position along the groove makes the tendon taut at this knee pose "
+            f"(slack {1e3 * np.mean(L0):.1f} mm, tuberosity-patella distance {1e3 * (np.min(vals + np.mean(L0))):.1f}-"
+            f"{1e3 * (np.max(vals + np.mean(L0))):.1f} mm): the slack length is longer than any tendon path")
+    i = sign[0]
+    beta = brentq(resid, betas[i], betas[i + 1], xtol=1e-10)
+    Rz, o = pose(beta)
+    set_patella_pose(h.joint, plant_context, flexion=beta, translation_m=o - d.placement_m)
+    _ = tend
+    return beta
+
+
+def check_tendon_configuration(knee, plant_context, tendon_context, tolerance_m=2e-3):
+    """Raise KneeDrakeError if every PT element is slack by more than ``tolerance_m``: the
+    quadriceps would then pull the patella out of the groove with nothing to hold it."""
+    L = knee.tendons.eval_state(tendon_context).length[:3]
+    L0 = knee.tendons.pt_slack_m(tendon_context)
+    if np.all(L < L0 - tolerance_m):
+        raise KneeDrakeError(
+            f"patellar tendon: slack length(s) {np.round(1e3 * L0, 1).tolist()} mm are longer than the tendon "
+            f"path(s) {np.round(1e3 * L, 1).tolist()} mm at the initial pose: the tendon cannot hold the patella")

@@ -1,0 +1,181 @@
+"""E4/E5 drawer rig: static equilibrium at the held load, load direction, bundle removal,
+bad surgery edits, and the thesis table (anterior drawer battery) against a stored reference.
+
+Short protocols (0.3 s settle, 0.3 s ramp, 1 s hold) keep the unit tests to a few seconds; the
+regression test runs the full battery ``scenarios/drawer_anterior.yaml`` (~10 s)."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import regression
+from knee_drake.errors import KneeDrakeError
+from knee_drake.experiments import drawer
+from knee_drake.knee import build_bundles
+from knee_drake.anatomy import load_anatomy
+from knee_drake.scenarios import LigamentsConfig, load_scenario_text, validate_scenario
+from knee_drake.ligaments import LigamentEdit
+
+SHORT = "settle_s: 0.3, ramp_s: 0.3, hold_s: 1.0, flexion_rate_deg_per_s: 90.0"
+#: Static equilibrium at the held load: |sum of all forces on the tibia| relative to the largest
+#: single group (ligaments, contact, gravity, rig, applied load). The remainder is the tibia's
+#: inertia (m a) of the residual motion and the one-step lag of the discrete contact results.
+EQUILIBRIUM_RTOL = 1e-3
+#: Same for the moments (about the tibia origin).
+EQUILIBRIUM_MOMENT_RTOL = 1e-3
+REFERENCE = regression.REFERENCES / "drawer_thesis_table.json"
+
+
+def _scenario(drawer_yaml: str, knee_yaml: str = ""):
+    text = f"{{experiment: drawer, drawer: {{{SHORT}, {drawer_yaml}}}, output: {{plots: false}}{knee_yaml}}}"
+    return validate_scenario(load_scenario_text(text))
+
+
+@pytest.fixture(scope="module")
+def anterior_30():
+    """Intact and no-aACL knees, 100 N anterior at 30°."""
+    return drawer.run(_scenario("flexion_deg: [30], conditions: [intact, no_aacl]"))
+
+
+@pytest.fixture(scope="module")
+def posterior_90():
+    return drawer.run(_scenario("flexion_deg: [90], conditions: [intact], direction: posterior"))
+
+
+def test_static_equilibrium_at_held_load(anterior_30, posterior_90):
+    for result in (anterior_30, posterior_90):
+        for row in result.summary["tests"]:
+            eq = row["equilibrium_loaded"]
+            assert set(eq["groups"]) == {"ligaments", "contact", "gravity", "rig", "applied"}
+            applied = np.linalg.norm(eq["groups"]["applied"]["force_N"])
+            assert applied == pytest.approx(100.0, rel=1e-9)
+            assert eq["relative_force"] < EQUILIBRIUM_RTOL, eq
+            assert eq["net_force_N"] < EQUILIBRIUM_RTOL * eq["largest_force_N"]
+            assert eq["relative_moment"] < EQUILIBRIUM_MOMENT_RTOL, eq
+            # The rig holds flexion only: a moment, never a force.
+            assert np.allclose(eq["groups"]["rig"]["force_N"], 0.0)
+
+
+def test_anterior_load_moves_tibia_anteriorly(anterior_30):
+    for row in anterior_30.summary["tests"]:
+        assert row["translation_mm"] > 0.5, row["condition"]
+        assert row["translation_in_load_direction_mm"] == row["translation_mm"]
+
+
+def test_posterior_load_moves_tibia_posteriorly(posterior_90):
+    (row,) = posterior_90.summary["tests"]
+    assert row["direction"] == "posterior"
+    assert row["translation_mm"] < -0.5
+    assert row["translation_in_load_direction_mm"] > 0.5
+    assert row["pcl_load_share"] > 0.0
+
+
+def test_acl_carries_the_anterior_load_in_the_intact_knee(anterior_30):
+    intact = next(r for r in anterior_30.summary["tests"] if r["condition"] == "intact")
+    assert intact["acl_load_share"] > 0.5
+    assert intact["bundle_forces_N"]["pACL"] > intact["bundle_forces_unloaded_N"]["pACL"] + 50.0
+
+
+def test_removing_aacl_changes_only_aacl(anterior_30):
+    anatomy = load_anatomy("lenhart2015")
+    intact = {b.name: b for b in build_bundles(anatomy, LigamentsConfig(condition="intact"))}
+    cut = {b.name: b for b in build_bundles(anatomy, LigamentsConfig(condition="no_aacl"))}
+    assert set(intact) - set(cut) == {"aACL"}
+    for name, b in cut.items():
+        assert b == intact[name], name  # every other bundle's parameters identical
+    # In the run: the no-aACL sub-test has no aACL force (0 in the shared table), the intact one has.
+    table = anterior_30.timeseries
+    rows = {r["condition"]: r for r in anterior_30.summary["tests"]}
+    no_aacl = table["test"] == rows["no_aacl"]["test"]
+    assert np.all(table["force_aACL_N"][no_aacl] == 0.0)
+    assert np.all(np.isnan(table["strain_aACL"][no_aacl]))
+    assert "aACL" not in rows["no_aacl"]["bundle_forces_N"]
+    assert set(rows["intact"]["bundle_forces_N"]) - set(rows["no_aacl"]["bundle_forces_N"]) == {"aACL"}
+    # Same unloaded start (aACL slack up to 30°), then more translation without it or the same.
+    assert rows["no_aacl"]["translation_mm"] >= rows["intact"]["translation_mm"] - 1e-6
+
+
+def test_unknown_bundle_in_edit_is_named():
+    with pytest.raises(KneeDrakeError) as e:
+        _scenario("flexion_deg: [30]", ", knee: {ligaments: {edits: [{bundle: aACLX, stiffness_scale: 2}]}}")
+    assert "aACLX" in str(e.value) and "edits[0].bundle" in str(e.value)
+
+
+def test_edit_of_removed_bundle_is_named():
+    with pytest.raises(KneeDrakeError) as e:
+        _scenario("flexion_deg: [30]",
+                  ", knee: {ligaments: {condition: no_acl, edits: [{bundle: pACL, stiffness_scale: 2}]}}")
+    assert "pACL" in str(e.value) and "already removed" in str(e.value)
+
+
+def test_bad_drawer_fields_are_named():
+    with pytest.raises(KneeDrakeError) as e:
+        _scenario("flexion_deg: [30], load_point_mm: [1, 2], conditions: [no_menisci]")
+    msg = str(e.value)
+    assert "drawer.load_point_mm" in msg and "drawer.conditions[0]" in msg
+
+
+def test_tuberosity_point_is_anterior_and_below_the_plateau():
+    p = drawer.tuberosity_point_m(load_anatomy("lenhart2015")) * 1e3
+    assert 30.0 < p[0] < 40.0  # anterior tibial surface
+    assert -60.0 < p[1] < -40.0  # below the plateau (cartilage top y ~ -18 mm)
+
+
+def test_edits_apply_in_drawer_runs():
+    """A surgery edit reaches the bundles of every sub-test (graft twice as stiff)."""
+    s = _scenario("flexion_deg: [30], conditions: [intact]",
+                  ", knee: {ligaments: {edits: [{bundle: pACL, stiffness_scale: 2}]}}")
+    sc = drawer._scenario_for(s, "intact")
+    anatomy = load_anatomy("lenhart2015")
+    base = {b.name: b for b in build_bundles(anatomy, LigamentsConfig())}
+    edited = {b.name: b for b in build_bundles(anatomy, sc.knee.ligaments)}
+    assert edited["pACL"].k2 == pytest.approx(2.0 * base["pACL"].k2)
+    assert edited["aACL"] == base["aACL"]
+    assert isinstance(sc.knee.ligaments.edits[0], LigamentEdit)
+
+
+def _table_values(summary) -> dict:
+    out = {}
+    for row in summary["table"]:
+        key = f"{row['condition']}_{row['flexion_deg']:g}_{row['axial_torque_N_m']:+g}"
+        out[f"{key}.translation_mm"] = row["translation_mm"]
+        out[f"{key}.internal_rotation_change_deg"] = row["internal_rotation_change_deg"]
+        out[f"{key}.acl_load_share"] = row["acl_load_share"]
+        for c, v in row["contact_N"].items():
+            out[f"{key}.contact_{c}_N"] = v
+        for b, v in row["bundle_forces_N"].items():
+            out[f"{key}.force_{b}_N"] = v
+    for k, v in summary["findings"].items():
+        if isinstance(v, bool):
+            out[f"findings.{k}"] = v
+    return out
+
+
+def test_thesis_table_matches_reference():
+    """The anterior-drawer battery (4 angles x intact / no ACL) reproduces its stored table."""
+    if not REFERENCE.exists():
+        pytest.fail(f"no reference {REFERENCE.name}: run `python tests/test_drawer.py --update`")
+    summary = regression.run_summary(regression.REPO / "scenarios" / "drawer_anterior.yaml", [])
+    actual = _table_values(summary)
+    ref = json.loads(REFERENCE.read_text())["values"]
+    problems = []
+    for k, v in ref.items():
+        got = actual.get(k)
+        if isinstance(v, bool) or got is None or isinstance(got, bool):
+            if got != v:
+                problems.append(f"{k}: {got!r} != reference {v!r}")
+        elif not math.isclose(got, v, rel_tol=regression.RTOL, abs_tol=regression.ATOL):
+            problems.append(f"{k}: {got!r} != reference {v!r}")
+    assert not problems, "\n".join(problems[:40])
+
+
+if __name__ == "__main__":  # python tests/test_drawer.py --update: rewrite the reference
+    import sys
+
+    if "--update" in sys.argv:
+        summary = regression.run_summary(regression.REPO / "scenarios" / "drawer_anterior.yaml", [])
+        REFERENCE.write_text(json.dumps({"scenario": "scenarios/drawer_anterior.yaml",
+                                         "values": _table_values(summary)}, indent=1, sort_keys=True) + "\n")
+        print(f"wrote {REFERENCE}")

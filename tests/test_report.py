@@ -1,0 +1,122 @@
+"""`knee-drake report`: from run folders, every thesis figure of the experiment gets our figure,
+and every comparison row appears with its thesis value, band and inside/outside marker."""
+
+import base64
+import re
+from html import escape as html_escape
+
+import pytest
+
+from knee_drake import cli, report, runs
+from knee_drake.experiments import passive_flexion
+from knee_drake.scenarios import SCENARIOS_DIR, load_scenario
+
+SHORT = ["passive_flexion.duration_s=1.5", "passive_flexion.settle_time_s=0.3"]
+
+
+@pytest.fixture(scope="module")
+def run_dirs(tmp_path_factory):
+    base = tmp_path_factory.mktemp("report_runs")
+    out = []
+    for name, extra in (("passive_flexion", []), ("passive_flexion_no_acl", [])):
+        scenario = load_scenario(SCENARIOS_DIR / f"{name}.yaml", SHORT + extra)
+        out.append(runs.write_run(scenario, passive_flexion.run(scenario), base / name))
+    return out
+
+
+@pytest.fixture(scope="module")
+def made(run_dirs, tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    return report.write_report(run_dirs, out), out
+
+
+def _comparisons(run_dir):
+    return report.read_run(run_dir).summary["comparisons"]
+
+
+def test_every_thesis_figure_has_our_figure(made, run_dirs):
+    result, out = made
+    html = result["html"].read_text(encoding="utf-8")
+    md = result["md"].read_text(encoding="utf-8")
+    section = report.SECTION_BY_EXPERIMENT["passive_flexion"]
+    for tf in section.figures:
+        assert f"Thesis Fig {tf.number}" in html and f"Thesis Fig {tf.number}" in md
+    # every figure block has at least one image and no "no figure" placeholder
+    assert "no completed run produced it" not in html
+    blocks = report.build_sections([report.read_run(d) for d in run_dirs])
+    (block,) = blocks
+    assert len(block.figures) == len(section.figures) + 1  # + the runs' other figures
+    for fb in block.figures:
+        assert fb.images, fb.thesis
+    # every PNG of every run is in the report; md references files that exist; html embeds them
+    n_run_pngs = sum(len(list(d.glob("*.png"))) for d in run_dirs)
+    n_overlays = sum(1 for tf in section.figures if tf.ours and tf.ours[0] == "overlay")
+    assert len(result["images"]) == n_run_pngs + n_overlays
+    for ref in re.findall(r"\]\((images/[^)]+\.png)\)", md):
+        assert (out / ref).is_file(), ref
+    embedded = re.findall(r"src='data:image/png;base64,([A-Za-z0-9+/=]+)'", html)
+    assert len(embedded) == len(result["images"])
+    assert all(base64.b64decode(e)[:8] == b"\x89PNG\r\n\x1a\n" for e in embedded)
+    assert "src='http" not in html and "images/" not in html  # self-contained
+
+
+def test_every_comparison_row_with_band_and_marker(made, run_dirs):
+    result, _ = made
+    html = result["html"].read_text(encoding="utf-8")
+    md = result["md"].read_text(encoding="utf-8")
+    md_rows = [line for line in md.splitlines() if line.startswith("| E1 ")]
+    total = 0
+    for d in run_dirs:
+        for c in _comparisons(d):
+            total += 1
+            expected_marker = {True: report.MARK_INSIDE, False: report.MARK_OUTSIDE,
+                               None: report.MARK_NONE}[c["inside"]]
+            matching = [r for r in md_rows if r.startswith(f"| {c['quantity']} |")]
+            assert matching, c["quantity"]
+            assert any(r.rstrip(" |").endswith(expected_marker) for r in matching)
+            if c["band"]:
+                band = f"{report._fmt(c['band'][0])} … {report._fmt(c['band'][1])}"
+                assert any(f"| {band} |" in r for r in matching), (band, matching)
+            assert any(f"| {report._fmt(c['thesis'])} |" in r for r in matching)
+            assert html_escape(c["quantity"]) in html
+    assert total == result["comparisons"] == len(md_rows) > 0
+    assert html.count("<td class=\"inside\">") + html.count("<td class=\"outside\">") \
+        + html.count("<td class=\"noband\">") == total
+
+
+def test_provenance_and_metadata(made, run_dirs):
+    result, _ = made
+    md = result["md"].read_text(encoding="utf-8")
+    html = result["html"].read_text(encoding="utf-8")
+    assert "Lenhart" in md and "sdf/lenhart2015/ligaments.csv" in md
+    assert "Derivation:" in md and "K2 = k/L0" in md
+    for bundle in ("aACL", "pACL", "aMCL", "LCL"):
+        assert f"| {bundle} |" in md
+    meta = report.read_run(run_dirs[0]).metadata
+    assert meta["drake_version"] in md and meta["git"]["commit"] in md
+    assert "scenario.yaml" in html and "passive_flexion_no_acl" in html
+
+
+def test_cli_report_reuses_run_dirs(run_dirs, tmp_path, capsys):
+    out = tmp_path / "rep"
+    assert cli.main(["report", *map(str, run_dirs), "--out", str(out)]) == 0
+    assert (out / "report.html").is_file() and (out / "report.md").is_file()
+    assert "report:" in capsys.readouterr().out
+    # --set only when the report runs the scenarios itself
+    assert cli.main(["report", str(run_dirs[0]), "--out", str(out), "--set", "x=1"]) == 2
+    assert cli.main(["report", str(tmp_path / "missing"), "--out", str(out)]) == 2
+
+
+def test_report_runs_scenarios_when_no_run_dirs(tmp_path, monkeypatch):
+    sc = tmp_path / "scenarios"
+    sc.mkdir()
+    (sc / "pf.yaml").write_text((SCENARIOS_DIR / "passive_flexion.yaml").read_text())
+    (sc / "other.yaml").write_text("experiment: no_such_experiment\n")  # skipped
+    result = report.make_report(out_dir=tmp_path / "rep", runs_dir=tmp_path / "runs",
+                                overrides=SHORT + ["output.plots=false"], scenarios_dir=sc,
+                                progress_bar=False)
+    assert [r.name for r in result["runs"]] == ["passive_flexion"]
+    assert runs.read_status(tmp_path / "runs" / "pf") == "COMPLETE"
+    html = result["html"].read_text(encoding="utf-8")
+    assert "Thesis Fig 4.4" in html
+    assert report.MARK_OUTSIDE in html or report.MARK_INSIDE in html
