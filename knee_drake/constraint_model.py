@@ -81,12 +81,13 @@ class GridSDF:
                 np.savez_compressed(cache_path, values=self.values)
 
     def __call__(self, p) -> float:
-        u = (np.asarray(p, float) - self.lo) / self.h
+        p = np.asarray(p, float)
+        u = (p - self.lo) / self.h
+        uc = np.clip(u, 0.0, self.n - 1.0)
+        outside = float(np.linalg.norm(u - uc)) * self.h  # beyond the grid: distance to it, added (+)
+        u = uc
         i = np.clip(np.floor(u).astype(int), 0, self.n - 2)
         f = u - i
-        if np.any(u < 0) or np.any(u > self.n - 1):
-            raise KneeDrakeError(f"contact point {np.round(np.asarray(p) * 1e3, 2)} mm outside the "
-                                 f"femoral surface's distance grid")
         v = self.values
         x0, y0, z0 = i
         fx, fy, fz = f
@@ -96,7 +97,7 @@ class GridSDF:
         c11 = v[x0, y0 + 1, z0 + 1] * (1 - fx) + v[x0 + 1, y0 + 1, z0 + 1] * fx
         c0 = c00 * (1 - fy) + c10 * fy
         c1 = c01 * (1 - fy) + c11 * fy
-        return float(c0 * (1 - fz) + c1 * fz)
+        return float(c0 * (1 - fz) + c1 * fz) + outside
 
 
 def _signed_distance_grid(mesh_path, lo, n, h, sample_spacing_m=0.15e-3):

@@ -29,13 +29,16 @@ FULLBODY_DIR = Path(__file__).resolve().parents[1] / "sdf" / "fullbody"
 WALK_DIR = FULLBODY_DIR / "subject01_walk"
 PELVIS_COORDS = ("pelvis_tx", "pelvis_ty", "pelvis_tz", "pelvis_tilt", "pelvis_list", "pelvis_rotation")
 
-#: Default PD servo gains per coordinate group (N·m/rad, N·m·s/rad). Measured: a third of these
-#: (ankle 800, knee 1000, hip 1500 N·m/rad) lets the standing model buckle forward slowly and
-#: fall within 2 s (the series compliance of ankle + mtp + knee + hip loses to gravity); these
-#: hold it (scenarios/standing.yaml) and track walking within a few degrees (1 ms SAP step).
+#: Default PD servo gains per coordinate group (N·m/rad, N·m·s/rad), i.e. the stiffness of the
+#: "motion agents" (kd/kp = 0.04 s). Measured (scenarios/standing.yaml, gait_tracking.yaml):
+#: at 1/12 of these (ankle 800, knee 1000, hip 1500 N·m/rad) the standing model buckles forward
+#: slowly and falls within 2 s; at 1/4 it stands but tracks walking with 1.5° RMS joint error,
+#: the swinging toes scrape the ground and the body pitches (pelvis tilt error 5–25° unless the
+#: pelvis marker is made stiff); at these values the joints track within 0.35° RMS and the weak
+#: pelvis marker does ~7 % of the joints' work. Stable at the 1 ms SAP step (implicit PD).
 DEFAULT_GAINS = {
-    "hip": (4500.0, 180.0), "knee": (3000.0, 120.0), "ankle": (2400.0, 90.0), "subtalar": (900.0, 30.0),
-    "mtp": (300.0, 12.0), "lumbar": (4500.0, 180.0),
+    "hip": (18000.0, 720.0), "knee": (12000.0, 480.0), "ankle": (9600.0, 384.0),
+    "subtalar": (3600.0, 144.0), "mtp": (1200.0, 48.0), "lumbar": (18000.0, 720.0),
 }
 
 
@@ -65,6 +68,19 @@ class FullBody:
     #: actuated coordinate names, in actuator order (the desired-state port's order).
     actuated: list = field(default_factory=list)
     gains: dict = field(default_factory=dict)
+    #: The detailed right knee (knee_drake.knee.KneeModel) when it replaces the revolute, else None.
+    #: Then ``knee_angle_r`` maps onto the knee's JCS flexion with the opposite sign (OpenSim's
+    #: knee_angle_r is negative in flexion) and is driven by an explicit servo, not an actuator.
+    knee: object = None
+    #: coordinate name -> sign between the OpenSim coordinate and the plant coordinate.
+    sign: dict = field(default_factory=dict)
+
+    def init_context(self, plant_context):
+        """Parameters a new context needs: the detailed knee's femur and tibia links carry no mass
+        (the body's femur_r and tibia_r carry the segments' inertia)."""
+        if self.knee is not None:
+            for body in (self.knee.femur, self.knee.tibia):
+                body.SetMass(plant_context, 1e-6)
 
     @property
     def coordinates(self) -> list[str]:
@@ -79,7 +95,7 @@ class FullBody:
     def set_coordinates(self, plant_context, values: dict):
         q = self.plant.GetPositions(plant_context).copy()
         for name, value in values.items():
-            q[self.index[name][0]] = value
+            q[self.index[name][0]] = self.sign.get(name, 1.0) * value
         self.plant.SetPositions(plant_context, q)
 
     def mass_kg(self, plant_context) -> float:
@@ -100,10 +116,18 @@ class FullBody:
 
 
 def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: float = 1.0,
-                  folder: Path = FULLBODY_DIR) -> FullBody:
+                  folder: Path = FULLBODY_DIR, right_knee=None, num_extra_force_inputs: int = 0) -> FullBody:
     """Add plant + scene graph with the full body and the ground to ``builder`` (the plant is
     finalized). ``gains`` maps a coordinate or a group (hip, knee, ankle, subtalar, mtp, lumbar) to
-    (kp, kd); ``gain_scale`` multiplies all of them."""
+    (kp, kd); ``gain_scale`` multiplies all of them.
+
+    ``right_knee`` (a :class:`knee_drake.scenarios.KneeConfig`) replaces the right knee's revolute
+    by the detailed knee (:func:`knee_drake.knee.attach_knee`): the Lenhart femur frame is welded to
+    femur_r at gait2354's knee centre (the tibia_r origin at 0°; both frames x anterior, y superior,
+    z lateral, so no rotation), tibia_r is welded to the knee's tibia, and the ligament system,
+    contact reporter and a spatial-force multiplexer (``num_extra_force_inputs`` spare inputs) are
+    added; ``FullBody.knee`` holds its handles. ``plant_config`` must then suit the knee
+    (``knee_drake.knee.knee_plant_config``)."""
     data = load_model_data(folder)
     plant, scene_graph = AddMultibodyPlant(plant_config, builder)
     parser = Parser(plant)
@@ -120,9 +144,36 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
         kp, kd = gain_scale * kp, gain_scale * kd
         act.set_controller_gains(PdControllerGains(p=kp, d=kd))
         chosen[coord] = (kp, kd)
+    attached = None
+    if right_knee is not None:
+        from pydrake.math import RigidTransform
+
+        from knee_drake.knee import attach_knee
+
+        joint = plant.GetJointByName("knee_angle_r", model)
+        for i in range(plant.num_actuators()):
+            act = plant.get_joint_actuator(JointActuatorIndex(i))
+            if act.joint().index() == joint.index():
+                plant.RemoveJointActuator(act)
+                chosen.pop("knee_angle_r", None)
+                break
+        plant.RemoveJoint(joint)
+        femur_r = plant.GetBodyByName("femur_r", model)
+        tibia_r = plant.GetBodyByName("tibia_r", model)
+        offset = np.asarray(data["knee_translation_frozen_at_0deg_m"], dtype=float)
+        attached = attach_knee(plant, parser, right_knee, femur_r.body_frame(), RigidTransform(offset), tibia_r,
+                               RigidTransform())
     plant.Finalize()
     index = {}
+    sign = {}
     for c in data["coordinates"]:
+        if attached is not None and c["name"] == "knee_angle_r":
+            from knee_drake.knee import IDX_FLEXION
+
+            j = attached.joint
+            index[c["name"]] = (j.position_start() + IDX_FLEXION, j.velocity_start() + IDX_FLEXION)
+            sign[c["name"]] = -1.0
+            continue
         j = plant.GetJointByName(c["joint"], model)
         index[c["name"]] = (j.position_start(), j.velocity_start())
     actuated = [plant.get_joint_actuator(a).joint().name() for a in plant.GetJointActuatorIndices(model)]
@@ -133,5 +184,10 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     for b in plant.GetBodyIndices(model):
         segs.Add(plant.GetCollisionGeometriesForBody(plant.get_body(b)))
     scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(segs))
+    knee = None
+    if attached is not None:
+        from knee_drake.knee import add_knee_systems
+
+        knee = add_knee_systems(builder, plant, scene_graph, attached, right_knee, num_extra_force_inputs)
     return FullBody(plant=plant, scene_graph=scene_graph, model=model, ground=ground, data=data, index=index,
-                    actuated=actuated, gains=chosen)
+                    actuated=actuated, gains=chosen, knee=knee, sign=sign)

@@ -331,3 +331,79 @@ def check_attachments(bundles, link_boxes: dict, margin_m: float = ATTACHMENT_MA
                     f"(+ {1e3 * margin_m:.0f} mm margin)")
     if problems:
         raise KneeDrakeError(f"{where}: {len(problems)} attachment point(s) off the bone", problems)
+
+
+# ---------------------------------------------------------------------------
+# The knee inside another model (E6: the detailed right knee in the full body)
+# ---------------------------------------------------------------------------
+
+
+@dataclass
+class AttachedKnee:
+    """Knee bodies loaded into an existing (not yet finalized) plant by :func:`attach_knee`."""
+
+    anatomy: Anatomy
+    articular: str
+    femur: object
+    tibia: object
+    joint: RpyFloatingJoint
+    model_instance: object
+    link_boxes: dict
+
+
+def attach_knee(plant, parser, knee_config, parent_frame, X_PF: RigidTransform, child_body=None,
+                X_TC: RigidTransform | None = None) -> AttachedKnee:
+    """Load the knee's ``femur`` and ``tibia`` links into ``plant`` (before ``Finalize``): the knee
+    femur is welded to ``parent_frame`` at ``X_PF`` (pose of the Lenhart femur frame in the parent
+    frame), the tibia hangs on the 6-DOF Grood–Suntay ``RpyFloatingJoint`` exactly as in
+    :func:`add_knee`, and ``child_body`` (e.g. a body model's shank, which must have no inboard
+    joint) is welded to the knee tibia at ``X_TC`` (its pose in the tibia frame). The plant's config
+    must use the knee's contact model and ``adjacent_bodies_collision_filters = False``.
+    After ``Finalize`` call :func:`add_knee_systems`. The patella is not supported here yet."""
+    if knee_config.patella:
+        raise KneeDrakeError("knee.patella: the patellofemoral knee cannot be attached to a body model yet")
+    anatomy = load_anatomy(knee_config.anatomy)
+    sdf = anatomy.sdf_path(knee_config.articular)
+    link_boxes = sdf_link_mesh_boxes(sdf)
+    try:
+        parser.package_map().PopulateFromFolder(str(anatomy.folder))
+        (instance,) = parser.AddModels(str(sdf))
+    except (RuntimeError, ValueError) as e:
+        raise KneeDrakeError(f"{sdf}: Drake cannot load the knee model: {_first_lines(e)}") from None
+    femur = plant.GetBodyByName("femur", instance)
+    tibia = plant.GetBodyByName("tibia", instance)
+    plant.WeldFrames(parent_frame, femur.body_frame(), X_PF)
+    X_J = RigidTransform(JCS_FRAME_ROTATION, [0.0, 0.0, 0.0])
+    frame_f = plant.AddFrame(FixedOffsetFrame("femur_jcs", femur.body_frame(), X_J))
+    frame_t = plant.AddFrame(FixedOffsetFrame("tibia_jcs", tibia.body_frame(), X_J))
+    joint = plant.AddJoint(RpyFloatingJoint("knee_jcs", frame_f, frame_t,
+                                            angular_damping=float(knee_config.joint_angular_damping_N_m_s),
+                                            translational_damping=0.0))
+    if child_body is not None:
+        plant.WeldFrames(tibia.body_frame(), child_body.body_frame(), X_TC or RigidTransform())
+    return AttachedKnee(anatomy=anatomy, articular=knee_config.articular, femur=femur, tibia=tibia, joint=joint,
+                        model_instance=instance, link_boxes=link_boxes)
+
+
+def add_knee_systems(builder, plant, scene_graph, attached: AttachedKnee, knee_config,
+                     num_extra_force_inputs: int = 0) -> KneeModel:
+    """The ligament system, spatial-force multiplexer (its output drives the plant's applied
+    spatial force input; ``num_extra_force_inputs`` spare inputs for other force systems) and the
+    contact reporter of an attached knee, after ``plant.Finalize()``."""
+    for body in (attached.femur, attached.tibia):
+        if not plant.GetCollisionGeometriesForBody(body):
+            raise KneeDrakeError(f"knee link '{body.name()}' has no <collision> geometry")
+    bundles = build_bundles(attached.anatomy, knee_config.ligaments)
+    check_attachments(bundles, attached.link_boxes, where=str(attached.anatomy.ligaments_csv))
+    ligaments = builder.AddNamedSystem("ligaments", LigamentSystem(plant, bundles))
+    builder.Connect(plant.get_body_poses_output_port(), ligaments.GetInputPort("body_poses"))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), ligaments.GetInputPort("body_spatial_velocities"))
+    mux = builder.AddNamedSystem("spatial_forces", ExternallyAppliedSpatialForceMultiplexer(1 + num_extra_force_inputs))
+    builder.Connect(ligaments.GetOutputPort("spatial_forces"), mux.get_input_port(0))
+    builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
+    reporter = builder.AddNamedSystem("contact_reporter", ContactReporter(plant, scene_graph))
+    builder.Connect(plant.get_contact_results_output_port(), reporter.get_input_port())
+    return KneeModel(plant=plant, scene_graph=scene_graph, anatomy=attached.anatomy, articular=attached.articular,
+                     femur=attached.femur, tibia=attached.tibia, joint=attached.joint, bundles=bundles,
+                     ligaments=ligaments, contact_reporter=reporter, force_mux=mux,
+                     spare_force_inputs=[mux.get_input_port(i + 1) for i in range(num_extra_force_inputs)])

@@ -472,47 +472,58 @@ def patella_coordinates(joint, plant_context):
     return np.array([y, p, r]), np.asarray(t)
 
 
-def place_patella_for_knee(knee, plant_context, target_mean_stretch_m=0.0):
-    """Initial patella pose for the current tibia pose: the patella rolled along the groove (a
-    rotation about the wrap-cylinder axis, applied to the MRI pose) until the mean PT length equals
-    its slack (+ ``target_mean_stretch_m``). Returns the roll angle (rad)."""
+def place_patella_for_knee(knee, plant_context, slack_scale: float, target_mean_stretch_m=0.0, guess=None):
+    """Initial patella pose for the current tibia pose: start from ``guess`` (flexion, rotation,
+    tilt rad, translation m; default the data set's ``initial_guess`` or the MRI pose) and roll it
+    along the groove (a rotation about the wrap-cylinder axis) until the mean PT length equals its
+    slack (+ ``target_mean_stretch_m``). Returns the patellar flexion (rad)."""
     from scipy.optimize import brentq
 
     h = knee.patella_handles
     d = h.data
-    tend = knee.tendons
-    slack = d.pt_slack_scale if d.pt_slack_scale is not None else 1.0
+    slack = float(slack_scale)
+    if guess is None:
+        g = d.raw.get("initial_guess")
+        guess = ((math.radians(g["patellar_flexion_deg"]), math.radians(g["patellar_rotation_deg"]),
+                  math.radians(g["patellar_tilt_deg"]), 1e-3 * np.asarray(g["translation_mm"], dtype=float))
+                 if g else (0.0, 0.0, 0.0, np.zeros(3)))
+    set_patella_pose(h.joint, plant_context, guess[0], guess[1], guess[2], guess[3])
+    X_FP0 = knee.femur.EvalPoseInWorld(plant_context).inverse() @ h.patella.EvalPoseInWorld(plant_context)
+    R0, o0 = X_FP0.rotation().matrix(), X_FP0.translation()
     X_FT = knee.X_FT(plant_context)
     B = np.array([X_FT.multiply(p) for p in d.pt_tibia_m])
     c = np.array([d.wrap_centre_m[0], d.wrap_centre_m[1], 0.0])
     L0 = slack * d.pt_reference_lengths_m()
 
     def pose(beta):
-        # rotation by beta about the femoral medial axis (-z) through the cylinder centre
         cb, sb = math.cos(beta), math.sin(beta)
-        Rz = np.array([[cb, sb, 0.0], [-sb, cb, 0.0], [0.0, 0.0, 1.0]])  # Rz(-beta)
-        origin = c + Rz @ (d.placement_m - c)
-        return Rz, origin
+        Rz = np.array([[cb, sb, 0.0], [-sb, cb, 0.0], [0.0, 0.0, 1.0]])  # rotation by beta about -z
+        return Rz @ R0, c + Rz @ (o0 - c)
 
     def resid(beta):
-        Rz, o = pose(beta)
-        A = o + d.pt_patella_m @ Rz.T
+        R, o = pose(beta)
+        A = o + d.pt_patella_m @ R.T
         return float(np.mean(np.linalg.norm(A - B, axis=1) - L0) - target_mean_stretch_m)
 
-    betas = np.radians(np.linspace(-30, 150, 181))
+    betas = np.radians(np.linspace(-60, 120, 361))
     vals = np.array([resid(b) for b in betas])
-    sign = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]
-    if not len(sign):
+    roots = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]
+    if not len(roots):
         raise KneeDrakeError(
             "patellar tendon: no patella position along the groove makes the tendon taut at this knee pose "
-            f"(slack {1e3 * np.mean(L0):.1f} mm, tuberosity-patella distance {1e3 * (np.min(vals + np.mean(L0))):.1f}-"
-            f"{1e3 * (np.max(vals + np.mean(L0))):.1f} mm): the slack length is longer than any tendon path")
-    i = sign[0]
+            f"(slack {1e3 * np.mean(L0):.1f} mm, tuberosity-patella distance {1e3 * (np.min(vals) + np.mean(L0)):.1f}-"
+            f"{1e3 * (np.max(vals) + np.mean(L0)):.1f} mm): the slack length does not fit any tendon path")
+    i = roots[np.argmin(np.abs(betas[roots]))]
     beta = brentq(resid, betas[i], betas[i + 1], xtol=1e-10)
-    Rz, o = pose(beta)
-    set_patella_pose(h.joint, plant_context, flexion=beta, translation_m=o - d.placement_m)
-    _ = tend
-    return beta
+    R, o = pose(beta)
+    from pydrake.math import RotationMatrix
+
+    # back to joint coordinates: R_FP = R_J R(angles) R_J
+    Rj = JCS_FRAME_ROTATION.matrix()
+    rpy = RotationMatrix(Rj @ R @ Rj).ToRollPitchYaw().vector()  # rpy of the joint
+    h.joint.set_angles(plant_context, rpy)
+    h.joint.SetTranslation(plant_context, JCS_FRAME_ROTATION.inverse().multiply(o - d.placement_m))
+    return float(rpy[2])
 
 
 def check_tendon_configuration(knee, plant_context, tendon_context, tolerance_m=2e-3):
@@ -524,3 +535,12 @@ def check_tendon_configuration(knee, plant_context, tendon_context, tolerance_m=
         raise KneeDrakeError(
             f"patellar tendon: slack length(s) {np.round(1e3 * L0, 1).tolist()} mm are longer than the tendon "
             f"path(s) {np.round(1e3 * L, 1).tolist()} mm at the initial pose: the tendon cannot hold the patella")
+
+
+def solve_pt_slack(scenario=None, progress=None) -> dict:
+    """The PT slack scale s with PT force / quadriceps force = 0.6 (thesis) at the extension
+    exercise's initial flexion (89.8°), found by ``scipy.optimize.brentq`` over settled states
+    (see :func:`knee_drake.experiments.extension.pt_ratio_at_initial_flexion`)."""
+    from knee_drake.experiments.extension import solve_pt_slack as _solve
+
+    return _solve(scenario, progress=progress)

@@ -147,8 +147,13 @@ class GaitConfig:
     ik_file: str = "subject01_walk1_ik.mot"
     grf_file: str = "subject01_walk1_grf.mot"
     trc_file: str = "subject01_walk1.trc"
-    # subject01_walk1 is a treadmill trial: the belt speed (m/s) added to the pelvis progression;
-    # null = estimated from the midfoot markers during stance (~1.10 m/s).
+    # OpenSim inverse dynamics of the same trial (planar model), compared with the servo torques.
+    id_file: str = "subject01_walk_ID.sto"
+    # Horizontal pelvis reference on this model. subject01_walk1 is a treadmill trial (the recorded
+    # pelvis stays put). stance_foot: the pelvis moves so the loaded feet (recorded GRF) do not
+    # slide, from this model's own kinematics; belt: recorded translation + belt travel.
+    pelvis_reference: str = "stance_foot"
+    # Belt speed (m/s) for pelvis_reference=belt; null = estimated from the midfoot markers.
     belt_speed_m_s: typing.Optional[float] = None
     start_s: float = 0.4
     duration_s: float = 1.2
@@ -672,9 +677,10 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
                 "pelvis_damping_N_m_s_per_rad"):
         number(f"gait.{key}", getattr(g, key), ge=0)
     number("gait.ground_penetration_mm", g.ground_penetration_mm, lo_hi=(0.0, 10.0))
+    enum("gait.pelvis_reference", g.pelvis_reference, ("stance_foot", "belt"))
     if g.belt_speed_m_s is not None:
         number("gait.belt_speed_m_s", g.belt_speed_m_s, lo_hi=(-5.0, 5.0))
-    for key in ("ik_file", "grf_file", "trc_file"):
+    for key in ("ik_file", "grf_file", "trc_file", "id_file"):
         name = getattr(g, key)
         if not isinstance(name, str) or not name or "/" in name or "\\" in name or name.startswith("."):
             bad(f"gait.{key}", f"a file name under sdf/fullbody/subject01_walk/, got {name!r}")

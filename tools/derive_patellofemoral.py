@@ -68,7 +68,7 @@ THESIS = {
 #: Contact mesh resolution (cost vs smoothness: 1.2 mm / 2 mm^3 gave 23k tets and ~10 ms per 0.5 ms step).
 PATELLA_SPACING_M = 3.0e-3
 PATELLA_MAXVOL_MM3 = 20.0
-TROCHLEA_CONTACT_FACES = 1000
+TROCHLEA_CONTACT_FACES = 1500
 THESIS_PATELLA_MASS = 0.1
 THESIS_PATELLA_INERTIA = (1.5625e-6, 3.125e-5, 1.615625e-5)  # "Ixx, Iyy, Izz", axes not stated
 KP_N_PER_M = 200.0e3  # patellar tendon, per element (thesis: kp = 200 N/mm)
@@ -233,11 +233,19 @@ def trochlea_contact_mesh():
     from make_articular_meshes import decimate_open, write_obj
 
     t = load("femur_trochlea.obj")
+    # Deep in flexion the patella rides off the trochlea (x > 15 mm) onto the anterior-distal
+    # condyles: add the condylar layer's faces with centroid x > 0 (same offset layer, split at x = 15).
+    a = load("femur_articular.obj")
+    keep = np.where(a.triangles_center[:, 0] > 0.0)[0]
+    a = a.submesh([keep], append=True)
+    t = trimesh.util.concatenate([t, a])
     t = trimesh.Trimesh(t.vertices, t.faces, process=True)
+    t.merge_vertices()
     d = decimate_open(t, TROCHLEA_CONTACT_FACES)
     write_obj(MESHES / "patellofemoral_trochlea.obj", np.asarray(d.vertices), np.asarray(d.faces),
-              "femur_trochlea.obj (tools/make_articular_meshes.py) decimated by tools/derive_patellofemoral.py")
-    return {"file": "meshes/patellofemoral_trochlea.obj", "faces": int(len(d.faces)), "from": "meshes/femur_trochlea.obj"}
+              "femur_trochlea.obj + femur_articular.obj faces with centroid x > 0 (tools/make_articular_meshes.py), "
+              "decimated by tools/derive_patellofemoral.py")
+    return {"file": "meshes/patellofemoral_trochlea.obj", "faces": int(len(d.faces)), "from": "meshes/femur_trochlea.obj + meshes/femur_articular.obj (x > 0)"}
 
 
 def patella_tet_mesh():
@@ -423,6 +431,8 @@ def geometry_stage():
                           "recfem_r-P2 and vasint_r-P3, lateral = vaslat_r-P3",
         },
     }
+    if old.get("initial_guess"):
+        doc["initial_guess"] = old["initial_guess"]
     write_yaml(doc)
     for q, ours, th, _ in table:
         print(f"{q:40s} ours {ours:8.2f}   thesis {'' if th is None else th}")
@@ -435,8 +445,11 @@ def solve_slack_stage():
     from knee_drake.patellofemoral import solve_pt_slack
 
     doc = yaml.safe_load((DATA / "patellofemoral.yaml").read_text())
-    res = solve_pt_slack()
+    res = solve_pt_slack(progress=lambda n, r: print(f"  eval {n}: scale {r['scale']:.5f} ratio {r['ratio']:.5f}"))
+    settled = res.pop("settled_patella")
     doc["patellar_tendon"]["slack"] = res
+    doc["initial_guess"] = {**settled, "note": "settled patella at the exercise's initial flexion with the solved PT "
+                                               "slack (the placement rolls it along the groove from here)"}
     write_yaml(doc)
     print(res)
 

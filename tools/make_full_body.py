@@ -218,6 +218,16 @@ def foot_spheres(V_calcn: np.ndarray, V_toes: np.ndarray, r: float, side: str):
             f"toes_{side}": {"toe": toe + up}}
 
 
+def sole_height(meshes, pos) -> float:
+    """Height (OpenSim ground y, all coordinates 0) of the lowest point a foot sphere rests on."""
+    low = []
+    for side in ("r", "l"):
+        sp = foot_spheres(meshes[f"calcn_{side}"][0], meshes[f"toes_{side}"][0], 0.0, side)
+        for body, d in sp.items():
+            low += [pos[body][1] + c[1] for c in d.values()]
+    return float(min(low))
+
+
 # ---------------------------------------------------------------------------
 # SDF writer
 # ---------------------------------------------------------------------------
@@ -295,7 +305,8 @@ def main():
         if Vs:
             meshes[name] = (np.vstack(Vs), np.vstack(Fs))
     ys = {name: meshes[name][0][:, 1] + pos[name][1] for name in meshes}
-    sole = min(ys["calcn_r"].min(), ys["calcn_l"].min())
+    # The sole: the lowest of the contact points the foot spheres rest on (see foot_spheres).
+    sole = sole_height(meshes, pos)
     head_top = ys["torso"].max()
     H = head_top - sole
     M = sum(b["mass"] for b in bodies.values())
@@ -306,7 +317,7 @@ def main():
     (out / "meshes").mkdir(parents=True, exist_ok=True)
     for old in (out / "meshes").glob("*.obj"):
         old.unlink()
-    # Pelvis placed so the sole (lowest foot-mesh point) is at world z = 0.
+    # Pelvis placed so the sole (lowest contact-sphere point) is at world z = 0.
     z_lift = -sole * s
     P = {name: p * s + np.array([0.0, z_lift, 0.0]) for name, p in pos.items()}
     P["ground"] = np.zeros(3)
@@ -415,8 +426,10 @@ def main():
     # origin) sets how the recorded pelvis translations map onto this model.
     subj = parse_osim(src / "subject01_simbody.osim")
     spos = default_positions(subj)
-    s_sole = min(min(read_vtp(src / "Geometry" / f)[0][:, 1].min() * sf[1] for f, sf in subj["bodies"][c]["meshes"])
-                 + spos[c][1] for c in ("calcn_r", "calcn_l"))
+    smeshes = {}
+    for c in ("calcn_r", "calcn_l", "toes_r", "toes_l"):
+        smeshes[c] = (np.vstack([read_vtp(src / "Geometry" / f)[0] * sf for f, sf in subj["bodies"][c]["meshes"]]), None)
+    s_sole = sole_height(smeshes, spos)
     subject_pelvis_h = float(spos["pelvis"][1] - s_sole)
     subject_mass = float(sum(b["mass"] for b in subj["bodies"].values()))
     data = {
@@ -425,7 +438,7 @@ def main():
         "scaling": {
             "target_height_m": TARGET_HEIGHT_M, "target_mass_kg": TARGET_MASS_KG,
             "generic_height_m": float(H), "generic_height_definition":
-                "bottom of the calcn (foot) mesh to the top of the skull mesh, all coordinates 0",
+                "lowest foot contact point (where the heel, forefoot and toe spheres rest on the sole mesh) to the top of the skull mesh, all coordinates 0",
             "generic_mass_kg": float(M), "length_scale": float(s), "mass_scale": float(ms),
             "inertia_scale": float(ms * s * s), "inertia_rule": "I' = (m'/m) s^2 I (uniform scaling)"},
         "standing": {"height_m": float(s * H), "pelvis_origin_height_m": float(P["pelvis"][1]),

@@ -131,8 +131,9 @@ def protocol(cfg, flexion_deg: float, torque_N_m: float) -> dict:
         phases.append((t_at, "ramp", (0.0, rate, target)))
     phases.append((t_end, "hold", target))
     torque = LoadProfile([(0.0, 0.0), (t_settled, 0.0), (t_settled + cfg.torque_ramp_s, torque_N_m)])
-    return {"t_at": t_at, "t_settled": t_settled, "t_ref": t_ref, "t_loaded": t_loaded, "t_hold": t_hold,
-            "t_reverse": t_rev, "t_reverse_hold": t_rev_hold, "t_end": t_end, "sign": sign,
+    f = lambda x: None if x is None else float(x)  # noqa: E731 - plain floats for the JSON summary
+    return {"t_at": f(t_at), "t_settled": f(t_settled), "t_ref": f(t_ref), "t_loaded": f(t_loaded),
+            "t_hold": f(t_hold), "t_reverse": f(t_rev), "t_reverse_hold": f(t_rev_hold), "t_end": f(t_end), "sign": sign,
             "schedule": FlexionSchedule(phases), "force": LoadProfile(knots), "torque": torque}
 
 

@@ -251,7 +251,7 @@ def reference_motion(fb, cfg):
             num = np.zeros(3)
             den = 0.0
             for side, wk in (("r", w[k, 0] + w[k + 1, 0]), ("l", w[k, 1] + w[k + 1, 1])):
-                keys = [n for n in bottoms[k] if n.endswith(tuple()) and f"_{side}_" in n]
+                keys = [n for n in bottoms[k] if f"_{side}_" in n]
                 anchor = min(keys, key=lambda n: bottoms[k][n][2])
                 num += wk * (bottoms[k + 1][anchor] - bottoms[k][anchor]) / (t[k + 1] - t[k])
                 den += wk
@@ -487,6 +487,9 @@ def run_tracking(scenario, progress=None) -> ExperimentResult:
     for k, c in enumerate("xyz"):
         table[f"grf_right_{c}_N"] = Fg[:, k]
         table[f"grf_left_{c}_N"] = Fg[:, 3 + k]
+    w_meas = foot_load_weights(cfg, times + t0)
+    table["measured_grf_right_z_N"] = w_meas[:, 0]
+    table["measured_grf_left_z_N"] = w_meas[:, 1]
     # Work: pelvis marker vs joint servos (absolute work).
     nv = plant.num_velocities(fb.model)
     qdot = np.column_stack([X[:, plant.num_positions(fb.model) + fb.index[n][1]] for n in fb.actuated])
@@ -500,11 +503,15 @@ def run_tracking(scenario, progress=None) -> ExperimentResult:
     fz_r = Fg[:, 2]
     peaks = _two_peaks(times, fz_r)
     grf_meas = _measured_grf(cfg, t0, t1)
+    id_cmp = _id_comparison(cfg, times + t0, table, mass)
     summary = {
         "experiment": "gait", "mode": "tracking",
         "method": "PD joint servos (implicit, SAP) tracking the IK angles + weak pelvis trajectory-marker spring",
         "trial": {"ik_file": cfg.ik_file, "start_s": t0, "end_s": t1, "belt_speed_m_s": belt_speed(cfg),
-                  "note": "treadmill trial; the belt travel is added to the pelvis progression"},
+                  "pelvis_reference": cfg.pelvis_reference,
+                  "reference_progression_speed_m_s": float((spline(t1)[names.index("pelvis_tx")]
+                                                            - spline(t0)[names.index("pelvis_tx")]) / (t1 - t0)),
+                  "note": "treadmill trial (belt speed from the midfoot markers in stance)"},
         "model": {"mass_kg": mass, "body_weight_N": bw, "right_knee": "revolute (gait2354 knee_angle_r axis)"},
         "rms_tracking_error": {"joints_deg": rms_joints, "per_coordinate": rms,
                                "units": "deg (rotations), mm (pelvis_tx/ty/tz)"},
@@ -514,6 +521,7 @@ def run_tracking(scenario, progress=None) -> ExperimentResult:
                           "max_force_N": float(np.max(np.linalg.norm(M[:, :3], axis=1))),
                           "mean_force_z_N": float(np.mean(M[:, 2]))},
         "joint_torque_peak_N_m": {n: float(np.max(np.abs(U[:, j]))) for j, n in enumerate(fb.actuated)},
+        "id_comparison": id_cmp,
         "grf_right_vertical": {"peaks_N": peaks, "peaks_BW": [p / bw for p in peaks] if peaks else None,
                                "max_N": float(np.max(fz_r)), "measured_subject01": grf_meas},
         "comparisons": [
@@ -523,6 +531,25 @@ def run_tracking(scenario, progress=None) -> ExperimentResult:
     }
     figures = _tracking_figures(table, summary, joints_only) if scenario.output.plots else {}
     return ExperimentResult(timeseries=table, summary=summary, figures=figures)
+
+
+def _id_comparison(cfg, t_trial, table, mass):
+    """Servo torques vs OpenSim's inverse dynamics of the same trial (``id_file``: subject01 on a
+    planar model, hip/knee/ankle flexion moments), scaled by the mass ratio: correlation and RMS."""
+    try:
+        ref = read_mot(WALK_DIR / cfg.id_file)
+    except KneeDrakeError:
+        return None
+    out = {"source": cfg.id_file, "mass_scale": mass / 72.6}
+    for c in ("hip_flexion_r", "knee_angle_r", "ankle_angle_r", "hip_flexion_l", "knee_angle_l", "ankle_angle_l"):
+        col = f"{c}_moment"
+        if col not in ref:
+            continue
+        r = np.interp(t_trial, ref.time, ref[col]) * mass / 72.6
+        ours = table[f"{c}_torque_N_m"]
+        out[c] = {"correlation": float(np.corrcoef(ours, r)[0, 1]), "rms_ours_N_m": float(np.sqrt(np.mean(ours ** 2))),
+                  "rms_id_N_m": float(np.sqrt(np.mean(r ** 2)))}
+    return out
 
 
 def _two_peaks(t, f, min_sep_s=0.15):
@@ -599,11 +626,18 @@ def _tracking_figures(table, summary, joints):
     axs[0, 0].legend()
     fig.suptitle(f"Tracking the recorded gait: RMS error {summary['rms_tracking_error']['joints_deg']:.2f}° (all joints)")
     fig2, ax = plt.subplots(figsize=(8, 4))
-    ax.plot(t, table["grf_right_z_N"], label="model right")
-    ax.plot(t, table["grf_left_z_N"], label="model left")
+    bw = summary["model"]["body_weight_N"]
+    ax.plot(t, table["grf_right_z_N"] / bw, "C0", label="model right")
+    ax.plot(t, table["grf_left_z_N"] / bw, "C1", label="model left")
+    if "measured_grf_right_z_N" in table:
+        bw_s = summary["grf_right_vertical"]["measured_subject01"]["subject_mass_kg"] * G
+        ax.plot(t, table["measured_grf_right_z_N"] / bw_s, "C0--", label="subject01 right (measured)")
+        ax.plot(t, table["measured_grf_left_z_N"] / bw_s, "C1--", label="subject01 left (measured)")
+    ax.axhspan(1.1, 1.3, color="g", alpha=0.1, label="normal-gait peak band")
     ax.set_xlabel("trial time (s)")
-    ax.set_ylabel("vertical GRF (N)")
-    ax.legend()
+    ax.set_ylabel("vertical GRF (body weights)")
+    ax.set_title("Vertical GRF, tracking stage (revolute knees)")
+    ax.legend(fontsize=8)
     fig3, ax3 = plt.subplots(figsize=(8, 4))
     for n in ("hip_flexion_r", "knee_angle_r", "ankle_angle_r"):
         ax3.plot(t, table[f"{n}_torque_N_m"], label=n)

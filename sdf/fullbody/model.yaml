@@ -3,24 +3,25 @@ source: OpenSim gait2354 (gait2354_simbody.osim), Delp et al. 1990, Anderson & P
 scaling:
   target_height_m: 1.8
   target_mass_kg: 80.0
-  generic_height_m: 1.6757767413949054
-  generic_height_definition: bottom of the calcn (foot) mesh to the top of the skull
-    mesh, all coordinates 0
+  generic_height_m: 1.6780727413949053
+  generic_height_definition: lowest foot contact point (where the heel, forefoot and
+    toe spheres rest on the sole mesh) to the top of the skull mesh, all coordinates
+    0
   generic_mass_kg: 75.16460000000001
-  length_scale: 1.0741287640152424
+  length_scale: 1.0726591020742893
   mass_scale: 1.0643308153040127
-  inertia_scale: 1.2279744472104284
+  inertia_scale: 1.2246164276936968
   inertia_rule: I' = (m'/m) s^2 I (uniform scaling)
 standing:
-  height_m: 1.8000000000000003
-  pelvis_origin_height_m: 1.0136679263711819
-  hip_r_height_m: 0.9426680150697744
+  height_m: 1.8
+  pelvis_origin_height_m: 1.0147438144399856
+  hip_r_height_m: 0.9438410477928751
   sole_z_m: 0.0
   sphere_bottom_z_m: 0.0
 subject01:
-  pelvis_origin_height_m: 1.003730021957891
+  pelvis_origin_height_m: 1.0060882076378912
   mass_kg: 72.6
-  pelvis_translation_scale: 1.0099009735644908
+  pelvis_translation_scale: 1.0086032285602633
   note: recorded pelvis translations are multiplied by pelvis_translation_scale
 total_mass_kg: 80.0
 segments:
@@ -213,81 +214,81 @@ coordinates:
 contact_spheres:
   calcn_r:
     heel:
-    - 0.015943293244278244
-    - 0.00943164709085403
-    - -0.018293486979943593
+    - 0.015921479052088676
+    - 0.009446107094691068
+    - -0.018268457167427223
     forefoot_medial:
-    - 0.1853226580418418
-    - 0.014584242771835149
-    - -0.028676015612914923
+    - 0.18506909285818335
+    - 0.014591652807341433
+    - -0.0286367800480773
     forefoot_lateral:
-    - 0.1739830806801329
-    - 0.014048252518591542
-    - 0.017219358215928352
+    - 0.1737450307175851
+    - 0.014056395915406365
+    - 0.017195798065352933
   toes_r:
     toe:
-    - 0.06125648928302526
-    - 0.009113704976705519
-    - -0.02504438626177939
+    - 0.061172675932194644
+    - 0.009128600000477079
+    - -0.025010119623964128
   calcn_l:
     heel:
-    - 0.015943293244278244
-    - 0.00943164709085403
-    - 0.018293486979943593
+    - 0.015921479052088676
+    - 0.009446107094691068
+    - 0.018268457167427223
     forefoot_medial:
-    - 0.1853226580418418
-    - 0.014584242771835149
-    - 0.028676015612914923
+    - 0.18506909285818335
+    - 0.014591652807341433
+    - 0.0286367800480773
     forefoot_lateral:
-    - 0.1739830806801329
-    - 0.014048252518591542
-    - -0.017219358215928352
+    - 0.1737450307175851
+    - 0.014056395915406365
+    - -0.017195798065352933
   toes_l:
     toe:
-    - 0.06125648928302526
-    - 0.009113704976705519
-    - 0.02504438626177939
+    - 0.061172675932194644
+    - 0.009128600000477079
+    - 0.025010119623964128
 contact_sphere_radius_m: 0.02
 knee_translation_frozen_at_0deg_m:
-- -0.004833512760145514
-- -0.42516459198363465
+- -0.004826899372642371
+- -0.4245828663652428
 - 0.0
 meshes:
   pelvis:
     triangles_source: 864
-    triangles: 858
+    triangles: 860
   femur_r:
     triangles_source: 908
-    triangles: 900
+    triangles: 902
   tibia_r:
     triangles_source: 526
-    triangles: 502
+    triangles: 504
   talus_r:
     triangles_source: 194
     triangles: 178
   calcn_r:
     triangles_source: 1955
-    triangles: 1554
+    triangles: 1533
   toes_r:
     triangles_source: 1860
-    triangles: 692
+    triangles: 687
   femur_l:
     triangles_source: 908
-    triangles: 900
+    triangles: 902
   tibia_l:
     triangles_source: 526
-    triangles: 502
+    triangles: 504
   talus_l:
     triangles_source: 194
     triangles: 178
   calcn_l:
     triangles_source: 1955
-    triangles: 1556
+    triangles: 1534
   toes_l:
     triangles_source: 1860
-    triangles: 685
+    triangles: 681
   torso:
     triangles_source: 25713
-    triangles: 8143
+    triangles: 8132
 frames: 'link frames = OpenSim body frames; world = R_DO * OpenSim ground, R_DO: x->x,
   y->z, z->-y'

@@ -32,8 +32,8 @@ patella:
       TetGen, Drake RefineVolumeMesh; E_h = K H with the Lenhart lumped foundation K (E 10 MPa, nu 0.45, 3 + 3 mm)
 trochlea:
   mesh: meshes/patellofemoral_trochlea.obj
-  mesh_faces: 999
-  mesh_from: meshes/femur_trochlea.obj
+  mesh_faces: 1499
+  mesh_from: meshes/femur_trochlea.obj + meshes/femur_articular.obj (x > 0)
   geometry: patellofemoral_trochlea
   contact: rigid hydroelastic (the femoral articular layer of tools/make_articular_meshes.py, x > 15 mm)
   wrap_cylinder:
@@ -190,7 +190,61 @@ patellar_tendon:
     - PT1
   derivation: Lenhart PT1-PT6 sorted medial->lateral by tibial z and paired into thirds (Hirokawa's trisection);
     each element joins the pair's mean patella and tibia points
-  slack: null
+  slack:
+    scale: 0.802161
+    target_ratio: 0.6
+    achieved_ratio: 0.6
+    slack_lengths_mm:
+    - 39.37
+    - 37.214
+    - 37.555
+    mean_slack_mm: 38.047
+    at_flexion_deg: 89.8
+    patellar_flexion_deg: 70.336
+    quadriceps_N: 249.999
+    method: scipy.optimize.brentq over the PT slack scale s (L0_i = s L_ref_i); each evaluation settles the knee
+      at the initial flexion (rig holding flexion, quadriceps pre-load) and takes sum(PT tensions)/Q
+    evaluations:
+    - scale: 0.75
+      ratio: 0.637659
+      pt_force_N: 159.414247
+      quadriceps_N: 249.999184
+      patellar_flexion_deg: 71.244729
+    - scale: 1.0
+      ratio: 0.47995
+      pt_force_N: 119.987045
+      quadriceps_N: 249.999184
+      patellar_flexion_deg: 65.029732
+    - scale: 0.75
+      ratio: 0.637659
+      pt_force_N: 159.414247
+      quadriceps_N: 249.999184
+      patellar_flexion_deg: 71.244729
+    - scale: 1.0
+      ratio: 0.47995
+      pt_force_N: 119.987045
+      quadriceps_N: 249.999184
+      patellar_flexion_deg: 65.029732
+    - scale: 0.809697
+      ratio: 0.592782
+      pt_force_N: 148.194915
+      quadriceps_N: 249.999184
+      patellar_flexion_deg: 70.164064
+    - scale: 0.800095
+      ratio: 0.60177
+      pt_force_N: 150.441896
+      quadriceps_N: 249.999184
+      patellar_flexion_deg: 70.37576
+    - scale: 0.801985
+      ratio: 0.600153
+      pt_force_N: 150.037884
+      quadriceps_N: 249.999184
+      patellar_flexion_deg: 70.339165
+    - scale: 0.802161
+      ratio: 0.599999
+      pt_force_N: 149.99916
+      quadriceps_N: 249.999184
+      patellar_flexion_deg: 70.335601
 quadriceps_tendon:
   stiffness_N_per_mm: 200.0
   elements:
@@ -221,3 +275,13 @@ quadriceps_tendon:
     element wraps the wrap cylinder when the straight path would cut it
   derivation: 'Lenhart quadriceps insertions on patella_r: medial = vasmed_r-P3, central = mean of recfem_r-P2 and
     vasint_r-P3, lateral = vaslat_r-P3'
+initial_guess:
+  patellar_flexion_deg: 70.336
+  patellar_rotation_deg: -2.023
+  patellar_tilt_deg: 2.628
+  translation_mm:
+  - -52.78
+  - -32.726
+  - 0.219
+  note: settled patella at the exercise's initial flexion with the solved PT slack (the placement rolls it along
+    the groove from here)

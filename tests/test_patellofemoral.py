@@ -1,0 +1,244 @@
+"""The patello-tibio-femoral knee (M3): tendon law, QT wrapping path, quadriceps table, the PT slack
+rule (PT/Q = 0.6 at 90°), patella equilibrium at a held pose, clear errors, the trochlea data file,
+and (slow) the E3 acceptance checks."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from knee_drake import patellofemoral as pf
+from knee_drake.anatomy import load_anatomy
+from knee_drake.errors import KneeDrakeError
+
+DATA = load_anatomy("lenhart2015").folder
+
+
+# ------------------------------------------------------------------------------------------------
+# pure pieces
+# ------------------------------------------------------------------------------------------------
+def test_tendon_law_is_linear_and_tension_only():
+    L0, k = 0.05, 200e3
+    L = np.array([0.04, 0.05, 0.0501, 0.051, 0.06])
+    F = pf.tendon_force(L, L0, k)
+    assert np.allclose(F, [0.0, 0.0, 20.0, 200.0, 2000.0])
+    assert pf.tendon_force(0.049, L0, k) == 0.0
+
+
+def test_wrapped_length_is_continuous_and_never_shorter_than_straight():
+    c, R, Y = np.array([0.0136, 0.0102]), 0.024, 0.2
+    # points below the cylinder swept from anterior (no wrap) to posterior (wrapped)
+    x = np.linspace(c[0] + R + 0.02, c[0] - 0.01, 4001)
+    for y in (-0.02, -0.01, 0.0):
+        pts = np.column_stack([x, np.full_like(x, y)])
+        off, u, wrapped, arc = pf.qt_paths(pts, c, R)
+        L = Y + off
+        straight = Y - pts[:, 1]
+        assert np.all(L >= straight - 1e-12)
+        assert wrapped[-1] and not wrapped[0]
+        jumps = np.abs(np.diff(L))
+        assert jumps.max() < 5 * np.abs(np.diff(x)).max()  # Lipschitz: no jump at the onset
+        i = np.argmax(wrapped)
+        assert abs(L[i] - straight[i]) < 1e-4  # equal at the onset of wrapping
+        assert np.allclose(np.linalg.norm(u, axis=1), 1.0)
+        # the first segment is tangent to the circle when wrapped
+        tx = pts[wrapped] + u[wrapped] * np.sqrt(np.sum((pts[wrapped] - c) ** 2, 1) - R * R)[:, None]
+        assert np.allclose(np.linalg.norm(tx - c, axis=1), R, atol=1e-9)
+        assert np.allclose(np.einsum("ij,ij->i", tx - c, u[wrapped]), 0.0, atol=1e-9)
+
+
+def test_unwrapped_path_is_the_straight_line():
+    off, u, wrapped, arc = pf.qt_paths([[0.06, 0.01]], [0.0136, 0.0102], 0.024)
+    assert not wrapped[0] and off[0] == pytest.approx(-0.01) and np.allclose(u[0], [0.0, 1.0])
+
+
+def test_quadriceps_bar_balances_the_force():
+    e = np.array([0.061, 0.060, 0.0605])
+    Y, f = pf.solve_bar(e, 200e3, 400.0)
+    assert f.sum() == pytest.approx(400.0)
+    assert np.all(f >= 0)
+    Y0, f0 = pf.solve_bar(e, 200e3, 0.0)
+    assert np.all(f0 == 0)
+    _, feq = pf.solve_bar(np.full(3, 0.06), 200e3, 300.0)
+    assert np.allclose(feq, 100.0)
+
+
+def test_default_quadriceps_table_is_a_mean_400N_stand_in():
+    x, f = pf.default_quadriceps_table(1.0)
+    prof = pf.QuadricepsProfile(x, f, interpolation="polynomial")
+    assert len(x) == 7
+    assert prof.mean_N() == pytest.approx(400.0, abs=1.0)
+    assert np.allclose([prof(t) for t in x], f, atol=1e-6)  # 6th-order polynomial through 7 samples
+    scaled = pf.QuadricepsProfile([0, 1, 2], [100, 300, 100], interpolation="linear", scale_to_mean_N=400.0)
+    assert scaled.mean_N() == pytest.approx(400.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("x,f,msg", [([0, 1], [10], "matching"), ([1, 0], [1, 2], "increase"),
+                                     ([0, 1], [-1, 2], ">= 0")])
+def test_bad_quadriceps_tables_are_clear_errors(x, f, msg):
+    with pytest.raises(KneeDrakeError, match=msg):
+        pf.QuadricepsProfile(x, f)
+
+
+def test_trochlea_measurements_beside_the_thesis():
+    rows = {r["quantity"]: r for r in csv.DictReader(open(DATA / "trochlea_measurements.csv"))}
+    thesis = {"sulcus_angle_deg": 146.0, "groove_depth_point_to_tea_mm": 30.4,
+              "trans_epicondylar_width_mm": 86.95, "groove_axis_to_anatomical_axis_deg": 7.5}
+    for q, v in thesis.items():
+        assert float(rows[q]["thesis"]) == pytest.approx(v)
+        assert float(rows[q]["ours_minus_thesis"]) == pytest.approx(float(rows[q]["ours"]) - v, abs=0.011)
+    assert 125.0 < float(rows["sulcus_angle_deg"]["ours"]) < 160.0  # normal knees: ~138 ± 6°
+    assert abs(float(rows["groove_axis_to_anatomical_axis_deg"]["ours"])) < 15.0
+    assert 60.0 < float(rows["trans_epicondylar_width_mm"]["ours"]) < 100.0
+
+
+def test_patella_inertia_is_physically_valid():
+    d = pf.load_patellofemoral(DATA)
+    I = d.raw["patella"]["inertia_kg_m2"]
+    a, b, c = I["ixx"], I["iyy"], I["izz"]
+    assert a <= b + c and b <= a + c and c <= a + b
+    assert d.raw["patella"]["mass_kg"] == 0.1
+    thesis = sorted([1.5625e-6, 3.125e-5, 1.615625e-5])
+    assert not (thesis[0] + thesis[1] >= thesis[2])  # the thesis tensor itself is not
+
+
+# ------------------------------------------------------------------------------------------------
+# the built knee
+# ------------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def settled():
+    """The extension scenario's knee settled at the initial flexion (rig holding), default PT slack."""
+    from knee_drake.experiments import extension as ext
+    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.simulation import simulate
+
+    sc = load_and_validate(SCENARIOS_DIR / "extension.yaml")
+    pose = ext.approach_pose(sc)
+    prof = ext.quadriceps_profile(sc.extension)
+    sim = ext.build_extension_sim(sc, prof, t_release=sc.extension.settle_s)
+    ctx = sim.diagram.CreateDefaultContext()
+    ext.set_initial_state(sim, ctx, sc, pose, profile=prof)
+    simulate(sim, ctx, sc.extension.settle_s, sc.simulator_config)
+    return sc, sim, ctx, pose, prof
+
+
+def test_knee_with_patella_has_the_pieces(settled):
+    _, sim, ctx, _, _ = settled
+    k = sim.knee
+    assert k.patella.name() == "patella" and k.patella_joint.name() == "patellofemoral"
+    assert k.patella.default_mass() == pytest.approx(0.1)
+    assert k.tendons.names == list(pf.TENDON_NAMES)
+    c = k.contact_reporter.get_output_port().Eval(k.contact_reporter.GetMyContextFromRoot(ctx))
+    assert c[10] > 50.0  # patellofemoral compartment: hydroelastic PF contact reported
+
+
+def test_pt_over_quadriceps_is_0p6_at_90deg(settled):
+    from knee_drake.experiments.extension import pt_ratio_after_settle
+
+    _, sim, ctx, _, _ = settled
+    r = pt_ratio_after_settle(sim, ctx)
+    # Tolerance: the stored slack was solved to xtol 2e-4 in the scale; the settle is 0.3 s.
+    assert r["ratio"] == pytest.approx(0.6, abs=0.01)
+
+
+def test_patella_is_in_equilibrium_at_the_held_pose(settled):
+    _, sim, ctx, _, _ = settled
+    k = sim.knee
+    plant = k.plant
+    pc = plant.GetMyContextFromRoot(ctx)
+    ip = k.patella.index()
+    X = k.patella.EvalPoseInWorld(pc)
+    o = X.translation()
+    f_t = np.zeros(3)
+    m_t = np.zeros(3)
+    for sf in k.tendons.GetOutputPort("spatial_forces").Eval(k.tendons.GetMyContextFromRoot(ctx)):
+        if sf.body_index == ip:
+            f_t += sf.F_Bq_W.translational()
+            m_t += sf.F_Bq_W.rotational()
+    res = plant.get_contact_results_output_port().Eval(pc)
+    f_c = np.zeros(3)
+    m_c = np.zeros(3)
+    insp = k.scene_graph.model_inspector()
+    for i in range(res.num_hydroelastic_contacts()):
+        info = res.hydroelastic_contact_info(i)
+        s = info.contact_surface()
+        body_m = plant.GetBodyFromFrameId(insp.GetFrameId(s.id_M()))
+        sign = 1.0 if body_m.index() == ip else -1.0
+        F = info.F_Ac_W()
+        f_c += sign * F.translational()
+        m_c += sign * F.rotational() + np.cross(s.centroid() - o, sign * F.translational())
+    g = plant.gravity_field().gravity_vector() * k.patella.get_mass(pc)
+    net_f = f_t + f_c + g
+    net_m = m_t + m_c
+    scale_f = max(np.linalg.norm(f_t), np.linalg.norm(f_c))
+    assert scale_f > 100.0
+    assert np.linalg.norm(net_f) / scale_f < 0.05
+    assert np.linalg.norm(net_m) < 0.05 * scale_f * 0.02  # 5 % of the force x a 20 mm lever
+
+
+def test_slack_longer_than_any_path_is_a_clear_error(settled):
+    _, sim, ctx, _, _ = settled
+    k = sim.knee
+    pc = k.plant.GetMyMutableContextFromRoot(sim.diagram.CreateDefaultContext())
+    k.set_jcs(pc, flexion=math.radians(89.8))
+    with pytest.raises(KneeDrakeError, match="slack length"):
+        pf.place_patella_for_knee(k, pc, slack_scale=3.0)
+
+
+def test_slack_tendon_at_the_initial_pose_is_a_clear_error(settled):
+    _, sim, ctx, _, _ = settled
+    k = sim.knee
+    ctx2 = sim.diagram.CreateDefaultContext()
+    ctx2.SetTimeStateAndParametersFrom(ctx)
+    tc = k.tendons.GetMyMutableContextFromRoot(ctx2)
+    k.tendons.set_pt_slack_scale(tc, 1.5)
+    with pytest.raises(KneeDrakeError, match="longer than the tendon"):
+        pf.check_tendon_configuration(k, k.plant.GetMyContextFromRoot(ctx2), tc)
+    with pytest.raises(KneeDrakeError, match="> 0"):
+        k.tendons.set_pt_slack_scale(tc, -1.0)
+
+
+def test_scenario_rejects_extension_without_patella():
+    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+
+    with pytest.raises(KneeDrakeError, match="knee.patella"):
+        load_and_validate(SCENARIOS_DIR / "extension.yaml", ["knee.patella=false"])
+
+
+# ------------------------------------------------------------------------------------------------
+# E3 acceptance (full exercise, ~20 s)
+# ------------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def exercise():
+    from knee_drake.experiments.extension import run
+    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+
+    sc = load_and_validate(SCENARIOS_DIR / "extension.yaml", ["output.plots=false"])
+    return run(sc)
+
+
+@pytest.mark.slow
+def test_exercise_extends_the_knee_with_the_patella_in_the_groove(exercise):
+    s = exercise.summary
+    assert s["initial_state"]["tibial_flexion_deg"] > 85.0
+    assert s["extended"] and s["reached_flexion_deg"] < 10.0
+    assert s["patella_stayed_in_groove"]
+    assert s["pf_contact_min_N"] > 10.0
+
+
+@pytest.mark.slow
+def test_patellar_flexion_lags_knee_flexion(exercise):
+    lag = exercise.summary["patellar_flexion_lags"]
+    assert lag["slope_patellar_per_knee_flexion"] < 1.0
+    assert lag["fraction_of_grid"] > 0.5
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="finding: on the spherical Lenhart knee the LATERAL tibiofemoral contact "
+                                       "exceeds the medial during the exercise (thesis: medial ~2x lateral); "
+                                       "see benchmarks/extension.md")
+def test_medial_contact_exceeds_lateral_over_30deg(exercise):
+    assert exercise.summary["medial_gt_lateral_extent_deg"] >= 30.0
