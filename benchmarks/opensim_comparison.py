@@ -238,8 +238,11 @@ def main(argv=None) -> int:
     job_path.write_text(json.dumps(job))
     print(f"[opensim] OpenSim run ({osim_python}) ...", file=sys.stderr, flush=True)
     t = time.perf_counter()
-    proc = subprocess.run([osim_python, __file__, "--osim-child", str(job_path)], capture_output=True, text=True,
-                          timeout=900)
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as scratch:  # OpenSim writes opensim.log into its working directory
+        proc = subprocess.run([osim_python, str(Path(__file__).resolve()), "--osim-child", str(job_path.resolve())],
+                              capture_output=True, text=True, timeout=900, cwd=scratch)
     child_total = time.perf_counter() - t
     job_path.unlink(missing_ok=True)
     marker = [ln for ln in proc.stdout.splitlines() if ln.startswith("@@RESULT@@")]

@@ -46,30 +46,31 @@ HERE = Path(__file__).resolve().parent
 
 
 class _SimulateRecorder:
-    """Wraps ``knee_drake.simulation.simulate`` to add up wall time, simulated time and steps."""
+    """Wraps ``Simulator.AdvanceTo`` (every experiment steps through it, whether via
+    ``knee_drake.simulation.simulate`` or its own simulator) to add up the wall time spent stepping,
+    the simulated time advanced and the steps taken."""
 
     def __init__(self):
-        import knee_drake.simulation as simulation
+        from pydrake.systems.analysis import Simulator
 
-        self.original = simulation.simulate
+        self.original = Simulator.AdvanceTo
         self.reset()
         recorder = self
+        original = self.original
 
-        def simulate(sim, context, duration_s, simulator_config, *args, **kwargs):
-            t = time.perf_counter()
-            simulator = recorder.original(sim, context, duration_s, simulator_config, *args, **kwargs)
-            recorder.wall_s += time.perf_counter() - t
-            recorder.sim_s += float(duration_s)
-            recorder.steps += int(simulator.get_num_steps_taken())
-            recorder.discrete_updates += int(simulator.get_num_discrete_updates())
-            recorder.calls += 1
-            return simulator
+        def advance_to(simulator, boundary_time, *args, **kwargs):
+            t0 = simulator.get_context().get_time()
+            n0 = simulator.get_num_steps_taken()
+            w = time.perf_counter()
+            try:
+                return original(simulator, boundary_time, *args, **kwargs)
+            finally:
+                recorder.wall_s += time.perf_counter() - w
+                recorder.sim_s += simulator.get_context().get_time() - t0
+                recorder.steps += simulator.get_num_steps_taken() - n0
+                recorder.calls += 1
 
-        simulation.simulate = simulate
-        # Modules that did ``from knee_drake.simulation import simulate`` before us.
-        for name, mod in list(sys.modules.items()):
-            if name.startswith("knee_drake.experiments.") and getattr(mod, "simulate", None) is self.original:
-                mod.simulate = simulate
+        Simulator.AdvanceTo = advance_to
 
     def reset(self):
         self.wall_s = 0.0
@@ -77,6 +78,12 @@ class _SimulateRecorder:
         self.steps = 0
         self.discrete_updates = 0
         self.calls = 0
+
+
+#: Experiments whose diagram is the knee-only plant of ``knee_drake.knee.add_knee`` (femur welded,
+#: tibia 6-DOF): the bare-plant comparison rebuilds that plant. Others (patella, full body) are
+#: reported without it.
+KNEE_ONLY_EXPERIMENTS = ("passive_flexion", "drawer")
 
 
 def build_plain_diagram(scenario, with_ligaments):
@@ -183,9 +190,10 @@ def child_main(path: str, repeat: int) -> dict:
     def one_run():
         recorder.reset()
         t = time.perf_counter()
+        c = time.process_time()
         run(scenario)
         wall = time.perf_counter() - t
-        return {"wall_s": wall, "simulate_wall_s": recorder.wall_s, "sim_s": recorder.sim_s,
+        return {"wall_s": wall, "cpu_s": time.process_time() - c, "simulate_wall_s": recorder.wall_s, "sim_s": recorder.sim_s,
                 "steps": recorder.steps, "discrete_updates": recorder.discrete_updates,
                 "simulate_calls": recorder.calls}
 
@@ -193,6 +201,8 @@ def child_main(path: str, repeat: int) -> dict:
     out["experiment_runs"] = runs
     out["repeats"] = len(runs)
     out["wall_s"] = best["wall_s"]
+    out["cpu_s"] = min(r["cpu_s"] for r in runs)
+    out["rtf_cpu"] = best["sim_s"] / out["cpu_s"] if out["cpu_s"] > 0 else None
     out["simulate_wall_s"] = min(r["simulate_wall_s"] for r in runs)
     out["sim_s"] = best["sim_s"]
     out["steps"] = best["steps"]
@@ -202,6 +212,9 @@ def child_main(path: str, repeat: int) -> dict:
     # Force-system cost: plant alone vs plant + ligaments, same simulated time.
     sim_time = best["sim_s"] or 1.0
     try:
+        if scenario.experiment not in KNEE_ONLY_EXPERIMENTS or getattr(scenario.knee, "patella", False):
+            raise NotImplementedError(f"the {scenario.experiment!r} diagram is not the knee-only plant; "
+                                      f"bare-plant comparison not implemented for it")
         bare, _ = best_of(lambda: time_plain(scenario, sim_time, False), repeat)
         lig, _ = best_of(lambda: time_plain(scenario, sim_time, True), repeat)
         empty, _ = best_of(lambda: time_plain(scenario, sim_time, "empty"), repeat)
@@ -273,10 +286,10 @@ def write_markdown(results: list[dict], machine: dict, path: Path, repeat: int, 
              f"- load average at start: {', '.join(f'{x:.2f}' for x in machine['loadavg_at_start']) if machine['loadavg_at_start'] else '?'} "
              "(a shared machine: other jobs inflate wall times; best-of-N reduces, not removes, that noise)", "",
              "## Scenarios", "",
-             "| scenario | experiment | time step / scheme | runs | sim time (s) | wall (s) | real-time factor | "
+             "| scenario | experiment | time step / scheme | runs | sim time (s) | wall (s) | real-time factor | CPU (s) | RTF on CPU | "
              "steps | µs/step | simulate wall (s) | peak RSS (MB) | bare plant (s) | plant + empty LeafSystem (s) | "
              "plant + ligaments (s) | ratio ligaments/bare | ligaments µs/step | full/bare |",
-             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     skipped = []
     for r in results:
         if "error" in r:
@@ -288,16 +301,18 @@ def write_markdown(results: list[dict], machine: dict, path: Path, repeat: int, 
         empty = r.get("empty_ligament_system", {})
         lines.append(
             f"| {r['scenario']} | {r['experiment']} | {ts} | {r.get('repeats', '?')} | {_fmt(r['sim_s'])} | {_fmt(r['wall_s'])} | "
-            f"{_fmt(r['rtf'])} | {r['steps']} | {_fmt(r['us_per_step'], '.0f')} | {_fmt(r['simulate_wall_s'])} | "
+            f"{_fmt(r['rtf'])} | {_fmt(r.get('cpu_s'))} | {_fmt(r.get('rtf_cpu'))} | {r['steps']} | {_fmt(r['us_per_step'], '.0f')} | {_fmt(r['simulate_wall_s'])} | "
             f"{_fmt(r['peak_rss_MB'], '.0f')} | {_fmt(bare.get('wall_s'), '.3f')} | {_fmt(empty.get('wall_s'), '.3f')} | "
             f"{_fmt(lig.get('wall_s'), '.3f')} | {_fmt(r.get('ligament_cost_ratio'))} | "
             f"{_fmt(r.get('ligament_us_per_step'), '.0f')} | {_fmt(r.get('full_over_bare_ratio'))} |")
     lines += ["", "Columns:", "",
               "- **wall**: the experiment's `run()` as `knee-drake run` calls it (plots, Meshcat and the run "
               "folder off): building the diagram, the simulation phases and the analysis.",
-              "- **real-time factor** = simulated time / wall (> 1: faster than real time).",
+              "- **real-time factor** = simulated time / wall (> 1: faster than real time). **CPU** = process CPU "
+              "time of the same run (`time.process_time`); on a loaded machine wall > CPU, and **RTF on CPU** is "
+              "the better guide to what an idle machine does.",
               "- **steps**: discrete plant updates (time-stepping plant) or integrator steps (continuous plant).",
-              "- **simulate wall**: time inside `knee_drake.simulation.simulate` (Drake stepping with every "
+              "- **simulate wall**: time inside `Simulator.AdvanceTo` (Drake stepping with every "
               "force system, logger and the health monitor); **µs/step** = simulate wall / steps.",
               "- **bare plant**: the same MultibodyPlant (same SDF, contact, time step, joint damping, gravity) "
               "alone, from the 0° pose, for the same simulated time; **plant + ligaments**: with the "
@@ -309,6 +324,9 @@ def write_markdown(results: list[dict], machine: dict, path: Path, repeat: int, 
               "loggers, health monitor) over the bare plant.",
               "- **peak RSS**: maximum resident set size of the benchmark process (includes importing Drake, "
               "~150–200 MB by itself).", ""]
+    no_bare = [r for r in results if "error" not in r and r.get("bare_error")]
+    if no_bare:
+        lines += ["No bare-plant comparison: " + "; ".join(f"`{r['scenario']}` ({r['bare_error']})" for r in no_bare), ""]
     if skipped:
         lines += ["## Skipped", ""]
         for r in skipped:
@@ -323,7 +341,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per scenario; the best is reported")
     ap.add_argument("--only", nargs="*", help="scenario names (stems) to run")
-    ap.add_argument("--timeout", type=float, default=150.0, help="per-scenario timeout (s)")
+    ap.add_argument("--timeout", type=float, default=100.0, help="per-scenario timeout (s); a longer scenario is skipped with the reason")
     ap.add_argument("--out", default=str(HERE), help="folder for RESULTS.md and results.json")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)

@@ -6,6 +6,7 @@
     knee-drake show RUN_DIR                       STATUS, files and the comparison table
     knee-drake export-osim [--scenario FILE] [--out FILE.osim]  the knee as an OpenSim 4.x model
     knee-drake report [RUN_DIR ...] [--out DIR]   validation report (HTML + Markdown) vs the thesis
+    knee-drake sweep FILE [--workers N] [--scheduler ADDRESS] [--out DIR]  parameter study (sweeps/)
 
 ``FILE`` may also be a scenario name (``knee-drake run passive_flexion`` finds
 ``scenarios/passive_flexion.yaml``). Exit codes: 0 ok, 2 user error (bad scenario, bad
@@ -223,13 +224,42 @@ def cmd_report(args) -> int:
     from knee_drake.report import DEFAULT_OUT, make_report
     result = make_report(args.run_dirs, out_dir=Path(args.out) if args.out else DEFAULT_OUT,
                          runs_dir=Path(args.runs_dir) if args.runs_dir else None,
-                         overrides=args.set or [])
+                         overrides=args.set or [], only=args.only or [])
     print(f"report:  {result['html']}")
     print(f"         {result['md']} (+ {len(result['images'])} images in "
           f"{result['md'].parent / 'images'})")
     for run in result["runs"]:
         print(f"  run {run.name}: {run.status} ({run.path})")
     return 0
+
+
+def cmd_sweep(args) -> int:
+    from knee_drake.sweeps import expand_cases, load_sweep, resolve_sweep_path, run_sweep
+    path = resolve_sweep_path(args.file)
+    sweep = load_sweep(path, extra_overrides=args.set or [], samples=args.samples)
+    if args.dry_run:
+        cases = expand_cases(sweep)
+        names = [q.name for q in sweep.parameters]
+        print(f"sweep {sweep.name}: {len(cases)} case(s) on {sweep.scenario}")
+        print("case  case_id           " + "  ".join(names))
+        for c in cases:
+            vals = "  ".join(f"{c.params[n]:.6g}" if isinstance(c.params[n], float) else str(c.params[n])
+                             for n in names)
+            print(f"{c.index:4d}  {c.case_id:16s}  {vals}" + (f"  INVALID: {c.error}" if c.error else ""))
+        return 0
+    result = run_sweep(sweep, out_dir=args.out, workers=args.workers, scheduler=args.scheduler,
+                       max_cases=args.max_cases, progress=True)
+    s = result.summary
+    print(f"sweep folder: {result.out_dir}")
+    print(f"  cases: {s['cases']}  complete: {s['complete']} (resumed {s['resumed']})  "
+          f"failed: {s['failed']}  pending: {s['pending']}")
+    if s.get("throughput_cases_per_min"):
+        print(f"  throughput: {s['throughput_cases_per_min']:.2f} cases/min ({s['executor']})")
+    print("  table:    " + ", ".join(str(p) for p in result.files if p.suffix in (".csv", ".parquet")))
+    print(f"  summary:  {result.out_dir / 'sweep_summary.md'}")
+    for r in s["failures"][:10]:
+        print(f"  FAILED case {r['case']} ({r['case_id']}): {r['error'][:200]}")
+    return EXIT_SIMULATION_FAILED if s["failed"] else 0
 
 
 def cmd_export_osim(args) -> int:
@@ -305,8 +335,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a field of every scenario run (only without RUN_DIRs), "
                         "e.g. --set passive_flexion.duration_s=2")
+    p.add_argument("--only", action="append", metavar="SCENARIO",
+                   help="run only this scenario of scenarios/ (repeatable; only without RUN_DIRs)")
     p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("sweep", help="parameter study: run every case of a sweep file (sweeps/*.yaml)")
+    p.add_argument("file", help="sweep YAML file, or a name in sweeps/")
+    p.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on a Dask distributed scheduler (e.g. tcp://host:8786) instead")
+    p.add_argument("--out", help="sweep folder (default runs/sweeps/<name>; rerun to resume)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="extra base override for every case (repeatable)")
+    p.add_argument("--samples", type=int, help="replace the number of Monte Carlo samples")
+    p.add_argument("--max-cases", type=int, help="run at most N new cases (rerun to continue)")
+    p.add_argument("--dry-run", action="store_true", help="list the cases and exit")
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("export-osim", help="write the scenario's tibiofemoral knee as an OpenSim .osim model")
     p.add_argument("--scenario", default="passive_flexion",

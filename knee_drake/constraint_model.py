@@ -42,16 +42,23 @@ from knee_drake.kinematics import jcs_angles
 ROOT = Path(__file__).resolve().parents[1]
 
 #: Mechanism structures (``constraint.reference``).
-REFERENCES = ("thesis_4link", "surface_contact")
+REFERENCES = ("thesis_4link", "surface_contact", "mesh_isometric")
 #: Links of each structure before an optional 5th.
-LINKS = {"thesis_4link": ["aACL", "aPCL", "aMCL", "dMCL"], "surface_contact": ["aACL", "aPCL", "aMCL"]}
+LINKS = {"thesis_4link": ["aACL", "aPCL", "aMCL", "dMCL"], "surface_contact": ["aACL", "aPCL", "aMCL"],
+         "mesh_isometric": ["aACL", "aPCL", "aMCL", "dMCL"]}
+#: Isometric-fibre table of each structure (``sdf/<anatomy>/``): chosen along the spherical model's
+#: path (circular condyles) or along the mesh-contact knee's passive flexion (real articular surfaces).
+ISOMETRIC_CSV = {"thesis_4link": "isometric_fibres.csv", "surface_contact": "isometric_fibres.csv",
+                 "mesh_isometric": "isometric_fibres_mesh_reference.csv"}
 #: Optional 5th constraints (``constraint.fifth_link``): "" = none.
 FIFTH_LINKS = ("", "pACL", "pPCL", "dMCL")
 #: SDF file (in ``sdf/<anatomy>/``) of the derived model of each reference.
 SDF_NAME = {"thesis_4link": "knee_constraint_based.sdf",
-            "surface_contact": "knee_constraint_based_surface_contact.sdf"}
+            "surface_contact": "knee_constraint_based_surface_contact.sdf",
+            "mesh_isometric": "knee_constraint_based_mesh_isometric.sdf"}
 #: Folder (in ``sdf/<anatomy>/``) of the generated condyles of each reference.
-OUT_DIR = {"thesis_4link": "constraint_based", "surface_contact": "constraint_based/surface_contact"}
+OUT_DIR = {"thesis_4link": "constraint_based", "surface_contact": "constraint_based/surface_contact",
+           "mesh_isometric": "constraint_based/mesh_isometric"}
 
 
 def anatomy_folder(anatomy: str = "lenhart2015") -> Path:
@@ -148,8 +155,11 @@ class ContactOnSurface:
 # ----------------------------------------------------------------------------------------------
 # Mechanism
 # ----------------------------------------------------------------------------------------------
-def load_links(names, anatomy: str = "lenhart2015") -> list[mech.Link]:
-    rows = mech.load_fibres_csv(anatomy_folder(anatomy) / "isometric_fibres.csv")
+def load_links(names, anatomy: str = "lenhart2015", table: str = "isometric_fibres.csv") -> list[mech.Link]:
+    path = anatomy_folder(anatomy) / table
+    if not path.is_file():
+        raise KneeDrakeError(f"constraint: {path} missing (tools/generate_constraint_condyles.py --mesh-reference)")
+    rows = mech.load_fibres_csv(path)
     missing = [n for n in names if n not in rows]
     if missing:
         raise KneeDrakeError(f"constraint: no isometric fibre for {', '.join(missing)} in isometric_fibres.csv; "
@@ -187,7 +197,7 @@ def build_mechanism(reference: str = "thesis_4link", fifth_link: str = "", anato
         if fifth_link in names:
             raise KneeDrakeError(f"constraint.fifth_link: {fifth_link} is already a link of {reference}")
         names.append(fifth_link)
-    links = load_links(names, anatomy)
+    links = load_links(names, anatomy, ISOMETRIC_CSV[reference])
     folder = anatomy_folder(anatomy)
     cp = contact_points(anatomy, max_flexion_deg)
     constraints = list(links)
@@ -264,3 +274,22 @@ def write_constraint_sdf(spheres: dict, radius_m: float, out_path, anatomy: str 
     out_path = Path(out_path)
     out_path.write_text(text)
     return out_path
+
+
+def reference_point_m(anatomy: str = "lenhart2015") -> np.ndarray:
+    import yaml
+
+    d = yaml.safe_load((anatomy_folder(anatomy) / "contact.yaml").read_text())
+    return np.asarray(d["reference_point_mm"], float) / 1000.0
+
+
+def path_from_motion(grid: dict, bundles) -> mech.Path:
+    """A :class:`mech.Path` from a simulated motion on a flexion grid (``analysis_on_flexion_grid``
+    of a passive-flexion table): JCS angles logged, tibia origin rebuilt from the bundle lengths."""
+    from knee_drake.experiments.model_comparison import reconstruct_poses
+
+    poses = reconstruct_poses(grid, bundles)
+    q = np.array([[*jcs_angles(R), *t] for R, t in poses])
+    n = len(q)
+    return mech.Path(np.asarray(grid["flexion_deg"], float), q, np.zeros((n, 1)), ["simulated"], np.zeros(n),
+                     np.full(n, np.nan), "simulated passive flexion")

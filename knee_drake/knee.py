@@ -129,6 +129,11 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
     anatomy = load_anatomy(knee_config.anatomy)
     articular = knee_config.articular
     sdf = anatomy.sdf_path(articular)
+    reference = getattr(knee_config, "constraint_reference", "thesis_4link")
+    if articular == "constraint_based" and reference != "thesis_4link":
+        sdf = sdf.with_name(f"knee_constraint_based_{reference}.sdf")
+        if not sdf.is_file():
+            raise KneeDrakeError(f"knee.constraint_reference: {sdf} missing (tools/generate_constraint_condyles.py)")
     link_boxes = sdf_link_mesh_boxes(sdf)  # also a clear error for a malformed .obj
     pf_data = None
     if with_patella:  # M3: knee_drake.patellofemoral
@@ -161,6 +166,7 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
         raise KneeDrakeError(f"{sdf}: Drake cannot finalize the knee model: {_first_lines(e)}") from None
     if with_patella:
         pf.filter_patella_collisions(plant, scene_graph, pf_handles, femur, tibia)
+        pf.set_default_patella_pose(pf_handles, pf_data.pt_slack_scale if pf_data.pt_slack_scale is not None else 1.0)
 
     for body in (femur, tibia):
         if not plant.GetCollisionGeometriesForBody(body):

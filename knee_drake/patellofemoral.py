@@ -152,7 +152,10 @@ def qt_paths(points_xy, centre_xy, radius_m):
     offset = np.where(wrapped, seg + arc - c[1], -p[:, 1])
     tx = c[0] + R * np.cos(phi_t)
     ty = c[1] + R * np.sin(phi_t)
-    u = np.column_stack([tx - p[:, 0], ty - p[:, 1]]) / np.maximum(seg, 1e-12)[:, None]
+    # A point on (or, penetrating, inside) the cylinder leaves along the circle's tangent.
+    tangent = np.column_stack([-np.sin(alpha), np.cos(alpha)])
+    u = np.where((seg > 1e-6)[:, None],
+                 np.column_stack([tx - p[:, 0], ty - p[:, 1]]) / np.maximum(seg, 1e-6)[:, None], tangent)
     direction = np.where(wrapped[:, None], u, np.array([0.0, 1.0]))
     return offset, direction, wrapped, arc
 
@@ -472,28 +475,19 @@ def patella_coordinates(joint, plant_context):
     return np.array([y, p, r]), np.asarray(t)
 
 
-def place_patella_for_knee(knee, plant_context, slack_scale: float, target_mean_stretch_m=0.0, guess=None):
-    """Initial patella pose for the current tibia pose: start from ``guess`` (flexion, rotation,
-    tilt rad, translation m; default the data set's ``initial_guess`` or the MRI pose) and roll it
-    along the groove (a rotation about the wrap-cylinder axis) until the mean PT length equals its
-    slack (+ ``target_mean_stretch_m``). Returns the patellar flexion (rad)."""
+def roll_patella_to_slack(data: PatellofemoralData, R_FP0, p_FP0, X_FT, slack_scale: float,
+                          target_mean_stretch_m: float = 0.0):
+    """Pure geometry: the patella pose (R_FP, p_FP in the femur frame) obtained by rolling the pose
+    (R_FP0, p_FP0) along the groove (a rotation about the wrap-cylinder axis) until the mean PT length
+    equals its slack (+ stretch), for the tibia pose ``X_FT``. Raises KneeDrakeError when no roll in
+    −60…120° makes the tendon taut (e.g. a slack longer than any tendon path)."""
     from scipy.optimize import brentq
 
-    h = knee.patella_handles
-    d = h.data
-    slack = float(slack_scale)
-    if guess is None:
-        g = d.raw.get("initial_guess")
-        guess = ((math.radians(g["patellar_flexion_deg"]), math.radians(g["patellar_rotation_deg"]),
-                  math.radians(g["patellar_tilt_deg"]), 1e-3 * np.asarray(g["translation_mm"], dtype=float))
-                 if g else (0.0, 0.0, 0.0, np.zeros(3)))
-    set_patella_pose(h.joint, plant_context, guess[0], guess[1], guess[2], guess[3])
-    X_FP0 = knee.femur.EvalPoseInWorld(plant_context).inverse() @ h.patella.EvalPoseInWorld(plant_context)
-    R0, o0 = X_FP0.rotation().matrix(), X_FP0.translation()
-    X_FT = knee.X_FT(plant_context)
+    d = data
+    R0, o0 = np.asarray(R_FP0), np.asarray(p_FP0)
     B = np.array([X_FT.multiply(p) for p in d.pt_tibia_m])
     c = np.array([d.wrap_centre_m[0], d.wrap_centre_m[1], 0.0])
-    L0 = slack * d.pt_reference_lengths_m()
+    L0 = float(slack_scale) * d.pt_reference_lengths_m()
 
     def pose(beta):
         cb, sb = math.cos(beta), math.sin(beta)
@@ -515,14 +509,49 @@ def place_patella_for_knee(knee, plant_context, slack_scale: float, target_mean_
             f"{1e3 * (np.max(vals) + np.mean(L0)):.1f} mm): the slack length does not fit any tendon path")
     i = roots[np.argmin(np.abs(betas[roots]))]
     beta = brentq(resid, betas[i], betas[i + 1], xtol=1e-10)
-    R, o = pose(beta)
+    return pose(beta)
+
+
+def _joint_coordinates(data: PatellofemoralData, R_FP, p_FP):
+    """RpyFloatingJoint (rpy, translation in the joint frame) of a patella pose in the femur frame:
+    R_FP = R_J R(rpy) R_J (R_J symmetric, its own inverse)."""
     from pydrake.math import RotationMatrix
 
-    # back to joint coordinates: R_FP = R_J R(angles) R_J
     Rj = JCS_FRAME_ROTATION.matrix()
-    rpy = RotationMatrix(Rj @ R @ Rj).ToRollPitchYaw().vector()  # rpy of the joint
+    rpy = RotationMatrix(Rj @ np.asarray(R_FP) @ Rj).ToRollPitchYaw().vector()
+    t = JCS_FRAME_ROTATION.inverse().multiply(np.asarray(p_FP) - data.placement_m)
+    return rpy, t
+
+
+def set_default_patella_pose(handles: "PatellaHandles", slack_scale: float):
+    """The joint's default: the MRI patella rolled along the groove until the PT is just taut with
+    the knee at the 0° reference pose (so a default context is consistent with the slack)."""
+    d = handles.data
+    R, o = roll_patella_to_slack(d, np.eye(3), d.placement_m, RigidTransform(), slack_scale)
+    rpy, t = _joint_coordinates(d, R, o)
+    handles.joint.set_default_angles(rpy)
+    handles.joint.set_default_translation(t)
+
+
+def place_patella_for_knee(knee, plant_context, slack_scale: float, target_mean_stretch_m=0.0, guess=None):
+    """Initial patella pose for the current tibia pose: start from ``guess`` (flexion, rotation,
+    tilt rad, translation m; default the data set's ``initial_guess`` or the MRI pose) and roll it
+    along the groove until the mean PT length equals its slack (+ ``target_mean_stretch_m``).
+    Returns the patellar flexion (rad)."""
+    h = knee.patella_handles
+    d = h.data
+    if guess is None:
+        g = d.raw.get("initial_guess")
+        guess = ((math.radians(g["patellar_flexion_deg"]), math.radians(g["patellar_rotation_deg"]),
+                  math.radians(g["patellar_tilt_deg"]), 1e-3 * np.asarray(g["translation_mm"], dtype=float))
+                 if g else (0.0, 0.0, 0.0, np.zeros(3)))
+    set_patella_pose(h.joint, plant_context, guess[0], guess[1], guess[2], guess[3])
+    X_FP0 = knee.femur.EvalPoseInWorld(plant_context).inverse() @ h.patella.EvalPoseInWorld(plant_context)
+    R, o = roll_patella_to_slack(d, X_FP0.rotation().matrix(), X_FP0.translation(), knee.X_FT(plant_context),
+                                 slack_scale, target_mean_stretch_m)
+    rpy, t = _joint_coordinates(d, R, o)
     h.joint.set_angles(plant_context, rpy)
-    h.joint.SetTranslation(plant_context, JCS_FRAME_ROTATION.inverse().multiply(o - d.placement_m))
+    h.joint.SetTranslation(plant_context, t)
     return float(rpy[2])
 
 

@@ -305,7 +305,9 @@ def run_scenarios(paths, runs_dir, overrides=(), progress_bar: bool = True) -> l
             target_dir = runs_dir / path.stem
             try:
                 with run_folder(target_dir, scenario, force=True, command=sys.argv) as folder:
-                    folder.complete(run(scenario, progress))
+                    result = run(scenario, progress)
+                    folder.complete(result)
+                _close_figures(result.figures)
             except SimulationFailed as e:
                 print(f"\n{scenario.name}: simulation failed: {e}", file=sys.stderr)
             progress(1.0)
@@ -313,6 +315,13 @@ def run_scenarios(paths, runs_dir, overrides=(), progress_bar: bool = True) -> l
     finally:
         bar.close()
     return out
+
+
+def _close_figures(figures) -> None:
+    import matplotlib.pyplot as plt
+
+    for fig in (figures or {}).values():
+        plt.close(fig)
 
 
 # ---------------------------------------------------------------------------
@@ -366,7 +375,7 @@ def overlay_figure(kind: str, runs: list[RunInfo]):
                 ("ref_medial_mm", "medial (+) / lateral (−)", 4.6, (2.0, 9.0)))
         for ax, (col, title, thesis, band) in zip(axs, spec):
             ax.axhspan(*band, xmin=0.8, xmax=1.0, color="0.85", zorder=0, label="literature band at 90°")
-            ax.plot([90], [thesis], "ks", ms=5, label=f"thesis at 90° ({thesis:g} mm)")
+            ax.plot([90], [thesis], "ks", ms=5, label="thesis at 90°")
             for i, (r, g) in enumerate(grids):
                 if col in g:
                     ax.plot(g["flexion_deg"], g[col], "C0", ls=_STYLES[i % len(_STYLES)], label=r.label)
@@ -388,8 +397,14 @@ def overlay_figure(kind: str, runs: list[RunInfo]):
     for ax in axs:
         ax.set_xlabel("knee flexion (deg)")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=6.5)
-    fig.tight_layout()
+    if kind == "translations":  # one legend below the three panels
+        handles, labels = axs[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="lower center", ncol=min(3, len(labels)), fontsize=7.5)
+        fig.tight_layout(rect=(0, 0.06 + 0.045 * ((len(labels) + 2) // 3), 1, 1))
+    else:
+        for ax in axs:
+            ax.legend(fontsize=6.5)
+        fig.tight_layout()
     return fig
 
 
@@ -532,6 +547,23 @@ def _score(runs: list[RunInfo]) -> tuple[int, int]:
                 total += 1
                 inside += bool(c.get("inside"))
     return inside, total
+
+
+def finding_rows(run: RunInfo) -> list[list[str]]:
+    """The summary's qualitative ``findings`` (nested dicts flattened to ``a / b`` keys)."""
+    findings = run.summary.get("findings") if isinstance(run.summary, dict) else None
+    rows: list[list[str]] = []
+
+    def walk(prefix, value):
+        if isinstance(value, dict):
+            for k, v in value.items():
+                walk(f"{prefix} / {k}" if prefix else str(k), v)
+        else:
+            rows.append([prefix.replace("_", " "), _fmt(value)])
+
+    if isinstance(findings, dict):
+        walk("", findings)
+    return rows
 
 
 def provenance(runs: list[RunInfo]) -> list[dict]:
@@ -734,6 +766,10 @@ def write_report(run_dirs, out_dir=DEFAULT_OUT) -> dict:
             else:
                 md += ["(no comparisons in summary.json)", ""]
                 h.append("<p>(no comparisons in summary.json)</p>")
+            findings = finding_rows(r)
+            if findings:
+                md += ["Findings (qualitative, from summary.json):", "", _md_table(["finding", "value"], findings), ""]
+                h.append("<p>Findings (qualitative, from summary.json):</p>" + _html_table(["finding", "value"], findings))
             notes = [f"{c.get('quantity')}: {c.get('note')}" for c in r.summary.get("comparisons", []) if c.get("note")] \
                 if isinstance(r.summary, dict) else []
             if notes:
@@ -785,12 +821,18 @@ def write_report(run_dirs, out_dir=DEFAULT_OUT) -> dict:
 
 
 def make_report(run_dirs=(), out_dir=DEFAULT_OUT, runs_dir=None, overrides=(), scenarios_dir=None,
-                progress_bar: bool = True) -> dict:
+                progress_bar: bool = True, only=()) -> dict:
     """The ``knee-drake report`` command: reuse ``run_dirs``, or (if empty) run the report's
     scenarios into ``runs_dir`` (default ``runs/report-<timestamp>``) first."""
     run_dirs = [Path(p) for p in run_dirs]
     if not run_dirs:
         paths = report_scenarios(scenarios_dir)
+        if only:
+            unknown = sorted(set(only) - {p.stem for p in paths})
+            if unknown:
+                raise KneeDrakeError(f"report: --only {', '.join(unknown)}: not a scenario the report runs; "
+                                     f"choose from {', '.join(p.stem for p in paths)}")
+            paths = [p for p in paths if p.stem in set(only)]
         if not paths:
             raise KneeDrakeError("report: no scenario in scenarios/ has an experiment the report knows")
         if runs_dir is None:
@@ -799,7 +841,7 @@ def make_report(run_dirs=(), out_dir=DEFAULT_OUT, runs_dir=None, overrides=(), s
         print(f"running {len(paths)} scenario(s) into {runs_dir}: " + ", ".join(p.stem for p in paths),
               file=sys.stderr)
         run_dirs = run_scenarios(paths, runs_dir, overrides, progress_bar=progress_bar)
-    elif overrides:
-        raise KneeDrakeError("report: --set applies only when the report runs the scenarios itself "
+    elif overrides or only:
+        raise KneeDrakeError("report: --set and --only apply only when the report runs the scenarios itself "
                              "(no RUN_DIRS given)")
     return write_report(run_dirs, out_dir)

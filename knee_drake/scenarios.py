@@ -83,6 +83,10 @@ class KneeConfig:
     anatomy: str = "lenhart2015"
     # spherical (M1) | constraint_based (M2) | mesh (hydroelastic meshes).
     articular: str = "spherical"
+    # constraint_based only: which traced mechanism made the condyles (knee_drake.constraint_model):
+    # thesis_4link (knee_constraint_based.sdf, the thesis's) | mesh_isometric (fibres isometric
+    # along the mesh-contact knee's path; knee_constraint_based_mesh_isometric.sdf).
+    constraint_reference: str = "thesis_4link"
     # Add the patella, patellar and quadriceps tendons (M3).
     patella: bool = False
     # Angular damping on the femur->tibia joint (N·m·s/rad); ~2 settles the fall near 90°.
@@ -138,7 +142,8 @@ class GaitConfig:
     """E6 on the full-body model (sdf/fullbody): standing, or tracking the recorded gait."""
 
     # standing: the joint servos hold the posture; tracking: the joints follow the recorded IK
-    # angles and the pelvis a weak trajectory-marker spring (LifeMOD's inverse-dynamics stage).
+    # angles and the pelvis a weak trajectory-marker spring (LifeMOD's inverse-dynamics stage);
+    # forward: tracking, then forward dynamics driven by the recorded torques + weak PD corrections.
     mode: str = "standing"
     # Standing: simulated time (s) and the band the pelvis height must stay within (mm).
     standing_duration_s: float = 2.0
@@ -166,9 +171,21 @@ class GaitConfig:
     pelvis_damping_N_m_s_per_rad: float = 10.0
     # How deep the lowest foot sphere starts in the ground (mm) when the model is placed.
     ground_penetration_mm: float = 2.0
+    # Right knee of the body: revolute (gait2354's axis) or detailed (the `knee` section's model:
+    # tibia on the 6-DOF JCS joint with ligaments and contact; flexion servo-driven, the five
+    # other coordinates free). Tracking mode only.
+    right_knee: str = "revolute"
+    # Damping/stiffness ratio of the detailed knee's explicit flexion servo (s).
+    knee_servo_kd_over_kp_s: float = 0.01
+    # Detailed knee: compressive force (N) along the limb standing in for the muscles'
+    # co-contraction (the body has no muscles); 0 = off.
+    knee_cocontraction_N: float = 0.0
+    # forward mode: servo stiffness of the forward stage as a fraction of the tracking stage's
+    # (the recorded torques are the feed-forward; the servos are the PD corrections).
+    forward_gain_fraction: float = 0.1
 
 
-GAIT_MODES = ("standing", "tracking")
+GAIT_MODES = ("standing", "tracking", "forward")
 
 
 @dc.dataclass
@@ -200,6 +217,27 @@ class ExtensionConfig:
     quadriceps_mean_N: float | None = 400.0
     # The analysis stops when the knee first reaches this flexion (deg) or at duration_s.
     stop_flexion_deg: float = 2.0
+
+
+@dc.dataclass
+class ConstraintConfig:
+    """M2 constraint-based model: the mechanism traced by ``constraint_trace`` (see
+    ``knee_drake.constraint_model``)."""
+
+    # thesis_4link: isometric aACL, aPCL, aMCL, dMCL links + minimum energy (the thesis's);
+    # surface_contact: aACL, aPCL, aMCL links + Table 3.1 points on the real femoral surface.
+    reference: str = "thesis_4link"
+    # Optional 5th link: "" (none) | pACL | pPCL | dMCL (over-constrains: expected to lock).
+    fifth_link: str = ""
+    max_flexion_deg: float = 90.0
+    step_deg: float = 1.0
+
+
+@dc.dataclass
+class ComparisonConfig:
+    """model_comparison: passive flexion on several articular models, thesis Figs 4.4-4.6."""
+
+    articular: list[str] = dc.field(default_factory=lambda: ["spherical", "constraint_based"])
 
 
 @dc.dataclass
@@ -254,6 +292,8 @@ class Scenario:
     drawer: DrawerConfig = dc.field(default_factory=DrawerConfig)
     gait: GaitConfig = dc.field(default_factory=GaitConfig)
     extension: ExtensionConfig = dc.field(default_factory=ExtensionConfig)
+    constraint: ConstraintConfig = dc.field(default_factory=ConstraintConfig)
+    comparison: ComparisonConfig = dc.field(default_factory=ComparisonConfig)
     output: OutputConfig = dc.field(default_factory=OutputConfig)
     health: HealthConfig = dc.field(default_factory=HealthConfig)
     plant_config: MultibodyPlantConfig = dc.field(default_factory=_default_plant_config)
@@ -598,6 +638,7 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
                             f"{', '.join(found) or '(none)'}")
         anatomy_ok = False
     enum("knee.articular", k.articular, ARTICULAR_MODELS)
+    enum("knee.constraint_reference", k.constraint_reference, ("thesis_4link", "mesh_isometric"))
     number("knee.joint_angular_damping_N_m_s", k.joint_angular_damping_N_m_s, ge=0)
     lig = k.ligaments
     enum("knee.ligaments.condition", lig.condition, CONDITIONS)
@@ -678,14 +719,29 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
         number(f"gait.{key}", getattr(g, key), ge=0)
     number("gait.ground_penetration_mm", g.ground_penetration_mm, lo_hi=(0.0, 10.0))
     enum("gait.pelvis_reference", g.pelvis_reference, ("stance_foot", "belt"))
+    enum("gait.right_knee", g.right_knee, ("revolute", "detailed"))
+    number("gait.knee_servo_kd_over_kp_s", g.knee_servo_kd_over_kp_s, ge=0, le=0.1)
+    number("gait.forward_gain_fraction", g.forward_gain_fraction, gt=0, le=1)
+    number("gait.knee_cocontraction_N", g.knee_cocontraction_N, lo_hi=(0.0, 5000.0))
     if g.belt_speed_m_s is not None:
         number("gait.belt_speed_m_s", g.belt_speed_m_s, lo_hi=(-5.0, 5.0))
     for key in ("ik_file", "grf_file", "trc_file", "id_file"):
         name = getattr(g, key)
         if not isinstance(name, str) or not name or "/" in name or "\\" in name or name.startswith("."):
             bad(f"gait.{key}", f"a file name under sdf/fullbody/subject01_walk/, got {name!r}")
-        elif not (SDF_DIR / "fullbody" / "subject01_walk" / name).is_file():
+        elif s.experiment == "gait" and not (SDF_DIR / "fullbody" / "subject01_walk" / name).is_file():
             bad(f"gait.{key}", f"no file {name!r} under {SDF_DIR / 'fullbody' / 'subject01_walk'}")
+
+    c = s.constraint
+    from knee_drake.constraint_model import FIFTH_LINKS, REFERENCES
+    enum("constraint.reference", c.reference, REFERENCES)
+    enum("constraint.fifth_link", c.fifth_link, FIFTH_LINKS)
+    number("constraint.max_flexion_deg", c.max_flexion_deg, lo_hi=(10.0, 120.0))
+    number("constraint.step_deg", c.step_deg, lo_hi=(0.1, 5.0))
+    if not s.comparison.articular:
+        bad("comparison.articular", "needs at least one articular model")
+    for i, a in enumerate(s.comparison.articular):
+        enum(f"comparison.articular[{i}]", a, ARTICULAR_MODELS)
 
     o = s.output
     number("output.sample_period_s", o.sample_period_s, gt=0)
@@ -728,6 +784,8 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
     enum("extension.quadriceps_interpolation", e.quadriceps_interpolation, ("polynomial", "linear", "pchip"))
     if len(e.quadriceps_x) != len(e.quadriceps_force_N) or len(e.quadriceps_x) == 1:
         bad("extension.quadriceps_x", "needs as many entries as quadriceps_force_N (>= 2), or both empty")
+    elif e.quadriceps_mode == "flexion" and not e.quadriceps_x:
+        bad("extension.quadriceps_x", "quadriceps_mode 'flexion' needs a force-flexion table (deg, N)")
     for i, v in enumerate(e.quadriceps_force_N):
         number(f"extension.quadriceps_force_N[{i}]", v, ge=0)
     if e.quadriceps_mean_N is not None:

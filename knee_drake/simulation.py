@@ -201,7 +201,7 @@ def simulate(sim: KneeSim, context, duration_s: float, simulator_config, progres
     simulator = Simulator(sim.diagram, context)
     ApplySimulatorConfig(simulator_config, simulator)
     context.SetTime(t0)  # ApplySimulatorConfig resets the clock; a later phase continues it
-    simulator.set_monitor(_health_monitor(sim, limits))
+    simulator.set_monitor(_health_monitor(sim, limits, t_offset))  # times as in the table
     t_end = t0 + duration_s
     n_chunks = max(1, int(np.ceil(duration_s / 0.05)))
     try:

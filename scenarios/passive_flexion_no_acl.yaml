@@ -8,3 +8,7 @@ knee:
 passive_flexion:
   mode: gravity
   duration_s: 4.0
+# 2 ms SAP steps: within 0.3° of a 0.1 ms reference and 2x faster than 1 ms; 4 ms diverges
+# (benchmarks/speed_accuracy.md).
+plant_config:
+  time_step: 2.0e-3

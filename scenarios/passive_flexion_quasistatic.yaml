@@ -14,3 +14,7 @@ passive_flexion:
   settle_time_s: 0.5
 output:
   sample_period_s: 0.01
+# 2 ms SAP steps: within 0.3° of a 0.1 ms reference and 2x faster than 1 ms; 4 ms diverges
+# (benchmarks/speed_accuracy.md).
+plant_config:
+  time_step: 2.0e-3

@@ -70,7 +70,7 @@ def pytest_terminal_summary(terminalreporter):
     tr = terminalreporter
     tr.section("robustness counts")
     tr.write_line(f"fuzzed inputs tried: {c['fuzzed_inputs']} ({c['hypothesis_examples']} Hypothesis examples "
-                  f"in {c['hypothesis_tests']} tests + {c['hand_written_bad_values']} hand-written bad values)")
+                  f"in {c['hypothesis_tests']} test(s) + {c['hand_written_bad_values']} hand-written bad values)")
     tr.write_line(f"health monitors tested: {len(c['monitors'])} ({', '.join(c['monitors'])}) "
                   f"in {c['monitor_cases']} broken-scenario cases")
     tr.write_line(f"malformed data files tried: {c['malformed_files']}")

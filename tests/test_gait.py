@@ -207,17 +207,13 @@ def test_fullbody_coordinates(fullbody):
 
 def test_fullbody_only_feet_touch_ground(fullbody):
     """Segments never collide with each other (explicit collision filter); spheres vs ground do."""
-    from pydrake.geometry import SceneGraphInspector  # noqa: F401
-
     fb = fullbody
-    ctx = fb.scene_graph.CreateDefaultContext()
     inspector = fb.scene_graph.model_inspector()
     pairs = inspector.GetCollisionCandidates()
     ground = set(fb.plant.GetCollisionGeometriesForBody(fb.plant.GetBodyByName("ground", fb.ground)))
     assert pairs, "no collision candidates"
     for a, b in pairs:
         assert (a in ground) != (b in ground), "two body segments may collide"
-    del ctx
 
 
 # --- standing and tracking -----------------------------------------------------------------------
@@ -257,7 +253,7 @@ def test_tracking_short_segment():
 
 
 def test_gait_scenario_validation():
-    base = load_scenario(SCENARIOS_DIR / "standing.yaml")
+    base = load_scenario(SCENARIOS_DIR / "standing.yaml")  # experiment: gait (files are checked)
     validate_scenario(base)
     for field, value, message in [("mode", "run", "gait.mode: must be one of standing, tracking"),
                                   ("duration_s", 0.0, "gait.duration_s: must be > 0"),
@@ -276,3 +272,38 @@ def test_tracking_outside_trial_is_an_error():
     scenario = load_and_validate(SCENARIOS_DIR / "gait_tracking.yaml", ["gait.duration_s=5", "output.plots=false"])
     with pytest.raises(KneeDrakeError, match="outside the recorded trial"):
         run(scenario)
+
+
+def test_detailed_right_knee_in_the_body():
+    """The detailed knee replaces the right revolute: 80 kg still, the knee's JCS flexion follows
+    the recorded knee angle in swing (0.3 s from 0.4 s: 55° -> 0° extension), ligaments and
+    condyle contact carry load."""
+    from knee_drake.experiments.gait import run
+
+    scenario = load_and_validate(SCENARIOS_DIR / "gait_tracking.yaml",
+                                 ["gait.right_knee=detailed", "gait.duration_s=0.3", "output.plots=false"])
+    result = run(scenario)
+    s = result.summary
+    assert abs(s["model"]["mass_kg"] - 80.0) < 0.1
+    assert s["model"]["right_knee"].startswith("detailed")
+    assert s["rms_tracking_error"]["per_coordinate"]["knee_angle_r"] < 1.0
+    assert s["rms_tracking_error"]["joints_deg"] < 1.0
+    table = result.timeseries
+    assert np.max(table["knee_r_flexion_deg"]) > 50.0
+    assert np.all(np.abs(table["knee_r_adduction_deg"]) < 5.0)
+    assert max(s["right_knee"]["max_ligament_force_N"].values()) > 50.0
+    assert s["right_knee"]["max_contact_N"]["lateral"] > 0.0
+
+
+def test_forward_stage_with_recorded_efforts():
+    """Forward stage on 0.5 s: the tracking torques as feed-forward + servos at 10 % stiffness track
+    at least as well as the stiff tracking stage (< 1° RMS) and the pelvis marker stays weak."""
+    from knee_drake.experiments.gait import run
+
+    scenario = load_and_validate(SCENARIOS_DIR / "gait_forward.yaml", ["gait.duration_s=0.5", "output.plots=false"])
+    s = run(scenario).summary
+    assert s["mode"] == "forward"
+    assert s["rms_tracking_error"]["joints_deg"] < 1.0
+    assert s["rms_tracking_error"]["per_coordinate"]["pelvis_tilt"] < 3.0
+    assert s["pelvis_marker"]["work_ratio"] < 0.2
+    assert s["inverse_stage"]["rms_tracking_error"]["joints_deg"] < 1.0

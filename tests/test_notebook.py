@@ -10,9 +10,10 @@ from pathlib import Path
 
 import pytest
 
-nbformat = pytest.importorskip("nbformat")
-nbclient = pytest.importorskip("nbclient")
-pytest.importorskip("ipykernel")
+_NEEDS = "needs the test extras nbclient, nbformat, ipykernel (pip install -e '.[test]')"
+nbformat = pytest.importorskip("nbformat", reason=_NEEDS)
+nbclient = pytest.importorskip("nbclient", reason=_NEEDS)
+pytest.importorskip("ipykernel", reason=_NEEDS)
 
 NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "knee_drake_tour.ipynb"
 KERNEL = "knee-drake-test"
@@ -26,6 +27,9 @@ def kernel_name(tmp_path, monkeypatch):
         "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
         "display_name": f"Python ({sys.executable})", "language": "python"}))
     monkeypatch.setenv("JUPYTER_PATH", str(tmp_path / "jupyter"))
+    # Keep the kernel's connection files and IPython profile out of $HOME (read-only on some CI).
+    monkeypatch.setenv("JUPYTER_RUNTIME_DIR", str(tmp_path / "runtime"))
+    monkeypatch.setenv("IPYTHONDIR", str(tmp_path / "ipython"))
     return KERNEL
 
 

@@ -150,7 +150,8 @@ def test_loads_and_initialises_in_opensim(exported, tmp_path):
         py = sys.executable
     script = tmp_path / "load.py"
     script.write_text(_LOAD_SCRIPT)
-    proc = subprocess.run([py, str(script), str(exported)], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run([py, str(script), str(exported)], capture_output=True, text=True, timeout=120,
+                          cwd=tmp_path)  # OpenSim writes opensim.log into its working directory
     assert proc.returncode == 0, proc.stderr[-2000:]
     info = json.loads(proc.stdout.strip().splitlines()[-1])
     assert info["n_ligaments"] == 12

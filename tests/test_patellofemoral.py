@@ -32,12 +32,13 @@ def test_wrapped_length_is_continuous_and_never_shorter_than_straight():
     c, R, Y = np.array([0.0136, 0.0102]), 0.024, 0.2
     # points below the cylinder swept from anterior (no wrap) to posterior (wrapped)
     x = np.linspace(c[0] + R + 0.02, c[0] - 0.01, 4001)
-    for y in (-0.02, -0.01, 0.0):
+    for y in (c[1] - R - 0.002, c[1] - R - 0.005, c[1] - R - 0.02):
         pts = np.column_stack([x, np.full_like(x, y)])
         off, u, wrapped, arc = pf.qt_paths(pts, c, R)
         L = Y + off
         straight = Y - pts[:, 1]
         assert np.all(L >= straight - 1e-12)
+        assert np.all(np.hypot(pts[:, 0] - c[0], pts[:, 1] - c[1]) > R)
         assert wrapped[-1] and not wrapped[0]
         jumps = np.abs(np.diff(L))
         assert jumps.max() < 5 * np.abs(np.diff(x)).max()  # Lipschitz: no jump at the onset
@@ -48,6 +49,12 @@ def test_wrapped_length_is_continuous_and_never_shorter_than_straight():
         tx = pts[wrapped] + u[wrapped] * np.sqrt(np.sum((pts[wrapped] - c) ** 2, 1) - R * R)[:, None]
         assert np.allclose(np.linalg.norm(tx - c, axis=1), R, atol=1e-9)
         assert np.allclose(np.einsum("ij,ij->i", tx - c, u[wrapped]), 0.0, atol=1e-9)
+
+
+def test_point_on_the_cylinder_leaves_tangentially():
+    c, R = np.array([0.0, 0.0]), 0.02
+    off, u, wrapped, arc = pf.qt_paths([[0.0, -R]], c, R)  # bottom of the circle
+    assert wrapped[0] and np.allclose(u[0], [1.0, 0.0]) and arc[0] == pytest.approx(R * math.pi / 2)
 
 
 def test_unwrapped_path_is_the_straight_line():
@@ -242,3 +249,57 @@ def test_patellar_flexion_lags_knee_flexion(exercise):
                                        "see benchmarks/extension.md")
 def test_medial_contact_exceeds_lateral_over_30deg(exercise):
     assert exercise.summary["medial_gt_lateral_extent_deg"] >= 30.0
+
+
+@pytest.mark.parametrize("articular", ["spherical", "mesh", "constraint_based"])
+def test_patella_builds_on_every_tibiofemoral_variant(articular):
+    """knee.patella: true on each articular variant: the default context (patella rolled to a just-taut
+    PT at 0°) steps without blowing up and the patella touches only the trochlea surface."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+
+    from knee_drake.knee import add_knee
+    from knee_drake.scenarios import Scenario
+
+    if not (DATA / f"knee_{articular}.sdf").exists():
+        pytest.skip(f"no knee_{articular}.sdf yet")
+    sc = Scenario()
+    sc.knee.patella = True
+    sc.knee.articular = articular
+    sc.plant_config.time_step = 5e-4
+    b = DiagramBuilder()
+    k = add_knee(b, sc.knee, sc.plant_config)
+    k.quadriceps.set_profile(pf.QuadricepsProfile([0.0, 1.0], [100.0, 100.0], interpolation="linear"))
+    d = b.Build()
+    ctx = d.CreateDefaultContext()
+    Simulator(d, ctx).AdvanceTo(0.01)
+    pc = k.plant.GetMyContextFromRoot(ctx)
+    assert np.all(np.isfinite(k.plant.GetPositions(pc)))
+    a, t = pf.patella_coordinates(k.patella_joint, pc)
+    assert np.linalg.norm(t) < 0.02 and np.all(np.abs(np.degrees(a)) < 30.0)
+    insp = k.scene_graph.model_inspector()
+    res = k.plant.get_contact_results_output_port().Eval(pc)
+    pat = set(k.plant.GetCollisionGeometriesForBody(k.patella))
+    for i in range(res.num_hydroelastic_contacts()):
+        s = res.hydroelastic_contact_info(i).contact_surface()
+        if s.id_M() in pat or s.id_N() in pat:
+            other = s.id_N() if s.id_M() in pat else s.id_M()
+            assert "patellofemoral" in insp.GetName(other)
+
+
+def test_quadriceps_table_settings_are_validated():
+    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+
+    with pytest.raises(KneeDrakeError, match="force-flexion table"):
+        load_and_validate(SCENARIOS_DIR / "extension.yaml", ["extension.quadriceps_mode=flexion"])
+    with pytest.raises(KneeDrakeError, match="as many entries"):
+        load_and_validate(SCENARIOS_DIR / "extension.yaml", ["extension.quadriceps_x=[0, 0.5, 1]",
+                                                             "extension.quadriceps_force_N=[300, 500]"])
+    sc = load_and_validate(SCENARIOS_DIR / "extension.yaml", ["extension.quadriceps_mode=flexion",
+                                                              "extension.quadriceps_x=[0, 90]",
+                                                              "extension.quadriceps_force_N=[300, 500]",
+                                                              "extension.quadriceps_interpolation=linear"])
+    from knee_drake.experiments.extension import quadriceps_profile
+
+    prof = quadriceps_profile(sc.extension)
+    assert prof.mode == "flexion" and prof.mean_N() == pytest.approx(400.0)

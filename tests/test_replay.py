@@ -3,7 +3,9 @@ Chromium, its screenshot shows bone-coloured pixels on the white background, not
 
 Needs the Debian package ``chromium`` (/usr/bin/chromium); skipped with a reason if absent."""
 
+import os
 import shutil
+import signal
 import subprocess
 from pathlib import Path
 
@@ -35,13 +37,43 @@ def replay_run(tmp_path_factory):
     return out
 
 
-def screenshot(html: Path, png: Path, profile: Path, budget_ms: int = 5000) -> np.ndarray:
-    cmd = [str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-           "--no-first-run", "--disable-background-networking", "--disable-component-update",
-           "--disable-sync", f"--user-data-dir={profile}", f"--screenshot={png}",
-           f"--window-size={WIDTH},{HEIGHT}", f"--virtual-time-budget={budget_ms}", html.resolve().as_uri()]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
-    assert png.is_file(), f"chromium wrote no screenshot (exit {proc.returncode}):\n{proc.stderr[-2000:]}"
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         f"--window-size={WIDTH},{HEIGHT}"]
+
+
+def _chromium(args, timeout_s) -> tuple[int | None, str]:
+    """Run chromium in its own process group; on timeout kill the whole group (renderer, GPU
+    and zygote processes too). Returns (exit code or None on timeout, stderr tail)."""
+    proc = subprocess.Popen([str(CHROMIUM), *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    try:
+        _, err = proc.communicate(timeout=timeout_s)
+        return proc.returncode, err[-2000:]
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        return None, ""
+
+
+def screenshot(html: Path, png: Path, profile_base: Path, budget_ms: int = 5000) -> np.ndarray:
+    """Screenshot of ``html``. First with ``--virtual-time-budget`` (deterministic); Chromium 156
+    headless sometimes never finishes the virtual-time budget on a WebGL page that animates
+    (measured here: ~1 run in 2 hangs under load), so on a hang retry with a real-time
+    ``--timeout`` (the page's scene is loaded inline, a few seconds suffice)."""
+    attempts = [(f"--virtual-time-budget={budget_ms}", 30), (f"--timeout={budget_ms + 3000}", 60),
+                (f"--timeout={2 * budget_ms + 5000}", 90)]
+    log = []
+    for i, (wait_flag, limit) in enumerate(attempts):
+        if png.exists():
+            png.unlink()
+        profile = profile_base / f"profile{i}"
+        code, err = _chromium([*FLAGS, f"--user-data-dir={profile}", f"--screenshot={png}", wait_flag,
+                               html.resolve().as_uri()], limit)
+        log.append(f"{wait_flag}: {'timed out after %d s' % limit if code is None else 'exit %d' % code}")
+        if code is not None and png.is_file() and png.stat().st_size > 0:
+            break
+    assert png.is_file(), "chromium wrote no screenshot: " + "; ".join(log) + f"\n{err}"
     from PIL import Image
 
     return np.asarray(Image.open(png).convert("RGB")).astype(int)
@@ -56,7 +88,7 @@ def test_replay_html_is_self_contained(replay_run):
 
 
 def test_replay_screenshot_shows_the_knee(replay_run, tmp_path):
-    img = screenshot(replay_run / "replay.html", tmp_path / "replay.png", tmp_path / "profile")
+    img = screenshot(replay_run / "replay.html", tmp_path / "replay.png", tmp_path)
     assert img.shape == (HEIGHT, WIDTH, 3)
     # Ignore the "Open Controls" bar (top right).
     scene = img[30:, :, :]

@@ -5,6 +5,7 @@ import base64
 import re
 from html import escape as html_escape
 
+import matplotlib.pyplot as plt
 import pytest
 
 from knee_drake import cli, report, runs
@@ -20,7 +21,10 @@ def run_dirs(tmp_path_factory):
     out = []
     for name, extra in (("passive_flexion", []), ("passive_flexion_no_acl", [])):
         scenario = load_scenario(SCENARIOS_DIR / f"{name}.yaml", SHORT + extra)
-        out.append(runs.write_run(scenario, passive_flexion.run(scenario), base / name))
+        result = passive_flexion.run(scenario)
+        out.append(runs.write_run(scenario, result, base / name))
+        for fig in result.figures.values():
+            plt.close(fig)
     return out
 
 

@@ -7,7 +7,13 @@
 3. maps Table 3.1 contact points onto the plateaus (``contact.yaml``: 0° point = sphere centre
    projected on its plane), traces them in the femur frame and writes profiles, the 1 mm sphere
    chain and closed .obj meshes to ``sdf/lenhart2015/constraint_based/`` plus the path itself
-   (``mechanism_path.csv``: JCS angles and reference-point translations vs flexion).
+   (``mechanism_path.csv``: JCS angles and reference-point translations vs flexion);
+4. writes the derived model ``sdf/lenhart2015/knee_constraint_based.sdf``: knee_spherical.sdf with the
+   condyle spheres replaced by the two sphere chains (point contact with the same plateau boxes).
+
+``--iterate N`` (exploration, writes to --iterate-out only): runs quasi-static passive flexion on the
+derived model, re-traces the Table 3.1 points along the *simulated* motion, rewrites the sphere
+chains and repeats N times, printing how far the motion moved per iteration.
 
 Usage: python tools/generate_constraint_condyles.py [--isometric ...] [--bundles ...] [--contact ...] [--out ...]
 """
@@ -26,6 +32,7 @@ sys.path.insert(0, str(ROOT))
 
 from knee_drake import mechanism as mech  # noqa: E402
 from knee_drake.condyles import generate_condyles, table_3_1_contact_points  # noqa: E402
+from knee_drake.constraint_model import write_constraint_sdf  # noqa: E402
 
 LINKS = ["aACL", "aPCL", "aMCL", "dMCL"]
 
@@ -74,7 +81,14 @@ def main(argv=None):
     ap.add_argument("--contact", default=str(ROOT / "sdf/lenhart2015/contact.yaml"))
     ap.add_argument("--out", default=str(ROOT / "sdf/lenhart2015/constraint_based"))
     ap.add_argument("--fmax", type=float, default=90.0)
+    ap.add_argument("--iterate", type=int, default=0)
+    ap.add_argument("--mesh-reference", default="", help="run folder of scenarios/passive_flexion_mesh.yaml")
+    ap.add_argument("--skip-main", action="store_true", help="only the --mesh-reference alternative")
+    ap.add_argument("--iterate-out", default="/tmp/constraint_iterate")
     a = ap.parse_args(argv)
+    sys.path.insert(0, str(ROOT / "tools"))
+    if a.skip_main and a.mesh_reference:
+        return mesh_reference(a.mesh_reference, a.fmax)
     path, links = solve_constraint_mechanism(a.isometric, a.bundles, a.fmax)
     cp = table_3_1_contact_points(mech.spherical_contacts_from_yaml(a.contact), a.fmax)
     geo = generate_condyles(path, cp)
@@ -86,9 +100,113 @@ def main(argv=None):
     T = path.translations_mm(reference_point_m(a.contact, a.bundles))
     for i in range(0, len(A), 10):
         print(f"{A[i,0]:5.0f} add {A[i,1]:6.2f} IR {A[i,2]:6.2f} ref ant {T[i,0]:6.1f} prox {T[i,1]:5.1f} med {T[i,2]:5.1f}")
+    sdf = write_constraint_sdf({k: c.sphere_centres_m for k, c in geo.compartments.items()}, geo.sphere_radius_m,
+                               ROOT / "sdf/lenhart2015/knee_constraint_based.sdf",
+                               note="mechanism: " + ", ".join(path.names) + " (rigid links) + minimum energy;")
+    files.append(sdf)
     for f in files:
         print("wrote", f)
+    if a.iterate:
+        iterate(cp, a.iterate, Path(a.iterate_out))
+    if a.mesh_reference:
+        mesh_reference(a.mesh_reference, a.fmax)
     return path, geo
+
+
+def mesh_reference(run_dir, fmax=90.0):
+    """Structural alternative ``mesh_isometric``: choose the isometric fibres along the *mesh-contact*
+    knee's quasi-static passive flexion (real femoral subchondral surface + cartilage vs tibial
+    cartilage, hydroelastic; a run folder of scenarios/passive_flexion_mesh.yaml) instead of the
+    spherical (circular) path, with the same candidate set and criterion as tools/isometry_search.py;
+    then the thesis's 4-link mechanism with these fibres, traced as before."""
+    import isometry_search as iso
+
+    from knee_drake import constraint_model as cm
+    from knee_drake.anatomy import load_anatomy
+    from knee_drake.experiments.common import analysis_on_flexion_grid
+    from knee_drake.knee import build_bundles
+    from knee_drake.scenarios import LigamentsConfig
+
+    rows = list(csv.DictReader(open(Path(run_dir) / "timeseries.csv")))
+    table = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    table = {k: v[table["time_s"] >= 0] for k, v in table.items()}
+    mask = np.zeros(len(table["flexion_deg"]), bool)
+    mask[: int(np.argmax(table["flexion_deg"])) + 1] = True
+    grid = analysis_on_flexion_grid(table, mask, step_deg=2.0, max_deg=fmax)
+    ref_path = cm.path_from_motion(grid, build_bundles(load_anatomy("lenhart2015"), LigamentsConfig()))
+    chosen = iso.search(ROOT / "sdf/lenhart2015/ligament_fibres.csv", ref_path, fmax=fmax)
+    out = ROOT / "sdf/lenhart2015" / cm.ISOMETRIC_CSV["mesh_isometric"]
+    iso.write_csv(chosen, out, "mesh-contact knee quasi-static passive flexion (scenarios/passive_flexion_mesh.yaml), 0-90 deg")
+    print("wrote", out)
+    for b, c in chosen.items():
+        print(f"  {b}: range {c['rel_range']:.4f} ({c['rel_min']:.3f}..{c['rel_max']:.3f}) {c['source']}")
+    mech_ = cm.build_mechanism("mesh_isometric", "", "lenhart2015", fmax)
+    path = cm.solve(mech_, fmax, 1.0)
+    geo = cm.trace(mech_, path)
+    folder = ROOT / "sdf/lenhart2015" / cm.OUT_DIR["mesh_isometric"]
+    files = geo.write(folder)
+    write_path_csv(path, cm.reference_point_m(), folder / "mechanism_path.csv", mech_.links)
+    files.append(write_constraint_sdf({k: c.sphere_centres_m for k, c in geo.compartments.items()},
+                                      geo.sphere_radius_m, ROOT / "sdf/lenhart2015" / cm.SDF_NAME["mesh_isometric"],
+                                      note="mechanism: isometric fibres chosen along the mesh-contact knee's path;"))
+    A = path.angles_deg()
+    T = path.translations_mm(cm.reference_point_m())
+    for i in range(0, len(A), 10):
+        print(f"{A[i,0]:5.0f} add {A[i,1]:6.2f} IR {A[i,2]:6.2f} ref ant {T[i,0]:6.1f} prox {T[i,1]:5.1f} med {T[i,2]:5.1f}")
+    for f in files:
+        print("wrote", f)
+
+
+def iterate(cp, n, out_dir: Path):
+    """Re-trace along the derived model's simulated motion (see module docstring)."""
+    import shutil
+
+    from knee_drake.anatomy import load_anatomy
+    from knee_drake.experiments import passive_flexion
+    from knee_drake.experiments.common import analysis_on_flexion_grid
+    from knee_drake.experiments.model_comparison import reconstruct_poses
+    from knee_drake.knee import build_bundles
+    from knee_drake.scenarios import load_and_validate
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    anat = out_dir / "lenhart2015_iter"
+    if anat.exists():
+        shutil.rmtree(anat)
+    shutil.copytree(ROOT / "sdf/lenhart2015", anat, ignore=shutil.ignore_patterns("*.vtk"))
+    import knee_drake.anatomy as anatomy_mod
+
+    anatomy_mod.SDF_ROOT = out_dir  # load the copy
+    import knee_drake.scenarios as sc_mod
+
+    sc_mod.SDF_DIR = out_dir
+    prev = None
+    for it in range(n + 1):
+        sc = load_and_validate(ROOT / "scenarios/passive_flexion_constraint.yaml",
+                               ["knee.anatomy=lenhart2015_iter", "output.plots=false"])
+        res = passive_flexion.run(sc)
+        g = analysis_on_flexion_grid(res.timeseries, passive_flexion.analysis_window(res.timeseries, "quasi_static"),
+                                     step_deg=1.0, max_deg=90.0)
+        cur = np.column_stack([g["internal_rotation_deg"], g["adduction_deg"], g["ref_anterior_mm"],
+                               g["ref_proximal_mm"], g["ref_medial_mm"]])
+        msg = (f"iteration {it}: IR {g['internal_rotation_deg'][0]:.2f} -> {g['internal_rotation_deg'][-1]:.2f} deg, "
+               f"peak |IR| {np.max(np.abs(g['internal_rotation_deg'])):.2f}, max contact "
+               f"{np.max(g['contact_medial_N'] + g['contact_lateral_N']):.0f} N")
+        if prev is not None:
+            m = min(len(prev), len(cur))
+            msg += f"; change vs previous (max |d| IR, add deg; ant, prox, med mm): {np.round(np.max(np.abs(cur[:m] - prev[:m]), axis=0), 2)}"
+        print(msg, flush=True)
+        prev = cur
+        if it == n:
+            break
+        poses = reconstruct_poses(g, build_bundles(load_anatomy("lenhart2015_iter"), sc.knee.ligaments))
+        from knee_drake.kinematics import jcs_angles
+
+        q = np.array([[*jcs_angles(R), *t] for R, t in poses])
+        p = mech.Path(g["flexion_deg"], q, np.zeros((len(q), 1)), ["simulated"], np.zeros(len(q)), np.zeros(len(q)),
+                      "derived-model motion")
+        geo = generate_condyles(p, cp)
+        write_constraint_sdf({k: c.sphere_centres_m for k, c in geo.compartments.items()}, geo.sphere_radius_m,
+                             anat / "knee_constraint_based.sdf", note=f"iteration {it + 1}")
 
 
 if __name__ == "__main__":

@@ -17,18 +17,26 @@ import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-TEST_FILES = ["tests/test_scenarios.py", "tests/test_cli.py", "tests/test_health.py",
-              "tests/test_robustness.py"]
+#: The Hypothesis fuzz tests, plus every test file that records robustness cases (found below).
+FUZZ_FILES = ["tests/test_scenarios.py", "tests/test_cli.py"]
+
+
+def test_files() -> list[str]:
+    recording = sorted(str(p.relative_to(REPO)) for p in (REPO / "tests").glob("test_*.py")
+                       if '"robustness"' in p.read_text(encoding="utf-8"))
+    return [f for f in FUZZ_FILES if (REPO / f).is_file()] + [f for f in recording if f not in FUZZ_FILES]
 DOC = REPO / "docs" / "robustness.md"
 
 
 def run_counts() -> tuple[str, str]:
-    files = [f for f in TEST_FILES if (REPO / f).is_file()]
+    files = test_files()
     proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *files],
                           cwd=REPO, capture_output=True, text=True)
     out = proc.stdout
     m = re.search(r"=+ robustness counts =+\n(.*?)(?:\n=+|\Z)", out, flags=re.S)
-    counts = m.group(1).strip() if m else "(no robustness counts section: did the tests run?)"
+    counts = "\n".join(line for line in m.group(1).strip().splitlines()
+                        if not re.match(r"\d+ (passed|failed|error)", line)) if m else \
+        "(no robustness counts section: did the tests run?)"
     result = out.strip().splitlines()[-1] if out.strip() else f"pytest exit {proc.returncode}"
     return counts, result
 
@@ -86,7 +94,8 @@ pytest: {result}
   guarded by the other four monitors only.
 - `finite_state` is hard to reach from a scenario (Drake itself refuses NaN forces first, which is
   reported as `simulation failed at t = ...`); it is tested on a context directly.
-- The gait readers (.mot/.trc) are tested with their module, not here.
+- The gait readers' malformed .mot/.trc cases live in `tests/test_gait.py` (counted above when that
+  file records them).
 - Only .obj meshes are pre-checked; a malformed .vtk (hydroelastic) mesh is left to Drake's own error,
   rephrased with the SDF's name.
 """
@@ -102,7 +111,7 @@ def main(argv=None) -> int:
     if args.write:
         DOC.write_text(DOC_TEMPLATE.format(
             when=dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-            files=", ".join(f"`{f}`" for f in TEST_FILES), counts=counts, result=result), encoding="utf-8")
+            files=", ".join(f"`{f}`" for f in test_files()), counts=counts, result=result), encoding="utf-8")
         print(f"wrote {DOC}")
     return 0
 

@@ -17,6 +17,11 @@ import regression  # noqa: E402
 
 #: Overrides that shorten each scenario for the default test command (empty: runs in full).
 SHORT_OVERRIDES: dict[str, list[str]] = {
+    # M2 mechanism trace (SLSQP minimum energy per step): 3° steps instead of 1° in the default test.
+    "constraint_trace": ["constraint.step_deg=3"],
+    # E3 with the patella: hydroelastic PF contact at a 0.5 ms step costs ~8-15 ms a step; the default
+    # test settles 0.1 s and runs the first 0.15 s of the exercise (~90 -> ~80°).
+    "extension": ["extension.settle_s=0.1", "extension.duration_s=0.15", "extension.approach_rate_deg_per_s=180"],
     # Hydroelastic contact costs ~9 ms a step: sweep 0->20° only in the default test.
     "passive_flexion_mesh": ["passive_flexion.target_flexion_deg=20", "passive_flexion.sweep_rate_deg_per_s=40",
                              "passive_flexion.settle_time_s=0.3"],

@@ -24,6 +24,8 @@ from knee_drake.errors import KneeDrakeError
 EXPERIMENTS: dict[str, str] = {
     "passive_flexion": "knee_drake.experiments.passive_flexion",
     "drawer": "knee_drake.experiments.drawer",
+    "constraint_trace": "knee_drake.experiments.constraint_trace",
+    "model_comparison": "knee_drake.experiments.model_comparison",
     "gait": "knee_drake.experiments.gait",
     "extension": "knee_drake.experiments.extension",
 }

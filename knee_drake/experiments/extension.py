@@ -37,6 +37,9 @@ THESIS_INITIAL = {"tibial_flexion_deg": 89.8, "patellar_flexion_deg": 61.0, "add
 
 def quadriceps_profile(cfg) -> pf.QuadricepsProfile:
     """The forcing function of an :class:`knee_drake.scenarios.ExtensionConfig`."""
+    if cfg.quadriceps_mode == "flexion" and not cfg.quadriceps_x:
+        raise KneeDrakeError("extension.quadriceps_x: quadriceps_mode 'flexion' needs a force-flexion table "
+                             "(the default stand-in is a force-time table)")
     if cfg.quadriceps_x:
         x = np.asarray(cfg.quadriceps_x, dtype=float)
         f = cfg.quadriceps_force_N
@@ -252,6 +255,10 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     simulate(sim, context, t_rel, scenario.simulator_config, progress=lambda f, _: report(0.1 + 0.1 * f, "settle"))
     ratio0 = pt_ratio_after_settle(sim, context)
     v_release = float(np.max(np.abs(sim.knee.plant.GetVelocities(pc))))
+    # Thesis: tibia and patella start at rest. The settle leaves a small residual drift (the spherical
+    # knee's axial rotation is barely restrained); zero it at the release.
+    sim.knee.plant.SetVelocities(sim.knee.plant.GetMyMutableContextFromRoot(context),
+                                 np.zeros(sim.knee.plant.num_velocities()))
     jcs0 = np.degrees(sim.knee.jcs(pc))
     pat0 = np.degrees(pf.patella_coordinates(sim.knee.patella_joint, pc)[0])
     # The exercise runs until the knee has extended (flexion <= stop_flexion_deg, then 0.05 s more
@@ -280,7 +287,7 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     initial = {"tibial_flexion_deg": float(jcs0[0]), "adduction_deg": float(jcs0[1]),
                "internal_rotation_deg": float(jcs0[2]), "patellar_flexion_deg": float(pat0[0]),
                "patellar_rotation_deg": float(pat0[1]), "patellar_tilt_deg": float(pat0[2]),
-               "max_speed_at_release": v_release, "pt_over_quadriceps": ratio0["ratio"],
+               "max_speed_before_release_zeroed": v_release, "pt_over_quadriceps": ratio0["ratio"],
                "as_placed_before_settle": placed}
     summary = summarise(scenario, sim, table, initial, profile)
     figures = figures_for(table, summary) if scenario.output.plots else {}

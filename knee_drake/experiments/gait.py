@@ -25,13 +25,30 @@ recorded actuation (the "training" of the thesis). The pelvis marker is a 6-DOF 
 (``PelvisMarker``) applied as an external spatial force; its work is reported against the joints'
 work (it should be small: the feet, not the marker, should move the body).
 
-Recorded pelvis trajectory on this model: the recorded pelvis rotations are used as they are; the
-horizontal translations are scaled by the pelvis-height ratio of the two models
-(``model.yaml`` → ``subject01.pelvis_translation_scale``); the vertical translation is found per IK
-frame by placing the posed model so its lowest foot sphere just touches the ground (minus
-``ground_penetration_mm``): gait always has a foot on the ground, and this keeps the pelvis
-reference consistent with this model's segment lengths (the lab's floor height and the subject's
-segment lengths differ from ours; the thesis notes the same issue, §4.4).
+Recorded pelvis trajectory on this model: subject01_walk1 is a **treadmill** trial (the recorded
+pelvis stays near x = 0.6 m; each stance foot moves backwards at the belt speed, 1.10 m/s). The
+pelvis rotations are used as recorded. The vertical translation is found per IK frame by placing
+the posed model so its lowest foot sphere just touches the ground (minus ``ground_penetration_mm``):
+gait always has a foot on the ground. The horizontal translations come from stance-foot odometry
+(``pelvis_reference: stance_foot``): the pelvis moves so that the loaded feet (weighted by the
+recorded vertical GRF) do not slide, computed with this model's own segments; it gives 1.105 m/s,
+the belt speed (``belt``: recorded translation + belt travel, scaled by the pelvis-height ratio).
+The lab floor and the subject's segments differ from ours; the thesis notes the same issue (§4.4).
+
+Right knee (``gait.right_knee``): ``revolute`` (gait2354's knee axis, an actuated joint like the
+others) or ``detailed``: the ``knee`` section's model (Lenhart spherical knee: tibia on the 6-DOF
+JCS joint, 12 ligament bundles, condyle contact) replaces it inside the body
+(:func:`knee_drake.knee.attach_knee`); its flexion follows the recorded knee angle through an
+explicit PD servo (``KneeFlexionServo``), the five other knee coordinates are free. Measured
+(Dec 2026): in swing the detailed knee follows within 0.5°; in the right stance (body weight, no
+muscles) it drifts into varus (adduction to ~13° by mid-stance, lateral condyle unloaded), snaps
+into ~27° of external rotation near 1.0 s, the foot leaves the ground early and the body pitches
+(pelvis tilt error ~27°): the knee needs the stabilising muscles the thesis's LifeMOD model had.
+``gait.knee_cocontraction_N`` (a compressive force along the limb standing in for muscle
+co-contraction, default 0) narrows the excursions (1600 N: adduction −2.8…7.2°, rotation
+−12…5°) but the stance still fails near 1.05 s (tilt error 24°); the mesh-contact knee behaves
+like the spherical one (adduction to 21°). The spherical knee's lack of axial guidance is
+MISSION.md §9's finding, now seen under body weight.
 """
 
 from __future__ import annotations
@@ -42,7 +59,7 @@ from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlantConfig
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, LeafSystem
+from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 from scipy.interpolate import CubicSpline
@@ -346,7 +363,38 @@ def run(scenario, progress=None) -> ExperimentResult:
         return run_standing(scenario, progress)
     if cfg.mode == "tracking":
         return run_tracking(scenario, progress)
-    raise KneeDrakeError(f"gait.mode: must be standing or tracking, got {cfg.mode!r}")
+    if cfg.mode == "forward":
+        return run_forward(scenario, progress)
+    raise KneeDrakeError(f"gait.mode: must be standing, tracking or forward, got {cfg.mode!r}")
+
+
+def run_forward(scenario, progress=None) -> ExperimentResult:
+    """LifeMOD's second stage: forward dynamics driven by the efforts recorded in the tracking
+    stage ("trained" actuators). First the tracking run (stiff servos, the inverse-dynamics stage)
+    records every joint's torque; then the same model is driven by those torques as feed-forward
+    plus servos at ``forward_gain_fraction`` of the stiffness (the PD corrections), with the same
+    weak pelvis marker. Reports both stages."""
+    cfg = scenario.gait
+
+    def part(a, b):
+        return (lambda f, m: progress(a + (b - a) * f, m)) if progress is not None else None
+
+    inverse = run_tracking(scenario, part(0.0, 0.5))
+    names = list(inverse.summary["joint_torque_peak_N_m"])
+    tt = inverse.timeseries["time_s"]
+    U = np.column_stack([inverse.timeseries[f"{n}_torque_N_m"] for n in names])
+    knee_ff = None
+    if cfg.right_knee == "detailed":
+        knee_ff = -inverse.timeseries["knee_angle_r_torque_N_m"]  # back to the JCS flexion sign
+    fwd = run_tracking(scenario, part(0.5, 1.0), feedforward=(tt, U, knee_ff),
+                       gain_scale=cfg.gain_scale * cfg.forward_gain_fraction)
+    s = fwd.summary
+    s["mode"] = "forward"
+    s["method"] = (f"forward dynamics: recorded tracking-stage torques as feed-forward + PD corrections at "
+                   f"{cfg.forward_gain_fraction:g} x the tracking stiffness; same weak pelvis marker")
+    s["inverse_stage"] = {k: inverse.summary[k] for k in ("rms_tracking_error", "max_tracking_error_deg",
+                                                          "pelvis_marker", "grf_right_vertical")}
+    return fwd
 
 
 def run_standing(scenario, progress=None) -> ExperimentResult:
@@ -359,7 +407,7 @@ def run_standing(scenario, progress=None) -> ExperimentResult:
     src = builder.AddNamedSystem("posture", ConstantVectorSource(np.concatenate([qd, np.zeros_like(qd)])))
     builder.Connect(src.get_output_port(), plant.get_desired_state_input_port(fb.model))
     period = scenario.output.sample_period_s
-    log_x = LogVectorOutput(plant.get_state_output_port(fb.model), builder, period)
+    log_x = LogVectorOutput(plant.get_state_output_port(), builder, period)
     log_u = LogVectorOutput(plant.get_net_actuation_output_port(fb.model), builder, period)
     feet = builder.AddNamedSystem("foot_forces", FootForces(plant, fb))
     builder.Connect(plant.get_contact_results_output_port(), feet.get_input_port(0))
@@ -367,6 +415,7 @@ def run_standing(scenario, progress=None) -> ExperimentResult:
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     pc = plant.GetMyMutableContextFromRoot(context)
+    fb.init_context(pc)
     fb.set_coordinates(pc, pose)
     _simulate(diagram, context, fb, cfg.standing_duration_s, scenario, progress, "standing")
     times = log_x.FindLog(context).sample_times()
@@ -375,10 +424,10 @@ def run_standing(scenario, progress=None) -> ExperimentResult:
     Fg = log_f.FindLog(context).data().T
     pelvis = plant.GetBodyByName("pelvis", fb.model)
     ctx = plant.CreateDefaultContext()
-    nq = plant.num_positions(fb.model)
+    nq = plant.num_positions()
     zp, com = [], []
     for x in X:
-        plant.SetPositions(ctx, fb.model, x[:nq])
+        plant.SetPositions(ctx, x[:nq])
         zp.append(pelvis.EvalPoseInWorld(ctx).translation()[2])
         com.append(plant.CalcCenterOfMassPositionInWorld(ctx, [fb.model]))
     zp, com = np.array(zp), np.array(com)
@@ -410,10 +459,88 @@ def run_standing(scenario, progress=None) -> ExperimentResult:
     return ExperimentResult(timeseries=table, summary=summary, figures=figures)
 
 
-def run_tracking(scenario, progress=None) -> ExperimentResult:
+class KneeCocontraction(LeafSystem):
+    """Stand-in for the knee muscles' co-contraction in the detailed knee (the thesis's LifeMOD body
+    had trained muscles; this one has none): a constant compressive force ``force_N`` pulling the
+    tibia towards the femur along the line from a tibial point (``p_T``, tibia frame, on the shaft)
+    to a femoral point (``p_F``, femur frame, on the shaft), i.e. along the limb, loading both
+    condyles. Applied only while ``active(t)``."""
+
+    def __init__(self, femur, tibia, p_F, p_T, force_N):
+        super().__init__()
+        self._f, self._t = femur, tibia
+        self._if, self._it = int(femur.index()), int(tibia.index())
+        self._pF, self._pT = np.asarray(p_F, float), np.asarray(p_T, float)
+        self._F = float(force_N)
+        self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+                                       self._calc)
+
+    def _calc(self, context, output):
+        poses = self.get_input_port(0).Eval(context)
+        a = poses[self._if].multiply(self._pF)
+        b = poses[self._it].multiply(self._pT)
+        u = (a - b) / max(np.linalg.norm(a - b), 1e-9)
+        out = []
+        for body, p, sign in ((self._t, self._pT, 1.0), (self._f, self._pF, -1.0)):
+            f = ExternallyAppliedSpatialForce()
+            f.body_index = body.index()
+            f.p_BoBq_B = p
+            f.F_Bq_W = SpatialForce(np.zeros(3), sign * self._F * u)
+            out.append(f)
+        output.set_value(out)
+
+
+class KneeFlexionServo(LeafSystem):
+    """Explicit PD on the detailed knee's JCS flexion towards the recorded knee angle (flexion =
+    −knee_angle_r) and its rate; the five other knee coordinates stay free (ligaments, contact).
+    Output: the plant's applied generalized force (only the flexion entry) and the torque (N·m)."""
+
+    def __init__(self, plant, iq, iv, t_grid, flexion, kp, kd, feedforward=None):
+        super().__init__()
+        self._ff = feedforward  # (times, torque) or None
+        self._nq, self._nv = plant.num_positions(), plant.num_velocities()
+        self._iq, self._iv = iq, iv
+        self._f = CubicSpline(t_grid, flexion)
+        self._df = self._f.derivative()
+        self._t1 = float(t_grid[-1])
+        self._kp, self._kd = kp, kd
+        self.DeclareVectorInputPort("state", self._nq + self._nv)
+        self.DeclareVectorOutputPort("generalized_force", self._nv, self._calc)
+        self.DeclareVectorOutputPort("torque", 1, self._calc_torque)
+
+    def torque(self, context):
+        t = min(context.get_time(), self._t1)
+        x = self.get_input_port(0).Eval(context)
+        tau = -self._kp * (x[self._iq] - self._f(t)) - self._kd * (x[self._nq + self._iv] - self._df(t))
+        if self._ff is not None:
+            tau += float(np.interp(context.get_time(), self._ff[0], self._ff[1]))
+        return tau
+
+    def _calc(self, context, output):
+        tau = np.zeros(self._nv)
+        tau[self._iv] = self.torque(context)
+        output.SetFromVector(tau)
+
+    def _calc_torque(self, context, output):
+        output.SetFromVector([self.torque(context)])
+
+
+def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None) -> ExperimentResult:
+    """The tracking stage (see the module docstring). ``feedforward`` = (times (n,), torques (n,
+    n_actuated) in actuator order, knee flexion torque (n,) or None) adds recorded efforts to the
+    servos (the forward stage); ``gain_scale`` overrides ``gait.gain_scale``."""
     cfg = scenario.gait
+    gain_scale = cfg.gain_scale if gain_scale is None else gain_scale
     builder = DiagramBuilder()
-    fb = add_full_body(builder, plant_config_for(scenario), gain_scale=cfg.gain_scale)
+    detailed = cfg.right_knee == "detailed"
+    if detailed:
+        from knee_drake.knee import knee_plant_config
+
+        fb = add_full_body(builder, knee_plant_config(scenario.plant_config, scenario.knee.articular),
+                           gain_scale=gain_scale, right_knee=scenario.knee, num_extra_force_inputs=2)
+    else:
+        fb = add_full_body(builder, plant_config_for(scenario), gain_scale=gain_scale)
     plant = fb.plant
     t_ik, Q, (t0, t1) = reference_motion(fb, cfg)
     names = fb.coordinates
@@ -427,6 +554,12 @@ def run_tracking(scenario, progress=None) -> ExperimentResult:
                                                                   dspline(t_grid[-1])[ia].reshape(-1, 1))
     traj = builder.AddNamedSystem("ik_targets", TrajectorySource(pp, output_derivative_order=1))
     builder.Connect(traj.get_output_port(), plant.get_desired_state_input_port(fb.model))
+    if feedforward is not None:
+        tf, Uf = feedforward[0], feedforward[1]
+        if Uf.shape[1] != len(fb.actuated):
+            raise KneeDrakeError(f"gait: feed-forward has {Uf.shape[1]} torques, the model {len(fb.actuated)} actuators")
+        ffsrc = builder.AddNamedSystem("recorded_efforts", TrajectorySource(PiecewisePolynomial.FirstOrderHold(tf, Uf.T)))
+        builder.Connect(ffsrc.get_output_port(), plant.get_actuation_input_port(fb.model))
     # Pelvis trajectory marker.
     ip = [names.index(c) for c in PELVIS_COORDS]
     pelvis = plant.GetBodyByName("pelvis", fb.model)
@@ -437,9 +570,31 @@ def run_tracking(scenario, progress=None) -> ExperimentResult:
         cfg.pelvis_spring_N_m_per_rad, cfg.pelvis_damping_N_m_s_per_rad))
     builder.Connect(plant.get_body_poses_output_port(), marker.get_input_port(0))
     builder.Connect(plant.get_body_spatial_velocities_output_port(), marker.get_input_port(1))
-    builder.Connect(marker.get_output_port(0), plant.get_applied_spatial_force_input_port())
+    if detailed:
+        builder.Connect(marker.get_output_port(0), fb.knee.spare_force_inputs[0])
+        cc = builder.AddNamedSystem("knee_cocontraction", KneeCocontraction(
+            fb.knee.femur, fb.knee.tibia, [0.0, 0.20, 0.0], [0.0, -0.10, 0.0], cfg.knee_cocontraction_N))
+        builder.Connect(plant.get_body_poses_output_port(), cc.get_input_port(0))
+        builder.Connect(cc.get_output_port(0), fb.knee.spare_force_inputs[1])
+        from knee_drake.fullbody import DEFAULT_GAINS
+
+        ik = names.index("knee_angle_r")
+        kp = gain_scale * DEFAULT_GAINS["knee"][0]
+        ff = (feedforward[0], feedforward[2]) if feedforward is not None and feedforward[2] is not None else None
+        servo = builder.AddNamedSystem("knee_flexion_servo", KneeFlexionServo(
+            plant, fb.index["knee_angle_r"][0], fb.index["knee_angle_r"][1], t_grid - t0, -spline(t_grid)[:, ik],
+            kp, cfg.knee_servo_kd_over_kp_s * kp, feedforward=ff))
+        builder.Connect(plant.get_state_output_port(), servo.get_input_port(0))
+        builder.Connect(servo.get_output_port(0), plant.get_applied_generalized_force_input_port())
+    else:
+        builder.Connect(marker.get_output_port(0), plant.get_applied_spatial_force_input_port())
     period = scenario.output.sample_period_s
-    log_x = LogVectorOutput(plant.get_state_output_port(fb.model), builder, period)
+    log_x = LogVectorOutput(plant.get_state_output_port(), builder, period)
+    knee_logs = {}
+    if detailed:
+        knee_logs["torque"] = LogVectorOutput(servo.get_output_port(1), builder, period)
+        knee_logs["force"] = LogVectorOutput(fb.knee.ligaments.GetOutputPort("force"), builder, period)
+        knee_logs["contact"] = LogVectorOutput(fb.knee.contact_reporter.get_output_port(), builder, period)
     log_u = LogVectorOutput(plant.get_net_actuation_output_port(fb.model), builder, period)
     log_m = LogVectorOutput(marker.get_output_port(1), builder, period)
     feet = builder.AddNamedSystem("foot_forces", FootForces(plant, fb))
@@ -448,15 +603,16 @@ def run_tracking(scenario, progress=None) -> ExperimentResult:
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     pc = plant.GetMyMutableContextFromRoot(context)
+    fb.init_context(pc)
     q_init = spline(t0)
     v_init = dspline(t0)
-    q = plant.GetPositions(pc, fb.model).copy()
-    v = np.zeros(plant.num_velocities(fb.model))
+    q = plant.GetPositions(pc).copy()
+    v = np.zeros(plant.num_velocities())
     for k, n in enumerate(names):
-        q[fb.index[n][0]] = q_init[k]
-        v[fb.index[n][1]] = v_init[k]
-    plant.SetPositions(pc, fb.model, q)
-    plant.SetVelocities(pc, fb.model, v)
+        q[fb.index[n][0]] = fb.sign.get(n, 1.0) * q_init[k]
+        v[fb.index[n][1]] = fb.sign.get(n, 1.0) * v_init[k]
+    plant.SetPositions(pc, q)
+    plant.SetVelocities(pc, v)
     duration = t1 - t0
     _simulate(diagram, context, fb, duration, scenario, progress, "tracking")
     times = log_x.FindLog(context).sample_times()
@@ -468,9 +624,10 @@ def run_tracking(scenario, progress=None) -> ExperimentResult:
     dref = dspline(times + t0)
     table = {"time_s": times, "trial_time_s": times + t0}
     rms = {}
+    nq_all = plant.num_positions()
     for k, n in enumerate(names):
         iq, iv = fb.index[n]
-        sim_q = X[:, iq]
+        sim_q = fb.sign.get(n, 1.0) * X[:, iq]
         if n in PELVIS_COORDS[:3]:
             table[f"{n}_m"] = sim_q
             table[f"{n}_ref_m"] = ref[:, k]
@@ -492,8 +649,14 @@ def run_tracking(scenario, progress=None) -> ExperimentResult:
     table["measured_grf_left_z_N"] = w_meas[:, 1]
     # Work: pelvis marker vs joint servos (absolute work).
     nv = plant.num_velocities(fb.model)
-    qdot = np.column_stack([X[:, plant.num_positions(fb.model) + fb.index[n][1]] for n in fb.actuated])
+    qdot = np.column_stack([X[:, nq_all + fb.index[n][1]] for n in fb.actuated])
     joint_power = np.sum(np.abs(U * qdot), axis=1)
+    knee_summary = None
+    if detailed:
+        tk = knee_logs["torque"].FindLog(context).data().T[:, 0]
+        table["knee_angle_r_torque_N_m"] = -tk  # OpenSim sign (knee_angle_r = -flexion)
+        joint_power = joint_power + np.abs(tk * X[:, nq_all + fb.index["knee_angle_r"][1]])
+        knee_summary = _knee_results(fb, X, times, table, knee_logs, context)
     w_joints = float(np.trapezoid(joint_power, times))
     w_marker = float(np.trapezoid(np.abs(M[:, 6]), times))
     joints_only = [n for n in names if n not in PELVIS_COORDS]
@@ -512,7 +675,11 @@ def run_tracking(scenario, progress=None) -> ExperimentResult:
                   "reference_progression_speed_m_s": float((spline(t1)[names.index("pelvis_tx")]
                                                             - spline(t0)[names.index("pelvis_tx")]) / (t1 - t0)),
                   "note": "treadmill trial (belt speed from the midfoot markers in stance)"},
-        "model": {"mass_kg": mass, "body_weight_N": bw, "right_knee": "revolute (gait2354 knee_angle_r axis)"},
+        "model": {"mass_kg": mass, "body_weight_N": bw,
+                  "right_knee": (f"detailed ({scenario.knee.anatomy} {scenario.knee.articular}, "
+                                 f"{scenario.knee.ligaments.condition})" if detailed
+                                 else "revolute (gait2354 knee_angle_r axis)")},
+        "right_knee": knee_summary,
         "rms_tracking_error": {"joints_deg": rms_joints, "per_coordinate": rms,
                                "units": "deg (rotations), mm (pelvis_tx/ty/tz)"},
         "max_tracking_error_deg": float(max(rms[n] for n in joints_only)),
@@ -525,12 +692,76 @@ def run_tracking(scenario, progress=None) -> ExperimentResult:
         "grf_right_vertical": {"peaks_N": peaks, "peaks_BW": [p / bw for p in peaks] if peaks else None,
                                "max_N": float(np.max(fz_r)), "measured_subject01": grf_meas},
         "comparisons": [
-            targets.compare("e6_grf_peak1_BW", peaks[0] / bw if peaks else None, model="revolute"),
-            targets.compare("e6_grf_peak2_BW", peaks[1] / bw if peaks and len(peaks) > 1 else None, model="revolute"),
+            targets.compare("e6_grf_peak1_BW", peaks[0] / bw if peaks else None,
+                            model=_target_model(scenario) if detailed else "revolute"),
+            targets.compare("e6_grf_peak2_BW", peaks[1] / bw if peaks and len(peaks) > 1 else None,
+                            model=_target_model(scenario) if detailed else "revolute"),
         ],
     }
     figures = _tracking_figures(table, summary, joints_only) if scenario.output.plots else {}
     return ExperimentResult(timeseries=table, summary=summary, figures=figures)
+
+
+def _target_model(scenario):
+    c = scenario.knee.ligaments.condition
+    return {"intact": "intact", "no_aacl": "no_aacl"}.get(c)
+
+
+def _knee_results(fb, X, times, table, knee_logs, context):
+    """JCS angles, reference-point translation, ligament forces and contact of the detailed knee
+    during tracking, into ``table``; a summary with the terminal-swing values (the last 10 % of the
+    right swing before the right heel strike, thesis Figs 4.19–4.21)."""
+    from knee_drake.contact import COMPARTMENTS, PER_COMPARTMENT
+    from knee_drake.kinematics import reference_point_translation
+
+    knee = fb.knee
+    plant = fb.plant
+    ctx = plant.CreateDefaultContext()
+    nq = plant.num_positions()
+    n = len(times)
+    ang = np.zeros((n, 3))
+    R = np.zeros((n, 3, 3))
+    p = np.zeros((n, 3))
+    for i in range(n):
+        plant.SetPositions(ctx, X[i, :nq])
+        ang[i] = knee.jcs(ctx)
+        Xft = knee.X_FT(ctx)
+        R[i], p[i] = Xft.rotation().matrix(), Xft.translation()
+    ref = knee.anatomy.reference_point_m
+    trans = reference_point_translation((R, p), ref, ref)  # from the MRI (0°) pose
+    table["knee_r_flexion_deg"] = np.degrees(ang[:, 0])
+    table["knee_r_adduction_deg"] = np.degrees(ang[:, 1])
+    table["knee_r_internal_rotation_deg"] = np.degrees(ang[:, 2])
+    table["knee_r_ref_anterior_mm"] = 1e3 * trans[:, 0]
+    table["knee_r_ref_proximal_mm"] = 1e3 * trans[:, 1]
+    table["knee_r_ref_medial_mm"] = 1e3 * trans[:, 2]
+    forces = knee_logs["force"].FindLog(context).data().T
+    for j, name in enumerate(knee.ligaments.bundle_names):
+        table[f"force_{name}_N"] = forces[:, j]
+    contact = knee_logs["contact"].FindLog(context).data().T.reshape(n, len(COMPARTMENTS), PER_COMPARTMENT)
+    for i, comp in enumerate(COMPARTMENTS[:2]):
+        table[f"contact_{comp}_N"] = contact[:, i, 0]
+    fz = table["grf_right_z_N"]
+    on = fz > 20.0
+    strikes = np.nonzero(on[1:] & ~on[:-1])[0] + 1
+    swing_end = int(strikes[0]) if len(strikes) else None
+    ts = None
+    if swing_end is not None:
+        offs = np.nonzero(~on[:swing_end])[0]
+        i0 = int(offs[0]) if len(offs) else 0
+        i1 = swing_end
+        k = max(i0, i1 - max(1, (i1 - i0) // 10))
+        sl = slice(k, i1)
+        ts = {"window_s": [float(times[k]), float(times[i1 - 1])],
+              "ant_translation_mm": float(np.mean(1e3 * trans[sl, 0])),
+              "internal_rotation_deg": float(np.mean(np.degrees(ang[sl, 2]))),
+              "flexion_deg": float(np.mean(np.degrees(ang[sl, 0])))}
+    return {"terminal_swing": ts,
+            "internal_rotation_range_deg": [float(np.degrees(ang[:, 2].min())), float(np.degrees(ang[:, 2].max()))],
+            "adduction_range_deg": [float(np.degrees(ang[:, 1].min())), float(np.degrees(ang[:, 1].max()))],
+            "ref_anterior_range_mm": [float(1e3 * trans[:, 0].min()), float(1e3 * trans[:, 0].max())],
+            "max_ligament_force_N": {nm: float(np.max(forces[:, j])) for j, nm in enumerate(knee.ligaments.bundle_names)},
+            "max_contact_N": {c: float(np.max(contact[:, i, 0])) for i, c in enumerate(COMPARTMENTS[:2])}}
 
 
 def _id_comparison(cfg, t_trial, table, mass):

@@ -1,0 +1,122 @@
+"""The derived constraint-based knee (M2): mechanism trace → sphere-chain SDF → passive flexion.
+Reads committed files; the simulations are short (quasi-static, ~10 s)."""
+
+from __future__ import annotations
+
+import csv
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+
+from knee_drake import constraint_model as cm  # noqa: E402
+from knee_drake import mechanism as mech  # noqa: E402
+from knee_drake.condyles import distance_to_polyline  # noqa: E402
+from knee_drake.errors import KneeDrakeError  # noqa: E402
+
+LEN = ROOT / "sdf/lenhart2015"
+#: Residual tolerance of a traced (rigid-link) mechanism path, m.
+TRACE_TOL_M = 1e-12
+
+
+def _sdf_spheres(path):
+    text = Path(path).read_text()
+    out = {"medial": [], "lateral": []}
+    for side, pose, r in re.findall(r'<collision name="(medial|lateral)_condyle_sphere_\d+">\s*<pose>([^<]+)</pose>\s*'
+                                    r"<geometry><sphere><radius>([^<]+)<", text):
+        out[side].append([float(v) for v in pose.split()[:3]] + [float(r)])
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def test_derived_sdf_holds_the_committed_sphere_chains():
+    spheres = _sdf_spheres(LEN / "knee_constraint_based.sdf")
+    rows = list(csv.DictReader(open(LEN / "constraint_based/condyle_spheres.csv")))
+    for side in ("medial", "lateral"):
+        ref = np.array([[float(r[f"centre_{a}_mm"]) for a in "xyz"] for r in rows if r["compartment"] == side]) / 1e3
+        assert len(spheres[side]) == len(ref) > 20
+        assert np.allclose(spheres[side][:, :3], ref, atol=1e-6)
+        assert np.allclose(spheres[side][:, 3], 3e-3)
+    text = (LEN / "knee_constraint_based.sdf").read_text()
+    assert 'name="medial_plateau"' in text and 'name="lateral_plateau"' in text
+    assert "femur_subchondral.obj" in text
+
+
+def test_sphere_chain_touches_plateau_at_the_traced_contact_points():
+    """Each sphere centre is its traced contact point + r · plateau normal (femur frame)."""
+    rows = list(csv.DictReader(open(LEN / "constraint_based/condyle_profiles.csv")))
+    spheres = _sdf_spheres(LEN / "knee_constraint_based.sdf")
+    for side in ("medial", "lateral"):
+        P = np.array([[float(r[f"femur_{a}_mm"]) for a in "xyz"] for r in rows if r["compartment"] == side]) / 1e3
+        # the lowest point of each sphere along the plateau normal lies on the traced path
+        N = np.array([[float(r[f"plateau_normal_femur_{a}"]) for a in "xyz"] for r in rows if r["compartment"] == side])
+        C = spheres[side][:, :3]
+        # distance of (centre - r n_i) to P_i, minimised over the profile samples i
+        d = np.min(np.linalg.norm(C[:, None, :] - 3e-3 * N[None] - P[None], axis=2), axis=1)
+        assert d.max() < 0.1e-3  # 0.25° trace samples, spheres resampled every 1 mm of arc
+
+
+def test_committed_trace_residuals_below_tolerance():
+    rows = list(csv.DictReader(open(LEN / "constraint_based/mechanism_path.csv")))
+    res = np.array([float(r["max_abs_residual_mm"]) for r in rows]) * 1e-3
+    assert len(res) == 91 and res.max() < TRACE_TOL_M
+
+
+def test_five_link_pacl_mechanism_traces_with_tiny_residuals():
+    """4 thesis links + pACL: a 1-DOF mechanism through 0-90° (solved, not minimised)."""
+    m = cm.build_mechanism("thesis_4link", "pACL")
+    path = cm.solve(m, 90.0, 2.0)
+    assert np.abs(path.residuals).max() < TRACE_TOL_M
+    assert path.sigma_min.min() > 1e-3  # never near locking
+
+
+def test_five_link_ppcl_locks_with_a_clear_error():
+    with pytest.raises(KneeDrakeError, match=r"locks at flexion 7\d\.\d+ deg.*pPCL"):
+        cm.solve(cm.build_mechanism("thesis_4link", "pPCL"), 90.0, 2.0)
+
+
+def test_constraint_trace_experiment_reports_locking_as_knee_drake_error():
+    from knee_drake.experiments import get_experiment
+    from knee_drake.scenarios import load_and_validate
+
+    sc = load_and_validate(ROOT / "scenarios/constraint_trace.yaml",
+                           ["constraint.fifth_link=pPCL", "constraint.step_deg=2", "output.plots=false"])
+    with pytest.raises(KneeDrakeError, match="locks"):
+        get_experiment("constraint_trace")(sc)
+
+
+def test_bad_constraint_keys_are_rejected():
+    from knee_drake.scenarios import load_and_validate
+
+    with pytest.raises(KneeDrakeError, match="constraint.fifth_link"):
+        load_and_validate(ROOT / "scenarios/constraint_trace.yaml", ["constraint.fifth_link=LCL"])
+    with pytest.raises(KneeDrakeError, match="constraint.reference"):
+        load_and_validate(ROOT / "scenarios/constraint_trace.yaml", ["constraint.reference=circle"])
+
+
+@pytest.fixture(scope="module")
+def comparison():
+    from knee_drake.experiments import get_experiment
+    from knee_drake.scenarios import load_and_validate
+
+    sc = load_and_validate(ROOT / "scenarios/constraint_comparison.yaml",
+                           ["comparison.articular=[constraint_based]", "output.plots=false"])
+    return get_experiment("model_comparison")(sc).summary["models"]["constraint_based"]
+
+
+def test_derived_model_runs_to_90_without_locking(comparison):
+    assert comparison["reached_flexion_deg"] > 89.0
+    # a chain of 1 mm spheres: only 1-2 spheres per compartment touch at once, so point contact
+    # does not multiply the load (the sum balances the leg; see the README)
+    ts = comparison["touching_spheres"]
+    assert 1 <= ts["max_medial"] <= 3 and ts["max_lateral"] <= 3
+
+
+@pytest.mark.xfail(strict=True, reason="finding: in the derived model (links replaced by the 12 mean bundles) "
+                                       "the traced links stretch 6-11 % by 90° (README, constraint_based/README.md)")
+def test_derived_model_keeps_the_constraining_fibres_within_5pct(comparison):
+    assert all(v["within_5pct"] for v in comparison["isometric_fibres"].values())
