@@ -133,7 +133,6 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     parser = Parser(plant)
     parser.package_map().PopulateFromFolder(str(folder))
     (model,) = parser.AddModels(str(Path(folder) / "fullbody.sdf"))
-    (ground,) = parser.AddModels(str(Path(folder) / "ground.sdf"))
     chosen = {}
     for i in range(plant.num_actuators()):  # GetJointActuatorIndices() is empty before Finalize
         act = plant.get_mutable_joint_actuator(JointActuatorIndex(i))
@@ -163,6 +162,11 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
         offset = np.asarray(data["knee_translation_frozen_at_0deg_m"], dtype=float)
         attached = attach_knee(plant, parser, right_knee, femur_r.body_frame(), RigidTransform(offset), tibia_r,
                                RigidTransform())
+    # The ground is loaded last: on Drake 1.58, registering the ground's half-space before the
+    # constraint-based knee's 70 collision spheres segfaults while parsing (measured). With this
+    # order that knee parses but the simulation still segfaults at its first step (not
+    # investigated); the spherical and mesh knees work either way.
+    (ground,) = parser.AddModels(str(Path(folder) / "ground.sdf"))
     plant.Finalize()
     index = {}
     sign = {}

@@ -152,11 +152,51 @@ SECTIONS: tuple[Section, ...] = (
         "A quadriceps forcing function (mean 400 N) extends the knee from ~90°; the thesis reports patellar "
         "flexion, rotation and tilt (Figs 4.7–4.9: peaks 63°, 4°, 2.5°), the patella translating lateral, "
         "proximal and posterior, and medial/lateral tibiofemoral contact forces (Figs 4.10–4.11: medial "
-        "≈ 2 × lateral, peaks 500 / 200 N)."),
+        "≈ 2 × lateral, peaks 500 / 200 N).",
+        (
+            ThesisFigure(
+                "4.7 / 4.8", "Patellar rotations during knee extension: present study (4.7) and vs the literature (4.8)",
+                "Patellar flexion, medial/lateral rotation and tilt against knee flexion during the extension "
+                "exercise, compared with Caruntu & Hefzy: the patella extends, rotates medially and tilts "
+                "laterally during extension, within the normal range; peaks 63° patellar flexion (Caruntu: "
+                "initial 65°), 4° rotation, 2.5° tilt.",
+                ("run", "patellar_flexion")),
+            ThesisFigure(
+                "4.7 (rotation, tilt)", "Patellar rotation and tilt during extension",
+                "The rotation and tilt panels of Figs 4.7–4.8: medial rotation peaking at 4°, lateral tilt at "
+                "2.5°.",
+                ("run", "patellar_rotation_tilt")),
+            ThesisFigure(
+                "4.9", "Patellar lateral, proximal and posterior translations during extension vs the literature",
+                "The patella translates laterally, proximally and posteriorly during extension, in agreement "
+                "with the literature (solid black line).",
+                ("run", "patellar_shift")),
+            ThesisFigure(
+                "4.10 / 4.11", "Medial and lateral tibiofemoral contact forces during extension: present study "
+                "(4.10) and Caruntu & Hefzy (4.11)",
+                "The medial compartment carries more than the lateral — about twice as much over at least 30° "
+                "of extension — with peaks of 500 N and 200 N, smaller than Caruntu & Hefzy's ~600 N and "
+                "~352 N.",
+                ("run", "contact_forces")),
+        )),
     Section(
         "gait", "E6 — Standing and walking, intact vs ACL-deficient (§3.4, §4.4)",
         "Full-body gait driven from recorded data; vertical ground-reaction-force peaks and the tibia's "
-        "anterior translation and external rotation in terminal swing (Figs 4.15–4.21)."),
+        "anterior translation and external rotation in terminal swing (Figs 4.15–4.21).",
+        (
+            ThesisFigure(
+                "4.15–4.18", "Ground reaction forces of the muscle-driven forward-dynamics walk: revolute knee "
+                "(4.15), with the patello-tibio-femoral knee (4.16), intact vs no ACL (4.17), no aACL (4.18)",
+                "Vertical GRF of the right foot over the gait cycle. With revolute knees the peaks are 1210 / 701 N; "
+                "with the knee model 2238 / 1834 N, and 2201 / 1771 N without the aACL — far above the ~1.1–1.3 "
+                "body weights of normal gait (80 kg subject).",
+                ("run", "grf_vertical")),
+            ThesisFigure(
+                "4.19–4.21", "Tibial translation and rotation relative to the femur in swing, intact vs no aACL",
+                "In terminal swing the intact knee's tibia translates 5.5 mm anteriorly and rotates 22° "
+                "externally; without the aACL the external rotation drops to 15.7°, as Andriacchi reports for "
+                "the ACL-deficient knee before heel strike."),
+        )),
 )
 
 SECTION_BY_EXPERIMENT = {s.experiment: s for s in SECTIONS}
@@ -328,7 +368,7 @@ def _close_figures(figures) -> None:
 # Figures
 # ---------------------------------------------------------------------------
 
-_STYLES = ["-", "--", ":", "-."]
+_STYLES = ["-", "--", ":", "-.", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 3)), (0, (8, 3))]
 
 
 def _passive_grid(run: RunInfo):
@@ -417,8 +457,8 @@ def _figure_png(fig) -> bytes:
     return _compact_png(buf.getvalue())
 
 
-def _compact_png(data: bytes, max_width: int = 1000) -> bytes:
-    """Shrink a plot PNG: at most ``max_width`` px wide, 256-colour palette (plots lose nothing
+def _compact_png(data: bytes, max_width: int = 760, colors: int = 64) -> bytes:
+    """Shrink a plot PNG: at most ``max_width`` px wide, ``colors``-colour palette (plots lose nothing
     visible). Returns the input unchanged if Pillow is missing or the result is not smaller."""
     try:
         from PIL import Image
@@ -427,7 +467,7 @@ def _compact_png(data: bytes, max_width: int = 1000) -> bytes:
     img = Image.open(io.BytesIO(data)).convert("RGB")
     if img.width > max_width:
         img = img.resize((max_width, round(img.height * max_width / img.width)), Image.LANCZOS)
-    img = img.quantize(colors=256, method=Image.Quantize.MEDIANCUT)
+    img = img.quantize(colors=colors, method=Image.Quantize.MEDIANCUT)
     buf = io.BytesIO()
     img.save(buf, format="PNG", optimize=True)
     out = buf.getvalue()
@@ -742,8 +782,10 @@ def write_report(run_dirs, out_dir=DEFAULT_OUT) -> dict:
                 md += ["#### Other figures of these runs", ""]
                 h.append("<div class='fig'><div class='thesis'><b>Other figures of these runs</b></div><div class='ours'>")
             if not fb.images:
-                md += ["*Ours:* (no figure: no completed run produced it)", ""]
-                h.append("<p><i>(no figure: no completed run produced it)</i></p>")
+                why = ("no figure of ours for it yet: see the comparison table" if fb.thesis is not None
+                       and fb.thesis.ours is None else "no figure: no completed run produced it")
+                md += [f"*Ours:* ({why})", ""]
+                h.append(f"<p><i>({html.escape(why)})</i></p>")
             for img in fb.images:
                 save(img)
                 md += [f"![{img.caption}](images/{img.file})", "", f"*{img.caption}*", ""]
