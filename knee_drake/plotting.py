@@ -94,6 +94,18 @@ def passive_flexion_figures(table: dict, summary: dict, bundle_names) -> dict:
     ax.legend()
     figs["contact_vs_flexion"] = fig
 
+    if "cop_medial_anterior_mm" in grid:
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        for comp, colour in (("medial", "C0"), ("lateral", "C3")):
+            ax.plot(flex, grid[f"cop_{comp}_anterior_mm"], colour, label=f"{comp} compartment")
+        ax.set_xlabel("knee flexion (deg)")
+        ax.set_ylabel("centre of pressure, anterior (+) on the tibia (mm)")
+        ax.set_title("Tibial contact point vs flexion (cf. Freeman & Pinskerova; thesis Table 3.1)\n"
+                     "gaps: compartment unloaded")
+        ax.grid(alpha=0.3)
+        ax.legend()
+        figs["contact_point_vs_flexion"] = fig
+
     fig, ax = plt.subplots(figsize=(8, 5))
     for i, name in enumerate(bundle_names):
         ax.plot(flex, grid[f"force_{name}_N"], color=plt.cm.tab20(i % 20), label=name)

@@ -269,6 +269,15 @@ def knee_kinematics(knee: KneeModel, states: np.ndarray):
     return angles, R, p
 
 
+def _world_points_in_tibia(knee: KneeModel, R_FT, p_FT, points_W):
+    """(n,3) world points (NaN where absent) expressed in the tibia frame at each sample, for a
+    knee whose femur is welded to the world."""
+    X_WF = knee.femur.EvalPoseInWorld(knee.plant.CreateDefaultContext())
+    R_WF = X_WF.rotation().matrix()
+    p_F = (points_W - X_WF.translation()) @ R_WF  # rows: R_WF^T (p_W - o_F)
+    return np.einsum("nji,nj->ni", R_FT, p_F - p_FT)  # rows: R_FT^T (p_F - p_FT)
+
+
 def timeseries_table(sim: KneeSim, times, logs, t_offset=0.0) -> dict[str, np.ndarray]:
     """One table in report units (mm, deg, N), unit in each column name; time is shifted so the
     analysed motion starts at 0 (``t_offset``), and the reference-point translations are the
@@ -295,6 +304,10 @@ def timeseries_table(sim: KneeSim, times, logs, t_offset=0.0) -> dict[str, np.nd
             continue
         table[f"contact_{comp}_N"] = contact[:, i, 0]
         table[f"penetration_{comp}_mm"] = 1e3 * contact[:, i, 1]
+        if comp != "patellofemoral":  # centre of pressure on the tibial plateau (tibia frame)
+            cop_T = _world_points_in_tibia(knee, R, p, contact[:, i, 2:5])
+            table[f"cop_{comp}_anterior_mm"] = 1e3 * cop_T[:, 0]
+            table[f"cop_{comp}_lateral_mm"] = 1e3 * cop_T[:, 2]
     for j, name in enumerate(knee.ligaments.bundle_names):
         table[f"force_{name}_N"] = logs["force"][:, j]
     for j, name in enumerate(knee.ligaments.bundle_names):

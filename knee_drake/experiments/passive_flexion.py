@@ -131,6 +131,15 @@ def summarise(scenario, sim, table, balance, v0) -> dict:
         targets.compare("e1_lateral_contact_zero_flexion", lat_zero, model=model),
     ]
     isometry = isometry_table(grid, names, tolerance=0.05)
+    cop = {}
+    for comp in ("medial", "lateral"):
+        col = f"cop_{comp}_anterior_mm"
+        loaded = window & (table.get(f"contact_{comp}_N", np.zeros(len(flex))) > 1.0)
+        if col in table and np.any(loaded):
+            ap = table[col][loaded]
+            cop[comp] = {"anterior_at_start_mm": float(ap[0]), "anterior_at_end_mm": float(ap[-1]),
+                         "flexion_at_end_deg": float(flex[loaded][-1]),
+                         "rollback_mm": float(ap[0] - ap[-1])}
     summary = {
         "experiment": "passive_flexion",
         "mode": cfg.mode,
@@ -150,6 +159,7 @@ def summarise(scenario, sim, table, balance, v0) -> dict:
                       "medial_gt_lateral_at_0": med0 > lat0,
                       "total_falls_with_flexion": bool(total_contact[-1] < total_contact[0]) if len(total_contact) else None,
                       "lateral_zero_at_deg": lat_zero, "medial_zero_at_deg": med_zero},
+        "centre_of_pressure": cop,
         "max_strain": max_strain,
         "max_strain_overall": max(max_strain.values()) if max_strain else 0.0,
         "isometry": isometry,
