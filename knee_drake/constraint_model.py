@@ -123,8 +123,16 @@ def _signed_distance_grid(mesh_path, lo, n, h, sample_spacing_m=0.15e-3):
     tree = cKDTree(pts)
     axes = [lo[i] + h * np.arange(n[i]) for i in range(3)]
     P = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    _, j = tree.query(P, workers=-1)
-    return np.einsum("ij,ij->i", P - pts[j], nrm[j]).reshape(n)
+    # near the surface (< 3 mm): the dense sample; farther: the mesh vertices suffice (and keep the
+    # k-d tree query fast: an unbounded query of far points visits most of the tree)
+    d, j = tree.query(P, workers=-1, distance_upper_bound=3e-3)
+    far = ~np.isfinite(d)
+    j = np.where(far, 0, j)
+    out = np.einsum("ij,ij->i", P - pts[j], nrm[j])
+    if np.any(far):
+        _, jv = cKDTree(tm.vertices).query(P[far], workers=-1)
+        out[far] = np.einsum("ij,ij->i", P[far] - tm.vertices[jv], tm.vertex_normals[jv])
+    return out.reshape(n)
 
 
 def femur_surface_sdf(anatomy: str = "lenhart2015") -> GridSDF:
@@ -200,23 +208,35 @@ def build_mechanism(reference: str = "thesis_4link", fifth_link: str = "", anato
     links = load_links(names, anatomy, ISOMETRIC_CSV[reference])
     folder = anatomy_folder(anatomy)
     cp = contact_points(anatomy, max_flexion_deg)
-    constraints = list(links)
     energy = None
     if reference == "surface_contact":
+        # one consistent 0° pose for links and contacts: the MRI pose (q = 0), where the Table 3.1
+        # 0° points are defined; link lengths = fibre lengths there (isometric_fibres.csv lengths
+        # are at the spherical path's 0° equilibrium, 0.1-0.7 mm different)
+        links = [mech.Link(l.name, l.p_femur_m, l.p_tibia_m, None) for l in links]
         sdf = femur_surface_sdf(anatomy)
+        contacts = []
         for side in ("medial", "lateral"):
             off = sdf(cp.point_at(side, 0.0))
-            constraints.append(ContactOnSurface(f"{side}_contact", side, cp, sdf, off))
+            contacts.append(ContactOnSurface(f"{side}_contact", side, cp, sdf, off))
+    constraints = list(links) + (contacts if reference == "surface_contact" else [])
     if len(constraints) < 5:
         energy = mech.SumEnergy([mech.BundleEnergy(mech.bundles_from_csv(folder / "ligaments.csv", exclude=names)),
                                  mech.GravityEnergy()])
     return Mechanism(reference, constraints, links, energy, cp)
 
 
+#: Residual tolerance of the solved path (m): rigid links / planes are solved to machine precision;
+#: a contact on the trilinear distance grid of a mesh only to ~1 µm (the grid's gradient jumps at
+#: cell faces).
+TOLERANCE_M = {"thesis_4link": 1e-9, "mesh_isometric": 1e-9, "surface_contact": 1e-6}
+
+
 def solve(mechanism: Mechanism, max_flexion_deg: float = 90.0, step_deg: float = 1.0) -> mech.Path:
     """Solve the mechanism's path 0→max (raises KneeDrakeError when it locks)."""
     grid = np.arange(0.0, max_flexion_deg + 1e-9, step_deg)
-    return mech.solve_path(mechanism.constraints, grid, energy=mechanism.energy)
+    return mech.solve_path(mechanism.constraints, grid, energy=mechanism.energy,
+                           tol_m=TOLERANCE_M[mechanism.reference])
 
 
 def trace(mechanism: Mechanism, path: mech.Path):

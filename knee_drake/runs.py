@@ -227,6 +227,13 @@ def _commit(tmp: Path, out_dir: Path, force: bool) -> Path:
     return out_dir
 
 
+def _close_figure(fig) -> None:
+    """Release a saved figure (pyplot keeps every open figure alive otherwise)."""
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+
+
 def _write_contents(folder: Path, scenario, result: ExperimentResult, wall_time_s,
                     command) -> None:
     (folder / "scenario.yaml").write_text(_scenario_yaml(scenario), encoding="utf-8")
@@ -236,6 +243,7 @@ def _write_contents(folder: Path, scenario, result: ExperimentResult, wall_time_
     for name, fig in result.figures.items():
         _safe_relative(name, "figure name")
         fig.savefig(folder / f"{name}.png", dpi=120)
+        _close_figure(fig)
     if result.replay_html is not None:
         (folder / "replay.html").write_text(result.replay_html, encoding="utf-8")
     for name, content in result.extra_files.items():

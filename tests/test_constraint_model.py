@@ -79,6 +79,17 @@ def test_five_link_ppcl_locks_with_a_clear_error():
         cm.solve(cm.build_mechanism("thesis_4link", "pPCL"), 90.0, 2.0)
 
 
+def test_surface_contact_mechanism_locks_near_extension():
+    """Alternative 1 (3 links + Table 3.1 points on the real femoral surface) has no motion: a
+    clear error at ~0.5° (finding, constraint_based/README.md). Builds the distance grid (~20 s,
+    cached in /tmp) the first time."""
+    m = cm.build_mechanism("surface_contact")
+    # the 0° pose satisfies every constraint (the contacts are offset to their 0° distance)
+    assert np.abs(mech.residuals(m.constraints, np.zeros(6))).max() < 1e-12
+    with pytest.raises(KneeDrakeError, match=r"locks at flexion 0\.\d+ deg.*medial_contact"):
+        cm.solve(m, 10.0, 1.0)
+
+
 def test_constraint_trace_experiment_reports_locking_as_knee_drake_error():
     from knee_drake.experiments import get_experiment
     from knee_drake.scenarios import load_and_validate
@@ -96,6 +107,8 @@ def test_bad_constraint_keys_are_rejected():
         load_and_validate(ROOT / "scenarios/constraint_trace.yaml", ["constraint.fifth_link=LCL"])
     with pytest.raises(KneeDrakeError, match="constraint.reference"):
         load_and_validate(ROOT / "scenarios/constraint_trace.yaml", ["constraint.reference=circle"])
+    with pytest.raises(KneeDrakeError, match="knee.constraint_reference"):
+        load_and_validate(ROOT / "scenarios/passive_flexion_constraint.yaml", ["knee.constraint_reference=circle"])
 
 
 @pytest.fixture(scope="module")

@@ -52,7 +52,7 @@ def run(scenario, progress=None) -> ExperimentResult:
         "locked": False,
         "reached_flexion_deg": float(A[-1, 0]),
         "max_abs_residual_mm": float(table["max_abs_residual_mm"].max()),
-        "residual_tolerance_mm": 1e-6,
+        "residual_tolerance_mm": cm.TOLERANCE_M[cfg.reference] * 1e3,
         "min_sigma_mm_per_rad": float(path.sigma_min.min()),
         "internal_rotation_deg": {"at_0": float(ir[0]), "min": float(ir.min()), "max": float(ir.max()),
                                   "at_90": float(ir[-1]), "change_0_to_end": float(ir[-1] - ir[0])},

@@ -526,10 +526,14 @@ class KneeFlexionServo(LeafSystem):
         output.SetFromVector([self.torque(context)])
 
 
-def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None) -> ExperimentResult:
+def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None, instrument=None) -> ExperimentResult:
     """The tracking stage (see the module docstring). ``feedforward`` = (times (n,), torques (n,
     n_actuated) in actuator order, knee flexion torque (n,) or None) adds recorded efforts to the
-    servos (the forward stage); ``gain_scale`` overrides ``gait.gain_scale``."""
+    servos (the forward stage); ``gain_scale`` overrides ``gait.gain_scale``. ``instrument``
+    (optional) is called as ``instrument(builder, fb, info)`` before the diagram is built
+    (``info``: t0, t1, the reference spline and coordinate names); it may add systems and returns
+    {column prefix: (vector log sink, [column names])}; the logged columns are added to the
+    time series (knee_drake.experiments.gait_knee uses it for the knee muscles and diagnostics)."""
     cfg = scenario.gait
     gain_scale = cfg.gain_scale if gain_scale is None else gain_scale
     builder = DiagramBuilder()
@@ -537,8 +541,10 @@ def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None) -> 
     if detailed:
         from knee_drake.knee import knee_plant_config
 
+        # Two spare force inputs (pelvis marker, co-contraction) + those ``instrument`` asks for.
+        n_extra = 2 + int(getattr(instrument, "num_force_inputs", 0))
         fb = add_full_body(builder, knee_plant_config(scenario.plant_config, scenario.knee.articular),
-                           gain_scale=gain_scale, right_knee=scenario.knee, num_extra_force_inputs=2)
+                           gain_scale=gain_scale, right_knee=scenario.knee, num_extra_force_inputs=n_extra)
     else:
         fb = add_full_body(builder, plant_config_for(scenario), gain_scale=gain_scale)
     plant = fb.plant
@@ -600,6 +606,9 @@ def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None) -> 
     feet = builder.AddNamedSystem("foot_forces", FootForces(plant, fb))
     builder.Connect(plant.get_contact_results_output_port(), feet.get_input_port(0))
     log_f = LogVectorOutput(feet.get_output_port(0), builder, period)
+    extra_logs = instrument(builder, fb, {
+        "t0": t0, "t1": t1, "spline": spline, "names": names, "feedforward": feedforward,
+        "spare_force_inputs": fb.knee.spare_force_inputs[2:] if detailed else []}) if instrument is not None else {}
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     pc = plant.GetMyMutableContextFromRoot(context)
@@ -644,6 +653,10 @@ def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None) -> 
     for k, c in enumerate("xyz"):
         table[f"grf_right_{c}_N"] = Fg[:, k]
         table[f"grf_left_{c}_N"] = Fg[:, 3 + k]
+    for _prefix, (sink, columns) in extra_logs.items():
+        data = sink.FindLog(context).data()
+        for j, col in enumerate(columns):
+            table[col] = data[j]
     w_meas = foot_load_weights(cfg, times + t0)
     table["measured_grf_right_z_N"] = w_meas[:, 0]
     table["measured_grf_left_z_N"] = w_meas[:, 1]

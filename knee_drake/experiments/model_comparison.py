@@ -187,7 +187,10 @@ def run(scenario, progress=None) -> ExperimentResult:
     summary = {"experiment": "model_comparison", "mode": scenario.passive_flexion.mode, "models": per_model,
                "thesis": THESIS, "comparisons": comparisons,
                "wall_time_s": walls}
-    figures = _figures(grids, models) if scenario.output.plots else {}
+    trace = None
+    if "constraint_based" in models:
+        trace = mechanism_path_table(scenario.knee.anatomy, scenario.knee.constraint_reference)
+    figures = _figures(grids, models, trace) if scenario.output.plots else {}
     timeseries = {}
     for articular in models:
         for k, v in grids[articular].items():
@@ -198,7 +201,7 @@ def run(scenario, progress=None) -> ExperimentResult:
     return ExperimentResult(timeseries=timeseries, summary=summary, figures=figures, replay_html=None)
 
 
-def _figures(grids, models):
+def _figures(grids, models, trace=None):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -217,12 +220,28 @@ def _figures(grids, models):
         for ax, (col, label) in zip(np.atleast_1d(axs), cols):
             for m in models:
                 ax.plot(grids[m]["flexion_deg"], grids[m][col], style.get(m, "k-"), label=m)
+            if trace is not None and col in trace:
+                ax.plot(trace["flexion_deg"], trace[col], "0.4", lw=1, label="constraint mechanism trace")
+            if col == "internal_rotation_deg":
+                ax.axhline(THESIS["peak_internal_rotation_deg"]["spherical"], color="b", ls=":", lw=1,
+                           label="thesis peak, spherical (27°)")
+                ax.axhline(THESIS["peak_internal_rotation_deg"]["constraint_based"], color="r", ls=":", lw=1,
+                           label="thesis peak, constraint (24°)")
+                ax.axhspan(8.5, 37.0, color="0.85", alpha=0.5, zorder=0, label="literature band of the peak")
+            elif col == "adduction_deg":
+                ax.axhline(-3.2, color="b", ls=":", lw=1, label="thesis peak, spherical (−3.2°)")
+                ax.axhline(-1.2, color="r", ls=":", lw=1, label="thesis peak, constraint (−1.2°)")
+            elif col == "contact_lateral_N":
+                ax.axvline(THESIS["lateral_contact_zero_deg"], color="r", ls=":", lw=1,
+                           label="thesis: lateral 0 at 32° (constraint)")
+            elif col == "contact_medial_N":
+                ax.plot([0.0], [THESIS["max_contact_N"]], "k*", ms=9, label="thesis: max 205 N (total) at 0°")
             ax.set_xlabel("flexion (deg)")
             ax.set_ylabel(label)
             ax.grid(alpha=0.3)
-            ax.legend()
-        fig.suptitle(f"spherical vs constraint-based knee, passive flexion (cf. thesis {name.split('_')[0]} "
-                     f"{name.split('_')[1]})")
+            ax.legend(fontsize=7)
+        fig_no = {"fig4_4_rotations": "Fig 4.4", "fig4_5_translations": "Fig 4.5", "fig4_6_contact": "Fig 4.6"}[name]
+        fig.suptitle(f"spherical vs constraint-based knee, passive flexion (cf. thesis {fig_no})")
         fig.tight_layout()
         figs[name] = fig
     return figs

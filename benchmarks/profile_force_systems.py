@@ -1,0 +1,194 @@
+"""Cost of the Python force systems per simulated step (issue "Speed").
+
+Times, for one scenario (default ``scenarios/passive_flexion.yaml``) with its own plant, time step
+and simulator configuration, the same simulated span (the scenario's whole schedule) from the 0°
+pose:
+
+- ``bare``: the MultibodyPlant alone (same SDF, contact, joint damping, gravity);
+- ``empty_leaf``: + a trivial Python ``LeafSystem`` whose ``spatial_forces`` output is an empty
+  list (the price of one Python callback per step and nothing else);
+- ``ligaments_empty``: + a ``LigamentSystem`` with no bundles (that plus its cache entry and
+  input-port evaluations);
+- ``ligaments``: + the scenario's ``LigamentSystem``;
+- ``full``: the experiment's diagram (``build_knee_sim``: ligaments, flexion driver, contact
+  reporter, loggers) advanced with ``simulate()`` (health monitor, 50 ms chunks).
+
+Each is repeated ``--repeat`` times; the minimum wall time and the minimum process CPU time
+(``time.process_time``; the machine is shared, so wall time includes other jobs) are reported, as
+µs per step. Without ligaments the tibia falls off the femur and the plant does less contact work,
+so ``bare`` is a lower bound.
+
+    python benchmarks/profile_force_systems.py [scenario.yaml] [--repeat 5] [--json out.json]
+    python benchmarks/profile_force_systems.py --cprofile   # cProfile of the full diagram
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+
+def _empty_leaf_system():
+    from pydrake.common.value import AbstractValue
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+    from pydrake.systems.framework import LeafSystem
+
+    class EmptyForces(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+            self.DeclareAbstractOutputPort("spatial_forces",
+                                           lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+                                           self._calc)
+
+        def _calc(self, context, output):
+            output.set_value([])
+
+    return EmptyForces()
+
+
+def build_plain(scenario, kind: str):
+    """Plant only, plus the force system ``kind`` (see the module docstring)."""
+    from run_benchmarks import build_plain_diagram
+
+    if kind == "bare":
+        return build_plain_diagram(scenario, False)
+    if kind == "ligaments_empty":
+        return build_plain_diagram(scenario, "empty")
+    if kind == "ligaments":
+        return build_plain_diagram(scenario, True)
+    if kind == "empty_leaf":
+        # build_plain_diagram has no hook for adding a system: wrap DiagramBuilder.Build for the
+        # duration of the call so that the bare plant gets the trivial force system.
+        from pydrake.systems.framework import DiagramBuilder
+
+        original = DiagramBuilder.Build
+
+        def build_with_leaf(builder):
+            plant = builder.GetSubsystemByName("plant")
+            leaf = builder.AddSystem(_empty_leaf_system())
+            builder.Connect(plant.get_body_poses_output_port(), leaf.get_input_port(0))
+            builder.Connect(leaf.get_output_port(0), plant.get_applied_spatial_force_input_port())
+            return original(builder)
+
+        DiagramBuilder.Build = build_with_leaf
+        try:
+            return build_plain_diagram(scenario, False)
+        finally:
+            DiagramBuilder.Build = original
+    raise ValueError(kind)
+
+
+def time_plain(scenario, kind: str, sim_time_s: float) -> dict:
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+    diagram = build_plain(scenario, kind)
+    context = diagram.CreateDefaultContext()
+    simulator = Simulator(diagram, context)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    simulator.Initialize()
+    w, c = time.perf_counter(), time.process_time()
+    simulator.AdvanceTo(sim_time_s)
+    return {"wall_s": time.perf_counter() - w, "cpu_s": time.process_time() - c,
+            "steps": simulator.get_num_steps_taken(), "sim_s": context.get_time()}
+
+
+def time_full(scenario, sim_time_s: float) -> dict:
+    from knee_drake.experiments.passive_flexion import schedule_for
+    from knee_drake.simulation import build_knee_sim, simulate
+
+    schedule, _ = schedule_for(scenario.passive_flexion)
+    sim = build_knee_sim(scenario, schedule=schedule)
+    context = sim.diagram.CreateDefaultContext()
+    sim.knee.set_jcs(sim.knee.plant.GetMyMutableContextFromRoot(context))
+    w, c = time.perf_counter(), time.process_time()
+    simulator = simulate(sim, context, sim_time_s, scenario.simulator_config)
+    return {"wall_s": time.perf_counter() - w, "cpu_s": time.process_time() - c,
+            "steps": simulator.get_num_steps_taken(), "sim_s": context.get_time()}
+
+
+KINDS = ("bare", "empty_leaf", "ligaments_empty", "ligaments", "full")
+
+
+def measure(scenario, sim_time_s: float, repeat: int) -> dict:
+    results = {}
+    # Interleave the kinds so that a burst of load from other jobs hits them all alike.
+    runs = {k: [] for k in KINDS}
+    for _ in range(repeat):
+        for kind in KINDS:
+            r = time_full(scenario, sim_time_s) if kind == "full" else time_plain(scenario, kind, sim_time_s)
+            runs[kind].append(r)
+    for kind, rs in runs.items():
+        steps = rs[0]["steps"]
+        wall = min(r["wall_s"] for r in rs)
+        cpu = min(r["cpu_s"] for r in rs)
+        results[kind] = {"steps": steps, "sim_s": rs[0]["sim_s"], "wall_s": wall, "cpu_s": cpu,
+                         "us_per_step_wall": 1e6 * wall / max(steps, 1),
+                         "us_per_step_cpu": 1e6 * cpu / max(steps, 1),
+                         "runs_wall_s": [r["wall_s"] for r in rs]}
+    bare = results["bare"]
+    for kind, r in results.items():
+        r["wall_over_bare"] = r["wall_s"] / bare["wall_s"]
+        r["cpu_over_bare"] = r["cpu_s"] / bare["cpu_s"] if bare["cpu_s"] > 0 else None
+    return results
+
+
+def cprofile_full(scenario, sim_time_s: float, top: int = 30) -> None:
+    import cProfile
+    import pstats
+
+    prof = cProfile.Profile()
+    prof.enable()
+    r = time_full(scenario, sim_time_s)
+    prof.disable()
+    print(f"full diagram: {r['steps']} steps, {r['wall_s']:.2f} s wall (profiled)")
+    stats = pstats.Stats(prof).sort_stats("tottime")
+    stats.print_stats(top)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("scenario", nargs="?", default=str(REPO / "scenarios" / "passive_flexion.yaml"))
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--sim-time", type=float, default=None,
+                    help="simulated seconds (default: the scenario's whole schedule)")
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--cprofile", action="store_true")
+    args = ap.parse_args(argv)
+
+    from knee_drake.experiments.passive_flexion import schedule_for
+    from knee_drake.scenarios import load_and_validate
+
+    scenario = load_and_validate(Path(args.scenario), ["output.plots=false"])
+    sim_time = args.sim_time or schedule_for(scenario.passive_flexion)[1]
+    if args.cprofile:
+        cprofile_full(scenario, sim_time)
+        return 0
+    load0 = os.getloadavg()
+    res = measure(scenario, sim_time, args.repeat)
+    load1 = os.getloadavg()
+    print(f"scenario {Path(args.scenario).name}: {sim_time:g} s simulated, time step "
+          f"{scenario.plant_config.time_step:g} s, best of {args.repeat}; "
+          f"load average {load0[0]:.2f} -> {load1[0]:.2f} on {os.cpu_count()} CPUs")
+    print(f"{'system':<16} {'steps':>6} {'wall s':>7} {'cpu s':>7} {'µs/step wall':>13} "
+          f"{'µs/step cpu':>12} {'wall/bare':>9} {'cpu/bare':>9}")
+    for kind, r in res.items():
+        print(f"{kind:<16} {r['steps']:>6} {r['wall_s']:>7.3f} {r['cpu_s']:>7.3f} {r['us_per_step_wall']:>13.1f} "
+              f"{r['us_per_step_cpu']:>12.1f} {r['wall_over_bare']:>9.2f} {r['cpu_over_bare']:>9.2f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"scenario": args.scenario, "sim_time_s": sim_time,
+                                               "load_before": load0, "load_after": load1,
+                                               "results": res}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
