@@ -16,6 +16,11 @@ Stages (each a function here, driven by ``tools/generate_constraint_condyles.py`
      ``meshes/femur_articular_coarse.obj``) — a :class:`ContactOnSurface` constraint with a signed
      distance grid of the mesh. The contact points, not an energy, decide the rotation.
      (``fifth_link`` adds dMCL / pACL / pPCL: over-constrained, it must lock with a clear error.)
+     Finding: it locks at ~0.4° (constraint_based/README.md).
+   * ``mesh_isometric`` — the thesis's structure with fibres chosen isometric along the
+     mesh-contact knee's passive flexion (real articular surfaces) instead of the spherical path
+     (``isometric_fibres_mesh_reference.csv``, ``tools/generate_constraint_condyles.py
+     --mesh-reference``).
 
 2. **trace** (:func:`knee_drake.condyles.generate_condyles`): the Table 3.1 points traced in the
    femur frame → profile, sphere chain (1 mm spacing, 3 mm radius), tube mesh.

@@ -12,6 +12,8 @@ damping force is negligible either way.)
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import LeafSystem
@@ -74,34 +76,49 @@ class ContactReporter(LeafSystem):
         return c if c is not None else self._compartment_of.get(id_b)
 
     def _calc(self, context, output):
+        # Evaluated at the log rate and by the health monitor: plain Python floats per
+        # compartment and one small array at the end instead of a dozen numpy calls. The
+        # arithmetic is unchanged (|f| = sqrt(f.f) as np.linalg.norm computes it).
         results: ContactResults = self._contact.Eval(context)
         n = len(COMPARTMENTS)
-        force = np.zeros(n)
-        depth = np.zeros(n)
-        cop = np.zeros((n, 3))
+        force = [0.0] * n
+        depth = [0.0] * n
+        cop = [None] * n  # force-weighted sum of the contact points, (3,) arrays
+        compartment_of = self._compartment_of.get
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
             pair = info.point_pair()
-            c = self.compartment(pair.id_A, pair.id_B)
+            c = compartment_of(pair.id_A)
             if c is None:
-                continue
-            f = np.linalg.norm(info.contact_force())
+                c = compartment_of(pair.id_B)
+                if c is None:
+                    continue
+            fc = info.contact_force()
+            f = math.sqrt(fc.dot(fc))
             force[c] += f
             depth[c] = max(depth[c], pair.depth)
-            cop[c] += f * info.contact_point()
+            weighted = f * info.contact_point()
+            cop[c] = weighted if cop[c] is None else cop[c] + weighted
         for i in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(i)
             surface = info.contact_surface()
-            c = self.compartment(surface.id_M(), surface.id_N())
+            c = compartment_of(surface.id_M())
             if c is None:
-                continue
-            f = np.linalg.norm(info.F_Ac_W().translational())
+                c = compartment_of(surface.id_N())
+                if c is None:
+                    continue
+            ft = info.F_Ac_W().translational()
+            f = math.sqrt(ft.dot(ft))
             force[c] += f
-            cop[c] += f * surface.centroid()
-        with np.errstate(invalid="ignore", divide="ignore"):
-            cop = np.where(force[:, None] > 1e-9, cop / force[:, None], np.nan)
-        out = np.column_stack([force, depth, cop]).reshape(-1)
-        output.SetFromVector(out)
+            weighted = f * surface.centroid()
+            cop[c] = weighted if cop[c] is None else cop[c] + weighted
+        out = np.empty((n, PER_COMPARTMENT))
+        for c in range(n):
+            out[c, 0] = force[c]
+            out[c, 1] = depth[c]
+            # Centre of pressure: NaN without (meaningful) contact.
+            out[c, 2:] = cop[c] / force[c] if force[c] > 1e-9 else np.nan
+        output.SetFromVector(out.reshape(-1))
 
 
 def contact_columns() -> list[str]:

@@ -442,15 +442,6 @@ def apply_edits(bundles: list[Bundle], edits: list[LigamentEdit] | None = None,
 # ---------------------------------------------------------------------------
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (n,3) arrays (np.cross is ~5x slower for small n)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
-
-
 class _LigamentState:
     """Cached per-context results (arrays of length n, SI) plus the force list."""
 
@@ -513,7 +504,8 @@ class LigamentSystem(LeafSystem):
         self._eps1 = np.array([b.eps1 for b in bundles], dtype=float)
         self._c = np.array([b.damping_N_s_per_m for b in bundles], dtype=float)
         self._index = {name: i for i, name in enumerate(self.bundle_names)}
-        # Precomputed arrays for the hot path.
+        # Precomputed arrays for the hot path (_calc_state). The 2n attachment points are
+        # ordered: first the n on body_a, then the n on body_b; ``_slots`` is each point's body.
         k = len(self._body_indices)
         self._body_index_list = [int(bi) for bi in self._body_indices]
         self._slots = np.concatenate([self._ia, self._ib])
@@ -522,9 +514,21 @@ class LigamentSystem(LeafSystem):
         self._incidence[self._slots, np.arange(2 * n)] = 1.0
         self._eps_t = 2.0 * self._eps1
         self._slack_lin = (1.0 + self._eps1) * self._slack
-        self._R = np.zeros((k, 3, 3))
-        self._pvw = np.zeros((k, 3, 3))
-        self._zero3 = np.zeros(3)
+        # Per-body pose [R | p] (GetAsMatrix34) and spatial velocity [w, v] (get_coeffs), filled
+        # with two pybind calls per body per step.
+        self._X34 = np.zeros((k, 3, 4))
+        self._V6 = np.zeros((k, 6))
+        # Cross products without np.cross (slow for small n) or a 9-ufunc helper: with
+        # a1 = a[[1, 2, 0]] and a2 = a[[2, 0, 1]], a x b = a1 * b2 - a2 * b1 (the same products
+        # and differences, so bitwise the same as the component formula). The permuted copies
+        # come for free from one fancy-index gather per step: the rows of R and p in the order
+        # 0 1 2 | 1 2 0 | 2 0 1 give r = R p and its two permutations from one einsum, and the
+        # velocity columns gathered as [w1, w2, v].
+        rows9 = np.array([0, 1, 2, 1, 2, 0, 2, 0, 1])
+        self._gather_X = (self._slots[:, None], rows9[None, :])  # -> (2n, 9, 4)
+        self._gather_V = (self._slots[:, None], np.array([1, 2, 0, 2, 0, 1, 3, 4, 5])[None, :])
+        # Bodies that receive a force (not the world); their output objects are reused.
+        self._force_slots = [(j, bi) for j, bi in enumerate(self._body_index_list) if bi != 0]
 
         self._poses_port = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()]))
@@ -570,54 +574,66 @@ class LigamentSystem(LeafSystem):
 
     # -- computation ----------------------------------------------------
     def _calc_state(self, context, abstract_value):
+        # The hot path: once per time step. Python/numpy call overhead dominates for ~12
+        # bundles, so the code minimises the number of numpy calls; every arithmetic operation
+        # is the same (same operands, same order) as the plain formulation, so the results are
+        # bitwise those of the reference implementation (tests/test_ligaments.py, and
+        # benchmarks/force_system_profile.md for the check).
         state = abstract_value.get_mutable_value()
         n = self._n
+        if n == 0:  # the allocated state (empty arrays, no forces) is the answer
+            return
         poses = self._poses_port.Eval(context)
         vels = self._velocities_port.Eval(context)
-        R = self._R
-        pvw = self._pvw  # rows: (k, 3 [p, v, w], 3)
+        X34 = self._X34
+        V6 = self._V6
         for j, bi in enumerate(self._body_index_list):
-            X = poses[bi]
-            R[j] = X.rotation().matrix()
-            V = vels[bi]
-            pvw[j, 0] = X.translation()
-            pvw[j, 1] = V.translational()
-            pvw[j, 2] = V.rotational()
-        # All 2n attachment points at once: first the n on body_a, then the n on body_b.
-        S = self._slots
-        r = np.einsum("mij,mj->mi", R[S], self._points)  # body origin -> point, world
-        g = pvw[S]
-        pos = g[:, 0] + r
-        vel = g[:, 1] + _cross(g[:, 2], r)
-        d = pos[:n] - pos[n:]  # from the body_b point to the body_a point
+            X34[j] = poses[bi].GetAsMatrix34()
+            V6[j] = vels[bi].get_coeffs()
+        # Per attachment point: [R | p] rows in the order 0 1 2 | 1 2 0 | 2 0 1 and [w1, w2, v].
+        Xs = X34[self._gather_X]  # (2n, 9, 4)
+        Vs = V6[self._gather_V]  # (2n, 9)
+        r9 = np.einsum("mij,mj->mi", Xs[:, :, :3], self._points)  # [r, r1, r2], world
+        r1 = r9[:, 3:6]
+        r2 = r9[:, 6:9]
+        pos9 = Xs[:, :, 3] + r9  # attachment points in world [pos, pos1, pos2]
+        vel = Vs[:, 6:] + (Vs[:, 0:3] * r2 - Vs[:, 3:6] * r1)  # v + w x r
+        d9 = pos9[:n] - pos9[n:]  # from the body_b point to the body_a point, [d, d1, d2]
         dv = vel[:n] - vel[n:]
+        d = d9[:, :3]
         length = np.sqrt(np.einsum("ni,ni->n", d, d))
-        u = d / np.maximum(length, 1e-12)[:, None]
-        rate = np.einsum("ni,ni->n", u, dv)
+        u9 = d9 / np.maximum(length, 1e-12)[:, None]
+        rate = np.einsum("ni,ni->n", u9[:, :3], dv)
         stretch = length - self._slack
         eps = stretch / self._slack
         elastic = np.where(eps <= self._eps_t, self._k1 * stretch * stretch,
                            self._k2 * (length - self._slack_lin))
-        tension = np.where(eps > 0.0, elastic, 0.0)
-        tension = tension + np.where((eps > 0.0) & (rate > 0.0), self._c * rate, 0.0)
-        f_b = tension[:, None] * u  # force on body_b (towards a); body_a gets -f_b
-        f_all = np.concatenate([-f_b, f_b])
-        force_sum = self._incidence @ f_all
-        torque_sum = self._incidence @ _cross(r, f_all)
-        forces = []
-        for j, bi in enumerate(self._body_index_list):
-            if bi == 0:  # the world body: nothing to push
-                continue
-            ext = ExternallyAppliedSpatialForce()
-            ext.body_index = BodyIndex(bi)
-            ext.p_BoBq_B = self._zero3
+        taut = eps > 0.0
+        tension = np.where(taut, elastic, 0.0)
+        tension = tension + np.where(taut & (rate > 0.0), self._c * rate, 0.0)
+        f9 = tension[:, None] * u9  # force on body_b (towards a) [f, f1, f2]; body_a gets -f
+        fall9 = np.concatenate([-f9, f9])
+        # incidence @ (2n, 3) as before (a C-contiguous operand: the same BLAS call).
+        force_sum = self._incidence @ np.ascontiguousarray(fall9[:, :3])
+        torque_sum = self._incidence @ (r1 * fall9[:, 6:9] - r2 * fall9[:, 3:6])  # sum r x f
+        # One ExternallyAppliedSpatialForce per body, created once per context (this state
+        # object is the context's cache value) and updated in place: the output port copies
+        # them into a C++ vector, so nothing downstream holds on to these Python objects.
+        forces = state.spatial_forces
+        if len(forces) != len(self._force_slots):
+            forces = []
+            for j, bi in self._force_slots:
+                ext = ExternallyAppliedSpatialForce()
+                ext.body_index = BodyIndex(bi)
+                ext.p_BoBq_B = np.zeros(3)
+                forces.append(ext)
+            state.spatial_forces = forces
+        for ext, (j, _) in zip(forces, self._force_slots):
             ext.F_Bq_W = SpatialForce(torque_sum[j], force_sum[j])
-            forces.append(ext)
         state.length = length
         state.strain = eps
         state.force = tension
         state.rate = rate
-        state.spatial_forces = forces
 
     def _calc_spatial_forces(self, context, output):
         output.set_value(self._cache.Eval(context).spatial_forces)

@@ -4,6 +4,7 @@ the logs into one time-series table (SI arrays; conversion to report units happe
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -147,14 +148,19 @@ def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0):
     energy_state = {"min": None}  # lowest energy since the input power became zero
 
     def monitor(root_context):
+        # Called after every step: the common path (no periodic check due) is kept minimal.
         counter["n"] += 1
         pc = plant.GetMyContextFromRoot(root_context)
         x = plant.GetPositionsAndVelocities(pc)
-        t = root_context.get_time() + t_offset
-        if not np.all(np.isfinite(x)):
+        # The sum of the state is finite unless an entry is NaN/Inf (or the entries are so
+        # large that the sum overflows): one cheap reduction per step, and the exact test only
+        # when it is not finite.
+        if not math.isfinite(x.sum()) and not np.all(np.isfinite(x)):
+            t = root_context.get_time() + t_offset
             return EventStatus.Failed(sim.diagram, f"monitor 'finite_state': NaN/Inf in the state at t = {t:.4f} s")
         if counter["n"] % every:
             return EventStatus.DidNothing()
+        t = root_context.get_time() + t_offset
         # Energy first: a numerical blow-up shows as energy growth before the tibia flies off.
         if limits.energy_growth_J is not None:
             if input_power_is_zero(sim, root_context.get_time()):

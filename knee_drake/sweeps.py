@@ -919,6 +919,14 @@ def run_sweep(sweep: Sweep, out_dir=None, workers: int | None = None, scheduler:
     if executor is None:
         executor = DaskExecutor(scheduler) if scheduler else LocalExecutor(workers)
     interrupted = None
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        import signal
+
+        def _on_sigterm(signum, frame):  # SIGTERM: stop like Ctrl-C (table written, rerun resumes)
+            from knee_drake.runs import RunInterrupted
+            raise RunInterrupted(signum)
+        previous = (signal, signal.signal(signal.SIGTERM, _on_sigterm))
     try:
         for key, res in executor.run(run_case, jobs):
             row = rows[key]
@@ -932,6 +940,8 @@ def run_sweep(sweep: Sweep, out_dir=None, workers: int | None = None, scheduler:
     except KeyboardInterrupt as e:
         interrupted = e
     finally:
+        if previous is not None:
+            previous[0].signal(previous[0].SIGTERM, previous[1])
         if owned:
             try:
                 executor.close()
@@ -940,6 +950,15 @@ def run_sweep(sweep: Sweep, out_dir=None, workers: int | None = None, scheduler:
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - t0
+    # After an interruption, cases already handed to a worker may have finished meanwhile.
+    for key, row in rows.items():
+        folder = cases_dir / key
+        if row["status"] == STATUS_PENDING and read_status(folder) == STATUS_COMPLETE:
+            try:
+                summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+            except (OSError, ValueError):
+                continue
+            _fill(row, sweep, STATUS_COMPLETE, None, summary, _completed_wall_time(folder))
     table = [rows[c.case_id] for c in cases]
     files = write_table(out, table)
     summary, figs = analyse(sweep, table, out, wall_time_s=wall,

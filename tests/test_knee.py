@@ -162,7 +162,7 @@ def test_same_scenario_gives_identical_numbers():
     a = passive_flexion.run(s).timeseries
     b = passive_flexion.run(s).timeseries
     for k in a:
-        assert np.array_equal(a[k], b[k]), k
+        assert np.array_equal(a[k], b[k], equal_nan=True), k
 
 
 def test_ligament_edit_changes_the_result():

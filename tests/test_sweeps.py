@@ -4,6 +4,9 @@ through a Dask LocalCluster, resumed after an interruption, with a failing case.
 
 import math
 import os
+import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -228,33 +231,44 @@ def test_analysis_outputs(tmp_path):
 
 @pytest.fixture(scope="module")
 def local_sweep(tmp_path_factory):
-    """Run SMALL locally in two goes: one case (as if killed after the first case), then a
-    rerun that must compute only the missing ones. Returns (out dir, stats of the first run)."""
+    """Run SMALL with the CLI in a subprocess, killed (SIGTERM) once the first case is COMPLETE,
+    then rerun it in-process: only the missing cases may run. Returns what the checks need."""
     tmp = tmp_path_factory.mktemp("sweep_local")
     path = write_sweep(tmp, SMALL)
     out = tmp / "out"
-    first = run_sweep(load_sweep(path), out_dir=out, workers=2, max_cases=1, progress=False)
-    done = [r for r in first.table if r["status"] == "COMPLETE"]
-    assert len(done) == 1 and [r["status"] for r in first.table].count("PENDING") == 2
-    folder = out / done[0]["run_dir"]
-    before = {p.name: p.stat().st_mtime_ns for p in folder.iterdir()}
-    # A case killed mid-run leaves STATUS INCOMPLETE: it must be run again.
-    killed = out / first.table[1]["run_dir"]
-    killed.mkdir(parents=True)
-    (killed / "STATUS").write_text("INCOMPLETE\n")
+    proc = subprocess.Popen([sys.executable, "-m", "knee_drake", "sweep", str(path), "--out", str(out),
+                             "--workers", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    deadline = time.monotonic() + 90
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if any(p.read_text().strip() == "COMPLETE" for p in out.glob("cases/*/STATUS")):
+                break
+            time.sleep(0.05)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err.decode()[-2000:]  # interrupted by SIGTERM
+    complete = {p.parent.name: {q.name: q.stat().st_mtime_ns for q in p.parent.iterdir()}
+                for p in out.glob("cases/*/STATUS") if p.read_text().strip() == "COMPLETE"}
+    first = read_table(out / "results.csv")  # written on the way out
+    assert len(complete) == 1 and first[0]["status"] == "COMPLETE", first
+    assert [r["status"] for r in first][1:] == ["PENDING", "PENDING"]
     time.sleep(0.05)
     second = run_sweep(load_sweep(path), out_dir=out, workers=2, progress=False)
-    return out, folder, before, first, second
+    return out, complete, first, second
 
 
 def test_resume_runs_only_missing_cases_and_records_failures(local_sweep):
-    out, folder, before, first, second = local_sweep
-    # The first case was not touched by the rerun.
-    assert {p.name: p.stat().st_mtime_ns for p in folder.iterdir()} == before
+    out, complete, first, second = local_sweep
+    # The case finished before the kill was not touched by the rerun.
+    for name, mtimes in complete.items():
+        assert {q.name: q.stat().st_mtime_ns for q in (out / "cases" / name).iterdir()} == mtimes
     rows = second.table
     assert [r["status"] for r in rows] == ["COMPLETE", "COMPLETE", "FAILED"]
     assert [r["resumed"] for r in rows] == [True, False, False]
-    assert rows[0]["peak_ir_deg"] == first.table[0]["peak_ir_deg"]
+    assert rows[0]["peak_ir_deg"] == first[0]["peak_ir_deg"]
     assert "slack_length_scale: must be > 0" in rows[2]["error"]
     assert (out / rows[2]["run_dir"] / "STATUS").read_text().startswith("FAILED")
     assert (out / rows[1]["run_dir"] / "STATUS").read_text().strip() == "COMPLETE"
@@ -266,6 +280,7 @@ def test_resume_runs_only_missing_cases_and_records_failures(local_sweep):
     assert disk[1]["peak_ir_deg"] == rows[1]["peak_ir_deg"]  # repr round trip: exact
     assert second.summary["complete"] == 2 and second.summary["failed"] == 1
     assert second.summary["resumed"] == 1 and second.summary["run_now"] == 2
+
     try:
         import pyarrow.parquet as pq
     except ImportError:
@@ -276,6 +291,15 @@ def test_resume_runs_only_missing_cases_and_records_failures(local_sweep):
         assert t[1]["peak_ir_deg"] == rows[1]["peak_ir_deg"]
     assert (out / "line_peak_ir_pcapm_slack.png").is_file()
     assert (out / "cases.json").is_file() and (out / "sweep_summary.md").is_file()
+
+
+def test_max_cases_zero_runs_nothing(tmp_path):
+    result = run_sweep(load_sweep(write_sweep(tmp_path, SMALL)), out_dir=tmp_path / "out", max_cases=0,
+                       progress=False)
+    assert [r["status"] for r in result.table] == ["PENDING", "PENDING", "PENDING"]
+    assert not list((tmp_path / "out" / "cases").iterdir())
+    with pytest.raises(KneeDrakeError, match="--workers must be >= 1"):
+        run_sweep(load_sweep(write_sweep(tmp_path, SMALL)), out_dir=tmp_path / "o2", workers=0)
 
 
 def test_dask_local_cluster_gives_identical_results(local_sweep, tmp_path):
