@@ -135,6 +135,14 @@ class TibialLoad(LeafSystem):
             mass = tibia.get_mass(ctx)
             self._com_T = np.asarray(tibia.CalcCenterOfMassInBodyFrame(ctx), dtype=float)
             self._weight = -mass * np.asarray(plant.gravity_field().gravity_vector(), dtype=float)
+        self._tibia_i = int(self._tibia_index)
+        self._weight_force = None  # the constant weight-support force, applied at the COM
+        if self._weight is not None:
+            w = ExternallyAppliedSpatialForce()
+            w.body_index = self._tibia_index
+            w.p_BoBq_B = self._com_T
+            w.F_Bq_W = SpatialForce(np.zeros(3), self._weight)
+            self._weight_force = w
         self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
                                        self._calc_forces)
@@ -143,36 +151,35 @@ class TibialLoad(LeafSystem):
     def get_body_poses_input_port(self):
         return self._poses
 
+    def _hand(self, context):
+        """(force magnitude, torque magnitude, force N, torque N·m, X_WT) now: the one
+        computation behind both outputs and :meth:`wrench_W`."""
+        X_WT = self._poses.Eval(context)[self._tibia_i]
+        R = X_WT.rotation().matrix()
+        t = context.get_time()
+        f_mag = self._force(t)
+        tau_mag = self._torque(t)
+        return f_mag, tau_mag, f_mag * (R @ self._direction), tau_mag * (R @ self._axis), X_WT
+
     def wrench_W(self, context):
         """(force N, torque N·m, point of application in world m) of the hand load now (weight
         support excluded)."""
-        X_WT = self._poses.Eval(context)[int(self._tibia_index)]
-        R = X_WT.rotation().matrix()
-        t = context.get_time()
-        f = self._force(t) * (R @ self._direction)
-        tau = self._torque(t) * (R @ self._axis)
+        _, _, f, tau, X_WT = self._hand(context)
         return f, tau, X_WT.multiply(self._point)
 
     def _calc_forces(self, context, output):
-        f, tau, _ = self.wrench_W(context)
-        out = []
+        # Every step. The output port copies the list into a C++ vector, so the constant
+        # weight-support force can be one object made in __init__.
+        _, _, f, tau, _ = self._hand(context)
         sf = self._Applied()
         sf.body_index = self._tibia_index
         sf.p_BoBq_B = self._point
         sf.F_Bq_W = self._SpatialForce(tau, f)
-        out.append(sf)
-        if self._weight is not None:
-            w = self._Applied()
-            w.body_index = self._tibia_index
-            w.p_BoBq_B = self._com_T
-            w.F_Bq_W = self._SpatialForce(np.zeros(3), self._weight)
-            out.append(w)
-        output.set_value(out)
+        output.set_value([sf] if self._weight_force is None else [sf, self._weight_force])
 
     def _calc_load(self, context, output):
-        f, _, _ = self.wrench_W(context)
-        t = context.get_time()
-        output.SetFromVector([self._force(t), self._torque(t), *f])
+        f_mag, tau_mag, f, _, _ = self._hand(context)
+        output.SetFromVector([f_mag, tau_mag, *f])
 
     def support_wrench_W(self, context):
         """(force N, point in world m) of the weight support, or None."""

@@ -183,6 +183,18 @@ class GaitConfig:
     # forward mode: servo stiffness of the forward stage as a fraction of the tracking stage's
     # (the recorded torques are the feed-forward; the servos are the PD corrections).
     forward_gain_fraction: float = 0.1
+    # Detailed knee in gait (knee_drake.experiments.gait_knee): ligament conditions run one after
+    # the other in forward mode (each: tracking stage, then forward stage); empty = the `knee`
+    # section's condition only (the original single run).
+    conditions: list[str] = dc.field(default_factory=list)
+    # Muscles crossing the knee (gait_knee.KNEE_MUSCLES: quadriceps via the patellar tendon,
+    # hamstrings, gastrocnemius, gracilis, sartorius, TFL) as trained length servos about the
+    # intact knee's passive path: co-contraction tone as a fraction of each muscle's Fmax while the
+    # right foot carries load in the recorded trial (stance) and in swing; 0 and 0 = no muscles.
+    knee_muscle_tone_stance: float = 0.0
+    knee_muscle_tone_swing: float = 0.0
+    # Short-range stiffness factor of the active muscles (k = gamma * force / optimal fibre length).
+    knee_muscle_gamma: float = 23.0
 
 
 GAIT_MODES = ("standing", "tracking", "forward")
@@ -723,6 +735,11 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
     number("gait.knee_servo_kd_over_kp_s", g.knee_servo_kd_over_kp_s, ge=0, le=0.1)
     number("gait.forward_gain_fraction", g.forward_gain_fraction, gt=0, le=1)
     number("gait.knee_cocontraction_N", g.knee_cocontraction_N, lo_hi=(0.0, 5000.0))
+    for c in g.conditions:
+        enum("gait.conditions", c, CONDITIONS)
+    number("gait.knee_muscle_tone_stance", g.knee_muscle_tone_stance, lo_hi=(0.0, 1.0))
+    number("gait.knee_muscle_tone_swing", g.knee_muscle_tone_swing, lo_hi=(0.0, 1.0))
+    number("gait.knee_muscle_gamma", g.knee_muscle_gamma, lo_hi=(0.0, 200.0))
     if g.belt_speed_m_s is not None:
         number("gait.belt_speed_m_s", g.belt_speed_m_s, lo_hi=(-5.0, 5.0))
     for key in ("ik_file", "grf_file", "trc_file", "id_file"):

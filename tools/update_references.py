@@ -25,6 +25,8 @@ SHORT_OVERRIDES: dict[str, list[str]] = {
     # Hydroelastic contact costs ~9 ms a step: sweep 0->20° only in the default test.
     "passive_flexion_mesh": ["passive_flexion.target_flexion_deg=20", "passive_flexion.sweep_rate_deg_per_s=40",
                              "passive_flexion.settle_time_s=0.3"],
+    "default_knee_decision": ["passive_flexion.target_flexion_deg=20", "passive_flexion.sweep_rate_deg_per_s=40",
+                              "passive_flexion.settle_time_s=0.3"],
 }
 
 

@@ -363,12 +363,16 @@ def run(scenario, progress=None) -> ExperimentResult:
         return run_standing(scenario, progress)
     if cfg.mode == "tracking":
         return run_tracking(scenario, progress)
+    if cfg.conditions or cfg.knee_muscle_tone_stance > 0 or cfg.knee_muscle_tone_swing > 0:
+        from knee_drake.experiments import gait_knee
+
+        return gait_knee.run(scenario, progress)
     if cfg.mode == "forward":
         return run_forward(scenario, progress)
     raise KneeDrakeError(f"gait.mode: must be standing, tracking or forward, got {cfg.mode!r}")
 
 
-def run_forward(scenario, progress=None) -> ExperimentResult:
+def run_forward(scenario, progress=None, instrument=None) -> ExperimentResult:
     """LifeMOD's second stage: forward dynamics driven by the efforts recorded in the tracking
     stage ("trained" actuators). First the tracking run (stiff servos, the inverse-dynamics stage)
     records every joint's torque; then the same model is driven by those torques as feed-forward
@@ -379,7 +383,11 @@ def run_forward(scenario, progress=None) -> ExperimentResult:
     def part(a, b):
         return (lambda f, m: progress(a + (b - a) * f, m)) if progress is not None else None
 
-    inverse = run_tracking(scenario, part(0.0, 0.5))
+    import time as _time
+
+    _w0 = _time.perf_counter()
+    inverse = run_tracking(scenario, part(0.0, 0.5), instrument=instrument)
+    _w1 = _time.perf_counter()
     names = list(inverse.summary["joint_torque_peak_N_m"])
     tt = inverse.timeseries["time_s"]
     U = np.column_stack([inverse.timeseries[f"{n}_torque_N_m"] for n in names])
@@ -387,8 +395,9 @@ def run_forward(scenario, progress=None) -> ExperimentResult:
     if cfg.right_knee == "detailed":
         knee_ff = -inverse.timeseries["knee_angle_r_torque_N_m"]  # back to the JCS flexion sign
     fwd = run_tracking(scenario, part(0.5, 1.0), feedforward=(tt, U, knee_ff),
-                       gain_scale=cfg.gain_scale * cfg.forward_gain_fraction)
+                       gain_scale=cfg.gain_scale * cfg.forward_gain_fraction, instrument=instrument)
     s = fwd.summary
+    s["wall_time_s"] = {"tracking_stage": _w1 - _w0, "forward_stage": _time.perf_counter() - _w1}
     s["mode"] = "forward"
     s["method"] = (f"forward dynamics: recorded tracking-stage torques as feed-forward + PD corrections at "
                    f"{cfg.forward_gain_fraction:g} x the tracking stiffness; same weak pelvis marker")

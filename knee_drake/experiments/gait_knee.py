@@ -206,9 +206,11 @@ class KneeMuscles(LeafSystem):
         self._if, self._it = int(femur.index()), int(tibia.index())
         self._pF = geometry["p_F"]
         self._pT = geometry["p_T"]
-        self._T = tone_fraction * geometry["fmax"]
-        self._k = gamma * self._T / geometry["lopt"]
-        self._c = tau_s * self._k
+        # tone_fraction: a number, or (times (s, simulation time), fractions) interpolated in time.
+        self._tone = tone_fraction
+        self._fmax = geometry["fmax"]
+        self._k1 = gamma * geometry["fmax"] / geometry["lopt"]  # stiffness per unit tone fraction
+        self._tau = tau_s
         self._path = path
         self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self.DeclareAbstractInputPort("body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
@@ -244,6 +246,7 @@ class KneeMuscles(LeafSystem):
 
     def forces(self, context):
         X_WF, R, p, w_rel, v_org = self._state(context)
+        # (tension only; see the class docstring)
         d, L = self._lengths(R, p)
         Rr = self._ref_R(R)
         _, Lr = self._lengths(Rr, p)
@@ -257,7 +260,11 @@ class KneeMuscles(LeafSystem):
         _, L2 = self._lengths(R2, p2)
         _, Lr2 = self._lengths(self._ref_R(R2), p2)
         e, de = L - Lr, ((L2 - L) - (Lr2 - Lr)) / h
-        F = np.maximum(0.0, self._T + self._k * e + self._c * de)
+        a = self._tone
+        if not np.isscalar(a):
+            a = float(np.interp(context.get_time(), a[0], a[1]))
+        k = a * self._k1
+        F = np.maximum(0.0, a * self._fmax + k * e + self._tau * k * de)
         return F, d, L, X_WF
 
     def _calc_forces(self, context, output):
@@ -283,8 +290,8 @@ class KneeGaitInstrument:
     ``tone_fraction`` > 0) on a spare force input and :class:`KneeLoads`; logs muscle forces
     (``muscle_<name>_N``) and the external knee moments."""
 
-    def __init__(self, tone_fraction: float, gamma: float = SHORT_RANGE_GAMMA):
-        self.tone_fraction = float(tone_fraction)
+    def __init__(self, tone_fraction, gamma: float = SHORT_RANGE_GAMMA):
+        self.tone_fraction = tone_fraction  # number or (times, fractions)
         self.gamma = float(gamma)
         self.num_force_inputs = 1
 
@@ -308,3 +315,18 @@ class KneeGaitInstrument:
     def for_knee(self, knee_config):
         self._knee_config = knee_config
         return self
+
+
+def tone_profile(cfg, t0: float, t1: float):
+    """Co-contraction tone vs simulation time: ``knee_muscle_tone_swing`` + (stance − swing) × w,
+    w = the recorded right vertical GRF / (0.2 × subject01's weight), clipped to [0, 1] (a
+    stance indicator that ramps up over the first 20 % BW of loading): the muscles co-contract
+    while the recorded foot is loaded, as in normal gait EMG (knee extensors and flexors are
+    active from initial contact through mid-stance, little in mid-swing), and replay that timing
+    in the forward stage like LifeMOD's trained muscles."""
+    from knee_drake.experiments.gait import foot_load_weights
+
+    t = np.arange(t0, t1 + 1e-9, 0.005)
+    w = np.clip(foot_load_weights(cfg, t)[:, 0] / (0.2 * 72.6 * G), 0.0, 1.0)
+    a = cfg.knee_muscle_tone_swing + (cfg.knee_muscle_tone_stance - cfg.knee_muscle_tone_swing) * w
+    return t - t0, a

@@ -183,7 +183,8 @@ def run(scenario, progress=None) -> ExperimentResult:
     for articular in models:
         s = summaries[articular]
         for c in s["comparisons"]:
-            comparisons.append({**c, "key": f"{articular}.{c.get('key')}", "model": articular})
+            comparisons.append({**c, "key": f"{articular}.{c.get('key')}", "model": articular,
+                                "quantity": f"[{articular}] {c.get('quantity')}"})
     summary = {"experiment": "model_comparison", "mode": scenario.passive_flexion.mode, "models": per_model,
                "thesis": THESIS, "comparisons": comparisons,
                "wall_time_s": walls}
@@ -241,7 +242,7 @@ def _figures(grids, models, trace=None):
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
         fig_no = {"fig4_4_rotations": "Fig 4.4", "fig4_5_translations": "Fig 4.5", "fig4_6_contact": "Fig 4.6"}[name]
-        fig.suptitle(f"spherical vs constraint-based knee, passive flexion (cf. thesis {fig_no})")
+        fig.suptitle(f"{' vs '.join(a.replace('_', '-') for a in models)} knee, passive flexion (cf. thesis {fig_no})")
         fig.tight_layout()
         figs[name] = fig
     return figs
