@@ -11,7 +11,8 @@ pose:
   input-port evaluations);
 - ``ligaments``: + the scenario's ``LigamentSystem``;
 - ``full``: the experiment's diagram (``build_knee_sim``: ligaments, flexion driver, contact
-  reporter, loggers) advanced with ``simulate()`` (health monitor, 50 ms chunks).
+  reporter, loggers) advanced with ``simulate()`` (health monitor, 50 ms chunks);
+- ``full_no_monitor``: the same with a trivial monitor (the marginal cost of the health checks).
 
 Each is repeated ``--repeat`` times; the minimum wall time and the minimum process CPU time
 (``time.process_time``; the machine is shared, so wall time includes other jobs) are reported, as
@@ -26,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -101,21 +103,30 @@ def time_plain(scenario, kind: str, sim_time_s: float) -> dict:
             "steps": simulator.get_num_steps_taken(), "sim_s": context.get_time()}
 
 
-def time_full(scenario, sim_time_s: float) -> dict:
+def time_full(scenario, sim_time_s: float, monitor: bool = True) -> dict:
+    """The experiment's diagram through ``simulate()``; ``monitor=False`` swaps the health
+    monitor for a trivial one (the marginal cost of the monitor's checks)."""
+    import knee_drake.simulation as simulation
     from knee_drake.experiments.passive_flexion import schedule_for
-    from knee_drake.simulation import build_knee_sim, simulate
+    from pydrake.systems.framework import EventStatus
 
     schedule, _ = schedule_for(scenario.passive_flexion)
-    sim = build_knee_sim(scenario, schedule=schedule)
+    sim = simulation.build_knee_sim(scenario, schedule=schedule)
     context = sim.diagram.CreateDefaultContext()
     sim.knee.set_jcs(sim.knee.plant.GetMyMutableContextFromRoot(context))
-    w, c = time.perf_counter(), time.process_time()
-    simulator = simulate(sim, context, sim_time_s, scenario.simulator_config)
+    original_monitor = simulation._health_monitor
+    if not monitor:
+        simulation._health_monitor = lambda *a, **k: (lambda root_context: EventStatus.DidNothing())
+    try:
+        w, c = time.perf_counter(), time.process_time()
+        simulator = simulation.simulate(sim, context, sim_time_s, scenario.simulator_config)
+    finally:
+        simulation._health_monitor = original_monitor
     return {"wall_s": time.perf_counter() - w, "cpu_s": time.process_time() - c,
             "steps": simulator.get_num_steps_taken(), "sim_s": context.get_time()}
 
 
-KINDS = ("bare", "empty_leaf", "ligaments_empty", "ligaments", "full")
+KINDS = ("bare", "empty_leaf", "ligaments_empty", "ligaments", "full_no_monitor", "full")
 
 
 def measure(scenario, sim_time_s: float, repeat: int) -> dict:
@@ -124,7 +135,10 @@ def measure(scenario, sim_time_s: float, repeat: int) -> dict:
     runs = {k: [] for k in KINDS}
     for _ in range(repeat):
         for kind in KINDS:
-            r = time_full(scenario, sim_time_s) if kind == "full" else time_plain(scenario, kind, sim_time_s)
+            if kind.startswith("full"):
+                r = time_full(scenario, sim_time_s, monitor=(kind == "full"))
+            else:
+                r = time_plain(scenario, kind, sim_time_s)
             runs[kind].append(r)
     for kind, rs in runs.items():
         steps = rs[0]["steps"]
@@ -139,6 +153,54 @@ def measure(scenario, sim_time_s: float, repeat: int) -> dict:
         r["wall_over_bare"] = r["wall_s"] / bare["wall_s"]
         r["cpu_over_bare"] = r["cpu_s"] / bare["cpu_s"] if bare["cpu_s"] > 0 else None
     return results
+
+
+def callback_times(scenario, sim_time_s: float, repeat: int = 3) -> dict:
+    """Extra runs (best of ``repeat``) of ``ligaments`` and ``full`` with the Python callbacks
+    wrapped in a timer: µs per step spent inside each callback (the rest of a step is Drake: the
+    plant, SAP, contact, loggers). Separate from the timed runs so that the timer does not bias
+    them. The health monitor's time includes the evaluations it triggers (contact reporter,
+    ligament outputs, plant contact results), so the entries overlap."""
+    import knee_drake.simulation as simulation
+    from knee_drake.contact import ContactReporter
+    from knee_drake.ligaments import LigamentSystem
+    from knee_drake.loading import FlexionDriver
+
+    spent = {}
+
+    def timed(name, fn):
+        def wrapper(*args):  # CPU time of this thread: robust to other jobs on the machine
+            t = time.thread_time()
+            try:
+                return fn(*args)
+            finally:
+                spent[name] = spent.get(name, 0.0) + time.thread_time() - t
+        return wrapper
+
+    # The systems bind their callbacks in __init__, so patch the classes before building.
+    patches = [(LigamentSystem, "_calc_state"), (FlexionDriver, "_calc_tau"),
+               (FlexionDriver, "_calc_torque"), (ContactReporter, "_calc")]
+    originals = [(cls, name, getattr(cls, name)) for cls, name in patches]
+    original_monitor = simulation._health_monitor
+    out = {}
+    try:
+        for cls, name, fn in originals:
+            setattr(cls, name, timed(f"{cls.__name__}.{name}", fn))
+        simulation._health_monitor = lambda *a, **k: timed("health monitor", original_monitor(*a, **k))
+        for kind in ("ligaments", "full"):
+            best, walls = {}, []
+            for _ in range(repeat):
+                spent.clear()
+                r = time_full(scenario, sim_time_s) if kind == "full" else time_plain(scenario, kind, sim_time_s)
+                walls.append(r["wall_s"])
+                for k, v in spent.items():
+                    best[k] = min(best.get(k, math.inf), 1e6 * v / r["steps"])
+            out[kind] = {"steps": r["steps"], "wall_s": min(walls), "us_per_step": dict(sorted(best.items()))}
+    finally:
+        for cls, name, fn in originals:
+            setattr(cls, name, fn)
+        simulation._health_monitor = original_monitor
+    return out
 
 
 def cprofile_full(scenario, sim_time_s: float, top: int = 30) -> None:
@@ -162,6 +224,7 @@ def main(argv=None) -> int:
                     help="simulated seconds (default: the scenario's whole schedule)")
     ap.add_argument("--json", default=None)
     ap.add_argument("--cprofile", action="store_true")
+    ap.add_argument("--callbacks-only", action="store_true", help="only the callback timing")
     args = ap.parse_args(argv)
 
     from knee_drake.experiments.passive_flexion import schedule_for
@@ -171,6 +234,10 @@ def main(argv=None) -> int:
     sim_time = args.sim_time or schedule_for(scenario.passive_flexion)[1]
     if args.cprofile:
         cprofile_full(scenario, sim_time)
+        return 0
+    if args.callbacks_only:
+        for kind, r in callback_times(scenario, sim_time, args.repeat).items():
+            print(kind, {k: round(v, 1) for k, v in r["us_per_step"].items()})
         return 0
     load0 = os.getloadavg()
     res = measure(scenario, sim_time, args.repeat)
@@ -183,10 +250,16 @@ def main(argv=None) -> int:
     for kind, r in res.items():
         print(f"{kind:<16} {r['steps']:>6} {r['wall_s']:>7.3f} {r['cpu_s']:>7.3f} {r['us_per_step_wall']:>13.1f} "
               f"{r['us_per_step_cpu']:>12.1f} {r['wall_over_bare']:>9.2f} {r['cpu_over_bare']:>9.2f}")
+    cb = callback_times(scenario, sim_time)
+    print("CPU time inside the Python callbacks (µs per step, best of 3 timed runs):")
+    for kind, r in cb.items():
+        total = sum(r["us_per_step"].values())
+        parts = ", ".join(f"{k} {v:.1f}" for k, v in r["us_per_step"].items())
+        print(f"  {kind}: {total:.1f} in Python ({parts}); whole step {1e6 * r['wall_s'] / r['steps']:.1f}")
     if args.json:
         Path(args.json).write_text(json.dumps({"scenario": args.scenario, "sim_time_s": sim_time,
                                                "load_before": load0, "load_after": load1,
-                                               "results": res}, indent=1))
+                                               "results": res, "callbacks": cb}, indent=1))
     return 0
 
 

@@ -524,9 +524,13 @@ class LigamentSystem(LeafSystem):
         # come for free from one fancy-index gather per step: the rows of R and p in the order
         # 0 1 2 | 1 2 0 | 2 0 1 give r = R p and its two permutations from one einsum, and the
         # velocity columns gathered as [w1, w2, v].
+        # The gathers use ndarray.take with precomputed flat indices (several times faster
+        # than the equivalent multi-array fancy indexing for these small arrays).
         rows9 = np.array([0, 1, 2, 1, 2, 0, 2, 0, 1])
-        self._gather_X = (self._slots[:, None], rows9[None, :])  # -> (2n, 9, 4)
-        self._gather_V = (self._slots[:, None], np.array([1, 2, 0, 2, 0, 1, 3, 4, 5])[None, :])
+        cols9 = np.array([1, 2, 0, 2, 0, 1, 3, 4, 5])
+        S = self._slots
+        self._take_X = S[:, None, None] * 12 + rows9[None, :, None] * 4 + np.arange(4)  # (2n, 9, 4)
+        self._take_V = S[:, None] * 6 + cols9[None, :]  # (2n, 9)
         # Bodies that receive a force (not the world); their output objects are reused.
         self._force_slots = [(j, bi) for j, bi in enumerate(self._body_index_list) if bi != 0]
 
@@ -591,8 +595,8 @@ class LigamentSystem(LeafSystem):
             X34[j] = poses[bi].GetAsMatrix34()
             V6[j] = vels[bi].get_coeffs()
         # Per attachment point: [R | p] rows in the order 0 1 2 | 1 2 0 | 2 0 1 and [w1, w2, v].
-        Xs = X34[self._gather_X]  # (2n, 9, 4)
-        Vs = V6[self._gather_V]  # (2n, 9)
+        Xs = X34.take(self._take_X)  # (2n, 9, 4)
+        Vs = V6.take(self._take_V)  # (2n, 9)
         r9 = np.einsum("mij,mj->mi", Xs[:, :, :3], self._points)  # [r, r1, r2], world
         r1 = r9[:, 3:6]
         r2 = r9[:, 6:9]
@@ -608,9 +612,10 @@ class LigamentSystem(LeafSystem):
         eps = stretch / self._slack
         elastic = np.where(eps <= self._eps_t, self._k1 * stretch * stretch,
                            self._k2 * (length - self._slack_lin))
-        taut = eps > 0.0
-        tension = np.where(taut, elastic, 0.0)
-        tension = tension + np.where(taut & (rate > 0.0), self._c * rate, 0.0)
+        # Taut: elastic + damping while lengthening; slack: 0 (one np.where fewer than
+        # where(taut, elastic, 0) + where(taut & (rate > 0), c rate, 0), same values).
+        damping = np.where(rate > 0.0, self._c * rate, 0.0)
+        tension = np.where(eps > 0.0, elastic + damping, 0.0)
         f9 = tension[:, None] * u9  # force on body_b (towards a) [f, f1, f2]; body_a gets -f
         fall9 = np.concatenate([-f9, f9])
         # incidence @ (2n, 3) as before (a C-contiguous operand: the same BLAS call).

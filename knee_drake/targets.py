@@ -138,6 +138,16 @@ TARGETS: dict[str, Target] = {
         "thesis 22° intact vs 15.7° no aACL; Andriacchi: the ACL-deficient knee has less "
         "external rotation before heel strike",
         {"intact": 22.0, "no_aacl": 15.7}),
+    "e6_terminal_swing_ant_translation_no_aacl": _t(
+        "E6 anterior tibial translation in terminal swing (no aACL)", "mm", 5.13, None,
+        "thesis §4.4: 5.5 mm intact vs 5.13 mm without the aACL"),
+    "e6_stance_adduction_max_abs": _t(
+        "E6 largest |ab/adduction| of the detailed knee in stance", "deg", "not reported", (0.0, 9.0),
+        "no thesis value; the thesis's E1 band (9° add ... 9° abd) used as the physiological bound"),
+    "e6_knee_contact_peak_BW": _t(
+        "E6 peak tibiofemoral contact force in stance (after the heel-strike impact, >= 5 % of the cycle)", "BW", "not reported", (2.2, 3.0),
+        "no thesis value; instrumented knee implants, level walking: mean peak ~2.6 BW "
+        "(Kutzner et al. 2010, J Biomech 43:2164)"),
 }
 
 for _angle, _intact, _no_acl in zip(_E4_ANGLES, _E4_INTACT, _E4_NO_ACL):

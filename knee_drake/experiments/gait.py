@@ -48,7 +48,10 @@ into ~27° of external rotation near 1.0 s, the foot leaves the ground early and
 co-contraction, default 0) narrows the excursions (1600 N: adduction −2.8…7.2°, rotation
 −12…5°) but the stance still fails near 1.05 s (tilt error 24°); the mesh-contact knee behaves
 like the spherical one (adduction to 21°). The spherical knee's lack of axial guidance is
-MISSION.md §9's finding, now seen under body weight.
+MISSION.md §9's finding, now seen under body weight. The diagnosis (frames checked, the stance
+moments measured) and the fix (the muscles crossing the knee as trained length servos,
+``gait.knee_muscle_tone_*``; intact / no_aacl / no_acl in one scenario, ``gait.conditions``,
+``scenarios/gait_acl.yaml``) are in :mod:`knee_drake.experiments.gait_knee`.
 """
 
 from __future__ import annotations
@@ -359,14 +362,19 @@ def _simulate(diagram, context, fb, t_end, scenario, progress, label, min_pelvis
 
 def run(scenario, progress=None) -> ExperimentResult:
     cfg = scenario.gait
+    if cfg.mode == "standing" and cfg.right_knee == "detailed":
+        from knee_drake.experiments import gait_knee
+
+        return gait_knee.run_standing(scenario, progress)
     if cfg.mode == "standing":
         return run_standing(scenario, progress)
-    if cfg.mode == "tracking":
-        return run_tracking(scenario, progress)
-    if cfg.conditions or cfg.knee_muscle_tone_stance > 0 or cfg.knee_muscle_tone_swing > 0:
+    if cfg.right_knee == "detailed" and (cfg.conditions or cfg.knee_muscle_tone_stance > 0
+                                         or cfg.knee_muscle_tone_swing > 0):
         from knee_drake.experiments import gait_knee
 
         return gait_knee.run(scenario, progress)
+    if cfg.mode == "tracking":
+        return run_tracking(scenario, progress)
     if cfg.mode == "forward":
         return run_forward(scenario, progress)
     raise KneeDrakeError(f"gait.mode: must be standing, tracking or forward, got {cfg.mode!r}")

@@ -1,6 +1,64 @@
-"""E6 with the detailed right knee: diagnostics, knee muscles, gait-cycle outputs (thesis §4.4).
+"""E6 with the detailed right knee: diagnosis, knee muscles, gait-cycle outputs (thesis §4.4).
 
-(Module docstring completed below, after the diagnosis.)
+**Diagnosis of the stance collapse** (measured Dec 2026, ``scenarios/gait_tracking.yaml`` with
+``gait.right_knee=detailed``; ``tests/test_gait_knee.py`` keeps the checks):
+
+- The attachment is right. Lenhart's ``femur_distal_r`` is ``femur_r`` translated (the
+  lenhart2015.osim weld has orientation 0 0 0), and gait2354's ``femur_r`` has the same axes
+  (x anterior, y superior, z lateral, right side): no mirror, no rotation. The knee's flexion
+  generalized velocity turns the tibia about the femoral medial axis (−z); JCS flexion =
+  −knee_angle_r (the IK knee angle is negative in flexion; the run starts at +55° JCS flexion for
+  knee_angle_r = −55°). The knee's femur and tibia links are massless in the body (the shank mass,
+  3.95 kg, is the body's tibia_r: no double counting; 80.000 kg in all). The femur–tibia contact
+  pairs are not filtered (the body's segment filter covers the body's model instance only, and
+  ``adjacent_bodies_collision_filters`` is off). The JCS joint has no position limits.
+- The loads are what a knee sees in walking. The **revolute** knee's constraint moment in the right
+  stance (``KneeLoads``, the joint's reaction on the tibia) is 20–58 N·m of adduction (varus)
+  and 8–47 N·m of internal-rotation moment: the external knee adduction moment from the foot's
+  GRF is 20–45 N·m (2.5–3.5 % BW·height, the normal-gait range).
+- A passive sphere-on-plane knee cannot carry that. Body weight (~0.8 kN) times the half distance
+  between the condyles (~25 mm) is ~20 N·m: beyond it the lateral condyle lifts off and only the
+  LCL/posterolateral bundles resist (measured: lateral contact 0 N, LCL 640 N, adduction 15° by
+  1.04 s), and frictionless condyles give no axial guidance, so the rotation runs into the
+  ligaments (the 27° external snap). The 5° of varus that remains with weak stabilisation tilts
+  the pelvis enough for the swinging left foot to hit the ground (left strike at 1.04 s instead of
+  1.45 s), which unloads the right foot early and pitches the body. This is Schipplein &
+  Andriacchi's (1991) point: in stance the adduction moment needs muscle force (lateral
+  structures, co-contraction) to keep the lateral compartment loaded. The thesis's LifeMOD body
+  had trained muscles crossing the knee; ours had none. A central compressive stand-in
+  (``gait.knee_cocontraction_N``) adds moment capacity but no axial-rotation or posterolateral
+  line, and still fails.
+
+**What is added**: the muscles that cross the knee (:data:`KNEE_MUSCLES`, gait2354's lines:
+quadriceps through the patellar tendon, medial and lateral hamstrings, both gastrocnemius heads,
+gracilis, sartorius, TFL), acting between the knee's femur and tibia as LifeMOD-style **trained
+length servos** (:class:`KneeMuscles`): a co-contraction tone a·Fmax plus the short-range
+stiffness of active muscle (k = γ·a·Fmax/l_opt, γ = 23) about the line length the muscle has when
+the knee is on its passive path (the intact knee's quasi-static passive flexion, E1) at the current
+flexion. They do not act on flexion (the knee's flexion actuator, trained in the tracking stage,
+does) but resist varus/valgus and axial rotation away from the passive path, as co-contracting
+muscles do; they are trained on the intact knee for every ligament condition (the thesis's
+explanation of its ACL results: "the muscles acted as they trained ... which was normal"). The
+tone follows the recorded stance (:func:`tone_profile`): ``knee_muscle_tone_stance`` while the
+recorded right foot is loaded, ``knee_muscle_tone_swing`` otherwise (gait_acl.yaml: 20 % / 5 %,
+within normal-gait EMG levels, 15–30 % of maximum in loading response and mid-stance, little in
+swing).
+
+**Sensitivity** (forward stage, intact, 0.4–1.6 s; the tone is not fitted to a target): stance tone
+0 → the right foot leaves the ground at 1.01 s (recorded toe-off 1.41 s), adduction 13.8°, pelvis
+tilt error 47°; 10 % → adduction ≤ 6.1° but the right foot unloads at 1.03 s and re-strikes (the
+stance is not carried); 20 % → stance carried to toe-off at 1.43 s, adduction −2.7…3.3°, pelvis tilt
+error ≤ 3.5°; 30 % → the same walk, adduction −3.2…2.1°, higher contact force. Swing tone 0 / 5 /
+20 % changes the stance little. So the knee needs 10–20 % co-contraction; the result does not
+hinge on the exact value above that.
+
+**What it does not fix** (reported in every summary): the reference motion has no double support
+on this model (at the recorded right heel strike, 0.617 s, the posed right heel is 24 mm above the
+ground while the left foot is on it; ``gait.reference_motion`` places the lowest sphere on the
+ground), so the right heel strikes 0.19 s late with an impact peak (~2.7 BW) and the simulated
+stance is 50 % of the cycle instead of 64 %; the tibia rotates internally through the stance (to
+~20°; nothing in the spherical knee guides axial rotation, MISSION.md §9), and the terminal-swing
+rotation is near neutral, not the thesis's 22° external.
 """
 
 from __future__ import annotations
@@ -216,7 +274,7 @@ class KneeMuscles(LeafSystem):
         self.DeclareAbstractInputPort("body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
         self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
                                        self._calc_spatial)
-        self.DeclareVectorOutputPort("forces", len(self._T), self._calc_forces)
+        self.DeclareVectorOutputPort("forces", len(self._fmax), self._calc_forces)
 
     def _ref_R(self, R_FT):
         from knee_drake.kinematics import R_from_jcs, jcs_angles
@@ -330,3 +388,460 @@ def tone_profile(cfg, t0: float, t1: float):
     w = np.clip(foot_load_weights(cfg, t)[:, 0] / (0.2 * 72.6 * G), 0.0, 1.0)
     a = cfg.knee_muscle_tone_swing + (cfg.knee_muscle_tone_stance - cfg.knee_muscle_tone_swing) * w
     return t - t0, a
+
+
+# ---------------------------------------------------------------------------
+# The E6 runs with the detailed knee: conditions, gait cycle, figures
+# ---------------------------------------------------------------------------
+
+#: subject01_walk1 events from the recorded GRF (20 N threshold; ``recorded_events``).
+EVENT_THRESHOLD_N = 20.0
+
+
+def recorded_events(cfg) -> dict:
+    """Heel strikes and toe-offs (s) of each foot in the recorded GRF (vertical force crossing
+    20 N), and the right gait cycle: first right heel strike after the trial start to the next."""
+    from knee_drake.experiments.gait import WALK_DIR, read_mot
+
+    grf = read_mot(WALK_DIR / cfg.grf_file)
+    out = {}
+    for side, col in (("right", "ground_force_vy"), ("left", "1_ground_force_vy")):
+        on = grf[col] > EVENT_THRESHOLD_N
+        hs = grf.time[1:][on[1:] & ~on[:-1]]
+        to = grf.time[1:][~on[1:] & on[:-1]]
+        out[side] = {"heel_strikes_s": [float(x) for x in hs], "toe_offs_s": [float(x) for x in to]}
+    hs = [h for h in out["right"]["heel_strikes_s"] if h >= cfg.start_s]
+    t_hs, t_next = hs[0], hs[1]
+    to = [x for x in out["right"]["toe_offs_s"] if t_hs < x < t_next]
+    out["cycle"] = {"heel_strike_s": t_hs, "next_heel_strike_s": t_next, "duration_s": t_next - t_hs,
+                    "toe_off_s": to[0] if to else None,
+                    "stance_percent": 100.0 * (to[0] - t_hs) / (t_next - t_hs) if to else None}
+    return out
+
+
+def _strikes(t, f, thr=EVENT_THRESHOLD_N):
+    on = f > thr
+    return t[1:][on[1:] & ~on[:-1]], t[1:][~on[1:] & on[:-1]]
+
+
+def _peaks(pct, f, stance_end_pct):
+    """Vertical GRF peaks on the % cycle axis: impact (0–5 %), first (loading response, 5–35 %)
+    and second (push-off, 35 % – toe-off) peaks, N."""
+    def mx(a, b):
+        m = (pct >= a) & (pct < b)
+        return float(np.max(f[m])) if np.any(m) else None
+
+    return {"impact_N": mx(0.0, 5.0), "first_N": mx(5.0, 35.0), "second_N": mx(35.0, stance_end_pct),
+            "max_first_half_N": mx(0.0, 35.0)}
+
+
+def analyse_cycle(table, summary, cfg, events) -> dict:
+    """Gait-cycle outputs of one forward run (time series ``table`` of run_tracking): % gait cycle
+    from the simulated right heel strike (right GRF > 20 N) normalised by the recorded cycle
+    duration (the IK ends at 1.6 s, before the next right strike at 1.85 s, so the simulated window
+    holds 0.4-1.6 s = the terminal swing before the strike and the cycle up to ~80 %); GRF peaks,
+    GRF correlation with subject01 over the stance; knee kinematics in stance and terminal swing."""
+    from knee_drake.experiments.gait import WALK_DIR, read_mot
+
+    t = table["trial_time_s"]
+    bw = summary["model"]["body_weight_N"]
+    T = events["cycle"]["duration_s"]
+    st_pct = events["cycle"]["stance_percent"]
+    fz, fx = table["grf_right_z_N"], table["grf_right_x_N"]
+    hs_sim, to_sim = _strikes(t, fz)
+    hs_l, to_l = _strikes(t, table["grf_left_z_N"])
+    out = {"recorded_events": events, "simulated_events": {
+        "right_heel_strikes_s": [float(x) for x in hs_sim], "right_toe_offs_s": [float(x) for x in to_sim],
+        "left_heel_strikes_s": [float(x) for x in hs_l], "left_toe_offs_s": [float(x) for x in to_l]}}
+    t_hs = float(hs_sim[0]) if len(hs_sim) else None
+    out["heel_strike_delay_s"] = None if t_hs is None else t_hs - events["cycle"]["heel_strike_s"]
+    # % cycle axes: simulated (own strike), recorded (recorded strike).
+    pct_rec = 100.0 * (t - events["cycle"]["heel_strike_s"]) / T
+    table["cycle_percent_recorded"] = pct_rec
+    if t_hs is not None:
+        pct = 100.0 * (t - t_hs) / T
+        table["cycle_percent"] = pct
+        to_after = [x for x in to_sim if x > t_hs]
+        stance_end = 100.0 * (to_after[0] - t_hs) / T if to_after else None
+        out["simulated_stance_percent"] = stance_end
+        pk = _peaks(pct, fz, stance_end if stance_end else 100.0 * (t[-1] - t_hs) / T)
+        out["grf_vertical_peaks_N"] = pk
+        out["grf_vertical_peaks_BW"] = {k: (v / bw if v is not None else None) for k, v in pk.items()}
+    # Measured (subject01, 72.6 kg), on its own cycle.
+    grf = read_mot(WALK_DIR / cfg.grf_file)
+    tm = grf.time
+    mpct = 100.0 * (tm - events["cycle"]["heel_strike_s"]) / T
+    bw_s = 72.6 * G
+    mz, mx_ = grf["ground_force_vy"], grf["ground_force_vx"]
+    pk_m = _peaks(mpct, mz, st_pct)
+    out["measured_grf_vertical_peaks_N"] = pk_m
+    out["measured_grf_vertical_peaks_BW"] = {k: (v / bw_s if v is not None else None) for k, v in pk_m.items()}
+    if t_hs is not None:
+        grid = np.arange(0.0, st_pct, 0.5)
+        sim_z = np.interp(grid, pct, fz / bw, left=np.nan, right=np.nan)
+        sim_x = np.interp(grid, pct, fx / bw, left=np.nan, right=np.nan)
+        mea_z = np.interp(grid, mpct, mz / bw_s)
+        mea_x = np.interp(grid, mpct, mx_ / bw_s)
+        ok = np.isfinite(sim_z)
+        out["grf_stance_correlation"] = {
+            "vertical": float(np.corrcoef(sim_z[ok], mea_z[ok])[0, 1]) if ok.sum() > 3 else None,
+            "anteroposterior": float(np.corrcoef(sim_x[ok], mea_x[ok])[0, 1]) if ok.sum() > 3 else None,
+            "rms_vertical_BW": float(np.sqrt(np.mean((sim_z[ok] - mea_z[ok]) ** 2))) if ok.any() else None,
+            "window_percent": [0.0, float(st_pct)], "note": "each curve on its own right heel strike, in BW"}
+    # Knee kinematics: recorded timing (the joints follow the recorded trajectories).
+    if "knee_r_flexion_deg" in table:
+        stance = (t >= events["cycle"]["heel_strike_s"]) & (t <= (events["cycle"]["toe_off_s"] or t[-1]))
+        if t_hs is not None:
+            to_after = [x for x in to_sim if x > t_hs]
+            stance_sim = (t >= t_hs) & (t <= (to_after[0] if to_after else t[-1]))
+        else:
+            stance_sim = stance
+        sw0 = max([x for x in events["right"]["toe_offs_s"] if x < events["cycle"]["heel_strike_s"]], default=t[0])
+        sw1 = events["cycle"]["heel_strike_s"]
+        k0 = sw1 - 0.1 * (sw1 - sw0)
+        term = (t >= k0) & (t < sw1)
+        add = table["knee_r_adduction_deg"]
+        out["knee"] = {
+            "stance_window_s": [float(t[stance_sim][0]), float(t[stance_sim][-1])] if stance_sim.any() else None,
+            "stance_adduction_range_deg": [float(add[stance_sim].min()), float(add[stance_sim].max())] if stance_sim.any() else None,
+            "stance_internal_rotation_range_deg": [float(table["knee_r_internal_rotation_deg"][stance_sim].min()),
+                                                   float(table["knee_r_internal_rotation_deg"][stance_sim].max())] if stance_sim.any() else None,
+            "stance_anterior_translation_range_mm": [float(table["knee_r_ref_anterior_mm"][stance_sim].min()),
+                                                     float(table["knee_r_ref_anterior_mm"][stance_sim].max())] if stance_sim.any() else None,
+            "terminal_swing": {
+                "window_s": [float(k0), float(sw1)],
+                "definition": "last 10 % of the recorded right swing before the recorded heel strike",
+                "flexion_deg": float(np.mean(table["knee_r_flexion_deg"][term])) if term.any() else None,
+                "ant_translation_mm": float(np.mean(table["knee_r_ref_anterior_mm"][term])) if term.any() else None,
+                "internal_rotation_deg": float(np.mean(table["knee_r_internal_rotation_deg"][term])) if term.any() else None},
+        }
+        for key, col in (("peak_contact_medial_N", "contact_medial_N"), ("peak_contact_lateral_N", "contact_lateral_N"),
+                         ("peak_ext_adduction_moment_N_m", "knee_ext_adduction_moment_N_m")):
+            if col in table and stance_sim.any():
+                out["knee"][key] = float(np.max(table[col][stance_sim]))
+        if "contact_medial_N" in table and stance_sim.any():
+            tot = table["contact_medial_N"] + table["contact_lateral_N"]
+            out["knee"]["peak_contact_total_BW"] = float(np.max(tot[stance_sim]) / bw)
+            if "cycle_percent" in table:
+                late = stance_sim & (table["cycle_percent"] >= 5.0)
+                if late.any():
+                    out["knee"]["peak_contact_total_after_impact_BW"] = float(np.max(tot[late]) / bw)
+            out["knee"]["lateral_liftoff_fraction_of_stance"] = float(np.mean(table["contact_lateral_N"][stance_sim] < 1.0))
+        mus = [c for c in table if c.startswith("muscle_")]
+        if mus:
+            out["knee"]["peak_muscle_force_N"] = {c[7:-2]: float(np.max(table[c])) for c in mus}
+        ligs = [c for c in table if c.startswith("force_") and c.endswith("_N")]
+        if ligs and stance_sim.any():
+            out["knee"]["peak_stance_ligament_force_N"] = {c[6:-2]: float(np.max(table[c][stance_sim])) for c in ligs}
+    return out
+
+
+def _with_condition(scenario, condition):
+    import dataclasses
+
+    lig = dataclasses.replace(scenario.knee.ligaments, condition=condition)
+    return dataclasses.replace(scenario, knee=dataclasses.replace(scenario.knee, ligaments=lig))
+
+
+def run(scenario, progress=None):
+    """E6 with the detailed right knee: for each ``gait.conditions`` entry (default: the knee
+    section's condition) the LifeMOD two-stage run (``gait.mode`` forward: tracking stage with stiff
+    joint servos, then forward dynamics with the recorded torques + weak servos; ``tracking``: the
+    first stage only), the knee muscles (:class:`KneeMuscles`) present in both stages, then the
+    gait-cycle analysis. A condition whose run fails (the model falls) is reported as such."""
+    import time
+
+    from knee_drake.errors import KneeDrakeError, SimulationFailed
+    from knee_drake.experiments import gait
+    from knee_drake.runs import ExperimentResult
+
+    cfg = scenario.gait
+    if cfg.right_knee != "detailed":
+        raise KneeDrakeError("gait.conditions / gait.knee_muscle_tone_*: need gait.right_knee = detailed")
+    if cfg.mode not in ("tracking", "forward"):
+        raise KneeDrakeError("gait.conditions: gait.mode must be tracking or forward")
+    conditions = list(cfg.conditions) or [scenario.knee.ligaments.condition]
+    events = recorded_events(cfg)
+    t0, t1 = cfg.start_s, cfg.start_s + cfg.duration_s
+    tone = tone_profile(cfg, t0, t1)
+    runs, tables, walls = {}, {}, {}
+    n = len(conditions)
+    for k, cond in enumerate(conditions):
+        sc = _with_condition(scenario, cond)
+        inst = KneeGaitInstrument(tone if (cfg.knee_muscle_tone_stance or cfg.knee_muscle_tone_swing) else 0.0,
+                                  cfg.knee_muscle_gamma).for_knee(sc.knee)
+        sub = (lambda f, m, k=k: progress((k + f) / n, f"{cond}: {m}")) if progress is not None else None
+        w0 = time.perf_counter()
+        try:
+            if cfg.mode == "forward":
+                r = gait.run_forward(sc, sub, instrument=inst)
+            else:
+                r = gait.run_tracking(sc, sub, instrument=inst)
+        except SimulationFailed as e:
+            runs[cond] = {"completed": False, "failure": str(e)}
+            walls[cond] = {"total": time.perf_counter() - w0}
+            continue
+        wall = time.perf_counter() - w0
+        s = r.summary
+        cyc = analyse_cycle(r.timeseries, s, cfg, events)
+        T = r.timeseries
+        tilt_err = np.abs(T["pelvis_tilt_deg"] - T["pelvis_tilt_ref_deg"])
+        walls[cond] = {"total": wall, **(s.get("wall_time_s") or {})}
+        runs[cond] = {
+            "completed": True,
+            "simulated_s": float(cfg.duration_s),
+            "simulated_fraction_of_cycle": float(cfg.duration_s / events["cycle"]["duration_s"]),
+            "rms_tracking_error_deg": s["rms_tracking_error"]["joints_deg"],
+            "max_pelvis_tilt_error_deg": float(np.max(tilt_err)),
+            "pelvis_marker": s["pelvis_marker"], "inverse_stage": s.get("inverse_stage"),
+            "min_pelvis_height_m": float(np.min(T["pelvis_ty_m"])) if "pelvis_ty_m" in T else None,
+            **cyc}
+        tables[cond] = T
+    first = next((c for c in conditions if runs[c]["completed"]), None)
+    summary = {"experiment": "gait", "mode": f"{cfg.mode} (detailed right knee, conditions)",
+               "conditions": conditions, "runs": runs,
+               "knee_muscles": {"tone_stance_fraction_of_Fmax": cfg.knee_muscle_tone_stance,
+                                "tone_swing_fraction_of_Fmax": cfg.knee_muscle_tone_swing,
+                                "short_range_gamma": cfg.knee_muscle_gamma,
+                                "lines": [m[0] for m in KNEE_MUSCLES]},
+               "comparisons": _comparisons(runs),
+               # wall-clock seconds per condition and stage (not a result: not in the regression)
+               "wall_time_s": walls}
+    timeseries = {}
+    if first is not None:
+        n_ = len(tables[first]["time_s"])
+        timeseries["time_s"] = tables[first]["time_s"]
+        timeseries["trial_time_s"] = tables[first]["trial_time_s"]
+        keep = ("cycle_percent", "grf_right_z_N", "grf_right_x_N", "grf_left_z_N", "knee_r_flexion_deg",
+                "knee_r_adduction_deg", "knee_r_internal_rotation_deg", "knee_r_ref_anterior_mm", "contact_medial_N",
+                "contact_lateral_N", "knee_ext_adduction_moment_N_m", "force_aACL_N", "force_pACL_N", "force_LCL_N",
+                "pelvis_tilt_deg")
+        for c, T in tables.items():
+            for col in keep:
+                if col in T and len(T[col]) == n_:
+                    timeseries[f"{c}_{col}"] = T[col]
+        timeseries["measured_grf_right_z_N"] = tables[first]["measured_grf_right_z_N"]
+    figures = _figures(tables, runs, cfg, events) if scenario.output.plots and tables else {}
+    return ExperimentResult(timeseries=timeseries, summary=summary, figures=figures)
+
+
+def _comparisons(runs):
+    rows = _comparison_rows(runs)
+    for r in rows:
+        r["quantity"] = f"[{r['condition']}] {r['quantity']}"
+    return rows
+
+
+def _comparison_rows(runs):
+    from knee_drake import targets
+
+    rows = []
+    for cond, r in runs.items():
+        if not r.get("completed") or "grf_vertical_peaks_BW" not in r:
+            continue
+        model = {"intact": "intact", "no_aacl": "no_aacl"}.get(cond)
+        pk = r["grf_vertical_peaks_BW"]
+        rows.append(dict(targets.compare("e6_grf_peak1_BW", pk["max_first_half_N"], model=model), condition=cond))
+        rows.append(dict(targets.compare("e6_grf_peak2_BW", pk["second_N"], model=model), condition=cond))
+        knee = r.get("knee", {})
+        ts = knee.get("terminal_swing", {})
+        if cond in ("intact", "no_aacl") and ts:
+            key = "e6_terminal_swing_ant_translation" + ("_no_aacl" if cond == "no_aacl" else "")
+            rows.append(dict(targets.compare(key, ts["ant_translation_mm"]), condition=cond))
+            rows.append(dict(targets.compare("e6_terminal_swing_external_rotation", -ts["internal_rotation_deg"],
+                                             model=model), condition=cond))
+        if knee.get("stance_adduction_range_deg"):
+            rows.append(dict(targets.compare("e6_stance_adduction_max_abs",
+                                             max(abs(x) for x in knee["stance_adduction_range_deg"])), condition=cond))
+        if knee.get("peak_contact_total_after_impact_BW") is not None:
+            rows.append(dict(targets.compare("e6_knee_contact_peak_BW", knee["peak_contact_total_after_impact_BW"]),
+                             condition=cond))
+    return rows
+
+
+def _figures(tables, runs, cfg, events):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from knee_drake.experiments.gait import WALK_DIR, read_mot
+
+    figs = {}
+    grf = read_mot(WALK_DIR / cfg.grf_file)
+    T = events["cycle"]["duration_s"]
+    mpct = 100.0 * (grf.time - events["cycle"]["heel_strike_s"]) / T
+    mm = (mpct >= -20) & (mpct <= 100)
+    bw_s = 72.6 * G
+    # Figs 4.15-4.18: vertical and AP GRF vs % gait cycle, per condition.
+    fig, ax = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    ax[0].plot(mpct[mm], grf["ground_force_vy"][mm] / bw_s, "k--", label="subject01 (measured)")
+    ax[1].plot(mpct[mm], grf["ground_force_vx"][mm] / bw_s, "k--", label="subject01 (measured)")
+    for c, tab in tables.items():
+        if "cycle_percent" not in tab:
+            continue
+        bw = 80.0 * G
+        ax[0].plot(tab["cycle_percent"], tab["grf_right_z_N"] / bw, label=f"model, {c}")
+        ax[1].plot(tab["cycle_percent"], tab["grf_right_x_N"] / bw, label=f"model, {c}")
+    ax[0].axhspan(1.1, 1.3, color="g", alpha=0.1, label="normal peak band 1.1-1.3 BW")
+    ax[0].set_ylabel("right vertical GRF (BW)")
+    ax[1].set_ylabel("right AP GRF (BW)")
+    ax[1].set_xlabel("% gait cycle (right heel strike = 0; model on its own strike)")
+    ax[0].legend(fontsize=8)
+    fig.suptitle("E6 right-foot GRF (thesis Figs 4.15-4.18)")
+    figs["grf_vs_cycle"] = fig
+    # Figs 4.19-4.21: flexion, anterior translation, internal/external rotation vs % cycle.
+    for stem, col, label, title in (
+            ("knee_flexion_vs_cycle", "knee_r_flexion_deg", "flexion (deg)", "Knee flexion (cf. Fig 4.19)"),
+            ("tibial_translation_vs_cycle", "knee_r_ref_anterior_mm", "anterior translation of the pACL point (mm)",
+             "Tibial anterior translation (cf. Fig 4.20)"),
+            ("tibial_rotation_vs_cycle", "knee_r_internal_rotation_deg", "internal (+) / external (-) rotation (deg)",
+             "Tibial rotation (cf. Fig 4.21)"),
+            ("knee_adduction_vs_cycle", "knee_r_adduction_deg", "adduction (+, varus) (deg)", "Knee ab/adduction")):
+        f, a = plt.subplots(figsize=(8, 4))
+        for c, tab in tables.items():
+            if col in tab:
+                a.plot(tab["cycle_percent_recorded"], tab[col], label=c)
+        a.axvline(0.0, color="k", lw=0.5)
+        ts0 = 100.0 * (runs[next(iter(tables))]["knee"]["terminal_swing"]["window_s"][0]
+                       - events["cycle"]["heel_strike_s"]) / T
+        a.axvspan(ts0, 0.0, color="0.8", alpha=0.5, label="terminal swing")
+        if events["cycle"]["stance_percent"]:
+            a.axvline(events["cycle"]["stance_percent"], color="k", ls=":", lw=0.8, label="recorded toe-off")
+        a.set_xlabel("% gait cycle (recorded right heel strike = 0; before 0: the preceding swing)")
+        a.set_ylabel(label)
+        a.set_title(title)
+        a.legend(fontsize=8)
+        figs[stem] = f
+    # Knee loads in stance.
+    f, axs = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
+    for c, tab in tables.items():
+        if "contact_medial_N" not in tab:
+            continue
+        x = tab["cycle_percent_recorded"]
+        axs[0].plot(x, tab["contact_medial_N"], label=f"medial, {c}")
+        axs[0].plot(x, tab["contact_lateral_N"], "--", label=f"lateral, {c}")
+        if "knee_ext_adduction_moment_N_m" in tab:
+            axs[1].plot(x, tab["knee_ext_adduction_moment_N_m"], label=c)
+        for lig in ("aACL", "pACL", "LCL", "aMCL"):
+            if f"force_{lig}_N" in tab:
+                axs[2].plot(x, tab[f"force_{lig}_N"], label=f"{lig}, {c}")
+    axs[0].set_ylabel("TF contact (N)")
+    axs[1].set_ylabel("external knee adduction moment (N·m)")
+    axs[2].set_ylabel("ligament force (N)")
+    axs[2].set_xlabel("% gait cycle (recorded right heel strike = 0)")
+    for a in axs:
+        a.legend(fontsize=7, ncol=2)
+    f.suptitle("Detailed knee loads in gait")
+    figs["knee_loads_vs_cycle"] = f
+    return figs
+
+
+def run_standing(scenario, progress=None):
+    """Standing (thesis Fig 3.18) with the detailed right knee: the posture of
+    :func:`knee_drake.experiments.gait.standing_posture` (knee at 0° JCS flexion, the five other
+    knee coordinates free from the MRI pose), every body joint held by its servo, the knee's
+    flexion by its explicit servo, and the knee muscles at the low tone ``knee_muscle_tone_swing``
+    (quiet standing needs little co-contraction); 0 = a passive knee apart from the flexion servo.
+    Holds when the pelvis height stays within ``standing_band_mm``; the summary adds the knee's
+    secondary motion and contact forces."""
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from knee_drake.experiments import gait
+    from knee_drake.fullbody import DEFAULT_GAINS, add_full_body
+    from knee_drake.knee import knee_plant_config
+    from knee_drake.runs import ExperimentResult
+
+    cfg = scenario.gait
+    builder = DiagramBuilder()
+    fb = add_full_body(builder, knee_plant_config(scenario.plant_config, scenario.knee.articular),
+                       gain_scale=cfg.gain_scale, right_knee=scenario.knee, num_extra_force_inputs=1)
+    plant = fb.plant
+    pose = gait.standing_posture(fb, 1e-3 * cfg.ground_penetration_mm)
+    qd = np.array([pose[n] for n in fb.actuated])
+    src = builder.AddNamedSystem("posture", ConstantVectorSource(np.concatenate([qd, np.zeros_like(qd)])))
+    builder.Connect(src.get_output_port(), plant.get_desired_state_input_port(fb.model))
+    kp = cfg.gain_scale * DEFAULT_GAINS["knee"][0]
+    tgrid = np.array([0.0, cfg.standing_duration_s + 1.0])
+    servo = builder.AddNamedSystem("knee_flexion_servo", gait.KneeFlexionServo(
+        plant, fb.index["knee_angle_r"][0], fb.index["knee_angle_r"][1], tgrid,
+        -np.full(2, pose["knee_angle_r"]), kp, cfg.knee_servo_kd_over_kp_s * kp))
+    builder.Connect(plant.get_state_output_port(), servo.get_input_port(0))
+    builder.Connect(servo.get_output_port(0), plant.get_applied_generalized_force_input_port())
+    tone = cfg.knee_muscle_tone_swing
+    logs = {}
+    # (tone 0: the muscle system applies zero forces; it still fills the force input.)
+    geom = knee_muscle_geometry(fb)
+    m = builder.AddNamedSystem("knee_muscles", KneeMuscles(fb.knee.femur, fb.knee.tibia, geom,
+                                                            passive_path(scenario.knee), tone, cfg.knee_muscle_gamma))
+    builder.Connect(plant.get_body_poses_output_port(), m.get_input_port(0))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), m.get_input_port(1))
+    builder.Connect(m.get_output_port(0), fb.knee.spare_force_inputs[0])
+    period = scenario.output.sample_period_s
+    log_x = LogVectorOutput(plant.get_state_output_port(), builder, period)
+    feet = builder.AddNamedSystem("foot_forces", gait.FootForces(plant, fb))
+    builder.Connect(plant.get_contact_results_output_port(), feet.get_input_port(0))
+    log_f = LogVectorOutput(feet.get_output_port(0), builder, period)
+    log_c = LogVectorOutput(fb.knee.contact_reporter.get_output_port(), builder, period)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    pc = plant.GetMyMutableContextFromRoot(context)
+    fb.init_context(pc)
+    fb.set_coordinates(pc, pose)
+    gait._simulate(diagram, context, fb, cfg.standing_duration_s, scenario, progress, "standing (detailed knee)")
+    times = log_x.FindLog(context).sample_times()
+    X = log_x.FindLog(context).data().T
+    Fg = log_f.FindLog(context).data().T
+    C = log_c.FindLog(context).data().T
+    pelvis = plant.GetBodyByName("pelvis", fb.model)
+    ctx = plant.CreateDefaultContext()
+    nq = plant.num_positions()
+    zp, ang = [], []
+    for x in X:
+        plant.SetPositions(ctx, x[:nq])
+        zp.append(pelvis.EvalPoseInWorld(ctx).translation()[2])
+        ang.append(np.degrees(fb.knee.jcs(ctx)))
+    zp, ang = np.array(zp), np.array(ang)
+    from knee_drake.contact import PER_COMPARTMENT
+
+    table = {"time_s": times, "pelvis_height_m": zp, "grf_right_z_N": Fg[:, 2], "grf_left_z_N": Fg[:, 5],
+             "knee_r_flexion_deg": ang[:, 0], "knee_r_adduction_deg": ang[:, 1],
+             "knee_r_internal_rotation_deg": ang[:, 2],
+             "contact_medial_N": C[:, 0], "contact_lateral_N": C[:, PER_COMPARTMENT]}
+    dev = float(np.max(np.abs(zp - zp[0])))
+    mass = fb.mass_kg(pc)
+    tail = times >= times[-1] - 0.5
+    summary = {"experiment": "gait", "mode": "standing (detailed right knee)",
+               "duration_s": float(times[-1]), "pelvis_height_max_deviation_mm": 1e3 * dev,
+               "band_mm": cfg.standing_band_mm, "holds": bool(dev <= 1e-3 * cfg.standing_band_mm),
+               "knee_muscle_tone": tone, "body_weight_N": mass * G,
+               "grf_right_end_N": float(np.mean(Fg[tail, 2])), "grf_left_end_N": float(np.mean(Fg[tail, 5])),
+               "knee_end_deg": {"flexion": float(ang[-1, 0]), "adduction": float(ang[-1, 1]),
+                                "internal_rotation": float(ang[-1, 2])},
+               "knee_adduction_range_deg": [float(ang[:, 1].min()), float(ang[:, 1].max())],
+               "knee_internal_rotation_range_deg": [float(ang[:, 2].min()), float(ang[:, 2].max())],
+               "contact_end_N": {"medial": float(np.mean(C[tail, 0])), "lateral": float(np.mean(C[tail, PER_COMPARTMENT]))},
+               "comparisons": []}
+    figures = {}
+    if scenario.output.plots:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+        ax[0].plot(times, 1e3 * (zp - zp[0]))
+        ax[0].set_ylabel("pelvis height change (mm)")
+        ax[1].plot(times, ang[:, 1], label="adduction")
+        ax[1].plot(times, ang[:, 2], label="internal rotation")
+        ax[1].set_ylabel("knee (deg)")
+        ax[1].legend()
+        ax[2].plot(times, table["contact_medial_N"], label="medial")
+        ax[2].plot(times, table["contact_lateral_N"], label="lateral")
+        ax[2].set_ylabel("TF contact (N)")
+        ax[2].set_xlabel("time (s)")
+        ax[2].legend()
+        fig.suptitle("Standing with the detailed right knee")
+        figures["standing_detailed_knee"] = fig
+    return ExperimentResult(timeseries=table, summary=summary, figures=figures)

@@ -1,0 +1,25 @@
+# E6 walking with the detailed right knee (thesis §3.4, §4.4, Figs 4.15-4.21): for each ligament
+# condition (intact, no aACL, no ACL) the LifeMOD two-stage run on subject01_walk1 (0.4-1.6 s):
+# tracking stage (stiff joint servos follow the IK, weak pelvis marker; records the joint
+# torques), then forward dynamics driven by those torques + servos at 10 % stiffness. The right
+# knee is the Lenhart spherical knee (6-DOF tibia, 12 bundles, condyle contact): its flexion is the
+# trained knee actuator, its five other coordinates are free. The muscles that cross the knee
+# (quadriceps via the patellar tendon, medial/lateral hamstrings, gastrocnemius heads, gracilis,
+# sartorius, TFL; gait2354 lines) act as trained length servos about the intact knee's passive
+# path with a co-contraction tone of 20 % Fmax while the recorded foot is loaded and 5 % in swing
+# (knee_drake/experiments/gait_knee.py explains the diagnosis and the choice). The muscles are
+# "trained" on the normal knee for every condition, as in the thesis.
+name: gait_acl
+description: "E6 walking with the detailed knee: intact / no aACL / no ACL, tracking then forward dynamics"
+experiment: gait
+gait:
+  mode: forward
+  right_knee: detailed
+  start_s: 0.4
+  duration_s: 1.2
+  forward_gain_fraction: 0.1
+  conditions: [intact, no_aacl, no_acl]
+  knee_muscle_tone_stance: 0.2
+  knee_muscle_tone_swing: 0.05
+output:
+  sample_period_s: 0.01
