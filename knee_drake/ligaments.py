@@ -521,11 +521,11 @@ class LigamentSystem(LeafSystem):
         # Cross products without np.cross (slow for small n) or a 9-ufunc helper: with
         # a1 = a[[1, 2, 0]] and a2 = a[[2, 0, 1]], a x b = a1 * b2 - a2 * b1 (the same products
         # and differences, so bitwise the same as the component formula). The permuted copies
-        # come for free from one fancy-index gather per step: the rows of R and p in the order
+        # come with the per-point gather each step: the rows of R and p in the order
         # 0 1 2 | 1 2 0 | 2 0 1 give r = R p and its two permutations from one einsum, and the
-        # velocity columns gathered as [w1, w2, v].
-        # The gathers use ndarray.take with precomputed flat indices (several times faster
-        # than the equivalent multi-array fancy indexing for these small arrays).
+        # velocity columns are gathered as [w1, w2, v]. The gathers use ndarray.take with
+        # precomputed flat indices (several times faster than the equivalent multi-array fancy
+        # indexing for these small arrays).
         rows9 = np.array([0, 1, 2, 1, 2, 0, 2, 0, 1])
         cols9 = np.array([1, 2, 0, 2, 0, 1, 3, 4, 5])
         S = self._slots
@@ -573,7 +573,9 @@ class LigamentSystem(LeafSystem):
         return self.GetOutputPort("spatial_forces")
 
     def eval_state(self, context) -> _LigamentState:
-        """The cached per-context results (length, strain, force, rate arrays)."""
+        """The cached per-context results (length, strain, force, rate arrays). Its
+        ``spatial_forces`` objects are the context's own and are updated in place at the next
+        evaluation: copy them (or use the output port) to keep them."""
         return self._cache.Eval(context)
 
     # -- computation ----------------------------------------------------
@@ -581,8 +583,8 @@ class LigamentSystem(LeafSystem):
         # The hot path: once per time step. Python/numpy call overhead dominates for ~12
         # bundles, so the code minimises the number of numpy calls; every arithmetic operation
         # is the same (same operands, same order) as the plain formulation, so the results are
-        # bitwise those of the reference implementation (tests/test_ligaments.py, and
-        # benchmarks/force_system_profile.md for the check).
+        # bitwise those of the straightforward implementation (checked on random states and
+        # whole scenarios: benchmarks/force_system_profile.md).
         state = abstract_value.get_mutable_value()
         n = self._n
         if n == 0:  # the allocated state (empty arrays, no forces) is the answer
