@@ -68,16 +68,21 @@ def tibia_wrenches(sim, context) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     return out
 
 
-def tibia_force_balance(sim, context) -> dict:
-    """Net force (N) and moment (N·m, about the tibia origin) on the tibia, with the largest
+def balance_of(wrenches: dict[str, tuple[np.ndarray, np.ndarray]]) -> dict:
+    """Net force (N) and moment (N·m) of load groups {name: (force, moment)}, with the largest
     single contribution for scale; ``relative`` = |net| / largest."""
-    w = tibia_wrenches(sim, context)
-    f = sum(v[0] for v in w.values())
-    m = sum(v[1] for v in w.values())
-    f_scale = max(np.linalg.norm(v[0]) for v in w.values())
-    m_scale = max(np.linalg.norm(v[1]) for v in w.values())
+    f = sum(v[0] for v in wrenches.values())
+    m = sum(v[1] for v in wrenches.values())
+    f_scale = max(np.linalg.norm(v[0]) for v in wrenches.values())
+    m_scale = max(np.linalg.norm(v[1]) for v in wrenches.values())
     return {"net_force_N": float(np.linalg.norm(f)), "net_moment_N_m": float(np.linalg.norm(m)),
             "largest_force_N": float(f_scale), "largest_moment_N_m": float(m_scale),
             "relative_force": float(np.linalg.norm(f) / max(f_scale, 1e-12)),
             "relative_moment": float(np.linalg.norm(m) / max(m_scale, 1e-12)),
-            "groups": {k: {"force_N": v[0].tolist(), "moment_N_m": v[1].tolist()} for k, v in w.items()}}
+            "groups": {k: {"force_N": v[0].tolist(), "moment_N_m": v[1].tolist()} for k, v in wrenches.items()}}
+
+
+def tibia_force_balance(sim, context) -> dict:
+    """Net force (N) and moment (N·m, about the tibia origin) on the tibia from every load group
+    of :func:`tibia_wrenches` (see :func:`balance_of`)."""
+    return balance_of(tibia_wrenches(sim, context))

@@ -65,6 +65,16 @@ class LigamentVisualizer(LeafSystem):
             self._meshcat.SetProperty(path, "color", [0.7 + 0.3 * red, 0.7 * (1 - red), 0.7 * (1 - red), 1.0], t)
 
 
+def finish_replay(meshcat: Meshcat | None) -> str | None:
+    """Stop a recording started with ``meshcat.StartRecording`` and return the self-contained
+    offline replay (HTML), or None without Meshcat."""
+    if meshcat is None:
+        return None
+    meshcat.StopRecording()
+    meshcat.PublishRecording()
+    return meshcat.StaticHtml()
+
+
 def _rotation_z_to(z: np.ndarray) -> RotationMatrix:
     """A rotation whose z axis is the unit vector ``z``."""
     helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])

@@ -6,8 +6,9 @@ no force on the passive path at zero tone); standing holds with the detailed kne
 simulation with the knee muscles walks through the recorded window (0.4-1.6 s, 97 % of a gait
 cycle: terminal swing, heel strike, the whole right stance, toe-off, early swing) without falling
 for intact / no_aacl / no_acl, keeping |adduction| < 9° in stance; without the muscles the
-passive knee does not (the documented finding). The full three-condition run is ``slow``; the
-default run is one condition."""
+passive knee does not (the documented finding). The recorded IK ends at 1.6 s, before the next
+right heel strike (1.853 s): 1.2 s is 97 % of the 1.235 s cycle, the longest walk this trial
+allows."""
 
 from __future__ import annotations
 
@@ -111,17 +112,9 @@ def _check_walk(r, cond):
     assert max(abs(x) for x in r["knee"]["stance_adduction_range_deg"]) < 9.0, (cond, r["knee"])
 
 
-def test_forward_walk_detailed_knee_intact():
-    """CI variant: the full recorded window, intact knee only (~10 s)."""
-    from knee_drake.experiments.gait import run
-
-    sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", ["gait.conditions=[intact]", "output.plots=false"])
-    s = run(sc).summary
-    _check_walk(s["runs"]["intact"], "intact")
-
-
-@pytest.mark.slow
 def test_forward_walk_detailed_knee_all_conditions():
+    """The whole recorded window (0.4-1.6 s) for intact / no_aacl / no_acl, tracking + forward
+    stage each: ~18 s on an idle 2-CPU machine (under 60 s, so not marked slow)."""
     from knee_drake.experiments.gait import run
 
     sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", ["output.plots=false"])

@@ -55,7 +55,7 @@ import time
 import numpy as np
 
 from knee_drake import targets
-from knee_drake.equilibrium import tibia_wrenches
+from knee_drake.equilibrium import balance_of, tibia_wrenches
 from knee_drake.errors import SimulationFailed
 from knee_drake.ligaments import CONDITIONS
 from knee_drake.loading import FlexionSchedule, LoadProfile, TibialLoad
@@ -347,15 +347,7 @@ def _balance(sim, context, load_system) -> dict:
         fa = fa + sup[0]
         ma = ma + np.cross(sup[1] - o, sup[0])
     w["applied"] = (fa, ma)
-    f_net = sum(v[0] for v in w.values())
-    m_net = sum(v[1] for v in w.values())
-    f_scale = max(np.linalg.norm(v[0]) for v in w.values())
-    m_scale = max(np.linalg.norm(v[1]) for v in w.values())
-    return {"net_force_N": float(np.linalg.norm(f_net)), "net_moment_N_m": float(np.linalg.norm(m_net)),
-            "largest_force_N": float(f_scale), "largest_moment_N_m": float(m_scale),
-            "relative_force": float(np.linalg.norm(f_net) / max(f_scale, 1e-12)),
-            "relative_moment": float(np.linalg.norm(m_net) / max(m_scale, 1e-12)),
-            "groups": {k: {"force_N": v[0].tolist(), "moment_N_m": v[1].tolist()} for k, v in w.items()}}
+    return balance_of(w)
 
 
 def _concat(tables: list[dict], all_bundles: list[str]) -> dict:

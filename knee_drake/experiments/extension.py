@@ -29,6 +29,7 @@ from knee_drake.errors import KneeDrakeError
 from knee_drake.loading import FlexionSchedule
 from knee_drake.runs import ExperimentResult
 from knee_drake.simulation import build_knee_sim, logged, simulate, timeseries_table
+from knee_drake.visualization import finish_replay
 from pydrake.systems.primitives import LogVectorOutput
 
 THESIS_INITIAL = {"tibial_flexion_deg": 89.8, "patellar_flexion_deg": 61.0, "adduction_deg": 4.0,
@@ -279,11 +280,7 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     table.update(patella_table(sim, logs, min(i0, len(times) - 1)))
     keep = table["time_s"] >= -1e-9
     table = {k: v[keep] for k, v in table.items()}
-    replay = None
-    if meshcat is not None:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
-        replay = meshcat.StaticHtml()
+    replay = finish_replay(meshcat)
     initial = {"tibial_flexion_deg": float(jcs0[0]), "adduction_deg": float(jcs0[1]),
                "internal_rotation_deg": float(jcs0[2]), "patellar_flexion_deg": float(pat0[0]),
                "patellar_rotation_deg": float(pat0[1]), "patellar_tilt_deg": float(pat0[2]),

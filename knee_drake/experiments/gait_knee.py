@@ -179,7 +179,9 @@ def knee_muscle_geometry(fb) -> dict:
     """The :data:`KNEE_MUSCLES` lines on this body: thigh points in the knee's femur frame, shank
     points in the knee's tibia frame (m), scaled by the model's length scale; points on the pelvis
     and calcaneus are carried to the femur / tibia at the neutral pose (all coordinates 0): the
-    lines act between femur and tibia only (their hip and ankle moments are left to the servos)."""
+    lines act between femur and tibia only (their hip and ankle moments are left to the servos).
+    Fmax is scaled by mass_scale^(2/3) (cross-sectional area under the model's uniform scaling),
+    l_opt by the length scale."""
     plant = fb.plant
     s = float(fb.data["scaling"]["length_scale"]) if "scaling" in fb.data else _length_scale(fb)
     ctx = plant.CreateDefaultContext()
@@ -770,7 +772,6 @@ def run_standing(scenario, progress=None):
     builder.Connect(plant.get_state_output_port(), servo.get_input_port(0))
     builder.Connect(servo.get_output_port(0), plant.get_applied_generalized_force_input_port())
     tone = cfg.knee_muscle_tone_swing
-    logs = {}
     # (tone 0: the muscle system applies zero forces; it still fills the force input.)
     geom = knee_muscle_geometry(fb)
     m = builder.AddNamedSystem("knee_muscles", KneeMuscles(fb.knee.femur, fb.knee.tibia, geom,

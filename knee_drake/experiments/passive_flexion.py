@@ -21,6 +21,7 @@ from knee_drake.experiments.common import analysis_on_flexion_grid, isometry_tab
 from knee_drake.loading import FlexionSchedule
 from knee_drake.runs import ExperimentResult
 from knee_drake.simulation import build_knee_sim, logged, simulate, timeseries_table
+from knee_drake.visualization import finish_replay
 
 
 def schedule_for(config) -> tuple[FlexionSchedule, float]:
@@ -67,11 +68,7 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     table = timeseries_table(sim, times, logs, t_offset=cfg.settle_time_s)
     keep = table["time_s"] >= -1e-9
     table = {k: v[keep] for k, v in table.items()}
-    replay = None
-    if meshcat is not None:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
-        replay = meshcat.StaticHtml()
+    replay = finish_replay(meshcat)
 
     summary = summarise(scenario, sim, table, balance, v0)
     from knee_drake import plotting
