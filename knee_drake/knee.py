@@ -97,6 +97,18 @@ class KneeModel:
         return X_WF.inverse() @ X_WT
 
 
+
+def add_jcs_joint(plant, femur, tibia, angular_damping_N_m_s: float) -> RpyFloatingJoint:
+    """The 6-DOF femur→tibia joint whose coordinates are the Grood–Suntay angles
+    (:data:`knee_drake.kinematics.JCS_FRAME_ROTATION` orients both joint frames) and the
+    translation of the tibia origin; damping on the angular velocity only."""
+    X_J = RigidTransform(JCS_FRAME_ROTATION, [0.0, 0.0, 0.0])
+    frame_f = plant.AddFrame(FixedOffsetFrame("femur_jcs", femur.body_frame(), X_J))
+    frame_t = plant.AddFrame(FixedOffsetFrame("tibia_jcs", tibia.body_frame(), X_J))
+    return plant.AddJoint(RpyFloatingJoint("knee_jcs", frame_f, frame_t,
+                                           angular_damping=float(angular_damping_N_m_s),
+                                           translational_damping=0.0))
+
 def knee_plant_config(plant_config, articular: str, patella: bool = False):
     """A copy of ``plant_config`` with what the knee needs: the variant's contact model and
     ``adjacent_bodies_collision_filters = False`` (True silently removes femur–tibia contact once
@@ -153,12 +165,7 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
     femur = plant.GetBodyByName("femur")
     tibia = plant.GetBodyByName("tibia")
     plant.WeldFrames(plant.world_frame(), femur.body_frame(), RigidTransform(R_WORLD_FEMUR_SUPINE, [0.0, 0.0, 0.0]))
-    X_J = RigidTransform(JCS_FRAME_ROTATION, [0.0, 0.0, 0.0])
-    frame_f = plant.AddFrame(FixedOffsetFrame("femur_jcs", femur.body_frame(), X_J))
-    frame_t = plant.AddFrame(FixedOffsetFrame("tibia_jcs", tibia.body_frame(), X_J))
-    joint = plant.AddJoint(RpyFloatingJoint("knee_jcs", frame_f, frame_t,
-                                            angular_damping=float(knee_config.joint_angular_damping_N_m_s),
-                                            translational_damping=0.0))
+    joint = add_jcs_joint(plant, femur, tibia, knee_config.joint_angular_damping_N_m_s)
     pf_handles = pf.add_patella_bodies(plant, parser, femur, pf_data) if with_patella else None
     try:
         plant.Finalize()
@@ -379,12 +386,7 @@ def attach_knee(plant, parser, knee_config, parent_frame, X_PF: RigidTransform, 
     femur = plant.GetBodyByName("femur", instance)
     tibia = plant.GetBodyByName("tibia", instance)
     plant.WeldFrames(parent_frame, femur.body_frame(), X_PF)
-    X_J = RigidTransform(JCS_FRAME_ROTATION, [0.0, 0.0, 0.0])
-    frame_f = plant.AddFrame(FixedOffsetFrame("femur_jcs", femur.body_frame(), X_J))
-    frame_t = plant.AddFrame(FixedOffsetFrame("tibia_jcs", tibia.body_frame(), X_J))
-    joint = plant.AddJoint(RpyFloatingJoint("knee_jcs", frame_f, frame_t,
-                                            angular_damping=float(knee_config.joint_angular_damping_N_m_s),
-                                            translational_damping=0.0))
+    joint = add_jcs_joint(plant, femur, tibia, knee_config.joint_angular_damping_N_m_s)
     if child_body is not None:
         plant.WeldFrames(tibia.body_frame(), child_body.body_frame(), X_TC or RigidTransform())
     return AttachedKnee(anatomy=anatomy, articular=knee_config.articular, femur=femur, tibia=tibia, joint=joint,
