@@ -126,3 +126,65 @@ def contact_columns() -> list[str]:
     for comp in COMPARTMENTS:
         cols += [f"contact_{comp}_N", f"penetration_{comp}_m", f"cop_{comp}_x_m", f"cop_{comp}_y_m", f"cop_{comp}_z_m"]
     return cols
+
+
+def surface_pressures(surface):
+    """Face centroids (world, m), pressures (Pa) and areas (m²) of a hydroelastic contact surface."""
+    if surface.is_triangle():
+        mesh, field = surface.tri_mesh_W(), surface.tri_e_MN()
+    else:
+        mesh, field = surface.poly_mesh_W(), surface.poly_e_MN()
+    n = mesh.num_elements()
+    centroids = np.array([mesh.element_centroid(i) for i in range(n)]).reshape(n, 3)
+    pressures = np.array([field.EvaluateCartesian(i, centroids[i]) for i in range(n)])
+    areas = np.array([mesh.area(i) for i in range(n)])
+    return centroids, pressures, areas
+
+
+class PressureRecorder(LeafSystem):
+    """Records, at a fixed period, the peak hydroelastic pressure per compartment, and a pressure map
+    (face centroids in the tibia frame, pressures) the first time knee flexion reaches each of
+    ``snapshot_flexion_deg``. Publish-only: it never feeds back into the simulation.
+
+    Attributes after a run: ``times`` (s), ``peak_pa`` (n, compartments) and ``snapshots``
+    ({angle_deg: {compartment: (points_T (k,3) m, pressures (k,) Pa, areas (k,) m²)}})."""
+
+    def __init__(self, plant, scene_graph, tibia, flexion_q_index: int, period_s: float,
+                 snapshot_flexion_deg=(0.0, 30.0, 60.0, 90.0), snapshot_after_s: float = 0.0):
+        super().__init__()
+        self._reporter = ContactReporter(plant, scene_graph)  # for its geometry → compartment map
+        self._tibia_index = int(tibia.index())
+        self._iq = flexion_q_index
+        self._pending = sorted(float(a) for a in snapshot_flexion_deg)
+        self._after = float(snapshot_after_s)  # e.g. the end of an equilibrium search
+        self._contact = self.DeclareAbstractInputPort("contact_results", plant.get_contact_results_output_port().Allocate())
+        self._poses = self.DeclareAbstractInputPort("body_poses", plant.get_body_poses_output_port().Allocate())
+        self._state = self.DeclareVectorInputPort("state", plant.num_positions() + plant.num_velocities())
+        self.DeclarePeriodicPublishEvent(period_s, 0.0, self._publish)
+        self.times = []
+        self.peak_pa = []
+        self.snapshots = {}
+
+    def _publish(self, context):
+        results = self._contact.Eval(context)
+        peak = [0.0] * len(COMPARTMENTS)
+        flexion = np.degrees(self._state.Eval(context)[self._iq])
+        take = [a for a in self._pending if flexion >= a - 0.25] if context.get_time() >= self._after else []
+        X_TW = self._poses.Eval(context)[self._tibia_index].inverse()
+        maps = {}
+        for i in range(results.num_hydroelastic_contacts()):
+            surface = results.hydroelastic_contact_info(i).contact_surface()
+            c = self._reporter.compartment(surface.id_M(), surface.id_N())
+            if c is None:
+                continue
+            points_W, pressures, areas = surface_pressures(surface)
+            if len(pressures):
+                peak[c] = max(peak[c], float(np.max(pressures)))
+            if take:
+                points_T = (X_TW.rotation().matrix() @ points_W.T).T + X_TW.translation()
+                maps[COMPARTMENTS[c]] = (points_T, pressures, areas)
+        for angle in take:
+            self.snapshots[angle] = {**maps, "flexion_deg": float(flexion)}
+            self._pending.remove(angle)
+        self.times.append(context.get_time())
+        self.peak_pa.append(peak)

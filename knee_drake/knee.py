@@ -131,12 +131,16 @@ def build_bundles(anatomy: Anatomy, ligaments_config) -> list[Bundle]:
     return bundles
 
 
-def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0) -> KneeModel:
+def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0,
+             before_finalize=None) -> KneeModel:
     """Add the knee (plant, scene graph, ligament system, contact reporter) to ``builder``.
 
     ``knee_config`` is a :class:`knee_drake.scenarios.KneeConfig`; ``plant_config`` a
     ``MultibodyPlantConfig``. ``num_extra_force_inputs`` reserves inputs on the spatial-force
-    multiplexer for other force systems (drawer load, tendons)."""
+    multiplexer for other force systems (drawer load, tendons). ``before_finalize(plant, femur,
+    tibia)``, if given, is called just before ``plant.Finalize()`` (after the femur weld and the
+    knee joint), so a caller can add frames and force elements (e.g. the drawer's foot-hold
+    bushing, :mod:`knee_drake.experiments.drawer`)."""
     with_patella = bool(knee_config.patella)
     anatomy = load_anatomy(knee_config.anatomy)
     articular = knee_config.articular
@@ -167,6 +171,8 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
     plant.WeldFrames(plant.world_frame(), femur.body_frame(), RigidTransform(R_WORLD_FEMUR_SUPINE, [0.0, 0.0, 0.0]))
     joint = add_jcs_joint(plant, femur, tibia, knee_config.joint_angular_damping_N_m_s)
     pf_handles = pf.add_patella_bodies(plant, parser, femur, pf_data) if with_patella else None
+    if before_finalize is not None:
+        before_finalize(plant, femur, tibia)
     try:
         plant.Finalize()
     except RuntimeError as e:

@@ -132,3 +132,34 @@ def passive_flexion_figures(table: dict, summary: dict, bundle_names) -> dict:
     ax.legend(ncol=3, fontsize=7)
     figs["relative_length_vs_flexion"] = fig
     return figs
+
+
+def pressure_map_figure(snapshots: dict) -> "plt.Figure":
+    """Hydroelastic pressure on the tibial plateau (seen from above, tibia frame: anterior up,
+    lateral right) at each snapshot flexion angle; both compartments on one map per angle."""
+    angles = sorted(a for a in snapshots)
+    fig, axs = plt.subplots(1, len(angles), figsize=(3.2 * len(angles), 3.8), squeeze=False)
+    vmax = max((float(np.max(m[1])) for snap in snapshots.values() for k, m in snap.items()
+                if k != "flexion_deg" and len(m[1])), default=1.0) * 1e-6
+    sc = None
+    for ax, angle in zip(axs[0], angles):
+        snap = snapshots[angle]
+        peaks = []
+        for comp in ("medial", "lateral"):
+            if comp not in snap or not len(snap[comp][1]):
+                peaks.append(f"{comp[0].upper()} 0")
+                continue
+            pts, p, _ = snap[comp]
+            sc = ax.scatter(1e3 * pts[:, 2], 1e3 * pts[:, 0], c=1e-6 * p, s=4, cmap="inferno", vmin=0.0, vmax=vmax)
+            peaks.append(f"{comp[0].upper()} {1e-6 * np.max(p):.2f}")
+        ax.set_title(f"{snap['flexion_deg']:.0f}° flexion\npeak MPa: {', '.join(peaks)}", fontsize=9)
+        ax.set_xlim(-45, 45)
+        ax.set_ylim(-35, 35)
+        ax.set_aspect("equal")
+        ax.set_xlabel("lateral (+) (mm)")
+        ax.grid(alpha=0.3)
+    axs[0][0].set_ylabel("anterior (+) (mm)")
+    if sc is not None:
+        fig.colorbar(sc, ax=axs[0].tolist(), label="contact pressure (MPa)", shrink=0.8)
+    fig.suptitle("Tibial cartilage contact pressure (hydroelastic), viewed from above", fontsize=10)
+    return fig

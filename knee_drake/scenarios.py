@@ -54,6 +54,7 @@ CONDITIONS = ("intact", "no_acl", "no_aacl", "no_pcl")
 ARTICULAR_MODELS = ("spherical", "constraint_based", "mesh")
 PASSIVE_FLEXION_MODES = ("gravity", "quasi_static")
 DRAWER_DIRECTIONS = ("anterior", "posterior")
+DRAWER_RESTRAINTS = ("flexion", "foot")
 FLEXION_RANGE_DEG = (-10.0, 140.0)
 MAX_TIME_STEP_S = 0.01
 
@@ -135,6 +136,23 @@ class DrawerConfig:
     load_point_mm: list[float] = dc.field(default_factory=list)
     # The examiner / table carries the leg's weight (a force -m g at the tibia COM).
     support_limb_weight: bool = False
+    # How the knee is held at the test angle while loaded (knee_drake.experiments.drawer):
+    # flexion = the rig's PD torque on the flexion coordinate, five DOF free; foot = the thesis's
+    # foot hold: after settling with the flexion rig (and the axial torque of a rotational
+    # drawer), the ankle is tied to the ground by a bushing at its settled pose (stiff in
+    # translation and in rotation about the tibial long axis, free in the other two rotations)
+    # and the flexion rig is released.
+    restraint: str = "flexion"
+    # Foot hold: the ankle's distance below the tibia origin along the long axis (mm); 0 = the
+    # default shank length (drawer.DEFAULT_ANKLE_DISTANCE_M, ~399 mm).
+    foot_ankle_distance_mm: float = 0.0
+    # Foot hold: translational stiffness of the ankle tie (N/m) and its stiffness about the
+    # tibial long axis (N·m/rad; default = the same contact stiffness at the forefoot, 0.12 m
+    # from the long axis: 1e5 x 0.12^2).
+    foot_stiffness_N_per_m: float = 1.0e5
+    foot_axial_stiffness_N_m_per_rad: float = 1440.0
+    # Foot hold: settling after the hold takes over, before the unloaded reference (s).
+    foot_settle_s: float = 0.5
 
 
 @dc.dataclass
@@ -712,6 +730,14 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
     number("drawer.torque_ramp_s", d.torque_ramp_s, gt=0)
     number("drawer.flexion_rate_deg_per_s", d.flexion_rate_deg_per_s, gt=0)
     number("drawer.settle_s", d.settle_s, gt=0)
+    enum("drawer.restraint", d.restraint, DRAWER_RESTRAINTS)
+    number("drawer.foot_ankle_distance_mm", d.foot_ankle_distance_mm, lo_hi=(0.0, 600.0))
+    if isinstance(d.foot_ankle_distance_mm, (int, float)) and 0.0 < d.foot_ankle_distance_mm < 100.0:
+        bad("drawer.foot_ankle_distance_mm", f"{d.foot_ankle_distance_mm!r} mm is inside the knee; the ankle "
+                                             f"lies ~0.35-0.45 m below it (0 = the default shank length)")
+    number("drawer.foot_stiffness_N_per_m", d.foot_stiffness_N_per_m, gt=0)
+    number("drawer.foot_axial_stiffness_N_m_per_rad", d.foot_axial_stiffness_N_m_per_rad, ge=0)
+    number("drawer.foot_settle_s", d.foot_settle_s, gt=0)
     if d.load_point_mm and len(d.load_point_mm) != 3:
         bad("drawer.load_point_mm", f"expected 3 numbers (mm, tibia frame) or an empty list "
                                     f"(the tibial tuberosity), got {list(d.load_point_mm)!r}")

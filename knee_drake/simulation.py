@@ -65,12 +65,15 @@ class KneeSim:
 
 
 def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_inputs=0,
-                   meshcat=None) -> KneeSim:
+                   meshcat=None, before_finalize=None) -> KneeSim:
     """Knee + optional flexion driver (``schedule`` as :class:`knee_drake.loading.FlexionSchedule`)
     + loggers at ``scenario.output.sample_period_s``. ``extra_systems(builder, knee)`` may add and
-    connect more systems (it must connect the reserved force inputs) and return a dict of loggers."""
+    connect more systems (it must connect the reserved force inputs) and return a dict of loggers.
+    ``before_finalize(plant, femur, tibia)`` is passed to :func:`knee_drake.knee.add_knee` (add
+    frames / force elements to the plant before it is finalized)."""
     builder = DiagramBuilder()
-    knee = add_knee(builder, scenario.knee, scenario.plant_config, num_extra_force_inputs)
+    knee = add_knee(builder, scenario.knee, scenario.plant_config, num_extra_force_inputs,
+                    before_finalize=before_finalize)
     plant = knee.plant
     period = scenario.output.sample_period_s
     driver = None

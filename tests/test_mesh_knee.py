@@ -160,3 +160,26 @@ def test_resolution_study_committed():
     text = (REPO / "docs" / "mesh_resolution.md").read_text()
     for res in ("coarse", "medium", "fine"):
         assert f"| {res} |" in text
+
+
+def test_pressure_maps_integrate_to_the_contact_force():
+    """Mesh passive flexion records pressure maps; at 0° the pressure integrated over each
+    compartment's contact surface matches that compartment's contact force."""
+    from knee_drake.experiments import passive_flexion
+    from knee_drake.scenarios import load_and_validate
+
+    s = load_and_validate(REPO / "scenarios" / "passive_flexion_mesh.yaml",
+                          ["passive_flexion.target_flexion_deg=3", "passive_flexion.sweep_rate_deg_per_s=30",
+                           "passive_flexion.settle_time_s=0.3", "output.plots=true"])
+    r = passive_flexion.run(s)
+    assert r.summary["pressure_maps_at_deg"] == [0.0]
+    assert 0.2 < r.summary["peak_pressure_MPa"]["medial"] < 20.0  # cartilage-like MPa, not Pa or GPa
+    assert "pressure_maps" in r.figures
+    # The snapshot is taken at the first sample of the sweep (t = 0 of the table).
+    t = r.timeseries
+    assert abs(t["time_s"][0]) < 1e-9
+    for comp in ("medial", "lateral"):
+        m = r.summary["pressure_maps"]["0"][comp]
+        assert m["area_mm2"] > 10.0
+        assert m["integrated_force_N"] == pytest.approx(t[f"contact_{comp}_N"][0], rel=0.05)
+        assert t[f"peak_pressure_{comp}_MPa"][0] == pytest.approx(m["peak_MPa"], rel=1e-9)

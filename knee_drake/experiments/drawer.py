@@ -12,6 +12,45 @@ The rig (thesis §3.3.2.1, Fig 3.17; MISSION.md §2 E4/E5, §3 "drawer")
   examiner holds the leg at an angle and lets the tibia translate and rotate; the flexion hold
   only supplies the flexion moment of the applied load and gravity (reported as the "rig" group
   of the force balance: it is a pure moment about the flexion axis, no force).
+- **The foot hold** (``drawer.restraint: foot``; the thesis's protocol). The thesis held the foot
+  with "a rigid link fixed to the ground ... in front of the tibia and a contact force ... between
+  tibia and the link" (§3.3.2.1, Fig 3.17); clinically the examiner sits on the patient's forefoot
+  with the foot in neutral rotation (§2, Fig 2.32). Holding the foot restrains the *distal* tibia
+  (the ankle cannot move, the foot cannot turn), while the proximal tibia is free to translate
+  and the knee takes whatever rotation the ankle's position allows. We model it with Drake's
+  ``LinearBushingRollPitchYaw`` between a ground-fixed frame and the ankle
+  (:class:`FootHold`):
+
+  * *Where*: the ankle is a point on the tibial long axis (through the tibia's centre of mass,
+    x = 6 mm in ``tibia_proximal_r``) at ``ANKLE_OVER_COM`` x the COM's distance below the tibia
+    origin: 2.303 x 173.1 mm = 398.8 mm. The ratio is the repository's own full-body model
+    (``sdf/fullbody/fullbody.sdf``, gait2354 scaled): knee→ankle 461.2 mm, tibia COM 200.3 mm
+    below the knee (Winter's shank COM at 0.433 of the segment length). ``foot_ankle_distance_mm``
+    overrides it.
+  * *How stiff*: 1e5 N/m in translation (``foot_stiffness_N_per_m``): under the 100 N drawer the
+    ankle moves < 1 mm, i.e. the foot is held, with an explicit-stable step (the tibia's
+    effective mass at the ankle about the knee is ~1.2 kg: ω√(k/m) = 290 rad/s, ω·dt = 0.29 at
+    1 ms). About the tibial long axis 1440 N·m/rad (``foot_axial_stiffness_N_m_per_rad``): the same
+    contact stiffness acting at the forefoot, ~0.12 m in front of the long axis (1e5 x 0.12²) —
+    the examiner sits on the forefoot, which is what stops the foot turning (ω·dt = 0.52 on the
+    tibia's 0.0053 kg·m² axial inertia). Zero stiffness in the two other rotations: the ankle is a
+    ball for flexion and ab/adduction, which the hold restrains only through the ankle point's
+    position. Damping ~0.7 critical (``FOOT_FORCE_DAMPING_N_S_PER_M``, ``FOOT_TORQUE_DAMPING``).
+    None of these values were tuned to the thesis's results.
+  * *Orientation of the bushing frames*: C (on the tibia) has its x along the tibial lateral axis
+    (roll ≈ flexion), y along the anterior axis (pitch ≈ ab/adduction) and z along the long axis
+    (yaw = axial rotation, the only stiff angle; the gimbal-lock pitch ±90° is never approached).
+  * *When* (design choice (b) of the brief, plus a pose parameter): the bushing is built with
+    zero stiffness and its ground frame A is a world ``FixedOffsetFrame``. The knee settles at
+    the test angle with the flexion rig (and, for a rotational drawer, with the axial torque
+    applied and the tibia let to rotate); then, in the context, A's pose is set to the ankle
+    frame's settled pose (``SetPoseInParentFrame``), so the tie starts unstretched, its stiffness
+    and damping are switched on, and the flexion rig is released (``free``). The knee settles again
+    for ``foot_settle_s`` under the hold (gravity's flexion moment moves from the rig to the
+    ankle: ~0.1 mm) before the unloaded reference is taken. The axial torque of a rotational
+    drawer stays applied: the tibia is locked at its rotated pose and then drawn forward.
+  * The bushing's wrench on the tibia is the group ``foot`` of the force balance; the rig's group
+    is then zero (released).
 - **The load** (:class:`knee_drake.loading.TibialLoad`): a force at the tibial tuberosity along
   the tibia's own anterior axis (tibia +x; −x for a posterior drawer), moving with the tibia,
   ramped 0 → ``load_N`` over ``ramp_s`` and held for ``hold_s``; optionally first an axial torque
@@ -31,6 +70,8 @@ Procedure per sub-test (condition × axial torque × flexion angle)
 1. Settle at 0° (``settle_s``), flexion held, five DOF free (static equilibrium).
 2. Move quasi-statically 0° → test angle at ``flexion_rate_deg_per_s``; settle ``settle_s``.
 3. Rotational drawer only: ramp the axial torque in over ``torque_ramp_s``, hold as long again.
+3b. Foot hold only: tie the ankle to the ground at its pose now, release the flexion rig, settle
+   ``foot_settle_s``.
 4. Record the unloaded reference pose (mean of the last 0.1 s).
 5. Ramp the load 0 → ``load_N`` over ``ramp_s``; hold ``hold_s``; the loaded state is the mean of
    the last 0.1 s of the hold. ``bidirectional`` (Lachman / KT-1000): then ramp to −``load_N``
@@ -74,6 +115,77 @@ SETTLED_DEG = 0.5
 THESIS_ANGLES = (0.0, 30.0, 60.0, 90.0)
 THESIS_TRANSLATION_MM = {"intact": (0.9, 3.2, 2.9, 2.1), "no_acl": (5.1, 9.0, 7.3, 8.1)}
 CONDITION_CODES = {name: i for i, name in enumerate(CONDITIONS)}
+#: Foot hold: the ankle's distance below the knee over the tibia COM's, from the repository's
+#: full-body model (sdf/fullbody/fullbody.sdf, gait2354 scaled): tibia_r at z = 0.519258 m,
+#: talus_r at z = 0.0580148 m (knee→ankle 0.4612432 m), tibia COM 0.200265 m below the knee.
+ANKLE_OVER_COM = (0.519258 - 0.0580148) / 0.200265
+#: Foot hold damping, ~0.7 of critical: translation on the ~1.2 kg effective mass of the tibia at
+#: the ankle (2 x 0.7 x sqrt(1e5 x 1.2) ≈ 490), rotation on the 0.0053 kg·m² axial inertia
+#: (2 x 0.7 x sqrt(1440 x 0.0053) ≈ 3.9). Both well inside the explicit limit at a 1 ms step.
+FOOT_FORCE_DAMPING_N_S_PER_M = 500.0
+FOOT_TORQUE_DAMPING_N_M_S_PER_RAD = 4.0
+#: Rotation of the bushing frame C in the tibia frame: C x = tibia z (lateral; roll ≈ flexion),
+#: C y = tibia x (anterior; pitch ≈ ab/adduction), C z = tibia y (long axis; yaw = axial rotation).
+R_TIBIA_FOOT = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+
+
+def ankle_point_m(tibia, distance_m: float | None = None) -> np.ndarray:
+    """The ankle in the tibia frame (m): on the long axis (the tibia COM's x and z) at
+    ``distance_m`` below the tibia origin (default ``ANKLE_OVER_COM`` x the COM's depth)."""
+    com = np.asarray(tibia.default_com(), dtype=float).reshape(3)
+    d = float(distance_m) if distance_m else ANKLE_OVER_COM * abs(com[1])
+    return np.array([com[0], -d, com[2]])
+
+
+class FootHold:
+    """The thesis's foot hold: a ``LinearBushingRollPitchYaw`` from a ground-fixed frame to the
+    ankle (see the module docstring). Built disengaged (zero stiffness); :meth:`engage` places
+    the ground frame at the ankle's current pose and switches the stiffness on."""
+
+    def __init__(self, cfg):
+        self.distance_m = 1e-3 * float(cfg.foot_ankle_distance_mm) if cfg.foot_ankle_distance_mm else None
+        self.k_force = float(cfg.foot_stiffness_N_per_m)
+        self.k_axial = float(cfg.foot_axial_stiffness_N_m_per_rad)
+        self.bushing = self.frame_ground = self.frame_ankle = self.point_T = None
+        self.engaged_at_s = None
+
+    def add(self, plant, femur, tibia):
+        """``before_finalize`` hook of :func:`knee_drake.knee.add_knee`."""
+        from pydrake.math import RigidTransform, RotationMatrix
+        from pydrake.multibody.tree import FixedOffsetFrame, LinearBushingRollPitchYaw
+
+        self.point_T = ankle_point_m(tibia, self.distance_m)
+        X_TC = RigidTransform(RotationMatrix(R_TIBIA_FOOT), self.point_T)
+        self.frame_ankle = plant.AddFrame(FixedOffsetFrame("foot_ankle", tibia.body_frame(), X_TC))
+        self.frame_ground = plant.AddFrame(FixedOffsetFrame("foot_ground", plant.world_frame(), RigidTransform()))
+        z = np.zeros(3)
+        self.bushing = plant.AddForceElement(LinearBushingRollPitchYaw(self.frame_ground, self.frame_ankle, z, z, z, z))
+
+    def engage(self, plant, plant_context):
+        """Tie the ankle to the ground where it is now (the bushing starts unstretched)."""
+        X_WC = self.frame_ankle.CalcPoseInWorld(plant_context)
+        self.frame_ground.SetPoseInParentFrame(plant_context, X_WC)
+        self.bushing.SetForceStiffnessConstants(plant_context, np.full(3, self.k_force))
+        self.bushing.SetForceDampingConstants(plant_context, np.full(3, FOOT_FORCE_DAMPING_N_S_PER_M))
+        self.bushing.SetTorqueStiffnessConstants(plant_context, np.array([0.0, 0.0, self.k_axial]))
+        self.bushing.SetTorqueDampingConstants(plant_context, np.array([0.0, 0.0, FOOT_TORQUE_DAMPING_N_M_S_PER_RAD]))
+        self.engaged_at_s = float(plant_context.get_time())
+        return X_WC
+
+    def wrench_on_tibia_W(self, plant, plant_context, origin_W):
+        """(force N, moment about ``origin_W`` N·m) of the bushing on the tibia, world."""
+        F_C_C = self.bushing.CalcBushingSpatialForceOnFrameC(plant_context)
+        X_WC = self.frame_ankle.CalcPoseInWorld(plant_context)
+        R = X_WC.rotation().matrix()
+        f = R @ F_C_C.translational()
+        m = R @ F_C_C.rotational() + np.cross(X_WC.translation() - origin_W, f)
+        return f, m
+
+    def ankle_displacement_m(self, plant, plant_context) -> float:
+        """How far the ankle is from where it was tied (m)."""
+        X_WA = self.frame_ground.CalcPoseInWorld(plant_context)
+        X_WC = self.frame_ankle.CalcPoseInWorld(plant_context)
+        return float(np.linalg.norm(X_WC.translation() - X_WA.translation()))
 
 
 def tuberosity_point_m(anatomy) -> np.ndarray:
@@ -115,7 +227,9 @@ def protocol(cfg, flexion_deg: float, torque_N_m: float) -> dict:
     t0 = cfg.settle_s
     t_at = t0 + abs(target / rate) if target else t0
     t_settled = t_at + cfg.settle_s
-    t_ref = t_settled + (2.0 * cfg.torque_ramp_s if torque_N_m else 0.0)
+    t_foot = t_settled + (2.0 * cfg.torque_ramp_s if torque_N_m else 0.0)
+    foot = getattr(cfg, "restraint", "flexion") == "foot"
+    t_ref = t_foot + (cfg.foot_settle_s if foot else 0.0)
     t_loaded = t_ref + cfg.ramp_s
     t_hold = t_loaded + cfg.hold_s
     knots = [(0.0, 0.0), (t_ref, 0.0), (t_loaded, sign * cfg.load_N), (t_hold, sign * cfg.load_N)]
@@ -129,10 +243,13 @@ def protocol(cfg, flexion_deg: float, torque_N_m: float) -> dict:
     phases = [(t0, "hold", 0.0)]
     if target:
         phases.append((t_at, "ramp", (0.0, rate, target)))
-    phases.append((t_end, "hold", target))
+    if foot:  # the foot hold takes over at t_foot: the flexion rig lets go
+        phases += [(t_foot, "hold", target), (t_end, "free", None)]
+    else:
+        phases.append((t_end, "hold", target))
     torque = LoadProfile([(0.0, 0.0), (t_settled, 0.0), (t_settled + cfg.torque_ramp_s, torque_N_m)])
     f = lambda x: None if x is None else float(x)  # noqa: E731 - plain floats for the JSON summary
-    return {"t_at": f(t_at), "t_settled": f(t_settled), "t_ref": f(t_ref), "t_loaded": f(t_loaded),
+    return {"t_at": f(t_at), "t_settled": f(t_settled), "t_foot": f(t_foot) if foot else None, "t_ref": f(t_ref), "t_loaded": f(t_loaded),
             "t_hold": f(t_hold), "t_reverse": f(t_rev), "t_reverse_hold": f(t_rev_hold), "t_end": f(t_end), "sign": sign,
             "schedule": FlexionSchedule(phases), "force": LoadProfile(knots), "torque": torque}
 
@@ -178,7 +295,10 @@ def run_subtest(scenario, test: dict, progress=None) -> dict:
         return {"load": LogVectorOutput(load.GetOutputPort("load"), builder, sc.output.sample_period_s)}
 
     wall0 = time.perf_counter()
-    sim = build_knee_sim(sc, schedule=pr["schedule"], extra_systems=extra, num_extra_force_inputs=1)
+    foot = FootHold(cfg) if getattr(cfg, "restraint", "flexion") == "foot" else None
+    sim = build_knee_sim(sc, schedule=pr["schedule"], extra_systems=extra, num_extra_force_inputs=1,
+                         before_finalize=foot.add if foot is not None else None)
+    sim.extra["foot_hold"] = foot
     knee = sim.knee
     context = sim.diagram.CreateDefaultContext()
     knee.set_jcs(knee.plant.GetMyMutableContextFromRoot(context))
@@ -199,11 +319,28 @@ def run_subtest(scenario, test: dict, progress=None) -> dict:
         simulate(sim, context, span, sc.simulator_config,
                  progress=lambda f, _: report((t_start + f * span) / total, f"{label}: {what}"))
 
+    foot_info = None
     try:
-        run_to(pr["t_ref"], "to the angle, settle")
+        if foot is not None:
+            run_to(pr["t_foot"], "to the angle, settle")
+            pc = knee.plant.GetMyMutableContextFromRoot(context)
+            X_WA = foot.engage(knee.plant, pc)
+            ir_at_engage = float(np.degrees(knee.jcs(pc)[2]))
+            foot_info = {"engaged_at_s": foot.engaged_at_s, "ankle_point_T_mm": (1e3 * foot.point_T).tolist(),
+                         "ankle_W_mm": (1e3 * X_WA.translation()).tolist(),
+                         "internal_rotation_at_engage_deg": ir_at_engage}
+            run_to(pr["t_ref"], "foot held, settle")
+        else:
+            run_to(pr["t_ref"], "to the angle, settle")
         unloaded_eq = _balance(sim, context, handles["load"])
+        if foot_info is not None:
+            foot_info["ankle_displacement_unloaded_mm"] = 1e3 * foot.ankle_displacement_m(
+                knee.plant, knee.plant.GetMyContextFromRoot(context))
         run_to(pr["t_hold"], "load and hold")
         loaded_eq = _balance(sim, context, handles["load"])
+        if foot_info is not None:
+            foot_info["ankle_displacement_loaded_mm"] = 1e3 * foot.ankle_displacement_m(
+                knee.plant, knee.plant.GetMyContextFromRoot(context))
         v_loaded = float(np.max(np.abs(knee.plant.GetVelocities(knee.plant.GetMyContextFromRoot(context)))))
         reverse_eq = None
         if cfg.bidirectional:
@@ -304,6 +441,8 @@ def run_subtest(scenario, test: dict, progress=None) -> dict:
         "equilibrium_loaded": loaded_eq,
         "load_displacement": {"load_N": table["load_N"][curve_idx].tolist(),
                               "translation_mm": table["translation_mm"][curve_idx].tolist()},
+        "restraint": "foot" if foot is not None else "flexion",
+        "foot_hold": foot_info,
         "t_reference_s": pr["t_ref"],
         "t_loaded_s": pr["t_loaded"],
         "t_end_s": pr["t_end"],
@@ -334,7 +473,8 @@ def _mean_rotation(R: np.ndarray) -> np.ndarray:
 
 def _balance(sim, context, load_system) -> dict:
     """Force balance on the tibia (world; moments about the tibia origin) with the applied hand
-    load (and weight support) as the group ``applied``."""
+    load (and weight support) as the group ``applied`` and, with the foot hold, the ankle
+    bushing's wrench as the group ``foot``."""
     w = tibia_wrenches(sim, context)
     knee = sim.knee
     pc = knee.plant.GetMyContextFromRoot(context)
@@ -347,6 +487,9 @@ def _balance(sim, context, load_system) -> dict:
         fa = fa + sup[0]
         ma = ma + np.cross(sup[1] - o, sup[0])
     w["applied"] = (fa, ma)
+    foot = sim.extra.get("foot_hold")
+    if foot is not None:  # the ankle tie (zero before it is engaged)
+        w["foot"] = foot.wrench_on_tibia_W(knee.plant, pc, o)
     return balance_of(w)
 
 
@@ -485,7 +628,17 @@ def summarise(scenario, rows, wall_s, per_test_wall_s=()) -> dict:
         "experiment": "drawer",
         "knee": {"anatomy": scenario.knee.anatomy, "articular": scenario.knee.articular,
                  "conditions": list(cfg.conditions), "edits": len(scenario.knee.ligaments.edits)},
-        "rig": {"flexion_hold": "FlexionDriver PD on the flexion coordinate; 5 DOF free",
+        "rig": {"restraint": getattr(cfg, "restraint", "flexion"),
+                "flexion_hold": ("FlexionDriver PD on the flexion coordinate; 5 DOF free"
+                                 if getattr(cfg, "restraint", "flexion") == "flexion" else
+                                 "FlexionDriver PD to settle, then released; the foot hold (ankle bushing) holds the knee"),
+                "foot_hold": ({"ankle_point_T_mm": rows[0]["foot_hold"]["ankle_point_T_mm"] if rows and rows[0].get("foot_hold") else None,
+                               "stiffness_N_per_m": float(cfg.foot_stiffness_N_per_m),
+                               "axial_stiffness_N_m_per_rad": float(cfg.foot_axial_stiffness_N_m_per_rad),
+                               "damping_N_s_per_m": FOOT_FORCE_DAMPING_N_S_PER_M,
+                               "axial_damping_N_m_s_per_rad": FOOT_TORQUE_DAMPING_N_M_S_PER_RAD,
+                               "free_rotations": "flexion (roll), ab/adduction (pitch)"}
+                              if getattr(cfg, "restraint", "flexion") == "foot" else None),
                 "load_point_mm": rows[0]["load_point_mm"] if rows else None,
                 "load_direction": "tibia +x (anterior)" if anterior else "tibia -x (posterior)",
                 "support_limb_weight": bool(cfg.support_limb_weight),

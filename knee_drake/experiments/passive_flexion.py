@@ -16,8 +16,10 @@ from __future__ import annotations
 import numpy as np
 
 from knee_drake import targets
+from knee_drake.contact import COMPARTMENTS, PressureRecorder
 from knee_drake.equilibrium import tibia_force_balance
 from knee_drake.experiments.common import analysis_on_flexion_grid, isometry_table
+from knee_drake.knee import CONTACT_MODEL, IDX_FLEXION
 from knee_drake.loading import FlexionSchedule
 from knee_drake.runs import ExperimentResult
 from knee_drake.simulation import build_knee_sim, logged, simulate, timeseries_table
@@ -45,7 +47,22 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
 
         meshcat = make_meshcat()
     schedule, total = schedule_for(cfg)
-    sim = build_knee_sim(scenario, schedule=schedule, meshcat=meshcat)
+    recorders = {}
+
+    def add_pressure_recorder(builder, knee):
+        # Hydroelastic variants: peak pressure per compartment and pressure maps at 0/30/60/90°.
+        if CONTACT_MODEL[knee.articular] == "point":
+            return {}
+        rec = builder.AddNamedSystem("pressure_recorder", PressureRecorder(
+            knee.plant, knee.scene_graph, knee.tibia, knee.q_start + IDX_FLEXION,
+            scenario.output.sample_period_s, snapshot_after_s=cfg.settle_time_s))
+        builder.Connect(knee.plant.get_contact_results_output_port(), rec.GetInputPort("contact_results"))
+        builder.Connect(knee.plant.get_body_poses_output_port(), rec.GetInputPort("body_poses"))
+        builder.Connect(knee.plant.get_state_output_port(), rec.GetInputPort("state"))
+        recorders["pressure"] = rec
+        return {}
+
+    sim = build_knee_sim(scenario, schedule=schedule, meshcat=meshcat, extra_systems=add_pressure_recorder)
     context = sim.diagram.CreateDefaultContext()
     sim.knee.set_jcs(sim.knee.plant.GetMyMutableContextFromRoot(context))
     if meshcat is not None:
@@ -68,12 +85,29 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     table = timeseries_table(sim, times, logs, t_offset=cfg.settle_time_s)
     keep = table["time_s"] >= -1e-9
     table = {k: v[keep] for k, v in table.items()}
+    pressure = recorders.get("pressure")
+    if pressure is not None and pressure.times:
+        t_rec = np.asarray(pressure.times) - cfg.settle_time_s
+        peaks = np.asarray(pressure.peak_pa)
+        for i, comp in enumerate(COMPARTMENTS[:2]):
+            table[f"peak_pressure_{comp}_MPa"] = 1e-6 * np.interp(table["time_s"], t_rec, peaks[:, i])
     replay = finish_replay(meshcat)
 
     summary = summarise(scenario, sim, table, balance, v0)
+    if pressure is not None:
+        summary["peak_pressure_MPa"] = {comp: float(np.max(table[f"peak_pressure_{comp}_MPa"]))
+                                        for comp in COMPARTMENTS[:2]}
+        summary["pressure_maps_at_deg"] = sorted(pressure.snapshots)
+        summary["pressure_maps"] = {
+            f"{angle:g}": {comp: {"integrated_force_N": float(np.sum(m[1] * m[2])), "area_mm2": float(1e6 * np.sum(m[2])),
+                                  "peak_MPa": float(1e-6 * np.max(m[1])) if len(m[1]) else 0.0}
+                           for comp, m in snap.items() if comp != "flexion_deg"}
+            for angle, snap in pressure.snapshots.items()}
     from knee_drake import plotting
 
     figures = plotting.passive_flexion_figures(table, summary, sim.knee.ligaments.bundle_names) if scenario.output.plots else {}
+    if scenario.output.plots and pressure is not None and pressure.snapshots:
+        figures["pressure_maps"] = plotting.pressure_map_figure(pressure.snapshots)
     report(1.0, "done")
     return ExperimentResult(timeseries=table, summary=summary, figures=figures, replay_html=replay)
 
