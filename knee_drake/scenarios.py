@@ -151,8 +151,12 @@ class DrawerConfig:
     # from the long axis: 1e5 x 0.12^2).
     foot_stiffness_N_per_m: float = 1.0e5
     foot_axial_stiffness_N_m_per_rad: float = 1440.0
+    # Foot hold: the tie also holds the ankle along the tibial long axis (true: the foot cannot
+    # move at all); false: only across it (the thesis's link "in front of the tibia"), so the
+    # knee's contact and ligaments carry the load along the shank.
+    foot_hold_long_axis: bool = True
     # Foot hold: settling after the hold takes over, before the unloaded reference (s).
-    foot_settle_s: float = 0.5
+    foot_settle_s: float = 1.0
 
 
 @dc.dataclass
@@ -738,6 +742,8 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
     number("drawer.foot_stiffness_N_per_m", d.foot_stiffness_N_per_m, gt=0)
     number("drawer.foot_axial_stiffness_N_m_per_rad", d.foot_axial_stiffness_N_m_per_rad, ge=0)
     number("drawer.foot_settle_s", d.foot_settle_s, gt=0)
+    if not isinstance(d.foot_hold_long_axis, bool):
+        bad("drawer.foot_hold_long_axis", f"expected true or false, got {d.foot_hold_long_axis!r}")
     if d.load_point_mm and len(d.load_point_mm) != 3:
         bad("drawer.load_point_mm", f"expected 3 numbers (mm, tibia frame) or an empty list "
                                     f"(the tibial tuberosity), got {list(d.load_point_mm)!r}")

@@ -136,6 +136,103 @@ def test_edits_apply_in_drawer_runs():
     assert isinstance(sc.knee.ligaments.edits[0], LigamentEdit)
 
 
+# ---------------------------------------------------------------------------
+# The foot hold (drawer.restraint: foot; the thesis's "foot held by a ground-fixed link")
+# ---------------------------------------------------------------------------
+
+FOOT_SHORT = "settle_s: 0.3, ramp_s: 0.3, hold_s: 1.0, flexion_rate_deg_per_s: 90.0, foot_settle_s: 0.5"
+
+
+def _foot_scenario(drawer_yaml: str):
+    text = f"{{experiment: drawer, drawer: {{{FOOT_SHORT}, restraint: foot, {drawer_yaml}}}, output: {{plots: false}}}}"
+    return validate_scenario(load_scenario_text(text))
+
+
+@pytest.fixture(scope="module")
+def foot_30():
+    """Intact and no-aACL knees, 100 N anterior at 30°, the foot held (same knees as anterior_30)."""
+    return drawer.run(_foot_scenario("flexion_deg: [30], conditions: [intact, no_aacl]"))
+
+
+def test_default_restraint_is_the_flexion_rig():
+    from knee_drake.scenarios import DrawerConfig
+
+    assert DrawerConfig().restraint == "flexion"
+
+
+def test_bad_restraint_is_named():
+    with pytest.raises(KneeDrakeError) as e:
+        _scenario("flexion_deg: [30], restraint: ankle, foot_stiffness_N_per_m: 0, foot_ankle_distance_mm: 40")
+    msg = str(e.value)
+    assert "drawer.restraint" in msg and "drawer.foot_stiffness_N_per_m" in msg
+    assert "drawer.foot_ankle_distance_mm" in msg
+
+
+def test_ankle_point_is_on_the_long_axis_a_shank_below_the_knee():
+    from knee_drake.knee import add_knee
+    from knee_drake.scenarios import Scenario
+    from pydrake.systems.framework import DiagramBuilder
+
+    sc = Scenario()
+    seen = {}
+    add_knee(DiagramBuilder(), sc.knee, sc.plant_config,
+             before_finalize=lambda plant, femur, tibia: seen.update(p=drawer.ankle_point_m(tibia)))
+    p = seen["p"] * 1e3
+    assert p[0] == pytest.approx(6.0) and p[2] == pytest.approx(0.0)  # through the tibia COM
+    assert 350.0 < -p[1] < 420.0  # 399 mm: full-body model's knee->ankle / COM ratio x 173 mm
+
+
+def test_foot_hold_static_equilibrium_includes_the_bushing(foot_30):
+    for row in foot_30.summary["tests"]:
+        assert row["restraint"] == "foot"
+        for key in ("equilibrium_unloaded", "equilibrium_loaded"):
+            eq = row[key]
+            assert set(eq["groups"]) == {"ligaments", "contact", "gravity", "rig", "applied", "foot"}
+            assert eq["relative_force"] < EQUILIBRIUM_RTOL, (key, eq)
+            assert eq["relative_moment"] < EQUILIBRIUM_MOMENT_RTOL, (key, eq)
+            # The flexion rig is released once the foot holds the knee; the foot carries gravity's
+            # flexion moment and part of the drawer load.
+            assert np.allclose(eq["groups"]["rig"]["moment_N_m"], 0.0)
+            assert np.linalg.norm(eq["groups"]["foot"]["force_N"]) > 1.0
+        applied = np.linalg.norm(row["equilibrium_loaded"]["groups"]["applied"]["force_N"])
+        assert applied == pytest.approx(100.0, rel=1e-9)
+        # The ankle stays where it was tied (1e5 N/m: < 2 mm under the 100 N drawer).
+        assert row["foot_hold"]["ankle_displacement_unloaded_mm"] < 0.2
+        assert row["foot_hold"]["ankle_displacement_loaded_mm"] < 2.0
+
+
+def test_foot_hold_restrains_axial_rotation(foot_30, anterior_30):
+    rig = {r["condition"]: r for r in anterior_30.summary["tests"]}
+    for row in foot_30.summary["tests"]:
+        ir_foot = abs(row["internal_rotation_change_deg"])
+        ir_rig = abs(rig[row["condition"]]["internal_rotation_change_deg"])
+        assert ir_rig > 5.0, row["condition"]  # the flexion-only rig lets the tibia rotate
+        assert ir_foot < 1.0 and ir_foot < 0.1 * ir_rig, (row["condition"], ir_foot, ir_rig)
+
+
+def test_foot_hold_anterior_load_moves_tibia_anteriorly(foot_30):
+    rows = {r["condition"]: r for r in foot_30.summary["tests"]}
+    for row in rows.values():
+        assert row["translation_mm"] > 0.5, row["condition"]
+        assert row["settled"], row["condition"]
+    assert rows["no_aacl"]["translation_mm"] >= rows["intact"]["translation_mm"] - 1e-6
+    assert rows["intact"]["acl_load_share"] > 0.3
+    assert 0.0 < rows["intact"]["foot_load_share"] < 0.5  # most of the load is carried at the knee
+
+
+def test_foot_hold_rotational_drawer_locks_the_rotated_pose():
+    """The axial torque rotates the tibia first (flexion rig, foot free); the foot is then tied at
+    the rotated pose, which the drawer load barely changes."""
+    result = drawer.run(_foot_scenario("flexion_deg: [90], conditions: [intact], axial_torques_N_m: [5.0], "
+                                       "torque_ramp_s: 0.3"))
+    (row,) = result.summary["tests"]
+    engaged = row["foot_hold"]["internal_rotation_at_engage_deg"]
+    assert engaged > 5.0  # rotated internally by the torque before the foot was tied
+    assert row["unloaded"]["internal_rotation_deg"] == pytest.approx(engaged, abs=0.5)
+    assert abs(row["internal_rotation_change_deg"]) < 1.0
+    assert row["equilibrium_loaded"]["relative_force"] < EQUILIBRIUM_RTOL
+
+
 def _table_values(summary) -> dict:
     out = {}
     for row in summary["table"]:

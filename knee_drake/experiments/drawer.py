@@ -4,14 +4,18 @@ The rig (thesis §3.3.2.1, Fig 3.17; MISSION.md §2 E4/E5, §3 "drawer")
 -----------------------------------------------------------------------
 - Femur fixed horizontal (supine, as in every knee-only experiment), tibia 6-DOF.
 - **How the knee is held at the test angle.** The thesis restrained the foot with a ground-fixed
-  link in contact with the tibia. Here the rig holds the *flexion coordinate only*
+  link in contact with the tibia. By default (``drawer.restraint: flexion``) the rig holds the
+  *flexion coordinate only*
   (:class:`knee_drake.loading.FlexionDriver`, a stiff PD torque about the femoral flexion axis); the
   other five coordinates (ab/adduction, internal rotation, three translations) are free. Why: a
   foot link pinned to the ground would also restrain rotation and translation in amounts set by
   an arbitrary contact geometry (and would carry part of the drawer load), whereas a clinical
   examiner holds the leg at an angle and lets the tibia translate and rotate; the flexion hold
   only supplies the flexion moment of the applied load and gravity (reported as the "rig" group
-  of the force balance: it is a pure moment about the flexion axis, no force).
+  of the force balance: it is a pure moment about the flexion axis, no force). Measured cost of
+  that choice: under the 100 N load the tibia rotates 6-21° internally (intact) and 25-32° (no
+  ACL), and the rotation carries the reference point forward; ``restraint: foot`` below is the
+  thesis's protocol and holds the rotation to < 0.3°.
 - **The foot hold** (``drawer.restraint: foot``; the thesis's protocol). The thesis held the foot
   with "a rigid link fixed to the ground ... in front of the tibia and a contact force ... between
   tibia and the link" (§3.3.2.1, Fig 3.17); clinically the examiner sits on the patient's forefoot
@@ -35,7 +39,10 @@ The rig (thesis §3.3.2.1, Fig 3.17; MISSION.md §2 E4/E5, §3 "drawer")
     the examiner sits on the forefoot, which is what stops the foot turning (ω·dt = 0.52 on the
     tibia's 0.0053 kg·m² axial inertia). Zero stiffness in the two other rotations: the ankle is a
     ball for flexion and ab/adduction, which the hold restrains only through the ankle point's
-    position. Damping ~0.7 critical (``FOOT_FORCE_DAMPING_N_S_PER_M``, ``FOOT_TORQUE_DAMPING``).
+    position (they are damped, ``FOOT_FREE_ROTATION_DAMPING_N_M_S_PER_RAD``, as the flexion rig
+    was: no moment at rest). Damping ~0.7 critical (``FOOT_FORCE_DAMPING_N_S_PER_M``,
+    ``FOOT_TORQUE_DAMPING_N_M_S_PER_RAD``). ``foot_hold_long_axis: false`` frees the ankle along
+    the tibial long axis (only the thesis's "link in front of the tibia" then, plus sideways).
     None of these values were tuned to the thesis's results.
   * *Orientation of the bushing frames*: C (on the tibia) has its x along the tibial lateral axis
     (roll ≈ flexion), y along the anterior axis (pitch ≈ ab/adduction) and z along the long axis
@@ -124,6 +131,11 @@ ANKLE_OVER_COM = (0.519258 - 0.0580148) / 0.200265
 #: (2 x 0.7 x sqrt(1440 x 0.0053) ≈ 3.9). Both well inside the explicit limit at a 1 ms step.
 FOOT_FORCE_DAMPING_N_S_PER_M = 500.0
 FOOT_TORQUE_DAMPING_N_M_S_PER_RAD = 4.0
+#: Foot hold: viscous damping (no stiffness) of the two free ankle rotations (flexion, ab/adduction),
+#: the flexion rig's own damping (loading.DEFAULT_KD_N_M_S_PER_RAD): with the rig released the
+#: knee's rotation about the held ankle is otherwise damped only by the joint and the ligaments and
+#: settles slowly. It exerts no moment at rest, so it does not change the static results.
+FOOT_FREE_ROTATION_DAMPING_N_M_S_PER_RAD = 40.0
 #: Rotation of the bushing frame C in the tibia frame: C x = tibia z (lateral; roll ≈ flexion),
 #: C y = tibia x (anterior; pitch ≈ ab/adduction), C z = tibia y (long axis; yaw = axial rotation).
 R_TIBIA_FOOT = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
@@ -146,6 +158,7 @@ class FootHold:
         self.distance_m = 1e-3 * float(cfg.foot_ankle_distance_mm) if cfg.foot_ankle_distance_mm else None
         self.k_force = float(cfg.foot_stiffness_N_per_m)
         self.k_axial = float(cfg.foot_axial_stiffness_N_m_per_rad)
+        self.hold_long_axis = bool(cfg.foot_hold_long_axis)
         self.bushing = self.frame_ground = self.frame_ankle = self.point_T = None
         self.engaged_at_s = None
 
@@ -165,10 +178,13 @@ class FootHold:
         """Tie the ankle to the ground where it is now (the bushing starts unstretched)."""
         X_WC = self.frame_ankle.CalcPoseInWorld(plant_context)
         self.frame_ground.SetPoseInParentFrame(plant_context, X_WC)
-        self.bushing.SetForceStiffnessConstants(plant_context, np.full(3, self.k_force))
-        self.bushing.SetForceDampingConstants(plant_context, np.full(3, FOOT_FORCE_DAMPING_N_S_PER_M))
+        axes = np.array([1.0, 1.0, 1.0 if self.hold_long_axis else 0.0])  # C z = the tibial long axis
+        self.bushing.SetForceStiffnessConstants(plant_context, self.k_force * axes)
+        self.bushing.SetForceDampingConstants(plant_context, FOOT_FORCE_DAMPING_N_S_PER_M * axes)
         self.bushing.SetTorqueStiffnessConstants(plant_context, np.array([0.0, 0.0, self.k_axial]))
-        self.bushing.SetTorqueDampingConstants(plant_context, np.array([0.0, 0.0, FOOT_TORQUE_DAMPING_N_M_S_PER_RAD]))
+        self.bushing.SetTorqueDampingConstants(plant_context, np.array(
+            [FOOT_FREE_ROTATION_DAMPING_N_M_S_PER_RAD, FOOT_FREE_ROTATION_DAMPING_N_M_S_PER_RAD,
+             FOOT_TORQUE_DAMPING_N_M_S_PER_RAD]))
         self.engaged_at_s = float(plant_context.get_time())
         return X_WC
 
@@ -397,6 +413,15 @@ def run_subtest(scenario, test: dict, progress=None) -> dict:
 
     d_restraint = restraint(w_load) - restraint(w_ref)
     share = {n: float(d_restraint[j] / cfg.load_N) if cfg.load_N else None for j, n in enumerate(names)}
+    foot_share = None
+    if foot_info is not None and cfg.load_N:
+        # Share of the load the foot hold takes: change of the ankle tie's force component opposing
+        # the applied load (world), over the load (the rest is carried at the knee).
+        g_l, g_u = loaded_eq["groups"], unloaded_eq["groups"]
+        d_applied = np.subtract(g_l["applied"]["force_N"], g_u["applied"]["force_N"])
+        u = d_applied / max(np.linalg.norm(d_applied), 1e-12)
+        foot_share = float(-np.subtract(g_l["foot"]["force_N"], g_u["foot"]["force_N"]) @ u / cfg.load_N)
+        foot_info["load_share"] = foot_share
     acl = [n for n in ("aACL", "pACL") if n in names]
     pcl = [n for n in ("aPCL", "pPCL") if n in names]
     ramp = (t >= pr["t_ref"] - 1e-9) & (t <= pr["t_loaded"] + 1e-9)
@@ -428,6 +453,7 @@ def run_subtest(scenario, test: dict, progress=None) -> dict:
         "load_share_fraction": share,
         "acl_load_share": float(sum(share[n] for n in acl)) if acl else 0.0,
         "pcl_load_share": float(sum(share[n] for n in pcl)) if pcl else 0.0,
+        "foot_load_share": foot_share,
         "translation_peak_mm": float(np.max(pr["sign"] * table["translation_mm"][ramp | w_load]) * pr["sign"]),
         "max_speed_at_hold": v_loaded,
         # Peak-to-peak motion inside the averaging windows: how static the two states are.
@@ -637,6 +663,8 @@ def summarise(scenario, rows, wall_s, per_test_wall_s=()) -> dict:
                                "axial_stiffness_N_m_per_rad": float(cfg.foot_axial_stiffness_N_m_per_rad),
                                "damping_N_s_per_m": FOOT_FORCE_DAMPING_N_S_PER_M,
                                "axial_damping_N_m_s_per_rad": FOOT_TORQUE_DAMPING_N_M_S_PER_RAD,
+                               "free_rotation_damping_N_m_s_per_rad": FOOT_FREE_ROTATION_DAMPING_N_M_S_PER_RAD,
+                               "holds_long_axis": bool(cfg.foot_hold_long_axis),
                                "free_rotations": "flexion (roll), ab/adduction (pitch)"}
                               if getattr(cfg, "restraint", "flexion") == "foot" else None),
                 "load_point_mm": rows[0]["load_point_mm"] if rows else None,
