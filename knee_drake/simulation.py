@@ -65,10 +65,11 @@ class KneeSim:
 
 
 def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_inputs=0,
-                   meshcat=None, before_finalize=None) -> KneeSim:
+                   meshcat=None, before_finalize=None, extra_systems_do_work: bool = True) -> KneeSim:
     """Knee + optional flexion driver (``schedule`` as :class:`knee_drake.loading.FlexionSchedule`)
     + loggers at ``scenario.output.sample_period_s``. ``extra_systems(builder, knee)`` may add and
-    connect more systems (it must connect the reserved force inputs) and return a dict of loggers.
+    connect more systems (it must connect the reserved force inputs) and return a dict of loggers;
+    ``extra_systems_do_work=False`` says they only observe (recorders), so the energy monitor stays on.
     ``before_finalize(plant, femur, tibia)`` is passed to :func:`knee_drake.knee.add_knee` (add
     frames / force elements to the plant before it is finalized)."""
     builder = DiagramBuilder()
@@ -100,7 +101,7 @@ def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_
     sim.extra["schedule"] = schedule
     # Extra force systems (drawer loads, tendons) do work the energy monitor cannot see.
     # The quadriceps (M3) does work too, and the tendons' elastic energy is not counted.
-    sim.extra["external_inputs"] = (extra_systems is not None or num_extra_force_inputs > 0
+    sim.extra["external_inputs"] = ((extra_systems is not None and extra_systems_do_work) or num_extra_force_inputs > 0
                                     or getattr(knee, "quadriceps", None) is not None
                                     or getattr(knee, "tendons", None) is not None)
     return sim

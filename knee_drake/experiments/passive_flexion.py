@@ -62,7 +62,8 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
         recorders["pressure"] = rec
         return {}
 
-    sim = build_knee_sim(scenario, schedule=schedule, meshcat=meshcat, extra_systems=add_pressure_recorder)
+    sim = build_knee_sim(scenario, schedule=schedule, meshcat=meshcat, extra_systems=add_pressure_recorder,
+                         extra_systems_do_work=False)
     context = sim.diagram.CreateDefaultContext()
     sim.knee.set_jcs(sim.knee.plant.GetMyMutableContextFromRoot(context))
     if meshcat is not None:
