@@ -60,6 +60,11 @@ def strain(length_m, slack_length_m):
     return (length - slack) / slack
 
 
+def _as_arrays(*values):
+    """The law's arguments as float arrays (they broadcast against each other)."""
+    return tuple(np.asarray(v, dtype=float) for v in values)
+
+
 def blankevoort_force(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1=DEFAULT_EPS1):
     """Elastic tension (N) of Eq. 3.2 for bundle length(s) ``length_m`` (m).
 
@@ -67,11 +72,7 @@ def blankevoort_force(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1=DE
     linear region, ``eps1`` half the transition strain. Zero in compression/slack.
     All arguments broadcast; returns a float for scalar input, else an array.
     """
-    length = np.asarray(length_m, dtype=float)
-    slack = np.asarray(slack_length_m, dtype=float)
-    k1 = np.asarray(k1_N_per_m2, dtype=float)
-    k2 = np.asarray(k2_N_per_m, dtype=float)
-    eps1 = np.asarray(eps1, dtype=float)
+    length, slack, k1, k2, eps1 = _as_arrays(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1)
     stretch = length - slack
     eps = stretch / slack
     toe = k1 * stretch**2
@@ -90,11 +91,7 @@ def blankevoort_energy(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1=D
             + K2/2 [(L - (1 + eps1) L0)^2 - (eps1 L0)^2]        eps > 2 eps1
 
     Same arguments and broadcasting as :func:`blankevoort_force`; C1 where K2 = 4 K1 eps1 L0."""
-    length = np.asarray(length_m, dtype=float)
-    slack = np.asarray(slack_length_m, dtype=float)
-    k1 = np.asarray(k1_N_per_m2, dtype=float)
-    k2 = np.asarray(k2_N_per_m, dtype=float)
-    eps1 = np.asarray(eps1, dtype=float)
+    length, slack, k1, k2, eps1 = _as_arrays(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1)
     stretch = length - slack
     eps = stretch / slack
     toe_end = 2.0 * eps1 * slack
