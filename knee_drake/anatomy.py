@@ -14,10 +14,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from knee_drake import paths
 from knee_drake.errors import KneeDrakeError
 
 #: Root folder of the model data sets (``<repo>/sdf``).
-SDF_ROOT = Path(__file__).resolve().parents[1] / "sdf"
+SDF_ROOT = paths.SDF_ROOT
 
 #: Environment variable naming extra folders of data sets (``os.pathsep``-separated), searched
 #: after ``SDF_ROOT``: ``KNEE_DRAKE_SDF_PATH=/my/knees knee-drake run ...`` with

@@ -39,12 +39,13 @@ from pathlib import Path
 
 import numpy as np
 
+from knee_drake import paths
 from knee_drake import mechanism as mech
 from knee_drake.condyles import ContactPoints, generate_condyles, table_3_1_contact_points
 from knee_drake.errors import KneeDrakeError
 from knee_drake.kinematics import jcs_angles
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = paths.DATA_ROOT
 
 #: Mechanism structures (``constraint.reference``).
 REFERENCES = ("thesis_4link", "surface_contact", "mesh_isometric")

@@ -23,9 +23,10 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.multibody.tree import JointActuatorIndex, PdControllerGains
 
+from knee_drake import paths
 from knee_drake.errors import KneeDrakeError
 
-FULLBODY_DIR = Path(__file__).resolve().parents[1] / "sdf" / "fullbody"
+FULLBODY_DIR = paths.SDF_ROOT / "fullbody"
 WALK_DIR = FULLBODY_DIR / "subject01_walk"
 PELVIS_COORDS = ("pelvis_tx", "pelvis_ty", "pelvis_tz", "pelvis_tilt", "pelvis_list", "pelvis_rotation")
 

@@ -36,9 +36,10 @@ from pathlib import Path
 
 import numpy as np
 
+from knee_drake import paths
 from knee_drake.errors import KneeDrakeError, SimulationFailed
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
+REPO_ROOT = paths.REPO_ROOT or Path.cwd()  # an installed package writes under the working folder
 DEFAULT_OUT = REPO_ROOT / "docs" / "report"
 #: Resolution of the figures the report draws itself (modest, keeps the report small).
 DPI = 90

@@ -29,6 +29,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
 
+from knee_drake import paths
 from knee_drake.errors import KneeDrakeError
 from knee_drake.ligaments import LigamentEdit
 
@@ -46,9 +47,8 @@ def _resolve_annotations(cls):
 
 _resolve_annotations(LigamentEdit)
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-SDF_DIR = REPO_ROOT / "sdf"
-SCENARIOS_DIR = REPO_ROOT / "scenarios"
+SDF_DIR = paths.SDF_ROOT
+SCENARIOS_DIR = paths.SCENARIOS_DIR
 
 CONDITIONS = ("intact", "no_acl", "no_aacl", "no_pcl")
 ARTICULAR_MODELS = ("spherical", "constraint_based", "mesh")

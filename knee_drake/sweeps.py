@@ -73,9 +73,10 @@ from pathlib import Path
 
 import yaml
 
+from knee_drake import paths
 from knee_drake.errors import KneeDrakeError
 
-SWEEPS_DIR = Path(__file__).resolve().parents[1] / "sweeps"
+SWEEPS_DIR = paths.SWEEPS_DIR
 DISTRIBUTIONS = ("uniform", "normal")
 SAMPLING_METHODS = ("random", "lhs")
 PLOT_KINDS = ("heatmap", "line")
