@@ -60,6 +60,18 @@ WALK_FILES = [  # the trial that drives E6
 SPHERE_RADIUS_M = 0.02
 
 
+#: Contact properties of the foot spheres and the ground (both sides of the foot–ground pair).
+FOOT_GROUND_CONTACT = [
+    "        <drake:proximity_properties>",
+    "          <drake:point_contact_stiffness>2e5</drake:point_contact_stiffness>",
+    "          <drake:hunt_crossley_dissipation>2.0</drake:hunt_crossley_dissipation>",
+    "          <drake:relaxation_time>0.02</drake:relaxation_time>",
+    "          <drake:mu_dynamic>0.8</drake:mu_dynamic>",
+    "          <drake:mu_static>0.8</drake:mu_static>",
+    "        </drake:proximity_properties>",
+]
+
+
 def vec(text, n=3):
     v = np.array([float(x) for x in text.split()], dtype=float)
     assert len(v) == n, text
@@ -260,13 +272,7 @@ def link_xml(name, pose, mass, com, inertia, visual=None, collisions=()):
     for cname, centre, r in collisions:
         out += [f'      <collision name="{cname}">', f"        <pose>{fmt(centre)} 0 0 0</pose>",
                 f"        <geometry><sphere><radius>{r:.4g}</radius></sphere></geometry>",
-                "        <drake:proximity_properties>",
-                "          <drake:point_contact_stiffness>2e5</drake:point_contact_stiffness>",
-                "          <drake:hunt_crossley_dissipation>2.0</drake:hunt_crossley_dissipation>",
-                "          <drake:relaxation_time>0.02</drake:relaxation_time>",
-                "          <drake:mu_dynamic>0.8</drake:mu_dynamic>",
-                "          <drake:mu_static>0.8</drake:mu_static>",
-                "        </drake:proximity_properties>", "      </collision>"]
+                *FOOT_GROUND_CONTACT, "      </collision>"]
         out += [f'      <visual name="{cname}_visual">', f"        <pose>{fmt(centre)} 0 0 0</pose>",
                 f"        <geometry><sphere><radius>{r:.4g}</radius></sphere></geometry>",
                 "        <material><diffuse>0.8 0.2 0.2 0.6</diffuse></material>", "      </visual>"]
@@ -399,13 +405,7 @@ def main():
         '      <pose>0 0 0 0 0 0</pose>',
         '      <collision name="ground_plane">',
         "        <geometry><plane><normal>0 0 1</normal><size>20 20</size></plane></geometry>",
-        "        <drake:proximity_properties>",
-        "          <drake:point_contact_stiffness>2e5</drake:point_contact_stiffness>",
-        "          <drake:hunt_crossley_dissipation>2.0</drake:hunt_crossley_dissipation>",
-        "          <drake:relaxation_time>0.02</drake:relaxation_time>",
-        "          <drake:mu_dynamic>0.8</drake:mu_dynamic>",
-        "          <drake:mu_static>0.8</drake:mu_static>",
-        "        </drake:proximity_properties>",
+        *FOOT_GROUND_CONTACT,
         "      </collision>",
         '      <visual name="ground_visual"><pose>0 0 -0.005 0 0 0</pose>',
         "        <geometry><box><size>20 4 0.01</size></box></geometry>",

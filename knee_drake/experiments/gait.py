@@ -414,21 +414,32 @@ def run_forward(scenario, progress=None, instrument=None) -> ExperimentResult:
     return fwd
 
 
+def hold_standing_posture(builder, fb, cfg) -> dict:
+    """The standing posture (coordinate name -> value) as the joint servos' constant target."""
+    pose = standing_posture(fb, 1e-3 * cfg.ground_penetration_mm)
+    qd = np.array([pose[n] for n in fb.actuated])
+    src = builder.AddNamedSystem("posture", ConstantVectorSource(np.concatenate([qd, np.zeros_like(qd)])))
+    builder.Connect(src.get_output_port(), fb.plant.get_desired_state_input_port(fb.model))
+    return pose
+
+
+def log_foot_forces(builder, fb, period_s: float):
+    """A logger of the per-foot ground reaction forces (FootForces output)."""
+    feet = builder.AddNamedSystem("foot_forces", FootForces(fb.plant, fb))
+    builder.Connect(fb.plant.get_contact_results_output_port(), feet.get_input_port(0))
+    return LogVectorOutput(feet.get_output_port(0), builder, period_s)
+
+
 def run_standing(scenario, progress=None) -> ExperimentResult:
     cfg = scenario.gait
     builder = DiagramBuilder()
     fb = add_full_body(builder, plant_config_for(scenario), gain_scale=cfg.gain_scale)
     plant = fb.plant
-    pose = standing_posture(fb, 1e-3 * cfg.ground_penetration_mm)
-    qd = np.array([pose[n] for n in fb.actuated])
-    src = builder.AddNamedSystem("posture", ConstantVectorSource(np.concatenate([qd, np.zeros_like(qd)])))
-    builder.Connect(src.get_output_port(), plant.get_desired_state_input_port(fb.model))
+    pose = hold_standing_posture(builder, fb, cfg)
     period = scenario.output.sample_period_s
     log_x = LogVectorOutput(plant.get_state_output_port(), builder, period)
     log_u = LogVectorOutput(plant.get_net_actuation_output_port(fb.model), builder, period)
-    feet = builder.AddNamedSystem("foot_forces", FootForces(plant, fb))
-    builder.Connect(plant.get_contact_results_output_port(), feet.get_input_port(0))
-    log_f = LogVectorOutput(feet.get_output_port(0), builder, period)
+    log_f = log_foot_forces(builder, fb, period)
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     pc = plant.GetMyMutableContextFromRoot(context)
@@ -620,9 +631,7 @@ def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None, ins
         knee_logs["contact"] = LogVectorOutput(fb.knee.contact_reporter.get_output_port(), builder, period)
     log_u = LogVectorOutput(plant.get_net_actuation_output_port(fb.model), builder, period)
     log_m = LogVectorOutput(marker.get_output_port(1), builder, period)
-    feet = builder.AddNamedSystem("foot_forces", FootForces(plant, fb))
-    builder.Connect(plant.get_contact_results_output_port(), feet.get_input_port(0))
-    log_f = LogVectorOutput(feet.get_output_port(0), builder, period)
+    log_f = log_foot_forces(builder, fb, period)
     extra_logs = instrument(builder, fb, {
         "t0": t0, "t1": t1, "spline": spline, "names": names, "feedforward": feedforward,
         "spare_force_inputs": fb.knee.spare_force_inputs[2:] if detailed else []}) if instrument is not None else {}
@@ -647,7 +656,6 @@ def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None, ins
     M = log_m.FindLog(context).data().T
     Fg = log_f.FindLog(context).data().T
     ref = spline(times + t0)
-    dref = dspline(times + t0)
     table = {"time_s": times, "trial_time_s": times + t0}
     rms = {}
     nq_all = plant.num_positions()
@@ -678,7 +686,6 @@ def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None, ins
     table["measured_grf_right_z_N"] = w_meas[:, 0]
     table["measured_grf_left_z_N"] = w_meas[:, 1]
     # Work: pelvis marker vs joint servos (absolute work).
-    nv = plant.num_velocities(fb.model)
     qdot = np.column_stack([X[:, nq_all + fb.index[n][1]] for n in fb.actuated])
     joint_power = np.sum(np.abs(U * qdot), axis=1)
     knee_summary = None
@@ -825,7 +832,6 @@ def _two_peaks(t, f, min_sep_s=0.15):
     while i1 + 1 < len(f) and on[i1 + 1]:
         i1 += 1
     seg = f[i0: i1 + 1]
-    tt = t[i0: i1 + 1]
     mid = len(seg) // 2
     p1 = float(np.max(seg[:mid])) if mid > 0 else float(np.max(seg))
     p2 = float(np.max(seg[mid:]))

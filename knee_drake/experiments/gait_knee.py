@@ -748,7 +748,6 @@ def run_standing(scenario, progress=None):
     Holds when the pelvis height stays within ``standing_band_mm``; the summary adds the knee's
     secondary motion and contact forces."""
     from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource
 
     from knee_drake.experiments import gait
     from knee_drake.fullbody import DEFAULT_GAINS, add_full_body
@@ -760,10 +759,7 @@ def run_standing(scenario, progress=None):
     fb = add_full_body(builder, knee_plant_config(scenario.plant_config, scenario.knee.articular),
                        gain_scale=cfg.gain_scale, right_knee=scenario.knee, num_extra_force_inputs=1)
     plant = fb.plant
-    pose = gait.standing_posture(fb, 1e-3 * cfg.ground_penetration_mm)
-    qd = np.array([pose[n] for n in fb.actuated])
-    src = builder.AddNamedSystem("posture", ConstantVectorSource(np.concatenate([qd, np.zeros_like(qd)])))
-    builder.Connect(src.get_output_port(), plant.get_desired_state_input_port(fb.model))
+    pose = gait.hold_standing_posture(builder, fb, cfg)
     kp = cfg.gain_scale * DEFAULT_GAINS["knee"][0]
     tgrid = np.array([0.0, cfg.standing_duration_s + 1.0])
     servo = builder.AddNamedSystem("knee_flexion_servo", gait.KneeFlexionServo(
@@ -781,9 +777,7 @@ def run_standing(scenario, progress=None):
     builder.Connect(m.get_output_port(0), fb.knee.spare_force_inputs[0])
     period = scenario.output.sample_period_s
     log_x = LogVectorOutput(plant.get_state_output_port(), builder, period)
-    feet = builder.AddNamedSystem("foot_forces", gait.FootForces(plant, fb))
-    builder.Connect(plant.get_contact_results_output_port(), feet.get_input_port(0))
-    log_f = LogVectorOutput(feet.get_output_port(0), builder, period)
+    log_f = gait.log_foot_forces(builder, fb, period)
     log_c = LogVectorOutput(fb.knee.contact_reporter.get_output_port(), builder, period)
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
