@@ -226,7 +226,7 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
         raise KneeDrakeError(f"{sdf}: Drake cannot finalize the knee model: {_first_lines(e)}") from None
     if with_patella:
         pf.filter_patella_collisions(plant, scene_graph, pf_handles, femur, tibia)
-        pf.set_default_patella_pose(pf_handles, pf_data.pt_slack_scale if pf_data.pt_slack_scale is not None else 1.0)
+        pf.set_default_patella_pose(pf_handles, pt_slack_scale(knee_config, pf_data))
 
     for body in (femur, tibia):
         if not plant.GetCollisionGeometriesForBody(body):
@@ -246,7 +246,7 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
     builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
     tendons = quadriceps = None
     if with_patella:
-        scale = pf_data.pt_slack_scale if pf_data.pt_slack_scale is not None else 1.0
+        scale = pt_slack_scale(knee_config, pf_data)
         tendons = builder.AddNamedSystem("tendons", pf.TendonSystem(plant, femur, tibia, pf_handles.patella, pf_data, scale))
         builder.Connect(plant.get_body_poses_output_port(), tendons.GetInputPort("body_poses"))
         builder.Connect(plant.get_body_spatial_velocities_output_port(), tendons.GetInputPort("body_spatial_velocities"))
@@ -263,6 +263,14 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
                      patella_joint=pf_handles.joint if pf_handles else None,
                      tendons=tendons, quadriceps=quadriceps, patella_handles=pf_handles)
 
+
+
+def pt_slack_scale(knee_config, pf_data) -> float:
+    """Patellar-tendon slack / MRI-pose length: ``knee.pt_slack_scale``, or (0) the thesis rule's
+    solved value from patellofemoral.yaml (1.0 when it has none)."""
+    if knee_config.pt_slack_scale:
+        return float(knee_config.pt_slack_scale)
+    return pf_data.pt_slack_scale if pf_data.pt_slack_scale is not None else 1.0
 
 
 # ---------------------------------------------------------------------------

@@ -23,6 +23,30 @@ def _band(ax, comparison, label=None):
         ax.axhspan(band[0], band[1], color="0.85", alpha=0.6, zorder=0, label=label or "literature band")
 
 
+_SUBJECT_STYLE = {"passive": ("o", "0.25"), "elastic": ("^", "0.55"), "inertia": ("s", "0.75")}
+
+
+def subject_frames(summary):
+    """The anatomy's subject's measured frames ({condition: columns}) when the run was compared
+    with them (summary["subject_dynamic_mri"]), else None."""
+    if not summary.get("subject_dynamic_mri"):
+        return None
+    from knee_drake import subject_data
+    from knee_drake.anatomy import load_anatomy
+
+    path = subject_data.mri_file_for(load_anatomy(summary["knee"]["anatomy"]).folder)
+    return subject_data.load_dynamic_mri(path) if path is not None else None
+
+
+def plot_subject_frames(ax, frames, column, colour=None, label=True):
+    """Scatter the subject's frames of one column (markers per loading condition)."""
+    for cond, (marker, grey) in _SUBJECT_STYLE.items():
+        if cond in frames:
+            ax.scatter(frames[cond]["flexion_deg"], frames[cond][column], s=9, marker=marker,
+                       facecolors="none", edgecolors=colour or grey, linewidths=0.7, zorder=3,
+                       label=f"subject, dynamic MRI ({cond})" if label else None)
+
+
 def _comparison(summary, key):
     for c in summary.get("comparisons", []):
         if c.get("key") == key:
@@ -57,6 +81,10 @@ def passive_flexion_figures(table: dict, summary: dict, bundle_names) -> dict:
     _band(axs[1], _comparison(summary, "e1_peak_adduction"), "band (±9°)")
     axs[1].set_ylabel("adduction (+) / abduction (−) (deg)")
     axs[1].set_title("Ab/adduction (cf. thesis Fig 4.3)")
+    frames = subject_frames(summary)
+    if frames is not None:
+        plot_subject_frames(axs[0], frames, "internal_rotation_deg")
+        plot_subject_frames(axs[1], frames, "adduction_deg")
     for ax in axs:
         ax.set_xlabel("knee flexion (deg)")
         ax.grid(alpha=0.3)
@@ -69,6 +97,9 @@ def passive_flexion_figures(table: dict, summary: dict, bundle_names) -> dict:
     ax.plot(flex, grid["ref_anterior_mm"], label="anterior (+) / posterior (−)")
     ax.plot(flex, grid["ref_proximal_mm"], label="proximal (+) / distal (−)")
     ax.plot(flex, grid["ref_medial_mm"], label="medial (+) / lateral (−)")
+    if frames is not None:  # the subject's passive frames, in each curve's colour
+        for col, colour in (("ref_anterior_mm", "C0"), ("ref_proximal_mm", "C1"), ("ref_medial_mm", "C2")):
+            plot_subject_frames(ax, {"passive": frames["passive"]}, col, colour, label=col == "ref_anterior_mm")
     for key, sign, colour in (("e1_posterior_shift", -1, "C0"), ("e1_proximal_shift", 1, "C1"),
                               ("e1_medial_shift", 1, "C2")):
         c = _comparison(summary, key)
@@ -77,7 +108,8 @@ def passive_flexion_figures(table: dict, summary: dict, bundle_names) -> dict:
             ax.errorbar([90.0], [(lo + hi) / 2], yerr=[[(hi - lo) / 2]], color=colour, capsize=4, fmt="none")
     ax.set_xlabel("knee flexion (deg)")
     ax.set_ylabel("translation of the reference point (mm)")
-    ax.set_title("Reference point (tibial pACL attachment) translation (cf. Fig 4.4)\nbars at 90°: literature bands")
+    ax.set_title("Reference point (tibial pACL attachment) translation (cf. Fig 4.4)\nbars at 90°: literature bands"
+                 + ("; circles: the anatomy's subject, dynamic MRI (passive)" if frames is not None else ""), fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     figs["translations_vs_flexion"] = fig

@@ -109,6 +109,11 @@ class KneeConfig:
     constraint_bundles: str = "link_line"
     # Add the patella, patellar and quadriceps tendons (M3).
     patella: bool = False
+    # Patellar-tendon slack lengths as a fraction of the element lengths at the MRI pose. 0 = the
+    # thesis's rule, solved (PT force / quadriceps force = 0.6 at 90°: patellofemoral.yaml
+    # pt_slack_scale, 0.802); 1.0 = the subject's tendon, just taut at the MRI pose (Lenhart's
+    # PT fibres carry 0-2 % reference strain).
+    pt_slack_scale: float = 0.0
     # Angular damping on the femur->tibia joint (N·m·s/rad); ~2 settles the fall near 90°.
     joint_angular_damping_N_m_s: float = 2.0
     ligaments: LigamentsConfig = dc.field(default_factory=LigamentsConfig)
@@ -748,6 +753,10 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
     enum("knee.condyle_method", k.condyle_method, ("table_3_1", "envelope"))
     enum("knee.constraint_bundles", k.constraint_bundles, ("link_line", "lenhart"))
     number("knee.joint_angular_damping_N_m_s", k.joint_angular_damping_N_m_s, ge=0)
+    number("knee.pt_slack_scale", k.pt_slack_scale, lo_hi=(0.0, 1.5))
+    if isinstance(k.pt_slack_scale, (int, float)) and 0.0 < k.pt_slack_scale < 0.5:
+        bad("knee.pt_slack_scale", f"{show(k.pt_slack_scale)} would make the patellar tendon less than half its "
+                                   "MRI length; use 0 (the thesis's solved value) or 0.5-1.5")
     lig = k.ligaments
     enum("knee.ligaments.set", lig.set, LIGAMENT_SETS)
     enum("knee.ligaments.wrapping", lig.wrapping, ("none", "lenhart_ellipsoids"))

@@ -79,6 +79,22 @@ TARGETS: dict[str, Target] = {
     "e1_lateral_contact_zero_flexion": _t(
         "E1 flexion where the lateral contact force reaches 0", "deg", 32.0, None,
         "constraint-based model"),
+    # The anatomy's own subject (knee_drake.subject_data): RMS model - subject over the
+    # subject's passive dynamic-MRI frames (Lenhart 2015: ~9-46° flexion). No band: a
+    # distance to one measured knee, reported beside the population bands above.
+    "e1_subject_internal_rotation_rms": _t(
+        "E1 internal rotation vs the anatomy's subject (dynamic MRI, passive), RMS difference",
+        "deg", "none (subject data)", None,
+        "Lenhart 2015 subject, frames at the subject's flexion angles; subject's own range "
+        "in summary.subject_dynamic_mri"),
+    "e1_subject_adduction_rms": _t(
+        "E1 adduction vs the anatomy's subject (dynamic MRI, passive), RMS difference",
+        "deg", "none (subject data)", None, "as above"),
+    "e1_subject_reference_point_rms": _t(
+        "E1 reference-point translation vs the anatomy's subject (dynamic MRI, passive), "
+        "RMS 3-D difference", "mm", "none (subject data)", None,
+        "anterior / proximal / medial RMS combined; the subject's from the MRI (0°) pose, "
+        "the model's from its settled 0° pose"),
     # --- E2 isometry --------------------------------------------------------------
     "e2_relative_length_range": _t(
         "E2 bundle relative length change over 0-90° (isometric if inside)", "1", 0.05,
@@ -119,6 +135,15 @@ TARGETS: dict[str, Target] = {
     "e3_medial_over_lateral": _t(
         "E3 median medial / lateral contact force ratio over the extension", "1", 2.0, None,
         "thesis: medial ~2x lateral (over >= 30° of extension: see e3_medial_gt_lateral_extent)"),
+    # The anatomy's subject (knee_drake.subject_data), as for E1 above.
+    "e3_subject_patellar_flexion_rms": _t(
+        "E3 patellar flexion vs the anatomy's subject (dynamic MRI, active inertial load), RMS difference",
+        "deg", "none (subject data)", None,
+        "Lenhart 2015 subject, ~2-49° knee flexion; other conditions in summary.subject_dynamic_mri"),
+    "e3_subject_patella_position_rms": _t(
+        "E3 patella origin position vs the anatomy's subject (dynamic MRI, active inertial load), "
+        "RMS 3-D difference", "mm", "none (subject data)", None,
+        "femur axes, from the patella's MRI position (both)"),
     # --- E4 anterior drawer (filled below) -----------------------------------------
     "e4_peak_laxity_flexion": _t(
         "E4 flexion of the largest intact anterior translation", "deg", 30.0, (15.0, 45.0),

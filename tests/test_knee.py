@@ -173,3 +173,17 @@ def test_ligament_edit_changes_the_result():
     s.knee.ligaments.edits = [LigamentEdit(bundle="aMCL", slack_length_scale=0.97)]
     edited = passive_flexion.run(s).summary
     assert edited["max_strain"]["aMCL"] > base["max_strain"]["aMCL"]
+
+
+def test_passive_flexion_follows_the_anatomys_own_subject(gravity_run):
+    """Validation against the one knee the anatomy comes from: the Lenhart 2015 subject's
+    dynamic-MRI passive flexion (~9-46°, knee_drake.subject_data). The spherical knee stays
+    within 3° RMS in rotation and 3.5 mm RMS per reference-point axis; a sign error in the
+    axial rotation or in any reference-point axis breaks it (measured: 3.7° / 22.6, 4.5,
+    4.3 mm). Adduction is near 0 in both, so its sign is checked elsewhere (varus test above)."""
+    passive = gravity_run.summary["subject_dynamic_mri"]["conditions"]["passive"]
+    assert passive["n_frames"] >= 50
+    assert passive["internal_rotation_deg"]["rms_difference"] < 3.0
+    assert passive["adduction_deg"]["rms_difference"] < 3.0
+    for axis in ("ref_anterior_mm", "ref_proximal_mm", "ref_medial_mm"):
+        assert passive[axis]["rms_difference"] < 3.5, axis

@@ -386,3 +386,49 @@ def test_quadriceps_table_settings_are_validated():
 
     prof = quadriceps_profile(sc.extension)
     assert prof.mode == "flexion" and prof.mean_N() == pytest.approx(400.0)
+
+
+def test_pt_slack_scale_is_validated_and_used():
+    """knee.pt_slack_scale: 0 = the thesis rule's solved value; a number sets the tendon system's
+    scale; a tendon under half its MRI length or beyond 1.5x is a named error."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from knee_drake.experiments.extension import pf_folder
+    from knee_drake.knee import add_knee, pt_slack_scale
+    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+
+    for bad in ("0.3", "2.0", "-1"):
+        with pytest.raises(KneeDrakeError, match="knee.pt_slack_scale"):
+            load_and_validate(SCENARIOS_DIR / "extension.yaml", [f"knee.pt_slack_scale={bad}"])
+    sc = load_and_validate(SCENARIOS_DIR / "extension.yaml", [])
+    data = pf.load_patellofemoral(pf_folder(sc))
+    assert pt_slack_scale(sc.knee, data) == pytest.approx(data.pt_slack_scale)  # the solved 0.802
+    sc = load_and_validate(SCENARIOS_DIR / "extension.yaml", ["knee.pt_slack_scale=1.0"])
+    builder = DiagramBuilder()
+    knee = add_knee(builder, sc.knee, sc.plant_config)
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    tc = knee.tendons.GetMyContextFromRoot(ctx)
+    assert knee.tendons.pt_slack_scale(tc) == pytest.approx(1.0)
+    np.testing.assert_allclose(knee.tendons.pt_slack_m(tc), data.pt_reference_lengths_m(), rtol=1e-12)
+
+
+def test_extension_subject_comparison_reads_the_decreasing_grid():
+    """The exercise's grid runs 90° -> 0°; the subject comparison must see it increasing: a grid
+    that is the subject's inertia frames themselves (reversed) gives zero difference."""
+    from knee_drake import subject_data
+    from knee_drake.anatomy import load_anatomy
+    from knee_drake.experiments.extension import subject_comparison, subject_comparison_rows
+
+    cols = subject_data.load_dynamic_mri()["inertia"]
+    f, idx = np.unique(cols["flexion_deg"], return_index=True)
+    grid = {"flexion_deg": f[::-1]}
+    for q in (*subject_data.PATELLA_QUANTITIES, "internal_rotation_deg", "adduction_deg"):
+        grid[q] = cols[q][idx][::-1]
+    res = subject_comparison(grid, load_anatomy("lenhart2015").folder)
+    inertia = res["conditions"]["inertia"]
+    for q in subject_data.PATELLA_QUANTITIES:
+        assert inertia[q]["rms_difference"] == pytest.approx(0.0, abs=1e-9), q
+    rows = {r["key"]: r for r in subject_comparison_rows(res)}
+    assert rows["e3_subject_patella_position_rms"]["value"] == pytest.approx(0.0, abs=1e-9)
+    assert subject_comparison(grid, "/nonexistent") is None and subject_comparison_rows(None) == []

@@ -29,8 +29,9 @@ import numpy as np
 
 from knee_drake import patellofemoral as pf
 from knee_drake import frontal_balance
-from knee_drake import targets
+from knee_drake import subject_data, targets
 from knee_drake.errors import KneeDrakeError
+from knee_drake.knee import pt_slack_scale
 from knee_drake.loading import FlexionSchedule, TibialLoad
 from knee_drake.runs import ExperimentResult
 from knee_drake.simulation import build_knee_sim, logged, simulate, timeseries_table
@@ -230,7 +231,10 @@ def patella_table(sim, logs, i0: int) -> dict:
     t = {"patellar_flexion_deg": np.degrees(ang[:, 0]), "patellar_rotation_deg": np.degrees(ang[:, 1]),
          "patellar_tilt_deg": np.degrees(ang[:, 2]),
          # Femoral axes (displacement of the patella origin from the release).
-         "patellar_lateral_mm": 1e3 * d[:, 2], "patellar_proximal_mm": 1e3 * d[:, 1], "patellar_posterior_mm": -1e3 * d[:, 0]}
+         "patellar_lateral_mm": 1e3 * d[:, 2], "patellar_proximal_mm": 1e3 * d[:, 1], "patellar_posterior_mm": -1e3 * d[:, 0],
+         # Femoral axes, from the patella's MRI position (as the subject's dynamic MRI, subject_data).
+         "patella_anterior_mm": 1e3 * pos[:, 0], "patella_proximal_mm": 1e3 * pos[:, 1],
+         "patella_lateral_mm": 1e3 * pos[:, 2]}
     # The thesis's definition (§2.1.11.2 = Bull et al. 2002, a Grood-Suntay-type patellofemoral JCS):
     # translations along e1 = femoral medial-lateral axis (shift), e2 = floating axis (~ patellar
     # antero-posterior), e3 = patellar long axis; femoral origin = the femur frame origin (the knee
@@ -414,6 +418,8 @@ def summarise(scenario, sim, table, initial, profile) -> dict:
         targets.compare("e3_patella_rotates_medially", bool(g["patellar_rotation_deg"][-1] > g["patellar_rotation_deg"][0])),
         targets.compare("e3_patella_tilts_laterally", bool(g["patellar_tilt_deg"][-1] < g["patellar_tilt_deg"][0])),
     ]
+    subject = subject_comparison(g, sim.knee.anatomy.folder)
+    comparisons += subject_comparison_rows(subject)
     balance = {}
     gw = {k[len("frontal_"):]: v for k, v in g.items() if k.startswith("frontal_")}
     if gw:
@@ -428,7 +434,8 @@ def summarise(scenario, sim, table, initial, profile) -> dict:
     return {
         "experiment": "extension",
         "knee": {"anatomy": sim.knee.anatomy.name, "articular": sim.knee.articular, "patella": True,
-                 "condition": scenario.knee.ligaments.condition},
+                 "condition": scenario.knee.ligaments.condition,
+                 "pt_slack_scale": pt_slack_scale(scenario.knee, pf.load_patellofemoral(pf_folder(scenario)))},
         "initial_state": {**initial, "thesis": THESIS_INITIAL},
         # Non-zero only in a sensitivity run (not the thesis's protocol): constant axial torque, N·m.
         "axial_torque_N_m": float(cfg.axial_torque_N_m),
@@ -459,9 +466,38 @@ def summarise(scenario, sim, table, initial, profile) -> dict:
         "medial_over_lateral_1p5_to_2p5_extent_deg": about2,
         "medial_over_lateral_median": float(np.nanmedian(ratio)) if np.any(np.isfinite(ratio)) else None,
         "qt_wraps_above_flexion_deg": wrap_below,
+        "subject_dynamic_mri": subject,
         "comparisons": comparisons,
         "thesis_translation_directions": "lateral, proximal, posterior",
     }
+
+
+#: The subject's conditions with usable patella poses; ``inertia`` (active, against an inertial
+#: load) is the one the quadriceps-driven exercise resembles.
+SUBJECT_CONDITIONS = ("passive", "inertia")
+_SUBJECT_QUANTITIES = (*subject_data.PATELLA_QUANTITIES, "internal_rotation_deg", "adduction_deg")
+
+
+def subject_comparison(grid: dict, anatomy_folder) -> dict | None:
+    """The exercise beside the anatomy's subject (dynamic MRI) at the subject's flexion angles,
+    when the anatomy folder has the data; None otherwise. ``grid``: :func:`on_extension_grid`."""
+    path = subject_data.mri_file_for(anatomy_folder)
+    if path is None:
+        return None
+    increasing = {k: np.asarray(v)[::-1] for k, v in grid.items()}
+    return subject_data.compare_with_dynamic_mri(increasing, conditions=SUBJECT_CONDITIONS, path=path,
+                                                 quantities=_SUBJECT_QUANTITIES)
+
+
+def subject_comparison_rows(subject: dict | None) -> list[dict]:
+    """Comparison rows: RMS (model − subject) over the subject's active (inertia) frames."""
+    active = (subject or {}).get("conditions", {}).get("inertia")
+    if not active or active.get("patellar_flexion_deg") is None:
+        return []
+    position = float(np.sqrt(sum(active[q]["rms_difference"] ** 2
+                                 for q in ("patella_anterior_mm", "patella_proximal_mm", "patella_lateral_mm"))))
+    return [targets.compare("e3_subject_patellar_flexion_rms", active["patellar_flexion_deg"]["rms_difference"]),
+            targets.compare("e3_subject_patella_position_rms", position)]
 
 
 def figures_for(table, summary) -> dict:
@@ -469,6 +505,8 @@ def figures_for(table, summary) -> dict:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from knee_drake.plotting import plot_subject_frames, subject_frames
 
     w = analysis_window(table, 2.0)
     x = table["flexion_deg"][w]
@@ -499,6 +537,19 @@ def figures_for(table, summary) -> dict:
                            ("patellar_proximal_mm", "proximal, femur axes", "C1--"),
                            ("patellar_posterior_mm", "posterior, femur axes", "C2--")],
         "mm from the release", "Patellar translation (cf. Fig 4.9)")
+    frames = subject_frames(summary)
+    if frames is not None:
+        frames = {c: frames[c] for c in SUBJECT_CONDITIONS if c in frames}
+        plot_subject_frames(figs["patellar_flexion"].axes[0], frames, "patellar_flexion_deg")
+        plot_subject_frames(figs["patellar_rotation_tilt"].axes[0], frames, "patellar_rotation_deg", "C0")
+        plot_subject_frames(figs["patellar_rotation_tilt"].axes[0], frames, "patellar_tilt_deg", "C1", label=False)
+        fig("patella_position", [("patella_anterior_mm", "anterior", "C0-"), ("patella_proximal_mm", "proximal", "C1-"),
+                                 ("patella_lateral_mm", "lateral", "C2-")],
+            "mm from the MRI position (femur axes)", "Patella origin vs the anatomy's subject (dynamic MRI)")
+        for col, colour in (("patella_anterior_mm", "C0"), ("patella_proximal_mm", "C1"), ("patella_lateral_mm", "C2")):
+            plot_subject_frames(figs["patella_position"].axes[0], frames, col, colour, label=col == "patella_anterior_mm")
+        for f in (figs["patellar_flexion"], figs["patellar_rotation_tilt"], figs["patella_position"]):
+            f.axes[0].legend(fontsize=7)
     fig("contact_forces", [("contact_medial_N", "medial TF"), ("contact_lateral_N", "lateral TF"),
                            ("contact_patellofemoral_N", "patellofemoral")], "N", "Contact forces (cf. Fig 4.10)")
     fig("frontal_balance", [("frontal_moment_PT_N_m", "patellar tendon"), ("frontal_moment_MCL_N_m", "MCL"),

@@ -161,6 +161,7 @@ def run(scenario, progress=None) -> ExperimentResult:
             "contact_at_0_N": {"medial": s["contact_N"]["medial_at_0"], "lateral": s["contact_N"]["lateral_at_0"]},
             "reference_point_at_90_mm": s["reference_point_at_90_mm"],
             "isometric_bundles": s["isometric_bundles"],
+            "subject_rms_vs_passive_mri": _subject_rms(s),
         }
         if articular == "constraint_based":
             from knee_drake.ligaments import Bundle  # noqa: F401
@@ -193,7 +194,12 @@ def run(scenario, progress=None) -> ExperimentResult:
     trace = None
     if "constraint_based" in models:
         trace = mechanism_path_table(scenario.knee.anatomy, scenario.knee.constraint_reference)
-    figures = _figures(grids, models, trace) if scenario.output.plots else {}
+    if scenario.output.plots:
+        from knee_drake.plotting import subject_frames
+
+        figures = _figures(grids, models, trace, subject_frames(summaries[models[0]]))
+    else:
+        figures = {}
     timeseries = {}
     for articular in models:
         for k, v in grids[articular].items():
@@ -204,11 +210,21 @@ def run(scenario, progress=None) -> ExperimentResult:
     return ExperimentResult(timeseries=timeseries, summary=summary, figures=figures, replay_html=None)
 
 
-def _figures(grids, models, trace=None):
+def _subject_rms(s: dict) -> dict | None:
+    """RMS model − subject differences over the subject's passive MRI frames (deg / mm)."""
+    passive = (s.get("subject_dynamic_mri") or {}).get("conditions", {}).get("passive")
+    if not passive:
+        return None
+    return {q: passive[q]["rms_difference"] for q in QUANTITIES if q in passive}
+
+
+def _figures(grids, models, trace=None, subject=None):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from knee_drake.plotting import plot_subject_frames
 
     style = {"spherical": "b-", "constraint_based": "r--", "mesh": "g-."}
     figs = {}
@@ -225,6 +241,8 @@ def _figures(grids, models, trace=None):
                 ax.plot(grids[m]["flexion_deg"], grids[m][col], style.get(m, "k-"), label=m)
             if trace is not None and col in trace:
                 ax.plot(trace["flexion_deg"], trace[col], "0.4", lw=1, label="constraint mechanism trace")
+            if subject is not None and col in subject.get("passive", {}):
+                plot_subject_frames(ax, {"passive": subject["passive"]}, col)
             if col == "internal_rotation_deg":
                 ax.axhline(THESIS["peak_internal_rotation_deg"]["spherical"], color="b", ls=":", lw=1,
                            label="thesis peak, spherical (27°)")
