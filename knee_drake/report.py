@@ -739,7 +739,10 @@ def write_report(run_dirs, out_dir=DEFAULT_OUT) -> dict:
              "figure of the same quantity. The anatomy is not the thesis's (its Abdel-Rahman & Hefzy data are "
              "not public): the knee is built from the open Lenhart et al. 2015 knee, so matching the thesis's "
              "numbers is not the goal — every number is shown beside the thesis's value and the literature band, "
-             "marked inside or outside, whatever it is.")
+             "marked inside or outside, whatever it is. Where the anatomy's own subject was measured (the "
+             "Lenhart 2015 dynamic MRI), the runs are also compared with that knee: rows marked 'none (subject "
+             "data)' give the RMS difference, the plots draw the subject's frames as circles, and "
+             "docs/subject_validation.md explains why the bands this knee misses are missed by the subject too.")
 
     def save(img: Image_):
         path = images_dir / img.file
