@@ -432,3 +432,15 @@ def test_extension_subject_comparison_reads_the_decreasing_grid():
     rows = {r["key"]: r for r in subject_comparison_rows(res)}
     assert rows["e3_subject_patella_position_rms"]["value"] == pytest.approx(0.0, abs=1e-9)
     assert subject_comparison(grid, "/nonexistent") is None and subject_comparison_rows(None) == []
+
+
+@pytest.mark.slow
+def test_patella_moves_as_the_subjects_does(exercise):
+    """Against the anatomy's subject (dynamic MRI, active trial): the same directions of patellar
+    motion in femur axes, and patellar flexion within 8° RMS."""
+    inertia = exercise.summary["subject_dynamic_mri"]["conditions"]["inertia"]
+    assert inertia["patellar_flexion_deg"]["rms_difference"] < 8.0
+    ext = exercise.timeseries
+    w = ext["flexion_deg"] < 50.0
+    for col in ("patella_anterior_mm", "patella_proximal_mm"):  # posterior / distal with flexion
+        assert np.polyfit(ext["flexion_deg"][w], ext[col][w], 1)[0] < 0.0, col

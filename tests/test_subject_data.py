@@ -145,3 +145,16 @@ def test_unknown_condition_is_named():
     grid = {"flexion_deg": np.array([0.0, 90.0]), **{q: np.zeros(2) for q in subject_data.QUANTITIES}}
     with pytest.raises(Exception, match="no condition 'walking'"):
         subject_data.compare_with_dynamic_mri(grid, conditions=("walking",))
+
+
+def test_subjects_patella_moves_anteriorly_and_proximally_as_the_knee_extends():
+    """The fact behind the extension exercise's 'posterior' finding: in femur axes the subject's
+    patella moves posteriorly and distally with flexion (passive and active trials), i.e.
+    anteriorly and proximally as the knee extends; the thesis reports 'posterior'."""
+    data = subject_data.load_dynamic_mri()
+    for cond in ("passive", "inertia"):
+        d = data[cond]
+        assert np.polyfit(d["flexion_deg"], d["patella_anterior_mm"], 1)[0] < -0.1, cond
+        assert np.polyfit(d["flexion_deg"], d["patella_proximal_mm"], 1)[0] < -0.3, cond
+        ratio = np.polyfit(d["flexion_deg"], d["patellar_flexion_deg"], 1)[0]
+        assert 0.5 < ratio < 1.0, cond  # the patella's flexion lags the knee's
