@@ -23,7 +23,7 @@ from knee_drake.anatomy import Anatomy, load_anatomy
 from knee_drake.contact import ContactReporter
 from knee_drake.errors import KneeDrakeError
 from knee_drake.kinematics import JCS_FRAME_ROTATION
-from knee_drake.ligaments import Bundle, LigamentSystem, apply_edits, lenhart_group
+from knee_drake.ligaments import LIGAMENT_WRAPPINGS, Bundle, LigamentSystem, apply_edits, lenhart_group
 
 #: Femur pose in world (supine): femur +x (anterior) → world +z (up), femur +y (towards the hip)
 #: → world −x, femur +z (lateral) → world −y. Gravity (−z world) then points along the femur's
@@ -156,21 +156,24 @@ def build_bundles(anatomy: Anatomy, ligaments_config, knee_config=None) -> list[
 
 
 def ligament_wraps(bundles, ligaments_config) -> dict:
-    """Wrap ellipsoids of the scenario's wrapping option: ``{bundle name: Ellipsoid}`` for the
-    bundles present (empty for ``none``). ``lenhart_ellipsoids``: each fibre of a Lenhart group
-    that Lenhart wraps (knee_drake.wrap_ellipsoid.LENHART_WRAPPED_GROUPS) gets its ellipsoid."""
+    """Wrap surfaces of the scenario's wrapping option: ``{bundle name: surface}`` for the bundles
+    present (empty for ``none``). ``lenhart_ellipsoids``: each fibre of a Lenhart MCL group gets its
+    tibia-fixed ellipsoid (knee_drake.wrap_ellipsoid.LENHART_WRAPPED_GROUPS); ``lenhart_all``: also
+    each pCAP fibre the femur-fixed cylinder Capsule_r (wrap_cylinder.LENHART_ALL_WRAPPED_GROUPS)."""
     mode = getattr(ligaments_config, "wrapping", "none")
     if mode == "none":
         return {}
-    if mode != "lenhart_ellipsoids":
-        raise KneeDrakeError(f"knee.ligaments.wrapping: unknown option {mode!r}; known: none, lenhart_ellipsoids")
-    from knee_drake.wrap_ellipsoid import LENHART_WRAP_ELLIPSOIDS, LENHART_WRAPPED_GROUPS
+    if mode not in LIGAMENT_WRAPPINGS:
+        raise KneeDrakeError(f"knee.ligaments.wrapping: unknown option {mode!r}; known: {', '.join(LIGAMENT_WRAPPINGS)}")
+    from knee_drake.wrap_cylinder import LENHART_ALL_WRAPPED_GROUPS, LENHART_WRAP_OBJECTS
+    from knee_drake.wrap_ellipsoid import LENHART_WRAPPED_GROUPS
 
+    groups = LENHART_ALL_WRAPPED_GROUPS if mode == "lenhart_all" else LENHART_WRAPPED_GROUPS
     out = {}
     for b in bundles:
         group = lenhart_group(b.name)
-        if group in LENHART_WRAPPED_GROUPS:
-            out[b.name] = LENHART_WRAP_ELLIPSOIDS[LENHART_WRAPPED_GROUPS[group]]
+        if group in groups:
+            out[b.name] = LENHART_WRAP_OBJECTS[groups[group]]
     return out
 
 

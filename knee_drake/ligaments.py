@@ -29,7 +29,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.wrap_ellipsoid import wrap_path
+from knee_drake.wrap_ellipsoid import wrap_ends
 
 __all__ = [
     "blankevoort_force",
@@ -42,6 +42,7 @@ __all__ = [
     "Bundle",
     "load_bundles",
     "LIGAMENT_SETS",
+    "LIGAMENT_WRAPPINGS",
     "load_fibres",
     "lenhart_group",
     "LigamentEdit",
@@ -308,6 +309,9 @@ def load_bundles(csv_path, body_a: str = "femur", body_b: str = "tibia",
 # ``lenhart_fibres``: every Lenhart fibre from femur to tibia as its own element
 # (ligament_fibres.csv), so that each fibre goes taut at its own flexion angle.
 LIGAMENT_SETS = ("bundles12", "lenhart_fibres")
+# knee.ligaments.wrapping: straight lines, Lenhart's MCL ellipsoids only, or every Lenhart wrap
+# object of the tibiofemoral fibres (MCL ellipsoids + the Capsule_r cylinder under pCAP).
+LIGAMENT_WRAPPINGS = ("none", "lenhart_ellipsoids", "lenhart_all")
 
 # The Lenhart frames of the two bodies of the tibiofemoral joint (fibres between other frames,
 # e.g. the patellar tendon and the patellofemoral ligaments on ``patella_r``, or the ITB from
@@ -331,8 +335,8 @@ def load_fibres(fibres_csv, bundles_csv, body_a: str = "femur", body_b: str = "t
     tibia). Stiffness k (N/strain) is the fibre's own. The slack length follows the rule of the
     lumped bundles in ``ligaments.csv``, so that the two sets differ only by the lumping:
     L0 = straight length at the reference (0°) pose / (1 + the fibre's Lenhart reference strain),
-    K2 = k/L0 (N/m), K1 = K2/(4 eps1 L0) (N/m²). (For the fibres Lenhart wraps over an ellipsoid,
-    MCLs and pCAP, this L0 is shorter than the Lenhart slack length, which belongs to the longer
+    K2 = k/L0 (N/m), K1 = K2/(4 eps1 L0) (N/m²). (For the fibres Lenhart wraps, MCLs over an
+    ellipsoid and pCAP over a cylinder, this L0 is shorter than the Lenhart slack length, which belongs to the longer
     wrapped path; for all others the two agree within 0.02 mm.)
 
     Groups (name -> fibre names, in file order): each bundle of ``bundles_csv`` (its ``fibres``
@@ -645,22 +649,25 @@ class LigamentSystem(LeafSystem):
         S = self._slots
         self._take_X = S[:, None, None] * 12 + rows9[None, :, None] * 4 + np.arange(4)  # (2n, 9, 4)
         self._take_V = S[:, None] * 6 + cols9[None, :]  # (2n, 9)
-        # Wrapped bundles (name -> knee_drake.wrap_ellipsoid.Ellipsoid fixed to body_b): each step
-        # their body_b point becomes the path's first tangent point T1 (a point of body_b) and the
-        # rest of the path (arc + last straight piece) is added to the length. For a frictionless
-        # shortest path this is exact: the string pulls body_a along P->T1 and body_b the opposite
-        # way through T1, and dL/dt is that of the segment P-T1 with T1 fixed on body_b
-        # (envelope theorem). ``_wrap_hint`` keeps each path's plane angle as the next search's
-        # starting window (a hint only: the search widens when the optimum leaves it).
+        # Wrapped bundles (name -> wrap surface: wrap_ellipsoid.Ellipsoid or wrap_cylinder.Cylinder,
+        # fixed to body_b or body_a): each step the path runs from the other body's point (the free
+        # end) to the surface body's point, and the latter is replaced by the path's first tangent
+        # point T1 (a point of the surface's body); the rest of the path (arc + last straight piece)
+        # is added to the length. For a frictionless shortest path this is exact: the string pulls
+        # the free end towards T1 and the surface's body the opposite way through T1, and dL/dt is
+        # that of the segment to T1 with T1 fixed on its body (envelope theorem). ``_wrap_hint``
+        # keeps each path's search hint (the ellipsoid's plane angle) for the next step.
         self._wraps = []
-        for name, ell in wraps.items():
+        for name, surface in wraps.items():
             if name not in self._index:
                 raise KneeDrakeError(f"LigamentSystem: wrap for unknown bundle {name!r}")
             i = self._index[name]
-            if ell.body != bundles[i].body_b:
-                raise KneeDrakeError(f"bundle {name}: wrap ellipsoid {ell.name} is on {ell.body!r}, "
-                                     f"not on the bundle's body_b {bundles[i].body_b!r}")
-            self._wraps.append((i, ell, int(self._ia[i]), int(self._ib[i])))
+            wrap_ends(bundles[i], surface)  # raises unless the surface is on one of the bundle's bodies
+            # (bundle, surface, body slots of the free end and of the surface, their rows in _points)
+            if surface.body == bundles[i].body_a:
+                self._wraps.append((i, surface, int(self._ib[i]), int(self._ia[i]), n + i, i))
+            else:
+                self._wraps.append((i, surface, int(self._ia[i]), int(self._ib[i]), i, n + i))
         self._wrap_hint = {}
         # Bodies that receive a force (not the world); their output objects are reused.
         self._force_slots = [(j, bi) for j, bi in enumerate(self._body_index_list) if bi != 0]
@@ -779,16 +786,17 @@ class LigamentSystem(LeafSystem):
         state.rate = rate
 
     def _wrap_points(self, X34):
-        """Attachment points with each wrapped bundle's body_b point moved to its first tangent
-        point, and the extra length (m) of each bundle beyond the segment to that point."""
+        """Attachment points with each wrapped bundle's point on the wrap surface's body moved to
+        the path's first tangent point, and the extra length (m) of each bundle beyond the segment
+        from its free end to that point."""
         points = self._points.copy()
         extra = np.zeros(self._n)
-        for i, ell, ja, jb in self._wraps:
-            Ra, ta, Rb, tb = X34[ja, :, :3], X34[ja, :, 3], X34[jb, :, :3], X34[jb, :, 3]
-            p_from = Rb.T @ (Ra @ self._pa[i] + ta - tb)  # body_a point in body_b's frame
-            length, t1, _, phi = wrap_path(ell, p_from, self._pb[i], self._wrap_hint.get(i))
-            self._wrap_hint[i] = phi
-            points[self._n + i] = t1
+        for i, surface, jf, js, free_row, fixed_row in self._wraps:
+            Rf, tf, Rs, ts = X34[jf, :, :3], X34[jf, :, 3], X34[js, :, :3], X34[js, :, 3]
+            p_from = Rs.T @ (Rf @ self._points[free_row] + tf - ts)  # the free end in the surface body's frame
+            length, t1, _, hint = surface.wrap(p_from, self._points[fixed_row], self._wrap_hint.get(i))
+            self._wrap_hint[i] = hint
+            points[fixed_row] = t1
             extra[i] = length - float(np.linalg.norm(t1 - p_from))
         return points, extra
 

@@ -31,7 +31,7 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from knee_drake import paths
 from knee_drake.errors import KneeDrakeError
-from knee_drake.ligaments import LIGAMENT_SETS, LigamentEdit
+from knee_drake.ligaments import LIGAMENT_SETS, LIGAMENT_WRAPPINGS, LigamentEdit
 
 
 def _resolve_annotations(cls):
@@ -72,7 +72,8 @@ class LigamentsConfig:
     # femur-tibia fibre as its own element, ligament_fibres.csv; edits may name fibres or groups).
     set: str = "bundles12"
     # none (straight lines) | lenhart_ellipsoids (lenhart_fibres only: the MCLs/MCLd fibres wrap
-    # Lenhart's ellipsoid Med_Lig_r, MCLp Med_LigP_r; knee_drake.wrap_ellipsoid).
+    # Lenhart's ellipsoid Med_Lig_r, MCLp Med_LigP_r; knee_drake.wrap_ellipsoid) | lenhart_all
+    # (those + pCAP over the femur-fixed cylinder Capsule_r; knee_drake.wrap_cylinder).
     wrapping: str = "none"
     # intact | no_acl (aACL + pACL removed) | no_aacl | no_pcl (aPCL + pPCL removed).
     condition: str = "intact"
@@ -759,9 +760,9 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
                                    "MRI length; use 0 (the thesis's solved value) or 0.5-1.5")
     lig = k.ligaments
     enum("knee.ligaments.set", lig.set, LIGAMENT_SETS)
-    enum("knee.ligaments.wrapping", lig.wrapping, ("none", "lenhart_ellipsoids"))
-    if lig.wrapping == "lenhart_ellipsoids" and lig.set != "lenhart_fibres":
-        bad("knee.ligaments.wrapping", f"lenhart_ellipsoids wraps Lenhart fibres: needs "
+    enum("knee.ligaments.wrapping", lig.wrapping, LIGAMENT_WRAPPINGS)
+    if lig.wrapping in ("lenhart_ellipsoids", "lenhart_all") and lig.set != "lenhart_fibres":
+        bad("knee.ligaments.wrapping", f"{lig.wrapping} wraps Lenhart fibres: needs "
                                        f"knee.ligaments.set: lenhart_fibres (got {lig.set!r})")
     enum("knee.ligaments.condition", lig.condition, CONDITIONS)
     number("knee.ligaments.damping_N_s_per_m", lig.damping_N_s_per_m, ge=0)

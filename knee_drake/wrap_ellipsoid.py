@@ -19,7 +19,7 @@ import numpy as np
 from knee_drake.errors import KneeDrakeError
 
 __all__ = ["Ellipsoid", "LENHART_WRAP_ELLIPSOIDS", "LENHART_WRAPPED_GROUPS", "wrap_path", "wrapped_reference_lengths",
-           "distance_inside", "segment_penetration"]
+           "wrap_ends", "distance_inside", "segment_penetration"]
 
 
 def _rot_xyz_body(angles_rad) -> np.ndarray:
@@ -58,6 +58,10 @@ class Ellipsoid:
     def level(self, p_body_m) -> np.ndarray:
         """|S⁻¹ q| for the local point q (dimensionless): < 1 inside, 1 on the surface."""
         return np.linalg.norm(self.to_local(p_body_m) / self.semi_axes_m, axis=-1)
+
+    def wrap(self, p_from_body_m, p_to_body_m, hint=None):
+        """:func:`wrap_path` on this ellipsoid (the interface wrap_cylinder.Cylinder.wrap shares)."""
+        return wrap_path(self, p_from_body_m, p_to_body_m, hint)
 
 
 # The two MCL wrap ellipsoids of lenhart2015.osim, body tibia_proximal_r.
@@ -240,11 +244,25 @@ def wrap_path(ellipsoid: Ellipsoid, p_from_body_m, p_to_body_m, phi_hint: float 
     return float(length[j]), to_body(T1[j]), to_body(T2[j]), float(phis[j])
 
 
+def wrap_ends(bundle, surface):
+    """The wrapped path's free and fixed end of ``bundle`` for a wrap ``surface`` on one of its
+    bodies: (point on the other body, point on the surface's body), each in its own body's frame
+    (m). The path runs from the free end, so its first tangent point T1 is the one the system fixes
+    on the surface's body."""
+    if surface.body == bundle.body_b:
+        return bundle.p_a_m, bundle.p_b_m
+    if surface.body == bundle.body_a:
+        return bundle.p_b_m, bundle.p_a_m
+    raise KneeDrakeError(f"bundle {bundle.name}: wrap surface {surface.name} is on {surface.body!r}, "
+                         f"neither the bundle's body_a {bundle.body_a!r} nor body_b {bundle.body_b!r}")
+
+
 def wrapped_reference_lengths(bundles, wraps: dict) -> dict:
     """Wrapped length (m) of each wrapped bundle at the reference pose (femur and tibia frames
-    coincident): ``{name: length}`` for the names in ``wraps`` (name -> Ellipsoid on body_b)."""
+    coincident): ``{name: length}`` for the names in ``wraps`` (name -> wrap surface, an Ellipsoid
+    or a wrap_cylinder.Cylinder on the bundle's body_a or body_b)."""
     out = {}
     for b in bundles:
         if b.name in wraps:
-            out[b.name] = wrap_path(wraps[b.name], b.p_a_m, b.p_b_m)[0]
+            out[b.name] = wraps[b.name].wrap(*wrap_ends(b, wraps[b.name]))[0]
     return out

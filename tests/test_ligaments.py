@@ -13,7 +13,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from knee_drake.errors import KneeDrakeError
 from knee_drake.ligaments import (CONDITIONS, Bundle, LigamentEdit, LigamentSystem, apply_edits,
-                                  blankevoort_force, damping_force, k1_from_k2, k2_from_k1,
+                                  blankevoort_energy, blankevoort_force, damping_force, k1_from_k2, k2_from_k1,
                                   k2_from_linear_stiffness, load_bundles, strain)
 
 L0 = 0.03      # m
@@ -289,14 +289,14 @@ def test_hanging_body_reaches_mg():
     assert f_tibia[2] == pytest.approx(force)  # pulls the tibia up
 
 
-def _free_pair(bundles):
+def _free_pair(bundles, wraps=None):
     plant = MultibodyPlant(1e-3)
     femur = plant.AddRigidBody("femur", _inertia())
     plant.WeldFrames(plant.world_frame(), femur.body_frame(),
                      RigidTransform(RotationMatrix(RollPitchYaw(0.2, 0.1, -0.3)), [0.1, 0.0, 0.5]))
     tibia = plant.AddRigidBody("tibia", _inertia())
     plant.Finalize()
-    lig = LigamentSystem(plant, bundles)
+    lig = LigamentSystem(plant, bundles, wraps=wraps)
     return plant, femur, tibia, lig
 
 
@@ -356,6 +356,61 @@ def test_system_matches_law_at_known_pose():
     assert np.allclose(tau_about_origin, total_tau_W)
     # femur gets the opposite resultant force
     assert np.allclose(ff.F_Bq_W.translational(), -total_f)
+
+
+def test_femur_fixed_wrap_force_is_minus_the_energy_gradient():
+    """A bundle wrapped over a cylinder fixed to the femur (body_a): the spatial force on the tibia
+    is -dV/dx of the elastic energy V(wrapped length) for translations and rotations of the tibia
+    about its origin (central differences), and the femur gets the equal and opposite wrench."""
+    from knee_drake.wrap_cylinder import Cylinder
+
+    cyl = Cylinder.from_opensim("c", "femur", (0.0, -0.005, 0.0), (0.1, -0.2, 0.3), 0.012, 0.5)
+    p_a, p_b = cyl.centre_m + cyl.R @ [-0.02, 0.01, -0.004], np.array([0.0, -0.01, 0.0])
+    X_FT0 = RigidTransform(RotationMatrix(RollPitchYaw(0.1, 0.2, -0.1)), cyl.centre_m + cyl.R @ [0.025, 0.012, 0.02])
+    slack = cyl.wrap(X_FT0 @ p_b, p_a)[0] / 1.04  # 4 % strain: the toe region (cubic energy)
+    bundle = Bundle("w", "femur", p_a, "tibia", p_b, slack, k1_from_k2(K2, slack, EPS1), K2)
+    plant, femur, tibia, lig = _free_pair([bundle], wraps={"w": cyl})
+    pc = plant.CreateDefaultContext()
+    X_WF = plant.EvalBodyPoseInWorld(pc, femur)
+    ctx = lig.CreateDefaultContext()
+    lig.GetInputPort("body_spatial_velocities").FixValue(
+        ctx, plant.get_body_spatial_velocities_output_port().Eval(pc))
+
+    def evaluate(X_WT):
+        plant.SetFreeBodyPose(pc, tibia, X_WT)
+        lig.GetInputPort("body_poses").FixValue(ctx, plant.get_body_poses_output_port().Eval(pc))
+        length = lig.GetOutputPort("length").Eval(ctx)[0]
+        forces = {int(f.body_index): f.F_Bq_W for f in lig.GetOutputPort("spatial_forces").Eval(ctx)}
+        return float(blankevoort_energy(length, bundle.slack_length_m, bundle.k1, bundle.k2)), forces, length
+
+    X_WT = X_WF @ X_FT0
+    _, forces, length = evaluate(X_WT)
+    p_free = X_FT0 @ bundle.p_b_m
+    assert length > np.linalg.norm(p_free - bundle.p_a_m) + 1e-3  # really wraps
+    assert length == pytest.approx(cyl.wrap(p_free, bundle.p_a_m)[0], rel=1e-12)
+    F_T, F_F = forces[int(tibia.index())], forces[int(femur.index())]
+    assert np.linalg.norm(F_T.translational()) > 10.0  # taut
+    h = 1e-7
+    for k, axis in enumerate(np.eye(3)):
+        shift = lambda s: RigidTransform(X_WT.translation() + s * axis) @ RigidTransform(X_WT.rotation())  # noqa: E731
+        turn = lambda s: RigidTransform(RotationMatrix(RollPitchYaw(*(s * axis))) @ X_WT.rotation(),  # noqa: E731
+                                        X_WT.translation())
+        dV_dx = (evaluate(shift(h))[0] - evaluate(shift(-h))[0]) / (2 * h)
+        dV_dth = (evaluate(turn(h))[0] - evaluate(turn(-h))[0]) / (2 * h)
+        assert F_T.translational()[k] == pytest.approx(-dV_dx, rel=1e-5, abs=1e-6)
+        assert F_T.rotational()[k] == pytest.approx(-dV_dth, rel=1e-5, abs=1e-8)
+    # equal and opposite, and collinear: zero net moment about the femur origin
+    assert np.allclose(F_F.translational(), -F_T.translational(), atol=1e-12)
+    tau_T_about_F = F_T.rotational() + np.cross(X_WT.translation() - X_WF.translation(), F_T.translational())
+    assert np.allclose(F_F.rotational() + tau_T_about_F, 0.0, atol=1e-12)
+
+
+def test_system_rejects_wrap_on_another_body():
+    from knee_drake.wrap_cylinder import Cylinder
+
+    cyl = Cylinder.from_opensim("c", "patella", (0, 0, 0), (0, 0, 0), 0.01, 0.5)
+    with pytest.raises(KneeDrakeError, match="wrap surface c is on 'patella'"):
+        _free_pair([Bundle("w", "femur", [0, 0.02, 0], "tibia", [0, -0.02, 0], L0, K1, K2)], wraps={"w": cyl})
 
 
 def test_system_rejects_unknown_body():

@@ -359,3 +359,20 @@ def test_targets_table_and_compare():
     assert "unknown target" in error_of(targets.compare, "e9_nothing", 1.0)
     table = targets.format_comparisons([targets.compare("e1_medial_shift", 12.0)])
     assert "OUTSIDE" in table and "4.6" in table
+
+
+@pytest.mark.parametrize("wrapping", ["lenhart_ellipsoids", "lenhart_all"])
+def test_lenhart_wrapping_needs_the_fibre_set(wrapping):
+    s = sc.Scenario()
+    s.knee.ligaments.wrapping = wrapping
+    msg = error_of(sc.validate_scenario, s, "f.yaml")
+    assert f"knee.ligaments.wrapping: {wrapping} wraps Lenhart fibres: needs knee.ligaments.set: lenhart_fibres" in msg
+    s.knee.ligaments.set = "lenhart_fibres"
+    sc.validate_scenario(s, "f.yaml")
+
+
+def test_unknown_wrapping_lists_the_known():
+    s = sc.Scenario()
+    s.knee.ligaments.wrapping = "capsule"
+    msg = error_of(sc.validate_scenario, s, "f.yaml")
+    assert "knee.ligaments.wrapping: must be one of none, lenhart_ellipsoids, lenhart_all" in msg
