@@ -164,7 +164,8 @@ def ligament_wraps(bundles, ligaments_config) -> dict:
     if mode == "none":
         return {}
     if mode not in LIGAMENT_WRAPPINGS:
-        raise KneeDrakeError(f"knee.ligaments.wrapping: unknown option {mode!r}; known: {', '.join(LIGAMENT_WRAPPINGS)}")
+        raise KneeDrakeError(f"knee.ligaments.wrapping: unknown option {mode!r}; "
+                             f"known: {', '.join(LIGAMENT_WRAPPINGS)}")
     from knee_drake.wrap_cylinder import LENHART_ALL_WRAPPED_GROUPS, LENHART_WRAP_OBJECTS
     from knee_drake.wrap_ellipsoid import LENHART_WRAPPED_GROUPS
 

@@ -336,8 +336,8 @@ def load_fibres(fibres_csv, bundles_csv, body_a: str = "femur", body_b: str = "t
     lumped bundles in ``ligaments.csv``, so that the two sets differ only by the lumping:
     L0 = straight length at the reference (0°) pose / (1 + the fibre's Lenhart reference strain),
     K2 = k/L0 (N/m), K1 = K2/(4 eps1 L0) (N/m²). (For the fibres Lenhart wraps, MCLs over an
-    ellipsoid and pCAP over a cylinder, this L0 is shorter than the Lenhart slack length, which belongs to the longer
-    wrapped path; for all others the two agree within 0.02 mm.)
+    ellipsoid and pCAP over a cylinder, this L0 is shorter than the Lenhart slack length, which
+    belongs to the longer wrapped path; for all others the two agree within 0.02 mm.)
 
     Groups (name -> fibre names, in file order): each bundle of ``bundles_csv`` (its ``fibres``
     column, e.g. aMCL -> MCLs1..MCLs6) and each Lenhart group (name without the fibre number,
@@ -793,7 +793,7 @@ class LigamentSystem(LeafSystem):
         extra = np.zeros(self._n)
         for i, surface, jf, js, free_row, fixed_row in self._wraps:
             Rf, tf, Rs, ts = X34[jf, :, :3], X34[jf, :, 3], X34[js, :, :3], X34[js, :, 3]
-            p_from = Rs.T @ (Rf @ self._points[free_row] + tf - ts)  # the free end in the surface body's frame
+            p_from = Rs.T @ (Rf @ self._points[free_row] + tf - ts)  # free end, surface body's frame
             length, t1, _, hint = surface.wrap(p_from, self._points[fixed_row], self._wrap_hint.get(i))
             self._wrap_hint[i] = hint
             points[fixed_row] = t1
