@@ -114,10 +114,6 @@ def test_lenhart_pcap_reference_lengths_reproduced():
         assert length > f.reference_length_m() + 2.5e-3
 
 
-def _femur_point_in_tibia(p_femur_m, flexion_deg):
-    return R_from_jcs(np.radians(flexion_deg), 0.0, 0.0).T @ p_femur_m
-
-
 def test_pcap_wrap_over_flexion_is_continuous():
     """pCAP1 over 0-90° flexion (tibia rotated about the common origin, computed in the femur frame):
     never shorter than the straight line, continuous, and lifting off the cylinder as the capsule
