@@ -158,25 +158,12 @@ def test_ligament_system_applies_the_capsule_wrap():
     """A knee with pCAP1 as its only ligament, 2° hyperextended: the length output is the cylinder
     wrap's (computed in the femur frame) and the tibia is pulled from its point towards T1 (a femur
     point) with the law's tension; the femur gets the opposite force through T1."""
-    from pydrake.systems.framework import DiagramBuilder
+    from single_fibre_knee import single_fibre_knee
 
-    from knee_drake.knee import add_knee
-    from knee_drake.ligaments import LigamentEdit
-    from knee_drake.scenarios import load_scenario
-
-    s = load_scenario("scenarios/passive_flexion_fibres.yaml", ["knee.ligaments.wrapping=lenhart_all"])
-    cut = ["MCLs", "MCLd", "MCLp", "ACLam", "ACLpl", "PCLal", "PCLpm", "LCL", "PFL"] + [f"pCAP{i}" for i in range(2, 9)]
-    s.knee.ligaments.edits = [LigamentEdit(bundle=g, remove=True) for g in cut]
-    builder = DiagramBuilder()
-    knee = add_knee(builder, s.knee, s.plant_config)
-    diagram = builder.Build()
-    ctx = diagram.CreateDefaultContext()
-    plant_ctx = knee.plant.GetMyContextFromRoot(ctx)
-    knee.joint.set_angles(plant_ctx, [np.radians(2.0), np.radians(1.0), np.radians(-2.0)])
+    knee, plant_ctx, lig_ctx = single_fibre_knee("pCAP1", "lenhart_all",
+                                                 [np.radians(2.0), np.radians(1.0), np.radians(-2.0)])
     lig = knee.ligaments
-    assert lig.bundle_names == ["pCAP1"]
     b = lig.bundles[0]
-    lig_ctx = lig.GetMyContextFromRoot(ctx)
     state = lig.eval_state(lig_ctx)
     X_WF = knee.plant.EvalBodyPoseInWorld(plant_ctx, knee.femur)
     X_WT = knee.plant.EvalBodyPoseInWorld(plant_ctx, knee.tibia)

@@ -173,25 +173,11 @@ def test_ligament_system_applies_the_wrapped_tension():
 def test_wrapped_force_acts_along_the_first_segment():
     """A knee with MCLs1 as its only ligament: the femur is pulled from P towards T1 and the tibia
     the opposite way through T1 (the frictionless wrap's resultant), with the law's tension."""
-    from pydrake.systems.framework import DiagramBuilder
+    from single_fibre_knee import single_fibre_knee
 
-    from knee_drake.knee import add_knee
-    from knee_drake.ligaments import LigamentEdit
-    from knee_drake.scenarios import load_scenario
-
-    s = load_scenario("scenarios/passive_flexion_fibres.yaml", ["knee.ligaments.wrapping=lenhart_ellipsoids"])
-    cut = ["MCLd", "MCLp", "ACLam", "ACLpl", "PCLal", "PCLpm", "LCL", "PFL", "pCAP"] + [f"MCLs{i}" for i in range(2, 7)]
-    s.knee.ligaments.edits = [LigamentEdit(bundle=g, remove=True) for g in cut]
-    builder = DiagramBuilder()
-    knee = add_knee(builder, s.knee, s.plant_config)
-    diagram = builder.Build()
-    ctx = diagram.CreateDefaultContext()
-    plant_ctx = knee.plant.GetMyContextFromRoot(ctx)
-    knee.joint.set_angles(plant_ctx, [np.radians(-3.0), 0.0, np.radians(20.0)])
+    knee, plant_ctx, lig_ctx = single_fibre_knee("MCLs1", "lenhart_ellipsoids", [np.radians(-3.0), 0.0, np.radians(20.0)])
     lig = knee.ligaments
-    assert lig.bundle_names == ["MCLs1"]
     b = lig.bundles[0]
-    lig_ctx = lig.GetMyContextFromRoot(ctx)
     tension = float(lig.eval_state(lig_ctx).force[0])
     X_WF = knee.plant.EvalBodyPoseInWorld(plant_ctx, knee.femur)
     X_WT = knee.plant.EvalBodyPoseInWorld(plant_ctx, knee.tibia)
