@@ -1,0 +1,25 @@
+# Anterior laxity as OpenSim-JAM's own example does it on the same Lenhart knee
+# (jam-resources matlab/example/PassiveKneeLaxity/AnteriorLaxity: supine, knee flexed to 25°,
+# 100 N anterior on the tibia 10 cm below the tibia_proximal_r origin, "similar to KT-1000"), here
+# with the flexion-only rig (flexion held, five DOF free). The Lenhart model in COMAK translates
+# ~7.7 mm intact (knee_tx, read from the example's published plot); the thesis's band is ~3 mm
+# (docs/subject_validation.md). A comparison with the anatomy's reference implementation, not a
+# thesis figure.
+name: drawer_jam_protocol
+description: "Anterior laxity with OpenSim-JAM's protocol (25°, 100 N, 10 cm below the tibial origin), intact vs no ACL"
+experiment: drawer
+knee:
+  anatomy: lenhart2015
+  articular: spherical
+drawer:
+  flexion_deg: [25.0]
+  load_N: 100.0
+  direction: anterior
+  load_point_mm: [0.0, -100.0, 0.0]
+  conditions: [intact, no_acl]
+  ramp_s: 0.5
+  hold_s: 1.0
+  settle_s: 1.0
+  restraint: flexion
+output:
+  sample_period_s: 0.01
