@@ -41,6 +41,7 @@ PATELLA_QUANTITIES = {
     "patella_proximal_mm": "mm",
     "patella_lateral_mm": "mm",
 }
+_UNITS = {**QUANTITIES, **PATELLA_QUANTITIES}
 
 
 def load_dynamic_mri(path: Path | str = MRI_CSV) -> dict[str, dict[str, np.ndarray]]:
@@ -88,19 +89,33 @@ def compare_with_dynamic_mri(grid: dict, conditions=CONDITIONS, path: Path | str
         entry = {"n_frames": int(np.count_nonzero(keep)),
                  "flexion_range_deg": [float(f.min()), float(f.max())]}
         for q in (quantities or QUANTITIES):
-            unit = {**QUANTITIES, **PATELLA_QUANTITIES}[q]
-            subject = d[q][keep] if q in d else np.array([np.nan])
-            if not np.all(np.isfinite(subject)):
+            if q not in d or not np.all(np.isfinite(d[q][keep])):
                 entry[q] = None
                 continue
+            subject = d[q][keep]
             model = np.interp(f, flex, np.asarray(grid[q], dtype=float))
             diff = model - subject
-            entry[q] = {"unit": unit, "rms_difference": float(np.sqrt(np.mean(diff ** 2))),
+            entry[q] = {"unit": _UNITS[q], "rms_difference": float(np.sqrt(np.mean(diff ** 2))),
                         "mean_difference": float(np.mean(diff)),
                         "subject_min": float(subject.min()), "subject_max": float(subject.max()),
                         "model_min": float(model.min()), "model_max": float(model.max())}
         out["conditions"][cond] = entry
     return out
+
+
+def compare_for_anatomy(grid: dict, anatomy_folder, conditions=CONDITIONS, quantities=None) -> dict | None:
+    """:func:`compare_with_dynamic_mri` with the anatomy folder's own file, or None when the
+    anatomy carries no measured kinematics."""
+    path = mri_file_for(anatomy_folder)
+    if path is None:
+        return None
+    return compare_with_dynamic_mri(grid, conditions=conditions, path=path, quantities=quantities)
+
+
+def combined_rms(entry: dict, columns) -> float:
+    """The RMS differences of several axes of one condition (``entry`` as in
+    :func:`compare_with_dynamic_mri`) combined as a 3-D RMS distance (same unit)."""
+    return float(np.sqrt(sum(entry[q]["rms_difference"] ** 2 for q in columns)))
 
 
 def mri_file_for(anatomy_folder: Path | str) -> Path | None:

@@ -99,11 +99,11 @@ def main(argv=None) -> int:
         poses = read_body_transformations(args.folder / f"{cond}_body_transformations.sto")
         knee = knee_rows(poses, anatomy.reference_point_m)
         pat = patella_rows(poses, placement)
-        if np.any(np.abs(pat[:, 1:3]) > PATELLA_PLAUSIBLE_DEG):
-            print(f"{cond}: patella poses not usable (rotation/tilt up to "
-                  f"{np.max(np.abs(pat[:, 1:3])):.0f}°): written as nan")
+        worst = float(np.max(np.abs(pat[:, 1:3])))
+        if worst > PATELLA_PLAUSIBLE_DEG:
+            print(f"{cond}: patella poses not usable (rotation/tilt up to {worst:.0f}°): written as nan")
             pat[:] = np.nan
-            unusable.append(f"{cond}, up to {np.nanmax(np.abs(patella_rows(poses, placement)[:, 1:3])):.0f} deg")
+            unusable.append(f"{cond}, up to {worst:.0f} deg")
         for frame, r in zip(poses["time"], np.column_stack([knee, pat])):
             rows.append([cond, int(frame), *(f"{x:.3f}" for x in r)])
     header = [

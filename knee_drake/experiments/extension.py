@@ -31,7 +31,6 @@ from knee_drake import patellofemoral as pf
 from knee_drake import frontal_balance
 from knee_drake import subject_data, targets
 from knee_drake.errors import KneeDrakeError
-from knee_drake.knee import pt_slack_scale
 from knee_drake.loading import FlexionSchedule, TibialLoad
 from knee_drake.runs import ExperimentResult
 from knee_drake.simulation import build_knee_sim, logged, simulate, timeseries_table
@@ -136,7 +135,7 @@ def pt_ratio_after_settle(sim, context) -> dict:
     q = float(knee.quadriceps.GetOutputPort("force").Eval(knee.quadriceps.GetMyContextFromRoot(context))[0])
     pt = float(np.sum(st.force[:3]))
     return {"pt_force_N": pt, "quadriceps_N": q, "ratio": pt / q if q > 0 else float("nan"),
-            "pt_resultant_N": st.pt_total}
+            "pt_resultant_N": st.pt_total, "pt_slack_scale": knee.tendons.pt_slack_scale(tc)}
 
 
 def pt_ratio_at_initial_flexion(scenario, pose, scale: float, profile=None) -> dict:
@@ -325,7 +324,7 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
                "patellar_rotation_deg": float(pat0[1]), "patellar_tilt_deg": float(pat0[2]),
                "max_speed_before_release_zeroed": v_release, "pt_over_quadriceps": ratio0["ratio"],
                "as_placed_before_settle": placed}
-    summary = summarise(scenario, sim, table, initial, profile)
+    summary = summarise(scenario, sim, table, initial, profile, ratio0["pt_slack_scale"])
     figures = figures_for(table, summary) if scenario.output.plots else {}
     report(1.0, "done")
     return ExperimentResult(timeseries=table, summary=summary, figures=figures, replay_html=replay)
@@ -366,7 +365,8 @@ def _signed_peak(x):
     return float(x[np.argmax(np.abs(x))]) if len(x) else None
 
 
-def summarise(scenario, sim, table, initial, profile) -> dict:
+def summarise(scenario, sim, table, initial, profile, pt_slack_scale: float) -> dict:
+    """The E3 summary; ``pt_slack_scale``: the PT slack / MRI length the run's tendons used."""
     cfg = scenario.extension
     w = analysis_window(table, cfg.stop_flexion_deg)
     g = on_extension_grid(table, w)
@@ -435,7 +435,7 @@ def summarise(scenario, sim, table, initial, profile) -> dict:
         "experiment": "extension",
         "knee": {"anatomy": sim.knee.anatomy.name, "articular": sim.knee.articular, "patella": True,
                  "condition": scenario.knee.ligaments.condition,
-                 "pt_slack_scale": pt_slack_scale(scenario.knee, pf.load_patellofemoral(pf_folder(scenario)))},
+                 "pt_slack_scale": float(pt_slack_scale)},
         "initial_state": {**initial, "thesis": THESIS_INITIAL},
         # Non-zero only in a sensitivity run (not the thesis's protocol): constant axial torque, N·m.
         "axial_torque_N_m": float(cfg.axial_torque_N_m),
@@ -481,12 +481,9 @@ _SUBJECT_QUANTITIES = (*subject_data.PATELLA_QUANTITIES, "internal_rotation_deg"
 def subject_comparison(grid: dict, anatomy_folder) -> dict | None:
     """The exercise beside the anatomy's subject (dynamic MRI) at the subject's flexion angles,
     when the anatomy folder has the data; None otherwise. ``grid``: :func:`on_extension_grid`."""
-    path = subject_data.mri_file_for(anatomy_folder)
-    if path is None:
-        return None
     increasing = {k: np.asarray(v)[::-1] for k, v in grid.items()}
-    return subject_data.compare_with_dynamic_mri(increasing, conditions=SUBJECT_CONDITIONS, path=path,
-                                                 quantities=_SUBJECT_QUANTITIES)
+    return subject_data.compare_for_anatomy(increasing, anatomy_folder, conditions=SUBJECT_CONDITIONS,
+                                            quantities=_SUBJECT_QUANTITIES)
 
 
 def subject_comparison_rows(subject: dict | None) -> list[dict]:
@@ -494,8 +491,7 @@ def subject_comparison_rows(subject: dict | None) -> list[dict]:
     active = (subject or {}).get("conditions", {}).get("inertia")
     if not active or active.get("patellar_flexion_deg") is None:
         return []
-    position = float(np.sqrt(sum(active[q]["rms_difference"] ** 2
-                                 for q in ("patella_anterior_mm", "patella_proximal_mm", "patella_lateral_mm"))))
+    position = subject_data.combined_rms(active, ("patella_anterior_mm", "patella_proximal_mm", "patella_lateral_mm"))
     return [targets.compare("e3_subject_patellar_flexion_rms", active["patellar_flexion_deg"]["rms_difference"]),
             targets.compare("e3_subject_patella_position_rms", position)]
 

@@ -162,7 +162,7 @@ def summarise(scenario, sim, table, balance, v0) -> dict:
         targets.compare("e1_max_contact_force_flexion", float(grid["flexion_deg"][np.argmax(total_contact)]), model=model),
         targets.compare("e1_lateral_contact_zero_flexion", lat_zero, model=model),
     ]
-    subject = subject_comparison(grid, knee.anatomy.folder)
+    subject = subject_data.compare_for_anatomy(grid, knee.anatomy.folder)
     if subject is not None:
         comparisons += subject_comparison_rows(subject, model)
     isometry = isometry_table(grid, names, tolerance=0.05)
@@ -208,20 +208,12 @@ def summarise(scenario, sim, table, balance, v0) -> dict:
     return summary
 
 
-def subject_comparison(grid: dict, anatomy_folder) -> dict | None:
-    """The run beside its anatomy's subject (measured knee kinematics), when the anatomy
-    folder carries them (:mod:`knee_drake.subject_data`); None otherwise."""
-    path = subject_data.mri_file_for(anatomy_folder)
-    return None if path is None else subject_data.compare_with_dynamic_mri(grid, path=path)
-
-
 def subject_comparison_rows(subject: dict, model: str) -> list[dict]:
     """Comparison rows (RMS model − subject over the subject's passive frames)."""
     passive = subject["conditions"].get("passive")
     if passive is None:
         return []
-    ref_rms = float(np.sqrt(sum(passive[q]["rms_difference"] ** 2
-                                for q in ("ref_anterior_mm", "ref_proximal_mm", "ref_medial_mm"))))
+    ref_rms = subject_data.combined_rms(passive, ("ref_anterior_mm", "ref_proximal_mm", "ref_medial_mm"))
     return [
         targets.compare("e1_subject_internal_rotation_rms", passive["internal_rotation_deg"]["rms_difference"], model=model),
         targets.compare("e1_subject_adduction_rms", passive["adduction_deg"]["rms_difference"], model=model),
