@@ -26,6 +26,9 @@ import numpy as np
 from knee_drake.errors import KneeDrakeError
 
 #: Column-name fragments that mark a translational (not rotational) coordinate in an IK file.
+#: subject01's body mass (kg): the OpenSim gait2354 example subject the walking data belong to
+#: (../shared/data/README.md; sdf/fullbody/README.md).
+SUBJECT01_MASS_KG = 72.6
 _TRANSLATION_MARKERS = ("_tx", "_ty", "_tz")
 _LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "dm": 0.1}
 

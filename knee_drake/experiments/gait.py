@@ -82,7 +82,7 @@ from scipy.interpolate import CubicSpline
 from knee_drake import targets
 from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.fullbody import PELVIS_COORDS, WALK_DIR, add_full_body
-from knee_drake.gait_data import read_mot, read_trc
+from knee_drake.gait_data import SUBJECT01_MASS_KG, read_mot, read_trc
 from knee_drake.runs import ExperimentResult
 
 G = 9.81
@@ -251,7 +251,7 @@ def belt_speed(cfg) -> float:
         return float(cfg.belt_speed_m_s)
     markers = read_trc(WALK_DIR / cfg.trc_file)
     grf = read_mot(WALK_DIR / cfg.grf_file)
-    weight = 72.6 * G
+    weight = SUBJECT01_MASS_KG * G
     speeds = []
     for marker, col in (("R.Midfoot.Sup", "ground_force_vy"), ("L.Midfoot.Sup", "1_ground_force_vy")):
         x = markers.positions_m()[:, markers.markers.index(marker), 0]
@@ -440,7 +440,7 @@ def _subtalar_level_in_stance(fb, cfg, ctx, t, Q):
 
     names = fb.coordinates
     load = foot_load_weights(cfg, t)
-    w = np.where(load > EVENT_THRESHOLD_N, np.clip(load / (DS_FULL_LOAD_BW * 72.6 * G), 0.0, 1.0), 0.0)
+    w = np.where(load > EVENT_THRESHOLD_N, full_load_fraction(load), 0.0)
     out = {}
     for j, side in enumerate(("r", "l")):
         i_s = names.index(f"subtalar_angle_{side}")
@@ -476,6 +476,12 @@ def _subtalar_level_in_stance(fb, cfg, ctx, t, Q):
 #: (fraction of subject01's weight) at which a foot counts as fully loaded.
 DS_JOINTS = ("hip_flexion_r", "knee_angle_r", "ankle_angle_r", "hip_flexion_l", "knee_angle_l", "ankle_angle_l")
 DS_FULL_LOAD_BW = 0.1
+
+
+def full_load_fraction(load_N) -> np.ndarray:
+    """Foot load(s) (N) as a fraction of "fully loaded" (:data:`DS_FULL_LOAD_BW` of subject01's
+    weight), clipped to [0, 1]: the weight the reference rules blend stance corrections with."""
+    return np.clip(np.asarray(load_N) / (DS_FULL_LOAD_BW * SUBJECT01_MASS_KG * G), 0.0, 1.0)
 
 
 def static_sinking_m(heights_m, force_N: float, k_N_per_m: float) -> float:
@@ -620,7 +626,7 @@ def _grf_implied_com_m(cfg, t, fit_to_m, axis: str, field: str) -> np.ndarray:
     from knee_drake.experiments.gait_knee import recorded_events
 
     grf = read_mot(WALK_DIR / cfg.grf_file)
-    mass = 72.6
+    mass = SUBJECT01_MASS_KG
     t = np.asarray(t, float)
     tf = np.arange(t[0], t[-1] + 5e-4, 1e-3)
     pc = continuation_for(cfg)
@@ -651,7 +657,7 @@ def _com_forward_rule(fb, cfg, ctx, t, Q, target_m, smooth_s=0.0):
     names = fb.coordinates
     itx, ity = names.index("pelvis_tx"), names.index("pelvis_ty")
     ij = [names.index(n) for n in DS_JOINTS]
-    w = np.clip(foot_load_weights(cfg, t) / (DS_FULL_LOAD_BW * 72.6 * G), 0.0, 1.0)
+    w = full_load_fraction(foot_load_weights(cfg, t))
     X = np.zeros((len(t), 2 + len(ij)))
     x_prev = np.zeros(2 + len(ij))
     err = []
@@ -761,9 +767,10 @@ def _ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflec
     names = fb.coordinates
     ity = names.index("pelvis_ty")
     ij = [names.index(n) for n in DS_JOINTS]
-    w = np.clip(foot_load_weights(cfg, t) / (DS_FULL_LOAD_BW * 72.6 * G), 0.0, 1.0)
+    recorded = foot_load_weights(cfg, t)
+    w = full_load_fraction(recorded)
     # recorded load per foot on this model (scaled by the body-weight ratio), N
-    load = foot_load_weights(cfg, t) * fb.mass_kg(ctx) / 72.6 if deflection else np.zeros((len(t), 2))
+    load = recorded * fb.mass_kg(ctx) / SUBJECT01_MASS_KG if deflection else np.zeros((len(t), 2))
     k_contact = foot_contact_stiffness_N_per_m(fb)
     # swing weights on the source time of each frame (the recorded events)
     pc = continuation_for(cfg)
@@ -1381,13 +1388,13 @@ def _id_comparison(cfg, t_trial, table, mass):
         ref = read_mot(WALK_DIR / cfg.id_file)
     except KneeDrakeError:
         return None
-    out = {"source": cfg.id_file, "mass_scale": mass / 72.6}
+    out = {"source": cfg.id_file, "mass_scale": mass / SUBJECT01_MASS_KG}
     for c in ("hip_flexion_r", "knee_angle_r", "ankle_angle_r", "hip_flexion_l", "knee_angle_l", "ankle_angle_l"):
         col = f"{c}_moment"
         if col not in ref:
             continue
         pc = continuation_for(cfg)
-        r = np.interp(pc.source_time(t_trial) if pc is not None else t_trial, ref.time, ref[col]) * mass / 72.6
+        r = np.interp(pc.source_time(t_trial) if pc is not None else t_trial, ref.time, ref[col]) * mass / SUBJECT01_MASS_KG
         ours = table[f"{c}_torque_N_m"]
         out[c] = {"correlation": float(np.corrcoef(ours, r)[0, 1]), "rms_ours_N_m": float(np.sqrt(np.mean(ours ** 2))),
                   "rms_id_N_m": float(np.sqrt(np.mean(r ** 2)))}
@@ -1424,7 +1431,7 @@ def _measured_grf(cfg, t0, t1):
     if not np.any(on):
         return None
     peaks = _two_peaks(t[m], fy)
-    return {"peaks_N": peaks, "subject_mass_kg": 72.6, "peaks_BW": [p / (72.6 * G) for p in peaks]}
+    return {"peaks_N": peaks, "subject_mass_kg": SUBJECT01_MASS_KG, "peaks_BW": [p / (SUBJECT01_MASS_KG * G) for p in peaks]}
 
 
 def _standing_figures(table, summary):

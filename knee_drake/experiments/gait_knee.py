@@ -136,6 +136,8 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
+from knee_drake.gait_data import SUBJECT01_MASS_KG
+
 G = 9.81
 
 
@@ -452,7 +454,7 @@ def tone_profile(cfg, t0: float, t1: float):
     from knee_drake.experiments.gait import foot_load_weights
 
     t = np.arange(t0, t1 + 1e-9, 0.005)
-    w = np.clip(foot_load_weights(cfg, t)[:, 0] / (0.2 * 72.6 * G), 0.0, 1.0)
+    w = np.clip(foot_load_weights(cfg, t)[:, 0] / (0.2 * SUBJECT01_MASS_KG * G), 0.0, 1.0)
     a = cfg.knee_muscle_tone_swing + (cfg.knee_muscle_tone_stance - cfg.knee_muscle_tone_swing) * w
     return t - t0, a
 
@@ -547,7 +549,7 @@ def analyse_cycle(table, summary, cfg, events) -> dict:
     grf = read_mot(WALK_DIR / cfg.grf_file)
     tm = grf.time
     mpct = 100.0 * (tm - events["cycle"]["heel_strike_s"]) / T
-    bw_s = 72.6 * G
+    bw_s = SUBJECT01_MASS_KG * G
     mz, mx_ = grf["ground_force_vy"], grf["ground_force_vx"]
     pk_m = _peaks(mpct, mz, st_pct)
     out["measured_grf_vertical_peaks_N"] = pk_m
@@ -788,7 +790,7 @@ def _figures(tables, runs, cfg, events):
     T = events["cycle"]["duration_s"]
     mpct = 100.0 * (grf.time - events["cycle"]["heel_strike_s"]) / T
     mm = (mpct >= -20) & (mpct <= 100)
-    bw_s = 72.6 * G
+    bw_s = SUBJECT01_MASS_KG * G
     # Figs 4.15-4.18: vertical and AP GRF vs % gait cycle, per condition.
     fig, ax = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     ax[0].plot(mpct[mm], grf["ground_force_vy"][mm] / bw_s, "k--", label="subject01 (measured)")
