@@ -86,8 +86,8 @@ def cylinder_wrap_path(cylinder: Cylinder, p_from_body_m, p_to_body_m, hint=None
         return straight, Q_b.copy(), Q_b.copy(), 0.0
     lp = np.sqrt(p2 @ p2 - r * r)  # 2D tangent lengths
     lq = np.sqrt(q2 @ q2 - r * r)
-    side = min((1.0, -1.0), key=lambda sd: _arc_side(p2, q2, r, sd)[2])
-    th1, th2, arc = _arc_side(p2, q2, r, side)
+    # the shorter of the two sides (counter-clockwise first on a tie)
+    th1, th2, arc, side = min((_arc_side(p2, q2, r, sd) + (sd,) for sd in (1.0, -1.0)), key=lambda c: c[2])
     flat = lp + r * arc + lq  # unrolled 2D length; z varies linearly along it
     dz = Q[2] - P[2]
     t1 = np.array([r * np.cos(th1), r * np.sin(th1), P[2] + dz * lp / flat])
