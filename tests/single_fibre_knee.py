@@ -3,14 +3,14 @@ are checked on it by tests/test_wrap_ellipsoid.py and tests/test_wrap_cylinder.p
 
 
 def single_fibre_knee(fibre: str, wrapping: str, joint_angles_rad):
-    """(knee, plant context, ligament context): the ``lenhart_fibres`` knee with every fibre but
+    """(knee, plant context, ligament context, diagram — keep it while using the contexts): the ``lenhart_fibres`` knee with every fibre but
     ``fibre`` (e.g. "MCLs1") removed, ``wrapping`` as knee.ligaments.wrapping, and the knee joint at
     ``joint_angles_rad`` = [internal rotation, adduction, flexion] (knee_drake.kinematics order)."""
     from pydrake.systems.framework import DiagramBuilder
 
     from knee_drake.anatomy import load_anatomy
     from knee_drake.knee import add_knee
-    from knee_drake.ligaments import LigamentEdit, lenhart_group
+    from knee_drake.ligaments import LigamentEdit
     from knee_drake.scenarios import load_scenario
 
     s = load_scenario("scenarios/passive_flexion_fibres.yaml", [f"knee.ligaments.wrapping={wrapping}"])
@@ -22,6 +22,5 @@ def single_fibre_knee(fibre: str, wrapping: str, joint_angles_rad):
     ctx = diagram.CreateDefaultContext()
     plant_ctx = knee.plant.GetMyContextFromRoot(ctx)
     knee.joint.set_angles(plant_ctx, list(joint_angles_rad))
-    assert knee.ligaments.bundle_names == [fibre], lenhart_group(fibre)
-    knee.test_diagram = diagram  # the contexts belong to it: keep it alive with the knee
-    return knee, plant_ctx, knee.ligaments.GetMyContextFromRoot(ctx)
+    assert knee.ligaments.bundle_names == [fibre]
+    return knee, plant_ctx, knee.ligaments.GetMyContextFromRoot(ctx), diagram

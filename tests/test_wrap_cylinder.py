@@ -160,8 +160,8 @@ def test_ligament_system_applies_the_capsule_wrap():
     point) with the law's tension; the femur gets the opposite force through T1."""
     from single_fibre_knee import single_fibre_knee
 
-    knee, plant_ctx, lig_ctx = single_fibre_knee("pCAP1", "lenhart_all",
-                                                 [np.radians(2.0), np.radians(1.0), np.radians(-2.0)])
+    knee, plant_ctx, lig_ctx, _diagram = single_fibre_knee("pCAP1", "lenhart_all",
+                                                           [np.radians(2.0), np.radians(1.0), np.radians(-2.0)])
     lig = knee.ligaments
     b = lig.bundles[0]
     state = lig.eval_state(lig_ctx)

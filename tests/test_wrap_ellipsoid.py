@@ -175,7 +175,7 @@ def test_wrapped_force_acts_along_the_first_segment():
     the opposite way through T1 (the frictionless wrap's resultant), with the law's tension."""
     from single_fibre_knee import single_fibre_knee
 
-    knee, plant_ctx, lig_ctx = single_fibre_knee("MCLs1", "lenhart_ellipsoids", [np.radians(-3.0), 0.0, np.radians(20.0)])
+    knee, plant_ctx, lig_ctx, _diagram = single_fibre_knee("MCLs1", "lenhart_ellipsoids", [np.radians(-3.0), 0.0, np.radians(20.0)])
     lig = knee.ligaments
     b = lig.bundles[0]
     tension = float(lig.eval_state(lig_ctx).force[0])
