@@ -5,7 +5,7 @@ Units are SI throughout (m, N, s); only ``load_bundles`` reads the mm-based CSV
 format of ``docs/architecture.md`` and converts it.
 
 Force law (MISSION.md §3, Wismans/Blankevoort, OpenSim ``Blankevoort1991Ligament``
-with transition strain 2·eps1)::
+with transition strain 2·eps1), written once in :mod:`knee_drake.laws.ligament`::
 
     eps = (L - L0) / L0
     F = 0                          for eps <= 0
@@ -29,6 +29,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
+from knee_drake.laws.ligament import elastic_tension, ligament_tension
 from knee_drake.wrap_ellipsoid import wrap_ends
 
 __all__ = [
@@ -77,12 +78,7 @@ def blankevoort_force(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1=DE
     linear region, ``eps1`` half the transition strain. Zero in compression/slack.
     All arguments broadcast; returns a float for scalar input, else an array.
     """
-    length, slack, k1, k2, eps1 = _as_arrays(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1)
-    stretch = length - slack
-    eps = stretch / slack
-    toe = k1 * stretch**2
-    linear = k2 * (length - (1.0 + eps1) * slack)
-    force = np.where(eps <= 0.0, 0.0, np.where(eps <= 2.0 * eps1, toe, linear))
+    force = elastic_tension(*_as_arrays(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1))
     return force[()] if force.ndim == 0 else force
 
 
@@ -630,8 +626,6 @@ class LigamentSystem(LeafSystem):
         self._points = np.concatenate([self._pa, self._pb])
         self._incidence = np.zeros((k, 2 * n))
         self._incidence[self._slots, np.arange(2 * n)] = 1.0
-        self._eps_t = 2.0 * self._eps1
-        self._slack_lin = (1.0 + self._eps1) * self._slack
         # Per-body pose [R | p] (GetAsMatrix34) and spatial velocity [w, v] (get_coeffs), filled
         # with two pybind calls per body per step.
         self._X34 = np.zeros((k, 3, 4))
@@ -753,14 +747,7 @@ class LigamentSystem(LeafSystem):
         if self._wraps:
             length = length + extra
         rate = np.einsum("ni,ni->n", u9[:, :3], dv)
-        stretch = length - self._slack
-        eps = stretch / self._slack
-        elastic = np.where(eps <= self._eps_t, self._k1 * stretch * stretch,
-                           self._k2 * (length - self._slack_lin))
-        # Taut: elastic + damping while lengthening; slack: 0 (one np.where fewer than
-        # where(taut, elastic, 0) + where(taut & (rate > 0), c rate, 0), same values).
-        damping = np.where(rate > 0.0, self._c * rate, 0.0)
-        tension = np.where(eps > 0.0, elastic + damping, 0.0)
+        tension, eps = ligament_tension(length, rate, self._slack, self._k1, self._k2, self._eps1, self._c)
         f9 = tension[:, None] * u9  # force on body_b (towards a) [f, f1, f2]; body_a gets -f
         fall9 = np.concatenate([-f9, f9])
         # incidence @ (2n, 3) as before (a C-contiguous operand: the same BLAS call).
