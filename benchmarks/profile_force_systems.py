@@ -9,7 +9,9 @@ pose:
   list (the price of one Python callback per step and nothing else);
 - ``ligaments_empty``: + a ``LigamentSystem`` with no bundles (that plus its cache entry and
   input-port evaluations);
-- ``ligaments``: + the scenario's ``LigamentSystem``;
+- ``ligaments_numpy``: + the numpy reference ``LigamentSystem`` with the scenario's bundles;
+- ``ligaments``: + the scenario's ligament system (``knee.force_backend``: the compiled kernel by
+  default, :mod:`knee_drake.systems.ligament_kernel`);
 - ``full``: the experiment's diagram (``build_knee_sim``: ligaments, flexion driver, contact
   reporter, loggers) advanced with ``simulate()`` (health monitor, 50 ms chunks);
 - ``full_no_monitor``: the same with a trivial monitor (the marginal cost of the health checks).
@@ -35,6 +37,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "benchmarks"))
+sys.path.insert(0, str(REPO))  # measure this tree's knee_drake (not an editable install elsewhere)
 
 
 def _empty_leaf_system():
@@ -65,8 +68,14 @@ def build_plain(scenario, kind: str):
         return build_plain_diagram(scenario, False)
     if kind == "ligaments_empty":
         return build_plain_diagram(scenario, "empty")
-    if kind == "ligaments":
+    if kind == "ligaments":  # the scenario's backend (knee.force_backend, compiled by default)
         return build_plain_diagram(scenario, True)
+    if kind == "ligaments_numpy":  # the numpy reference LigamentSystem
+        import copy
+
+        sc = copy.deepcopy(scenario)
+        sc.knee.force_backend = "numpy"
+        return build_plain_diagram(sc, True)
     if kind == "empty_leaf":
         # build_plain_diagram has no hook for adding a system: wrap DiagramBuilder.Build for the
         # duration of the call so that the bare plant gets the trivial force system.
@@ -126,7 +135,7 @@ def time_full(scenario, sim_time_s: float, monitor: bool = True) -> dict:
             "steps": simulator.get_num_steps_taken(), "sim_s": context.get_time()}
 
 
-KINDS = ("bare", "empty_leaf", "ligaments_empty", "ligaments", "full_no_monitor", "full")
+KINDS = ("bare", "empty_leaf", "ligaments_empty", "ligaments_numpy", "ligaments", "full_no_monitor", "full")
 
 
 def measure(scenario, sim_time_s: float, repeat: int) -> dict:
@@ -178,7 +187,10 @@ def callback_times(scenario, sim_time_s: float, repeat: int = 3) -> dict:
         return wrapper
 
     # The systems bind their callbacks in __init__, so patch the classes before building.
-    patches = [(LigamentSystem, "_calc_state"), (FlexionDriver, "_calc_tau"),
+    from knee_drake.systems.ligament_kernel import CompiledLigamentSystem
+
+    patches = [(LigamentSystem, "_calc_state"), (CompiledLigamentSystem, "_calc_state"),
+               (CompiledLigamentSystem, "_calc_generalized_force"), (FlexionDriver, "_calc_tau"),
                (FlexionDriver, "_calc_torque"), (ContactReporter, "_calc")]
     originals = [(cls, name, getattr(cls, name)) for cls, name in patches]
     original_monitor = simulation._health_monitor

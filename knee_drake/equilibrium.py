@@ -60,7 +60,7 @@ def tibia_wrenches(sim, context) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     f = np.zeros(3)
     m = np.zeros(3)
     if sim.driver is not None:
-        tau = sim.driver.torque(sim.driver.GetMyContextFromRoot(context))
+        tau = sim.driver.torque_from_root(context)
         R_WF = knee.femur.EvalPoseInWorld(pc).rotation()
         axis = (R_WF @ JCS_FRAME_ROTATION).matrix()[:, IDX_FLEXION]
         m = tau * axis

@@ -18,6 +18,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, ExternallyAppliedSpatialForceMultiplexer
 from pydrake.multibody.tree import FixedOffsetFrame, RpyFloatingJoint
+from pydrake.systems.primitives import Adder
 
 from knee_drake.anatomy import Anatomy, load_anatomy
 from knee_drake.contact import ContactReporter
@@ -67,6 +68,9 @@ class KneeModel:
     tendons: object = None
     quadriceps: object = None
     patella_handles: object = None
+    #: The output port now driving the plant's applied-generalized-force input (the compiled
+    #: ligaments, an Adder of several sources, or None): see :meth:`connect_generalized_force`.
+    generalized_force_source: object = None
 
     @property
     def q_start(self) -> int:
@@ -89,6 +93,23 @@ class KneeModel:
         """(flexion, adduction, internal) in rad."""
         r, p, y = self.joint.get_angles(plant_context)
         return np.array([y, p, r])
+
+    def connect_generalized_force(self, builder, port) -> None:
+        """Drive the plant's applied-generalized-force input with ``port`` (a vector of
+        plant.num_velocities(), e.g. a flexion driver or servo) in addition to whatever drives it
+        already (the compiled ligaments): two sources are summed by a Drake ``Adder`` (wiring two
+        into one input raises SystemExit)."""
+        plant_in = self.plant.get_applied_generalized_force_input_port()
+        if self.generalized_force_source is None:
+            builder.Connect(port, plant_in)
+            self.generalized_force_source = port
+            return
+        builder.Disconnect(self.generalized_force_source, plant_in)
+        adder = builder.AddSystem(Adder(2, self.plant.num_velocities()))
+        builder.Connect(self.generalized_force_source, adder.get_input_port(0))
+        builder.Connect(port, adder.get_input_port(1))
+        builder.Connect(adder.get_output_port(), plant_in)
+        self.generalized_force_source = adder.get_output_port()
 
     def X_FT(self, plant_context) -> RigidTransform:
         """Pose of the tibia frame in the femur frame."""
@@ -240,21 +261,22 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
 
     bundles = build_bundles(anatomy, knee_config.ligaments, knee_config)
     check_attachments(bundles, link_boxes, where=str(anatomy.ligaments_csv))
-    ligaments = builder.AddNamedSystem("ligaments", LigamentSystem(plant, bundles, wraps=ligament_wraps(bundles, knee_config.ligaments)))
-    builder.Connect(plant.get_body_poses_output_port(), ligaments.GetInputPort("body_poses"))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                    ligaments.GetInputPort("body_spatial_velocities"))
-    n_own = 2 if with_patella else 1
-    mux = builder.AddNamedSystem("spatial_forces", ExternallyAppliedSpatialForceMultiplexer(n_own + num_extra_force_inputs))
-    builder.Connect(ligaments.GetOutputPort("spatial_forces"), mux.get_input_port(0))
-    builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
+    ligaments, gen_force = add_ligament_system(builder, plant, bundles, knee_config, joint, femur, tibia)
+    n_lig = 0 if gen_force is not None else 1
+    n_own = n_lig + (1 if with_patella else 0)
+    mux = None
+    if n_own + num_extra_force_inputs:
+        mux = builder.AddNamedSystem("spatial_forces", ExternallyAppliedSpatialForceMultiplexer(n_own + num_extra_force_inputs))
+        builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
+        if n_lig:
+            builder.Connect(ligaments.GetOutputPort("spatial_forces"), mux.get_input_port(0))
     tendons = quadriceps = None
     if with_patella:
         scale = pt_slack_scale(knee_config, pf_data)
         tendons = builder.AddNamedSystem("tendons", pf.TendonSystem(plant, femur, tibia, pf_handles.patella, pf_data, scale))
         builder.Connect(plant.get_body_poses_output_port(), tendons.GetInputPort("body_poses"))
         builder.Connect(plant.get_body_spatial_velocities_output_port(), tendons.GetInputPort("body_spatial_velocities"))
-        builder.Connect(tendons.GetOutputPort("spatial_forces"), mux.get_input_port(1))
+        builder.Connect(tendons.GetOutputPort("spatial_forces"), mux.get_input_port(n_lig))
         quadriceps = builder.AddNamedSystem("quadriceps", pf.QuadricepsForce(plant, joint.position_start() + IDX_FLEXION))
         builder.Connect(plant.get_state_output_port(), quadriceps.GetInputPort("state"))
         builder.Connect(quadriceps.GetOutputPort("force"), tendons.GetInputPort("quadriceps_force"))
@@ -265,7 +287,35 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
                      force_mux=mux, spare_force_inputs=[mux.get_input_port(i + n_own) for i in range(num_extra_force_inputs)],
                      patella=pf_handles.patella if pf_handles else None,
                      patella_joint=pf_handles.joint if pf_handles else None,
-                     tendons=tendons, quadriceps=quadriceps, patella_handles=pf_handles)
+                     tendons=tendons, quadriceps=quadriceps, patella_handles=pf_handles,
+                     generalized_force_source=gen_force)
+
+
+def add_ligament_system(builder, plant, bundles, knee_config, joint, femur, tibia):
+    """The ligament system of ``knee_config.force_backend`` added and wired to the plant:
+    (system, its generalized-force output now driving the plant's applied-generalized-force input)
+    for ``compiled`` (:class:`knee_drake.systems.ligament_kernel.CompiledLigamentSystem`, from the
+    plant state), (system, None) for ``numpy`` (:class:`LigamentSystem`, from body poses and
+    velocities; the caller routes its ``spatial_forces`` output to the plant)."""
+    wraps = ligament_wraps(bundles, knee_config.ligaments)
+    backend = getattr(knee_config, "force_backend", "compiled")
+    if backend == "numpy":
+        ligaments = builder.AddNamedSystem("ligaments", LigamentSystem(plant, bundles, wraps=wraps))
+        builder.Connect(plant.get_body_poses_output_port(), ligaments.GetInputPort("body_poses"))
+        builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                        ligaments.GetInputPort("body_spatial_velocities"))
+        return ligaments, None
+    if backend != "compiled":
+        raise KneeDrakeError(f"knee.force_backend: unknown option {backend!r}; known: compiled, numpy")
+    from knee_drake.systems.ligament_kernel import CompiledLigamentSystem
+
+    ligaments = builder.AddNamedSystem("ligaments", CompiledLigamentSystem(plant, bundles, joint, femur, tibia,
+                                                                          wraps=wraps))
+    builder.Connect(plant.get_state_output_port(), ligaments.get_state_input_port())
+    builder.Connect(plant.get_body_poses_output_port(), ligaments.GetInputPort("body_poses"))
+    out = ligaments.get_generalized_force_output_port()
+    builder.Connect(out, plant.get_applied_generalized_force_input_port())
+    return ligaments, out
 
 
 
@@ -468,15 +518,19 @@ def add_knee_systems(builder, plant, scene_graph, attached: AttachedKnee, knee_c
             raise KneeDrakeError(f"knee link '{body.name()}' has no <collision> geometry")
     bundles = build_bundles(attached.anatomy, knee_config.ligaments, knee_config)
     check_attachments(bundles, attached.link_boxes, where=str(attached.anatomy.ligaments_csv))
-    ligaments = builder.AddNamedSystem("ligaments", LigamentSystem(plant, bundles, wraps=ligament_wraps(bundles, knee_config.ligaments)))
-    builder.Connect(plant.get_body_poses_output_port(), ligaments.GetInputPort("body_poses"))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(), ligaments.GetInputPort("body_spatial_velocities"))
-    mux = builder.AddNamedSystem("spatial_forces", ExternallyAppliedSpatialForceMultiplexer(1 + num_extra_force_inputs))
-    builder.Connect(ligaments.GetOutputPort("spatial_forces"), mux.get_input_port(0))
-    builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
+    ligaments, gen_force = add_ligament_system(builder, plant, bundles, knee_config, attached.joint,
+                                               attached.femur, attached.tibia)
+    n_lig = 0 if gen_force is not None else 1
+    mux = None
+    if n_lig + num_extra_force_inputs:
+        mux = builder.AddNamedSystem("spatial_forces", ExternallyAppliedSpatialForceMultiplexer(n_lig + num_extra_force_inputs))
+        builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
+        if n_lig:
+            builder.Connect(ligaments.GetOutputPort("spatial_forces"), mux.get_input_port(0))
     reporter = builder.AddNamedSystem("contact_reporter", ContactReporter(plant, scene_graph))
     builder.Connect(plant.get_contact_results_output_port(), reporter.get_input_port())
     return KneeModel(plant=plant, scene_graph=scene_graph, anatomy=attached.anatomy, articular=attached.articular,
                      femur=attached.femur, tibia=attached.tibia, joint=attached.joint, bundles=bundles,
                      ligaments=ligaments, contact_reporter=reporter, force_mux=mux,
-                     spare_force_inputs=[mux.get_input_port(i + 1) for i in range(num_extra_force_inputs)])
+                     spare_force_inputs=[mux.get_input_port(i + n_lig) for i in range(num_extra_force_inputs)],
+                     generalized_force_source=gen_force)

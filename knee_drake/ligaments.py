@@ -29,7 +29,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.laws.ligament import elastic_tension, ligament_tension
+from knee_drake.laws.ligament import elastic_energy, elastic_tension, ligament_tension
 from knee_drake.wrap_ellipsoid import wrap_ends
 
 __all__ = [
@@ -92,14 +92,7 @@ def blankevoort_energy(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1=D
             + K2/2 [(L - (1 + eps1) L0)^2 - (eps1 L0)^2]        eps > 2 eps1
 
     Same arguments and broadcasting as :func:`blankevoort_force`; C1 where K2 = 4 K1 eps1 L0."""
-    length, slack, k1, k2, eps1 = _as_arrays(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1)
-    stretch = length - slack
-    eps = stretch / slack
-    toe_end = 2.0 * eps1 * slack
-    toe = k1 * np.clip(stretch, 0.0, None) ** 3 / 3.0
-    linear = (k1 * toe_end**3 / 3.0
-              + 0.5 * k2 * ((length - (1.0 + eps1) * slack) ** 2 - (eps1 * slack) ** 2))
-    energy = np.where(eps <= 0.0, 0.0, np.where(eps <= 2.0 * eps1, toe, linear))
+    energy = elastic_energy(*_as_arrays(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1))
     return energy[()] if energy.ndim == 0 else energy
 
 

@@ -72,6 +72,10 @@ class FlexionDriver(LeafSystem):
         x = self._state.Eval(context)
         return -self._kp * (x[self._iq] - target) - self._kd * x[self._nq + self._iv]
 
+    def torque_from_root(self, root_context) -> float:
+        """The torque (N·m) at the diagram context ``root_context``."""
+        return self.torque(self.GetMyContextFromRoot(root_context))
+
     def _calc_tau(self, context, output):
         tau = np.zeros(self._nv)
         tau[self._iv] = self.torque(context)

@@ -52,6 +52,7 @@ SCENARIOS_DIR = paths.SCENARIOS_DIR
 
 CONDITIONS = ("intact", "no_acl", "no_aacl", "no_pcl")
 ARTICULAR_MODELS = ("spherical", "constraint_based", "mesh")
+FORCE_BACKENDS = ("compiled", "numpy")
 PASSIVE_FLEXION_MODES = ("gravity", "quasi_static")
 DRAWER_DIRECTIONS = ("anterior", "posterior")
 DRAWER_RESTRAINTS = ("flexion", "foot")
@@ -117,6 +118,10 @@ class KneeConfig:
     pt_slack_scale: float = 0.0
     # Angular damping on the femur->tibia joint (N·m·s/rad); ~2 settles the fall near 90°.
     joint_angular_damping_N_m_s: float = 2.0
+    # How the femur-tibia ligament forces are computed each step: compiled (one numba kernel from
+    # the plant state to the knee's generalized force, knee_drake.systems.ligament_kernel) | numpy
+    # (the reference LigamentSystem on body poses; equal to round-off).
+    force_backend: str = "compiled"
     ligaments: LigamentsConfig = dc.field(default_factory=LigamentsConfig)
 
 
@@ -750,6 +755,7 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
                             f"{', '.join(found) or '(none)'}")
         anatomy_ok = False
     enum("knee.articular", k.articular, ARTICULAR_MODELS)
+    enum("knee.force_backend", k.force_backend, FORCE_BACKENDS)
     enum("knee.constraint_reference", k.constraint_reference, ("thesis_4link", "mesh_isometric", "sancisi2017"))
     enum("knee.condyle_method", k.condyle_method, ("table_3_1", "envelope"))
     enum("knee.constraint_bundles", k.constraint_bundles, ("link_line", "lenhart"))

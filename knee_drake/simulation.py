@@ -16,7 +16,8 @@ from knee_drake.contact import COMPARTMENTS, PER_COMPARTMENT
 from knee_drake.errors import SimulationFailed
 from knee_drake.kinematics import reference_point_translation
 from knee_drake.knee import IDX_FLEXION, KneeModel, add_knee
-from knee_drake.loading import FlexionDriver
+from knee_drake.loading import (DEFAULT_KD_N_M_S_PER_RAD, DEFAULT_KP_N_M_PER_RAD, FlexionDriver,
+                                 FlexionSchedule)
 
 
 @dataclass
@@ -58,7 +59,7 @@ class KneeSim:
 
     diagram: object
     knee: KneeModel
-    driver: FlexionDriver | None
+    driver: object | None  # FlexionDriver or systems.flexion_drive.FlexionDrive (torque_from_root)
     loggers: dict
     meshcat: object | None = None
     extra: dict = field(default_factory=dict)
@@ -80,10 +81,20 @@ def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_
     driver = None
     loggers = {}
     if schedule is not None:
-        driver = builder.AddNamedSystem("flexion_driver", FlexionDriver(
-            plant, knee.q_start + IDX_FLEXION, knee.v_start + IDX_FLEXION, schedule))
+        iq, iv = knee.q_start + IDX_FLEXION, knee.v_start + IDX_FLEXION
+        if getattr(scenario.knee, "force_backend", "compiled") == "compiled" and isinstance(schedule, FlexionSchedule):
+            # Drake primitives, no Python per step (knee_drake.systems.flexion_drive)
+            from knee_drake.systems.flexion_drive import FlexionDrive, NarrowPhase, schedule_pieces
+
+            try:
+                schedule_pieces(schedule)
+                driver = FlexionDrive(builder, plant, iq, iv, schedule, DEFAULT_KP_N_M_PER_RAD, DEFAULT_KD_N_M_S_PER_RAD)
+            except NarrowPhase:  # a phase shorter than a polynomial piece can be
+                driver = None
+        if driver is None:
+            driver = builder.AddNamedSystem("flexion_driver", FlexionDriver(plant, iq, iv, schedule))
         builder.Connect(plant.get_state_output_port(), driver.get_input_port())
-        builder.Connect(driver.get_output_port(0), plant.get_applied_generalized_force_input_port())
+        knee.connect_generalized_force(builder, driver.get_output_port(0))
         loggers["drive_torque"] = LogVectorOutput(driver.get_output_port(1), builder, period)
     loggers["state"] = LogVectorOutput(plant.get_state_output_port(), builder, period)
     for name in ("length", "strain", "force"):
@@ -95,9 +106,17 @@ def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_
         from knee_drake.visualization import add_visualization
 
         add_visualization(builder, knee, meshcat)
+    limits = HealthLimits.from_scenario(scenario)
+    health_check = None
+    if getattr(scenario.knee, "force_backend", "compiled") == "compiled" and plant.time_step() > 0:
+        # the checks as a periodic publish event (no Python per step): knee_drake.systems.health
+        from knee_drake.systems.health import HealthCheck
+
+        health_check = builder.AddNamedSystem("health_check", HealthCheck(check_period(plant, limits)))
     diagram = builder.Build()
     sim = KneeSim(diagram=diagram, knee=knee, driver=driver, loggers=loggers, meshcat=meshcat)
-    sim.extra["health"] = HealthLimits.from_scenario(scenario)
+    sim.extra["health"] = limits
+    sim.extra["health_check"] = health_check
     sim.extra["schedule"] = schedule
     # Extra force systems (drawer loads, tendons) do work the energy monitor cannot see.
     # The quadriceps (M3) does work too, and the tendons' elastic energy is not counted.
@@ -118,8 +137,10 @@ def knee_energy(sim: KneeSim, root_context) -> float:
     pc = plant.GetMyContextFromRoot(root_context)
     energy = plant.CalcKineticEnergy(pc) + plant.CalcPotentialEnergy(pc)
     bundles = sim.knee.bundles
+    lig = sim.knee.ligaments
+    if bundles and hasattr(lig, "strain_energy"):  # the compiled path: the same law, compiled
+        return float(energy + lig.strain_energy(lig.GetMyContextFromRoot(root_context)))
     if bundles:
-        lig = sim.knee.ligaments
         length = lig.GetOutputPort("length").Eval(lig.GetMyContextFromRoot(root_context))
         params = sim.extra.get("_bundle_params")
         if params is None:
@@ -139,16 +160,32 @@ def input_power_is_zero(sim: KneeSim, t: float) -> bool:
     return schedule is None or schedule(t) is None
 
 
-def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0):
+def check_steps(plant, limits: HealthLimits) -> int:
+    """Steps between two full health checks: ``check_every_steps``, else ``check_period_s`` in
+    steps of the plant (every step for a continuous plant)."""
+    every = limits.check_every_steps
+    if every is None:
+        dt = plant.time_step()  # 0 for a continuous plant
+        every = max(1, int(round(limits.check_period_s / dt))) if dt > 0 else 1
+    return every
+
+
+def check_period(plant, limits: HealthLimits) -> float:
+    """Simulated time (s) between two full health checks of a discrete plant."""
+    return check_steps(plant, limits) * plant.time_step()
+
+
+def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0, periodic: bool = False):
+    """The health checks as a function of the root context returning an ``EventStatus``. Default:
+    the Simulator's monitor (called after every step: the finite-state test each step, the full
+    checks every :func:`check_steps`); ``periodic``: every call does all checks (for
+    :class:`knee_drake.systems.health.HealthCheck`, which calls it once per check period)."""
     plant = sim.knee.plant
     ligaments = sim.knee.ligaments
     reporter = sim.knee.contact_reporter
     names = ligaments.bundle_names
     counter = {"n": 0}
-    every = limits.check_every_steps
-    if every is None:
-        dt = plant.time_step()  # 0 for a continuous plant
-        every = max(1, int(round(limits.check_period_s / dt))) if dt > 0 else 1
+    every = 1 if periodic else check_steps(plant, limits)
     energy_state = {"min": None}  # lowest energy since the input power became zero
 
     def monitor(root_context):
@@ -211,7 +248,16 @@ def simulate(sim: KneeSim, context, duration_s: float, simulator_config, progres
     simulator = Simulator(sim.diagram, context)
     ApplySimulatorConfig(simulator_config, simulator)
     context.SetTime(t0)  # ApplySimulatorConfig resets the clock; a later phase continues it
-    simulator.set_monitor(_health_monitor(sim, limits, t_offset))  # times as in the table
+    check = sim.extra.get("health_check")
+    if check is not None and abs(check.period_s - check_period(sim.knee.plant, limits)) <= 1e-12:
+        # Python only at the checks (a periodic publish event). Between two checks a state that
+        # turns NaN/Inf makes Drake itself stop with its own error (caught below): either way the
+        # run stops within one check period (check_period_s of simulated time).
+        check.check = _health_monitor(sim, limits, t_offset, periodic=True)
+        check.root_context = context
+    else:
+        check = None
+        simulator.set_monitor(_health_monitor(sim, limits, t_offset))  # times as in the table
     t_end = t0 + duration_s
     n_chunks = max(1, int(np.ceil(duration_s / 0.05)))
     try:
@@ -228,6 +274,9 @@ def simulate(sim: KneeSim, context, duration_s: float, simulator_config, progres
         else:
             msg = f"simulation failed at t = {context.get_time():.4f} s: {msg}"
         raise SimulationFailed(msg, partial=partial_table(sim, context, t_offset)) from None
+    finally:
+        if check is not None:  # the event does nothing outside simulate()
+            check.check = check.root_context = None
     return simulator
 
 

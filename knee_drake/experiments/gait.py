@@ -1190,7 +1190,7 @@ def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None, ins
             plant, fb.index["knee_angle_r"][0], fb.index["knee_angle_r"][1], t_grid - t0, -spline(t_grid)[:, ik],
             kp, cfg.knee_servo_kd_over_kp_s * kp, feedforward=ff))
         builder.Connect(plant.get_state_output_port(), servo.get_input_port(0))
-        builder.Connect(servo.get_output_port(0), plant.get_applied_generalized_force_input_port())
+        fb.knee.connect_generalized_force(builder, servo.get_output_port(0))
     else:
         builder.Connect(marker.get_output_port(0), plant.get_applied_spatial_force_input_port())
     period = scenario.output.sample_period_s

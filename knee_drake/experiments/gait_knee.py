@@ -882,7 +882,7 @@ def run_standing(scenario, progress=None):
         plant, fb.index["knee_angle_r"][0], fb.index["knee_angle_r"][1], tgrid,
         -np.full(2, pose["knee_angle_r"]), kp, cfg.knee_servo_kd_over_kp_s * kp))
     builder.Connect(plant.get_state_output_port(), servo.get_input_port(0))
-    builder.Connect(servo.get_output_port(0), plant.get_applied_generalized_force_input_port())
+    fb.knee.connect_generalized_force(builder, servo.get_output_port(0))
     tone = cfg.knee_muscle_tone_swing
     # (tone 0: the muscle system applies zero forces; it still fills the force input.)
     geom = knee_muscle_geometry(fb)

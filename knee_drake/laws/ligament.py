@@ -15,7 +15,7 @@ plus the taut-lengthening damping c·dL/dt (never compressive).
 
 import numpy as np
 
-__all__ = ["elastic_tension", "ligament_tension"]
+__all__ = ["elastic_tension", "elastic_energy", "ligament_tension"]
 
 
 def elastic_tension(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1):
@@ -27,6 +27,25 @@ def elastic_tension(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1):
     eps = stretch / slack_length_m
     toe = k1_N_per_m2 * stretch * stretch
     linear = k2_N_per_m * (length_m - (1.0 + eps1) * slack_length_m)
+    return np.where(eps <= 0.0, 0.0, np.where(eps <= 2.0 * eps1, toe, linear))
+
+
+def elastic_energy(length_m, slack_length_m, k1_N_per_m2, k2_N_per_m, eps1):
+    """Elastic strain energy (J) at length ``length_m`` (m): the integral of
+    :func:`elastic_tension` from L0 to L (C1 where K2 = 4 K1 eps1 L0)::
+
+        E = 0                                                   eps <= 0
+        E = K1 (L - L0)^3 / 3                                   0 < eps <= 2 eps1
+        E = K1 (2 eps1 L0)^3 / 3
+            + K2/2 [(L - (1 + eps1) L0)^2 - (eps1 L0)^2]        eps > 2 eps1
+
+    Same arguments and array rules as :func:`elastic_tension`."""
+    stretch = length_m - slack_length_m
+    eps = stretch / slack_length_m
+    toe_end = 2.0 * eps1 * slack_length_m
+    toe = k1_N_per_m2 * np.maximum(stretch, 0.0) ** 3 / 3.0
+    linear = (k1_N_per_m2 * toe_end**3 / 3.0
+              + 0.5 * k2_N_per_m * ((length_m - (1.0 + eps1) * slack_length_m) ** 2 - (eps1 * slack_length_m) ** 2))
     return np.where(eps <= 0.0, 0.0, np.where(eps <= 2.0 * eps1, toe, linear))
 
 

@@ -1,0 +1,655 @@
+"""Compiled ligament path (issue #18): the femur–tibia ligament elements as one numba kernel behind
+a thin ``LeafSystem`` that reads the plant's state vector and writes the knee joint's generalized
+force. SI throughout (m, N, s, rad).
+
+Why this is exact: every element acts between the femur and the tibia only, so the pair of forces
+it applies does work only through the relative motion of the two bones, i.e. through the knee
+joint's six generalized velocities. The knee is an ``RpyFloatingJoint`` (femur frame F -> tibia
+frame M, both rotated by ``JCS_FRAME_ROTATION`` from their bodies, no offset) whose generalized
+velocities are w_FM and v_FM expressed in F (Drake's definition), so the generalized force of the
+ligaments is [torque about the tibia origin, force] on the tibia, expressed in F. The kernel
+computes the tibia pose in the femur from the joint's six positions (no pose or spatial-force
+objects per step), and the femur may move (full body): nothing else enters.
+
+The force law is :mod:`knee_drake.laws.ligament`, compiled as it is. Wrapped elements (Lenhart's
+MCL ellipsoids, the pCAP cylinder) use ports of :func:`knee_drake.wrap_ellipsoid.wrap_path` and
+:func:`knee_drake.wrap_cylinder.cylinder_wrap_path` (same algorithm, same search and hints; equal
+to round-off). The numpy :class:`knee_drake.ligaments.LigamentSystem` is the reference the kernel
+is tested against (tests/test_ligament_kernel.py).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from knee_drake.errors import KneeDrakeError
+from knee_drake.kinematics import JCS_FRAME_ROTATION
+from knee_drake.laws.ligament import elastic_energy, ligament_tension
+
+__all__ = ["CompiledLigamentSystem", "ligament_kernel", "warm_up"]
+
+_tension = numba.njit(cache=True)(ligament_tension)
+_energy = numba.njit(cache=True)(elastic_energy)
+
+
+@numba.njit(cache=True)
+def _total_energy(length, slack, k1, k2, eps1):
+    return np.sum(_energy(length, slack, k1, k2, eps1))
+
+_WRAP_NONE, _WRAP_ELLIPSOID, _WRAP_CYLINDER = 0, 1, 2
+_ARC_SAMPLES = 48  # as knee_drake.wrap_ellipsoid._ARC_SAMPLES
+_PHI_COARSE = np.radians(np.arange(0.0, 360.0, 10.0))
+_PHI_FINE = np.radians(np.linspace(-10.0, 10.0, 21))
+_TWO_PI = 2.0 * np.pi
+
+
+# ---------------------------------------------------------------------------------------------
+# wrap geometry (ports of wrap_ellipsoid.wrap_path and wrap_cylinder.cylinder_wrap_path)
+# ---------------------------------------------------------------------------------------------
+
+
+@numba.njit(cache=True)
+def _cross(a, b):
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+@numba.njit(cache=True)
+def _mv(R, v):
+    """R v for a 3x3 R (numba's matrix product calls BLAS: microseconds for 3x3)."""
+    return np.array([R[0, 0] * v[0] + R[0, 1] * v[1] + R[0, 2] * v[2],
+                     R[1, 0] * v[0] + R[1, 1] * v[1] + R[1, 2] * v[2],
+                     R[2, 0] * v[0] + R[2, 1] * v[1] + R[2, 2] * v[2]])
+
+
+@numba.njit(cache=True)
+def _mtv(R, v):
+    """R^T v for a 3x3 R."""
+    return np.array([R[0, 0] * v[0] + R[1, 0] * v[1] + R[2, 0] * v[2],
+                     R[0, 1] * v[0] + R[1, 1] * v[1] + R[2, 1] * v[2],
+                     R[0, 2] * v[0] + R[1, 2] * v[1] + R[2, 2] * v[2]])
+
+
+@numba.njit(cache=True)
+def _mm(A, B):
+    C = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            C[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+    return C
+
+
+@numba.njit(cache=True)
+def _planar_wrap(a, P, Q, phi):
+    """One plane of ``wrap_ellipsoid._planar_wraps``: (length m or NaN, T1, T2) in the local frame."""
+    A = 1.0 / (a * a)
+    d = Q - P
+    L = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    e1 = d / L
+    k = int(np.argmin(np.abs(e1)))
+    ek = np.zeros(3)
+    ek[k] = 1.0
+    w1 = _cross(e1, ek)
+    w1 = w1 / math.sqrt(w1[0] * w1[0] + w1[1] * w1[1] + w1[2] * w1[2])
+    w2 = _cross(e1, w1)
+    e2 = math.cos(phi) * w1 + math.sin(phi) * w2
+    m11 = np.sum(e1 * (A * e1))
+    m12 = np.sum(e2 * (A * e1))
+    m22 = np.sum(e2 * (A * e2))
+    b1 = np.sum(e1 * (A * P))
+    b2 = np.sum(e2 * (A * P))
+    c = np.sum(P * (A * P)) - 1.0
+    det = m11 * m22 - m12 * m12
+    z0u = -(m22 * b1 - m12 * b2) / det
+    z0v = -(-m12 * b1 + m11 * b2) / det
+    r = -(b1 * z0u + b2 * z0v) - c
+    tr = m11 + m22
+    disc = math.sqrt(max(0.0, (0.5 * (m11 - m22)) ** 2 + m12 * m12))
+    lam1, lam2 = 0.5 * tr + disc, 0.5 * tr - disc
+    ang = 0.5 * math.atan2(2.0 * m12, m11 - m22)
+    ca, sa = math.cos(ang), math.sin(ang)
+    T1 = np.full(3, np.nan)
+    T2 = np.full(3, np.nan)
+    if not (r > 0.0 and lam1 > 0.0 and lam2 > 0.0):
+        return np.nan, T1, T2
+    s1, s2 = math.sqrt(r / lam1), math.sqrt(r / lam2)
+    g00 = ca * ca * s1 + sa * sa * s2
+    g01 = ca * sa * (s1 - s2)
+    g11 = sa * sa * s1 + ca * ca * s2
+    i00 = ca * ca / s1 + sa * sa / s2
+    i01 = ca * sa * (1.0 / s1 - 1.0 / s2)
+    i11 = sa * sa / s1 + ca * ca / s2
+    wp0 = i00 * -z0u + i01 * -z0v
+    wp1 = i01 * -z0u + i11 * -z0v
+    wq0 = i00 * (L - z0u) + i01 * (0.0 - z0v)
+    wq1 = i01 * (L - z0u) + i11 * (0.0 - z0v)
+    rp = math.sqrt(wp0 * wp0 + wp1 * wp1)
+    rq = math.sqrt(wq0 * wq0 + wq1 * wq1)
+    if not (rp > 1.0 and rq > 1.0):
+        return np.nan, T1, T2
+    tp = math.atan2(wp1, wp0) - math.acos(1.0 / rp)
+    tq = math.atan2(wq1, wq0) + math.acos(1.0 / rq)
+    span = np.mod(tp - tq, _TWO_PI)
+    speed_sum = 0.0
+    for kk in range(_ARC_SAMPLES):
+        th = tq + span * ((kk + 0.5) / _ARC_SAMPLES)
+        tx, ty = -math.sin(th), math.cos(th)
+        gx = g00 * tx + g01 * ty
+        gy = g01 * tx + g11 * ty
+        speed_sum += math.sqrt(gx * gx + gy * gy)
+    arc = span * (speed_sum / _ARC_SAMPLES)
+    cp, sp, cq, sq = math.cos(tp), math.sin(tp), math.cos(tq), math.sin(tq)
+    zt1u = z0u + g00 * cp + g01 * sp
+    zt1v = z0v + g01 * cp + g11 * sp
+    zt2u = z0u + g00 * cq + g01 * sq
+    zt2v = z0v + g01 * cq + g11 * sq
+    length = math.sqrt(zt1u * zt1u + zt1v * zt1v) + arc + math.sqrt((zt2u - L) ** 2 + zt2v * zt2v)
+    if not np.isfinite(length):
+        return np.nan, T1, T2
+    T1 = P + zt1u * e1 + zt1v * e2
+    T2 = P + zt2u * e1 + zt2v * e2
+    return length, T1, T2
+
+
+@numba.njit(cache=True)
+def _search(a, P, Q, phis):
+    """Lengths and first tangent points of the planar wraps at the angles ``phis``."""
+    m = len(phis)
+    lengths = np.empty(m)
+    T1s = np.empty((m, 3))
+    for i in range(m):
+        lengths[i], T1s[i], _ = _planar_wrap(a, P, Q, phis[i])
+    return lengths, T1s
+
+
+@numba.njit(cache=True)
+def _nanargmin(x):
+    j = -1
+    best = np.inf
+    for i in range(len(x)):
+        if x[i] == x[i] and (j < 0 or x[i] < best):
+            best = x[i]
+            j = i
+    return j
+
+
+@numba.njit(cache=True)
+def _level(centre, R, semi, p):
+    y = _mtv(R, p - centre) / semi
+    return math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
+
+
+@numba.njit(cache=True)
+def ellipsoid_wrap(centre, R, semi, P_b, Q_b, hint):
+    """``wrap_ellipsoid.wrap_path`` compiled: (length m, T1 in the body frame, new hint rad or NaN)."""
+    dq = Q_b - P_b
+    straight = math.sqrt(dq[0] * dq[0] + dq[1] * dq[1] + dq[2] * dq[2])
+    enters = False
+    for i in range(65):
+        s = i / 64.0
+        if _level(centre, R, semi, P_b + s * dq) < 1.0:
+            enters = True
+            break
+    if _level(centre, R, semi, P_b) <= 1.0 or _level(centre, R, semi, Q_b) <= 1.0 or not enters:
+        return straight, Q_b.copy(), hint
+    P = _mtv(R, P_b - centre)
+    Q = _mtv(R, Q_b - centre)
+    coarse = hint != hint
+    phis = _PHI_COARSE.copy() if coarse else hint + _PHI_FINE
+    j = -1
+    lengths = np.empty(0)
+    T1s = np.empty((0, 3))
+    for _ in range(4):
+        lengths, T1s = _search(semi, P, Q, phis)
+        jj = _nanargmin(lengths)
+        if jj < 0:
+            phis = _PHI_COARSE.copy()
+            coarse = True
+            continue
+        j = jj
+        if coarse:
+            phis = phis[j] + _PHI_FINE
+            coarse = False
+            continue
+        if j == 0 or j == len(phis) - 1:
+            phis = _PHI_COARSE.copy()
+            coarse = True
+            continue
+        break
+    if j < 0:  # no plane wraps (the numpy version fails here too): the straight segment
+        return straight, Q_b.copy(), hint
+    length_j = lengths[j]
+    T1 = T1s[j]
+    phi_j = phis[j]
+    if 0 < j < len(phis) - 1 and np.isfinite(lengths[j - 1]) and np.isfinite(lengths[j]) \
+            and np.isfinite(lengths[j + 1]):
+        y0, y1, y2 = lengths[j - 1], lengths[j], lengths[j + 1]
+        h = phis[1] - phis[0]
+        den = y0 - 2.0 * y1 + y2
+        if den > 0:
+            phi = phis[j] + 0.5 * h * (y0 - y2) / den
+            l2, t1b, _ = _planar_wrap(semi, P, Q, phi)
+            if np.isfinite(l2) and l2 <= length_j:
+                length_j, T1, phi_j = l2, t1b, phi
+    return length_j, centre + _mv(R, T1), phi_j
+
+
+@numba.njit(cache=True)
+def _arc_side(p2, q2, r, side):
+    ap, aq = math.atan2(p2[1], p2[0]), math.atan2(q2[1], q2[0])
+    bp = math.acos(r / math.sqrt(p2[0] * p2[0] + p2[1] * p2[1]))
+    bq = math.acos(r / math.sqrt(q2[0] * q2[0] + q2[1] * q2[1]))
+    th1, th2 = ap + side * bp, aq - side * bq
+    return th1, th2, np.mod(side * (th2 - th1), _TWO_PI)
+
+
+@numba.njit(cache=True)
+def cylinder_wrap(centre, R, radius, P_b, Q_b):
+    """``wrap_cylinder.cylinder_wrap_path`` compiled: (length m, T1 in the body frame)."""
+    dq = Q_b - P_b
+    straight = math.sqrt(dq[0] * dq[0] + dq[1] * dq[1] + dq[2] * dq[2])
+    P = _mtv(R, P_b - centre)
+    Q = _mtv(R, Q_b - centre)
+    r = radius
+    p2 = P[:2].copy()
+    q2 = Q[:2].copy()
+    d2 = q2 - p2
+    dd = d2[0] * d2[0] + d2[1] * d2[1]
+    s = 0.0 if dd == 0.0 else min(max(-(p2[0] * d2[0] + p2[1] * d2[1]) / dd, 0.0), 1.0)
+    c2 = p2 + s * d2
+    if (math.sqrt(p2[0] ** 2 + p2[1] ** 2) <= r or math.sqrt(q2[0] ** 2 + q2[1] ** 2) <= r
+            or math.sqrt(c2[0] ** 2 + c2[1] ** 2) >= r):
+        return straight, Q_b.copy()
+    lp = math.sqrt(p2[0] * p2[0] + p2[1] * p2[1] - r * r)
+    lq = math.sqrt(q2[0] * q2[0] + q2[1] * q2[1] - r * r)
+    th1, th2, arc = _arc_side(p2, q2, r, 1.0)
+    th1m, th2m, arcm = _arc_side(p2, q2, r, -1.0)
+    if arcm < arc:  # counter-clockwise first on a tie, as min() in the numpy version
+        th1, arc = th1m, arcm
+    flat = lp + r * arc + lq
+    dz = Q[2] - P[2]
+    t1 = np.array([r * math.cos(th1), r * math.sin(th1), P[2] + dz * lp / flat])
+    return math.hypot(flat, dz), centre + _mv(R, t1)
+
+
+# ---------------------------------------------------------------------------------------------
+# the kernel
+# ---------------------------------------------------------------------------------------------
+
+
+#: Columns of the kernel's per-element parameter table (``geom``) and flag table (``flags``).
+_G_PA, _G_PB, _G_LAW, _G_WC, _G_WR, _G_WS, _G_COLS = 0, 3, 6, 11, 14, 23, 26
+_F_TIBIA_A, _F_TIBIA_B, _F_WRAP_KIND, _F_WRAP_ON_B = 0, 1, 2, 3
+
+
+@numba.njit(cache=True)
+def ligament_kernel(x, ints, RJ, geom, flags, hints, out_el, out_body):
+    """The compiled ligament step, packed so that the Python call passes 8 arguments (numba's
+    dispatch costs ~0.5 µs per argument): ``ints`` = [nq, q0, v0]; ``geom`` (n, 26) = point a,
+    point b (m), L0 (m), K1, K2, eps1, c (SI), wrap centre (m), wrap axes (9, row-major), wrap
+    size (m); ``flags`` (n, 4) = point a on the tibia, point b on the tibia, wrap kind, wrap on
+    b's body; ``hints`` (n) as :func:`_kernel`. Writes ``out_el`` (4, n) = length (m), strain,
+    force (N), rate (m/s) and ``out_body`` (24) = tibia pose in the femur (R row-major, p m),
+    the joint's generalized force (6), the tibia wrench (6, femur frame)."""
+    n = geom.shape[0]
+    wrap_R = np.empty((n, 3, 3))
+    for i in range(n):
+        for a in range(3):
+            for b in range(3):
+                wrap_R[i, a, b] = geom[i, _G_WR + 3 * a + b]
+    wrench = np.empty(6)
+    law = np.ascontiguousarray(geom[:, _G_LAW:_G_LAW + 5].T)  # contiguous rows: one compiled law
+    R, t, tau = _kernel(x, ints[0], ints[1], ints[2], RJ, flags[:, _F_TIBIA_A] != 0, geom[:, _G_PA:_G_PA + 3],
+                        flags[:, _F_TIBIA_B] != 0, geom[:, _G_PB:_G_PB + 3], law[0], law[1], law[2], law[3], law[4],
+                        flags[:, _F_WRAP_KIND],
+                        flags[:, _F_WRAP_ON_B] != 0, geom[:, _G_WC:_G_WC + 3], wrap_R, geom[:, _G_WS:_G_WS + 3],
+                        hints, out_el[0], out_el[1], out_el[2], out_el[3], wrench)
+    for a in range(3):
+        for b in range(3):
+            out_body[3 * a + b] = R[a, b]
+        out_body[9 + a] = t[a]
+    out_body[12:18] = tau
+    out_body[18:24] = wrench
+
+
+@numba.njit(cache=True)
+def _kernel(x, nq, q0, v0, RJ, on_tibia_a, pa, on_tibia_b, pb, slack, k1, k2, eps1, c,
+                    wrap_kind, wrap_on_b, wrap_centre, wrap_R, wrap_size, hints,
+                    length, strain, force, rate, wrench):
+    """Every femur–tibia element at the plant state ``x`` ([q; v]), knee joint at positions
+    ``q0..q0+5`` and velocities ``v0..v0+5`` (Grood–Suntay RpyFloatingJoint, frames rotated by
+    ``RJ`` from the bodies). Points ``pa``/``pb`` (m, (n,3)) on the tibia where ``on_tibia_*``,
+    else on the femur, in their body frames. Law parameters as :func:`ligament_tension` (SI).
+    Wrapped elements: ``wrap_kind`` 1 ellipsoid / 2 cylinder on the body of point b
+    (``wrap_on_b``) or of point a, ``wrap_centre`` (m), ``wrap_R`` (axes in the body), ``wrap_size``
+    (semi-axes, or the radius first, m); ``hints`` (rad, NaN none) are updated in place.
+    Writes ``length`` (m), ``strain`` (-), ``force`` (N), ``rate`` (m/s) and ``wrench`` (6: torque
+    about the tibia origin N·m, force N, on the tibia, femur frame); returns the tibia pose in the
+    femur frame (R, p) and the joint's generalized force (6, N·m and N)."""
+    r_, p_, y_ = x[q0], x[q0 + 1], x[q0 + 2]
+    cr, sr, cp, sp, cy, sy = math.cos(r_), math.sin(r_), math.cos(p_), math.sin(p_), math.cos(y_), math.sin(y_)
+    # Drake RollPitchYaw: R = Rz(y) Ry(p) Rx(r)
+    R_FM = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+    R = _mm(_mm(RJ, R_FM), RJ.T)
+    t = _mv(RJ, x[q0 + 3:q0 + 6])
+    w = _mv(RJ, x[nq + v0:nq + v0 + 3])
+    vt = _mv(RJ, x[nq + v0 + 3:nq + v0 + 6])
+    n = len(slack)
+    u = np.empty((n, 3))
+    rb = np.zeros((n, 3))  # tibia points relative to the tibia origin (femur frame), b then a
+    ra = np.zeros((n, 3))
+    extra = np.zeros(n)
+    for i in range(n):
+        qa = pa[i]
+        qb = pb[i]
+        kind = wrap_kind[i]
+        if kind != 0:
+            # the free end, expressed in the surface body's frame
+            surface_on_tibia = on_tibia_b[i] if wrap_on_b[i] else on_tibia_a[i]
+            free_p = qa if wrap_on_b[i] else qb
+            free_on_tibia = on_tibia_a[i] if wrap_on_b[i] else on_tibia_b[i]
+            free_F = _mv(R, free_p) + t if free_on_tibia else free_p
+            p_from = _mtv(R, free_F - t) if surface_on_tibia else free_F
+            fixed = qb if wrap_on_b[i] else qa
+            if kind == 1:
+                wl, t1, hints[i] = ellipsoid_wrap(wrap_centre[i], wrap_R[i], wrap_size[i], p_from, fixed, hints[i])
+            else:
+                wl, t1 = cylinder_wrap(wrap_centre[i], wrap_R[i], wrap_size[i, 0], p_from, fixed)
+            dd = t1 - p_from
+            extra[i] = wl - math.sqrt(dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2])
+            if wrap_on_b[i]:
+                qb = t1
+            else:
+                qa = t1
+        if on_tibia_a[i]:
+            ra[i] = _mv(R, qa)
+            xa = ra[i] + t
+            va = _cross(w, ra[i]) + vt
+        else:
+            xa = qa
+            va = np.zeros(3)
+        if on_tibia_b[i]:
+            rb[i] = _mv(R, qb)
+            xb = rb[i] + t
+            vb = _cross(w, rb[i]) + vt
+        else:
+            xb = qb
+            vb = np.zeros(3)
+        d = xa - xb
+        L = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        u[i] = d / max(L, 1e-12)
+        length[i] = L + extra[i]
+        dv = va - vb
+        rate[i] = u[i, 0] * dv[0] + u[i, 1] * dv[1] + u[i, 2] * dv[2]
+    tension, eps = _tension(length, rate, slack, k1, k2, eps1, c)
+    torque = np.zeros(3)
+    f_sum = np.zeros(3)
+    for i in range(n):
+        strain[i] = eps[i]
+        force[i] = tension[i]
+        f = tension[i] * u[i]  # on point b (towards a); point a gets -f
+        if on_tibia_b[i]:
+            f_sum += f
+            torque += _cross(rb[i], f)
+        if on_tibia_a[i]:
+            f_sum -= f
+            torque -= _cross(ra[i], f)
+    wrench[:3] = torque
+    wrench[3:] = f_sum
+    tau = np.empty(6)
+    tau[:3] = _mtv(RJ, torque)
+    tau[3:] = _mtv(RJ, f_sum)
+    return R, t, tau
+
+
+# ---------------------------------------------------------------------------------------------
+# the system
+# ---------------------------------------------------------------------------------------------
+
+
+class _KernelState:
+    """Cached per-context results (SI): the kernel's output arrays, and views of them: per-element
+    ``length``, ``strain``, ``force``, ``rate``; the tibia pose in the femur ``R``, ``p``; the tibia
+    ``wrench`` (torque about its origin, force; femur frame); the plant's generalized force ``tau``.
+    (Views made on access: Drake deep-copies cache values, which would cut stored views loose.)"""
+
+    __slots__ = ("out_el", "out_body", "tau")
+
+    def __init__(self, n: int, nv: int):
+        self.out_el = np.zeros((4, n))
+        self.out_body = np.zeros(24)
+        self.out_body[0:9] = np.eye(3).reshape(9)
+        self.tau = np.zeros(nv)
+
+    length = property(lambda self: self.out_el[0])
+    strain = property(lambda self: self.out_el[1])
+    force = property(lambda self: self.out_el[2])
+    rate = property(lambda self: self.out_el[3])
+    R = property(lambda self: self.out_body[0:9].reshape(3, 3))
+    p = property(lambda self: self.out_body[9:12])
+    wrench = property(lambda self: self.out_body[18:24])
+
+
+class CompiledLigamentSystem(LeafSystem):
+    """The femur–tibia ligament elements as one compiled kernel (drop-in for
+    :class:`knee_drake.ligaments.LigamentSystem` where every element joins ``femur`` and ``tibia``).
+
+    Input:   ``state`` (the plant's [q; v], from ``plant.get_state_output_port()``); optional
+             ``body_poses`` (only for the ``spatial_forces`` output, which is for analysis).
+    Outputs: ``generalized_force`` (plant.num_velocities(); nonzero on the knee joint only; to
+             the plant's applied-generalized-force input, summed with other sources by an
+             ``Adder``), ``length`` (m), ``strain`` (-), ``force`` (N), ``lengthening_rate`` (m/s),
+             ordered as ``bundle_names``, and ``spatial_forces`` (the same forces as
+             ``ExternallyAppliedSpatialForce`` on femur and tibia, world frame; not for the plant).
+    One kernel call per context and step (a cache entry on the state)."""
+
+    def __init__(self, plant, bundles, joint, femur, tibia, wraps: dict | None = None):
+        super().__init__()
+        bundles = list(bundles)
+        wraps = dict(wraps or {})
+        self.bundles = bundles
+        self.bundle_names = [b.name for b in bundles]
+        if len(set(self.bundle_names)) != len(self.bundle_names):
+            raise KneeDrakeError(f"CompiledLigamentSystem: duplicate bundle names in {self.bundle_names}")
+        self._index = {name: i for i, name in enumerate(self.bundle_names)}
+        n = len(bundles)
+        self._n = n
+        femur_name, tibia_name = femur.name(), tibia.name()
+
+        def on_tibia(b, body):
+            if body == tibia_name:
+                return True
+            if body == femur_name:
+                return False
+            raise KneeDrakeError(f"bundle {b.name}: body '{body}' is neither '{femur_name}' nor '{tibia_name}': "
+                                 "the compiled ligament path handles femur–tibia elements only "
+                                 "(knee.force_backend: numpy handles any bodies)")
+
+        self._on_tibia_a = np.array([on_tibia(b, b.body_a) for b in bundles], dtype=np.bool_)
+        self._on_tibia_b = np.array([on_tibia(b, b.body_b) for b in bundles], dtype=np.bool_)
+        self._pa = np.array([b.p_a_m for b in bundles], dtype=float).reshape(n, 3)
+        self._pb = np.array([b.p_b_m for b in bundles], dtype=float).reshape(n, 3)
+        self._slack = np.array([b.slack_length_m for b in bundles], dtype=float)
+        self._k1 = np.array([b.k1 for b in bundles], dtype=float)
+        self._k2 = np.array([b.k2 for b in bundles], dtype=float)
+        self._eps1 = np.array([b.eps1 for b in bundles], dtype=float)
+        self._c = np.array([b.damping_N_s_per_m for b in bundles], dtype=float)
+        self._wrap_kind = np.zeros(n, dtype=np.int64)
+        self._wrap_on_b = np.zeros(n, dtype=np.bool_)
+        self._wrap_centre = np.zeros((n, 3))
+        self._wrap_R = np.tile(np.eye(3), (n, 1, 1))
+        self._wrap_size = np.ones((n, 3))
+        from knee_drake.wrap_cylinder import Cylinder
+        from knee_drake.wrap_ellipsoid import Ellipsoid
+
+        for name, surface in wraps.items():
+            if name not in self._index:
+                raise KneeDrakeError(f"CompiledLigamentSystem: wrap for unknown bundle {name!r}")
+            i = self._index[name]
+            b = bundles[i]
+            if surface.body == b.body_b:
+                self._wrap_on_b[i] = True
+            elif surface.body != b.body_a:
+                raise KneeDrakeError(f"bundle {b.name}: wrap surface {surface.name} is on {surface.body!r}, "
+                                     f"neither the bundle's body_a {b.body_a!r} nor body_b {b.body_b!r}")
+            if isinstance(surface, Ellipsoid):
+                self._wrap_kind[i] = _WRAP_ELLIPSOID
+                self._wrap_size[i] = surface.semi_axes_m
+            elif isinstance(surface, Cylinder):
+                self._wrap_kind[i] = _WRAP_CYLINDER
+                self._wrap_size[i, 0] = surface.radius_m
+            else:
+                raise KneeDrakeError(f"bundle {name}: unknown wrap surface type {type(surface).__name__}")
+            self._wrap_centre[i] = surface.centre_m
+            self._wrap_R[i] = surface.R
+        self._geom = np.zeros((n, _G_COLS))
+        self._geom[:, _G_PA:_G_PA + 3] = self._pa
+        self._geom[:, _G_PB:_G_PB + 3] = self._pb
+        for j, col in enumerate((self._slack, self._k1, self._k2, self._eps1, self._c)):
+            self._geom[:, _G_LAW + j] = col
+        self._geom[:, _G_WC:_G_WC + 3] = self._wrap_centre
+        self._geom[:, _G_WR:_G_WR + 9] = self._wrap_R.reshape(n, 9)
+        self._geom[:, _G_WS:_G_WS + 3] = self._wrap_size
+        self._law = np.ascontiguousarray(self._geom[:, _G_LAW:_G_LAW + 5].T)
+        self._flags = np.column_stack([self._on_tibia_a, self._on_tibia_b, self._wrap_kind,
+                                       self._wrap_on_b]).astype(np.int64).reshape(n, 4)
+        # The ellipsoid search's plane angle per element (rad, NaN = none yet), carried from one
+        # evaluation to the next exactly as LigamentSystem's _wrap_hint.
+        self._hints = np.full(n, np.nan)
+        self._nq = int(plant.num_positions())
+        self._nv = int(plant.num_velocities())
+        self._q0 = int(joint.position_start())
+        self._v0 = int(joint.velocity_start())
+        self._RJ = np.ascontiguousarray(JCS_FRAME_ROTATION.matrix())
+        self._ints = np.array([self._nq, self._q0, self._v0], dtype=np.int64)
+        self._femur_index = int(femur.index())
+        self._tibia_index = int(tibia.index())
+        self._state_port = self.DeclareVectorInputPort("state", self._nq + self._nv)
+        self._poses_port = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        nv = self._nv
+        state_ticket = {self._state_port.ticket()}
+        # The stepping path: one callback per step, the kernel writing the knee's generalized force
+        # straight into the output (Drake caches the port's value per context).
+        self._tau6 = np.zeros(6)
+        self._scratch = _KernelState(n, 6)
+        self.DeclareVectorOutputPort("generalized_force", BasicVector(nv), self._calc_generalized_force,
+                                     prerequisites_of_calc=state_ticket)
+        # Per-element results: a separate cache entry, computed only when a logger, monitor or
+        # analysis evaluates one of these outputs (the search hints of wrapped elements are read,
+        # not advanced, there: the stepping path owns them).
+        self._cache = self.DeclareCacheEntry(
+            "ligament_state", ValueProducer(allocate=lambda: AbstractValue.Make(_KernelState(n, nv)),
+                                            calc=self._calc_state), state_ticket)
+        prereq = {self._cache.ticket()}
+        for port_name, attr in (("length", "length"), ("strain", "strain"),
+                                ("force", "force"), ("lengthening_rate", "rate")):
+            self.DeclareVectorOutputPort(port_name, BasicVector(n), self._make_vector_calc(attr),
+                                         prerequisites_of_calc=prereq)
+        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+                                       self._calc_spatial_forces,
+                                       prerequisites_of_calc={self._cache.ticket(), self._poses_port.ticket()})
+
+    # -- public helpers (as LigamentSystem) -------------------------------------------------
+    def index(self, name: str) -> int:
+        """Position of bundle ``name`` in the output vectors."""
+        try:
+            return self._index[name]
+        except KeyError:
+            raise KneeDrakeError(f"unknown bundle {name!r}; known: {', '.join(self.bundle_names)}") from None
+
+    def get_state_input_port(self):
+        return self._state_port
+
+    def get_generalized_force_output_port(self):
+        return self.GetOutputPort("generalized_force")
+
+    def get_spatial_forces_output_port(self):
+        """The analysis output (forces on femur and tibia, world frame; not for the plant)."""
+        return self.GetOutputPort("spatial_forces")
+
+    def strain_energy(self, context) -> float:
+        """Elastic strain energy (J) of all elements at this context (the law's integral,
+        :func:`knee_drake.laws.ligament.elastic_energy`, compiled)."""
+        if self._n == 0:
+            return 0.0
+        law = self._law
+        return float(_total_energy(self._cache.Eval(context).out_el[0], law[0], law[1], law[2], law[3]))
+
+    def eval_state(self, context) -> _KernelState:
+        """The cached per-context results (length, strain, force, rate arrays, SI)."""
+        return self._cache.Eval(context)
+
+    def reset_wrap_hints(self):
+        """Forget the ellipsoid search hints (the next evaluation searches all planes)."""
+        self._hints[:] = np.nan
+
+    # -- computation -------------------------------------------------------------------------
+    def _calc_generalized_force(self, context, output):
+        tau = output.get_mutable_value()  # a view of the output vector: the kernel fills it
+        tau[:] = 0.0
+        if self._n == 0:
+            return
+        st = self._scratch
+        ligament_kernel(self._state_port.Eval(context), self._ints, self._RJ, self._geom, self._flags, self._hints,
+                        st.out_el, st.out_body)
+        tau[self._v0:self._v0 + 6] = st.out_body[12:18]
+
+    def _calc_state(self, context, abstract_value):
+        st = abstract_value.get_mutable_value()
+        if self._n == 0:
+            return
+        hints = self._hints.copy()
+        ligament_kernel(self._state_port.Eval(context), self._ints, self._RJ, self._geom, self._flags, hints,
+                        st.out_el, st.out_body)
+        st.tau[self._v0:self._v0 + 6] = st.out_body[12:18]
+
+    def _make_vector_calc(self, attr):
+        def calc(context, output):
+            output.SetFromVector(getattr(self._cache.Eval(context), attr))
+        return calc
+
+    def _calc_spatial_forces(self, context, output):
+        st = self._cache.Eval(context)
+        X_WF = self._poses_port.Eval(context)[self._femur_index]
+        R_WF = X_WF.rotation().matrix()
+        torque_T, force_T = st.wrench[:3], st.wrench[3:]
+        # the femur gets the opposite force, its moment about the femur origin
+        torque_F = -(torque_T + np.cross(st.p, force_T))
+        out = []
+        for bi, tq, f in ((self._femur_index, torque_F, -force_T), (self._tibia_index, torque_T, force_T)):
+            if bi == 0:
+                continue
+            ext = ExternallyAppliedSpatialForce()
+            ext.body_index = BodyIndex(bi)
+            ext.p_BoBq_B = np.zeros(3)
+            ext.F_Bq_W = SpatialForce(R_WF @ tq, R_WF @ f)
+            out.append(ext)
+        output.set_value(out)
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) every kernel path once: a straight, an ellipsoid-wrapped
+    and a cylinder-wrapped element at a dummy state."""
+    n = 3
+    geom = np.zeros((n, _G_COLS))
+    geom[:, _G_PA:_G_PA + 3] = [[0.0, 0.0, 0.01], [0.01, -0.03, 0.02], [-0.02, 0.0, 0.0]]
+    geom[:, _G_PB:_G_PB + 3] = [[0.0, -0.04, 0.01], [0.0, -0.06, 0.02], [-0.02, -0.03, 0.0]]
+    geom[:, _G_LAW:_G_LAW + 5] = [0.03, 1e6, 1e4, 0.03, 0.0]
+    geom[:, _G_WR:_G_WR + 9] = np.eye(3).reshape(9)
+    geom[:, _G_WS:_G_WS + 3] = 0.01
+    flags = np.array([[0, 1, 0, 1], [0, 1, 1, 1], [0, 1, 2, 1]], dtype=np.int64)
+    out_el = np.zeros((4, n))
+    ligament_kernel(np.zeros(12), np.array([6, 0, 0], dtype=np.int64), np.eye(3), geom, flags,
+                    np.full(n, np.nan), out_el, np.zeros(24))
+    law = np.ascontiguousarray(geom[:, _G_LAW:_G_LAW + 5].T)
+    _total_energy(out_el[0], law[0], law[1], law[2], law[3])
