@@ -40,9 +40,9 @@ def timed(fn):
 
 def held_steps(patella: bool, time_step: float, sim_s: float = 0.2):
     from knee_drake.experiments import extension as ext
-    from knee_drake.loading import FlexionSchedule
-    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
-    from knee_drake.simulation import build_knee_sim, simulate
+    from knee_drake.systems.loading import FlexionSchedule
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.build.simulation import build_knee_sim, simulate
 
     over = [f"plant_config.time_step={time_step}", "output.plots=false"]
     if not patella:
@@ -177,7 +177,7 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=1)
     a = ap.parse_args(argv)
     from knee_drake.experiments.extension import run
-    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
 
     load0 = os.getloadavg()
     runs = []

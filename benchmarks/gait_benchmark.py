@@ -23,14 +23,14 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def _measure(scenario_file, overrides, repeats):
-    from knee_drake.experiments import gait
-    from knee_drake.scenarios import load_and_validate
+    from knee_drake.experiments import gait_run
+    from knee_drake.app.scenarios import load_and_validate
 
     best = None
     for _ in range(repeats):
         sc = load_and_validate(REPO / "scenarios" / scenario_file, overrides + ["output.plots=false"])
         c0, w0 = time.process_time(), time.perf_counter()
-        r = gait.run(sc)
+        r = gait_run.run(sc)
         wall, cpu = time.perf_counter() - w0, time.process_time() - c0
         split = r.summary.get("wall_time_s")
         if isinstance(split, dict) and "intact" in split:
@@ -46,8 +46,8 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--repeats", type=int, default=2)
     args = p.parse_args(argv)
-    from knee_drake.experiments.gait_knee import recorded_events
-    from knee_drake.scenarios import load_scenario
+    from knee_drake.experiments.gait import recorded_events
+    from knee_drake.app.scenarios import load_scenario
 
     cycle = recorded_events(load_scenario(REPO / "scenarios" / "gait_acl.yaml").gait)["cycle"]["duration_s"]
     load0 = os.getloadavg()

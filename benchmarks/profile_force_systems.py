@@ -106,7 +106,7 @@ def time_plain(scenario, kind: str, sim_time_s: float) -> dict:
 def time_full(scenario, sim_time_s: float, monitor: bool = True) -> dict:
     """The experiment's diagram through ``simulate()``; ``monitor=False`` swaps the health
     monitor for a trivial one (the marginal cost of the monitor's checks)."""
-    import knee_drake.simulation as simulation
+    import knee_drake.build.simulation as simulation
     from knee_drake.experiments.passive_flexion import schedule_for
     from pydrake.systems.framework import EventStatus
 
@@ -161,10 +161,10 @@ def callback_times(scenario, sim_time_s: float, repeat: int = 3) -> dict:
     plant, SAP, contact, loggers). Separate from the timed runs so that the timer does not bias
     them. The health monitor's time includes the evaluations it triggers (contact reporter,
     ligament outputs, plant contact results), so the entries overlap."""
-    import knee_drake.simulation as simulation
-    from knee_drake.contact import ContactReporter
-    from knee_drake.ligaments import LigamentSystem
-    from knee_drake.loading import FlexionDriver
+    import knee_drake.build.simulation as simulation
+    from knee_drake.systems.contact import ContactReporter
+    from knee_drake.model.ligaments import LigamentSystem
+    from knee_drake.systems.loading import FlexionDriver
 
     spent = {}
 
@@ -228,7 +228,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from knee_drake.experiments.passive_flexion import schedule_for
-    from knee_drake.scenarios import load_and_validate
+    from knee_drake.app.scenarios import load_and_validate
 
     scenario = load_and_validate(Path(args.scenario), ["output.plots=false"])
     sim_time = args.sim_time or schedule_for(scenario.passive_flexion)[1]

@@ -11,7 +11,7 @@ Measurements per scenario (best of ``--repeat`` for times):
 
 - ``experiment``: the scenario's experiment ``run()`` exactly as ``knee-drake run`` calls it
   (plots off, no Meshcat, no run folder written): build + simulate + analysis.
-- ``simulate``: the part of it spent inside :func:`knee_drake.simulation.simulate` (Drake
+- ``simulate``: the part of it spent inside :func:`knee_drake.build.simulation.simulate` (Drake
   stepping with all force systems, loggers and health monitor), its simulated time and steps.
 - ``bare`` / ``ligaments``: the same plant (same SDF, contact model, time step, integrator, joint
   damping, gravity), from the 0° reference pose, simulated for the same simulated time with
@@ -47,7 +47,7 @@ HERE = Path(__file__).resolve().parent
 
 class _SimulateRecorder:
     """Wraps ``Simulator.AdvanceTo`` (every experiment steps through it, whether via
-    ``knee_drake.simulation.simulate`` or its own simulator) to add up the wall time spent stepping,
+    ``knee_drake.build.simulation.simulate`` or its own simulator) to add up the wall time spent stepping,
     the simulated time advanced and the steps taken."""
 
     def __init__(self):
@@ -80,14 +80,14 @@ class _SimulateRecorder:
         self.calls = 0
 
 
-#: Experiments whose diagram is the knee-only plant of ``knee_drake.knee.add_knee`` (femur welded,
+#: Experiments whose diagram is the knee-only plant of ``knee_drake.build.knee.add_knee`` (femur welded,
 #: tibia 6-DOF): the bare-plant comparison rebuilds that plant. Others (patella, full body) are
 #: reported without it.
 KNEE_ONLY_EXPERIMENTS = ("passive_flexion", "drawer")
 
 
 def build_plain_diagram(scenario, with_ligaments):
-    """Plant (+ optional LigamentSystem) only, as :func:`knee_drake.knee.add_knee` builds it.
+    """Plant (+ optional LigamentSystem) only, as :func:`knee_drake.build.knee.add_knee` builds it.
     ``with_ligaments``: False (bare plant), True (the scenario's bundles) or "empty" (a
     LigamentSystem with no bundles: the cost of the Python callback alone)."""
     from pydrake.math import RigidTransform
@@ -96,10 +96,10 @@ def build_plain_diagram(scenario, with_ligaments):
     from pydrake.multibody.tree import FixedOffsetFrame, RpyFloatingJoint
     from pydrake.systems.framework import DiagramBuilder
 
-    from knee_drake.anatomy import load_anatomy
-    from knee_drake.kinematics import JCS_FRAME_ROTATION
-    from knee_drake.knee import R_WORLD_FEMUR_SUPINE, build_bundles, knee_plant_config
-    from knee_drake.ligaments import LigamentSystem
+    from knee_drake.data.anatomy import load_anatomy
+    from knee_drake.model.kinematics import JCS_FRAME_ROTATION
+    from knee_drake.build.knee import R_WORLD_FEMUR_SUPINE, build_bundles, knee_plant_config
+    from knee_drake.model.ligaments import LigamentSystem
 
     kc = scenario.knee
     anatomy = load_anatomy(kc.anatomy)
@@ -173,7 +173,7 @@ def child_main(path: str, repeat: int) -> dict:
 
     patch_monitor_failure()  # a tripped health monitor reports its message (see speed_accuracy.py)
     from knee_drake.experiments import get_experiment
-    from knee_drake.scenarios import load_scenario, validate_scenario
+    from knee_drake.app.scenarios import load_scenario, validate_scenario
 
     out = {"scenario": Path(path).stem, "file": str(Path(path).relative_to(REPO)) if Path(path).is_relative_to(REPO) else path}
     scenario = load_scenario(path)

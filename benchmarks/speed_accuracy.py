@@ -39,12 +39,12 @@ TARGET_DEG = 0.5
 
 
 def patch_monitor_failure():
-    """Work around a bug in ``knee_drake.simulation``'s health monitor: it returns
+    """Work around a bug in ``knee_drake.build.simulation``'s health monitor: it returns
     ``EventStatus.Failed(None, msg)``, which pydrake 1.58 rejects with a TypeError (the first
     argument must be a System), hiding the monitor's message. Raise the message instead, which
     ``simulate`` turns into ``SimulationFailed``. Benchmark-local; the fix belongs in simulation.py
     (pass the diagram)."""
-    import knee_drake.simulation as simulation
+    import knee_drake.build.simulation as simulation
     from pydrake.systems.framework import EventStatus
 
     class _EventStatus:
@@ -79,7 +79,7 @@ def configure(scenario, kind: str, value: float):
 def run_one(path: Path, kind: str, value: float) -> dict:
     from knee_drake.experiments import get_experiment
     from knee_drake.experiments.passive_flexion import analysis_window
-    from knee_drake.scenarios import load_scenario
+    from knee_drake.app.scenarios import load_scenario
 
     scenario = configure(load_scenario(path), kind, value)
     run = get_experiment(scenario.experiment)

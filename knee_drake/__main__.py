@@ -2,6 +2,6 @@
 
 import sys
 
-from knee_drake.cli import main
+from knee_drake.app.cli import main
 
 sys.exit(main())

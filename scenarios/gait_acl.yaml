@@ -2,7 +2,7 @@
 # condition (intact, no aACL, no ACL) the LifeMOD two-stage run on subject01_walk1 from 0.4 s to
 # 2.25 s: the recorded IK (0.4-1.6 s, 97 % of a cycle) continued periodically with the measured
 # right-cycle period 1.235 s (recorded unchanged to 1.55 s, a C2 bridge 1.55-1.685 s, then the
-# recorded cycle replayed; knee_drake/gait_continuation.py), so that one full simulated right
+# recorded cycle replayed; knee_drake/model/gait_continuation.py), so that one full simulated right
 # cycle (heel strike to heel strike) fits in the run. The reference is corrected against the
 # floor (knee_drake/experiments/gait.py: _toes_flat_in_stance, _ground_rules): the toes bend
 # (MTP) instead of the foot pivoting on the toe tip; where the recorded GRF loads a foot it is

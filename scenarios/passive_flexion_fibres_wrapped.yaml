@@ -1,8 +1,8 @@
 # E1 + E2 with every Lenhart femur-tibia fibre as its own ligament element (55 fibres, set
 # lenhart_fibres) instead of the thesis's 12 lumped bundles: quasi-static 0->90° on the spherical
 # knee, as passive_flexion_fibres, with every wrap Lenhart gives these fibres: MCLs/MCLd over
-# Med_Lig_r and MCLp over Med_LigP_r (tibial ellipsoids, knee_drake.wrap_ellipsoid) and the pCAP
-# fibres over the femoral cylinder Capsule_r (knee_drake.wrap_cylinder). Asks whether the wraps
+# Med_Lig_r and MCLp over Med_LigP_r (tibial ellipsoids, knee_drake.model.wrap_ellipsoid) and the pCAP
+# fibres over the femoral cylinder Capsule_r (knee_drake.model.wrap_cylinder). Asks whether the wraps
 # guide the tibia's axial rotation (sdf/lenhart2015/README_fibres.md). Not a default.
 # (wrapping: lenhart_ellipsoids wraps the MCL only.)
 name: passive_flexion_fibres_wrapped

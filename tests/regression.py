@@ -41,7 +41,7 @@ def flatten(summary, prefix="") -> dict:
 
 def run_summary(scenario_path: Path, overrides: list[str]) -> dict:
     from knee_drake.experiments import get_experiment
-    from knee_drake.scenarios import load_and_validate
+    from knee_drake.app.scenarios import load_and_validate
 
     scenario = load_and_validate(scenario_path, overrides + ["output.plots=false"])
     result = get_experiment(scenario.experiment)(scenario)

@@ -5,16 +5,16 @@ are checked on it by tests/test_wrap_ellipsoid.py and tests/test_wrap_cylinder.p
 def single_fibre_knee(fibre: str, wrapping: str, joint_angles_rad):
     """(knee, plant context, ligament context, diagram — keep it while using the contexts): the ``lenhart_fibres`` knee with every fibre but
     ``fibre`` (e.g. "MCLs1") removed, ``wrapping`` as knee.ligaments.wrapping, and the knee joint at
-    ``joint_angles_rad`` = [internal rotation, adduction, flexion] (knee_drake.kinematics order)."""
+    ``joint_angles_rad`` = [internal rotation, adduction, flexion] (knee_drake.model.kinematics order)."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from knee_drake.anatomy import load_anatomy
-    from knee_drake.knee import add_knee
-    from knee_drake.ligaments import LigamentEdit
-    from knee_drake.scenarios import load_scenario
+    from knee_drake.data.anatomy import load_anatomy
+    from knee_drake.build.knee import add_knee
+    from knee_drake.model.ligaments import LigamentEdit, ligament_set
+    from knee_drake.app.scenarios import load_scenario
 
     s = load_scenario("scenarios/passive_flexion_fibres.yaml", [f"knee.ligaments.wrapping={wrapping}"])
-    fibres, _ = load_anatomy(s.knee.anatomy).ligament_set("lenhart_fibres")
+    fibres, _ = ligament_set(load_anatomy(s.knee.anatomy), "lenhart_fibres")
     s.knee.ligaments.edits = [LigamentEdit(bundle=b.name, remove=True) for b in fibres if b.name != fibre]
     builder = DiagramBuilder()
     knee = add_knee(builder, s.knee, s.plant_config)

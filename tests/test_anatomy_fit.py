@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import yaml
 
-from knee_drake.anatomy_fit import (
+from knee_drake.data.anatomy_fit import (
     cartilage_offset,
     fit_plane,
     fit_sphere,

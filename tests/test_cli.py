@@ -14,7 +14,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from knee_drake import cli, experiments, runs, scenarios, targets  # noqa: E402
+from knee_drake.app import cli, runs, scenarios
+from knee_drake import experiments
+from knee_drake.data import targets  # noqa: E402
+from knee_drake.experiments.result import ExperimentResult  # noqa: E402
 from knee_drake.errors import KneeDrakeError, SimulationFailed  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -35,7 +38,7 @@ def fake_run(scenario, progress=None):
         raise KneeDrakeError("knee.ligaments.edits[0].bundle: unknown bundle 'x'")
     fig, ax = plt.subplots()
     ax.plot(t, ts["flexion_deg"])
-    return runs.ExperimentResult(
+    return ExperimentResult(
         timeseries=ts,
         summary={"peak_flexion_deg": 90.0,
                  "comparisons": [targets.compare("e1_peak_internal_rotation", 20.0),
@@ -262,7 +265,7 @@ def test_python_dash_m_user_error_subprocess(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("knee:\n  ligaments: {condition: 3, edits: [{stiffness_scale: abc}]}\n")
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    for module in ("knee_drake.cli", "knee_drake"):
+    for module in ("knee_drake.app.cli", "knee_drake"):
         proc = subprocess.run([sys.executable, "-m", module, "run", str(bad)], cwd=tmp_path,
                               capture_output=True, text=True, env=env, timeout=120)
         assert proc.returncode == 2, proc.stderr
@@ -274,7 +277,8 @@ def test_python_dash_m_user_error_subprocess(tmp_path):
 
 _SLOW_FAKE = """
 import sys, time, types
-from knee_drake import cli, experiments, scenarios
+from knee_drake.app import cli, scenarios
+from knee_drake import experiments
 scenarios.SDF_DIR = __import__("pathlib").Path(sys.argv[1])
 def run(scenario, progress=None):
     print("ready", flush=True)

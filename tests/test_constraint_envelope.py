@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from knee_drake import condyles as cd
-from knee_drake import constraint_model as cm
-from knee_drake import mechanism as mech
+from knee_drake.model import condyles as cd
+from knee_drake.model import constraint_model as cm
+from knee_drake.model import mechanism as mech
 from knee_drake.errors import KneeDrakeError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -142,7 +142,7 @@ def test_envelope_keys_select_the_envelope_sdf():
     assert cm.sdf_name() == "knee_constraint_based.sdf"
     with pytest.raises(KneeDrakeError, match="condyle method"):
         cm.sdf_name("thesis_4link", "spline")
-    from knee_drake.scenarios import load_and_validate
+    from knee_drake.app.scenarios import load_and_validate
 
     with pytest.raises(KneeDrakeError, match="knee.condyle_method"):
         load_and_validate(ROOT / "scenarios/passive_flexion_constraint.yaml", ["knee.condyle_method=spline"])

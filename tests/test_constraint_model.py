@@ -14,10 +14,11 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
 
-from knee_drake import constraint_model as cm  # noqa: E402
-from knee_drake import mechanism as mech  # noqa: E402
-from knee_drake.condyles import distance_to_polyline  # noqa: E402
+from knee_drake.model import constraint_model as cm  # noqa: E402
+from knee_drake.model import mechanism as mech  # noqa: E402
+from knee_drake.model.condyles import distance_to_polyline  # noqa: E402
 from knee_drake.errors import KneeDrakeError  # noqa: E402
+from knee_drake.model.ligaments import anatomy_bundles
 
 LEN = ROOT / "sdf/lenhart2015"
 #: Residual tolerance of a traced (rigid-link) mechanism path, m.
@@ -92,7 +93,7 @@ def test_surface_contact_mechanism_locks_near_extension():
 
 def test_constraint_trace_experiment_reports_locking_as_knee_drake_error():
     from knee_drake.experiments import get_experiment
-    from knee_drake.scenarios import load_and_validate
+    from knee_drake.app.scenarios import load_and_validate
 
     sc = load_and_validate(ROOT / "scenarios/constraint_trace.yaml",
                            ["constraint.fifth_link=pPCL", "constraint.step_deg=2", "output.plots=false"])
@@ -101,7 +102,7 @@ def test_constraint_trace_experiment_reports_locking_as_knee_drake_error():
 
 
 def test_bad_constraint_keys_are_rejected():
-    from knee_drake.scenarios import load_and_validate
+    from knee_drake.app.scenarios import load_and_validate
 
     with pytest.raises(KneeDrakeError, match="constraint.fifth_link"):
         load_and_validate(ROOT / "scenarios/constraint_trace.yaml", ["constraint.fifth_link=LCL"])
@@ -114,7 +115,7 @@ def test_bad_constraint_keys_are_rejected():
 @pytest.fixture(scope="module")
 def comparison():
     from knee_drake.experiments import get_experiment
-    from knee_drake.scenarios import load_and_validate
+    from knee_drake.app.scenarios import load_and_validate
 
     sc = load_and_validate(ROOT / "scenarios/constraint_comparison.yaml",
                            ["comparison.articular=[constraint_based]", "output.plots=false"])
@@ -164,10 +165,10 @@ def test_beyond_60deg_the_leg_weight_pulls_the_traced_pose_apart_and_the_acl_bun
     link (rigid in the mechanism) stretches by that (hence ``link_line``, the default)."""
     import xml.etree.ElementTree as ET
 
-    from knee_drake.anatomy import load_anatomy
+    from knee_drake.data.anatomy import load_anatomy
     from knee_drake.experiments.model_comparison import mechanism_path_table
-    from knee_drake.knee import build_bundles
-    from knee_drake.scenarios import load_and_validate
+    from knee_drake.build.knee import build_bundles
+    from knee_drake.app.scenarios import load_and_validate
 
     sc = load_and_validate(ROOT / "scenarios/constraint_comparison.yaml", [])
     bundles = build_bundles(load_anatomy(sc.knee.anatomy), sc.knee.ligaments)  # the Lenhart bundles
@@ -202,7 +203,7 @@ def test_with_the_lenhart_link_bundles_the_acl_link_stretches_beyond_5pct():
     tibia, pulled off the plateaus by the leg's weight beyond ~55°, drops until the slack aACL is
     taut, and the aACL link stretches to ~1.08 (the other three stay within ±5 %)."""
     from knee_drake.experiments import get_experiment
-    from knee_drake.scenarios import load_and_validate
+    from knee_drake.app.scenarios import load_and_validate
 
     sc = load_and_validate(ROOT / "scenarios/constraint_comparison.yaml",
                            ["comparison.articular=[constraint_based]", "output.plots=false",
@@ -215,9 +216,9 @@ def test_with_the_lenhart_link_bundles_the_acl_link_stretches_beyond_5pct():
 
 
 def test_link_line_bundles_sit_on_the_links_with_slack_equal_to_the_link_length():
-    from knee_drake.anatomy import load_anatomy
+    from knee_drake.data.anatomy import load_anatomy
 
-    bundles = load_anatomy("lenhart2015").bundles()
+    bundles = anatomy_bundles(load_anatomy("lenhart2015"))
     moved = {b.name: b for b in cm.link_line_bundles(bundles)}
     for lk in cm.load_links(cm.LINKS["thesis_4link"], "lenhart2015"):
         b, orig = moved[lk.name], {x.name: x for x in bundles}[lk.name]
@@ -231,7 +232,7 @@ def test_link_line_bundles_sit_on_the_links_with_slack_equal_to_the_link_length(
 
 
 def test_constraint_bundles_option_is_validated():
-    from knee_drake.scenarios import load_and_validate
+    from knee_drake.app.scenarios import load_and_validate
 
     with pytest.raises(KneeDrakeError, match="knee.constraint_bundles: must be one of link_line, lenhart"):
         load_and_validate(ROOT / "scenarios/constraint_comparison.yaml", ["knee.constraint_bundles=rods"])

@@ -14,10 +14,10 @@ import pytest
 import regression
 from knee_drake.errors import KneeDrakeError
 from knee_drake.experiments import drawer
-from knee_drake.knee import build_bundles
-from knee_drake.anatomy import load_anatomy
-from knee_drake.scenarios import LigamentsConfig, load_scenario_text, validate_scenario
-from knee_drake.ligaments import LigamentEdit
+from knee_drake.build.knee import build_bundles
+from knee_drake.data.anatomy import load_anatomy
+from knee_drake.app.scenarios import LigamentsConfig, load_scenario_text, validate_scenario
+from knee_drake.model.ligaments import LigamentEdit
 
 SHORT = "settle_s: 0.3, ramp_s: 0.3, hold_s: 1.0, flexion_rate_deg_per_s: 90.0"
 #: Static equilibrium at the held load: |sum of all forces on the tibia| relative to the largest
@@ -159,7 +159,7 @@ def foot_30():
 def test_battery_holds_the_foot_and_sections():
     """The battery scenario uses the foot hold (chosen by measurement: benchmarks/drawer_battery.md)
     and the ACL sectioning; the flexion-only rig stays the config default and has its scenario."""
-    from knee_drake.scenarios import DrawerConfig, load_scenario
+    from knee_drake.app.scenarios import DrawerConfig, load_scenario
 
     assert DrawerConfig().restraint == "flexion"
     battery = load_scenario(regression.REPO / "scenarios" / "drawer_anterior.yaml")
@@ -176,8 +176,8 @@ def test_bad_restraint_is_named():
 
 
 def test_ankle_point_is_on_the_long_axis_a_shank_below_the_knee():
-    from knee_drake.knee import add_knee
-    from knee_drake.scenarios import Scenario
+    from knee_drake.build.knee import add_knee
+    from knee_drake.app.scenarios import Scenario
     from pydrake.systems.framework import DiagramBuilder
 
     sc = Scenario()
@@ -289,8 +289,8 @@ def test_displacement_servo_force_law_and_weight_support():
     """The servo is silent until engaged, then pushes kp x (target - displacement) along its axis
     (at rest, zero integral); with weight_support it carries the leg's weight as the force test's
     hand does (the rig of the sectioning sub-test must be the force test's)."""
-    from knee_drake.knee import add_knee
-    from knee_drake.scenarios import Scenario
+    from knee_drake.build.knee import add_knee
+    from knee_drake.app.scenarios import Scenario
     from knee_drake.experiments.sectioning import SERVO_KP_N_PER_M, DisplacementDrawer
     from pydrake.systems.framework import DiagramBuilder
 

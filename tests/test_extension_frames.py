@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 
-from knee_drake import patellofemoral as pf
-from knee_drake.anatomy import load_anatomy
-from knee_drake import frontal_balance as fb
+from knee_drake.model import patellofemoral as pf
+from knee_drake.data.anatomy import load_anatomy
+from knee_drake.model import frontal_balance as fb
 
 DATA = pf.load_patellofemoral(load_anatomy("lenhart2015").folder)
 

@@ -1,4 +1,4 @@
-"""Periodic continuation of the recorded IK (knee_drake.gait_continuation): the recorded part is
+"""Periodic continuation of the recorded IK (knee_drake.model.gait_continuation): the recorded part is
 unchanged, the continued part replays the recorded cycle, the seams are smooth, bad settings
 raise errors naming the field."""
 
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.fullbody import WALK_DIR
-from knee_drake.gait_continuation import continue_periodically
-from knee_drake.gait_data import read_mot
+from knee_drake.build.fullbody import WALK_DIR
+from knee_drake.model.gait_continuation import continue_periodically
+from knee_drake.data.gait_data import read_mot
 
 PERIOD = 1.235  # subject01_walk1: right heel strikes at 0.618 s and 1.853 s (measured GRF)
 
@@ -68,7 +68,7 @@ def test_bad_settings_raise():
         continue_periodically(ik, PERIOD, 3.0, blend_s=0.7)
     with pytest.raises(KneeDrakeError, match="period"):
         continue_periodically(ik, 0.5, 3.0)  # the recording already holds more than a period
-    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
 
     with pytest.raises(KneeDrakeError, match="gait.continuation"):
         load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", ["gait.continuation=mirror"])
@@ -77,7 +77,7 @@ def test_bad_settings_raise():
     with pytest.raises(KneeDrakeError, match="outside the recorded"):
         from knee_drake.experiments import gait
         from pydrake.systems.framework import DiagramBuilder
-        from knee_drake.fullbody import add_full_body
+        from knee_drake.build.fullbody import add_full_body
 
         sc = load_and_validate(SCENARIOS_DIR / "gait_forward.yaml", ["gait.duration_s=1.8"])
         gait.reference_motion(add_full_body(DiagramBuilder(), gait.plant_config_for(sc)), sc.gait)

@@ -7,7 +7,7 @@ simulation with the knee muscles walks one full gait cycle (right heel strike to
 strike) without falling for intact / no_aacl / no_acl, keeping |adduction| < 9° in stance; without
 the muscles the passive knee does not (the documented finding). The recorded IK ends at 1.6 s,
 before the next right heel strike (1.853 s): the scenario continues it periodically
-(knee_drake.gait_continuation, tests/test_gait_continuation.py)."""
+(knee_drake.model.gait_continuation, tests/test_gait_continuation.py)."""
 
 from __future__ import annotations
 
@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
 
 
 def _body(overrides=()):
-    from knee_drake.fullbody import add_full_body
-    from knee_drake.knee import knee_plant_config
+    from knee_drake.build.fullbody import add_full_body
+    from knee_drake.build.knee import knee_plant_config
 
     sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", list(overrides))
     b = DiagramBuilder()
@@ -32,7 +32,7 @@ def _body(overrides=()):
 def test_detailed_knee_attachment_frames_mass_contact():
     from pydrake.multibody.tree import JacobianWrtVariable
 
-    from knee_drake.knee import IDX_FLEXION
+    from knee_drake.build.knee import IDX_FLEXION
 
     sc, fb = _body()
     plant = fb.plant
@@ -85,7 +85,7 @@ def test_knee_muscle_geometry_sides():
 
 
 def test_standing_holds_with_detailed_knee():
-    from knee_drake.experiments.gait import run
+    from knee_drake.experiments.gait_run import run
 
     sc = load_and_validate(SCENARIOS_DIR / "standing.yaml",
                            ["gait.right_knee=detailed", "gait.knee_muscle_tone_swing=0.05", "output.plots=false"])
@@ -122,7 +122,7 @@ def test_forward_walk_detailed_knee_all_conditions():
     intact / no_aacl / no_acl, tracking + forward stage each: ~25 s on an idle 2-CPU machine
     (under 60 s, so not marked slow). Acceptance (a): a simulated right heel strike followed by the
     next one, without falling."""
-    from knee_drake.experiments.gait import run
+    from knee_drake.experiments.gait_run import run
 
     sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", ["output.plots=false"])
     s = run(sc).summary
@@ -141,7 +141,7 @@ def test_forward_walk_detailed_knee_all_conditions():
 def test_passive_knee_without_muscles_collapses_in_stance():
     """The diagnosed finding: without the muscles crossing the knee the stance adduction moment
     opens the lateral compartment (adduction > 9°) or the model fails before toe-off."""
-    from knee_drake.experiments.gait import run
+    from knee_drake.experiments.gait_run import run
 
     sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml",
                            ["gait.conditions=[intact]", "gait.knee_muscle_tone_stance=0",

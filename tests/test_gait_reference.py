@@ -10,8 +10,8 @@ from pydrake.systems.framework import DiagramBuilder
 
 from knee_drake.errors import KneeDrakeError
 from knee_drake.experiments import gait
-from knee_drake.fullbody import add_full_body
-from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+from knee_drake.build.fullbody import add_full_body
+from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
 
 RULES = ["gait.toes=flat_in_stance", "gait.double_support=loaded_feet_on_ground", "gait.stance_deflection=true",
          "gait.swing_clearance=recorded", "gait.double_support_smooth_s=0.02"]
@@ -105,8 +105,8 @@ def _com_z(fb, Q):
 
 
 def _measured_com_accel_g(t):
-    from knee_drake.fullbody import WALK_DIR
-    from knee_drake.gait_data import read_mot
+    from knee_drake.build.fullbody import WALK_DIR
+    from knee_drake.data.gait_data import read_mot
 
     grf = read_mot(WALK_DIR / "subject01_walk1_grf.mot")
     total = grf["ground_force_vy"] + grf["1_ground_force_vy"]
@@ -210,8 +210,8 @@ def test_com_forward_follows_the_measured_ap_force():
     with the rule its forward acceleration follows the measured one within 0.25 g over 0.6-1.0 s
     (0.21 g at the right heel strike, 0.617 s; elsewhere < 0.18 g),
     the COM is on the target within 1 mm before smoothing and the loaded feet stay put."""
-    from knee_drake.fullbody import WALK_DIR
-    from knee_drake.gait_data import read_mot
+    from knee_drake.build.fullbody import WALK_DIR
+    from knee_drake.data.gait_data import read_mot
 
     base = RULES + ["gait.com_height=recorded_grf", "gait.foot_pitch=recorded"]
     _, t, Q0, _, fb = _posed(base)

@@ -11,12 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from knee_drake import cli
-from knee_drake import scenarios as sc
+from knee_drake.app import cli
+from knee_drake.app import scenarios as sc
 from knee_drake.errors import KneeDrakeError
-from knee_drake.ligaments import DEFAULT_EPS1, blankevoort_energy, blankevoort_force
-from knee_drake.runs import read_status
-from knee_drake.simulation import (HealthLimits, _health_monitor, build_knee_sim, input_power_is_zero,
+from knee_drake.model.ligaments import DEFAULT_EPS1, blankevoort_energy, blankevoort_force
+from knee_drake.app.runs import read_status
+from knee_drake.build.simulation import (HealthLimits, _health_monitor, build_knee_sim, input_power_is_zero,
                                    knee_energy)
 
 REPO = Path(__file__).resolve().parents[1]

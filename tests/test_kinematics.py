@@ -5,7 +5,7 @@ import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.kinematics import (JCS_AXES, JCS_FRAME_ROTATION, R_from_jcs, jcs_angles,
+from knee_drake.model.kinematics import (JCS_AXES, JCS_FRAME_ROTATION, R_from_jcs, jcs_angles,
                                    jcs_translations, reference_point_translation)
 
 DISTAL = np.array([0.0, -0.3, 0.0])    # a point on the distal tibia (m, tibia frame)

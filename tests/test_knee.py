@@ -5,16 +5,16 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from knee_drake import cli
+from knee_drake.app import cli
 from knee_drake.experiments import passive_flexion
 from knee_drake.experiments.passive_flexion import schedule_for
-from knee_drake.equilibrium import tibia_force_balance, tibia_wrenches
-from knee_drake.kinematics import R_from_jcs
-from knee_drake.knee import add_knee
-from knee_drake.ligaments import LigamentEdit
-from knee_drake.scenarios import Scenario
-from knee_drake.simulation import build_knee_sim, simulate
-from knee_drake.targets import TARGETS
+from knee_drake.build.equilibrium import tibia_force_balance, tibia_wrenches
+from knee_drake.model.kinematics import R_from_jcs
+from knee_drake.build.knee import add_knee
+from knee_drake.model.ligaments import LigamentEdit
+from knee_drake.app.scenarios import Scenario
+from knee_drake.build.simulation import build_knee_sim, simulate
+from knee_drake.data.targets import TARGETS
 
 E1_KEYS = [k for k in TARGETS if k.startswith("e1_")]
 
@@ -177,7 +177,7 @@ def test_ligament_edit_changes_the_result():
 
 def test_passive_flexion_follows_the_anatomys_own_subject(gravity_run):
     """Validation against the one knee the anatomy comes from: the Lenhart 2015 subject's
-    dynamic-MRI passive flexion (~9-46°, knee_drake.subject_data). The spherical knee stays
+    dynamic-MRI passive flexion (~9-46°, knee_drake.data.subject_data). The spherical knee stays
     within 3° RMS in rotation and 3.5 mm RMS per reference-point axis; a sign error in the
     axial rotation or in any reference-point axis breaks it (measured: 3.7° / 22.6, 4.5,
     4.3 mm). Adduction is near 0 in both, so its sign is checked elsewhere (varus test above)."""

@@ -6,13 +6,13 @@ import csv
 import numpy as np
 import pytest
 
-from knee_drake.anatomy import load_anatomy
+from knee_drake.data.anatomy import load_anatomy
 from knee_drake.errors import KneeDrakeError
-from knee_drake.ligaments import LIGAMENT_SETS, LigamentEdit, apply_edits, load_fibres
-from knee_drake.scenarios import LigamentsConfig, load_scenario, validate_scenario
+from knee_drake.model.ligaments import LIGAMENT_SETS, LigamentEdit, anatomy_bundles, apply_edits, ligament_set, load_fibres
+from knee_drake.app.scenarios import LigamentsConfig, load_scenario, validate_scenario
 
 ANATOMY = load_anatomy("lenhart2015")
-FIBRES, GROUPS = ANATOMY.ligament_set("lenhart_fibres")
+FIBRES, GROUPS = ligament_set(ANATOMY, "lenhart_fibres")
 NAMES = [f.name for f in FIBRES]
 SCENARIO = "scenarios/passive_flexion_quasistatic.yaml"
 
@@ -28,10 +28,10 @@ def _prefixed(prefix):
 
 def test_sets_known():
     assert LIGAMENT_SETS == ("bundles12", "lenhart_fibres")
-    bundles, groups = ANATOMY.ligament_set("bundles12")
+    bundles, groups = ligament_set(ANATOMY, "bundles12")
     assert len(bundles) == 12 and groups == {}
     with pytest.raises(KneeDrakeError, match="knee.ligaments.set.*'fibers'.*lenhart_fibres"):
-        ANATOMY.ligament_set("fibers")
+        ligament_set(ANATOMY, "fibers")
 
 
 def test_fibre_set_holds_every_tibiofemoral_fibre_and_nothing_else():
@@ -54,7 +54,7 @@ def test_each_bundle_is_the_sum_of_its_fibres():
     """k of a lumped bundle = sum of its fibres' k; each fibre keeps its Lenhart reference strain."""
     rows = {r["name"]: r for r in _csv_rows(ANATOMY.ligament_fibres_csv)}
     by_name = dict(zip(NAMES, FIBRES))
-    bundles = ANATOMY.bundles()
+    bundles = anatomy_bundles(ANATOMY)
     for b in bundles:
         members = GROUPS[b.name]
         assert len(members) >= 2 or b.name == "LCL"
@@ -146,7 +146,7 @@ def test_scenario_edit_names_checked_against_the_set(tmp_path):
 def test_knee_builds_one_element_per_fibre():
     from pydrake.systems.framework import DiagramBuilder
 
-    from knee_drake.knee import add_knee
+    from knee_drake.build.knee import add_knee
 
     s = load_scenario(SCENARIO, ["knee.ligaments.set=lenhart_fibres", "knee.ligaments.condition=no_pcl"])
     knee = add_knee(DiagramBuilder(), s.knee, s.plant_config)

@@ -12,7 +12,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.ligaments import (CONDITIONS, Bundle, LigamentEdit, LigamentSystem, apply_edits,
+from knee_drake.model.ligaments import (CONDITIONS, Bundle, LigamentEdit, LigamentSystem, apply_edits,
                                   blankevoort_energy, blankevoort_force, damping_force, k1_from_k2, k2_from_k1,
                                   k2_from_linear_stiffness, load_bundles, strain)
 
@@ -362,7 +362,7 @@ def test_femur_fixed_wrap_force_is_minus_the_energy_gradient():
     """A bundle wrapped over a cylinder fixed to the femur (body_a): the spatial force on the tibia
     is -dV/dx of the elastic energy V(wrapped length) for translations and rotations of the tibia
     about its origin (central differences), and the femur gets the equal and opposite wrench."""
-    from knee_drake.wrap_cylinder import Cylinder
+    from knee_drake.model.wrap_cylinder import Cylinder
 
     cyl = Cylinder.from_opensim("c", "femur", (0.0, -0.005, 0.0), (0.1, -0.2, 0.3), 0.012, 0.5)
     p_a, p_b = cyl.centre_m + cyl.R @ [-0.02, 0.01, -0.004], np.array([0.0, -0.01, 0.0])
@@ -406,7 +406,7 @@ def test_femur_fixed_wrap_force_is_minus_the_energy_gradient():
 
 
 def test_system_rejects_wrap_on_another_body():
-    from knee_drake.wrap_cylinder import Cylinder
+    from knee_drake.model.wrap_cylinder import Cylinder
 
     cyl = Cylinder.from_opensim("c", "patella", (0, 0, 0), (0, 0, 0), 0.01, 0.5)
     with pytest.raises(KneeDrakeError, match="wrap surface c is on 'patella'"):

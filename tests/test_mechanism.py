@@ -14,9 +14,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
 
-from knee_drake import kinematics  # noqa: E402
-from knee_drake import mechanism as mech  # noqa: E402
-from knee_drake.condyles import generate_condyles, read_obj, table_3_1_contact_points  # noqa: E402
+from knee_drake.model import kinematics  # noqa: E402
+from knee_drake.model import mechanism as mech  # noqa: E402
+from knee_drake.model.condyles import generate_condyles, read_obj, table_3_1_contact_points  # noqa: E402
 from knee_drake.errors import KneeDrakeError  # noqa: E402
 
 FEIKES = ROOT / "sdf/feikes2003/feikes2003_generic_right_knee.csv"
@@ -235,7 +235,7 @@ def test_point_on_surface_equals_link_for_a_sphere():
 def test_sancisi2017_knee_couples_internal_rotation_with_flexion():
     """The Sancisi et al. 2017 knee (sdf/sancisi2017/README.md): a 1-DOF mechanism, closed at q = 0,
     internal rotation rising monotonically to ~16° at 90° with |adduction| < 1.5°."""
-    from knee_drake import constraint_model as cm
+    from knee_drake.model import constraint_model as cm
 
     cons = mech.load_sancisi2017(ROOT / "sdf/sancisi2017/sancisi2017_bionc_knee.csv")
     assert np.abs(mech.residuals(cons, np.zeros(6))).max() < 1e-15
@@ -247,7 +247,7 @@ def test_sancisi2017_knee_couples_internal_rotation_with_flexion():
 
 
 def test_motion_mapping_keeps_rotations_and_scales_the_condylar_midpoint_displacement():
-    from knee_drake import constraint_model as cm
+    from knee_drake.model import constraint_model as cm
 
     src = np.array([[0.0, 0.0, -0.025], [0.0, 0.0, 0.025]])
     dst = np.array([[0.004, 0.003, -0.022], [0.003, 0.004, 0.025]])

@@ -166,7 +166,7 @@ def test_pressure_maps_integrate_to_the_contact_force():
     """Mesh passive flexion records pressure maps; at 0° the pressure integrated over each
     compartment's contact surface matches that compartment's contact force."""
     from knee_drake.experiments import passive_flexion
-    from knee_drake.scenarios import load_and_validate
+    from knee_drake.app.scenarios import load_and_validate
 
     s = load_and_validate(REPO / "scenarios" / "passive_flexion_mesh.yaml",
                           ["passive_flexion.target_flexion_deg=3", "passive_flexion.sweep_rate_deg_per_s=30",

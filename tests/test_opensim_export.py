@@ -15,10 +15,11 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from knee_drake.anatomy import load_anatomy
-from knee_drake.cli import main
-from knee_drake.opensim_export import (COORDINATES, export_osim, hunt_crossley_force, hunt_crossley_parameters)
-from knee_drake.scenarios import SCENARIOS_DIR, load_scenario
+from knee_drake.data.anatomy import load_anatomy
+from knee_drake.app.cli import main
+from knee_drake.app.opensim_export import (COORDINATES, export_osim, hunt_crossley_force, hunt_crossley_parameters)
+from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario
+from knee_drake.model.ligaments import anatomy_bundles
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +49,7 @@ def test_xml_well_formed_with_12_ligaments_and_values(exported):
     root = _parse(exported).getroot()
     assert root.tag == "OpenSimDocument"
     ligs = _ligaments(root)
-    bundles = {b.name: b for b in load_anatomy("lenhart2015").bundles()}
+    bundles = {b.name: b for b in anatomy_bundles(load_anatomy("lenhart2015"))}
     assert len(ligs) == 12 and set(ligs) == set(bundles)
     for name, e in ligs.items():
         b = bundles[name]

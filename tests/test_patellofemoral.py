@@ -10,8 +10,8 @@ import math
 import numpy as np
 import pytest
 
-from knee_drake import patellofemoral as pf
-from knee_drake.anatomy import load_anatomy
+from knee_drake.model import patellofemoral as pf
+from knee_drake.data.anatomy import load_anatomy
 from knee_drake.errors import KneeDrakeError
 
 DATA = load_anatomy("lenhart2015").folder
@@ -119,8 +119,8 @@ def test_patella_inertia_is_physically_valid():
 def settled():
     """The extension scenario's knee settled at the initial flexion (rig holding), default PT slack."""
     from knee_drake.experiments import extension as ext
-    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
-    from knee_drake.simulation import simulate
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.build.simulation import simulate
 
     sc = load_and_validate(SCENARIOS_DIR / "extension.yaml")
     pose = ext.approach_pose(sc)
@@ -187,10 +187,11 @@ def test_patella_is_in_equilibrium_at_the_held_pose(settled):
 
 
 def test_frontal_balance_matches_the_plant_forces_at_the_held_pose(settled):
-    """knee_drake.frontal_balance (from logged tensions and attachment points) against the forces the
-    ligament and tendon systems apply (knee_drake.equilibrium / the tendons' spatial forces), and
+    """knee_drake.model.frontal_balance (from logged tensions and attachment points) against the forces the
+    ligament and tendon systems apply (knee_drake.build.equilibrium / the tendons' spatial forces), and
     the measured medial - lateral split against 2ΣM/d with the rig's holding torque included."""
-    from knee_drake import equilibrium, frontal_balance
+    from knee_drake.build import equilibrium
+    from knee_drake.model import frontal_balance
 
     _, sim, ctx, _, _ = settled
     k = sim.knee
@@ -257,7 +258,7 @@ def test_slack_tendon_at_the_initial_pose_is_a_clear_error(settled):
 
 
 def test_scenario_rejects_extension_without_patella():
-    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
 
     with pytest.raises(KneeDrakeError, match="knee.patella"):
         load_and_validate(SCENARIOS_DIR / "extension.yaml", ["knee.patella=false"])
@@ -269,7 +270,7 @@ def test_scenario_rejects_extension_without_patella():
 @pytest.fixture(scope="module")
 def exercise():
     from knee_drake.experiments.extension import run
-    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
 
     sc = load_and_validate(SCENARIOS_DIR / "extension.yaml", ["output.plots=false"])
     return run(sc)
@@ -333,8 +334,8 @@ def test_patella_builds_on_every_tibiofemoral_variant(articular):
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
 
-    from knee_drake.knee import add_knee
-    from knee_drake.scenarios import Scenario
+    from knee_drake.build.knee import add_knee
+    from knee_drake.app.scenarios import Scenario
 
     if not (DATA / f"knee_{articular}.sdf").exists():
         pytest.skip(f"no knee_{articular}.sdf yet")
@@ -363,7 +364,7 @@ def test_patella_builds_on_every_tibiofemoral_variant(articular):
 
 
 def test_extension_axial_torque_is_validated():
-    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
 
     with pytest.raises(KneeDrakeError, match="extension.axial_torque_N_m"):
         load_and_validate(SCENARIOS_DIR / "extension.yaml", ["extension.axial_torque_N_m=80"])
@@ -371,7 +372,7 @@ def test_extension_axial_torque_is_validated():
 
 
 def test_quadriceps_table_settings_are_validated():
-    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
 
     with pytest.raises(KneeDrakeError, match="force-flexion table"):
         load_and_validate(SCENARIOS_DIR / "extension.yaml", ["extension.quadriceps_mode=flexion"])
@@ -394,8 +395,8 @@ def test_pt_slack_scale_is_validated_and_used():
     from pydrake.systems.framework import DiagramBuilder
 
     from knee_drake.experiments.extension import pf_folder
-    from knee_drake.knee import add_knee, pt_slack_scale
-    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.build.knee import add_knee, pt_slack_scale
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
 
     for bad in ("0.3", "2.0", "-1"):
         with pytest.raises(KneeDrakeError, match="knee.pt_slack_scale"):
@@ -416,8 +417,8 @@ def test_pt_slack_scale_is_validated_and_used():
 def test_extension_subject_comparison_reads_the_decreasing_grid():
     """The exercise's grid runs 90° -> 0°; the subject comparison must see it increasing: a grid
     that is the subject's inertia frames themselves (reversed) gives zero difference."""
-    from knee_drake import subject_data
-    from knee_drake.anatomy import load_anatomy
+    from knee_drake.data import subject_data
+    from knee_drake.data.anatomy import load_anatomy
     from knee_drake.experiments.extension import subject_comparison, subject_comparison_rows
 
     cols = subject_data.load_dynamic_mri()["inertia"]

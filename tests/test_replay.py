@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from knee_drake import runs
+from knee_drake.app import runs
 from knee_drake.experiments import passive_flexion
-from knee_drake.scenarios import SCENARIOS_DIR, load_scenario
+from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario
 
 CHROMIUM = Path("/usr/bin/chromium")
 if not CHROMIUM.exists() and shutil.which("chromium"):

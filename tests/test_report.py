@@ -8,9 +8,9 @@ from html import escape as html_escape
 import matplotlib.pyplot as plt
 import pytest
 
-from knee_drake import cli, report, runs
+from knee_drake.app import cli, report, runs
 from knee_drake.experiments import passive_flexion
-from knee_drake.scenarios import SCENARIOS_DIR, load_scenario
+from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario
 
 SHORT = ["passive_flexion.duration_s=1.5", "passive_flexion.settle_time_s=0.3"]
 

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from knee_drake import cli
-from knee_drake.runs import read_status
+from knee_drake.app import cli
+from knee_drake.app.runs import read_status
 
 REPO = Path(__file__).resolve().parents[1]
 SRC = REPO / "sdf" / "lenhart2015"
@@ -255,7 +255,7 @@ def test_truncated_scenario_copy_of_a_real_scenario(tmp_path, capsys, request):
     """Cut a real scenario at every line: each prefix either loads or is a clear error."""
     text = SCENARIO.read_text()
     from knee_drake.errors import KneeDrakeError
-    from knee_drake.scenarios import load_scenario_text, validate_scenario
+    from knee_drake.app.scenarios import load_scenario_text, validate_scenario
 
     for cut in range(0, len(text), 7):
         robustness(request, "fuzz", f"scenario prefix {cut}")
@@ -266,7 +266,7 @@ def test_truncated_scenario_copy_of_a_real_scenario(tmp_path, capsys, request):
 
 
 def test_sdf_path_env_lists_extra_anatomies(anatomy_copy):
-    from knee_drake.anatomy import available_anatomies, find_anatomy_folder, load_anatomy
+    from knee_drake.data.anatomy import available_anatomies, find_anatomy_folder, load_anatomy
 
     assert "broken" in available_anatomies() and "lenhart2015" in available_anatomies()
     assert find_anatomy_folder("broken") == anatomy_copy

@@ -1,4 +1,4 @@
-"""The anatomy's subject as a reference (knee_drake.subject_data, tools/derive_dynamic_mri.py):
+"""The anatomy's subject as a reference (knee_drake.data.subject_data, tools/derive_dynamic_mri.py):
 the derivation recovers known poses, the comparison is exact on known cases, the committed file
 says where it came from."""
 
@@ -7,11 +7,11 @@ import sys
 import numpy as np
 import pytest
 
-from knee_drake import subject_data
-from knee_drake.anatomy import load_anatomy
-from knee_drake.kinematics import R_from_jcs
+from knee_drake.data import subject_data
+from knee_drake.data.anatomy import load_anatomy
+from knee_drake.model.kinematics import R_from_jcs
 from knee_drake.paths import REPO_ROOT
-from knee_drake.patellofemoral import load_patellofemoral
+from knee_drake.model.patellofemoral import load_patellofemoral
 
 sys.path.insert(0, str(REPO_ROOT / "tools"))
 import derive_dynamic_mri  # noqa: E402

@@ -1,4 +1,4 @@
-"""Parameter sweeps (knee_drake.sweeps, ``knee-drake sweep``): the sweep file loader, case
+"""Parameter sweeps (knee_drake.app.sweeps, ``knee-drake sweep``): the sweep file loader, case
 expansion, metric selectors, the analysis outputs, and real (shortened) sweeps run locally and
 through a Dask LocalCluster, resumed after an interruption, with a failing case."""
 
@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from knee_drake import sweeps
+from knee_drake.app import sweeps
 from knee_drake.errors import KneeDrakeError
-from knee_drake.sweeps import (expand_cases, load_sweep, read_table, run_sweep, select,
+from knee_drake.app.sweeps import (expand_cases, load_sweep, read_table, run_sweep, select,
                                sweep_from_data)
 
 REPO = Path(__file__).resolve().parents[1]
@@ -108,7 +108,7 @@ def test_loader_errors_name_the_key():
 
 
 def test_cli_sweep_user_errors_exit_2(tmp_path, capsys):
-    from knee_drake.cli import main
+    from knee_drake.app.cli import main
     assert main(["sweep", str(tmp_path / "missing.yaml")]) == 2
     assert "sweep file not found" in capsys.readouterr().err
     bad = write_sweep(tmp_path, grid_sweep(metrics="nope"))
@@ -126,7 +126,7 @@ def test_grid_is_a_cartesian_product_and_ids_are_scenario_hashes():
     assert [(c.params["offset"], c.params["slack"]) for c in cases] == [
         (-5.0, 0.95), (-5.0, 1.05), (0.0, 0.95), (0.0, 1.05), (5.0, 0.95), (5.0, 1.05)]
     assert len({c.case_id for c in cases}) == 6
-    from knee_drake.scenarios import load_scenario_text
+    from knee_drake.app.scenarios import load_scenario_text
     s = load_scenario_text(cases[1].scenario_yaml)
     e0, e1 = s.knee.ligaments.edits
     assert (e0.bundle, e1.bundle) == ("aACL", "pACL")
@@ -167,7 +167,7 @@ def test_shipped_sweeps_expand():
     acl = load_sweep(REPO / "sweeps" / "acl_graft.yaml")
     cases = expand_cases(acl)
     assert len(cases) == 9 and all(c.error is None for c in cases)
-    from knee_drake.scenarios import load_scenario_text, validate_scenario
+    from knee_drake.app.scenarios import load_scenario_text, validate_scenario
     s = validate_scenario(load_scenario_text(cases[0].scenario_yaml))
     assert s.experiment == "drawer" and s.drawer.flexion_deg == [30.0, 90.0]
     assert s.knee.ligaments.edits[1].tibia_offset_mm == [-5.0, 0.0, 0.0]
@@ -319,7 +319,7 @@ def test_dask_local_cluster_gives_identical_results(local_sweep, tmp_path):
 
 
 def test_cli_dry_run(tmp_path, capsys):
-    from knee_drake.cli import main
+    from knee_drake.app.cli import main
     path = write_sweep(tmp_path, SMALL)
     assert main(["sweep", str(path), "--dry-run"]) == 0
     out = capsys.readouterr().out

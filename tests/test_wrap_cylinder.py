@@ -1,18 +1,19 @@
-"""Tests of the cylinder wrap (knee_drake.wrap_cylinder) and of the lenhart_all wrapping option."""
+"""Tests of the cylinder wrap (knee_drake.model.wrap_cylinder) and of the lenhart_all wrapping option."""
 
 import csv
 
 import numpy as np
 import pytest
 
-from knee_drake.anatomy import load_anatomy
-from knee_drake.kinematics import R_from_jcs
-from knee_drake.wrap_cylinder import LENHART_WRAP_CYLINDERS, Cylinder, cylinder_wrap_path
-from knee_drake.wrap_ellipsoid import _rot_xyz_body
+from knee_drake.data.anatomy import load_anatomy
+from knee_drake.model.kinematics import R_from_jcs
+from knee_drake.model.wrap_cylinder import LENHART_WRAP_CYLINDERS, Cylinder, cylinder_wrap_path
+from knee_drake.model.wrap_ellipsoid import _rot_xyz_body
+from knee_drake.model.ligaments import ligament_set
 
 CAPSULE = LENHART_WRAP_CYLINDERS["Capsule_r"]
 ANATOMY = load_anatomy("lenhart2015")
-FIBRES = {f.name: f for f in ANATOMY.ligament_set("lenhart_fibres")[0]}
+FIBRES = {f.name: f for f in ligament_set(ANATOMY, "lenhart_fibres")[0]}
 PCAP = [f"pCAP{i}" for i in range(1, 9)]
 
 
@@ -132,8 +133,8 @@ def test_pcap_wrap_over_flexion_is_continuous():
 
 
 def test_lenhart_all_wraps_mcl_and_pcap_and_keeps_reference_strains():
-    from knee_drake.knee import build_bundles, ligament_wraps
-    from knee_drake.scenarios import load_scenario
+    from knee_drake.build.knee import build_bundles, ligament_wraps
+    from knee_drake.app.scenarios import load_scenario
 
     s = load_scenario("scenarios/passive_flexion_fibres.yaml", ["knee.ligaments.wrapping=lenhart_all"])
     bundles = build_bundles(ANATOMY, s.knee.ligaments)

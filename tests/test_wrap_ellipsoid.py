@@ -1,4 +1,4 @@
-"""Tests of the ellipsoid wrap (knee_drake.wrap_ellipsoid) and of wrapped elements in LigamentSystem."""
+"""Tests of the ellipsoid wrap (knee_drake.model.wrap_ellipsoid) and of wrapped elements in LigamentSystem."""
 
 import csv
 
@@ -6,14 +6,15 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from knee_drake.anatomy import load_anatomy
-from knee_drake.kinematics import R_from_jcs
-from knee_drake.wrap_ellipsoid import (LENHART_WRAP_ELLIPSOIDS, Ellipsoid, distance_inside,
+from knee_drake.data.anatomy import load_anatomy
+from knee_drake.model.kinematics import R_from_jcs
+from knee_drake.model.wrap_ellipsoid import (LENHART_WRAP_ELLIPSOIDS, Ellipsoid, distance_inside,
                                        segment_penetration, wrap_path)
+from knee_drake.model.ligaments import ligament_set
 
 MED_LIG = LENHART_WRAP_ELLIPSOIDS["Med_Lig_r"]
 ANATOMY = load_anatomy("lenhart2015")
-FIBRES = {f.name: f for f in ANATOMY.ligament_set("lenhart_fibres")[0]}
+FIBRES = {f.name: f for f in ligament_set(ANATOMY, "lenhart_fibres")[0]}
 
 
 def _sphere(r=0.01):
@@ -144,8 +145,8 @@ def test_ligament_system_applies_the_wrapped_tension():
     along P -> T1 with the law's magnitude."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from knee_drake.knee import add_knee
-    from knee_drake.scenarios import load_scenario
+    from knee_drake.build.knee import add_knee
+    from knee_drake.app.scenarios import load_scenario
 
     s = load_scenario("scenarios/passive_flexion_fibres.yaml",
                       ["knee.ligaments.wrapping=lenhart_ellipsoids", "knee.ligaments.edits=[]"])
@@ -154,7 +155,7 @@ def test_ligament_system_applies_the_wrapped_tension():
     diagram = builder.Build()
     ctx = diagram.CreateDefaultContext()
     plant_ctx = knee.plant.GetMyContextFromRoot(ctx)
-    # 50° flexion with 5° internal rotation: [internal, adduction, flexion] (knee_drake.kinematics)
+    # 50° flexion with 5° internal rotation: [internal, adduction, flexion] (knee_drake.model.kinematics)
     knee.joint.set_angles(plant_ctx, [np.radians(5.0), 0.0, np.radians(50.0)])
     lig = knee.ligaments
     lig_ctx = lig.GetMyContextFromRoot(ctx)
@@ -195,8 +196,8 @@ def test_wrapped_force_acts_along_the_first_segment():
 
 
 def test_wrapped_fibre_keeps_its_reference_strain_and_only_mcl_fibres_wrap():
-    from knee_drake.knee import build_bundles, ligament_wraps
-    from knee_drake.scenarios import load_scenario
+    from knee_drake.build.knee import build_bundles, ligament_wraps
+    from knee_drake.app.scenarios import load_scenario
 
     s = load_scenario("scenarios/passive_flexion_fibres.yaml", ["knee.ligaments.wrapping=lenhart_ellipsoids"])
     bundles = build_bundles(ANATOMY, s.knee.ligaments)

@@ -11,7 +11,7 @@ poses of ``femur_distal_r``, ``tibia_proximal_r`` and ``patella_r`` (row-major T
 frames coincide at the static MRI pose, which is our 0° (MISSION.md §4).
 
 This tool reduces every frame to the quantities our passive-flexion runs report, with our own
-functions (``knee_drake.kinematics``): Grood & Suntay flexion / adduction / internal rotation, and
+functions (``knee_drake.model.kinematics``): Grood & Suntay flexion / adduction / internal rotation, and
 the displacement of the thesis's reference point (tibial pACL attachment,
 ``sdf/lenhart2015/contact.yaml`` ``reference_point_mm``) from its 0° position, on femur axes
 [anterior, proximal, medial]. It writes ``sdf/lenhart2015/dynamic_mri_kinematics.csv``.
@@ -30,9 +30,9 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from knee_drake.anatomy import load_anatomy  # noqa: E402
-from knee_drake.kinematics import jcs_angles, reference_point_translation  # noqa: E402
-from knee_drake.patellofemoral import load_patellofemoral  # noqa: E402
+from knee_drake.data.anatomy import load_anatomy  # noqa: E402
+from knee_drake.model.kinematics import jcs_angles, reference_point_translation  # noqa: E402
+from knee_drake.model.patellofemoral import load_patellofemoral  # noqa: E402
 
 CONDITIONS = ("passive", "elastic", "inertia")
 OUT = REPO / "sdf" / "lenhart2015" / "dynamic_mri_kinematics.csv"
@@ -79,7 +79,7 @@ def knee_rows(poses: dict[str, np.ndarray], p_T_ref_m) -> np.ndarray:
 def patella_rows(poses: dict[str, np.ndarray], placement_m) -> np.ndarray:
     """(n, 6) rows [patellar flexion, medial rotation, medial tilt (deg), patella origin anterior,
     proximal, lateral (mm) from its MRI position ``placement_m`` (femur frame)], our patellofemoral
-    angles (knee_drake.patellofemoral.patella_coordinates: the same Grood & Suntay sequence as the
+    angles (knee_drake.model.patellofemoral.patella_coordinates: the same Grood & Suntay sequence as the
     tibia's, patella_r relative to femur_distal_r)."""
     F, P = poses["femur_distal_r"], poses["patella_r"]
     R_FP = np.einsum("nji,njk->nik", F[:, :3, :3], P[:, :3, :3])
@@ -112,13 +112,13 @@ def main(argv=None) -> int:
         "#   published by OpenSim-JAM: jam-resources models/knee_healthy/experimental_data/dynamic_mri/",
         "#   {passive,elastic,inertia}_body_transformations.sto (Apache-2.0, see LICENSE in this folder).",
         "# Derivation: tools/derive_dynamic_mri.py (ours): tibia_proximal_r relative to femur_distal_r;",
-        "#   Grood & Suntay angles (knee_drake.kinematics.jcs_angles: internal rotation +, adduction +);",
+        "#   Grood & Suntay angles (knee_drake.model.kinematics.jcs_angles: internal rotation +, adduction +);",
         "#   ref_* = displacement of the tibial pACL attachment (contact.yaml reference_point_mm) from its",
         "#   position at the static MRI pose (0 deg), on femur axes, mm. frame = the .sto 'time' (frame no.).",
         "# Conditions: passive = knee moved passively; elastic / inertia = active flexion-extension",
         "#   against an elastic band / an inertial load (Lenhart 2015).",
         "# patellar_* = patella_r relative to femur_distal_r, the same angle sequence as the tibia's",
-        "#   (flexion, medial rotation +, medial tilt +; knee_drake.patellofemoral.patella_coordinates);",
+        "#   (flexion, medial rotation +, medial tilt +; knee_drake.model.patellofemoral.patella_coordinates);",
         "#   patella_* = patella_r origin from its MRI position (patellofemoral.yaml placement_in_femur_mm),",
         "#   femur axes, mm. nan = that condition's patella poses are tracking failures (any |rotation| or",
         f"#   |tilt| > {PATELLA_PLAUSIBLE_DEG:g} deg in any frame: {', '.join(unusable) or 'none'}).",

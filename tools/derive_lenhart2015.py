@@ -39,7 +39,7 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from knee_drake.anatomy_fit import (  # noqa: E402
+from knee_drake.data.anatomy_fit import (  # noqa: E402
     cartilage_offset,
     face_centroids_normals,
     fit_plane,
@@ -76,7 +76,7 @@ COLUMNS = [
     "fibres", "source", "derivation",
 ]
 
-# Default fit regions (mm, degrees). MISSION.md section 9. See knee_drake.anatomy_fit.select_faces.
+# Default fit regions (mm, degrees). MISSION.md section 9. See knee_drake.data.anatomy_fit.select_faces.
 DEFAULT_REGIONS = {
     "medial_condyle": {
         "mesh": "lenhart2015-R-femur-subchondral-bone.stl",
@@ -389,7 +389,7 @@ def write_contact_yaml(path: Path, fits: dict, regions: dict, ref_point: np.ndar
     L.append("# which is not public. These are least-squares fits to the Lenhart et al. 2015 (OpenSim-JAM,")
     L.append("# Apache-2.0) meshes: spheres to femur subchondral-bone face centroids")
     L.append("# (geometry/lenhart2015-R-femur-subchondral-bone.stl), planes to superior tibial-cartilage face")
-    L.append("# centroids (geometry/lenhart2015-R-tibia-cartilage.stl). Fit functions: knee_drake/anatomy_fit.py.")
+    L.append("# centroids (geometry/lenhart2015-R-tibia-cartilage.stl). Fit functions: knee_drake/data/anatomy_fit.py.")
     L.append("# Frames: centres in femur_distal_r, plateaus in tibia_proximal_r (they coincide at the 0 deg")
     L.append("# reference pose). mm, +x anterior, +y superior, +z lateral; medial is z < 0.")
     L.append("")
@@ -431,7 +431,7 @@ def write_contact_yaml(path: Path, fits: dict, regions: dict, ref_point: np.ndar
         L.append(f"    fit_region: {side}_plateau")
     L.append("")
     L.append("fit_regions:")
-    L.append("  # Face-selection criteria (knee_drake.anatomy_fit.select_faces; all AND-ed). Units mm and deg.")
+    L.append("  # Face-selection criteria (knee_drake.data.anatomy_fit.select_faces; all AND-ed). Units mm and deg.")
     L.append("  # sagittal_angle_deg: angle of the outward face normal's x-y projection, 0 = distal (-y),")
     L.append("  #   +90 = posterior (-x), -90 = anterior (+x); [-15, 105] = from 15 deg anterior of distal to")
     L.append("  #   15 deg above posterior (MISSION.md section 9: 'between 15 deg distal and 105 deg posterior').")

@@ -317,7 +317,7 @@ def sdf_text(tet: dict, inertia: dict) -> str:
      tools/derive_patellofemoral.py; see sdf/lenhart2015/patellofemoral.yaml and README_patellofemoral.md.
      Link frame = Lenhart patella_r (+x anterior, +y superior, +z lateral at the MRI pose; origin at the
      patella COM). Mass 0.1 kg (thesis); inertia from the thesis values made physically valid
-     (see patellofemoral.yaml inertia). No joint: knee_drake.patellofemoral adds the femur->patella joint. -->
+     (see patellofemoral.yaml inertia). No joint: knee_drake.model.patellofemoral adds the femur->patella joint. -->
 <sdf version="1.9" xmlns:drake="http://drake.mit.edu">
   <model name="patella">
     <link name="patella">
@@ -442,10 +442,11 @@ def geometry_stage():
 def solve_slack_stage():
     """L0p such that PT force / quadriceps force = 0.6 at the exercise's initial flexion (scipy brentq
     over a settled patella at 89.8° held flexion)."""
-    from knee_drake.patellofemoral import solve_pt_slack
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario
+    from knee_drake.experiments.extension import solve_pt_slack
 
     doc = yaml.safe_load((DATA / "patellofemoral.yaml").read_text())
-    res = solve_pt_slack(progress=lambda n, r: print(f"  eval {n}: scale {r['scale']:.5f} ratio {r['ratio']:.5f}"))
+    res = solve_pt_slack(load_scenario(SCENARIOS_DIR / "extension.yaml"), progress=lambda n, r: print(f"  eval {n}: scale {r['scale']:.5f} ratio {r['ratio']:.5f}"))
     settled = res.pop("settled_patella")
     doc["patellar_tendon"]["slack"] = res
     doc["initial_guess"] = {**settled, "note": "settled patella at the exercise's initial flexion with the solved PT "

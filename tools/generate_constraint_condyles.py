@@ -13,7 +13,7 @@
 
 ``--condyle-method envelope`` (with ``--reference thesis_4link | mesh_isometric | sancisi2017``)
 writes the structural alternative whose condyles are the envelope of the plateau plane along the
-traced path (``knee_drake.condyles.generate_envelope_condyles``, trimmed where the plateau cuts the
+traced path (``knee_drake.model.condyles.generate_envelope_condyles``, trimmed where the plateau cuts the
 fold) to ``constraint_based[/<reference>]/envelope/`` and ``knee_constraint_based[_<reference>]_envelope.sdf``;
 ``--reference sancisi2017`` first chooses the isometric fibres along the Sancisi et al. 2017 knee's
 motion mapped onto the Lenhart frames (``isometric_fibres_sancisi2017.csv``, ``sdf/sancisi2017/README.md``)
@@ -43,9 +43,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from knee_drake import mechanism as mech  # noqa: E402
-from knee_drake.condyles import generate_condyles, table_3_1_contact_points  # noqa: E402
-from knee_drake.constraint_model import write_constraint_sdf  # noqa: E402
+from knee_drake.model import mechanism as mech  # noqa: E402
+from knee_drake.model.condyles import generate_condyles, table_3_1_contact_points  # noqa: E402
+from knee_drake.model.constraint_model import write_constraint_sdf  # noqa: E402
 
 LINKS = ["aACL", "aPCL", "aMCL", "dMCL"]
 
@@ -141,11 +141,11 @@ def mesh_reference(run_dir, fmax=90.0):
     then the thesis's 4-link mechanism with these fibres, traced as before."""
     import isometry_search as iso
 
-    from knee_drake import constraint_model as cm
-    from knee_drake.anatomy import load_anatomy
+    from knee_drake.model import constraint_model as cm
+    from knee_drake.data.anatomy import load_anatomy
     from knee_drake.experiments.common import analysis_on_flexion_grid
-    from knee_drake.knee import build_bundles
-    from knee_drake.scenarios import LigamentsConfig
+    from knee_drake.build.knee import build_bundles
+    from knee_drake.app.scenarios import LigamentsConfig
 
     rows = list(csv.DictReader(open(Path(run_dir) / "timeseries.csv")))
     table = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
@@ -182,7 +182,7 @@ def sancisi_isometric_fibres(fmax=90.0, step=2.0):
     criterion along the Sancisi 2017 knee's passive motion mapped onto the Lenhart frames."""
     import isometry_search as iso
 
-    from knee_drake import constraint_model as cm
+    from knee_drake.model import constraint_model as cm
 
     ref = cm.sancisi2017_reference_path(np.arange(0.0, fmax + 1e-9, step))
     chosen = iso.search(ROOT / "sdf/lenhart2015/ligament_fibres.csv", ref, fmax=fmax)
@@ -198,7 +198,7 @@ def sancisi_isometric_fibres(fmax=90.0, step=2.0):
 def variant(reference, condyle_method, fmax=90.0):
     """One structural variant: mechanism ``reference`` solved 0-fmax, condyles by ``condyle_method``,
     written with its derived model (see the module docstring)."""
-    from knee_drake import constraint_model as cm
+    from knee_drake.model import constraint_model as cm
 
     if reference == "sancisi2017" and condyle_method == "table_3_1":
         sancisi_isometric_fibres(fmax)
@@ -231,10 +231,10 @@ def project_reference(out_dir: Path, fmax=90.0, step=2.0):
     whose condyles are conjugate to an internally rotating path rotate internally?"""
     import shutil
 
-    from knee_drake import constraint_model as cm
+    from knee_drake.model import constraint_model as cm
     from knee_drake.experiments import passive_flexion
     from knee_drake.experiments.common import analysis_on_flexion_grid
-    from knee_drake.scenarios import load_and_validate
+    from knee_drake.app.scenarios import load_and_validate
 
     grid = np.arange(0.0, fmax + 1e-9, step)
     ref = cm.sancisi2017_reference_path(grid)
@@ -267,8 +267,8 @@ def project_reference(out_dir: Path, fmax=90.0, step=2.0):
     shutil.copytree(ROOT / "sdf/lenhart2015", anat, ignore=shutil.ignore_patterns("*.vtk"))
     write_constraint_sdf({k: c.sphere_centres_m for k, c in geo.compartments.items()}, geo.sphere_radius_m,
                          anat / cm.sdf_name("sancisi2017", "envelope"), note="exploration: projected reference;")
-    import knee_drake.anatomy as anatomy_mod
-    import knee_drake.scenarios as sc_mod
+    import knee_drake.data.anatomy as anatomy_mod
+    import knee_drake.app.scenarios as sc_mod
 
     anatomy_mod.SDF_ROOT = out_dir
     sc_mod.SDF_DIR = out_dir
@@ -289,22 +289,22 @@ def iterate(cp, n, out_dir: Path):
     """Re-trace along the derived model's simulated motion (see module docstring)."""
     import shutil
 
-    from knee_drake.anatomy import load_anatomy
+    from knee_drake.data.anatomy import load_anatomy
     from knee_drake.experiments import passive_flexion
     from knee_drake.experiments.common import analysis_on_flexion_grid
-    from knee_drake.experiments.model_comparison import reconstruct_poses
-    from knee_drake.knee import build_bundles
-    from knee_drake.scenarios import load_and_validate
+    from knee_drake.model.constraint_model import reconstruct_poses
+    from knee_drake.build.knee import build_bundles
+    from knee_drake.app.scenarios import load_and_validate
 
     out_dir.mkdir(parents=True, exist_ok=True)
     anat = out_dir / "lenhart2015_iter"
     if anat.exists():
         shutil.rmtree(anat)
     shutil.copytree(ROOT / "sdf/lenhart2015", anat, ignore=shutil.ignore_patterns("*.vtk"))
-    import knee_drake.anatomy as anatomy_mod
+    import knee_drake.data.anatomy as anatomy_mod
 
     anatomy_mod.SDF_ROOT = out_dir  # load the copy
-    import knee_drake.scenarios as sc_mod
+    import knee_drake.app.scenarios as sc_mod
 
     sc_mod.SDF_DIR = out_dir
     prev = None
@@ -330,7 +330,7 @@ def iterate(cp, n, out_dir: Path):
         if it == n:
             break
         poses = reconstruct_poses(g, build_bundles(load_anatomy("lenhart2015_iter"), sc.knee.ligaments, sc.knee))
-        from knee_drake.kinematics import jcs_angles
+        from knee_drake.model.kinematics import jcs_angles
 
         q = np.array([[*jcs_angles(R), *t] for R, t in poses])
         p = mech.Path(g["flexion_deg"], q, np.zeros((len(q), 1)), ["simulated"], np.zeros(len(q)), np.zeros(len(q)),

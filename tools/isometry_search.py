@@ -4,7 +4,7 @@ isometric fibre (femoral point, tibial point) of the Lenhart 2015 attachment foo
 Method (documented in the output CSV, column ``method``):
 
 1. Reference path: the spherical model's passive flexion, computed kinematically with
-   :mod:`knee_drake.mechanism` — both condyle spheres on their plateau planes (2 sphere–plane
+   :mod:`knee_drake.model.mechanism` — both condyle spheres on their plateau planes (2 sphere–plane
    constraints from ``contact.yaml``) and the 3 remaining DOF at each flexion chosen by minimum
    potential energy of all 12 bundles (Eq. 3.2 law, ``ligaments.csv``) plus gravity on the tibia
    (4 kg, COM (6, −173, 0) mm, supine: gravity along femur −x); SLSQP; 0→90° in 2° steps.
@@ -39,7 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from knee_drake.errors import KneeDrakeError  # noqa: E402
-from knee_drake import mechanism as mech  # noqa: E402
+from knee_drake.model import mechanism as mech  # noqa: E402
 
 BUNDLE_FIBRES = {
     "aACL": [f"ACLam{i}" for i in range(1, 7)],

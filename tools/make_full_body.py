@@ -9,7 +9,7 @@ Reads ``gait2354_simbody.osim`` (segments, masses, inertias, joint centres and a
 - ``sdf/fullbody/meshes/<segment>.obj``: the segment's bone meshes, merged, scaled, decimated;
 - ``sdf/fullbody/model.yaml``: the scaling, the coordinate table (SDF joint ↔ OpenSim coordinate),
   the foot contact spheres and the measured standing height and mass (read by
-  ``knee_drake.fullbody``);
+  ``knee_drake.build.fullbody``);
 - ``sdf/fullbody/subject01_walk/``: copies of the walking trial files that drive E6.
 
 Scaling (documented in ``sdf/fullbody/README.md``): one length factor s = 1.80 m / H, where H is

@@ -4,7 +4,7 @@ Usage: python tools/mcl_wrap_penetration.py RUN_FOLDER [RUN_FOLDER ...] [--json 
 
 For each run (a ``knee_drake run`` output folder of a passive-flexion scenario) the tibia pose in
 the femur frame is rebuilt from the recorded JCS angles and reference-point translations
-(``knee_drake.kinematics``), and every MCL element's straight line (fibres MCLs*/MCLd* and the bundles
+(``knee_drake.model.kinematics``), and every MCL element's straight line (fibres MCLs*/MCLd* and the bundles
 aMCL/dMCL against ``Med_Lig_r``; MCLp* and oMCL against ``Med_LigP_r``) is tested against the
 ellipsoid: maximum depth below the surface (mm) and the length of line inside (mm), printed on a
 flexion grid. The attachment points are the lenhart_fibres / bundles12 points of the anatomy.
@@ -23,9 +23,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # this checkout's package, not an installed one
 
-from knee_drake.anatomy import load_anatomy  # noqa: E402
-from knee_drake.kinematics import R_from_jcs  # noqa: E402
-from knee_drake.wrap_ellipsoid import LENHART_WRAP_ELLIPSOIDS, segment_penetration  # noqa: E402
+from knee_drake.data.anatomy import load_anatomy  # noqa: E402
+from knee_drake.model.kinematics import R_from_jcs  # noqa: E402
+from knee_drake.model.wrap_ellipsoid import LENHART_WRAP_ELLIPSOIDS, segment_penetration  # noqa: E402
+from knee_drake.model.ligaments import anatomy_bundles, ligament_set
 
 GRID_DEG = (0, 15, 30, 45, 60, 75, 90)
 ELEMENT_WRAP = {"MCLs": "Med_Lig_r", "MCLd": "Med_Lig_r", "MCLp": "Med_LigP_r",
@@ -52,9 +53,9 @@ def measure(run: Path) -> dict:
     table = {k: v[rising] for k, v in table.items()}
     anatomy = load_anatomy("lenhart2015")
     R, p = tibia_poses(table, anatomy.reference_point_m)
-    fibres, _ = anatomy.ligament_set("lenhart_fibres")
+    fibres, _ = ligament_set(anatomy, "lenhart_fibres")
     elements = [f for f in fibres if f.name.rstrip("0123456789") in ELEMENT_WRAP]
-    elements += [b for b in anatomy.bundles() if b.name in ELEMENT_WRAP]
+    elements += [b for b in anatomy_bundles(anatomy) if b.name in ELEMENT_WRAP]
     flex = table["flexion_deg"]
     picks = [int(np.argmin(np.abs(flex - g))) for g in GRID_DEG if flex.max() >= g - 1.0]
     out = {"run": str(run), "flexion_deg": [float(flex[i]) for i in picks], "groups": {}}

@@ -53,11 +53,11 @@ pytest: {result}
 
 ## What is checked
 
-- **Validated inputs** (`knee_drake/scenarios.py`): every scenario key is checked for type, range and
+- **Validated inputs** (`knee_drake/app/scenarios.py`): every scenario key is checked for type, range and
   enum; Hypothesis mutates a valid scenario (delete/rename/swap keys, damage the text) and
   only `KneeDrakeError`s naming the file may come out (`tests/test_scenarios.py`,
   `tests/test_cli.py`); every prefix of a real scenario file is either valid or a clear error.
-- **Health monitors** (`knee_drake/simulation.py`, limits in the scenario's `health:` section):
+- **Health monitors** (`knee_drake/build/simulation.py`, limits in the scenario's `health:` section):
   `finite_state` (NaN/Inf, every step), `separation` (`max_separation_mm`), `ligament_strain`
   (`max_strain`), `penetration` (`max_penetration_mm`) and `energy_growth` (`energy_growth_J`: the
   knee's kinetic + gravitational + ligament strain energy, `ligaments.blankevoort_energy`, may not rise

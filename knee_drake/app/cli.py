@@ -52,7 +52,7 @@ class TqdmProgress:
 
 
 def _scenarios_dir() -> Path:
-    from knee_drake.scenarios import SCENARIOS_DIR
+    from knee_drake.app.scenarios import SCENARIOS_DIR
     return SCENARIOS_DIR
 
 
@@ -72,7 +72,7 @@ def _resolve_scenario_path(text: str) -> Path:
 
 
 def cmd_list(args) -> int:
-    from knee_drake.scenarios import load_scenario
+    from knee_drake.app.scenarios import load_scenario
     folder = Path(args.dir) if args.dir else _scenarios_dir()
     files = sorted(folder.glob("*.yaml")) if folder.is_dir() else []
     if not files:
@@ -96,7 +96,7 @@ def cmd_list(args) -> int:
 
 
 def _print_summary(run_dir: Path) -> None:
-    from knee_drake.targets import format_comparisons
+    from knee_drake.data.targets import format_comparisons
     summary_path = run_dir / "summary.json"
     if not summary_path.is_file():
         print("(no summary.json)")
@@ -119,8 +119,8 @@ def _print_summary(run_dir: Path) -> None:
 def _execute(scenario, source: str, args, return_path: bool = False):
     """Validate, run and write one scenario. Returns the exit code (and the run folder)."""
     from knee_drake.experiments import get_experiment
-    from knee_drake.runs import default_run_dir, run_folder
-    from knee_drake.scenarios import validate_scenario
+    from knee_drake.app.runs import default_run_dir, run_folder
+    from knee_drake.app.scenarios import validate_scenario
 
     if getattr(args, "meshcat_html", False):
         scenario.output.meshcat_html = True
@@ -157,7 +157,7 @@ def _execute(scenario, source: str, args, return_path: bool = False):
 
 
 def cmd_run(args) -> int:
-    from knee_drake.scenarios import load_scenario
+    from knee_drake.app.scenarios import load_scenario
     path = _resolve_scenario_path(args.file)
     scenario = load_scenario(path, args.set or [])
     if not scenario.name:
@@ -173,7 +173,7 @@ def _run_dir(text: str) -> Path:
 
 
 def cmd_rerun(args) -> int:
-    from knee_drake.scenarios import load_scenario
+    from knee_drake.app.scenarios import load_scenario
     run_dir = _run_dir(args.run_dir)
     scenario = load_scenario(run_dir / "scenario.yaml")
     code, new_dir = _execute(scenario, str(run_dir / "scenario.yaml"), args, return_path=True)
@@ -199,7 +199,7 @@ def _compare_summaries(old_path: Path, new_path: Path) -> str:
 
 
 def cmd_show(args) -> int:
-    from knee_drake.runs import read_status
+    from knee_drake.app.runs import read_status
     run_dir = _run_dir(args.run_dir)
     print(f"run folder: {run_dir}")
     print(f"STATUS: {read_status(run_dir) or '(missing: not a knee_drake run folder?)'}")
@@ -221,7 +221,7 @@ def cmd_show(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from knee_drake.report import DEFAULT_OUT, make_report
+    from knee_drake.app.report import DEFAULT_OUT, make_report
     result = make_report(args.run_dirs, out_dir=Path(args.out) if args.out else DEFAULT_OUT,
                          runs_dir=Path(args.runs_dir) if args.runs_dir else None,
                          overrides=args.set or [], only=args.only or [])
@@ -234,7 +234,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from knee_drake.sweeps import expand_cases, load_sweep, resolve_sweep_path, run_sweep
+    from knee_drake.app.sweeps import expand_cases, load_sweep, resolve_sweep_path, run_sweep
     path = resolve_sweep_path(args.file)
     sweep = load_sweep(path, extra_overrides=args.set or [], samples=args.samples)
     if args.dry_run:
@@ -263,8 +263,8 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_export_osim(args) -> int:
-    from knee_drake.opensim_export import export_osim
-    from knee_drake.scenarios import load_scenario
+    from knee_drake.app.opensim_export import export_osim
+    from knee_drake.app.scenarios import load_scenario
     path = _resolve_scenario_path(args.scenario)
     scenario = load_scenario(path, args.set or [])
     out = Path(args.out) if args.out else Path(f"{scenario.name or path.stem}.osim")

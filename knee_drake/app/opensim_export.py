@@ -18,7 +18,7 @@ What maps to what (SI throughout, both programs):
   body-fixed, in order: ``rotation1`` = ``knee_flexion_r`` about the femoral medial axis (0, 0, −1);
   ``rotation2`` = ``knee_adduction_r`` about the floating axis (0 → anterior, (1, 0, 0) after
   rotation1); ``rotation3`` = ``knee_rotation_r`` (internal +) about the tibial long axis (0, 1, 0).
-  This is Drake's ``RpyFloatingJoint`` of :mod:`knee_drake.knee` (yaw = flexion, pitch = adduction,
+  This is Drake's ``RpyFloatingJoint`` of :mod:`knee_drake.build.knee` (yaw = flexion, pitch = adduction,
   roll = internal, R_FT = R_J Rz Ry Rx R_J^T), coordinate for coordinate. The translations
   ``knee_tx_r`` / ``knee_ty_r`` / ``knee_tz_r`` are the tibia origin in the femur frame (anterior,
   superior, lateral, m); Drake's joint stores the same vector in its joint frame
@@ -132,9 +132,9 @@ def _plateau_frame(normal, axis1) -> np.ndarray:
 
 
 def knee_model_data(scenario, reference_force_N: float = DEFAULT_REFERENCE_FORCE_N) -> dict:
-    """Everything the .osim needs, from a :class:`knee_drake.scenarios.Scenario` (SI)."""
-    from knee_drake.anatomy import load_anatomy
-    from knee_drake.knee import build_bundles
+    """Everything the .osim needs, from a :class:`knee_drake.app.scenarios.Scenario` (SI)."""
+    from knee_drake.data.anatomy import load_anatomy
+    from knee_drake.build.knee import build_bundles
 
     kc = scenario.knee
     if kc.articular != "spherical":
@@ -217,7 +217,7 @@ def osim_tree(data: dict, source: str = "") -> ET.ElementTree:
     """The OpenSim document (an ``ElementTree``) for :func:`knee_model_data` output."""
     doc = ET.Element("OpenSimDocument", Version=OPENSIM_DOCUMENT_VERSION)
     model = _sub(doc, "Model", name=data["name"])
-    _sub(model, "credits", "knee_drake (Drake spherical knee, thesis model M1) exported by knee_drake.opensim_export; "
+    _sub(model, "credits", "knee_drake (Drake spherical knee, thesis model M1) exported by knee_drake.app.opensim_export; "
                            "anatomy Lenhart et al. 2015 (OpenSim-JAM, Apache-2.0)")
     _sub(model, "publications", f"source scenario: {source}" if source else "")
     _sub(model, "length_units", "meters")

@@ -253,7 +253,7 @@ class RunInfo:
 
 def read_run(path) -> RunInfo:
     """Read one run folder; raises ``KneeDrakeError`` if it is not one."""
-    from knee_drake.runs import read_status
+    from knee_drake.app.runs import read_status
 
     path = Path(path)
     if not path.is_dir():
@@ -265,7 +265,7 @@ def read_run(path) -> RunInfo:
     text = scen_path.read_text(encoding="utf-8")
     scenario = None
     try:
-        from knee_drake.scenarios import load_scenario
+        from knee_drake.app.scenarios import load_scenario
 
         scenario = load_scenario(scen_path)
         experiment, name = scenario.experiment, scenario.name or path.name
@@ -295,7 +295,7 @@ def report_scenarios(folder=None) -> list[Path]:
     """Scenario files of ``folder`` (default ``scenarios/``) whose experiment the report has a
     section for and which is installed."""
     from knee_drake.experiments import get_experiment
-    from knee_drake.scenarios import SCENARIOS_DIR, load_scenario
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario
 
     folder = Path(folder) if folder else SCENARIOS_DIR
     chosen = []
@@ -317,8 +317,8 @@ def run_scenarios(paths, runs_dir, overrides=(), progress_bar: bool = True) -> l
     from tqdm import tqdm
 
     from knee_drake.experiments import get_experiment
-    from knee_drake.runs import run_folder
-    from knee_drake.scenarios import load_scenario, validate_scenario
+    from knee_drake.app.runs import run_folder
+    from knee_drake.app.scenarios import load_scenario, validate_scenario
 
     runs_dir = Path(runs_dir)
     runs_dir.mkdir(parents=True, exist_ok=True)
@@ -610,7 +610,7 @@ def finding_rows(run: RunInfo) -> list[list[str]]:
 def provenance(runs: list[RunInfo]) -> list[dict]:
     """For every anatomy used: its README text and ligaments.csv rows (name, fibres, L0, k, K1,
     K2, source, derivation)."""
-    from knee_drake.scenarios import SDF_DIR
+    from knee_drake.app.scenarios import SDF_DIR
 
     anatomies = []
     for r in runs:
@@ -728,7 +728,7 @@ def write_report(run_dirs, out_dir=DEFAULT_OUT) -> dict:
     now = _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat()
     inside, total = _score(runs)
     from knee_drake import __version__ as kd_version
-    from knee_drake.runs import run_metadata
+    from knee_drake.app.runs import run_metadata
 
     here = run_metadata()
     git = here.get("git") or {}

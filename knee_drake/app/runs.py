@@ -26,7 +26,6 @@ The CLI uses :func:`run_folder`::
 """
 
 import contextlib
-import dataclasses as dc
 import datetime as _dt
 import json
 import math
@@ -39,38 +38,14 @@ import sys
 import threading
 import time
 import traceback
-import typing
 from pathlib import Path
 
 import numpy as np
 
 from knee_drake.errors import KneeDrakeError
+from knee_drake.experiments.result import ExperimentResult, Progress
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-
-
-class Progress(typing.Protocol):
-    """What experiments receive as ``progress``: a callable taking the fraction done
-    (0..1) and a short message. Experiments call it at most every few percent; it must
-    be cheap and must not raise. ``None`` means no progress reporting."""
-
-    def __call__(self, fraction: float, message: str = "") -> None: ...
-
-
-@dc.dataclass
-class ExperimentResult:
-    """What every experiment's ``run`` returns."""
-
-    # Column name (with unit suffix, e.g. "flexion_deg") -> 1-D array; all the same length.
-    timeseries: dict[str, np.ndarray] = dc.field(default_factory=dict)
-    # JSON-able summary; "comparisons" holds a list of knee_drake.targets.compare rows.
-    summary: dict = dc.field(default_factory=dict)
-    # File stem -> matplotlib Figure, written as <stem>.png.
-    figures: dict = dc.field(default_factory=dict)
-    # Meshcat.StaticHtml() text, written as replay.html.
-    replay_html: str | None = None
-    # Relative file name -> text or bytes.
-    extra_files: dict[str, str | bytes] = dc.field(default_factory=dict)
+REPO_ROOT = Path(__file__).resolve().parents[2]
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -191,7 +166,7 @@ def _safe_relative(name: str, what: str) -> str:
 
 
 def _scenario_yaml(scenario) -> str:
-    from knee_drake.scenarios import scenario_to_yaml
+    from knee_drake.app.scenarios import scenario_to_yaml
     return scenario_to_yaml(scenario)
 
 

@@ -31,7 +31,7 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from knee_drake import paths
 from knee_drake.errors import KneeDrakeError
-from knee_drake.ligaments import LIGAMENT_SETS, LIGAMENT_WRAPPINGS, LigamentEdit
+from knee_drake.model.ligaments import LIGAMENT_SETS, LIGAMENT_WRAPPINGS, LigamentEdit
 
 
 def _resolve_annotations(cls):
@@ -66,14 +66,14 @@ MAX_TIME_STEP_S = 0.01
 
 @dc.dataclass
 class LigamentsConfig:
-    """Which bundles exist and how they are edited (see ``knee_drake.ligaments``)."""
+    """Which bundles exist and how they are edited (see ``knee_drake.model.ligaments``)."""
 
     # bundles12 (the thesis's 12 lumped bundles, ligaments.csv) | lenhart_fibres (every Lenhart
     # femur-tibia fibre as its own element, ligament_fibres.csv; edits may name fibres or groups).
     set: str = "bundles12"
     # none (straight lines) | lenhart_ellipsoids (lenhart_fibres only: the MCLs/MCLd fibres wrap
-    # Lenhart's ellipsoid Med_Lig_r, MCLp Med_LigP_r; knee_drake.wrap_ellipsoid) | lenhart_all
-    # (those + pCAP over the femur-fixed cylinder Capsule_r; knee_drake.wrap_cylinder).
+    # Lenhart's ellipsoid Med_Lig_r, MCLp Med_LigP_r; knee_drake.model.wrap_ellipsoid) | lenhart_all
+    # (those + pCAP over the femur-fixed cylinder Capsule_r; knee_drake.model.wrap_cylinder).
     wrapping: str = "none"
     # intact | no_acl (aACL + pACL removed) | no_aacl | no_pcl (aPCL + pPCL removed).
     condition: str = "intact"
@@ -91,7 +91,7 @@ class KneeConfig:
     anatomy: str = "lenhart2015"
     # spherical (M1) | constraint_based (M2) | mesh (hydroelastic meshes).
     articular: str = "spherical"
-    # constraint_based only: which traced mechanism made the condyles (knee_drake.constraint_model):
+    # constraint_based only: which traced mechanism made the condyles (knee_drake.model.constraint_model):
     # thesis_4link (knee_constraint_based.sdf, the thesis's) | mesh_isometric (fibres isometric
     # along the mesh-contact knee's path; knee_constraint_based_mesh_isometric.sdf) | sancisi2017
     # (fibres isometric along the Sancisi et al. 2017 knee's motion; ..._sancisi2017.sdf).
@@ -106,7 +106,7 @@ class KneeConfig:
     # model: link_line (the thesis's: strings on the rods' attachments, slack = link length) |
     # lenhart (the Lenhart mean bundles as in ligaments.csv). Default link_line, by measurement: with
     # the Lenhart aACL (11 % slack at 0°) the aACL link stretches to 1.08 once the leg's weight pulls
-    # the tibia off the plateaus (>55°); on the link line all four stay within ±5 % (knee_drake.constraint_model).
+    # the tibia off the plateaus (>55°); on the link line all four stay within ±5 % (knee_drake.model.constraint_model).
     constraint_bundles: str = "link_line"
     # Add the patella, patellar and quadriceps tendons (M3).
     patella: bool = False
@@ -221,7 +221,7 @@ class GaitConfig:
     duration_s: float = 1.2
     # Beyond the recorded IK (0.4-1.6 s, 35 ms short of a gait cycle): none = error; periodic =
     # the recorded cycle replayed with the measured right-cycle period and a C2 bridge of
-    # continuation_blend_s (s) either side of the seam (knee_drake.gait_continuation).
+    # continuation_blend_s (s) either side of the seam (knee_drake.model.gait_continuation).
     continuation: str = "none"
     continuation_blend_s: float = 0.05
     # Reference where the recorded GRF loads both feet: lowest_sphere = only the lowest sphere on
@@ -255,7 +255,7 @@ class GaitConfig:
     # gives) or recorded_grf = the centre of mass also follows the forward path the measured AP GRF
     # implies, the loaded feet fixed (knee_drake.experiments.gait.recorded_com_forward_m).
     com_forward: str = "odometry"
-    # Multiplies every joint servo's gains (knee_drake.fullbody.DEFAULT_GAINS).
+    # Multiplies every joint servo's gains (knee_drake.build.fullbody.DEFAULT_GAINS).
     gain_scale: float = 1.0
     # The pelvis trajectory marker (weak spring-damper at the pelvis centre of mass).
     pelvis_spring_N_per_m: float = 2000.0
@@ -313,7 +313,7 @@ class ExtensionConfig:
     settle_s: float = 0.3
     # Quadriceps forcing function: STAND-IN for Caruntu & Hefzy's (unpublished): samples
     # (x = time fraction 0..1 of duration_s, or knee flexion in deg for mode "flexion"), N.
-    # Empty = the documented smooth bell (knee_drake.patellofemoral.default_quadriceps_table).
+    # Empty = the documented smooth bell (knee_drake.model.patellofemoral.default_quadriceps_table).
     quadriceps_mode: str = "time"
     quadriceps_x: list[float] = dc.field(default_factory=list)
     quadriceps_force_N: list[float] = dc.field(default_factory=list)
@@ -324,14 +324,14 @@ class ExtensionConfig:
     stop_flexion_deg: float = 2.0
     # Sensitivity only (the thesis's protocol has none): a constant torque about the tibial long
     # axis (N·m, + internal) from the settle on, to test how the tibial rotation moves the
-    # medial/lateral split (knee_drake.frontal_balance).
+    # medial/lateral split (knee_drake.model.frontal_balance).
     axial_torque_N_m: float = 0.0
 
 
 @dc.dataclass
 class ConstraintConfig:
     """M2 constraint-based model: the mechanism traced by ``constraint_trace`` (see
-    ``knee_drake.constraint_model``)."""
+    ``knee_drake.model.constraint_model``)."""
 
     # thesis_4link: isometric aACL, aPCL, aMCL, dMCL links + minimum energy (the thesis's);
     # surface_contact: aACL, aPCL, aMCL links + Table 3.1 points on the real femoral surface;
@@ -365,7 +365,7 @@ class OutputConfig:
 
 @dc.dataclass
 class HealthConfig:
-    """Limits of the run-time health monitors (``knee_drake.simulation.HealthLimits``); a run
+    """Limits of the run-time health monitors (``knee_drake.build.simulation.HealthLimits``); a run
     whose monitor trips stops with STATUS ``FAILED: monitor '<name>': ...`` and keeps its
     partial time series."""
 
@@ -741,7 +741,7 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
     k = s.knee
     anatomy_ok = isinstance(k.anatomy, str) and bool(k.anatomy) and "/" not in k.anatomy \
         and "\\" not in k.anatomy and k.anatomy not in (".", "..")
-    from knee_drake.anatomy import extra_sdf_dirs, find_anatomy_folder
+    from knee_drake.data.anatomy import extra_sdf_dirs, find_anatomy_folder
     anatomy_folder = find_anatomy_folder(k.anatomy, root=SDF_DIR) if anatomy_ok else None
     if not anatomy_ok or anatomy_folder is None:
         found = sorted({p.name for base in [SDF_DIR, *extra_sdf_dirs()] if base.is_dir()
@@ -791,7 +791,7 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
     if (edits_ok and lig.condition in CONDITIONS and lig.set in LIGAMENT_SETS and csv_path is not None
             and csv_path.is_file()):
         # Bundle names are known only to the anatomy: let the ligament module judge.
-        from knee_drake.ligaments import apply_edits, load_bundles, load_fibres
+        from knee_drake.model.ligaments import apply_edits, load_bundles, load_fibres
         try:
             fibres_csv = anatomy_folder / "ligament_fibres.csv"
             if lig.set == "lenhart_fibres" and not fibres_csv.is_file():
@@ -909,7 +909,7 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
             bad(f"gait.{key}", f"no file {name!r} under {SDF_DIR / 'fullbody' / 'subject01_walk'}")
 
     c = s.constraint
-    from knee_drake.constraint_model import FIFTH_LINKS, REFERENCES
+    from knee_drake.model.constraint_model import FIFTH_LINKS, REFERENCES
     enum("constraint.reference", c.reference, REFERENCES)
     enum("constraint.fifth_link", c.fifth_link, FIFTH_LINKS)
     enum("constraint.condyle_method", c.condyle_method, ("table_3_1", "envelope"))

@@ -69,7 +69,7 @@ class FullBody:
     #: actuated coordinate names, in actuator order (the desired-state port's order).
     actuated: list = field(default_factory=list)
     gains: dict = field(default_factory=dict)
-    #: The detailed right knee (knee_drake.knee.KneeModel) when it replaces the revolute, else None.
+    #: The detailed right knee (knee_drake.build.knee.KneeModel) when it replaces the revolute, else None.
     #: Then ``knee_angle_r`` maps onto the knee's JCS flexion with the opposite sign (OpenSim's
     #: knee_angle_r is negative in flexion) and is driven by an explicit servo, not an actuator.
     knee: object = None
@@ -122,13 +122,13 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     finalized). ``gains`` maps a coordinate or a group (hip, knee, ankle, subtalar, mtp, lumbar) to
     (kp, kd); ``gain_scale`` multiplies all of them.
 
-    ``right_knee`` (a :class:`knee_drake.scenarios.KneeConfig`) replaces the right knee's revolute
-    by the detailed knee (:func:`knee_drake.knee.attach_knee`): the Lenhart femur frame is welded to
+    ``right_knee`` (a :class:`knee_drake.app.scenarios.KneeConfig`) replaces the right knee's revolute
+    by the detailed knee (:func:`knee_drake.build.knee.attach_knee`): the Lenhart femur frame is welded to
     femur_r at gait2354's knee centre (the tibia_r origin at 0°; both frames x anterior, y superior,
     z lateral, so no rotation), tibia_r is welded to the knee's tibia, and the ligament system,
     contact reporter and a spatial-force multiplexer (``num_extra_force_inputs`` spare inputs) are
     added; ``FullBody.knee`` holds its handles. ``plant_config`` must then suit the knee
-    (``knee_drake.knee.knee_plant_config``)."""
+    (``knee_drake.build.knee.knee_plant_config``)."""
     data = load_model_data(folder)
     plant, scene_graph = AddMultibodyPlant(plant_config, builder)
     parser = Parser(plant)
@@ -148,7 +148,7 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     if right_knee is not None:
         from pydrake.math import RigidTransform
 
-        from knee_drake.knee import attach_knee
+        from knee_drake.build.knee import attach_knee
 
         joint = plant.GetJointByName("knee_angle_r", model)
         for i in range(plant.num_actuators()):
@@ -173,7 +173,7 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     sign = {}
     for c in data["coordinates"]:
         if attached is not None and c["name"] == "knee_angle_r":
-            from knee_drake.knee import IDX_FLEXION
+            from knee_drake.build.knee import IDX_FLEXION
 
             j = attached.joint
             index[c["name"]] = (j.position_start() + IDX_FLEXION, j.velocity_start() + IDX_FLEXION)
@@ -191,7 +191,7 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(segs))
     knee = None
     if attached is not None:
-        from knee_drake.knee import add_knee_systems
+        from knee_drake.build.knee import add_knee_systems
 
         knee = add_knee_systems(builder, plant, scene_graph, attached, right_knee, num_extra_force_inputs)
     return FullBody(plant=plant, scene_graph=scene_graph, model=model, ground=ground, data=data, index=index,

@@ -3,7 +3,7 @@
 ``add_knee`` loads ``sdf/<anatomy>/knee_<articular>.sdf`` into a ``MultibodyPlant``, welds the femur
 supine (horizontal, anterior up, so gravity pulls the tibia into flexion), connects femur→tibia with
 a 6-DOF ``RpyFloatingJoint`` whose coordinates are the Grood–Suntay angles (see
-:mod:`knee_drake.kinematics`), adds the ligament bundles as one :class:`LigamentSystem`, and returns
+:mod:`knee_drake.model.kinematics`), adds the ligament bundles as one :class:`LigamentSystem`, and returns
 handles. Frames and conventions: ``docs/architecture.md``.
 """
 
@@ -19,11 +19,11 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, ExternallyAppliedSpatialForceMultiplexer
 from pydrake.multibody.tree import FixedOffsetFrame, RpyFloatingJoint
 
-from knee_drake.anatomy import Anatomy, load_anatomy
-from knee_drake.contact import ContactReporter
+from knee_drake.data.anatomy import Anatomy, load_anatomy
+from knee_drake.systems.contact import ContactReporter
 from knee_drake.errors import KneeDrakeError
-from knee_drake.kinematics import JCS_FRAME_ROTATION
-from knee_drake.ligaments import LIGAMENT_WRAPPINGS, Bundle, LigamentSystem, apply_edits, lenhart_group
+from knee_drake.model.kinematics import JCS_FRAME_ROTATION
+from knee_drake.model.ligaments import LIGAMENT_WRAPPINGS, Bundle, LigamentSystem, apply_edits, lenhart_group, ligament_set
 
 #: Femur pose in world (supine): femur +x (anterior) → world +z (up), femur +y (towards the hip)
 #: → world −x, femur +z (lateral) → world −y. Gravity (−z world) then points along the femur's
@@ -60,8 +60,8 @@ class KneeModel:
     #: Free inputs of ``force_mux`` that extra force systems (drawer loads, tendons) connect to.
     spare_force_inputs: list = field(default_factory=list)
     #: M3 only (``knee.patella: true``), else None: the patella body, the femur→patella joint
-    #: (:mod:`knee_drake.patellofemoral` conventions), the tendon system, the quadriceps source and
-    #: the data/handles (:class:`knee_drake.patellofemoral.PatellaHandles`).
+    #: (:mod:`knee_drake.model.patellofemoral` conventions), the tendon system, the quadriceps source and
+    #: the data/handles (:class:`knee_drake.model.patellofemoral.PatellaHandles`).
     patella: object = None
     patella_joint: object = None
     tendons: object = None
@@ -100,7 +100,7 @@ class KneeModel:
 
 def add_jcs_joint(plant, femur, tibia, angular_damping_N_m_s: float) -> RpyFloatingJoint:
     """The 6-DOF femur→tibia joint whose coordinates are the Grood–Suntay angles
-    (:data:`knee_drake.kinematics.JCS_FRAME_ROTATION` orients both joint frames) and the
+    (:data:`knee_drake.model.kinematics.JCS_FRAME_ROTATION` orients both joint frames) and the
     translation of the tibia origin; damping on the angular velocity only."""
     X_J = RigidTransform(JCS_FRAME_ROTATION, [0.0, 0.0, 0.0])
     frame_f = plant.AddFrame(FixedOffsetFrame("femur_jcs", femur.body_frame(), X_J))
@@ -125,18 +125,18 @@ def build_bundles(anatomy: Anatomy, ligaments_config, knee_config=None) -> list[
     """The anatomy's bundles after the scenario's condition and surgery edits, with the scenario's
     damping applied to every bundle. With ``knee_config`` of the constraint-based knee and
     ``constraint_bundles: link_line`` the mechanism's link bundles are first moved onto its links
-    (:func:`knee_drake.constraint_model.link_line_bundles`), so edits apply to those."""
-    elements, groups = anatomy.ligament_set(getattr(ligaments_config, "set", "bundles12"))
+    (:func:`knee_drake.model.constraint_model.link_line_bundles`), so edits apply to those."""
+    elements, groups = ligament_set(anatomy, getattr(ligaments_config, "set", "bundles12"))
     if (knee_config is not None and knee_config.articular == "constraint_based"
             and getattr(knee_config, "constraint_bundles", "lenhart") == "link_line"):
-        from knee_drake.constraint_model import link_line_bundles
+        from knee_drake.model.constraint_model import link_line_bundles
 
         elements = link_line_bundles(elements, knee_config.constraint_reference, anatomy.name)
     wraps = ligament_wraps(elements, ligaments_config)
     if wraps:
         # A wrapped fibre keeps its Lenhart reference strain at 0°: L0 scales with the wrapped
         # over the straight reference length (k in N/strain kept, K2 = k/L0, K1 = K2/(4 eps1 L0)).
-        from knee_drake.wrap_ellipsoid import wrapped_reference_lengths
+        from knee_drake.model.wrap_ellipsoid import wrapped_reference_lengths
 
         wrapped = wrapped_reference_lengths(elements, wraps)
         rescaled = []
@@ -158,7 +158,7 @@ def build_bundles(anatomy: Anatomy, ligaments_config, knee_config=None) -> list[
 def ligament_wraps(bundles, ligaments_config) -> dict:
     """Wrap surfaces of the scenario's wrapping option: ``{bundle name: surface}`` for the bundles
     present (empty for ``none``). ``lenhart_ellipsoids``: each fibre of a Lenhart MCL group gets its
-    tibia-fixed ellipsoid (knee_drake.wrap_ellipsoid.LENHART_WRAPPED_GROUPS); ``lenhart_all``: also
+    tibia-fixed ellipsoid (knee_drake.model.wrap_ellipsoid.LENHART_WRAPPED_GROUPS); ``lenhart_all``: also
     each pCAP fibre the femur-fixed cylinder Capsule_r (wrap_cylinder.LENHART_ALL_WRAPPED_GROUPS)."""
     mode = getattr(ligaments_config, "wrapping", "none")
     if mode == "none":
@@ -166,8 +166,8 @@ def ligament_wraps(bundles, ligaments_config) -> dict:
     if mode not in LIGAMENT_WRAPPINGS:
         raise KneeDrakeError(f"knee.ligaments.wrapping: unknown option {mode!r}; "
                              f"known: {', '.join(LIGAMENT_WRAPPINGS)}")
-    from knee_drake.wrap_cylinder import LENHART_ALL_WRAPPED_GROUPS, LENHART_WRAP_OBJECTS
-    from knee_drake.wrap_ellipsoid import LENHART_WRAPPED_GROUPS
+    from knee_drake.model.wrap_cylinder import LENHART_ALL_WRAPPED_GROUPS, LENHART_WRAP_OBJECTS
+    from knee_drake.model.wrap_ellipsoid import LENHART_WRAPPED_GROUPS
 
     groups = LENHART_ALL_WRAPPED_GROUPS if mode == "lenhart_all" else LENHART_WRAPPED_GROUPS
     out = {}
@@ -182,7 +182,7 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
              before_finalize=None) -> KneeModel:
     """Add the knee (plant, scene graph, ligament system, contact reporter) to ``builder``.
 
-    ``knee_config`` is a :class:`knee_drake.scenarios.KneeConfig`; ``plant_config`` a
+    ``knee_config`` is a :class:`knee_drake.app.scenarios.KneeConfig`; ``plant_config`` a
     ``MultibodyPlantConfig``. ``num_extra_force_inputs`` reserves inputs on the spatial-force
     multiplexer for other force systems (drawer load, tendons). ``before_finalize(plant, femur,
     tibia)``, if given, is called just before ``plant.Finalize()`` (after the femur weld and the
@@ -195,7 +195,7 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
     reference = getattr(knee_config, "constraint_reference", "thesis_4link")
     condyle_method = getattr(knee_config, "condyle_method", "table_3_1")
     if articular == "constraint_based" and (reference, condyle_method) != ("thesis_4link", "table_3_1"):
-        from knee_drake.constraint_model import sdf_name
+        from knee_drake.model.constraint_model import sdf_name
 
         sdf = sdf.with_name(sdf_name(reference, condyle_method))
         if not sdf.is_file():
@@ -203,8 +203,8 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
                                  "(tools/generate_constraint_condyles.py)")
     link_boxes = sdf_link_mesh_boxes(sdf)  # also a clear error for a malformed .obj
     pf_data = None
-    if with_patella:  # M3: knee_drake.patellofemoral
-        from knee_drake import patellofemoral as pf
+    if with_patella:  # M3: knee_drake.model.patellofemoral
+        from knee_drake.model import patellofemoral as pf
 
         pf_data = pf.load_patellofemoral(anatomy.folder)
     plant, scene_graph = AddMultibodyPlant(knee_plant_config(plant_config, articular, with_patella), builder)

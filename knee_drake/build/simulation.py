@@ -12,11 +12,11 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
-from knee_drake.contact import COMPARTMENTS, PER_COMPARTMENT
+from knee_drake.systems.contact import COMPARTMENTS, PER_COMPARTMENT
 from knee_drake.errors import SimulationFailed
-from knee_drake.kinematics import reference_point_translation
-from knee_drake.knee import IDX_FLEXION, KneeModel, add_knee
-from knee_drake.loading import FlexionDriver
+from knee_drake.model.kinematics import reference_point_translation
+from knee_drake.build.knee import IDX_FLEXION, KneeModel, add_knee
+from knee_drake.systems.loading import FlexionDriver
 
 
 @dataclass
@@ -40,7 +40,7 @@ class HealthLimits:
 
     @classmethod
     def from_scenario(cls, scenario) -> "HealthLimits":
-        """The limits of ``scenario.health`` (a :class:`knee_drake.scenarios.HealthConfig`);
+        """The limits of ``scenario.health`` (a :class:`knee_drake.app.scenarios.HealthConfig`);
         the defaults when the scenario has no such section."""
         h = getattr(scenario, "health", None)
         if h is None:
@@ -66,11 +66,11 @@ class KneeSim:
 
 def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_inputs=0,
                    meshcat=None, before_finalize=None, extra_systems_do_work: bool = True) -> KneeSim:
-    """Knee + optional flexion driver (``schedule`` as :class:`knee_drake.loading.FlexionSchedule`)
+    """Knee + optional flexion driver (``schedule`` as :class:`knee_drake.systems.loading.FlexionSchedule`)
     + loggers at ``scenario.output.sample_period_s``. ``extra_systems(builder, knee)`` may add and
     connect more systems (it must connect the reserved force inputs) and return a dict of loggers;
     ``extra_systems_do_work=False`` says they only observe (recorders), so the energy monitor stays on.
-    ``before_finalize(plant, femur, tibia)`` is passed to :func:`knee_drake.knee.add_knee` (add
+    ``before_finalize(plant, femur, tibia)`` is passed to :func:`knee_drake.build.knee.add_knee` (add
     frames / force elements to the plant before it is finalized)."""
     builder = DiagramBuilder()
     knee = add_knee(builder, scenario.knee, scenario.plant_config, num_extra_force_inputs,
@@ -92,7 +92,7 @@ def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_
     if extra_systems is not None:
         loggers.update(extra_systems(builder, knee) or {})
     if meshcat is not None:
-        from knee_drake.visualization import add_visualization
+        from knee_drake.build.visualization import add_visualization
 
         add_visualization(builder, knee, meshcat)
     diagram = builder.Build()
@@ -110,9 +110,9 @@ def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_
 def knee_energy(sim: KneeSim, root_context) -> float:
     """Mechanical energy (J) of the knee: kinetic + gravitational potential of the plant
     (the femur is welded, so the tibia's) + the ligaments' elastic strain energy
-    (:func:`knee_drake.ligaments.blankevoort_energy`). Contact's elastic energy is not
+    (:func:`knee_drake.model.ligaments.blankevoort_energy`). Contact's elastic energy is not
     included (the penalty layer is thin; it is returned as the tibia lifts off)."""
-    from knee_drake.ligaments import blankevoort_energy
+    from knee_drake.model.ligaments import blankevoort_energy
 
     plant = sim.knee.plant
     pc = plant.GetMyContextFromRoot(root_context)

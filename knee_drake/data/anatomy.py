@@ -83,30 +83,9 @@ class Anatomy:
                 f" available: {', '.join(have) or 'none'}")
         return path
 
-    def bundles(self):
-        """The ligament bundles of this data set (list of :class:`knee_drake.ligaments.Bundle`)."""
-        from knee_drake.ligaments import load_bundles
-
-        return load_bundles(self.ligaments_csv)
-
     @property
     def ligament_fibres_csv(self) -> Path:
         return self.folder / "ligament_fibres.csv"
-
-    def ligament_set(self, set_name: str = "bundles12"):
-        """The ligament elements of a set (``knee_drake.ligaments.LIGAMENT_SETS``) and the groups
-        that name several of them (name -> element names; empty for ``bundles12``)."""
-        from knee_drake.ligaments import LIGAMENT_SETS, load_fibres
-
-        if set_name == "bundles12":
-            return self.bundles(), {}
-        if set_name == "lenhart_fibres":
-            if not self.ligament_fibres_csv.is_file():
-                raise KneeDrakeError(f"knee.ligaments.set: anatomy '{self.name}' has no "
-                                     f"{self.ligament_fibres_csv.name}; use bundles12")
-            return load_fibres(self.ligament_fibres_csv, self.ligaments_csv)
-        raise KneeDrakeError(f"knee.ligaments.set: unknown set {set_name!r}; "
-                             f"known: {', '.join(LIGAMENT_SETS)}")
 
 
 def _read_yaml(path: Path) -> dict:

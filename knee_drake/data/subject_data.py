@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.ligaments import _data_lines
+from knee_drake.data.tables import data_lines
 from knee_drake.paths import SDF_ROOT
 
 #: File name of the measured kinematics inside an anatomy folder.
@@ -51,7 +51,7 @@ def load_dynamic_mri(path: Path | str = MRI_CSV) -> dict[str, dict[str, np.ndarr
     if not path.is_file():
         raise KneeDrakeError(f"{path}: dynamic-MRI kinematics file not found "
                              "(regenerate it with tools/derive_dynamic_mri.py)")
-    rows = list(csv.DictReader(_data_lines(str(path))))
+    rows = list(csv.DictReader(data_lines(str(path))))
     out: dict[str, dict[str, np.ndarray]] = {}
     for cond in sorted({r["condition"] for r in rows}):
         sel = [r for r in rows if r["condition"] == cond]

@@ -79,7 +79,7 @@ TARGETS: dict[str, Target] = {
     "e1_lateral_contact_zero_flexion": _t(
         "E1 flexion where the lateral contact force reaches 0", "deg", 32.0, None,
         "constraint-based model"),
-    # The anatomy's own subject (knee_drake.subject_data): RMS model - subject over the
+    # The anatomy's own subject (knee_drake.data.subject_data): RMS model - subject over the
     # subject's passive dynamic-MRI frames (Lenhart 2015: ~9-46° flexion). No band: a
     # distance to one measured knee, reported beside the population bands above.
     "e1_subject_internal_rotation_rms": _t(
@@ -135,7 +135,7 @@ TARGETS: dict[str, Target] = {
     "e3_medial_over_lateral": _t(
         "E3 median medial / lateral contact force ratio over the extension", "1", 2.0, None,
         "thesis: medial ~2x lateral (over >= 30° of extension: see e3_medial_gt_lateral_extent)"),
-    # The anatomy's subject (knee_drake.subject_data), as for E1 above.
+    # The anatomy's subject (knee_drake.data.subject_data), as for E1 above.
     "e3_subject_patellar_flexion_rms": _t(
         "E3 patellar flexion vs the anatomy's subject (dynamic MRI, active inertial load), RMS difference",
         "deg", "none (subject data)", None,

@@ -2,8 +2,8 @@
 
 Each experiment is one module ``knee_drake.experiments.<name>`` defining::
 
-    def run(scenario: knee_drake.scenarios.Scenario,
-            progress: knee_drake.runs.Progress | None = None) -> knee_drake.runs.ExperimentResult
+    def run(scenario: knee_drake.app.scenarios.Scenario,
+            progress: knee_drake.experiments.result.Progress | None = None) -> knee_drake.experiments.result.ExperimentResult
 
 ``run`` reads its own section of the scenario (e.g. ``scenario.passive_flexion``), calls
 ``progress(fraction, message)`` now and then if ``progress`` is given, raises
@@ -26,7 +26,7 @@ EXPERIMENTS: dict[str, str] = {
     "drawer": "knee_drake.experiments.drawer",
     "constraint_trace": "knee_drake.experiments.constraint_trace",
     "model_comparison": "knee_drake.experiments.model_comparison",
-    "gait": "knee_drake.experiments.gait",
+    "gait": "knee_drake.experiments.gait_run",
     "extension": "knee_drake.experiments.extension",
 }
 

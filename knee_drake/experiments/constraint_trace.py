@@ -1,7 +1,7 @@
 """M2 stage 1: trace the constraint mechanism 0→max flexion and generate the condyle profiles.
 
 Reads ``scenario.constraint`` (``reference``: thesis_4link | surface_contact, ``fifth_link``),
-solves the mechanism (:mod:`knee_drake.constraint_model`), traces the Table 3.1 contact points
+solves the mechanism (:mod:`knee_drake.model.constraint_model`), traces the Table 3.1 contact points
 into femoral profiles / sphere chains and reports the kinematics (JCS angles, reference-point
 translations), the constraint residuals, the smallest Jacobian singular value (distance from
 locking) and the link lengths. A mechanism that locks raises :class:`KneeDrakeError` naming the
@@ -14,9 +14,9 @@ import time
 
 import numpy as np
 
-from knee_drake import constraint_model as cm
-from knee_drake import targets
-from knee_drake.runs import ExperimentResult
+from knee_drake.model import constraint_model as cm
+from knee_drake.data import targets
+from knee_drake.experiments.result import ExperimentResult
 
 
 def run(scenario, progress=None) -> ExperimentResult:

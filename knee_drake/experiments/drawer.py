@@ -8,7 +8,7 @@ The rig (thesis §3.3.2.1, Fig 3.17; MISSION.md §2 E4/E5, §3 "drawer")
   which the battery ``scenarios/drawer_anterior.yaml`` uses, and the config default
   (``drawer.restraint: flexion``, ``scenarios/drawer_anterior_flexion.yaml``) that holds the
   *flexion coordinate only*
-  (:class:`knee_drake.loading.FlexionDriver`, a stiff PD torque about the femoral flexion axis); the
+  (:class:`knee_drake.systems.loading.FlexionDriver`, a stiff PD torque about the femoral flexion axis); the
   other five coordinates (ab/adduction, internal rotation, three translations) are free. Why: a
   foot link pinned to the ground would also restrain rotation and translation in amounts set by
   an arbitrary contact geometry (and would carry part of the drawer load), whereas a clinical
@@ -77,7 +77,7 @@ The rig (thesis §3.3.2.1, Fig 3.17; MISSION.md §2 E4/E5, §3 "drawer")
     drawer stays applied: the tibia is locked at its rotated pose and then drawn forward.
   * The bushing's wrench on the tibia is the group ``foot`` of the force balance; the rig's group
     is then zero (released).
-- **The load** (:class:`knee_drake.loading.TibialLoad`): a force at the tibial tuberosity along
+- **The load** (:class:`knee_drake.systems.loading.TibialLoad`): a force at the tibial tuberosity along
   the tibia's own anterior axis (tibia +x; −x for a posterior drawer), moving with the tibia,
   ramped 0 → ``load_N`` over ``ramp_s`` and held for ``hold_s``; optionally first an axial torque
   about the tibial long axis (rotational drawer, + = internal).
@@ -162,13 +162,13 @@ import time
 
 import numpy as np
 
-from knee_drake import targets
-from knee_drake.equilibrium import balance_of, tibia_wrenches
+from knee_drake.data import targets
+from knee_drake.build.equilibrium import balance_of, tibia_wrenches
 from knee_drake.errors import SimulationFailed
-from knee_drake.ligaments import CONDITIONS, lenhart_group
-from knee_drake.loading import FlexionSchedule, LoadProfile, TibialLoad
-from knee_drake.runs import ExperimentResult
-from knee_drake.simulation import build_knee_sim, logged, simulate, timeseries_table
+from knee_drake.model.ligaments import CONDITIONS, lenhart_group
+from knee_drake.systems.loading import FlexionSchedule, LoadProfile, TibialLoad
+from knee_drake.experiments.result import ExperimentResult
+from knee_drake.build.simulation import build_knee_sim, logged, simulate, timeseries_table
 from knee_drake.experiments.sectioning import DisplacementDrawer, share_summary
 
 #: Lenhart fibres whose tibial insertions define the tibial tuberosity.
@@ -224,7 +224,7 @@ class FootHold:
         self.engaged_at_s = None
 
     def add(self, plant, femur, tibia):
-        """``before_finalize`` hook of :func:`knee_drake.knee.add_knee`."""
+        """``before_finalize`` hook of :func:`knee_drake.build.knee.add_knee`."""
         from pydrake.math import RigidTransform, RotationMatrix
         from pydrake.multibody.tree import FixedOffsetFrame, LinearBushingRollPitchYaw
 
@@ -468,7 +468,7 @@ def run_subtest(scenario, test: dict, progress=None) -> dict:
         return float(np.mean(table[col][window(t_end)]))
 
     w_ref, w_load = window(pr["t_ref"]), window(pr["t_hold"])
-    from knee_drake.simulation import knee_kinematics
+    from knee_drake.build.simulation import knee_kinematics
 
     _, R, p = knee_kinematics(knee, logs["state"])
     # Translation of the reference point (tibial pACL attachment) along the tibia's anterior axis

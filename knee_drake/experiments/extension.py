@@ -16,8 +16,8 @@ position (lateral, proximal, posterior) in three readings: femoral axes (``patel
 JCS (``patellar_jcs_*_mm``, used for the comparison rows) and the release's patellar axes
 (``patellar_body0_*_mm``) (Figs 4.7–4.9); medial / lateral tibiofemoral and patellofemoral contact
 force (Fig 4.10) with the frontal-plane moment balance on the tibia that decides the split
-(``frontal_*``, :mod:`knee_drake.frontal_balance`); PT and QT forces. Conventions:
-:mod:`knee_drake.patellofemoral`; the readings: ``sdf/lenhart2015/README_patellofemoral.md``.
+(``frontal_*``, :mod:`knee_drake.model.frontal_balance`); PT and QT forces. Conventions:
+:mod:`knee_drake.model.patellofemoral`; the readings: ``sdf/lenhart2015/README_patellofemoral.md``.
 """
 
 from __future__ import annotations
@@ -27,14 +27,14 @@ import math
 
 import numpy as np
 
-from knee_drake import patellofemoral as pf
-from knee_drake import frontal_balance
-from knee_drake import subject_data, targets
+from knee_drake.model import patellofemoral as pf
+from knee_drake.model import frontal_balance
+from knee_drake.data import subject_data, targets
 from knee_drake.errors import KneeDrakeError
-from knee_drake.loading import FlexionSchedule, TibialLoad
-from knee_drake.runs import ExperimentResult
-from knee_drake.simulation import build_knee_sim, logged, simulate, timeseries_table
-from knee_drake.visualization import finish_replay
+from knee_drake.systems.loading import FlexionSchedule, TibialLoad
+from knee_drake.experiments.result import ExperimentResult
+from knee_drake.build.simulation import build_knee_sim, logged, simulate, timeseries_table
+from knee_drake.build.visualization import finish_replay
 from pydrake.systems.primitives import LogVectorOutput
 
 THESIS_INITIAL = {"tibial_flexion_deg": 89.8, "patellar_flexion_deg": 61.0, "adduction_deg": 4.0,
@@ -42,7 +42,7 @@ THESIS_INITIAL = {"tibial_flexion_deg": 89.8, "patellar_flexion_deg": 61.0, "add
 
 
 def quadriceps_profile(cfg) -> pf.QuadricepsProfile:
-    """The forcing function of an :class:`knee_drake.scenarios.ExtensionConfig`."""
+    """The forcing function of an :class:`knee_drake.app.scenarios.ExtensionConfig`."""
     if cfg.quadriceps_mode == "flexion" and not cfg.quadriceps_x:
         raise KneeDrakeError("extension.quadriceps_x: quadriceps_mode 'flexion' needs a force-flexion table "
                              "(the default stand-in is a force-time table)")
@@ -156,14 +156,12 @@ def pt_ratio_at_initial_flexion(scenario, pose, scale: float, profile=None) -> d
     return out
 
 
-def solve_pt_slack(scenario=None, progress=None, bracket=(0.75, 1.0), xtol=2e-4) -> dict:
-    """scipy brentq on the PT slack scale so that PT force / quadriceps = 0.6 after the settle at the
-    initial flexion. Raises KneeDrakeError if the target is not inside the bracket."""
+def solve_pt_slack(scenario, progress=None, bracket=(0.75, 1.0), xtol=2e-4) -> dict:
+    """scipy brentq on the PT slack scale s so that PT force / quadriceps = 0.6 (thesis) after the
+    settle at the extension exercise's initial flexion (``scenario``: an extension scenario, e.g.
+    scenarios/extension.yaml). Raises KneeDrakeError if the target is not inside the bracket."""
     from scipy.optimize import brentq
 
-    from knee_drake.scenarios import load_scenario, SCENARIOS_DIR
-
-    scenario = scenario or load_scenario(SCENARIOS_DIR / "extension.yaml")
     pose = approach_pose(scenario)
     profile = quadriceps_profile(scenario.extension)
     evals = []
@@ -205,7 +203,7 @@ def solve_pt_slack(scenario=None, progress=None, bracket=(0.75, 1.0), xtol=2e-4)
 
 
 def pf_folder(scenario):
-    from knee_drake.anatomy import load_anatomy
+    from knee_drake.data.anatomy import load_anatomy
 
     return load_anatomy(scenario.knee.anatomy).folder
 
@@ -272,7 +270,7 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
             progress(fraction, label)
 
     if meshcat is None and scenario.output.meshcat_html:
-        from knee_drake.visualization import make_meshcat
+        from knee_drake.build.visualization import make_meshcat
 
         meshcat = make_meshcat()
     report(0.0, "approach (tibiofemoral knee to the initial flexion)")
@@ -439,7 +437,7 @@ def summarise(scenario, sim, table, initial, profile, pt_slack_scale: float) -> 
         "initial_state": {**initial, "thesis": THESIS_INITIAL},
         # Non-zero only in a sensitivity run (not the thesis's protocol): constant axial torque, N·m.
         "axial_torque_N_m": float(cfg.axial_torque_N_m),
-        "quadriceps": {"stand_in": "smooth bell (knee_drake.patellofemoral.default_quadriceps_table) unless the scenario "
+        "quadriceps": {"stand_in": "smooth bell (knee_drake.model.patellofemoral.default_quadriceps_table) unless the scenario "
                                    "gives a table; Caruntu & Hefzy's forcing function is not public",
                        "mode": profile.mode, "interpolation": profile.interpolation, "mean_N": profile.mean_N(),
                        "x": profile.x.tolist(), "force_N": profile.force.tolist()},
@@ -502,7 +500,7 @@ def figures_for(table, summary) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from knee_drake.plotting import plot_subject_frames, subject_frames
+    from knee_drake.experiments.plotting import plot_subject_frames, subject_frames
 
     w = analysis_window(table, 2.0)
     x = table["flexion_deg"][w]

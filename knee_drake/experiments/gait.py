@@ -36,7 +36,7 @@ the belt speed (``belt``: recorded translation + belt travel, scaled by the pelv
 The lab floor and the subject's segments differ from ours; the thesis notes the same issue (§4.4).
 Options used by ``scenarios/gait_acl.yaml`` (the revolute scenarios keep the plain reference):
 ``gait.continuation: periodic`` continues the IK past 1.6 s with the measured cycle
-(:mod:`knee_drake.gait_continuation`), and three floor corrections remove measured mismatches
+(:mod:`knee_drake.model.gait_continuation`), and three floor corrections remove measured mismatches
 between the posed model and the recorded foot loading: ``toes: flat_in_stance``
 (:func:`_toes_flat_in_stance`), ``double_support: loaded_feet_on_ground`` with
 ``stance_deflection`` and ``swing_clearance: recorded`` (:func:`_ground_rules`), and two that
@@ -50,7 +50,7 @@ is available but not used (measured in :mod:`knee_drake.experiments.gait_knee`).
 Right knee (``gait.right_knee``): ``revolute`` (gait2354's knee axis, an actuated joint like the
 others) or ``detailed``: the ``knee`` section's model (Lenhart spherical knee: tibia on the 6-DOF
 JCS joint, 12 ligament bundles, condyle contact) replaces it inside the body
-(:func:`knee_drake.knee.attach_knee`); its flexion follows the recorded knee angle through an
+(:func:`knee_drake.build.knee.attach_knee`); its flexion follows the recorded knee angle through an
 explicit PD servo (``KneeFlexionServo``), the five other knee coordinates are free. Measured
 (Dec 2026): in swing the detailed knee follows within 0.5°; in the right stance (body weight, no
 muscles) it drifts into varus (adduction to ~13° by mid-stance, lateral condyle unloaded), snaps
@@ -79,11 +79,12 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Tr
 from pydrake.trajectories import PiecewisePolynomial
 from scipy.interpolate import CubicSpline
 
-from knee_drake import targets
+from knee_drake.data import targets
 from knee_drake.errors import KneeDrakeError, SimulationFailed
-from knee_drake.fullbody import PELVIS_COORDS, WALK_DIR, add_full_body
-from knee_drake.gait_data import SUBJECT01_MASS_KG, read_mot, read_trc
-from knee_drake.runs import ExperimentResult
+from knee_drake.build.fullbody import PELVIS_COORDS, WALK_DIR, add_full_body
+from knee_drake.data.gait_data import SUBJECT01_MASS_KG, read_mot, read_trc
+from knee_drake.experiments.result import ExperimentResult
+from knee_drake.model.ligaments import ligament_set as load_ligament_set  # (ligament_set is a parameter name here)
 
 G = 9.81
 #: OpenSim ground -> Drake world (see tools/make_full_body.py).
@@ -207,24 +208,23 @@ class FootForces(LeafSystem):
 
 def load_ik(cfg, t_end=None):
     """The recorded IK table; with ``gait.continuation: periodic`` continued (one right gait cycle
-    of the measured GRF as the period, :mod:`knee_drake.gait_continuation`) to ``t_end`` (s)."""
+    of the measured GRF as the period, :mod:`knee_drake.model.gait_continuation`) to ``t_end`` (s)."""
     path = WALK_DIR / cfg.ik_file
     table = read_mot(path)
     pc = continuation_for(cfg)
     if pc is not None and t_end is not None and t_end > table.time[-1]:
-        from knee_drake.gait_continuation import continue_periodically
+        from knee_drake.model.gait_continuation import continue_periodically
 
         table, _ = continue_periodically(table, pc.period_s, t_end, pc.blend_s)
     return table
 
 
 def continuation_for(cfg):
-    """The :class:`~knee_drake.gait_continuation.PeriodicContinuation` of ``gait.continuation:
+    """The :class:`~knee_drake.model.gait_continuation.PeriodicContinuation` of ``gait.continuation:
     periodic`` (period: the recorded right heel strike to the next, from the GRF), else None."""
     if cfg.continuation == "none":
         return None
-    from knee_drake.experiments.gait_knee import recorded_events
-    from knee_drake.gait_continuation import PeriodicContinuation
+    from knee_drake.model.gait_continuation import PeriodicContinuation
 
     t = read_mot(WALK_DIR / cfg.ik_file).time
     period = recorded_events(cfg)["cycle"]["duration_s"]
@@ -436,8 +436,6 @@ def _subtalar_level_in_stance(fb, cfg, ctx, t, Q):
     the same height. Returns the change range (deg) per side."""
     from scipy.optimize import brentq, minimize_scalar
 
-    from knee_drake.experiments.gait_knee import EVENT_THRESHOLD_N
-
     names = fb.coordinates
     load = foot_load_weights(cfg, t)
     w = np.where(load > EVENT_THRESHOLD_N, full_load_fraction(load), 0.0)
@@ -504,7 +502,7 @@ def foot_contact_stiffness_N_per_m(fb) -> float:
     them (k1 k2 / (k1 + k2))."""
     import re
 
-    from knee_drake.fullbody import FULLBODY_DIR
+    from knee_drake.build.fullbody import FULLBODY_DIR
 
     def first(path):
         m = re.search(r"<drake:point_contact_stiffness>([^<]+)<", (FULLBODY_DIR / path).read_text())
@@ -521,8 +519,6 @@ def recorded_toe_clearance_mm(cfg) -> dict:
     marker (``R/L.Toe.Tip``) in the middle of the swing (from 0.1 s after toe-off to 0.05 s
     before heel strike, events from the GRF) minus its lowest height in that foot's stance (the
     toes on the floor). Measured: 15.2 mm (left swing 0.79–1.25 s), 18.4 and 17.1 mm (right)."""
-    from knee_drake.experiments.gait_knee import recorded_events
-
     markers = read_trc(WALK_DIR / cfg.trc_file)
     ev = recorded_events(cfg)
     t = markers.time
@@ -566,8 +562,6 @@ def recorded_foot_pitch_deg(cfg, t) -> np.ndarray:
     0.77-0.87 s: the forefoot then slaps the floor (881 N on one sphere within one 10 ms sample,
     measured Dec 2026). This rule keeps the loaded foot on the subject's pitch while the centre
     of mass is corrected."""
-    from knee_drake.experiments.gait_knee import recorded_events
-
     markers = read_trc(WALK_DIR / cfg.trc_file)
     P = markers.positions_m()
     ev = recorded_events(cfg)
@@ -623,8 +617,6 @@ def _grf_implied_com_m(cfg, t, fit_to_m, axis: str, field: str) -> np.ndarray:
     component ``ground_force_<axis>`` of both feet (Newton: a = F/m, m = subject01's 72.6 kg), its
     mean over the recorded cycle removed (zero mean acceleration over a steady cycle), integrated
     twice (trapezoid, 1 ms), the two constants fitted by least squares to ``fit_to_m``."""
-    from knee_drake.experiments.gait_knee import recorded_events
-
     grf = read_mot(WALK_DIR / cfg.grf_file)
     mass = SUBJECT01_MASS_KG
     t = np.asarray(t, float)
@@ -761,8 +753,6 @@ def _ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflec
     correction is then smoothed in time (Gaussian, ``smooth_s``) so that it does not switch on and
     off within a frame. Returns a summary (max changes, floor errors)."""
     from scipy.optimize import least_squares
-
-    from knee_drake.experiments.gait_knee import recorded_events
 
     names = fb.coordinates
     ity = names.index("pelvis_ty")
@@ -931,26 +921,6 @@ def _simulate(diagram, context, fb, t_end, scenario, progress, label, min_pelvis
     return simulator
 
 
-def run(scenario, progress=None) -> ExperimentResult:
-    cfg = scenario.gait
-    if cfg.mode == "standing" and cfg.right_knee == "detailed":
-        from knee_drake.experiments import gait_knee
-
-        return gait_knee.run_standing(scenario, progress)
-    if cfg.mode == "standing":
-        return run_standing(scenario, progress)
-    if cfg.right_knee == "detailed" and (cfg.conditions or cfg.knee_muscle_tone_stance > 0
-                                         or cfg.knee_muscle_tone_swing > 0):
-        from knee_drake.experiments import gait_knee
-
-        return gait_knee.run(scenario, progress)
-    if cfg.mode == "tracking":
-        return run_tracking(scenario, progress)
-    if cfg.mode == "forward":
-        return run_forward(scenario, progress)
-    raise KneeDrakeError(f"gait.mode: must be standing, tracking or forward, got {cfg.mode!r}")
-
-
 def run_forward(scenario, progress=None, instrument=None) -> ExperimentResult:
     """LifeMOD's second stage: forward dynamics driven by the efforts recorded in the tracking
     stage ("trained" actuators). First the tracking run (stiff servos, the inverse-dynamics stage)
@@ -983,6 +953,29 @@ def run_forward(scenario, progress=None, instrument=None) -> ExperimentResult:
     s["inverse_stage"] = {k: inverse.summary[k] for k in ("rms_tracking_error", "max_tracking_error_deg",
                                                           "pelvis_marker", "grf_right_vertical")}
     return fwd
+
+
+#: subject01_walk1 events from the recorded GRF (20 N threshold; ``recorded_events``).
+EVENT_THRESHOLD_N = 20.0
+
+
+def recorded_events(cfg) -> dict:
+    """Heel strikes and toe-offs (s) of each foot in the recorded GRF (vertical force crossing
+    20 N), and the right gait cycle: first right heel strike after the trial start to the next."""
+    grf = read_mot(WALK_DIR / cfg.grf_file)
+    out = {}
+    for side, col in (("right", "ground_force_vy"), ("left", "1_ground_force_vy")):
+        on = grf[col] > EVENT_THRESHOLD_N
+        hs = grf.time[1:][on[1:] & ~on[:-1]]
+        to = grf.time[1:][~on[1:] & on[:-1]]
+        out[side] = {"heel_strikes_s": [float(x) for x in hs], "toe_offs_s": [float(x) for x in to]}
+    hs = [h for h in out["right"]["heel_strikes_s"] if h >= cfg.start_s]
+    t_hs, t_next = hs[0], hs[1]
+    to = [x for x in out["right"]["toe_offs_s"] if t_hs < x < t_next]
+    out["cycle"] = {"heel_strike_s": t_hs, "next_heel_strike_s": t_next, "duration_s": t_next - t_hs,
+                    "toe_off_s": to[0] if to else None,
+                    "stance_percent": 100.0 * (to[0] - t_hs) / (t_next - t_hs) if to else None}
+    return out
 
 
 def hold_standing_posture(builder, fb, cfg) -> dict:
@@ -1138,7 +1131,7 @@ def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None, ins
     builder = DiagramBuilder()
     detailed = cfg.right_knee == "detailed"
     if detailed:
-        from knee_drake.knee import knee_plant_config
+        from knee_drake.build.knee import knee_plant_config
 
         # Two spare force inputs (pelvis marker, co-contraction) + those ``instrument`` asks for.
         n_extra = 2 + int(getattr(instrument, "num_force_inputs", 0))
@@ -1181,7 +1174,7 @@ def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None, ins
             fb.knee.femur, fb.knee.tibia, [0.0, 0.20, 0.0], [0.0, -0.10, 0.0], cfg.knee_cocontraction_N))
         builder.Connect(plant.get_body_poses_output_port(), cc.get_input_port(0))
         builder.Connect(cc.get_output_port(0), fb.knee.spare_force_inputs[1])
-        from knee_drake.fullbody import DEFAULT_GAINS
+        from knee_drake.build.fullbody import DEFAULT_GAINS
 
         ik = names.index("knee_angle_r")
         kp = gain_scale * DEFAULT_GAINS["knee"][0]
@@ -1319,8 +1312,8 @@ def _knee_results(fb, X, times, table, knee_logs, context, ligament_set: str = "
     """JCS angles, reference-point translation, ligament forces and contact of the detailed knee
     during tracking, into ``table``; a summary with the terminal-swing values (the last 10 % of the
     right swing before the right heel strike, thesis Figs 4.19–4.21)."""
-    from knee_drake.contact import COMPARTMENTS, PER_COMPARTMENT
-    from knee_drake.kinematics import reference_point_translation
+    from knee_drake.systems.contact import COMPARTMENTS, PER_COMPARTMENT
+    from knee_drake.model.kinematics import reference_point_translation
 
     knee = fb.knee
     plant = fb.plant
@@ -1350,7 +1343,7 @@ def _knee_results(fb, X, times, table, knee_logs, context, ligament_set: str = "
     if ligament_set != "bundles12":
         # With a fibre set (knee.ligaments.set: lenhart_fibres) the plotted thesis bundles are the
         # sums of their fibres (bundles12 has these columns already).
-        _, groups = knee.anatomy.ligament_set(ligament_set)
+        _, groups = load_ligament_set(knee.anatomy, ligament_set)
         for bundle in ("aACL", "pACL", "LCL", "aMCL"):
             cols = [j for j, n in enumerate(names) if n in groups.get(bundle, ())]
             if f"force_{bundle}_N" not in table and cols:

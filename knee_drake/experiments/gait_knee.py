@@ -136,7 +136,9 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
-from knee_drake.gait_data import SUBJECT01_MASS_KG
+from knee_drake.data.gait_data import SUBJECT01_MASS_KG
+from knee_drake.experiments import gait
+from knee_drake.experiments.gait import EVENT_THRESHOLD_N, WALK_DIR, foot_load_weights, read_mot, recorded_events
 
 G = 9.81
 
@@ -294,7 +296,7 @@ def passive_path(knee_config):
     import dataclasses
 
     from knee_drake.experiments import passive_flexion
-    from knee_drake.scenarios import SCENARIOS_DIR, load_scenario
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario
 
     key = (knee_config.anatomy, knee_config.articular)
     if key not in _PASSIVE_PATH_CACHE:
@@ -346,7 +348,7 @@ class KneeMuscles(LeafSystem):
         self.DeclareVectorOutputPort("forces", len(self._fmax), self._calc_forces)
 
     def _ref_R(self, R_FT):
-        from knee_drake.kinematics import R_from_jcs, jcs_angles
+        from knee_drake.model.kinematics import R_from_jcs, jcs_angles
 
         fl = float(jcs_angles(R_FT)[0])
         f, a, i = self._path
@@ -451,8 +453,6 @@ def tone_profile(cfg, t0: float, t1: float):
     while the recorded foot is loaded, as in normal gait EMG (knee extensors and flexors are
     active from initial contact through mid-stance, little in mid-swing), and replay that timing
     in the forward stage like LifeMOD's trained muscles."""
-    from knee_drake.experiments.gait import foot_load_weights
-
     t = np.arange(t0, t1 + 1e-9, 0.005)
     w = np.clip(foot_load_weights(cfg, t)[:, 0] / (0.2 * SUBJECT01_MASS_KG * G), 0.0, 1.0)
     a = cfg.knee_muscle_tone_swing + (cfg.knee_muscle_tone_stance - cfg.knee_muscle_tone_swing) * w
@@ -462,31 +462,6 @@ def tone_profile(cfg, t0: float, t1: float):
 # ---------------------------------------------------------------------------
 # The E6 runs with the detailed knee: conditions, gait cycle, figures
 # ---------------------------------------------------------------------------
-
-#: subject01_walk1 events from the recorded GRF (20 N threshold; ``recorded_events``).
-EVENT_THRESHOLD_N = 20.0
-
-
-def recorded_events(cfg) -> dict:
-    """Heel strikes and toe-offs (s) of each foot in the recorded GRF (vertical force crossing
-    20 N), and the right gait cycle: first right heel strike after the trial start to the next."""
-    from knee_drake.experiments.gait import WALK_DIR, read_mot
-
-    grf = read_mot(WALK_DIR / cfg.grf_file)
-    out = {}
-    for side, col in (("right", "ground_force_vy"), ("left", "1_ground_force_vy")):
-        on = grf[col] > EVENT_THRESHOLD_N
-        hs = grf.time[1:][on[1:] & ~on[:-1]]
-        to = grf.time[1:][~on[1:] & on[:-1]]
-        out[side] = {"heel_strikes_s": [float(x) for x in hs], "toe_offs_s": [float(x) for x in to]}
-    hs = [h for h in out["right"]["heel_strikes_s"] if h >= cfg.start_s]
-    t_hs, t_next = hs[0], hs[1]
-    to = [x for x in out["right"]["toe_offs_s"] if t_hs < x < t_next]
-    out["cycle"] = {"heel_strike_s": t_hs, "next_heel_strike_s": t_next, "duration_s": t_next - t_hs,
-                    "toe_off_s": to[0] if to else None,
-                    "stance_percent": 100.0 * (to[0] - t_hs) / (t_next - t_hs) if to else None}
-    return out
-
 
 def _strikes(t, f, thr=EVENT_THRESHOLD_N):
     on = f > thr
@@ -510,8 +485,6 @@ def analyse_cycle(table, summary, cfg, events) -> dict:
     duration (the IK ends at 1.6 s, before the next right strike at 1.85 s, so the simulated window
     holds 0.4-1.6 s = the terminal swing before the strike and the cycle up to ~80 %); GRF peaks,
     GRF correlation with subject01 over the stance; knee kinematics in stance and terminal swing."""
-    from knee_drake.experiments.gait import WALK_DIR, read_mot
-
     t = table["trial_time_s"]
     bw = summary["model"]["body_weight_N"]
     T = events["cycle"]["duration_s"]
@@ -669,8 +642,7 @@ def run(scenario, progress=None):
     import time
 
     from knee_drake.errors import KneeDrakeError, SimulationFailed
-    from knee_drake.experiments import gait
-    from knee_drake.runs import ExperimentResult
+    from knee_drake.experiments.result import ExperimentResult
 
     cfg = scenario.gait
     if cfg.right_knee != "detailed":
@@ -751,7 +723,7 @@ def _comparisons(runs):
 
 
 def _comparison_rows(runs):
-    from knee_drake import targets
+    from knee_drake.data import targets
 
     rows = []
     for cond, r in runs.items():
@@ -782,8 +754,6 @@ def _figures(tables, runs, cfg, events):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from knee_drake.experiments.gait import WALK_DIR, read_mot
 
     figs = {}
     grf = read_mot(WALK_DIR / cfg.grf_file)
@@ -865,10 +835,9 @@ def run_standing(scenario, progress=None):
     secondary motion and contact forces."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from knee_drake.experiments import gait
-    from knee_drake.fullbody import DEFAULT_GAINS, add_full_body
-    from knee_drake.knee import knee_plant_config
-    from knee_drake.runs import ExperimentResult
+    from knee_drake.build.fullbody import DEFAULT_GAINS, add_full_body
+    from knee_drake.build.knee import knee_plant_config
+    from knee_drake.experiments.result import ExperimentResult
 
     cfg = scenario.gait
     builder = DiagramBuilder()
@@ -914,7 +883,7 @@ def run_standing(scenario, progress=None):
         zp.append(pelvis.EvalPoseInWorld(ctx).translation()[2])
         ang.append(np.degrees(fb.knee.jcs(ctx)))
     zp, ang = np.array(zp), np.array(ang)
-    from knee_drake.contact import PER_COMPARTMENT
+    from knee_drake.systems.contact import PER_COMPARTMENT
 
     table = {"time_s": times, "pelvis_height_m": zp, "grf_right_z_N": Fg[:, 2], "grf_left_z_N": Fg[:, 5],
              "knee_r_flexion_deg": ang[:, 0], "knee_r_adduction_deg": ang[:, 1],

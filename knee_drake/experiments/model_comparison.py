@@ -25,14 +25,13 @@ import csv
 import time
 
 import numpy as np
-from scipy.optimize import least_squares
 
-from knee_drake import constraint_model as cm
-from knee_drake import mechanism as mech
-from knee_drake import targets
+from knee_drake.model import constraint_model as cm
+from knee_drake.model.constraint_model import reconstruct_poses
+from knee_drake.data import targets
 from knee_drake.experiments import passive_flexion
 from knee_drake.experiments.common import analysis_on_flexion_grid
-from knee_drake.runs import ExperimentResult
+from knee_drake.experiments.result import ExperimentResult
 
 THESIS = {"peak_internal_rotation_deg": {"constraint_based": 24.0, "spherical": 27.0},
           "peak_adduction_deg": {"constraint_based": -1.2, "spherical": -3.2},
@@ -41,27 +40,11 @@ QUANTITIES = ("internal_rotation_deg", "adduction_deg", "ref_anterior_mm", "ref_
               "contact_medial_N", "contact_lateral_N")
 
 
-def reconstruct_poses(grid: dict, bundles) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(R_FT, t) per grid row from the JCS angles and the logged bundle lengths."""
-    out = []
-    t = np.zeros(3)
-    for i in range(len(grid["flexion_deg"])):
-        R, _ = mech.pose(np.radians([grid["flexion_deg"][i], grid["adduction_deg"][i],
-                                     grid["internal_rotation_deg"][i], 0, 0, 0]))
-        L = np.array([grid[f"length_{b.name}_mm"][i] for b in bundles]) * 1e-3
-        pf = np.array([b.p_a_m for b in bundles])
-        pt = np.array([b.p_b_m for b in bundles])
-        sol = least_squares(lambda x: np.linalg.norm(pt @ R.T + x - pf, axis=1) - L, t, xtol=1e-14, ftol=1e-14)
-        t = sol.x
-        out.append((R, t.copy()))
-    return out
-
-
 def count_touching_spheres(scenario, poses, flexion_deg) -> dict:
     """Point pairs per compartment at each pose (penetration > 0), from Drake's query object."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from knee_drake.knee import add_knee
+    from knee_drake.build.knee import add_knee
 
     builder = DiagramBuilder()
     knee = add_knee(builder, scenario.knee, scenario.plant_config)
@@ -72,7 +55,7 @@ def count_touching_spheres(scenario, poses, flexion_deg) -> dict:
     inspector = knee.scene_graph.model_inspector()
     counts = {"medial": [], "lateral": []}
     for R, t in poses:
-        from knee_drake.kinematics import jcs_angles
+        from knee_drake.model.kinematics import jcs_angles
 
         f, a, i = jcs_angles(R)
         knee.set_jcs(pc, flexion=f, adduction=a, internal=i, translation_m=t)
@@ -164,12 +147,12 @@ def run(scenario, progress=None) -> ExperimentResult:
             "subject_rms_vs_passive_mri": _subject_rms(s),
         }
         if articular == "constraint_based":
-            from knee_drake.ligaments import Bundle  # noqa: F401
+            from knee_drake.model.ligaments import Bundle  # noqa: F401
 
             sc = copy.deepcopy(scenario)
             sc.knee.articular = articular
-            from knee_drake.knee import build_bundles
-            from knee_drake.anatomy import load_anatomy
+            from knee_drake.build.knee import build_bundles
+            from knee_drake.data.anatomy import load_anatomy
 
             bundles = build_bundles(load_anatomy(sc.knee.anatomy), sc.knee.ligaments, sc.knee)
             poses = reconstruct_poses(g, bundles)
@@ -195,7 +178,7 @@ def run(scenario, progress=None) -> ExperimentResult:
     if "constraint_based" in models:
         trace = mechanism_path_table(scenario.knee.anatomy, scenario.knee.constraint_reference)
     if scenario.output.plots:
-        from knee_drake.plotting import subject_frames
+        from knee_drake.experiments.plotting import subject_frames
 
         figures = _figures(grids, models, trace, subject_frames(summaries[models[0]]))
     else:
@@ -224,7 +207,7 @@ def _figures(grids, models, trace=None, subject=None):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from knee_drake.plotting import plot_subject_frames
+    from knee_drake.experiments.plotting import plot_subject_frames
 
     style = {"spherical": "b-", "constraint_based": "r--", "mesh": "g-."}
     figs = {}

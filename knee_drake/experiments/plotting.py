@@ -31,8 +31,8 @@ def subject_frames(summary):
     with them (summary["subject_dynamic_mri"]), else None."""
     if not summary.get("subject_dynamic_mri"):
         return None
-    from knee_drake import subject_data
-    from knee_drake.anatomy import load_anatomy
+    from knee_drake.data import subject_data
+    from knee_drake.data.anatomy import load_anatomy
 
     path = subject_data.mri_file_for(load_anatomy(summary["knee"]["anatomy"]).folder)
     return subject_data.load_dynamic_mri(path) if path is not None else None

@@ -64,7 +64,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from knee_drake.loading import TibialLoad
+from knee_drake.systems.loading import TibialLoad
 
 #: The ACL's share of the anterior restraining force at a fixed anterior drawer displacement,
 #: Butler, Noyes & Grood 1980 (J Bone Joint Surg Am 62:259), as quoted in the issue brief
@@ -80,7 +80,7 @@ class DisplacementDrawer(TibialLoad):
     """A displacement-controlled drawer: a servo force at ``point_T_m`` (tibia frame, m) along a
     world-fixed direction that drives the point's displacement along that direction from a zero
     position. Disengaged (zero force) until :meth:`engage` sets the zero, the direction and the
-    ramp of the target. Same ports and logging as :class:`~knee_drake.loading.TibialLoad`
+    ramp of the target. Same ports and logging as :class:`~knee_drake.systems.loading.TibialLoad`
     (``load`` = [force along the direction x ``sign`` N, 0, force_x_W, force_y_W, force_z_W])
     plus the input ``body_spatial_velocities``. ``weight_support``: as in ``TibialLoad``."""
 

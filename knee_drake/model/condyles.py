@@ -45,8 +45,8 @@ from typing import Sequence
 
 import numpy as np
 
-from . import mechanism as mech
-from .errors import KneeDrakeError
+from knee_drake.model import mechanism as mech
+from knee_drake.errors import KneeDrakeError
 
 TABLE_3_1 = {
     # (band start deg, band end deg, lateral mm, medial mm) — thesis Table 3.1 (Freeman & Pinskerova)

@@ -4,7 +4,7 @@ Stages (each a function here, driven by ``tools/generate_constraint_condyles.py`
 ``constraint_trace`` experiment):
 
 1. **mechanism** (:func:`build_mechanism`): rigid links + (optionally) contacts, solved 0→90° by
-   :func:`knee_drake.mechanism.solve_path`. Two structures (``reference``):
+   :func:`knee_drake.model.mechanism.solve_path`. Two structures (``reference``):
 
    * ``thesis_4link`` — the thesis's: the isometric fibres aACL, aPCL, aMCL, dMCL (chosen by
      ``tools/isometry_search.py`` along the spherical model's path, ``isometric_fibres.csv``) as
@@ -26,9 +26,9 @@ Stages (each a function here, driven by ``tools/generate_constraint_condyles.py`
      Lenhart frames (:func:`sancisi2017_reference_path`, ``isometric_fibres_sancisi2017.csv``).
 
 2. **trace** (:func:`trace`, ``condyle_method``): ``table_3_1`` — the Table 3.1 points traced in
-   the femur frame (:func:`knee_drake.condyles.generate_condyles`, the thesis's); ``envelope`` —
+   the femur frame (:func:`knee_drake.model.condyles.generate_condyles`, the thesis's); ``envelope`` —
    the envelope of the plateau plane along the path (a conjugate surface,
-   :func:`knee_drake.condyles.generate_envelope_condyles`, trimmed at folds by
+   :func:`knee_drake.model.condyles.generate_envelope_condyles`, trimmed at folds by
    :func:`trim_envelope`) → profile, sphere chain (1 mm spacing, 3 mm radius), tube mesh.
 
 3. **derived model** (:func:`write_constraint_sdf`): ``knee_spherical.sdf`` with the two condyle
@@ -44,13 +44,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import least_squares
 
 from knee_drake import paths
-from knee_drake import mechanism as mech
-from knee_drake.condyles import (ContactPoints, generate_condyles, generate_envelope_condyles,
+from knee_drake.model import mechanism as mech
+from knee_drake.model.condyles import (ContactPoints, generate_condyles, generate_envelope_condyles,
                                  plateaus_from_contacts, table_3_1_contact_points)
 from knee_drake.errors import KneeDrakeError
-from knee_drake.kinematics import jcs_angles
+from knee_drake.model.kinematics import jcs_angles
 
 ROOT = paths.DATA_ROOT
 
@@ -77,7 +78,7 @@ OUT_DIR = {"thesis_4link": "constraint_based", "surface_contact": "constraint_ba
 #: How the femoral condyles are generated from the traced path (``knee.condyle_method``):
 #: ``table_3_1`` — the thesis's: Table 3.1 tibial contact points carried into the femur frame;
 #: ``envelope`` — the envelope of the plateau plane along the path (a conjugate surface,
-#: :func:`knee_drake.condyles.generate_envelope_condyles`).
+#: :func:`knee_drake.model.condyles.generate_envelope_condyles`).
 CONDYLE_METHODS = ("table_3_1", "envelope")
 #: Spheres of an envelope chain cut by the plateau plane at another pose of the path by more than
 #: this (m) are removed (the swept-volume boundary keeps only the uncut part of the envelope).
@@ -222,7 +223,7 @@ CONSTRAINT_BUNDLES = ("link_line", "lenhart")
 
 
 def link_line_bundles(bundles, reference: str = "thesis_4link", anatomy: str = "lenhart2015") -> list:
-    """``bundles`` (:class:`knee_drake.ligaments.Bundle`) with each bundle named like a link of the
+    """``bundles`` (:class:`knee_drake.model.ligaments.Bundle`) with each bundle named like a link of the
     ``reference`` mechanism moved onto that link: femur/tibia attachments = the link's (m), slack
     length = the link length (m), linear stiffness k (N/strain) kept (K2 = k/L0, K1 = K2/(4 eps1
     L0), the ligaments.csv convention). A link with no bundle of its name is an error."""
@@ -326,7 +327,7 @@ def trace(mechanism: Mechanism, path: mech.Path, condyle_method: str = "table_3_
 
 
 def plateaus(anatomy: str = "lenhart2015") -> dict:
-    """The spherical model's plateau planes (``contact.yaml``) as :class:`knee_drake.condyles.Plateau`."""
+    """The spherical model's plateau planes (``contact.yaml``) as :class:`knee_drake.model.condyles.Plateau`."""
     return plateaus_from_contacts(mech.spherical_contacts_from_yaml(anatomy_folder(anatomy) / "contact.yaml"))
 
 
@@ -367,7 +368,7 @@ SANCISI_CSV = paths.DATA_ROOT / "sdf" / "sancisi2017" / "sancisi2017_bionc_knee.
 
 
 def sancisi2017_path(flexion_deg, csv_path=SANCISI_CSV) -> mech.Path:
-    """The Sancisi et al. 2017 knee (:func:`knee_drake.mechanism.load_sancisi2017`) solved over
+    """The Sancisi et al. 2017 knee (:func:`knee_drake.model.mechanism.load_sancisi2017`) solved over
     ``flexion_deg``, in its own frames."""
     return mech.solve_path(mech.load_sancisi2017(csv_path), flexion_deg, q0=np.zeros(6))
 
@@ -468,11 +469,25 @@ def reference_point_m(anatomy: str = "lenhart2015") -> np.ndarray:
     return np.asarray(d["reference_point_mm"], float) / 1000.0
 
 
+def reconstruct_poses(grid: dict, bundles) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(R_FT, t) per grid row from the JCS angles and the logged bundle lengths."""
+    out = []
+    t = np.zeros(3)
+    for i in range(len(grid["flexion_deg"])):
+        R, _ = mech.pose(np.radians([grid["flexion_deg"][i], grid["adduction_deg"][i],
+                                     grid["internal_rotation_deg"][i], 0, 0, 0]))
+        L = np.array([grid[f"length_{b.name}_mm"][i] for b in bundles]) * 1e-3
+        pf = np.array([b.p_a_m for b in bundles])
+        pt = np.array([b.p_b_m for b in bundles])
+        sol = least_squares(lambda x: np.linalg.norm(pt @ R.T + x - pf, axis=1) - L, t, xtol=1e-14, ftol=1e-14)
+        t = sol.x
+        out.append((R, t.copy()))
+    return out
+
+
 def path_from_motion(grid: dict, bundles) -> mech.Path:
     """A :class:`mech.Path` from a simulated motion on a flexion grid (``analysis_on_flexion_grid``
     of a passive-flexion table): JCS angles logged, tibia origin rebuilt from the bundle lengths."""
-    from knee_drake.experiments.model_comparison import reconstruct_poses
-
     poses = reconstruct_poses(grid, bundles)
     q = np.array([[*jcs_angles(R), *t] for R, t in poses])
     n = len(q)

@@ -16,7 +16,7 @@ bundles, the patellar tendon elements, the tibia's weight. What ``split_predicte
 holds the knee, and the in-plane components of the inclined plateau contact forces.
 
 Works on logged data (SI in, N·m and N out; the plant is used for body poses only), so it can be
-run over a whole exercise after the fact. :mod:`knee_drake.equilibrium` gives the same loads as
+run over a whole exercise after the fact. :mod:`knee_drake.build.equilibrium` gives the same loads as
 wrenches at one context (the test cross-checks the two).
 """
 

@@ -27,7 +27,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.gait_data import Table
+from knee_drake.data.gait_data import Table
 
 
 def _quintic(t, ta, tb, ya, yb):
@@ -73,7 +73,7 @@ class PeriodicContinuation:
         return np.where(tau >= self.t_b, tau - self.period_s, tau)
 
     def describe(self) -> dict:
-        return {"method": "periodic continuation (knee_drake.gait_continuation)",
+        return {"method": "periodic continuation (knee_drake.model.gait_continuation)",
                 "recorded_ik_s": [self.t_first, self.t_last], "period_s": self.period_s,
                 "recorded_unchanged_until_s": self.t_a,
                 "bridge_s": [self.t_a, self.t_b],

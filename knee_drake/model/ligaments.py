@@ -29,7 +29,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.wrap_ellipsoid import wrap_ends
+from knee_drake.model.wrap_ellipsoid import wrap_ends
 
 __all__ = [
     "blankevoort_force",
@@ -213,12 +213,6 @@ _REQUIRED_COLUMNS = (
 _POSITIVE_COLUMNS = ("slack_length_mm", "k_N_per_strain", "k1_N_per_mm2", "k2_N_per_mm", "eps1")
 
 
-def _data_lines(path: str) -> list[str]:
-    """The lines of a CSV data file without blank lines and ``#`` comment lines."""
-    with open(path, newline="", encoding="utf-8") as handle:
-        return [ln for ln in handle if ln.strip() and not ln.lstrip().startswith("#")]
-
-
 def load_bundles(csv_path, body_a: str = "femur", body_b: str = "tibia",
                  damping_N_s_per_m: float = 0.0) -> list[Bundle]:
     """Read bundles from a ``ligaments.csv`` (mm, N/mm, N/mm² columns) into SI ``Bundle``s.
@@ -232,7 +226,7 @@ def load_bundles(csv_path, body_a: str = "femur", body_b: str = "tibia",
     path = os.fspath(csv_path)
     if not os.path.isfile(path):
         raise KneeDrakeError(f"{path}: ligament file not found")
-    reader = csv.DictReader(_data_lines(path))
+    reader = csv.DictReader(data_lines(path))
     header = [h.strip() for h in (reader.fieldnames or [])]
     reader.fieldnames = header
     missing = [c for c in _REQUIRED_COLUMNS if c not in header]
@@ -346,7 +340,7 @@ def load_fibres(fibres_csv, bundles_csv, body_a: str = "femur", body_b: str = "t
     """
     fpath = os.fspath(fibres_csv)
     raw = load_bundles(fpath, body_a=body_a, body_b=body_b, damping_N_s_per_m=damping_N_s_per_m)
-    rows = list(csv.DictReader(_data_lines(fpath)))
+    rows = list(csv.DictReader(data_lines(fpath)))
     for col in ("p1_frame", "pN_frame", "reference_strain"):
         if col not in rows[0]:
             raise KneeDrakeError(f"{fpath}: missing column {col} (needed for the lenhart_fibres set)")
@@ -372,7 +366,7 @@ def load_fibres(fibres_csv, bundles_csv, body_a: str = "femur", body_b: str = "t
     for name in names:
         groups.setdefault(lenhart_group(name), []).append(name)
     bpath = os.fspath(bundles_csv)
-    brows = list(csv.DictReader(_data_lines(bpath)))
+    brows = list(csv.DictReader(data_lines(bpath)))
     if not brows or "fibres" not in brows[0]:
         raise KneeDrakeError(f"{bpath}: missing column fibres (the bundle -> fibre map)")
     for r in brows:
@@ -398,6 +392,27 @@ CONDITIONS: dict[str, list[str]] = {
     "no_aacl": ["aACL"],
     "no_pcl": ["aPCL", "pPCL"],
 }
+
+
+def anatomy_bundles(anatomy) -> list[Bundle]:
+    """The ligament bundles of a data set (``anatomy``: :class:`knee_drake.data.anatomy.Anatomy`),
+    read from its ``ligaments.csv``."""
+    return load_bundles(anatomy.ligaments_csv)
+
+
+def ligament_set(anatomy, set_name: str = "bundles12"):
+    """The ligament elements of a set (:data:`LIGAMENT_SETS`) of a data set (``anatomy``:
+    :class:`knee_drake.data.anatomy.Anatomy`) and the groups that name several of them
+    (name -> element names; empty for ``bundles12``)."""
+    if set_name == "bundles12":
+        return anatomy_bundles(anatomy), {}
+    if set_name == "lenhart_fibres":
+        if not anatomy.ligament_fibres_csv.is_file():
+            raise KneeDrakeError(f"knee.ligaments.set: anatomy '{anatomy.name}' has no "
+                                 f"{anatomy.ligament_fibres_csv.name}; use bundles12")
+        return load_fibres(anatomy.ligament_fibres_csv, anatomy.ligaments_csv)
+    raise KneeDrakeError(f"knee.ligaments.set: unknown set {set_name!r}; "
+                         f"known: {', '.join(LIGAMENT_SETS)}")
 
 
 @dataclass

@@ -39,11 +39,11 @@ from typing import Callable, Sequence
 import numpy as np
 from scipy.optimize import least_squares, minimize
 
-from .errors import KneeDrakeError
-from .kinematics import R_from_jcs, jcs_angles  # noqa: F401  (re-exported)
+from knee_drake.errors import KneeDrakeError
+from knee_drake.model.kinematics import R_from_jcs, jcs_angles  # noqa: F401  (re-exported)
 
 # ----------------------------------------------------------------------------------------------
-# JCS rotation (private helper; same convention as knee_drake.kinematics / the RpyFloatingJoint)
+# JCS rotation (private helper; same convention as knee_drake.model.kinematics / the RpyFloatingJoint)
 # ----------------------------------------------------------------------------------------------
 # Joint-frame axes expressed in the Lenhart frames: x' = +y (tibial long axis), y' = +x
 # (anterior, floating axis at zero), z' = -z (medial, flexion axis).  R_FT = C · Rz(f) Ry(a) Rx(i) · Cᵀ
@@ -64,7 +64,7 @@ def _rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
 
 
 def _R_fast(flexion: float, adduction: float, internal: float) -> np.ndarray:
-    """Scalar, allocation-light version of :func:`knee_drake.kinematics.R_from_jcs` used in the
+    """Scalar, allocation-light version of :func:`knee_drake.model.kinematics.R_from_jcs` used in the
     solver's inner loop (tested equal)."""
     return _C @ _rpy(internal, adduction, flexion) @ _C.T
 

@@ -7,7 +7,7 @@ Data: ``sdf/<anatomy>/patellofemoral.yaml`` and ``patella.sdf`` (written by
 
 Patellofemoral joint (femur → patella, ``RpyFloatingJoint`` "patellofemoral"). Both joint frames
 use the tibiofemoral JCS axes (x = +y long axis, y = +x anterior, z = −z medial; see
-:mod:`knee_drake.kinematics`); the femoral frame sits at the Lenhart MRI patella position, the
+:mod:`knee_drake.model.kinematics`); the femoral frame sits at the Lenhart MRI patella position, the
 patellar one at the patella origin (its COM), so all coordinates are 0 at the Lenhart MRI pose.
 ``get_angles()`` = [roll, pitch, yaw] =
 
@@ -27,7 +27,7 @@ Tendons (one vectorised ``LeafSystem``, :class:`TendonSystem`):
   ``F = kp (L − L0)`` for L > L0 (kp = 200 N/mm each, thesis) plus damping ``c dL/dt`` while taut
   and lengthening. Slack lengths ``L0_i = s · L_ref_i`` (L_ref_i = element length at the Lenhart
   MRI pose); the scale s is a numeric parameter of the system, solved so that PT force /
-  quadriceps force = 0.6 at the exercise's initial flexion (:func:`solve_pt_slack`).
+  quadriceps force = 0.6 at the exercise's initial flexion (:func:`knee_drake.experiments.extension.solve_pt_slack`).
 - QT: 3 tension-only springs (same stiffness) from the patella's superior pole to a massless
   cross-bar that the quadriceps force pulls parallel to the femur (+y femur, the thesis's line
   force). Each element runs in its own sagittal plane and wraps a cylinder fitted to the trochlear
@@ -57,7 +57,7 @@ from pydrake.multibody.tree import BodyIndex, FixedOffsetFrame, RpyFloatingJoint
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.kinematics import JCS_FRAME_ROTATION
+from knee_drake.model.kinematics import JCS_FRAME_ROTATION
 
 PT_NAMES = ("PT_medial", "PT_central", "PT_lateral")
 QT_NAMES = ("QT_medial", "QT_central", "QT_lateral")
@@ -485,7 +485,7 @@ def patellar_jcs_translations(X_FP, p_F_origin_m=(0.0, 0.0, 0.0)) -> np.ndarray:
     ``X_FP``: patella poses in the femur frame (RigidTransform or a list of them).
     Returns (n, 3) m: [lateral (shift), anterior (along the floating axis), superior (along the
     patellar long axis)]."""
-    from knee_drake.kinematics import jcs_translations
+    from knee_drake.model.kinematics import jcs_translations
 
     # kinematics.jcs_translations uses e1 = -z (medial), the same e3, and e2 = (-z) x e3 = e3 x (+z):
     # the same floating axis. Only S1 changes sign (medial -> lateral).
@@ -592,12 +592,3 @@ def check_tendon_configuration(knee, plant_context, tendon_context, tolerance_m=
         raise KneeDrakeError(
             f"patellar tendon: slack length(s) {np.round(1e3 * L0, 1).tolist()} mm are longer than the tendon "
             f"path(s) {np.round(1e3 * L, 1).tolist()} mm at the initial pose: the tendon cannot hold the patella")
-
-
-def solve_pt_slack(scenario=None, progress=None) -> dict:
-    """The PT slack scale s with PT force / quadriceps force = 0.6 (thesis) at the extension
-    exercise's initial flexion (89.8°), found by ``scipy.optimize.brentq`` over settled states
-    (see :func:`knee_drake.experiments.extension.pt_ratio_at_initial_flexion`)."""
-    from knee_drake.experiments.extension import solve_pt_slack as _solve
-
-    return _solve(scenario, progress=progress)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.wrap_ellipsoid import LENHART_WRAP_ELLIPSOIDS, LENHART_WRAPPED_GROUPS, _rot_xyz_body
+from knee_drake.model.wrap_ellipsoid import LENHART_WRAP_ELLIPSOIDS, LENHART_WRAPPED_GROUPS, _rot_xyz_body
 
 __all__ = ["Cylinder", "cylinder_wrap_path", "LENHART_WRAP_CYLINDERS", "LENHART_WRAP_OBJECTS",
            "LENHART_ALL_WRAPPED_GROUPS"]
@@ -65,7 +65,7 @@ def _arc_side(p2, q2, r, side):
 def cylinder_wrap_path(cylinder: Cylinder, p_from_body_m, p_to_body_m, hint=None):
     """Shortest path from ``p_from`` to ``p_to`` (body frame of the cylinder, m) outside the cylinder.
 
-    Returns ``(length_m, t1_body_m, t2_body_m, side)`` like :func:`knee_drake.wrap_ellipsoid.wrap_path`:
+    Returns ``(length_m, t1_body_m, t2_body_m, side)`` like :func:`knee_drake.model.wrap_ellipsoid.wrap_path`:
     the path length, the tangent point reached first from ``p_from`` and the one left towards
     ``p_to`` (body frame), and the side wrapped (+1 counter-clockwise about the local z axis, -1
     clockwise; the closed form needs no search, so ``hint`` is accepted and ignored). As in OpenSim

@@ -6,7 +6,7 @@
 # which is not public. These are least-squares fits to the Lenhart et al. 2015 (OpenSim-JAM,
 # Apache-2.0) meshes: spheres to femur subchondral-bone face centroids
 # (geometry/lenhart2015-R-femur-subchondral-bone.stl), planes to superior tibial-cartilage face
-# centroids (geometry/lenhart2015-R-tibia-cartilage.stl). Fit functions: knee_drake/anatomy_fit.py.
+# centroids (geometry/lenhart2015-R-tibia-cartilage.stl). Fit functions: knee_drake/data/anatomy_fit.py.
 # Frames: centres in femur_distal_r, plateaus in tibia_proximal_r (they coincide at the 0 deg
 # reference pose). mm, +x anterior, +y superior, +z lateral; medial is z < 0.
 
@@ -58,7 +58,7 @@ plateaus:
     fit_region: lateral_plateau
 
 fit_regions:
-  # Face-selection criteria (knee_drake.anatomy_fit.select_faces; all AND-ed). Units mm and deg.
+  # Face-selection criteria (knee_drake.data.anatomy_fit.select_faces; all AND-ed). Units mm and deg.
   # sagittal_angle_deg: angle of the outward face normal's x-y projection, 0 = distal (-y),
   #   +90 = posterior (-x), -90 = anterior (+x); [-15, 105] = from 15 deg anterior of distal to
   #   15 deg above posterior (MISSION.md section 9: 'between 15 deg distal and 105 deg posterior').
