@@ -29,6 +29,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
+from knee_drake.data.tables import data_lines
 from knee_drake.model.wrap_ellipsoid import wrap_ends
 
 __all__ = [
