@@ -22,6 +22,10 @@ from pathlib import Path
 
 from knee_drake.errors import KneeDrakeError, SimulationFailed
 
+# Each command imports what it needs inside its function: `knee-drake list` / `--help` then start
+# in ~2.4 s instead of ~5 s (all command modules at the top, measured). No cycle hides behind these
+# (tests/test_layers.py reads them too).
+
 EXIT_USER_ERROR = 2
 EXIT_SIMULATION_FAILED = 3
 EXIT_INTERRUPTED = 130

@@ -63,6 +63,8 @@ from pathlib import Path
 import numpy as np
 
 from knee_drake.errors import KneeDrakeError
+from knee_drake.build.knee import build_bundles
+from knee_drake.data.anatomy import load_anatomy
 
 #: OpenSim coordinate names of the knee joint, in SpatialTransform order.
 COORDINATES = ("knee_flexion_r", "knee_adduction_r", "knee_rotation_r", "knee_tx_r", "knee_ty_r", "knee_tz_r")
@@ -133,9 +135,6 @@ def _plateau_frame(normal, axis1) -> np.ndarray:
 
 def knee_model_data(scenario, reference_force_N: float = DEFAULT_REFERENCE_FORCE_N) -> dict:
     """Everything the .osim needs, from a :class:`knee_drake.app.scenarios.Scenario` (SI)."""
-    from knee_drake.data.anatomy import load_anatomy
-    from knee_drake.build.knee import build_bundles
-
     kc = scenario.knee
     if kc.articular != "spherical":
         raise KneeDrakeError(f"knee.articular: export-osim supports the spherical knee (M1) only, got "

@@ -38,6 +38,11 @@ import numpy as np
 
 from knee_drake import paths
 from knee_drake.errors import KneeDrakeError, SimulationFailed
+from knee_drake import __version__ as kd_version
+from knee_drake.app.runs import read_status, run_folder, run_metadata
+from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario, validate_scenario
+from knee_drake.experiments import get_experiment
+from knee_drake.experiments.common import analysis_on_flexion_grid
 
 REPO_ROOT = paths.REPO_ROOT or Path.cwd()  # an installed package writes under the working folder
 DEFAULT_OUT = REPO_ROOT / "docs" / "report"
@@ -253,8 +258,6 @@ class RunInfo:
 
 def read_run(path) -> RunInfo:
     """Read one run folder; raises ``KneeDrakeError`` if it is not one."""
-    from knee_drake.app.runs import read_status
-
     path = Path(path)
     if not path.is_dir():
         raise KneeDrakeError(f"{path}: no such run folder")
@@ -294,9 +297,6 @@ def read_run(path) -> RunInfo:
 def report_scenarios(folder=None) -> list[Path]:
     """Scenario files of ``folder`` (default ``scenarios/``) whose experiment the report has a
     section for and which is installed."""
-    from knee_drake.experiments import get_experiment
-    from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario
-
     folder = Path(folder) if folder else SCENARIOS_DIR
     chosen = []
     for path in sorted(folder.glob("*.yaml")):
@@ -315,10 +315,6 @@ def run_scenarios(paths, runs_dir, overrides=(), progress_bar: bool = True) -> l
     """Run each scenario file into ``runs_dir/<stem>`` (one overall tqdm bar); failed runs are
     kept (STATUS FAILED) and reported."""
     from tqdm import tqdm
-
-    from knee_drake.experiments import get_experiment
-    from knee_drake.app.runs import run_folder
-    from knee_drake.app.scenarios import load_scenario, validate_scenario
 
     runs_dir = Path(runs_dir)
     runs_dir.mkdir(parents=True, exist_ok=True)
@@ -373,8 +369,6 @@ _STYLES = ["-", "--", ":", "-.", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 3)), (0, (8, 3
 
 
 def _passive_grid(run: RunInfo):
-    from knee_drake.experiments.common import analysis_on_flexion_grid
-
     table = run.table()
     if table is None or "flexion_deg" not in table or len(table["flexion_deg"]) < 2:
         return None
@@ -727,9 +721,6 @@ def write_report(run_dirs, out_dir=DEFAULT_OUT) -> dict:
     prov = provenance(runs)
     now = _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat()
     inside, total = _score(runs)
-    from knee_drake import __version__ as kd_version
-    from knee_drake.app.runs import run_metadata
-
     here = run_metadata()
     git = here.get("git") or {}
     made = (f"Generated {now} by `knee-drake report` (knee_drake {kd_version}, drake {here.get('drake_version')}, "

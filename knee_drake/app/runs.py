@@ -44,6 +44,7 @@ import numpy as np
 
 from knee_drake.errors import KneeDrakeError
 from knee_drake.experiments.result import ExperimentResult, Progress
+from knee_drake.app.scenarios import scenario_to_yaml
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
@@ -166,7 +167,6 @@ def _safe_relative(name: str, what: str) -> str:
 
 
 def _scenario_yaml(scenario) -> str:
-    from knee_drake.app.scenarios import scenario_to_yaml
     return scenario_to_yaml(scenario)
 
 

@@ -32,6 +32,10 @@ from pydrake.systems.analysis import SimulatorConfig
 from knee_drake import paths
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.ligaments import LIGAMENT_SETS, LIGAMENT_WRAPPINGS, LigamentEdit
+from knee_drake.data.anatomy import extra_sdf_dirs, find_anatomy_folder
+from knee_drake.experiments import EXPERIMENTS
+from knee_drake.model.constraint_model import FIFTH_LINKS, REFERENCES
+from knee_drake.model.ligaments import apply_edits, load_bundles, load_fibres
 
 
 def _resolve_annotations(cls):
@@ -688,7 +692,6 @@ def scenario_to_yaml(scenario: Scenario) -> str:
 
 
 def _experiment_names() -> list[str]:
-    from knee_drake.experiments import EXPERIMENTS
     return list(EXPERIMENTS)
 
 
@@ -741,7 +744,6 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
     k = s.knee
     anatomy_ok = isinstance(k.anatomy, str) and bool(k.anatomy) and "/" not in k.anatomy \
         and "\\" not in k.anatomy and k.anatomy not in (".", "..")
-    from knee_drake.data.anatomy import extra_sdf_dirs, find_anatomy_folder
     anatomy_folder = find_anatomy_folder(k.anatomy, root=SDF_DIR) if anatomy_ok else None
     if not anatomy_ok or anatomy_folder is None:
         found = sorted({p.name for base in [SDF_DIR, *extra_sdf_dirs()] if base.is_dir()
@@ -791,7 +793,6 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
     if (edits_ok and lig.condition in CONDITIONS and lig.set in LIGAMENT_SETS and csv_path is not None
             and csv_path.is_file()):
         # Bundle names are known only to the anatomy: let the ligament module judge.
-        from knee_drake.model.ligaments import apply_edits, load_bundles, load_fibres
         try:
             fibres_csv = anatomy_folder / "ligament_fibres.csv"
             if lig.set == "lenhart_fibres" and not fibres_csv.is_file():
@@ -909,7 +910,6 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
             bad(f"gait.{key}", f"no file {name!r} under {SDF_DIR / 'fullbody' / 'subject01_walk'}")
 
     c = s.constraint
-    from knee_drake.model.constraint_model import FIFTH_LINKS, REFERENCES
     enum("constraint.reference", c.reference, REFERENCES)
     enum("constraint.fifth_link", c.fifth_link, FIFTH_LINKS)
     enum("constraint.condyle_method", c.condyle_method, ("table_3_1", "envelope"))

@@ -75,6 +75,9 @@ import yaml
 
 from knee_drake import paths
 from knee_drake.errors import KneeDrakeError
+from knee_drake.app.runs import RunInterrupted, _write_json, read_status, run_folder, write_failed_run
+from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario, load_scenario_text, scenario_to_yaml, validate_scenario
+from knee_drake.experiments import get_experiment
 
 SWEEPS_DIR = paths.SWEEPS_DIR
 DISTRIBUTIONS = ("uniform", "normal")
@@ -302,7 +305,6 @@ def _parameter(data, key, block, P: _Problems) -> Parameter | None:
 def _resolve_base(text, sweep_path: Path) -> Path:
     p = Path(text)
     candidates = [p] if p.is_absolute() else [sweep_path.parent / p, p]
-    from knee_drake.app.scenarios import SCENARIOS_DIR
     candidates += [SCENARIOS_DIR / text, SCENARIOS_DIR / f"{text}.yaml"]
     for c in candidates:
         if c.is_file():
@@ -473,7 +475,6 @@ def sweep_from_data(raw, source: str = "<sweep>", base_dir: Path | None = None,
 def _base_yaml(sweep: Sweep) -> str:
     """The base scenario with the base overrides, fully resolved (every field written, so that
     case overrides such as ``edits[0].tibia_offset_mm[0]`` find the full lists)."""
-    from knee_drake.app.scenarios import load_scenario, scenario_to_yaml
     try:
         scenario = load_scenario(sweep.scenario, sweep.overrides)
     except KneeDrakeError as e:
@@ -491,7 +492,6 @@ def _value_text(value) -> str:
 
 def _check_keys(sweep: Sweep) -> None:
     """Every parameter key must be a settable scenario path (checked with its first value)."""
-    from knee_drake.app.scenarios import load_scenario_text
     base = _base_yaml(sweep)
     problems = []
     for block, items in (("grid", sweep.grid), ("zip", sweep.zipped),
@@ -547,7 +547,6 @@ def case_hash(scenario_yaml: str) -> str:
 def expand_cases(sweep: Sweep) -> list[Case]:
     """Every case of the sweep (grid product × zipped lists × random samples), each with its
     resolved scenario and its id (the first 16 hex digits of its sha256)."""
-    from knee_drake.app.scenarios import load_scenario_text, scenario_to_yaml
     base = _base_yaml(sweep)
     grid_sets = [dict(zip([q.name for q in sweep.grid], combo))
                  for combo in itertools.product(*[q.values for q in sweep.grid])] or [{}]
@@ -697,10 +696,6 @@ _CASE_LOCK = threading.Lock()  # one case at a time per process (matplotlib/pypl
 def run_case(scenario_yaml: str, out_dir: str, label: str = "case") -> dict:
     """Run one case into ``out_dir`` (a run folder; replaced if not COMPLETE). Returns
     ``{"status", "error", "wall_time_s", "summary"}``; never raises for a failing case."""
-    from knee_drake.experiments import get_experiment
-    from knee_drake.app.runs import run_folder, write_failed_run
-    from knee_drake.app.scenarios import load_scenario_text, validate_scenario
-
     with _CASE_LOCK:
         t0 = time.perf_counter()
         out = Path(out_dir)
@@ -862,8 +857,6 @@ def run_sweep(sweep: Sweep, out_dir=None, workers: int | None = None, scheduler:
 
     ``max_cases`` limits how many *new* cases are run (the others stay PENDING; rerun to go on).
     """
-    from knee_drake.app.runs import read_status
-
     if workers is not None and int(workers) < 1:
         raise KneeDrakeError(f"--workers must be >= 1, got {workers}")
     if max_cases is not None and int(max_cases) < 0:
@@ -925,7 +918,6 @@ def run_sweep(sweep: Sweep, out_dir=None, workers: int | None = None, scheduler:
         import signal
 
         def _on_sigterm(signum, frame):  # SIGTERM: stop like Ctrl-C (table written, rerun resumes)
-            from knee_drake.app.runs import RunInterrupted
             raise RunInterrupted(signum)
         previous = (signal, signal.signal(signal.SIGTERM, _on_sigterm))
     try:
@@ -1283,7 +1275,6 @@ def analyse(sweep: Sweep, table: list[dict], out: Path, wall_time_s: float | Non
         "failures": [{"case": r["case"], "case_id": r["case_id"], "error": r["error"]} for r in failed],
         "figures": [p.name for p in figs],
     }
-    from knee_drake.app.runs import _write_json
     _write_json(out / "sweep_summary.json", summary)
     (out / "sweep_summary.md").write_text(_summary_md(summary), encoding="utf-8")
     return summary, figs

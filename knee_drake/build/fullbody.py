@@ -25,6 +25,7 @@ from pydrake.multibody.tree import JointActuatorIndex, PdControllerGains
 
 from knee_drake import paths
 from knee_drake.errors import KneeDrakeError
+from knee_drake.build.knee import IDX_FLEXION, add_knee_systems, attach_knee
 
 FULLBODY_DIR = paths.SDF_ROOT / "fullbody"
 WALK_DIR = FULLBODY_DIR / "subject01_walk"
@@ -148,8 +149,6 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     if right_knee is not None:
         from pydrake.math import RigidTransform
 
-        from knee_drake.build.knee import attach_knee
-
         joint = plant.GetJointByName("knee_angle_r", model)
         for i in range(plant.num_actuators()):
             act = plant.get_joint_actuator(JointActuatorIndex(i))
@@ -173,8 +172,6 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     sign = {}
     for c in data["coordinates"]:
         if attached is not None and c["name"] == "knee_angle_r":
-            from knee_drake.build.knee import IDX_FLEXION
-
             j = attached.joint
             index[c["name"]] = (j.position_start() + IDX_FLEXION, j.velocity_start() + IDX_FLEXION)
             sign[c["name"]] = -1.0
@@ -191,8 +188,6 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(segs))
     knee = None
     if attached is not None:
-        from knee_drake.build.knee import add_knee_systems
-
         knee = add_knee_systems(builder, plant, scene_graph, attached, right_knee, num_extra_force_inputs)
     return FullBody(plant=plant, scene_graph=scene_graph, model=model, ground=ground, data=data, index=index,
                     actuated=actuated, gains=chosen, knee=knee, sign=sign)

@@ -24,6 +24,10 @@ from knee_drake.systems.contact import ContactReporter
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.kinematics import JCS_FRAME_ROTATION
 from knee_drake.model.ligaments import LIGAMENT_WRAPPINGS, Bundle, LigamentSystem, apply_edits, lenhart_group, ligament_set
+from knee_drake.model import patellofemoral as pf
+from knee_drake.model.constraint_model import link_line_bundles, sdf_name
+from knee_drake.model.wrap_cylinder import LENHART_ALL_WRAPPED_GROUPS, LENHART_WRAP_OBJECTS
+from knee_drake.model.wrap_ellipsoid import LENHART_WRAPPED_GROUPS, wrapped_reference_lengths
 
 #: Femur pose in world (supine): femur +x (anterior) → world +z (up), femur +y (towards the hip)
 #: → world −x, femur +z (lateral) → world −y. Gravity (−z world) then points along the femur's
@@ -129,15 +133,11 @@ def build_bundles(anatomy: Anatomy, ligaments_config, knee_config=None) -> list[
     elements, groups = ligament_set(anatomy, getattr(ligaments_config, "set", "bundles12"))
     if (knee_config is not None and knee_config.articular == "constraint_based"
             and getattr(knee_config, "constraint_bundles", "lenhart") == "link_line"):
-        from knee_drake.model.constraint_model import link_line_bundles
-
         elements = link_line_bundles(elements, knee_config.constraint_reference, anatomy.name)
     wraps = ligament_wraps(elements, ligaments_config)
     if wraps:
         # A wrapped fibre keeps its Lenhart reference strain at 0°: L0 scales with the wrapped
         # over the straight reference length (k in N/strain kept, K2 = k/L0, K1 = K2/(4 eps1 L0)).
-        from knee_drake.model.wrap_ellipsoid import wrapped_reference_lengths
-
         wrapped = wrapped_reference_lengths(elements, wraps)
         rescaled = []
         for b in elements:
@@ -166,9 +166,6 @@ def ligament_wraps(bundles, ligaments_config) -> dict:
     if mode not in LIGAMENT_WRAPPINGS:
         raise KneeDrakeError(f"knee.ligaments.wrapping: unknown option {mode!r}; "
                              f"known: {', '.join(LIGAMENT_WRAPPINGS)}")
-    from knee_drake.model.wrap_cylinder import LENHART_ALL_WRAPPED_GROUPS, LENHART_WRAP_OBJECTS
-    from knee_drake.model.wrap_ellipsoid import LENHART_WRAPPED_GROUPS
-
     groups = LENHART_ALL_WRAPPED_GROUPS if mode == "lenhart_all" else LENHART_WRAPPED_GROUPS
     out = {}
     for b in bundles:
@@ -195,8 +192,6 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
     reference = getattr(knee_config, "constraint_reference", "thesis_4link")
     condyle_method = getattr(knee_config, "condyle_method", "table_3_1")
     if articular == "constraint_based" and (reference, condyle_method) != ("thesis_4link", "table_3_1"):
-        from knee_drake.model.constraint_model import sdf_name
-
         sdf = sdf.with_name(sdf_name(reference, condyle_method))
         if not sdf.is_file():
             raise KneeDrakeError(f"knee.constraint_reference / knee.condyle_method: {sdf} missing "
@@ -204,8 +199,6 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
     link_boxes = sdf_link_mesh_boxes(sdf)  # also a clear error for a malformed .obj
     pf_data = None
     if with_patella:  # M3: knee_drake.model.patellofemoral
-        from knee_drake.model import patellofemoral as pf
-
         pf_data = pf.load_patellofemoral(anatomy.folder)
     plant, scene_graph = AddMultibodyPlant(knee_plant_config(plant_config, articular, with_patella), builder)
     parser = Parser(plant)

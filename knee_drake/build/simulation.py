@@ -17,6 +17,8 @@ from knee_drake.errors import SimulationFailed
 from knee_drake.model.kinematics import reference_point_translation
 from knee_drake.build.knee import IDX_FLEXION, KneeModel, add_knee
 from knee_drake.systems.loading import FlexionDriver
+from knee_drake.build.visualization import add_visualization
+from knee_drake.model.ligaments import blankevoort_energy
 
 
 @dataclass
@@ -92,8 +94,6 @@ def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_
     if extra_systems is not None:
         loggers.update(extra_systems(builder, knee) or {})
     if meshcat is not None:
-        from knee_drake.build.visualization import add_visualization
-
         add_visualization(builder, knee, meshcat)
     diagram = builder.Build()
     sim = KneeSim(diagram=diagram, knee=knee, driver=driver, loggers=loggers, meshcat=meshcat)
@@ -112,7 +112,6 @@ def knee_energy(sim: KneeSim, root_context) -> float:
     (the femur is welded, so the tibia's) + the ligaments' elastic strain energy
     (:func:`knee_drake.model.ligaments.blankevoort_energy`). Contact's elastic energy is not
     included (the penalty layer is thin; it is returned as the tibia lifts off)."""
-    from knee_drake.model.ligaments import blankevoort_energy
 
     plant = sim.knee.plant
     pc = plant.GetMyContextFromRoot(root_context)

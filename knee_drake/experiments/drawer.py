@@ -170,6 +170,9 @@ from knee_drake.systems.loading import FlexionSchedule, LoadProfile, TibialLoad
 from knee_drake.experiments.result import ExperimentResult
 from knee_drake.build.simulation import build_knee_sim, logged, simulate, timeseries_table
 from knee_drake.experiments.sectioning import DisplacementDrawer, share_summary
+from knee_drake.build.simulation import knee_kinematics
+from knee_drake.errors import KneeDrakeError
+from knee_drake.experiments.sectioning import BUTLER_ACL_SHARE
 
 #: Lenhart fibres whose tibial insertions define the tibial tuberosity.
 TUBEROSITY_FIBRES = ("PT1", "PT2", "PT3", "PT4", "PT5", "PT6")
@@ -277,8 +280,6 @@ def tuberosity_point_m(anatomy) -> np.ndarray:
                 if row["name"] in TUBEROSITY_FIBRES:
                     pts.append([float(row[f"tibia_{a}_mm"]) for a in "xyz"])
     if len(pts) != len(TUBEROSITY_FIBRES):
-        from knee_drake.errors import KneeDrakeError
-
         raise KneeDrakeError(f"drawer.load_point_mm: anatomy {anatomy.name!r} has no patellar-tendon "
                              f"fibres {', '.join(TUBEROSITY_FIBRES)} in {path.name}; give the point explicitly")
     return 1e-3 * np.mean(np.array(pts), axis=0)
@@ -468,7 +469,6 @@ def run_subtest(scenario, test: dict, progress=None) -> dict:
         return float(np.mean(table[col][window(t_end)]))
 
     w_ref, w_load = window(pr["t_ref"]), window(pr["t_hold"])
-    from knee_drake.build.simulation import knee_kinematics
 
     _, R, p = knee_kinematics(knee, logs["state"])
     # Translation of the reference point (tibial pACL attachment) along the tibia's anterior axis
@@ -919,8 +919,6 @@ def drawer_figures(table: dict, summary: dict) -> dict:
     # Sequential sectioning: the ACL's share per angle beside Butler et al. (1980).
     sect = summary.get("sectioning") or {}
     if any("acl_share_sectioning" in e for e in sect.values()):
-        from knee_drake.experiments.sectioning import BUTLER_ACL_SHARE
-
         angles = sorted(float(a) for a in sect)
         fig, ax = plt.subplots(figsize=(6.5, 4.5))
         w = 5.0

@@ -36,6 +36,9 @@ from knee_drake.experiments.result import ExperimentResult
 from knee_drake.build.simulation import build_knee_sim, logged, simulate, timeseries_table
 from knee_drake.build.visualization import finish_replay
 from pydrake.systems.primitives import LogVectorOutput
+from knee_drake.build.visualization import make_meshcat
+from knee_drake.data.anatomy import load_anatomy
+from knee_drake.experiments.plotting import plot_subject_frames, subject_frames
 
 THESIS_INITIAL = {"tibial_flexion_deg": 89.8, "patellar_flexion_deg": 61.0, "adduction_deg": 4.0,
                   "internal_rotation_deg": 22.0, "patellar_rotation_deg": 0.25, "patellar_tilt_deg": 0.2}
@@ -203,8 +206,6 @@ def solve_pt_slack(scenario, progress=None, bracket=(0.75, 1.0), xtol=2e-4) -> d
 
 
 def pf_folder(scenario):
-    from knee_drake.data.anatomy import load_anatomy
-
     return load_anatomy(scenario.knee.anatomy).folder
 
 
@@ -270,8 +271,6 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
             progress(fraction, label)
 
     if meshcat is None and scenario.output.meshcat_html:
-        from knee_drake.build.visualization import make_meshcat
-
         meshcat = make_meshcat()
     report(0.0, "approach (tibiofemoral knee to the initial flexion)")
     pose = approach_pose(scenario)
@@ -499,8 +498,6 @@ def figures_for(table, summary) -> dict:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from knee_drake.experiments.plotting import plot_subject_frames, subject_frames
 
     w = analysis_window(table, 2.0)
     x = table["flexion_deg"][w]

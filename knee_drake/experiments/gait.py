@@ -85,6 +85,11 @@ from knee_drake.build.fullbody import PELVIS_COORDS, WALK_DIR, add_full_body
 from knee_drake.data.gait_data import SUBJECT01_MASS_KG, read_mot, read_trc
 from knee_drake.experiments.result import ExperimentResult
 from knee_drake.model.ligaments import ligament_set as load_ligament_set  # (ligament_set is a parameter name here)
+from knee_drake.build.fullbody import DEFAULT_GAINS, FULLBODY_DIR
+from knee_drake.build.knee import knee_plant_config
+from knee_drake.model.gait_continuation import PeriodicContinuation, continue_periodically
+from knee_drake.model.kinematics import reference_point_translation
+from knee_drake.systems.contact import COMPARTMENTS, PER_COMPARTMENT
 
 G = 9.81
 #: OpenSim ground -> Drake world (see tools/make_full_body.py).
@@ -213,8 +218,6 @@ def load_ik(cfg, t_end=None):
     table = read_mot(path)
     pc = continuation_for(cfg)
     if pc is not None and t_end is not None and t_end > table.time[-1]:
-        from knee_drake.model.gait_continuation import continue_periodically
-
         table, _ = continue_periodically(table, pc.period_s, t_end, pc.blend_s)
     return table
 
@@ -224,7 +227,6 @@ def continuation_for(cfg):
     periodic`` (period: the recorded right heel strike to the next, from the GRF), else None."""
     if cfg.continuation == "none":
         return None
-    from knee_drake.model.gait_continuation import PeriodicContinuation
 
     t = read_mot(WALK_DIR / cfg.ik_file).time
     period = recorded_events(cfg)["cycle"]["duration_s"]
@@ -501,8 +503,6 @@ def foot_contact_stiffness_N_per_m(fb) -> float:
     of ``fullbody.sdf`` (sphere) and ``ground.sdf`` (half-space) in series, as Drake combines
     them (k1 k2 / (k1 + k2))."""
     import re
-
-    from knee_drake.build.fullbody import FULLBODY_DIR
 
     def first(path):
         m = re.search(r"<drake:point_contact_stiffness>([^<]+)<", (FULLBODY_DIR / path).read_text())
@@ -1131,8 +1131,6 @@ def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None, ins
     builder = DiagramBuilder()
     detailed = cfg.right_knee == "detailed"
     if detailed:
-        from knee_drake.build.knee import knee_plant_config
-
         # Two spare force inputs (pelvis marker, co-contraction) + those ``instrument`` asks for.
         n_extra = 2 + int(getattr(instrument, "num_force_inputs", 0))
         fb = add_full_body(builder, knee_plant_config(scenario.plant_config, scenario.knee.articular),
@@ -1174,7 +1172,6 @@ def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None, ins
             fb.knee.femur, fb.knee.tibia, [0.0, 0.20, 0.0], [0.0, -0.10, 0.0], cfg.knee_cocontraction_N))
         builder.Connect(plant.get_body_poses_output_port(), cc.get_input_port(0))
         builder.Connect(cc.get_output_port(0), fb.knee.spare_force_inputs[1])
-        from knee_drake.build.fullbody import DEFAULT_GAINS
 
         ik = names.index("knee_angle_r")
         kp = gain_scale * DEFAULT_GAINS["knee"][0]
@@ -1312,9 +1309,6 @@ def _knee_results(fb, X, times, table, knee_logs, context, ligament_set: str = "
     """JCS angles, reference-point translation, ligament forces and contact of the detailed knee
     during tracking, into ``table``; a summary with the terminal-swing values (the last 10 % of the
     right swing before the right heel strike, thesis Figs 4.19–4.21)."""
-    from knee_drake.systems.contact import COMPARTMENTS, PER_COMPARTMENT
-    from knee_drake.model.kinematics import reference_point_translation
-
     knee = fb.knee
     plant = fb.plant
     ctx = plant.CreateDefaultContext()

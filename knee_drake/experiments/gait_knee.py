@@ -139,6 +139,15 @@ from pydrake.systems.primitives import LogVectorOutput
 from knee_drake.data.gait_data import SUBJECT01_MASS_KG
 from knee_drake.experiments import gait
 from knee_drake.experiments.gait import EVENT_THRESHOLD_N, WALK_DIR, foot_load_weights, read_mot, recorded_events
+from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario
+from knee_drake.build.fullbody import DEFAULT_GAINS, add_full_body
+from knee_drake.build.knee import knee_plant_config
+from knee_drake.data import targets
+from knee_drake.errors import KneeDrakeError, SimulationFailed
+from knee_drake.experiments import passive_flexion
+from knee_drake.experiments.result import ExperimentResult
+from knee_drake.model.kinematics import R_from_jcs, jcs_angles
+from knee_drake.systems.contact import PER_COMPARTMENT
 
 G = 9.81
 
@@ -295,9 +304,6 @@ def passive_path(knee_config):
     (the thesis's §5 explanation of its ACL findings)."""
     import dataclasses
 
-    from knee_drake.experiments import passive_flexion
-    from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario
-
     key = (knee_config.anatomy, knee_config.articular)
     if key not in _PASSIVE_PATH_CACHE:
         sc = load_scenario(SCENARIOS_DIR / "passive_flexion_quasistatic.yaml", ["output.plots=false"])
@@ -348,8 +354,6 @@ class KneeMuscles(LeafSystem):
         self.DeclareVectorOutputPort("forces", len(self._fmax), self._calc_forces)
 
     def _ref_R(self, R_FT):
-        from knee_drake.model.kinematics import R_from_jcs, jcs_angles
-
         fl = float(jcs_angles(R_FT)[0])
         f, a, i = self._path
         return R_from_jcs(fl, np.interp(fl, f, a), np.interp(fl, f, i))
@@ -641,9 +645,6 @@ def run(scenario, progress=None):
     gait-cycle analysis. A condition whose run fails (the model falls) is reported as such."""
     import time
 
-    from knee_drake.errors import KneeDrakeError, SimulationFailed
-    from knee_drake.experiments.result import ExperimentResult
-
     cfg = scenario.gait
     if cfg.right_knee != "detailed":
         raise KneeDrakeError("gait.conditions / gait.knee_muscle_tone_*: need gait.right_knee = detailed")
@@ -723,8 +724,6 @@ def _comparisons(runs):
 
 
 def _comparison_rows(runs):
-    from knee_drake.data import targets
-
     rows = []
     for cond, r in runs.items():
         if not r.get("completed") or "grf_vertical_peaks_BW" not in r:
@@ -835,10 +834,6 @@ def run_standing(scenario, progress=None):
     secondary motion and contact forces."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from knee_drake.build.fullbody import DEFAULT_GAINS, add_full_body
-    from knee_drake.build.knee import knee_plant_config
-    from knee_drake.experiments.result import ExperimentResult
-
     cfg = scenario.gait
     builder = DiagramBuilder()
     fb = add_full_body(builder, knee_plant_config(scenario.plant_config, scenario.knee.articular),
@@ -883,7 +878,6 @@ def run_standing(scenario, progress=None):
         zp.append(pelvis.EvalPoseInWorld(ctx).translation()[2])
         ang.append(np.degrees(fb.knee.jcs(ctx)))
     zp, ang = np.array(zp), np.array(ang)
-    from knee_drake.systems.contact import PER_COMPARTMENT
 
     table = {"time_s": times, "pelvis_height_m": zp, "grf_right_z_N": Fg[:, 2], "grf_left_z_N": Fg[:, 5],
              "knee_r_flexion_deg": ang[:, 0], "knee_r_adduction_deg": ang[:, 1],

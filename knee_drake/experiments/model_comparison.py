@@ -32,6 +32,11 @@ from knee_drake.data import targets
 from knee_drake.experiments import passive_flexion
 from knee_drake.experiments.common import analysis_on_flexion_grid
 from knee_drake.experiments.result import ExperimentResult
+from knee_drake.build.knee import add_knee, build_bundles
+from knee_drake.data.anatomy import load_anatomy
+from knee_drake.experiments.plotting import plot_subject_frames, subject_frames
+from knee_drake.model.kinematics import jcs_angles
+from knee_drake.model.ligaments import Bundle
 
 THESIS = {"peak_internal_rotation_deg": {"constraint_based": 24.0, "spherical": 27.0},
           "peak_adduction_deg": {"constraint_based": -1.2, "spherical": -3.2},
@@ -44,8 +49,6 @@ def count_touching_spheres(scenario, poses, flexion_deg) -> dict:
     """Point pairs per compartment at each pose (penetration > 0), from Drake's query object."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from knee_drake.build.knee import add_knee
-
     builder = DiagramBuilder()
     knee = add_knee(builder, scenario.knee, scenario.plant_config)
     diagram = builder.Build()
@@ -55,8 +58,6 @@ def count_touching_spheres(scenario, poses, flexion_deg) -> dict:
     inspector = knee.scene_graph.model_inspector()
     counts = {"medial": [], "lateral": []}
     for R, t in poses:
-        from knee_drake.model.kinematics import jcs_angles
-
         f, a, i = jcs_angles(R)
         knee.set_jcs(pc, flexion=f, adduction=a, internal=i, translation_m=t)
         q = knee.scene_graph.get_query_output_port().Eval(sg_ctx)
@@ -147,13 +148,8 @@ def run(scenario, progress=None) -> ExperimentResult:
             "subject_rms_vs_passive_mri": _subject_rms(s),
         }
         if articular == "constraint_based":
-            from knee_drake.model.ligaments import Bundle  # noqa: F401
-
             sc = copy.deepcopy(scenario)
             sc.knee.articular = articular
-            from knee_drake.build.knee import build_bundles
-            from knee_drake.data.anatomy import load_anatomy
-
             bundles = build_bundles(load_anatomy(sc.knee.anatomy), sc.knee.ligaments, sc.knee)
             poses = reconstruct_poses(g, bundles)
             ref = sc.knee.constraint_reference
@@ -178,8 +174,6 @@ def run(scenario, progress=None) -> ExperimentResult:
     if "constraint_based" in models:
         trace = mechanism_path_table(scenario.knee.anatomy, scenario.knee.constraint_reference)
     if scenario.output.plots:
-        from knee_drake.experiments.plotting import subject_frames
-
         figures = _figures(grids, models, trace, subject_frames(summaries[models[0]]))
     else:
         figures = {}
@@ -206,8 +200,6 @@ def _figures(grids, models, trace=None, subject=None):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from knee_drake.experiments.plotting import plot_subject_frames
 
     style = {"spherical": "b-", "constraint_based": "r--", "mesh": "g-."}
     figs = {}

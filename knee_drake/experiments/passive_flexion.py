@@ -24,6 +24,8 @@ from knee_drake.systems.loading import FlexionSchedule
 from knee_drake.experiments.result import ExperimentResult
 from knee_drake.build.simulation import build_knee_sim, logged, simulate, timeseries_table
 from knee_drake.build.visualization import finish_replay
+from knee_drake.build.visualization import make_meshcat
+from knee_drake.experiments import plotting
 
 
 def schedule_for(config) -> tuple[FlexionSchedule, float]:
@@ -43,8 +45,6 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     """Run E1/E2 for ``scenario`` (a :class:`knee_drake.app.scenarios.Scenario`)."""
     cfg = scenario.passive_flexion
     if meshcat is None and scenario.output.meshcat_html:
-        from knee_drake.build.visualization import make_meshcat
-
         meshcat = make_meshcat()
     schedule, total = schedule_for(cfg)
     recorders = {}
@@ -104,7 +104,6 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
                                   "peak_MPa": float(1e-6 * np.max(m[1])) if len(m[1]) else 0.0}
                            for comp, m in snap.items() if comp != "flexion_deg"}
             for angle, snap in pressure.snapshots.items()}
-    from knee_drake.experiments import plotting
 
     figures = plotting.passive_flexion_figures(table, summary, sim.knee.ligaments.bundle_names) if scenario.output.plots else {}
     if scenario.output.plots and pressure is not None and pressure.snapshots:

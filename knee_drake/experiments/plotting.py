@@ -12,6 +12,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from knee_drake.experiments.common import analysis_on_flexion_grid  # noqa: E402
+from knee_drake.data import subject_data
+from knee_drake.data.anatomy import load_anatomy
 
 
 def _band(ax, comparison, label=None):
@@ -31,9 +33,6 @@ def subject_frames(summary):
     with them (summary["subject_dynamic_mri"]), else None."""
     if not summary.get("subject_dynamic_mri"):
         return None
-    from knee_drake.data import subject_data
-    from knee_drake.data.anatomy import load_anatomy
-
     path = subject_data.mri_file_for(load_anatomy(summary["knee"]["anatomy"]).folder)
     return subject_data.load_dynamic_mri(path) if path is not None else None
 

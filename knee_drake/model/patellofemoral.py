@@ -58,6 +58,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.kinematics import JCS_FRAME_ROTATION
+from knee_drake.model.kinematics import jcs_translations
 
 PT_NAMES = ("PT_medial", "PT_central", "PT_lateral")
 QT_NAMES = ("QT_medial", "QT_central", "QT_lateral")
@@ -485,7 +486,6 @@ def patellar_jcs_translations(X_FP, p_F_origin_m=(0.0, 0.0, 0.0)) -> np.ndarray:
     ``X_FP``: patella poses in the femur frame (RigidTransform or a list of them).
     Returns (n, 3) m: [lateral (shift), anterior (along the floating axis), superior (along the
     patellar long axis)]."""
-    from knee_drake.model.kinematics import jcs_translations
 
     # kinematics.jcs_translations uses e1 = -z (medial), the same e3, and e2 = (-z) x e3 = e3 x (+z):
     # the same floating axis. Only S1 changes sign (medial -> lateral).
