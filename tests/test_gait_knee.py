@@ -32,7 +32,7 @@ def _body(overrides=()):
 def test_detailed_knee_attachment_frames_mass_contact():
     from pydrake.multibody.tree import JacobianWrtVariable
 
-    from knee_drake.build.knee import IDX_FLEXION
+    from knee_drake.model.kinematics import IDX_FLEXION
 
     sc, fb = _body()
     plant = fb.plant

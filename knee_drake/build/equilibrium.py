@@ -7,8 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from knee_drake.build.knee import IDX_FLEXION
-from knee_drake.model.kinematics import JCS_FRAME_ROTATION
+from knee_drake.model.kinematics import IDX_FLEXION, JCS_FRAME_ROTATION
 
 
 def tibia_wrenches(sim, context) -> dict[str, tuple[np.ndarray, np.ndarray]]:

@@ -25,7 +25,8 @@ from pydrake.multibody.tree import JointActuatorIndex, PdControllerGains
 
 from knee_drake import paths
 from knee_drake.errors import KneeDrakeError
-from knee_drake.build.knee import IDX_FLEXION, add_knee_systems, attach_knee
+from knee_drake.build.knee import add_knee_systems, attach_knee
+from knee_drake.model.kinematics import IDX_FLEXION
 
 FULLBODY_DIR = paths.SDF_ROOT / "fullbody"
 WALK_DIR = FULLBODY_DIR / "subject01_walk"

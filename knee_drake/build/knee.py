@@ -22,7 +22,7 @@ from pydrake.multibody.tree import FixedOffsetFrame, RpyFloatingJoint
 from knee_drake.data.anatomy import Anatomy, load_anatomy
 from knee_drake.systems.contact import ContactReporter
 from knee_drake.errors import KneeDrakeError
-from knee_drake.model.kinematics import JCS_FRAME_ROTATION
+from knee_drake.model.kinematics import IDX_FLEXION, JCS_FRAME_ROTATION
 from knee_drake.model.ligaments import LIGAMENT_WRAPPINGS, Bundle, LigamentSystem, apply_edits, lenhart_group, ligament_set
 from knee_drake.model import patellofemoral as pf
 from knee_drake.model.constraint_model import link_line_bundles, sdf_name
@@ -38,12 +38,6 @@ R_WORLD_FEMUR_SUPINE = RotationMatrix(np.array([[0.0, -1.0, 0.0],
 
 #: Contact model each articular variant needs.
 CONTACT_MODEL = {"spherical": "point", "constraint_based": "point", "mesh": "hydroelastic_with_fallback"}
-
-#: Indices of the JCS coordinates within the joint's 6 positions / velocities.
-#: positions q = [internal, adduction, flexion, tx, ty, tz] (rpy angles, then translation in the
-#: joint frame); velocities v = [w_x, w_y, w_z, v_x, v_y, v_z] in the femoral joint frame, so a
-#: generalized force on v[2] is a torque about the femoral medial (flexion) axis.
-IDX_INTERNAL, IDX_ADDUCTION, IDX_FLEXION = 0, 1, 2
 
 
 @dataclass

@@ -14,8 +14,8 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from knee_drake.systems.contact import COMPARTMENTS, PER_COMPARTMENT
 from knee_drake.errors import SimulationFailed
-from knee_drake.model.kinematics import reference_point_translation
-from knee_drake.build.knee import IDX_FLEXION, KneeModel, add_knee
+from knee_drake.model.kinematics import IDX_FLEXION, reference_point_translation
+from knee_drake.build.knee import KneeModel, add_knee
 from knee_drake.systems.loading import FlexionDriver
 from knee_drake.build.visualization import add_visualization
 from knee_drake.model.ligaments import blankevoort_energy

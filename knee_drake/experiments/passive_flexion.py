@@ -19,7 +19,8 @@ from knee_drake.data import subject_data, targets
 from knee_drake.systems.contact import COMPARTMENTS, PressureRecorder
 from knee_drake.build.equilibrium import tibia_force_balance
 from knee_drake.experiments.common import analysis_on_flexion_grid, isometry_table
-from knee_drake.build.knee import CONTACT_MODEL, IDX_FLEXION
+from knee_drake.build.knee import CONTACT_MODEL
+from knee_drake.model.kinematics import IDX_FLEXION
 from knee_drake.systems.loading import FlexionSchedule
 from knee_drake.experiments.result import ExperimentResult
 from knee_drake.build.simulation import build_knee_sim, logged, simulate, timeseries_table

@@ -44,6 +44,11 @@ JCS_AXES = np.array([[0.0, 1.0, 0.0],
                      [0.0, 0.0, -1.0]])
 #: ``RotationMatrix`` R_J for the joint frames of an ``RpyFloatingJoint`` femur→tibia.
 JCS_FRAME_ROTATION = RotationMatrix(JCS_AXES)
+#: Indices of the JCS coordinates within the femur→tibia joint's 6 positions / velocities.
+#: positions q = [internal, adduction, flexion, tx, ty, tz] (rpy angles, then translation in the
+#: joint frame); velocities v = [w_x, w_y, w_z, v_x, v_y, v_z] in the femoral joint frame, so a
+#: generalized force on v[2] is a torque about the femoral medial (flexion) axis.
+IDX_INTERNAL, IDX_ADDUCTION, IDX_FLEXION = 0, 1, 2
 
 
 def _rz(a):
