@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from knee_drake.knee import IDX_FLEXION, add_knee
-from knee_drake.loading import DEFAULT_KD_N_M_S_PER_RAD, DEFAULT_KP_N_M_PER_RAD, FlexionDriver, FlexionSchedule
-from knee_drake.scenarios import load_scenario
+from knee_drake.build.knee import add_knee
+from knee_drake.model.kinematics import IDX_FLEXION
+from knee_drake.systems.loading import DEFAULT_KD_N_M_S_PER_RAD, DEFAULT_KP_N_M_PER_RAD, FlexionDriver, FlexionSchedule
+from knee_drake.app.scenarios import load_scenario
 from knee_drake.systems.flexion_drive import FlexionDrive
 
 SCHEDULES = {

@@ -8,9 +8,9 @@ import pytest
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 
-from knee_drake.knee import add_knee, ligament_wraps
-from knee_drake.ligaments import LigamentSystem
-from knee_drake.scenarios import load_scenario
+from knee_drake.build.knee import add_knee, ligament_wraps
+from knee_drake.model.ligaments import LigamentSystem
+from knee_drake.app.scenarios import load_scenario
 from knee_drake.systems.ligament_kernel import CompiledLigamentSystem
 
 VARIANTS = {

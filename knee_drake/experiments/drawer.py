@@ -8,7 +8,7 @@ The rig (thesis §3.3.2.1, Fig 3.17; MISSION.md §2 E4/E5, §3 "drawer")
   which the battery ``scenarios/drawer_anterior.yaml`` uses, and the config default
   (``drawer.restraint: flexion``, ``scenarios/drawer_anterior_flexion.yaml``) that holds the
   *flexion coordinate only*
-  (:class:`knee_drake.loading.FlexionDriver`, a stiff PD torque about the femoral flexion axis); the
+  (:class:`knee_drake.systems.loading.FlexionDriver`, a stiff PD torque about the femoral flexion axis); the
   other five coordinates (ab/adduction, internal rotation, three translations) are free. Why: a
   foot link pinned to the ground would also restrain rotation and translation in amounts set by
   an arbitrary contact geometry (and would carry part of the drawer load), whereas a clinical
@@ -77,7 +77,7 @@ The rig (thesis §3.3.2.1, Fig 3.17; MISSION.md §2 E4/E5, §3 "drawer")
     drawer stays applied: the tibia is locked at its rotated pose and then drawn forward.
   * The bushing's wrench on the tibia is the group ``foot`` of the force balance; the rig's group
     is then zero (released).
-- **The load** (:class:`knee_drake.loading.TibialLoad`): a force at the tibial tuberosity along
+- **The load** (:class:`knee_drake.systems.loading.TibialLoad`): a force at the tibial tuberosity along
   the tibia's own anterior axis (tibia +x; −x for a posterior drawer), moving with the tibia,
   ramped 0 → ``load_N`` over ``ramp_s`` and held for ``hold_s``; optionally first an axial torque
   about the tibial long axis (rotational drawer, + = internal).
@@ -162,14 +162,17 @@ import time
 
 import numpy as np
 
-from knee_drake import targets
-from knee_drake.equilibrium import balance_of, tibia_wrenches
+from knee_drake.data import targets
+from knee_drake.build.equilibrium import balance_of, tibia_wrenches
 from knee_drake.errors import SimulationFailed
-from knee_drake.ligaments import CONDITIONS, lenhart_group
-from knee_drake.loading import FlexionSchedule, LoadProfile, TibialLoad
-from knee_drake.runs import ExperimentResult
-from knee_drake.simulation import build_knee_sim, logged, simulate, timeseries_table
+from knee_drake.model.ligaments import CONDITIONS, lenhart_group
+from knee_drake.systems.loading import FlexionSchedule, LoadProfile, TibialLoad
+from knee_drake.experiments.result import ExperimentResult
+from knee_drake.build.simulation import build_knee_sim, logged, simulate, timeseries_table
 from knee_drake.experiments.sectioning import DisplacementDrawer, share_summary
+from knee_drake.build.simulation import knee_kinematics
+from knee_drake.errors import KneeDrakeError
+from knee_drake.experiments.sectioning import BUTLER_ACL_SHARE
 
 #: Lenhart fibres whose tibial insertions define the tibial tuberosity.
 TUBEROSITY_FIBRES = ("PT1", "PT2", "PT3", "PT4", "PT5", "PT6")
@@ -224,7 +227,7 @@ class FootHold:
         self.engaged_at_s = None
 
     def add(self, plant, femur, tibia):
-        """``before_finalize`` hook of :func:`knee_drake.knee.add_knee`."""
+        """``before_finalize`` hook of :func:`knee_drake.build.knee.add_knee`."""
         from pydrake.math import RigidTransform, RotationMatrix
         from pydrake.multibody.tree import FixedOffsetFrame, LinearBushingRollPitchYaw
 
@@ -277,8 +280,6 @@ def tuberosity_point_m(anatomy) -> np.ndarray:
                 if row["name"] in TUBEROSITY_FIBRES:
                     pts.append([float(row[f"tibia_{a}_mm"]) for a in "xyz"])
     if len(pts) != len(TUBEROSITY_FIBRES):
-        from knee_drake.errors import KneeDrakeError
-
         raise KneeDrakeError(f"drawer.load_point_mm: anatomy {anatomy.name!r} has no patellar-tendon "
                              f"fibres {', '.join(TUBEROSITY_FIBRES)} in {path.name}; give the point explicitly")
     return 1e-3 * np.mean(np.array(pts), axis=0)
@@ -468,7 +469,6 @@ def run_subtest(scenario, test: dict, progress=None) -> dict:
         return float(np.mean(table[col][window(t_end)]))
 
     w_ref, w_load = window(pr["t_ref"]), window(pr["t_hold"])
-    from knee_drake.simulation import knee_kinematics
 
     _, R, p = knee_kinematics(knee, logs["state"])
     # Translation of the reference point (tibial pACL attachment) along the tibia's anterior axis
@@ -919,8 +919,6 @@ def drawer_figures(table: dict, summary: dict) -> dict:
     # Sequential sectioning: the ACL's share per angle beside Butler et al. (1980).
     sect = summary.get("sectioning") or {}
     if any("acl_share_sectioning" in e for e in sect.values()):
-        from knee_drake.experiments.sectioning import BUTLER_ACL_SHARE
-
         angles = sorted(float(a) for a in sect)
         fig, ax = plt.subplots(figsize=(6.5, 4.5))
         w = 5.0

@@ -1,11 +1,11 @@
 """The flexion rig's PD hold as Drake primitives (issue #18: no Python on the stepping path).
 
-:class:`knee_drake.loading.FlexionDriver` computes, in a Python callback each step,
+:class:`knee_drake.systems.loading.FlexionDriver` computes, in a Python callback each step,
 tau = -kp (q - target(t)) - kd v on the flexion coordinate, or 0 while the schedule is "free". The
 same law is a time-varying affine map of the plant state, so one ``TrajectoryAffineSystem`` with no
 state evaluates it in C++: y = D(t) x + y0(t), where D(t) holds -kp and -kd (0 in free phases) in
 the flexion row and y0(t) = kp target(t) (0 in free phases). D is piecewise constant, y0 piecewise
-linear (a :class:`~knee_drake.loading.FlexionSchedule` ramp, clamped at its end angle, is linear
+linear (a :class:`~knee_drake.systems.loading.FlexionSchedule` ramp, clamped at its end angle, is linear
 on pieces). Units: rad, s, N·m, N·m/rad, N·m·s/rad.
 
 The schedule's phases own their end times (``t <= t_end``) while a Drake piecewise polynomial's
@@ -81,7 +81,7 @@ def schedule_pieces(schedule) -> list[tuple[float, float, float | None, float]]:
 
 
 class FlexionDrive:
-    """The flexion PD hold of ``schedule`` (a :class:`knee_drake.loading.FlexionSchedule`) as two
+    """The flexion PD hold of ``schedule`` (a :class:`knee_drake.systems.loading.FlexionSchedule`) as two
     Drake systems added to ``builder``: ``system`` (input: the plant state; output: the plant's
     applied generalized force, non-zero on the flexion velocity ``flexion_v_index`` only) and
     ``torque_gain`` (its flexion entry, N·m, for logging). Same ports as ``FlexionDriver``:

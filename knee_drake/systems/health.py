@@ -1,6 +1,6 @@
 """A periodic health check as a Drake publish event (issue #18: no Python callback per step).
 
-:func:`knee_drake.simulation.simulate` used to run its health monitor as the Simulator's monitor,
+:func:`knee_drake.build.simulation.simulate` used to run its health monitor as the Simulator's monitor,
 a Python callback after every step that did a finite-state test each step and the full checks every
 N steps. This system declares one periodic publish event at the checks' period instead, so Python
 runs only at the checks. The check function and the root context it reads are set by ``simulate``

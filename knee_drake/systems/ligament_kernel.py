@@ -12,9 +12,9 @@ computes the tibia pose in the femur from the joint's six positions (no pose or 
 objects per step), and the femur may move (full body): nothing else enters.
 
 The force law is :mod:`knee_drake.laws.ligament`, compiled as it is. Wrapped elements (Lenhart's
-MCL ellipsoids, the pCAP cylinder) use ports of :func:`knee_drake.wrap_ellipsoid.wrap_path` and
-:func:`knee_drake.wrap_cylinder.cylinder_wrap_path` (same algorithm, same search and hints; equal
-to round-off). The numpy :class:`knee_drake.ligaments.LigamentSystem` is the reference the kernel
+MCL ellipsoids, the pCAP cylinder) use ports of :func:`knee_drake.model.wrap_ellipsoid.wrap_path` and
+:func:`knee_drake.model.wrap_cylinder.cylinder_wrap_path` (same algorithm, same search and hints; equal
+to round-off). The numpy :class:`knee_drake.model.ligaments.LigamentSystem` is the reference the kernel
 is tested against (tests/test_ligament_kernel.py).
 """
 
@@ -32,7 +32,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.kinematics import JCS_FRAME_ROTATION
+from knee_drake.model.kinematics import JCS_FRAME_ROTATION
 from knee_drake.laws.ligament import elastic_energy, ligament_tension
 
 __all__ = ["CompiledLigamentSystem", "ligament_kernel", "warm_up"]
@@ -53,7 +53,7 @@ _TWO_PI = 2.0 * np.pi
 
 
 # ---------------------------------------------------------------------------------------------
-# wrap geometry (ports of wrap_ellipsoid.wrap_path and wrap_cylinder.cylinder_wrap_path)
+# wrap geometry (ports of model.wrap_ellipsoid.wrap_path and model.wrap_cylinder.cylinder_wrap_path)
 # ---------------------------------------------------------------------------------------------
 
 
@@ -189,7 +189,7 @@ def _level(centre, R, semi, p):
 
 @numba.njit(cache=True)
 def ellipsoid_wrap(centre, R, semi, P_b, Q_b, hint):
-    """``wrap_ellipsoid.wrap_path`` compiled: (length m, T1 in the body frame, new hint rad or NaN)."""
+    """``model.wrap_ellipsoid.wrap_path`` compiled: (length m, T1 in the body frame, new hint rad or NaN)."""
     dq = Q_b - P_b
     straight = math.sqrt(dq[0] * dq[0] + dq[1] * dq[1] + dq[2] * dq[2])
     enters = False
@@ -253,7 +253,7 @@ def _arc_side(p2, q2, r, side):
 
 @numba.njit(cache=True)
 def cylinder_wrap(centre, R, radius, P_b, Q_b):
-    """``wrap_cylinder.cylinder_wrap_path`` compiled: (length m, T1 in the body frame)."""
+    """``model.wrap_cylinder.cylinder_wrap_path`` compiled: (length m, T1 in the body frame)."""
     dq = Q_b - P_b
     straight = math.sqrt(dq[0] * dq[0] + dq[1] * dq[1] + dq[2] * dq[2])
     P = _mtv(R, P_b - centre)
@@ -442,7 +442,7 @@ class _KernelState:
 
 class CompiledLigamentSystem(LeafSystem):
     """The femur–tibia ligament elements as one compiled kernel (drop-in for
-    :class:`knee_drake.ligaments.LigamentSystem` where every element joins ``femur`` and ``tibia``).
+    :class:`knee_drake.model.ligaments.LigamentSystem` where every element joins ``femur`` and ``tibia``).
 
     Input:   ``state`` (the plant's [q; v], from ``plant.get_state_output_port()``); optional
              ``body_poses`` (only for the ``spatial_forces`` output, which is for analysis).
@@ -489,8 +489,8 @@ class CompiledLigamentSystem(LeafSystem):
         self._wrap_centre = np.zeros((n, 3))
         self._wrap_R = np.tile(np.eye(3), (n, 1, 1))
         self._wrap_size = np.ones((n, 3))
-        from knee_drake.wrap_cylinder import Cylinder
-        from knee_drake.wrap_ellipsoid import Ellipsoid
+        from knee_drake.model.wrap_cylinder import Cylinder
+        from knee_drake.model.wrap_ellipsoid import Ellipsoid
 
         for name, surface in wraps.items():
             if name not in self._index:
