@@ -251,9 +251,10 @@ def simulate(sim: KneeSim, context, duration_s: float, simulator_config, progres
     if check is not None and abs(check.period_s - check_period(sim.knee.plant, limits)) <= 1e-12:
         # Python only at the checks (a periodic publish event). Between two checks a state that
         # turns NaN/Inf makes Drake itself stop with its own error (caught below): either way the
-        # run stops within one check period (check_period_s of simulated time).
+        # run stops within two check periods (2 check_period_s of simulated time) of going wrong.
         check.check = _health_monitor(sim, limits, t_offset, periodic=True)
         check.root_context = context
+        check.start_after_s = t0 + check.period_s * (1.0 - 1e-9)
     else:
         check = None
         simulator.set_monitor(_health_monitor(sim, limits, t_offset))  # times as in the table

@@ -22,9 +22,12 @@ class HealthCheck(LeafSystem):
         self.period_s = float(period_s)
         self.check = None
         self.root_context = None
+        #: No check before this time (s): the first check comes a full period after the start of a
+        #: simulation phase, as the per-step monitor's did (the start state is the caller's pose).
+        self.start_after_s = 0.0
         self.DeclarePeriodicPublishEvent(self.period_s, 0.0, self._publish)
 
     def _publish(self, context):
-        if self.check is None or self.root_context is None:
+        if self.check is None or self.root_context is None or context.get_time() < self.start_after_s:
             return EventStatus.DidNothing()
         return self.check(self.root_context)

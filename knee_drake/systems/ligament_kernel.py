@@ -139,12 +139,18 @@ def _planar_wrap(a, P, Q, phi):
     tq = math.atan2(wq1, wq0) + math.acos(1.0 / rq)
     span = np.mod(tp - tq, _TWO_PI)
     speed_sum = 0.0
+    # the midpoint samples th_k = tq + span (k + 1/2) / K by rotation (two trig calls instead of
+    # 2K; the recurrence drifts by ~K ulp)
+    step = span / _ARC_SAMPLES
+    cs, ss = math.cos(step), math.sin(step)
+    th0 = tq + 0.5 * step
+    c, sn = math.cos(th0), math.sin(th0)
     for kk in range(_ARC_SAMPLES):
-        th = tq + span * ((kk + 0.5) / _ARC_SAMPLES)
-        tx, ty = -math.sin(th), math.cos(th)
+        tx, ty = -sn, c
         gx = g00 * tx + g01 * ty
         gy = g01 * tx + g11 * ty
         speed_sum += math.sqrt(gx * gx + gy * gy)
+        c, sn = c * cs - sn * ss, sn * cs + c * ss
     arc = span * (speed_sum / _ARC_SAMPLES)
     cp, sp, cq, sq = math.cos(tp), math.sin(tp), math.cos(tq), math.sin(tq)
     zt1u = z0u + g00 * cp + g01 * sp
