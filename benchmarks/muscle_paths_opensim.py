@@ -1,0 +1,176 @@
+"""Lenhart 2015 right-leg muscle paths: knee_drake vs OpenSim 4.6 on the same model file.
+
+    python benchmarks/muscle_paths_opensim.py [--osim-python /work/osim_venv/bin/python]
+
+The OpenSim half runs in a separate environment (``pip install opensim`` into its own venv keeps the
+Drake one clean) as ``muscle_paths_opensim.py --osim-child JOB.json`` and imports only numpy and
+opensim. It loads ``lenhart2015.osim`` with the two OpenSim-JAM contact classes removed
+(Smith2018ContactMesh / Smith2018ArticularContactForce are not part of OpenSim 4.6 and do not touch
+the muscle paths), sets each pose of the grid and records every right-leg muscle's length
+(GeometryPath length) and moment arms (``Muscle.computeMomentArm``) about hip_flex_r, knee_flex_r
+and ankle_flex_r, plus the body poses in the pelvis frame at a few poses (the evaluator check).
+
+Grid: knee_flex_r 0..90° (15° steps), hip_flex_r -10..40° (10°), ankle_flex_r -20..20° (10°); all
+other coordinates at the model's defaults (knee secondary coordinates 0; patella at its default
+pose). A second set of 6 poses moves every knee and patellofemoral coordinate off its default
+(checks the 6-DOF evaluator). Writes ``tests/references/muscle_paths_opensim.csv`` (OpenSim's
+values, the committed reference), ``benchmarks/muscle_paths_opensim.md`` (the comparison table).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+HERE = Path(__file__).resolve().parent
+OSIM = "/work/shared/data/lenhart2015/lenhart2015.osim"
+DEFAULT_OSIM_PYTHON = "/work/osim_venv/bin/python"
+REFERENCE_CSV = REPO / "tests" / "references" / "muscle_paths_opensim.csv"
+TABLE_MD = HERE / "muscle_paths_opensim.md"
+MA_COORDS = ("hip_flex_r", "knee_flex_r", "ankle_flex_r")
+BODIES = ("femur_r", "patella_r", "tibia_r", "talus_r", "calcn_r")
+JAM_ONLY = ("Smith2018ContactMesh", "Smith2018ArticularContactForce")
+
+
+def pose_grid() -> list[dict]:
+    """The comparison poses (coordinate name -> value, rad or m)."""
+    out = []
+    for k in range(0, 91, 15):
+        for h in range(-10, 41, 10):
+            for a in range(-20, 21, 10):
+                out.append({"knee_flex_r": np.radians(k), "hip_flex_r": np.radians(h), "ankle_flex_r": np.radians(a)})
+    rng = np.random.default_rng(17)
+    for _ in range(6):  # every knee / patella coordinate off its default, within physiological ranges
+        q = {"knee_flex_r": np.radians(rng.uniform(0, 90)), "hip_flex_r": np.radians(rng.uniform(-10, 40)),
+             "ankle_flex_r": np.radians(rng.uniform(-20, 20)), "hip_add_r": np.radians(rng.uniform(-10, 10)),
+             "hip_rot_r": np.radians(rng.uniform(-10, 10)), "subt_angle_r": np.radians(rng.uniform(-10, 10)),
+             "knee_add_r": np.radians(rng.uniform(-4, 4)), "knee_rot_r": np.radians(rng.uniform(-10, 10)),
+             "knee_tx_r": rng.uniform(-0.004, 0.004), "knee_ty_r": rng.uniform(-0.003, 0.001),
+             "knee_tz_r": rng.uniform(-0.003, 0.003), "pf_flex_r": np.radians(rng.uniform(0, 60)),
+             "pf_rot_r": np.radians(rng.uniform(-5, 5)), "pf_tilt_r": np.radians(rng.uniform(-5, 5)),
+             "pf_tx_r": 0.053 + rng.uniform(-0.01, 0.0), "pf_ty_r": 0.005 + rng.uniform(-0.03, 0.0),
+             "pf_tz_r": 0.004 + rng.uniform(-0.003, 0.003)}
+        out.append({k: float(v) for k, v in q.items()})
+    return [{k: float(v) for k, v in q.items()} for q in out]
+
+
+# ---------------------------------------------------------------------------
+# OpenSim half (numpy + opensim only)
+# ---------------------------------------------------------------------------
+
+
+def stripped_model(osim_path: str, out_dir: str) -> str:
+    """A copy of the .osim without the OpenSim-JAM-only contact components."""
+    tree = ET.parse(osim_path)
+    for parent in tree.getroot().iter():
+        for child in list(parent):
+            if child.tag in JAM_ONLY:
+                parent.remove(child)
+    out = str(Path(out_dir) / "lenhart2015_nocontact.osim")
+    tree.write(out)
+    return out
+
+
+def osim_child(job_path: str) -> dict:
+    import opensim as osim
+
+    job = json.loads(Path(job_path).read_text())
+    with tempfile.TemporaryDirectory() as tmp:
+        model = osim.Model(stripped_model(job["osim"], tmp))
+    state = model.initSystem()
+    cs = model.getCoordinateSet()
+    muscles = [model.getMuscles().get(i) for i in range(model.getMuscles().getSize())]
+    muscles = [m for m in muscles if m.getName().endswith("_r")]
+    pelvis = model.getBodySet().get("pelvis")
+    rows, body_rows = [], []
+    t0 = time.perf_counter()
+    for i, q in enumerate(job["poses"]):
+        for c in range(cs.getSize()):
+            co = cs.get(c)
+            co.setValue(state, co.getDefaultValue(), False)
+        for name, v in q.items():
+            cs.get(name).setValue(state, float(v), False)
+        model.realizePosition(state)
+        for m in muscles:
+            row = {"pose": i, "muscle": m.getName(), "length_m": m.getGeometryPath().getLength(state)}
+            for cn in MA_COORDS:
+                row[f"ma_{cn}_m"] = m.computeMomentArm(state, cs.get(cn))
+            rows.append(row)
+        if i % 37 == 0 or i >= len(job["poses"]) - 6:
+            for b in job["bodies"]:
+                T = model.getBodySet().get(b).findTransformBetween(state, pelvis)
+                R = [[T.R().get(r, c) for c in range(3)] for r in range(3)]
+                p = [T.p().get(r) for r in range(3)]
+                body_rows.append({"pose": i, "body": b, "R": R, "p": p})
+    return {"rows": rows, "bodies": body_rows, "wall_s": time.perf_counter() - t0, "version": osim.__version__}
+
+
+def run_opensim(osim_python: str, poses: list[dict]) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        job = Path(tmp) / "job.json"
+        out = Path(tmp) / "out.json"
+        job.write_text(json.dumps({"osim": OSIM, "poses": poses, "bodies": list(BODIES)}))
+        subprocess.run([osim_python, __file__, "--osim-child", str(job), "--child-out", str(out)], check=True,
+                       cwd=tmp)
+        return json.loads(out.read_text())
+
+
+# ---------------------------------------------------------------------------
+# Drake-environment half
+# ---------------------------------------------------------------------------
+
+
+def write_reference(res: dict, poses: list[dict], path: Path = REFERENCE_CSV) -> None:
+    """OpenSim's lengths and moment arms (mm) per pose and muscle, the poses' coordinates in deg/mm."""
+    coord_names = sorted({k for q in poses for k in q})
+    with path.open("w", newline="") as f:
+        f.write(f"# OpenSim {res['version']} GeometryPath lengths and computeMomentArm of lenhart2015.osim's right-leg "
+                "muscles; written by benchmarks/muscle_paths_opensim.py; angles deg, translations mm\n")
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["pose", "muscle", *[f"{c}_{'mm' if '_t' in c else 'deg'}" for c in coord_names],
+                    "length_mm", *[f"ma_{c}_mm" for c in MA_COORDS]])
+        for r in res["rows"]:
+            q = poses[r["pose"]]
+            cv = []
+            for c in coord_names:
+                v = q.get(c)
+                cv.append("" if v is None else f"{v * 1000.0:.6f}" if "_t" in c else f"{np.degrees(v):.6f}")
+            w.writerow([r["pose"], r["muscle"], *cv, f"{r['length_m'] * 1000:.6f}",
+                        *[f"{r[f'ma_{c}_m'] * 1000:.6f}" for c in MA_COORDS]])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--osim-child")
+    ap.add_argument("--child-out")
+    ap.add_argument("--osim-python", default=os.environ.get("KNEE_DRAKE_OSIM_PYTHON", DEFAULT_OSIM_PYTHON))
+    a = ap.parse_args(argv)
+    if a.osim_child:
+        Path(a.child_out).write_text(json.dumps(osim_child(a.osim_child)))
+        return 0
+    sys.path.insert(0, str(REPO))
+    from knee_drake.model.muscle_paths import compare_with_reference, format_comparison
+
+    poses = pose_grid()
+    res = run_opensim(a.osim_python, poses)
+    write_reference(res, poses)
+    cmp = compare_with_reference(REFERENCE_CSV)
+    TABLE_MD.write_text(format_comparison(cmp, opensim_version=res["version"], opensim_wall_s=res["wall_s"],
+                                          body_check=res["bodies"]))
+    print(TABLE_MD.read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
