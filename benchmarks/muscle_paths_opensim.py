@@ -37,6 +37,7 @@ HERE = Path(__file__).resolve().parent
 OSIM = "/work/shared/data/lenhart2015/lenhart2015.osim"
 DEFAULT_OSIM_PYTHON = "/work/osim_venv/bin/python"
 REFERENCE_CSV = REPO / "tests" / "references" / "muscle_paths_opensim.csv"
+BODIES_CSV = REPO / "tests" / "references" / "muscle_paths_opensim_bodies.csv"
 TABLE_MD = HERE / "muscle_paths_opensim.md"
 MA_COORDS = ("hip_flex_r", "knee_flex_r", "ankle_flex_r")
 BODIES = ("femur_r", "patella_r", "tibia_r", "talus_r", "calcn_r")
@@ -62,6 +63,17 @@ def pose_grid() -> list[dict]:
              "pf_tx_r": 0.053 + rng.uniform(-0.01, 0.0), "pf_ty_r": 0.005 + rng.uniform(-0.03, 0.0),
              "pf_tz_r": 0.004 + rng.uniform(-0.003, 0.003)}
         out.append({k: float(v) for k, v in q.items()})
+    # The patella following the knee on the trochlea (a geometric probe so that the quadriceps wrap
+    # over KnExt_at_fem_r / KnExt_vasint_at_fem_r; not a physiological tracking law): the patella
+    # origin turned from its default about the trochlea circle's centre (patellofemoral.yaml,
+    # 13.567, 10.163 mm) by pf_flex = 0.75 knee flexion.
+    c = np.array([0.013567, 0.0101632])
+    p0 = np.array([0.053, 0.005]) - c
+    for k in range(0, 121, 15):
+        th = 0.75 * np.radians(k)
+        pr = c + np.array([[np.cos(th), np.sin(th)], [-np.sin(th), np.cos(th)]]) @ p0
+        out.append({"knee_flex_r": np.radians(k), "hip_flex_r": np.radians(20.0), "ankle_flex_r": 0.0,
+                    "pf_flex_r": th, "pf_tx_r": pr[0], "pf_ty_r": pr[1]})
     return [{k: float(v) for k, v in q.items()} for q in out]
 
 
@@ -107,7 +119,7 @@ def osim_child(job_path: str) -> dict:
             for cn in MA_COORDS:
                 row[f"ma_{cn}_m"] = m.computeMomentArm(state, cs.get(cn))
             rows.append(row)
-        if i % 37 == 0 or i >= len(job["poses"]) - 6:
+        if i % 37 == 0 or i >= len(job["poses"]) - 15:
             for b in job["bodies"]:
                 T = model.getBodySet().get(b).findTransformBetween(state, pelvis)
                 R = [[T.R().get(r, c) for c in range(3)] for r in range(3)]
@@ -138,16 +150,28 @@ def write_reference(res: dict, poses: list[dict], path: Path = REFERENCE_CSV) ->
         f.write(f"# OpenSim {res['version']} GeometryPath lengths and computeMomentArm of lenhart2015.osim's right-leg "
                 "muscles; written by benchmarks/muscle_paths_opensim.py; angles deg, translations mm\n")
         w = csv.writer(f, lineterminator="\n")
-        w.writerow(["pose", "muscle", *[f"{c}_{'mm' if '_t' in c else 'deg'}" for c in coord_names],
+        trans = lambda c: c.endswith(("_tx_r", "_ty_r", "_tz_r"))  # noqa: E731
+        w.writerow(["pose", "muscle", *[f"{c}_{'mm' if trans(c) else 'deg'}" for c in coord_names],
                     "length_mm", *[f"ma_{c}_mm" for c in MA_COORDS]])
         for r in res["rows"]:
             q = poses[r["pose"]]
             cv = []
             for c in coord_names:
                 v = q.get(c)
-                cv.append("" if v is None else f"{v * 1000.0:.6f}" if "_t" in c else f"{np.degrees(v):.6f}")
+                cv.append("" if v is None else repr(float(v * 1000.0)) if trans(c) else repr(float(np.degrees(v))))
             w.writerow([r["pose"], r["muscle"], *cv, f"{r['length_m'] * 1000:.6f}",
                         *[f"{r[f'ma_{c}_m'] * 1000:.6f}" for c in MA_COORDS]])
+
+
+def write_bodies(res: dict, path: Path = BODIES_CSV) -> None:
+    """OpenSim's body poses in the pelvis frame (R row-major, p in m) at the checked poses."""
+    with path.open("w", newline="") as f:
+        f.write(f"# OpenSim {res['version']} body poses of lenhart2015.osim in the pelvis frame (findTransformBetween); "
+                "R row-major, p in m; written by benchmarks/muscle_paths_opensim.py\n")
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["pose", "body", *[f"R{i}{j}" for i in range(3) for j in range(3)], "px_m", "py_m", "pz_m"])
+        for b in res["bodies"]:
+            w.writerow([b["pose"], b["body"], *[repr(v) for row in b["R"] for v in row], *[repr(v) for v in b["p"]]])
 
 
 def main(argv=None) -> int:
@@ -165,9 +189,18 @@ def main(argv=None) -> int:
     poses = pose_grid()
     res = run_opensim(a.osim_python, poses)
     write_reference(res, poses)
+    write_bodies(res)
+    from knee_drake.model.lenhart_leg import LenhartLeg
+
+    leg = LenhartLeg()
+    body_err = max(max(np.abs(leg.poses(poses[b["pose"]])[b["body"]][:3, :3] - np.array(b["R"])).max(),
+                       np.abs(leg.poses(poses[b["pose"]])[b["body"]][:3, 3] - np.array(b["p"])).max())
+                   for b in res["bodies"])
+    t0 = time.perf_counter()
     cmp = compare_with_reference(REFERENCE_CSV)
+    ours_s = time.perf_counter() - t0
     TABLE_MD.write_text(format_comparison(cmp, opensim_version=res["version"], opensim_wall_s=res["wall_s"],
-                                          body_check=res["bodies"]))
+                                          body_check=(len(res["bodies"]), body_err), ours_wall_s=ours_s))
     print(TABLE_MD.read_text())
     return 0
 

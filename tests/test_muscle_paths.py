@@ -1,0 +1,193 @@
+"""Lenhart 2015 right-leg muscle paths vs OpenSim 4.6 (committed reference; live when OpenSim is
+available), the leg's kinematic evaluator, and the cylinder wrap's rules."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from knee_drake.errors import KneeDrakeError
+from knee_drake.model.lenhart_leg import LenhartLeg
+from knee_drake.model.muscle_paths import MA_COORDS, MusclePathSet, cylinder_wrap, read_reference
+from knee_drake.wrap_cylinder import Cylinder
+
+REPO = Path(__file__).resolve().parents[1]
+REF = REPO / "tests" / "references" / "muscle_paths_opensim.csv"
+BODIES = REPO / "tests" / "references" / "muscle_paths_opensim_bodies.csv"
+BENCH = REPO / "benchmarks" / "muscle_paths_opensim.py"
+# a subset of the grid for CI: corners and middle of the knee/hip/ankle grid, the 6 poses with every
+# knee and patella coordinate moved, and the patella-tracking poses (quadriceps wrapping)
+SUBSET = [0, 4, 30, 104, 179, 209, 211, 212, 214, 215, 222, 224]
+
+
+@pytest.fixture(scope="module")
+def paths():
+    return MusclePathSet()
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return read_reference(REF)
+
+
+def test_leg_evaluator_matches_opensim_body_poses():
+    poses, _ = read_reference(REF)
+    leg = LenhartLeg()
+    with BODIES.open() as f:
+        rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
+    assert len(rows) >= 50
+    for r in rows:
+        X = leg.poses(poses[int(r["pose"])])[r["body"]]
+        R = np.array([float(r[f"R{i}{j}"]) for i in range(3) for j in range(3)]).reshape(3, 3)
+        p = np.array([float(r[k]) for k in ("px_m", "py_m", "pz_m")])
+        np.testing.assert_allclose(X[:3, :3], R, atol=1e-9, err_msg=f"pose {r['pose']} {r['body']}")
+        np.testing.assert_allclose(X[:3, 3], p, atol=1e-9, err_msg=f"pose {r['pose']} {r['body']}")
+
+
+def _check(paths, poses, ref, ids):
+    for i in ids:
+        L = paths.lengths(poses[i])
+        R = paths.moment_arms(poses[i], MA_COORDS)
+        for k, n in enumerate(paths.names):
+            v = ref[(i, n)]
+            assert abs(L[k] - v[0]) < 1e-3, f"pose {i} {n}: length {L[k]:.5f} m vs OpenSim {v[0]:.5f} m"
+            for j, c in enumerate(MA_COORDS):
+                tol = max(2e-3, 0.05 * abs(v[1 + j]))
+                assert abs(R[k, j] - v[1 + j]) < tol, \
+                    f"pose {i} {n}: moment arm about {c} {R[k, j] * 1000:.2f} mm vs OpenSim {v[1 + j] * 1000:.2f} mm"
+
+
+def test_lengths_and_moment_arms_match_committed_opensim_table(paths, reference):
+    poses, ref = reference
+    assert len(poses) == 225 and len(paths.names) == 44
+    _check(paths, poses, ref, SUBSET)
+
+
+def test_reference_exercises_wraps_and_moment_arms(paths, reference):
+    """The compared set is not trivial: the knee flexors have knee moment arms beyond 2 cm, the
+    quadriceps wrap over the femoral cylinders in the patella-tracking poses, gastrocnemius over its
+    ellipsoid."""
+    poses, ref = reference
+    bflh = max(abs(ref[(i, "bflh_r")][2]) for i in range(len(poses)))
+    assert bflh > 0.02
+    straight = paths.path_length(paths.paths[paths.names.index("vaslat_r")], paths.leg.poses(poses[224]))
+    pts = [paths.leg.poses(poses[224])[b][:3, :3] @ q + paths.leg.poses(poses[224])[b][:3, 3]
+           for b, q in paths.paths[paths.names.index("vaslat_r")].points]
+    polyline = sum(np.linalg.norm(pts[i + 1] - pts[i]) for i in range(len(pts) - 1))
+    assert straight > polyline + 1e-3  # wrapped at 120°: longer than the polyline
+    assert abs(ref[(224, "vaslat_r")][0] - straight) < 1e-3
+
+
+def test_lengthening_speed_is_minus_moment_arm_times_rate(paths):
+    q = {"knee_flex_r": np.radians(40), "hip_flex_r": np.radians(20), "ankle_flex_r": np.radians(5)}
+    qd = {"knee_flex_r": 2.0, "hip_flex_r": -1.0, "ankle_flex_r": 0.5}
+    v = paths.lengthening_speeds(q, qd)
+    R = paths.moment_arms(q, list(qd))
+    np.testing.assert_allclose(v, -(R @ np.array(list(qd.values()))), atol=2e-5)
+    # the biceps long head shortens when the knee flexes faster than the hip extends it here
+    assert v[paths.names.index("bflh_r")] < 0.0
+
+
+def test_moment_arm_signs_physiological(paths):
+    """Knee flexion (knee_flex_r > 0 flexes): hamstrings and gastrocnemius have positive moment arms
+    (r = -dL/dq); plantarflexion is ankle_flex_r < 0, so the soleus has a negative one; the
+    iliacus flexes the hip."""
+    q = {"knee_flex_r": np.radians(30), "hip_flex_r": np.radians(10)}
+    R = paths.moment_arms(q, MA_COORDS)
+    ix = paths.names.index
+    assert R[ix("semiten_r"), 1] > 0.01 and R[ix("gasmed_r"), 1] > 0.005
+    assert R[ix("soleus_r"), 2] < -0.02 and R[ix("tibant_r"), 2] > 0.01
+    assert R[ix("iliacus_r"), 0] > 0.01 and R[ix("glmax2_r"), 0] < -0.01
+
+
+def test_unknown_coordinate_is_a_user_error(paths):
+    with pytest.raises(KneeDrakeError, match="knee_flexion"):
+        paths.lengths({"knee_flexion": 0.3})
+
+
+# --- cylinder wrap rules --------------------------------------------------------------------------
+
+CYL = Cylinder.from_opensim("c", "b", (0, 0, 0), (0, 0, 0), 0.02, 0.2)
+
+
+def test_cylinder_wrap_symmetric_closed_form():
+    d, r = 0.05, 0.02
+    P, Q = np.array([-d, 0.03, 0.0]), np.array([d, 0.03, 0.0])
+    assert cylinder_wrap(CYL, P, Q)[0] == "none"  # misses (passes at y = 0.03 > r)
+    P, Q = np.array([-d, 0.01, 0.0]), np.array([d, 0.01, 0.0])
+    status, L = cylinder_wrap(CYL, P, Q)
+    # shorter side: over +y. Tangent length and arc between the tangent points, in closed form
+    rp = np.hypot(d, 0.01)
+    t = np.sqrt(rp * rp - r * r)
+    ang_p = np.arctan2(0.01, -d) - np.arccos(r / rp)  # tangent point angle, clockwise side from P
+    ang_q = np.arctan2(0.01, d) + np.arccos(r / rp)
+    arc = r * (ang_p - ang_q)
+    assert status == "mandatory"
+    assert L == pytest.approx(2 * t + arc, rel=1e-12)
+    # axial offset: the helix unrolls to a straight line
+    P3, Q3 = P + [0, 0, -0.03], Q + [0, 0, 0.03]
+    assert cylinder_wrap(CYL, P3, Q3)[1] == pytest.approx(np.hypot(2 * t + arc, 0.06), rel=1e-12)
+
+
+def test_cylinder_wrap_quadrant_constraint_forces_the_allowed_side():
+    P, Q = np.array([-0.05, -0.01, 0.0]), np.array([0.05, -0.01, 0.0])
+    free = cylinder_wrap(CYL, P, Q)[1]
+    # constrained to +y: the path must go over +y although -y is shorter (neither end on the allowed
+    # side: OpenSim's "wrapped", not "mandatory")
+    st, L = cylinder_wrap(CYL, P, Q, (1, 1.0))
+    assert st == "wrapped" and L > free + 1e-4
+    # an end on the allowed side and the segment crossing: mandatory
+    assert cylinder_wrap(CYL, P, Q + [0, 0.02, 0], (1, 1.0))[0] == "mandatory"
+    # the same segment mirrored to +y, constrained to -y, is the mirror image
+    assert cylinder_wrap(CYL, P * [1, -1, 1], Q * [1, -1, 1], (1, -1.0))[1] == pytest.approx(L, rel=1e-12)
+    # both points on the forbidden side and the line missing the cylinder: OpenSim still wraps
+    P2, Q2 = np.array([-0.05, -0.03, 0.0]), np.array([0.05, -0.03, 0.0])
+    st2, L2 = cylinder_wrap(CYL, P2, Q2, (1, 1.0))
+    assert st2 == "wrapped" and L2 > 0.1
+    # one point on the allowed side, the line missing: no wrap
+    P3, Q3 = np.array([-0.05, 0.03, 0.0]), np.array([0.05, 0.04, 0.0])
+    assert cylinder_wrap(CYL, P3, Q3, (1, 1.0))[0] == "none"
+    # tangent points beyond the cylinder's ends: no wrap
+    P4, Q4 = np.array([-0.05, 0.01, 0.15]), np.array([0.05, 0.01, 0.15])
+    assert cylinder_wrap(CYL, P4, Q4)[0] == "none"
+
+
+# --- live OpenSim -----------------------------------------------------------------------------------
+
+
+def _osim_python():
+    if importlib.util.find_spec("opensim") is not None:
+        return sys.executable
+    cand = os.environ.get("KNEE_DRAKE_OSIM_PYTHON", "/work/osim_venv/bin/python")
+    if Path(cand).is_file():
+        ok = subprocess.run([cand, "-c", "import opensim"], capture_output=True).returncode == 0
+        if ok:
+            return cand
+    return None
+
+
+@pytest.mark.skipif(_osim_python() is None, reason="opensim not importable here and no KNEE_DRAKE_OSIM_PYTHON "
+                    "(or /work/osim_venv) with it: compared against the committed table only")
+@pytest.mark.skipif(not Path("/work/shared/data/lenhart2015/lenhart2015.osim").is_file(),
+                    reason="lenhart2015.osim not present (shared data set)")
+def test_live_opensim(paths, reference):
+    poses, _ = reference
+    ids = [5, 107, 213, 223]
+    with tempfile.TemporaryDirectory() as tmp:
+        job, out = Path(tmp) / "job.json", Path(tmp) / "out.json"
+        job.write_text(json.dumps({"osim": "/work/shared/data/lenhart2015/lenhart2015.osim",
+                                   "poses": [poses[i] for i in ids], "bodies": ["tibia_r"]}))
+        subprocess.run([_osim_python(), str(BENCH), "--osim-child", str(job), "--child-out", str(out)], check=True,
+                       cwd=tmp, capture_output=True)
+        res = json.loads(out.read_text())
+    live = {(ids[r["pose"]], r["muscle"]): (r["length_m"], *[r[f"ma_{c}_m"] for c in MA_COORDS]) for r in res["rows"]}
+    _check(paths, poses, live, ids)
