@@ -191,3 +191,35 @@ def test_live_opensim(paths, reference):
         res = json.loads(out.read_text())
     live = {(ids[r["pose"]], r["muscle"]): (r["length_m"], *[r[f"ma_{c}_m"] for c in MA_COORDS]) for r in res["rows"]}
     _check(paths, poses, live, ids)
+
+
+# --- mapping onto our full body ----------------------------------------------------------------------
+
+
+def test_mapping_puts_joint_centres_on_ours_and_keeps_the_knee():
+    from knee_drake.model.muscle_mapping import lenhart_landmarks, map_point, mapped_leg_data, our_landmarks
+
+    lm_L, lm_O = lenhart_landmarks(), our_landmarks()
+    np.testing.assert_allclose(map_point("pelvis", lm_L["hip_in_pelvis"], lm_L, lm_O)[1], lm_O["hip_in_pelvis"],
+                               atol=1e-12)
+    np.testing.assert_allclose(map_point("femur_r", lm_L["knee_in_femur"], lm_L, lm_O)[1], lm_O["knee_in_femur"],
+                               atol=1e-12)
+    np.testing.assert_allclose(map_point("femur_r", [0.01, 0.0, 0.02], lm_L, lm_O)[1], [0.01, 0.0, 0.02])
+    np.testing.assert_allclose(map_point("tibia_r", lm_L["ankle_in_tibia"], lm_L, lm_O)[1], lm_O["ankle_in_tibia"],
+                               atol=1e-12)
+    md = mapped_leg_data()
+    leg = LenhartLeg(md)
+    X = leg.poses()
+    # our hip-to-knee-frame and knee-to-ankle distances
+    assert np.linalg.norm(X["femur_distal_r"][:3, 3] - X["femur_r"][:3, 3]) == pytest.approx(
+        np.linalg.norm(lm_O["knee_in_femur"]), rel=1e-12)
+    assert np.linalg.norm(X["talus_r"][:3, 3] - X["tibia_proximal_r"][:3, 3]) == pytest.approx(0.46124341, abs=1e-6)
+    # the knee is Lenhart's: knee-crossing muscles keep their knee moment arms (within 2 mm or 5 %)
+    mapped = MusclePathSet(md, leg)
+    own = MusclePathSet()
+    for k in (10.0, 45.0, 80.0):
+        q = {"knee_flex_r": np.radians(k), "hip_flex_r": np.radians(20.0)}
+        ra, rb = own.moment_arms(q, ["knee_flex_r"])[:, 0], mapped.moment_arms(q, ["knee_flex_r"])[:, 0]
+        for n in ("bflh_r", "bfsh_r", "semimem_r", "semiten_r", "gasmed_r", "gaslat_r", "grac_r", "sart_r"):
+            i = own.names.index(n)
+            assert abs(rb[i] - ra[i]) < max(2e-3, 0.05 * abs(ra[i])), (n, k, ra[i], rb[i])
