@@ -124,7 +124,7 @@ def test_cylinder_wrap_symmetric_closed_form():
     P, Q = np.array([-d, 0.03, 0.0]), np.array([d, 0.03, 0.0])
     assert cylinder_wrap(CYL, P, Q)[0] == "none"  # misses (passes at y = 0.03 > r)
     P, Q = np.array([-d, 0.01, 0.0]), np.array([d, 0.01, 0.0])
-    status, L = cylinder_wrap(CYL, P, Q)
+    status, L = cylinder_wrap(CYL, P, Q)[:2]
     # shorter side: over +y. Tangent length and arc between the tangent points, in closed form
     rp = np.hypot(d, 0.01)
     t = np.sqrt(rp * rp - r * r)
@@ -133,6 +133,12 @@ def test_cylinder_wrap_symmetric_closed_form():
     arc = r * (ang_p - ang_q)
     assert status == "mandatory"
     assert L == pytest.approx(2 * t + arc, rel=1e-12)
+    # the tangent points: on the surface, and the straight parts tangent there (normal ⟂ tangent line)
+    _, _, t1, t2 = cylinder_wrap(CYL, P, Q)
+    for tp, end in ((t1, P), (t2, Q)):
+        assert np.hypot(tp[0], tp[1]) == pytest.approx(r, rel=1e-12)
+        assert abs(np.dot(tp[:2], (end - tp)[:2])) < 1e-12
+    assert t1[1] > 0 and t2[1] > 0
     # axial offset: the helix unrolls to a straight line
     P3, Q3 = P + [0, 0, -0.03], Q + [0, 0, 0.03]
     assert cylinder_wrap(CYL, P3, Q3)[1] == pytest.approx(np.hypot(2 * t + arc, 0.06), rel=1e-12)
@@ -143,7 +149,7 @@ def test_cylinder_wrap_quadrant_constraint_forces_the_allowed_side():
     free = cylinder_wrap(CYL, P, Q)[1]
     # constrained to +y: the path must go over +y although -y is shorter (neither end on the allowed
     # side: OpenSim's "wrapped", not "mandatory")
-    st, L = cylinder_wrap(CYL, P, Q, (1, 1.0))
+    st, L = cylinder_wrap(CYL, P, Q, (1, 1.0))[:2]
     assert st == "wrapped" and L > free + 1e-4
     # an end on the allowed side and the segment crossing: mandatory
     assert cylinder_wrap(CYL, P, Q + [0, 0.02, 0], (1, 1.0))[0] == "mandatory"
@@ -151,7 +157,7 @@ def test_cylinder_wrap_quadrant_constraint_forces_the_allowed_side():
     assert cylinder_wrap(CYL, P * [1, -1, 1], Q * [1, -1, 1], (1, -1.0))[1] == pytest.approx(L, rel=1e-12)
     # both points on the forbidden side and the line missing the cylinder: OpenSim still wraps
     P2, Q2 = np.array([-0.05, -0.03, 0.0]), np.array([0.05, -0.03, 0.0])
-    st2, L2 = cylinder_wrap(CYL, P2, Q2, (1, 1.0))
+    st2, L2 = cylinder_wrap(CYL, P2, Q2, (1, 1.0))[:2]
     assert st2 == "wrapped" and L2 > 0.1
     # one point on the allowed side, the line missing: no wrap
     P3, Q3 = np.array([-0.05, 0.03, 0.0]), np.array([0.05, 0.04, 0.0])
@@ -223,3 +229,32 @@ def test_mapping_puts_joint_centres_on_ours_and_keeps_the_knee():
         for n in ("bflh_r", "bfsh_r", "semimem_r", "semiten_r", "gasmed_r", "gaslat_r", "grac_r", "sart_r"):
             i = own.names.index(n)
             assert abs(rb[i] - ra[i]) < max(2e-3, 0.05 * abs(ra[i])), (n, k, ra[i], rb[i])
+
+
+def test_body_forces_do_the_virtual_work_of_the_moment_arm(paths, reference):
+    """Σ F_b · ∂p_b/∂q = T · r (r = -dL/dq) for the forces at the path's points held fixed in their
+    bodies: straight (bflh), ellipsoid-wrapped (gasmed, glmax2) and cylinder-wrapped (vaslat, with the
+    patella turned so it wraps) paths."""
+    poses, _ = reference
+    T = 100.0
+    coords = ["hip_flex_r", "knee_flex_r", "ankle_flex_r", "pf_flex_r"]
+    for pose, names in ((poses[40], ("bflh_r", "gasmed_r", "glmax2_r")), (poses[224], ("vaslat_r", "recfem_r"))):
+        q0 = paths.leg.full_coordinates(pose)
+        X0 = paths.leg.poses(q0)
+        r = paths.moment_arms(q0, coords)
+        for n in names:
+            i = paths.names.index(n)
+            _, poly = paths.path_geometry(paths.paths[i], X0)
+            forces = paths.body_forces(poly, T)
+            for j, c in enumerate(coords):
+                h = 1e-6
+                qp, qm = dict(q0), dict(q0)
+                qp[c] += h
+                qm[c] -= h
+                Xp, Xm = paths.leg.poses(qp), paths.leg.poses(qm)
+                Q = 0.0
+                for b, p, f in forces:
+                    loc = np.linalg.solve(X0[b], np.append(p, 1.0))
+                    dp = ((Xp[b] @ loc)[:3] - (Xm[b] @ loc)[:3]) / (2 * h)
+                    Q += f @ dp
+                assert Q == pytest.approx(T * r[i, j], abs=1e-4 * T), (n, c, Q, T * r[i, j])  # 0.1 mm

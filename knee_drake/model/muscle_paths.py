@@ -81,9 +81,9 @@ def load_wrap_objects(data: dict | None = None) -> dict:
 def cylinder_wrap(cyl: Cylinder, p_body_m, q_body_m, constraint=None):
     """Wrap of the segment p -> q (cylinder's body frame, m) over ``cyl``.
 
-    Returns ``(status, length_m)``: status "none" (straight segment; length = its length),
-    "mandatory" (the segment crosses the cylinder) or "wrapped" (a constrained wrap without
-    crossing); length of the wrapped path p -> tangent -> helix -> tangent -> q. ``constraint``
+    Returns ``(status, length_m, t1_body_m, t2_body_m)``: status "none" (straight segment; length =
+    its length; tangent points None), "mandatory" (the segment crosses the cylinder) or "wrapped" (a
+    constrained wrap without crossing); length of the wrapped path p -> t1 -> helix -> t2 -> q. ``constraint``
     = (axis index, sign) restricts the wrap to the side where that local coordinate has that
     sign, with OpenSim's WrapCylinder decision rules (described in the module docstring).
     """
@@ -93,13 +93,13 @@ def cylinder_wrap(cyl: Cylinder, p_body_m, q_body_m, constraint=None):
     r = cyl.radius_m
     p2, q2 = P[:2], Q[:2]
     if np.linalg.norm(p2) < r or np.linalg.norm(q2) < r:
-        return "none", straight
+        return "none", straight, None, None
     d2 = q2 - p2
     t = 0.0 if d2 @ d2 == 0.0 else float(-(p2 @ d2) / (d2 @ d2))  # closest approach to the axis
     crosses = 0.0 < t < 1.0 and np.linalg.norm(p2 + t * d2) < r
     if constraint is None:
         if not crosses:
-            return "none", straight
+            return "none", straight, None, None
         status = "mandatory"
     else:
         ax, sign = constraint
@@ -111,7 +111,7 @@ def cylinder_wrap(cyl: Cylinder, p_body_m, q_body_m, constraint=None):
             else:
                 near = P + t * (Q - P)
                 if not (np.sign(P[ax]) != np.sign(Q[ax]) and not on_side(near[ax])):
-                    return "none", straight
+                    return "none", straight, None, None
     cands = [_arc_side(p2, q2, r, sd) + (sd,) for sd in (1.0, -1.0)]
     if constraint is None:
         th1, th2, arc, side = min(cands, key=lambda c: c[2])
@@ -132,8 +132,10 @@ def cylinder_wrap(cyl: Cylinder, p_body_m, q_body_m, constraint=None):
     z2 = P[2] + dz * (lp + r * arc) / flat
     half = 0.5 * cyl.length_m
     if abs(z1) > half and abs(z2) > half:
-        return "none", straight
-    return status, float(np.hypot(flat, dz))
+        return "none", straight, None, None
+    t1 = cyl.centre_m + cyl.R @ np.array([r * np.cos(th1), r * np.sin(th1), z1])
+    t2 = cyl.centre_m + cyl.R @ np.array([r * np.cos(th2), r * np.sin(th2), z2])
+    return status, float(np.hypot(flat, dz)), t1, t2
 
 
 @dataclass(frozen=True)
@@ -168,36 +170,77 @@ class MusclePathSet:
         self._hints: dict = {}
 
     def _segment_wrap(self, X: dict, ws: WrapSurface, pa, pb, key):
-        """(status, wrapped length) of the segment between two world points (pelvis frame)."""
+        """(status, wrapped length, t1, t2) of the segment between two points given in the common
+        frame of ``X``; the tangent points in that frame too (None when it does not wrap)."""
         s = ws.surface
         Xb = X[s.body]
         Rb, pbody = Xb[:3, :3], Xb[:3, 3]
         pa_b, pb_b = Rb.T @ (pa - pbody), Rb.T @ (pb - pbody)
         if isinstance(s, Cylinder):
-            return cylinder_wrap(s, pa_b, pb_b, ws.constraint)
-        length, t1, t2, phi = s.wrap(pa_b, pb_b, self._hints.get(key))
-        if np.array_equal(t1, pb_b) and np.array_equal(t2, pb_b):
-            return "none", length
-        self._hints[key] = phi
-        return "mandatory", length
+            status, length, t1, t2 = cylinder_wrap(s, pa_b, pb_b, ws.constraint)
+            if status == "none":
+                return status, length, None, None
+        else:
+            length, t1, t2, phi = s.wrap(pa_b, pb_b, self._hints.get(key))
+            if np.array_equal(t1, pb_b) and np.array_equal(t2, pb_b):
+                return "none", length, None, None
+            self._hints[key] = phi
+            status = "mandatory"
+        return status, length, Rb @ t1 + pbody, Rb @ t2 + pbody
 
-    def path_length(self, path: MusclePath, X: dict) -> float:
-        """Length (m) of one path for body poses ``X`` ({body: 4x4 in a common frame})."""
+    def path_geometry(self, path: MusclePath, X: dict):
+        """(length m, [(body, point), ...]) of one path for body poses ``X`` ({body: 4x4 in a common
+        frame}): the polyline the muscle pulls along, its points in that frame, each with the body it
+        acts on (a wrap's two tangent points belong to the wrap surface's body; the arc between them
+        is the entry pair (t1, t2) with no straight segment: :meth:`body_forces` skips it)."""
         pts = [X[b][:3, :3] @ p + X[b][:3, 3] for b, p in path.points]
+        bodies = [b for b, _ in path.points]
         seg = [float(np.linalg.norm(pts[i + 1] - pts[i])) for i in range(len(pts) - 1)]
+        inserted = {}  # segment index -> (wrap body, t1, t2)
         for w_name, first, last in path.wraps:
             ws = self.wrap_objects[w_name]
             best = None
             for i in range(first, last):
-                status, length = self._segment_wrap(X, ws, pts[i], pts[i + 1], (path.name, w_name, i))
+                status, length, t1, t2 = self._segment_wrap(X, ws, pts[i], pts[i + 1], (path.name, w_name, i))
                 if status == "mandatory":
-                    best = (i, length)
+                    best = (i, length, t1, t2)
                     break
                 if status == "wrapped" and (best is None or length - seg[i] < best[1] - seg[best[0]]):
-                    best = (i, length)
+                    best = (i, length, t1, t2)
             if best is not None:
                 seg[best[0]] = best[1]
-        return float(sum(seg))
+                inserted[best[0]] = (ws.surface.body, best[2], best[3])
+        poly = []
+        for i, (b, p) in enumerate(zip(bodies, pts)):
+            poly.append((b, p, False))
+            if i in inserted:
+                wb, t1, t2 = inserted[i]
+                poly += [(wb, t1, False), (wb, t2, True)]  # True: the arc t1 -> t2 ends here
+        return float(sum(seg)), poly
+
+    def path_length(self, path: MusclePath, X: dict) -> float:
+        """Length (m) of one path for body poses ``X`` ({body: 4x4 in a common frame})."""
+        return self.path_geometry(path, X)[0]
+
+    @staticmethod
+    def body_forces(poly, tension_N: float) -> list:
+        """Forces of a muscle with tension ``tension_N`` (N, ≥ 0 pulls) on its path's bodies:
+        [(body, application point, force vector)] in the frame of the polyline, each straight
+        segment pulling its two end points towards each other (the wrap arc's ends pull the wrap
+        body along the two tangents). Their virtual work is -tension·dL (a shortest path's tangent
+        points are stationary)."""
+        out = []
+        for (b0, p0, _), (b1, p1, arc_end) in zip(poly[:-1], poly[1:]):
+            if arc_end:
+                continue
+            d = p1 - p0
+            n = float(np.linalg.norm(d))
+            if n == 0.0:
+                continue
+            u = d / n
+            out.append((b0, p0, tension_N * u))
+            out.append((b1, p1, -tension_N * u))
+        return out
 
     def lengths(self, q: dict | None = None) -> np.ndarray:
         """Every muscle's path length (m) at the coordinates ``q`` (rad, m; defaults elsewhere)."""
