@@ -1,0 +1,148 @@
+"""Drake force system for wrapped Hill-type muscles (``MusclePathSet`` paths, ``laws.muscle`` law).
+
+Inputs:  ``body_poses`` (list[RigidTransform], from ``plant.get_body_poses_output_port()``),
+         ``body_spatial_velocities`` (list[SpatialVelocity]), ``activation`` (n, dimensionless, clipped
+         to [0, 1]).
+Outputs: ``spatial_forces`` (list[ExternallyAppliedSpatialForce], one per body about its origin),
+         ``length`` (m), ``lengthening_speed`` (m/s), ``force`` (N, tendon force), ``activation``
+         (the clipped input); vectors in ``muscle_names`` order.
+
+The muscle's tendon force (rigid tendon: F_max (a f_L f_V + f_P) cos α) pulls every straight piece of
+its path: each piece pulls its two end points towards each other, a wrap's two tangent points act on
+the wrap surface's body. Lengthening speed: Σ over the straight pieces of u·(v_end - v_start) with
+the tangent points moving with their body (exact for a shortest path: the tangent points'
+sliding does not change the length to first order). Which plant body carries each of the paths'
+bodies is given by ``body_frames``: {path body name: (plant Body, X_BL)} with X_BL the path body's
+frame in the plant body's frame (e.g. the Lenhart ``femur_distal_r`` frame in the knee's femur).
+Pure Python per muscle (no compiled kernel yet): ~50-100 ms per evaluation for the 44 Lenhart
+muscles, dominated by the ellipsoid wrap search (docs/muscles.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce, SpatialVelocity
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from knee_drake.errors import KneeDrakeError
+from knee_drake.laws.muscle import MuscleParams, rigid_tendon_force
+from knee_drake.model.muscle_paths import MusclePathSet
+
+__all__ = ["MuscleSystem"]
+
+
+class _MuscleState:
+    __slots__ = ("length", "speed", "force", "activation", "spatial_forces")
+
+    def __init__(self, n: int):
+        self.length = np.zeros(n)
+        self.speed = np.zeros(n)
+        self.force = np.zeros(n)
+        self.activation = np.zeros(n)
+        self.spatial_forces = []
+
+
+class MuscleSystem(LeafSystem):
+    """Wrapped muscles on a plant (see the module docstring)."""
+
+    def __init__(self, plant, paths: MusclePathSet, body_frames: dict, params: list[MuscleParams] | None = None):
+        super().__init__()
+        self.paths = paths
+        self.muscle_names = list(paths.names)
+        n = len(self.muscle_names)
+        self._n = n
+        self.params = params if params is not None else [MuscleParams.from_record(paths.params[m])
+                                                         for m in self.muscle_names]
+        if len(self.params) != n:
+            raise KneeDrakeError(f"MuscleSystem: {len(self.params)} parameter sets for {n} muscles")
+        used = {b for p in paths.paths for b, _ in p.points} | {paths.wrap_objects[w].surface.body
+                                                                 for p in paths.paths for w, _, _ in p.wraps}
+        missing = sorted(used - set(body_frames))
+        if missing:
+            users = sorted({p.name for p in paths.paths if {b for b, _ in p.points} & set(missing)})
+            raise KneeDrakeError(f"MuscleSystem: no plant body given for path bodies {missing} (used by {users})")
+        self._frames = {}
+        for name in sorted(used):
+            body, X_BL = body_frames[name]
+            self._frames[name] = (int(body.index()), np.asarray(X_BL.GetAsMatrix4() if hasattr(X_BL, "GetAsMatrix4")
+                                                               else X_BL, float))
+        self._index = {m: i for i, m in enumerate(self.muscle_names)}
+        self._poses_port = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        self._vel_port = self.DeclareAbstractInputPort("body_spatial_velocities",
+                                                       AbstractValue.Make([SpatialVelocity()]))
+        self._act_port = self.DeclareVectorInputPort("activation", BasicVector(n))
+        self._cache = self.DeclareCacheEntry(
+            "muscle_state", ValueProducer(allocate=lambda: AbstractValue.Make(_MuscleState(n)), calc=self._calc),
+            {self._poses_port.ticket(), self._vel_port.ticket(), self._act_port.ticket()})
+        prereq = {self._cache.ticket()}
+        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+                                       lambda c, out: out.set_value(self._cache.Eval(c).spatial_forces),
+                                       prerequisites_of_calc=prereq)
+        for port, attr in (("length", "length"), ("lengthening_speed", "speed"), ("force", "force"),
+                           ("activation", "activation")):
+            self.DeclareVectorOutputPort(port, BasicVector(n), self._vector_calc(attr), prerequisites_of_calc=prereq)
+
+    def index(self, name: str) -> int:
+        """Position of muscle ``name`` in the output vectors."""
+        try:
+            return self._index[name]
+        except KeyError:
+            raise KneeDrakeError(f"unknown muscle {name!r}; known: {', '.join(self.muscle_names)}") from None
+
+    def eval_state(self, context) -> _MuscleState:
+        """The cached per-context results (arrays of length n and the force list)."""
+        return self._cache.Eval(context)
+
+    def _vector_calc(self, attr):
+        def calc(context, out):
+            out.SetFromVector(getattr(self._cache.Eval(context), attr))
+        return calc
+
+    def _calc(self, context, value):
+        st = value.get_mutable_value()
+        poses = self._poses_port.Eval(context)
+        vels = self._vel_port.Eval(context)
+        a = np.clip(self._act_port.Eval(context), 0.0, 1.0)
+        X, W, Vo, Po = {}, {}, {}, {}
+        for name, (bi, X_BL) in self._frames.items():
+            X_WB = poses[bi].GetAsMatrix4()
+            X[name] = X_WB @ X_BL
+            V = vels[bi]
+            W[name] = V.rotational()
+            Vo[name] = V.translational()
+            Po[name] = X_WB[:3, 3]
+        per_body: dict[int, np.ndarray] = {}
+        for i, (path, prm) in enumerate(zip(self.paths.paths, self.params)):
+            L, poly = self.paths.path_geometry(path, X)
+            speed = 0.0
+            for (b0, p0, _), (b1, p1, arc_end) in zip(poly[:-1], poly[1:]):
+                if arc_end:
+                    continue
+                d = p1 - p0
+                nd = float(np.linalg.norm(d))
+                if nd == 0.0:
+                    continue
+                v0 = Vo[b0] + np.cross(W[b0], p0 - Po[b0])
+                v1 = Vo[b1] + np.cross(W[b1], p1 - Po[b1])
+                speed += float(d @ (v1 - v0)) / nd
+            F = float(rigid_tendon_force(prm, a[i], L, speed))
+            st.length[i], st.speed[i], st.force[i], st.activation[i] = L, speed, F, a[i]
+            for b, p, f in MusclePathSet.body_forces(poly, F):
+                bi = self._frames[b][0]
+                acc = per_body.setdefault(bi, np.zeros(6))
+                acc[:3] += np.cross(p - Po[b], f)  # moment about the plant body's origin
+                acc[3:] += f
+        out = []
+        for bi, acc in sorted(per_body.items()):
+            if bi == 0:
+                continue  # the world takes no force
+            e = ExternallyAppliedSpatialForce()
+            e.body_index = BodyIndex(bi)
+            e.p_BoBq_B = np.zeros(3)
+            e.F_Bq_W = SpatialForce(acc[:3], acc[3:])
+            out.append(e)
+        st.spatial_forces = out

@@ -1,0 +1,106 @@
+"""MuscleSystem (Drake LeafSystem) on a Drake build of the Lenhart leg's sagittal chain: its
+generalized forces equal tendon force x moment arm from the path module, its outputs match the law."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.multibody.tree import FixedOffsetFrame, MultibodyForces, RevoluteJoint, SpatialInertia, UnitInertia
+from pydrake.systems.framework import DiagramBuilder
+
+from knee_drake.errors import KneeDrakeError
+from knee_drake.laws.muscle import MuscleParams, rigid_tendon_force
+from knee_drake.model.lenhart_leg import LenhartLeg, load_leg_data
+from knee_drake.model.muscle_paths import MusclePathSet
+from knee_drake.systems.muscles import MuscleSystem
+
+COORDS = ("hip_flex_r", "knee_flex_r", "ankle_flex_r")
+
+
+def _build():
+    """pelvis (welded) -> femur_r (revolute z = hip_flex_r) -> femur_distal_r, patella_r (welds at
+    the defaults) -> tibia_proximal_r (revolute -z = knee_flex_r) -> tibia_r -> talus_r (revolute
+    about the ankle axis = ankle_flex_r) -> calcn_r -> toes_r (welds)."""
+    data = load_leg_data()
+    leg = LenhartLeg(data)
+    X0 = leg.poses()
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlantSceneGraph(builder, 0.0)
+    M = SpatialInertia.MakeFromCentralInertia(1.0, np.zeros(3), UnitInertia.SolidSphere(0.05) * 1.0)
+    bodies = {n: plant.AddRigidBody(n, M) for n in leg.bodies}
+    tf = lambda X: RigidTransform(RotationMatrix(X[:3, :3]), X[:3, 3])  # noqa: E731
+    rel = lambda a, b: tf(np.linalg.inv(X0[a]) @ X0[b])  # noqa: E731
+    plant.WeldFrames(plant.world_frame(), bodies["pelvis"].body_frame())
+    joints = {}
+    for j in leg.joints:
+        P, C = bodies[j.parent], bodies[j.child]
+        spec = {"hip_r": ("hip_flex_r", [0, 0, 1]), "knee_r": ("knee_flex_r", [0, 0, -1])}.get(j.name)
+        if j.name == "ankle_r":
+            spec = ("ankle_flex_r", next(a for k, a, c, *_ in j.axes if c == "ankle_flex_r"))
+        if spec is None:
+            plant.WeldFrames(P.body_frame(), C.body_frame(), rel(j.parent, j.child))
+            continue
+        Fp = plant.AddFrame(FixedOffsetFrame(f"{j.name}_F", P.body_frame(), rel(j.parent, j.child)))
+        joints[spec[0]] = plant.AddJoint(RevoluteJoint(spec[0], Fp, C.body_frame(), np.asarray(spec[1], float)))
+    plant.Finalize()
+    paths = MusclePathSet(data, leg)
+    frames = {n: (bodies[n], RigidTransform()) for n in leg.bodies}
+    ms = builder.AddSystem(MuscleSystem(plant, paths, frames))
+    builder.Connect(plant.get_body_poses_output_port(), ms.GetInputPort("body_poses"))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), ms.GetInputPort("body_spatial_velocities"))
+    return builder.Build(), plant, ms, joints, paths
+
+
+@pytest.fixture(scope="module")
+def rig():
+    return _build()
+
+
+def test_generalized_forces_are_force_times_moment_arm(rig):
+    diagram, plant, ms, joints, paths = rig
+    ctx = diagram.CreateDefaultContext()
+    pc, mc = plant.GetMyContextFromRoot(ctx), ms.GetMyContextFromRoot(ctx)
+    q = {"hip_flex_r": np.radians(25.0), "knee_flex_r": np.radians(50.0), "ankle_flex_r": np.radians(-10.0)}
+    for c, v in q.items():
+        joints[c].set_angle(pc, v)
+    a = np.linspace(0.05, 0.9, len(paths.names))
+    ms.GetInputPort("activation").FixValue(mc, a)
+    st = ms.eval_state(mc)
+    forces = MultibodyForces(plant)
+    for e in ms.GetOutputPort("spatial_forces").Eval(mc):
+        plant.get_body(e.body_index).AddInForce(pc, e.p_BoBq_B, e.F_Bq_W, plant.world_frame(), forces)
+    tau = plant.CalcGeneralizedForces(pc, forces)
+    R = paths.moment_arms(q, COORDS)
+    for k, c in enumerate(COORDS):
+        expect = float(st.force @ R[:, k])
+        got = tau[joints[c].velocity_start()]
+        assert got == pytest.approx(expect, abs=max(0.05, 1e-3 * abs(expect))), (c, got, expect)
+    # the outputs are the law's
+    L = paths.lengths(q)
+    np.testing.assert_allclose(st.length, L, atol=1e-12)
+    for i in (paths.names.index("soleus_r"), paths.names.index("bflh_r")):
+        p = MuscleParams.from_record(paths.params[paths.names[i]])
+        assert st.force[i] == pytest.approx(float(rigid_tendon_force(p, a[i], L[i], 0.0)), rel=1e-12)
+
+
+def test_lengthening_speed_from_body_velocities(rig):
+    diagram, plant, ms, joints, paths = rig
+    ctx = diagram.CreateDefaultContext()
+    pc, mc = plant.GetMyContextFromRoot(ctx), ms.GetMyContextFromRoot(ctx)
+    q = {"hip_flex_r": np.radians(10.0), "knee_flex_r": np.radians(70.0), "ankle_flex_r": np.radians(5.0)}
+    qd = {"hip_flex_r": 1.5, "knee_flex_r": -3.0, "ankle_flex_r": 2.0}
+    for c in COORDS:
+        joints[c].set_angle(pc, q[c])
+        joints[c].set_angular_rate(pc, qd[c])
+    ms.GetInputPort("activation").FixValue(mc, np.zeros(len(paths.names)))
+    v = ms.GetOutputPort("lengthening_speed").Eval(mc)
+    np.testing.assert_allclose(v, paths.lengthening_speeds(q, qd), atol=2e-5)
+
+
+def test_missing_body_is_a_user_error(rig):
+    diagram, plant, ms, joints, paths = rig
+    with pytest.raises(KneeDrakeError, match="patella_r"):
+        frames = {n: (plant.GetBodyByName(n), RigidTransform()) for n in paths.leg.bodies if n != "patella_r"}
+        MuscleSystem(plant, paths, frames)
