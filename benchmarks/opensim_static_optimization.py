@@ -48,6 +48,85 @@ def read_sto(path: Path) -> tuple[list[str], np.ndarray]:
     return [c.strip() for c in cols], data
 
 
+class Setup:
+    """The pipeline's shared pieces in folder ``tmp``: subject01 with reserves (``model_file``), the
+    external loads (``ext_file``), the IK window and :meth:`tool` (an AnalyzeTool with one analysis)."""
+
+    def __init__(self, data: Path, tmp: Path):
+        import opensim as osim
+
+        walk = data / "subject01_walk"
+        model = osim.Model(str(data / "gait2354" / "subject01_simbody.osim"))
+        state = model.initSystem()
+        cs = model.getCoordinateSet()
+        free = [cs.get(i).getName() for i in range(cs.getSize()) if not cs.get(i).getLocked(state)]
+        for name in free:
+            c = cs.get(name)
+            act = osim.CoordinateActuator(c.getName())
+            act.setName(f"reserve_{c.getName()}")
+            act.setOptimalForce(100.0 if c.getName() in PELVIS else RESERVE_NM)
+            act.setMinControl(-np.inf)
+            act.setMaxControl(np.inf)
+            model.addForce(act)
+        model.finalizeConnections()
+        self.model_file = tmp / "subject01_reserves.osim"
+        model.printToXML(str(self.model_file))
+        ext = osim.ExternalLoads(str(walk / "subject01_walk1_grf.xml"), True)
+        ext.setDataFileName(str(walk / "subject01_walk1_grf.mot"))
+        self.ext_file = tmp / "grf.xml"
+        ext.printToXML(str(self.ext_file))
+        self.ik = walk / "subject01_walk1_ik.mot"
+        _, ikd = read_sto(self.ik)
+        self.t0, self.t1 = float(ikd[0, 0]), float(ikd[-1, 0])
+        self.tmp = tmp
+
+    def tool(self, name, analysis):
+        import opensim as osim
+
+        t = osim.AnalyzeTool()
+        t.setName(name)
+        t.setModelFilename(str(self.model_file))
+        t.setCoordinatesFileName(str(self.ik))
+        t.setLowpassCutoffFrequency(6.0)
+        t.setExternalLoadsFileName(str(self.ext_file))
+        t.setInitialTime(self.t0)
+        t.setFinalTime(self.t1)
+        t.setResultsDir(str(self.tmp))
+        t.getAnalysisSet().cloneAndAppend(analysis)
+        return t
+
+    def run(self, name, analysis) -> None:
+        import opensim as osim
+
+        setup = self.tmp / f"{name}_setup.xml"
+        self.tool(name, analysis).printToXML(str(setup))
+        osim.AnalyzeTool(str(setup)).run()
+
+    def knee_reaction(self, forces_file: Path) -> tuple[np.ndarray, np.ndarray]:
+        """(time s, knee_r reaction on tibia_r in tibia_r (N, (T, 3))) from an actuator-force file."""
+        import opensim as osim
+
+        jr = osim.JointReaction()
+        jr.setName("JointReaction")
+        jr.setStartTime(self.t0)
+        jr.setEndTime(self.t1)
+        jr.setForcesFileName(str(forces_file))
+        names, on, frame = osim.ArrayStr(), osim.ArrayStr(), osim.ArrayStr()
+        names.append("knee_r")
+        on.append("child")
+        frame.append("child")
+        jr.setJointNames(names)
+        jr.setOnBody(on)
+        jr.setInFrame(frame)
+        tag = forces_file.stem
+        self.run(f"jr_{tag}", jr)
+        found = sorted(self.tmp.glob(f"jr_{tag}_JointReaction*.sto"))
+        if not found:
+            raise SystemExit(f"no JointReaction output in {sorted(p.name for p in self.tmp.iterdir())}")
+        jc, jd = read_sto(found[0])
+        return jd[:, 0], np.stack([jd[:, jc.index(f"knee_r_on_tibia_r_in_tibia_r_f{k}")] for k in "xyz"], axis=1)
+
+
 def main(argv=None) -> int:
     import opensim as osim
 
@@ -58,41 +137,9 @@ def main(argv=None) -> int:
     walk = data / "subject01_walk"
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        model = osim.Model(str(data / "gait2354" / "subject01_simbody.osim"))
-        model.initSystem()
-        for c in [model.getCoordinateSet().get(i) for i in range(model.getCoordinateSet().getSize())]:
-            if c.getLocked(model.initSystem()):
-                continue
-            act = osim.CoordinateActuator(c.getName())
-            act.setName(f"reserve_{c.getName()}")
-            act.setOptimalForce(100.0 if c.getName() in PELVIS else RESERVE_NM)
-            act.setMinControl(-np.inf)
-            act.setMaxControl(np.inf)
-            model.addForce(act)
-        model.finalizeConnections()
-        model_file = tmp / "subject01_reserves.osim"
-        model.printToXML(str(model_file))
-        ext = osim.ExternalLoads(str(walk / "subject01_walk1_grf.xml"), True)
-        ext.setDataFileName(str(walk / "subject01_walk1_grf.mot"))
-        ext_file = tmp / "grf.xml"
-        ext.printToXML(str(ext_file))
-        ik = walk / "subject01_walk1_ik.mot"
-        _, ikd = read_sto(ik)
-        t0, t1 = float(ikd[0, 0]), float(ikd[-1, 0])
-
-        def tool(name, analysis):
-            t = osim.AnalyzeTool()
-            t.setName(name)
-            t.setModelFilename(str(model_file))
-            t.setCoordinatesFileName(str(ik))
-            t.setLowpassCutoffFrequency(6.0)
-            t.setExternalLoadsFileName(str(ext_file))
-            t.setInitialTime(t0)
-            t.setFinalTime(t1)
-            t.setResultsDir(str(tmp))
-            t.getAnalysisSet().cloneAndAppend(analysis)
-            return t
-
+        setup = Setup(data, tmp)
+        t0, t1, tool = setup.t0, setup.t1, setup.tool
+        ik = setup.ik
         so = osim.StaticOptimization()
         so.setName("StaticOptimization")
         so.setStartTime(t0)
@@ -103,35 +150,13 @@ def main(argv=None) -> int:
         so.setConvergenceCriterion(1e-4)
         so.setMaxIterations(100)
         w0 = time.perf_counter()
-        t = tool("so", so)
-        setup = tmp / "so_setup.xml"
-        t.printToXML(str(setup))
-        osim.AnalyzeTool(str(setup)).run()
+        setup.run("so", so)
         so_wall = time.perf_counter() - w0
         forces = tmp / "so_StaticOptimization_force.sto"
         acts = tmp / "so_StaticOptimization_activation.sto"
-
-        jr = osim.JointReaction()
-        jr.setName("JointReaction")
-        jr.setStartTime(t0)
-        jr.setEndTime(t1)
-        jr.setForcesFileName(str(forces))
-        names, on, frame = osim.ArrayStr(), osim.ArrayStr(), osim.ArrayStr()
-        names.append("knee_r")
-        on.append("child")
-        frame.append("child")
-        jr.setJointNames(names)
-        jr.setOnBody(on)
-        jr.setInFrame(frame)
-        t = tool("jr", jr)
-        setup = tmp / "jr_setup.xml"
-        t.printToXML(str(setup))
-        osim.AnalyzeTool(str(setup)).run()
-        found = sorted(tmp.glob("*JointReaction*.sto"))
-        if not found:
-            raise SystemExit(f"no JointReaction output in {sorted(p.name for p in tmp.iterdir())}")
-        jr_file = found[0]
-        jc, jd = read_sto(jr_file)
+        jt, F = setup.knee_reaction(forces)
+        jd = np.column_stack([jt, F])
+        jc = ["time"] + [f"knee_r_on_tibia_r_in_tibia_r_f{k}" for k in "xyz"]
         fc, fd = read_sto(forces)
         ac, ad = read_sto(acts)
 

@@ -79,3 +79,82 @@ def test_bad_input_is_a_user_error():
     so = StaticOptimizer(2, 1)
     with pytest.raises(KneeDrakeError, match="finite"):
         so.solve(R, FA, np.zeros(2), [np.nan])
+
+
+# --- subject01: our static optimization on OpenSim's geometry and inverse dynamics ------------------
+
+import csv  # noqa: E402
+import json  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+REFS = REPO / "tests" / "references"
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+
+@pytest.fixture(scope="module")
+def subject01():
+    from static_optimization_subject01 import run_ours
+
+    inp = json.loads((REFS / "so_subject01_inputs.json").read_text())
+    return inp, run_ours(inp)
+
+
+def test_subject01_moments_balanced_with_small_reserves(subject01):
+    inp, ours = subject01
+    assert len(ours["time"]) == 73 and len(ours["names"]) == 54
+    assert ours["residual"].max() < 1e-6
+    for c in ("hip_flexion_r", "knee_angle_r", "ankle_angle_r"):
+        j = ours["coords"].index(c)
+        peak_moment = np.max(np.abs(inp["tau"][c]))
+        assert np.abs(ours["reserve"][:, j]).max() < 0.05 * peak_moment, c
+    assert np.all(ours["activation"] >= -1e-9) and np.all(ours["activation"] <= 1 + 1e-9)
+
+
+def test_subject01_forces_match_committed_run(subject01):
+    _, ours = subject01
+    with (REFS / "so_subject01_ours.csv").open() as f:
+        rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
+    ix = {n: k for k, n in enumerate(ours["names"])}
+    for i, r in enumerate(rows):
+        for n in ("vas_int_r", "rect_fem_r", "med_gas_r", "bifemlh_r", "soleus_r"):
+            assert ours["force"][i, ix[n]] == pytest.approx(float(r[f"{n}_N"]), abs=0.5), (r["time_s"], n)
+
+
+def _osim_python():
+    import importlib.util
+    import os
+
+    if importlib.util.find_spec("opensim") is not None:
+        return sys.executable
+    cand = os.environ.get("KNEE_DRAKE_OSIM_PYTHON", "/work/osim_venv/bin/python")
+    if Path(cand).is_file() and subprocess.run([cand, "-c", "import opensim"], capture_output=True).returncode == 0:
+        return cand
+    return None
+
+
+@pytest.mark.skipif(_osim_python() is None, reason="opensim not importable here and no KNEE_DRAKE_OSIM_PYTHON "
+                    "(or /work/osim_venv) with it: the knee reaction needs OpenSim's JointReaction")
+@pytest.mark.skipif(not Path("/work/shared/data/subject01_walk").is_dir(), reason="shared subject01 data not present")
+def test_subject01_knee_reaction_peaks_within_10_percent_of_opensim(subject01):
+    from static_optimization_subject01 import MASS_KG, G, peaks, write_forces_sto
+
+    _, ours = subject01
+    with tempfile.TemporaryDirectory() as tmp:
+        sto, out = Path(tmp) / "ours_force.sto", Path(tmp) / "jr.json"
+        write_forces_sto(sto, ours["time"], ours["names"] + [f"reserve_{c}" for c in ours["coords"]],
+                         np.hstack([ours["force"], ours["reserve"]]))
+        subprocess.run([_osim_python(), str(REPO / "benchmarks" / "static_optimization_subject01.py"), "--osim-jr",
+                        str(sto), str(out)], check=True, capture_output=True, cwd=tmp)
+        j = json.loads(out.read_text())
+    mag = np.linalg.norm(np.array(j["F"]), axis=1) / (MASS_KG * G)
+    with (REFS / "opensim_so_subject01.csv").open() as f:
+        ref = list(csv.DictReader(line for line in f if not line.startswith("#")))
+    rt = np.array([float(r["time_s"]) for r in ref])
+    stance = np.array([float(r["right_grf_vy_N"]) for r in ref]) > 20.0
+    (o1, _), (o2, _) = peaks(rt, np.array([float(r["knee_reaction_BW"]) for r in ref]), stance)
+    (u1, _), (u2, _) = peaks(rt, np.interp(rt, np.array(j["time"]), mag), stance)
+    assert u1 == pytest.approx(o1, rel=0.10) and u2 == pytest.approx(o2, rel=0.10)
