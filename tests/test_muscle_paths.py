@@ -258,3 +258,54 @@ def test_body_forces_do_the_virtual_work_of_the_moment_arm(paths, reference):
                     dp = ((Xp[b] @ loc)[:3] - (Xm[b] @ loc)[:3]) / (2 * h)
                     Q += f @ dp
                 assert Q == pytest.approx(T * r[i, j], abs=1e-4 * T), (n, c, Q, T * r[i, j])  # 0.1 mm
+
+
+# --- measured knee path (coupled coordinates) ----------------------------------------------------------
+
+
+def test_measured_knee_path_reproduces_the_mri_poses():
+    """Every passive dynamic-MRI frame, converted to knee_r / pf_r coordinates and evaluated by the
+    leg, gives back the measured JCS angles, reference-point displacement and patella pose."""
+    import yaml
+
+    from knee_drake.kinematics import jcs_angles
+    from knee_drake.model.knee_path import measured_coordinates
+    from knee_drake.paths import SDF_ROOT
+    from knee_drake.subject_data import load_dynamic_mri
+
+    d = load_dynamic_mri()["passive"]
+    th, cols = measured_coordinates("passive")
+    p_ref = np.array(yaml.safe_load((SDF_ROOT / "lenhart2015" / "contact.yaml").read_text())["reference_point_mm"])
+    leg = LenhartLeg()
+    for i in range(0, len(th), 7):
+        X = leg.poses({"knee_flex_r": th[i], **{k: v[i] for k, v in cols.items()}})
+        X_FT = np.linalg.inv(X["femur_distal_r"]) @ X["tibia_proximal_r"]
+        np.testing.assert_allclose(np.degrees(jcs_angles(X_FT[:3, :3])),
+                                   [d["flexion_deg"][i], d["adduction_deg"][i], d["internal_rotation_deg"][i]],
+                                   atol=1e-9)
+        disp = X_FT[:3, :3] @ (p_ref / 1000) + X_FT[:3, 3] - p_ref / 1000
+        np.testing.assert_allclose(disp * 1000, [d["ref_anterior_mm"][i], d["ref_proximal_mm"][i],
+                                                 -d["ref_medial_mm"][i]], atol=1e-9)
+        X_FP = np.linalg.inv(X["femur_distal_r"]) @ X["patella_r"]
+        np.testing.assert_allclose(np.degrees(jcs_angles(X_FP[:3, :3])),
+                                   [d["patellar_flexion_deg"][i], d["patellar_rotation_deg"][i],
+                                    d["patellar_tilt_deg"][i]], atol=1e-9)
+
+
+def test_quadriceps_extend_the_knee_along_the_measured_path(paths):
+    """Held coordinates give the quadriceps no knee moment arm (their patella hangs on the femur);
+    along the measured path they extend the knee with an arm of 3-6 cm at 20-30° (the range where
+    the fit's degree changes it by < 6 mm, docs/muscles.md), the hamstrings flex it."""
+    from knee_drake.model.knee_path import coupled_moment_arms, mri_knee_path
+
+    kp = mri_knee_path()
+    for k in (20.0, 25.0, 30.0):
+        r = coupled_moment_arms(paths, kp, np.radians(k), {"hip_flex_r": np.radians(20.0)})
+        held = paths.moment_arms({"knee_flex_r": np.radians(k), **{c: v for c, v in kp.coordinates(np.radians(k)).items()
+                                                                    if c != "knee_flex_r"}}, ["knee_flex_r"])[:, 0]
+        for n in ("vaslat_r", "vasmed_r", "vasint_r", "recfem_r"):
+            i = paths.names.index(n)
+            assert abs(held[i]) < 1e-9
+            assert -0.06 < r[i] < -0.03, (n, k, r[i])
+        for n in ("bflh_r", "semiten_r", "semimem_r"):
+            assert r[paths.names.index(n)] > 0.02
