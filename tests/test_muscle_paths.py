@@ -309,3 +309,36 @@ def test_quadriceps_extend_the_knee_along_the_measured_path(paths):
             assert -0.06 < r[i] < -0.03, (n, k, r[i])
         for n in ("bflh_r", "semiten_r", "semimem_r"):
             assert r[paths.names.index(n)] > 0.02
+
+
+def test_compiled_kernel_matches_the_python_paths(paths, reference):
+    """model.muscle_kernel (numba) gives the Python module's lengths (1e-9 m) on the reference poses,
+    and its body forces do the same virtual work (-T dL/dq = T r)."""
+    from knee_drake.model.muscle_kernel import CompiledPaths
+
+    poses, _ = reference
+    cp = CompiledPaths(paths)
+    for i in SUBSET:
+        X = paths.leg.poses(poses[i])
+        R, p = cp.poses_arrays(X)
+        np.testing.assert_allclose(cp.lengths(R, p), paths.lengths(poses[i]), atol=1e-9, err_msg=f"pose {i}")
+    q0 = paths.leg.full_coordinates(poses[224])
+    X0 = paths.leg.poses(q0)
+    R, p = cp.poses_arrays(X0)
+    cp.lengths(R, p)
+    T = np.linspace(10.0, 100.0, len(paths.names))
+    _, F = cp.speeds_and_forces(p, np.zeros_like(p), np.zeros_like(p), T)
+    r = paths.moment_arms(q0, ["hip_flex_r", "knee_flex_r", "pf_flex_r"])
+    for j, c in enumerate(["hip_flex_r", "knee_flex_r", "pf_flex_r"]):
+        h = 1e-6
+        qp, qm = dict(q0), dict(q0)
+        qp[c] += h
+        qm[c] -= h
+        Xp, Xm = paths.leg.poses(qp), paths.leg.poses(qm)
+        Q = 0.0
+        for k, b in enumerate(cp.body_names):  # F: moment about the body origin, force
+            dp = (Xp[b][:3, 3] - Xm[b][:3, 3]) / (2 * h)
+            dR = (Xp[b][:3, :3] - Xm[b][:3, :3]) / (2 * h) @ X0[b][:3, :3].T
+            w = np.array([dR[2, 1], dR[0, 2], dR[1, 0]])
+            Q += F[k, 3:] @ dp + F[k, :3] @ w
+        assert Q == pytest.approx(float(T @ r[:, j]), abs=1e-3 + 1e-4 * float(np.abs(T) @ np.abs(r[:, j]))), c

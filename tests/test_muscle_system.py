@@ -19,7 +19,7 @@ from knee_drake.systems.muscles import MuscleSystem
 COORDS = ("hip_flex_r", "knee_flex_r", "ankle_flex_r")
 
 
-def _build():
+def _build(compiled=True):
     """pelvis (welded) -> femur_r (revolute z = hip_flex_r) -> femur_distal_r, patella_r (welds at
     the defaults) -> tibia_proximal_r (revolute -z = knee_flex_r) -> tibia_r -> talus_r (revolute
     about the ankle axis = ankle_flex_r) -> calcn_r -> toes_r (welds)."""
@@ -47,15 +47,15 @@ def _build():
     plant.Finalize()
     paths = MusclePathSet(data, leg)
     frames = {n: (bodies[n], RigidTransform()) for n in leg.bodies}
-    ms = builder.AddSystem(MuscleSystem(plant, paths, frames))
+    ms = builder.AddSystem(MuscleSystem(plant, paths, frames, compiled=compiled))
     builder.Connect(plant.get_body_poses_output_port(), ms.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(), ms.GetInputPort("body_spatial_velocities"))
     return builder.Build(), plant, ms, joints, paths
 
 
-@pytest.fixture(scope="module")
-def rig():
-    return _build()
+@pytest.fixture(scope="module", params=[True, False], ids=["compiled", "python"])
+def rig(request):
+    return _build(request.param)
 
 
 def test_generalized_forces_are_force_times_moment_arm(rig):

@@ -24,7 +24,7 @@ import numpy as np
 
 from knee_drake.errors import KneeDrakeError
 
-__all__ = ["MuscleParams", "active_force_length", "passive_force_length", "force_velocity",
+__all__ = ["MuscleParams", "MuscleArrays", "active_force_length", "passive_force_length", "force_velocity",
            "tendon_force_strain", "rigid_tendon_state", "rigid_tendon_force", "equilibrium_fiber_length",
            "elastic_tendon_force", "TENDON_STRAIN_AT_FMAX"]
 
@@ -67,6 +67,28 @@ class MuscleParams:
         """From one ``muscles`` entry of ``sdf/lenhart2015/right_leg_muscles.yaml``."""
         return cls(m["name"], m["max_isometric_force_N"], m["optimal_fiber_length_m"], m["tendon_slack_length_m"],
                    m["pennation_angle_at_optimal_rad"], m["max_contraction_velocity_per_s"])
+
+
+@dataclass(frozen=True)
+class MuscleArrays:
+    """Several muscles' parameters as arrays (the fields of :class:`MuscleParams`, same units), for
+    the vectorised laws: ``rigid_tendon_state`` and ``rigid_tendon_force`` accept it in place of one
+    MuscleParams and return arrays."""
+
+    names: tuple
+    max_isometric_force_N: np.ndarray
+    optimal_fiber_length_m: np.ndarray
+    tendon_slack_length_m: np.ndarray
+    pennation_angle_at_optimal_rad: np.ndarray
+    max_contraction_velocity_per_s: np.ndarray
+
+    @classmethod
+    def stack(cls, params) -> "MuscleArrays":
+        """From a sequence of (validated) :class:`MuscleParams`."""
+        params = list(params)
+        f = lambda k: np.array([getattr(p, k) for p in params], float)  # noqa: E731
+        return cls(tuple(p.name for p in params), f("max_isometric_force_N"), f("optimal_fiber_length_m"),
+                   f("tendon_slack_length_m"), f("pennation_angle_at_optimal_rad"), f("max_contraction_velocity_per_s"))
 
 
 def active_force_length(l_norm):

@@ -14,8 +14,9 @@ the tangent points moving with their body (exact for a shortest path: the tangen
 sliding does not change the length to first order). Which plant body carries each of the paths'
 bodies is given by ``body_frames``: {path body name: (plant Body, X_BL)} with X_BL the path body's
 frame in the plant body's frame (e.g. the Lenhart ``femur_distal_r`` frame in the knee's femur).
-Pure Python per muscle (no compiled kernel yet): ~50-100 ms per evaluation for the 44 Lenhart
-muscles, dominated by the ellipsoid wrap search (docs/muscles.md).
+``compiled=True`` (default) evaluates paths, speeds and forces with ``model.muscle_kernel`` (numba;
+~0.5 ms for the 44 Lenhart muscles, after a one-time compilation cached on disk); ``compiled=False``
+uses the Python path module (~20-100 ms; the reference the kernel is tested against).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.laws.muscle import MuscleParams, rigid_tendon_force
+from knee_drake.laws.muscle import MuscleArrays, MuscleParams, rigid_tendon_force
 from knee_drake.model.muscle_paths import MusclePathSet
 
 __all__ = ["MuscleSystem"]
@@ -49,7 +50,8 @@ class _MuscleState:
 class MuscleSystem(LeafSystem):
     """Wrapped muscles on a plant (see the module docstring)."""
 
-    def __init__(self, plant, paths: MusclePathSet, body_frames: dict, params: list[MuscleParams] | None = None):
+    def __init__(self, plant, paths: MusclePathSet, body_frames: dict, params: list[MuscleParams] | None = None,
+                 compiled: bool = True):
         super().__init__()
         self.paths = paths
         self.muscle_names = list(paths.names)
@@ -71,6 +73,13 @@ class MuscleSystem(LeafSystem):
             self._frames[name] = (int(body.index()), np.asarray(X_BL.GetAsMatrix4() if hasattr(X_BL, "GetAsMatrix4")
                                                                else X_BL, float))
         self._index = {m: i for i, m in enumerate(self.muscle_names)}
+        self._arrays = MuscleArrays.stack(self.params)
+        self._cp = None
+        if compiled:
+            from knee_drake.model.muscle_kernel import CompiledPaths
+
+            self._cp = CompiledPaths(paths)
+            self._cp_frames = [self._frames[b] for b in self._cp.body_names]
         self._poses_port = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self._vel_port = self.DeclareAbstractInputPort("body_spatial_velocities",
                                                        AbstractValue.Make([SpatialVelocity()]))
@@ -102,7 +111,49 @@ class MuscleSystem(LeafSystem):
             out.SetFromVector(getattr(self._cache.Eval(context), attr))
         return calc
 
+    def _calc_compiled(self, context, value):
+        st = value.get_mutable_value()
+        poses = self._poses_port.Eval(context)
+        vels = self._vel_port.Eval(context)
+        a = np.clip(self._act_port.Eval(context), 0.0, 1.0)
+        nb = len(self._cp_frames)
+        R, p, W, V, pB = np.empty((nb, 3, 3)), np.empty((nb, 3)), np.empty((nb, 3)), np.empty((nb, 3)), np.empty((nb, 3))
+        for k, (bi, X_BL) in enumerate(self._cp_frames):
+            X_WB = poses[bi].GetAsMatrix4()
+            X = X_WB @ X_BL
+            R[k], p[k], pB[k] = X[:3, :3], X[:3, 3], X_WB[:3, 3]
+            sv = vels[bi]
+            W[k] = sv.rotational()
+            V[k] = sv.translational() + np.cross(W[k], p[k] - pB[k])  # velocity of the path frame's origin
+        L = self._cp.lengths(R, p)
+        speed, _ = self._cp.speeds_and_forces(p, W, V)
+        F = np.asarray(rigid_tendon_force(self._arrays, a, L, speed), float)
+        _, FB = self._cp.speeds_and_forces(p, W, V, F)
+        st.length[:], st.speed[:], st.force[:], st.activation[:] = L, speed, F, a
+        per_body: dict[int, np.ndarray] = {}
+        for k, (bi, _) in enumerate(self._cp_frames):
+            if not FB[k].any():
+                continue
+            acc = per_body.setdefault(bi, np.zeros(6))
+            acc[:3] += FB[k, :3] + np.cross(p[k] - pB[k], FB[k, 3:])  # moment about the plant body origin
+            acc[3:] += FB[k, 3:]
+        st.spatial_forces = self._force_list(per_body)
+
+    def _force_list(self, per_body):
+        out = []
+        for bi, acc in sorted(per_body.items()):
+            if bi == 0:
+                continue  # the world takes no force
+            e = ExternallyAppliedSpatialForce()
+            e.body_index = BodyIndex(bi)
+            e.p_BoBq_B = np.zeros(3)
+            e.F_Bq_W = SpatialForce(acc[:3], acc[3:])
+            out.append(e)
+        return out
+
     def _calc(self, context, value):
+        if self._cp is not None:
+            return self._calc_compiled(context, value)
         st = value.get_mutable_value()
         poses = self._poses_port.Eval(context)
         vels = self._vel_port.Eval(context)
@@ -136,13 +187,4 @@ class MuscleSystem(LeafSystem):
                 acc = per_body.setdefault(bi, np.zeros(6))
                 acc[:3] += np.cross(p - Po[b], f)  # moment about the plant body's origin
                 acc[3:] += f
-        out = []
-        for bi, acc in sorted(per_body.items()):
-            if bi == 0:
-                continue  # the world takes no force
-            e = ExternallyAppliedSpatialForce()
-            e.body_index = BodyIndex(bi)
-            e.p_BoBq_B = np.zeros(3)
-            e.F_Bq_W = SpatialForce(acc[:3], acc[3:])
-            out.append(e)
-        st.spatial_forces = out
+        st.spatial_forces = self._force_list(per_body)
