@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.tree import FixedOffsetFrame, MultibodyForces, RevoluteJoint, SpatialInertia, UnitInertia
 from pydrake.systems.framework import DiagramBuilder
 
@@ -104,3 +105,47 @@ def test_missing_body_is_a_user_error(rig):
     with pytest.raises(KneeDrakeError, match="patella_r"):
         frames = {n: (plant.GetBodyByName(n), RigidTransform()) for n in paths.leg.bodies if n != "patella_r"}
         MuscleSystem(plant, paths, frames)
+
+
+def test_mapped_muscles_on_the_full_body_match_the_mapped_leg():
+    """The Lenhart muscles mapped onto our full body (model.muscle_mapping), evaluated on the real
+    plant (gait2354 segments + the detailed knee), make the generalized forces T x r that the mapped
+    leg evaluator predicts about hip flexion, knee (JCS) flexion and ankle: the map's joint chain is
+    the full body's. The quadriceps are left out: the full body's knee has no patella yet."""
+    from knee_drake.fullbody import add_full_body
+    from knee_drake.knee import IDX_FLEXION, knee_plant_config
+    from knee_drake.model.muscle_mapping import mapped_leg_data
+    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+
+    sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", [])
+    fb = add_full_body(DiagramBuilder(), knee_plant_config(sc.plant_config, sc.knee.articular), right_knee=sc.knee)
+    plant = fb.plant
+    data = mapped_leg_data()
+    quads = {"recfem_r", "vaslat_r", "vasmed_r", "vasint_r"}
+    data = {**data, "muscles": [m for m in data["muscles"] if m["name"] not in quads]}
+    leg = LenhartLeg(data)
+    paths = MusclePathSet(data, leg)
+    body = {n: plant.GetBodyByName(n, fb.model) for n in ("pelvis", "femur_r", "tibia_r", "talus_r", "calcn_r",
+                                                           "toes_r")}
+    body.update({"femur_distal_r": fb.knee.femur, "tibia_proximal_r": fb.knee.tibia})
+    ctx = plant.CreateDefaultContext()
+    fb.init_context(ctx)
+    q = {"hip_flex_r": np.radians(25.0), "knee_flex_r": np.radians(40.0), "ankle_flex_r": np.radians(-10.0)}
+    fb.set_coordinates(ctx, {"hip_flexion_r": q["hip_flex_r"], "knee_angle_r": -q["knee_flex_r"],
+                             "ankle_angle_r": q["ankle_flex_r"]})
+    X = {n: b.EvalPoseInWorld(ctx).GetAsMatrix4() for n, b in body.items()}
+    T = np.linspace(20.0, 200.0, len(paths.names))
+    forces = MultibodyForces(plant)
+    for i, path in enumerate(paths.paths):
+        _, poly = paths.path_geometry(path, X)
+        for b, p_W, f_W in MusclePathSet.body_forces(poly, T[i]):
+            # AddInForce takes the point as the vector from the body origin, in the force's frame (world)
+            body[b].AddInForce(ctx, p_W - X[b][:3, 3], SpatialForce(np.zeros(3), f_W), plant.world_frame(), forces)
+    tau = plant.CalcGeneralizedForces(ctx, forces)
+    R = paths.moment_arms(q, COORDS)
+    v_index = {"hip_flex_r": plant.GetJointByName("hip_flexion_r", fb.model).velocity_start(),
+               "knee_flex_r": fb.knee.v_start + IDX_FLEXION,
+               "ankle_flex_r": plant.GetJointByName("ankle_angle_r", fb.model).velocity_start()}
+    for k, c in enumerate(COORDS):
+        expect = float(T @ R[:, k])
+        assert tau[v_index[c]] == pytest.approx(expect, abs=0.02 + 1e-3 * abs(expect)), (c, tau[v_index[c]], expect)
