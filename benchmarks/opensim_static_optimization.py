@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import os
 import sys
 import tempfile
 import time
@@ -138,8 +137,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         setup = Setup(data, tmp)
-        t0, t1, tool = setup.t0, setup.t1, setup.tool
-        ik = setup.ik
+        t0, t1 = setup.t0, setup.t1
         so = osim.StaticOptimization()
         so.setName("StaticOptimization")
         so.setStartTime(t0)
