@@ -18,7 +18,7 @@ import pytest
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.lenhart_leg import LenhartLeg
 from knee_drake.model.muscle_paths import MA_COORDS, MusclePathSet, cylinder_wrap, read_reference
-from knee_drake.wrap_cylinder import Cylinder
+from knee_drake.model.wrap_cylinder import Cylinder
 
 REPO = Path(__file__).resolve().parents[1]
 REF = REPO / "tests" / "references" / "muscle_paths_opensim.csv"
@@ -268,10 +268,10 @@ def test_measured_knee_path_reproduces_the_mri_poses():
     leg, gives back the measured JCS angles, reference-point displacement and patella pose."""
     import yaml
 
-    from knee_drake.kinematics import jcs_angles
+    from knee_drake.model.kinematics import jcs_angles
     from knee_drake.model.knee_path import measured_coordinates
     from knee_drake.paths import SDF_ROOT
-    from knee_drake.subject_data import load_dynamic_mri
+    from knee_drake.data.subject_data import load_dynamic_mri
 
     d = load_dynamic_mri()["passive"]
     th, cols = measured_coordinates("passive")

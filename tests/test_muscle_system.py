@@ -112,10 +112,11 @@ def test_mapped_muscles_on_the_full_body_match_the_mapped_leg():
     plant (gait2354 segments + the detailed knee), make the generalized forces T x r that the mapped
     leg evaluator predicts about hip flexion, knee (JCS) flexion and ankle: the map's joint chain is
     the full body's. The quadriceps are left out: the full body's knee has no patella yet."""
-    from knee_drake.fullbody import add_full_body
-    from knee_drake.knee import IDX_FLEXION, knee_plant_config
+    from knee_drake.build.fullbody import add_full_body
+    from knee_drake.build.knee import knee_plant_config
+    from knee_drake.model.kinematics import IDX_FLEXION
     from knee_drake.model.muscle_mapping import mapped_leg_data
-    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
 
     sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", [])
     fb = add_full_body(DiagramBuilder(), knee_plant_config(sc.plant_config, sc.knee.articular), right_knee=sc.knee)

@@ -12,7 +12,7 @@ patella motion implies).
 The path: the ``passive`` condition of ``sdf/lenhart2015/dynamic_mri_kinematics.csv`` (the subject's
 own knee moved passively under dynamic MRI, 9-45° of flexion), each coordinate fitted by a cubic in θ
 (least squares) and held at its end value outside the measured range. Conversions (checked against
-``knee_drake.kinematics`` in ``tests/test_muscle_paths.py``): the Grood-Suntay angles (flexion,
+``knee_drake.model.kinematics`` in ``tests/test_muscle_paths.py``): the Grood-Suntay angles (flexion,
 adduction, internal rotation) ARE knee_r's body-fixed z(-θ)-x-y rotations (knee_flex_r, knee_add_r,
 knee_rot_r); knee_r's translation is the tibia origin in femur_distal_r, t = p_ref + d - R p_ref with
 p_ref the reference point (contact.yaml) and d its measured displacement (femur axes, medial = -z);
@@ -30,7 +30,7 @@ import yaml
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.lenhart_leg import rot_axis
 from knee_drake.paths import SDF_ROOT
-from knee_drake.subject_data import load_dynamic_mri
+from knee_drake.data.subject_data import load_dynamic_mri
 
 __all__ = ["KneePath", "measured_coordinates", "mri_knee_path", "coupled_moment_arms"]
 

@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from knee_drake.model.muscle_paths import MusclePathSet
-from knee_drake.wrap_cylinder import Cylinder
+from knee_drake.model.wrap_cylinder import Cylinder
 
 __all__ = ["CompiledPaths"]
 

@@ -15,7 +15,7 @@ than Lenhart's. The map, per body (the only landmarks both models have are the j
   between stretched along the femur's y axis (displacement interpolated linearly in y);
 - femur_distal_r, patella_r, tibia_proximal_r: unchanged (the detailed knee is Lenhart's, unscaled);
 - tibia_r: Lenhart's tibia_r is tibia_proximal_r + 6 mm x; our tibia_r IS the knee's tibia frame
-  (``fullbody.add_full_body`` welds it with the identity), so points move to that frame, then the
+  (``build.fullbody.add_full_body`` welds it with the identity), so points move to that frame, then the
   proximal tibia (0.08 m below the knee frame) stays, the distal 0.08 m moves with the ankle centre
   and the shaft stretches in between;
 - talus_r, calcn_r, toes_r: uniform scaling by the ratio of the subtalar offsets (ours / Lenhart's;
@@ -55,7 +55,7 @@ GAIT2354_RIGHT_LEG = {
     "mtp_axis": (-0.5809544, 0.0, 0.81393611),
 }
 # Lenhart (lenhart2015.osim) coordinate -> full-body coordinate (sign): the knee's own JCS flexion is
-# -knee_angle_r (fullbody.FullBody.sign); the 5 secondary knee coordinates have no full-body name.
+# -knee_angle_r (build.fullbody.FullBody.sign); the 5 secondary knee coordinates have no full-body name.
 COORDINATE_NAMES = {"hip_flex_r": ("hip_flexion_r", 1.0), "hip_add_r": ("hip_adduction_r", 1.0),
                     "hip_rot_r": ("hip_rotation_r", 1.0), "knee_flex_r": ("knee_angle_r", -1.0),
                     "ankle_flex_r": ("ankle_angle_r", 1.0), "subt_angle_r": ("subtalar_angle_r", 1.0),

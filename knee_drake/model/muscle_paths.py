@@ -27,8 +27,8 @@ import numpy as np
 
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.lenhart_leg import LenhartLeg, load_leg_data
-from knee_drake.wrap_cylinder import Cylinder, _arc_side
-from knee_drake.wrap_ellipsoid import Ellipsoid
+from knee_drake.model.wrap_cylinder import Cylinder, _arc_side
+from knee_drake.model.wrap_ellipsoid import Ellipsoid
 
 __all__ = ["MusclePath", "MusclePathSet", "cylinder_wrap", "load_wrap_objects", "compare_with_reference",
            "format_comparison", "FD_STEP_RAD", "FD_STEP_M"]
