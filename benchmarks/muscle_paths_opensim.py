@@ -77,6 +77,15 @@ def pose_grid() -> list[dict]:
     return [{k: float(v) for k, v in q.items()} for q in out]
 
 
+def probe_poses() -> list[dict]:
+    """Poses that exercise the quadrant rule of KnExt_at_fem_r / KnExt_vasint_at_fem_r (quadrant
+    "x": the quadriceps may wrap without crossing the cylinder): knee 90°, patella flexed 60° and
+    pushed behind the femoral condyles (pf_tx_r -0.07..0 m, pf_ty_r -0.05..0.01 m). Not
+    physiological; they check the rule, not the anatomy."""
+    return [{"knee_flex_r": float(np.radians(90.0)), "pf_tx_r": tx, "pf_ty_r": ty, "pf_flex_r": float(np.radians(60.0))}
+            for tx in (-0.07, -0.06, -0.05, -0.04, -0.02, 0.0) for ty in (-0.05, -0.03, -0.01, 0.01)]
+
+
 # ---------------------------------------------------------------------------
 # OpenSim half (numpy + opensim only)
 # ---------------------------------------------------------------------------
@@ -174,6 +183,33 @@ def write_bodies(res: dict, path: Path = BODIES_CSV) -> None:
             w.writerow([b["pose"], b["body"], *[repr(v) for row in b["R"] for v in row], *[repr(v) for v in b["p"]]])
 
 
+def probe_section(osim_python: str) -> str:
+    """Markdown: our quadriceps lengths vs OpenSim's at :func:`probe_poses` (mm)."""
+    from knee_drake.model.muscle_paths import MusclePathSet
+
+    poses = probe_poses()
+    res = run_opensim(osim_python, poses)
+    ref = {(r["pose"], r["muscle"]): r["length_m"] for r in res["rows"]}
+    ps = MusclePathSet()
+    quads = ("recfem_r", "vasint_r", "vaslat_r", "vasmed_r")
+    d = np.array([[ps.lengths(q)[ps.names.index(n)] - ref[(i, n)] for n in quads] for i, q in enumerate(poses)])
+    lines = ["", "## Quadrant-constrained cylinder probes", "",
+             f"{len(poses)} poses (`probe_poses`: knee 90°, patella pushed behind the condyles, not physiological) where "
+             "the quadrant rule of the two KnExt cylinders decides. Length ours - OpenSim (mm):", "",
+             "| muscle | median | max |Δ| | samples > 1 mm |", "|---|---|---|---|"]
+    for j, n in enumerate(quads):
+        lines.append(f"| {n} | {np.median(d[:, j]) * 1000:+.3f} | {np.abs(d[:, j]).max() * 1000:.2f} | "
+                     f"{int(np.sum(np.abs(d[:, j]) > 1e-3))} |")
+    bad = [(poses[i], quads[j], d[i, j]) for i, j in zip(*np.where(np.abs(d) > 1e-3))]
+    for q, n, v in bad:
+        lines.append(f"\nOutlier: {n} at pf_tx_r = {q['pf_tx_r']:.3f} m, pf_ty_r = {q['pf_ty_r']:.3f} m: ours {v * 1000:+.1f} mm "
+                     "(we wrap over the allowed (+x) side; OpenSim returns the straight segment. Cause not identified: "
+                     "OpenSim's constrained wrap has steps we do not replicate - the tangent points slid along the "
+                     "axis onto the plane through the apex, the far-side / long-wrap tests - any of which may "
+                     "reject it).")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--osim-child")
@@ -199,8 +235,10 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     cmp = compare_with_reference(REFERENCE_CSV)
     ours_s = time.perf_counter() - t0
-    TABLE_MD.write_text(format_comparison(cmp, opensim_version=res["version"], opensim_wall_s=res["wall_s"],
-                                          body_check=(len(res["bodies"]), body_err), ours_wall_s=ours_s))
+    text = format_comparison(cmp, opensim_version=res["version"], opensim_wall_s=res["wall_s"],
+                             body_check=(len(res["bodies"]), body_err), ours_wall_s=ours_s)
+    text += probe_section(a.osim_python)
+    TABLE_MD.write_text(text)
     print(TABLE_MD.read_text())
     return 0
 
