@@ -150,3 +150,16 @@ def test_mapped_muscles_on_the_full_body_match_the_mapped_leg():
     for k, c in enumerate(COORDS):
         expect = float(T @ R[:, k])
         assert tau[v_index[c]] == pytest.approx(expect, abs=0.02 + 1e-3 * abs(expect)), (c, tau[v_index[c]], expect)
+
+
+def test_moment_arm_matrix_from_the_plant(rig):
+    diagram, plant, ms, joints, paths = rig
+    ctx = diagram.CreateDefaultContext()
+    pc = plant.GetMyContextFromRoot(ctx)
+    q = {"hip_flex_r": np.radians(15.0), "knee_flex_r": np.radians(65.0), "ankle_flex_r": np.radians(8.0)}
+    for c, v in q.items():
+        joints[c].set_angle(pc, v)
+    R = ms.moment_arms(plant, pc)
+    ref = paths.moment_arms(q, COORDS)
+    for k, c in enumerate(COORDS):
+        np.testing.assert_allclose(R[:, joints[c].velocity_start()], ref[:, k], atol=1e-5, err_msg=c)  # 0.01 mm

@@ -26,7 +26,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.multibody.tree import BodyIndex
+from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
@@ -101,6 +101,79 @@ class MuscleSystem(LeafSystem):
             return self._index[name]
         except KeyError:
             raise KneeDrakeError(f"unknown muscle {name!r}; known: {', '.join(self.muscle_names)}") from None
+
+    def moment_arms(self, plant, plant_context) -> np.ndarray:
+        """Moment arms r = -dL/dv of every muscle about every generalized velocity of ``plant`` at
+        ``plant_context`` (n_muscles, nv; m for revolute joints, dimensionless for prismatic ones):
+        Σ over the path's straight pieces of -u·(J(x_end) - J(x_start)), with J the translational
+        velocity Jacobian of each piece's end points fixed in their bodies (a shortest path's tangent
+        points may be held: their sliding does not change the length to first order). The matrix a
+        static optimization over the plant's coordinates needs (``model.static_optimization``)."""
+        X = {}
+        bodies = {}
+        for name, (bi, X_BL) in self._frames.items():
+            body = plant.get_body(BodyIndex(bi))
+            X_WB = body.EvalPoseInWorld(plant_context).GetAsMatrix4()
+            X[name] = X_WB @ X_BL
+            bodies[name] = (body, X_WB)
+        pieces = self._pieces_compiled(X) if self._cp is not None else self._pieces_python(X)
+        # one Jacobian call per plant body for all of its points
+        pts: dict[str, list] = {}
+        for mp in pieces:
+            for b0, p0, b1, p1 in mp:
+                pts.setdefault(b0, []).append(p0)
+                pts.setdefault(b1, []).append(p1)
+        J = {}
+        for name, plist in pts.items():
+            body, X_WB = bodies[name]
+            P = np.array(plist)
+            p_B = (P - X_WB[:3, 3]) @ X_WB[:3, :3]  # points in the plant body's frame
+            Jv = plant.CalcJacobianTranslationalVelocity(plant_context, JacobianWrtVariable.kV, body.body_frame(),
+                                                         p_B.T, plant.world_frame(), plant.world_frame())
+            J[name] = Jv.reshape(len(plist), 3, -1)
+        cursor = {name: 0 for name in pts}
+        R = np.zeros((len(pieces), plant.num_velocities()))
+        for m, mp in enumerate(pieces):
+            for b0, p0, b1, p1 in mp:
+                d = p1 - p0
+                n = float(np.linalg.norm(d))
+                j0, j1 = J[b0][cursor[b0]], J[b1][cursor[b1]]
+                cursor[b0] += 1
+                cursor[b1] += 1
+                if n > 0.0:
+                    R[m] -= (d / n) @ (j1 - j0)
+        return R
+
+    def _pieces_python(self, X):
+        """Per muscle: the straight pieces [(path body, x_start, path body, x_end)] (world)."""
+        pieces = []
+        for path in self.paths.paths:
+            _, poly = self.paths.path_geometry(path, X)
+            pieces.append([(b0, p0, b1, p1) for (b0, p0, _), (b1, p1, arc) in zip(poly[:-1], poly[1:]) if not arc])
+        return pieces
+
+    def _pieces_compiled(self, X):
+        """:meth:`_pieces_python` from the compiled kernel's geometry."""
+        cp = self._cp
+        R, p = cp.poses_arrays(X)
+        cp.lengths(R, p)
+        names = cp.body_names
+        pieces = []
+        for m in range(len(self.paths.paths)):
+            s0, s1 = cp.m_start[m], cp.m_start[m + 1]
+            w = cp.m_wrap[m]
+            iw = cp.seg_wrap[w] if w >= 0 else -1
+            mp = []
+            for i in range(s1 - s0 - 1):
+                ba, bb = names[cp.pt_body[s0 + i]], names[cp.pt_body[s0 + i + 1]]
+                xa, xb = cp._world[s0 + i].copy(), cp._world[s0 + i + 1].copy()
+                if i == iw:
+                    bw = names[cp.o_body[cp.w_obj[w]]]
+                    mp += [(ba, xa, bw, cp.t1w[w].copy()), (bw, cp.t2w[w].copy(), bb, xb)]
+                else:
+                    mp.append((ba, xa, bb, xb))
+            pieces.append(mp)
+        return pieces
 
     def eval_state(self, context) -> _MuscleState:
         """The cached per-context results (arrays of length n and the force list)."""
