@@ -342,3 +342,12 @@ def test_compiled_kernel_matches_the_python_paths(paths, reference):
             w = np.array([dR[2, 1], dR[0, 2], dR[1, 0]])
             Q += F[k, 3:] @ dp + F[k, :3] @ w
         assert Q == pytest.approx(float(T @ r[:, j]), abs=1e-3 + 1e-4 * float(np.abs(T) @ np.abs(r[:, j]))), c
+
+
+@pytest.mark.skipif(not Path("/work/shared/data/lenhart2015/lenhart2015.osim").is_file(),
+                    reason="lenhart2015.osim not present (shared data set): the committed YAML is used as is")
+def test_committed_muscle_data_is_the_derivation_tools_output(tmp_path):
+    out = tmp_path / "right_leg_muscles.yaml"
+    subprocess.run([sys.executable, str(REPO / "tools" / "derive_lenhart_muscles.py"), "--shared", "/work/shared",
+                    "--out", str(out)], check=True, capture_output=True)
+    assert out.read_text() == (REPO / "sdf" / "lenhart2015" / "right_leg_muscles.yaml").read_text()
