@@ -14,7 +14,8 @@ one muscle at full activation; used where the muscles cannot make the moment);
 StaticOptimization with activation exponent 2 and muscle force-length-velocity physiology; then
 JointReaction on knee_r (on the child, tibia_r, expressed in tibia_r) from the optimisation's
 forces. Writes ``tests/references/opensim_so_subject01.csv`` (time; knee reaction in the tibia frame
-in N and its magnitude in body weights; reserve torques at hip, knee, ankle; summed activations) and
+in N and its magnitude in body weights; reserve torques at hip, knee, ankle; summed activations; the
+right leg's muscle forces in N) and
 ``benchmarks/opensim_static_optimization.md`` (peaks in right stance).
 """
 
@@ -165,6 +166,9 @@ def main(argv=None) -> int:
            for k in ("hip_flexion_r", "knee_angle_r", "ankle_angle_r")}
     act_sum = np.interp(jd[:, 0], ad[:, 0], ad[:, 1:][:, [i for i, c in enumerate(ac[1:]) if not c.startswith("reserve")]]
                         .sum(axis=1))
+    # the right leg's muscle forces (N), for the comparison with ours
+    right = [c for c in fc[1:] if c.endswith("_r") and not c.startswith("reserve")]
+    mforce = {c: np.interp(jd[:, 0], fd[:, 0], fd[:, fc.index(c)]) for c in right}
     # right stance from the GRF (vertical > 20 N)
     gc, gd = read_sto(walk / "subject01_walk1_grf.mot")
     fy_r = np.interp(jd[:, 0], gd[:, 0], gd[:, gc.index("ground_force_vy")])
@@ -176,10 +180,11 @@ def main(argv=None) -> int:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(["time_s", "knee_fx_N", "knee_fy_N", "knee_fz_N", "knee_reaction_BW", "right_grf_vy_N",
                     "reserve_hip_flexion_r_Nm", "reserve_knee_angle_r_Nm", "reserve_ankle_angle_r_Nm",
-                    "sum_muscle_activation"])
+                    "sum_muscle_activation", *[f"{c}_N" for c in right]])
         for i in range(len(jd)):
             w.writerow([f"{jd[i, 0]:.4f}", f"{fx[i]:.2f}", f"{fy[i]:.2f}", f"{fz[i]:.2f}", f"{mag[i]:.4f}",
-                        f"{fy_r[i]:.2f}", *[f"{res[k][i]:.3f}" for k in res], f"{act_sum[i]:.4f}"])
+                        f"{fy_r[i]:.2f}", *[f"{res[k][i]:.3f}" for k in res], f"{act_sum[i]:.4f}",
+                        *[f"{mforce[c][i]:.1f}" for c in right]])
     # peaks: first and second half of the right stance
     ts = jd[stance, 0]
     m = mag[stance]

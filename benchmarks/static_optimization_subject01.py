@@ -296,6 +296,18 @@ def main(argv=None) -> int:
         a_n = ours["activation"][:, ix[n]]
         win = ", ".join(f"{a0:.0f}-{a1:.0f}" for a0, a1 in active_windows(pct, a_n))
         lines.append(f"| {n} | {a_n.max():.2f} | {win} |")
+    knee_muscles = ("vas_int_r", "rect_fem_r", "bifemlh_r", "bifemsh_r", "med_gas_r", "grac_r", "sar_r", "tfl_r")
+    swing = ~stance & (rt > rt[stance][-1])
+    i_sw = int(np.flatnonzero(swing)[np.argmax(mag_r[swing])])
+    lines += ["", "## Knee-crossing muscle forces, ours vs OpenSim's static optimization (N)", "",
+              f"Peak over the right stance, and at the frame of our largest late-swing knee reaction (t = {rt[i_sw]:.3f} s, "
+              f"{cycle_pct(rt[i_sw]):.0f} % cycle: ours {mag_r[i_sw]:.2f} BW, OpenSim {rmag[i_sw]:.2f} BW).", "",
+              "| muscle | stance peak ours | stance peak OpenSim | late swing ours | late swing OpenSim |",
+              "|---|---|---|---|---|"]
+    for n in knee_muscles:
+        o_n = np.array([float(r[f"{n}_N"]) for r in ref])
+        u_n = np.interp(rt, t, F[:, ix[n]])
+        lines.append(f"| {n} | {u_n[stance].max():.0f} | {o_n[stance].max():.0f} | {u_n[i_sw]:.0f} | {o_n[i_sw]:.0f} |")
     lines += ["", "Per-frame values: `tests/references/so_subject01_ours.csv`."]
     OUT_MD.write_text("\n".join(lines) + "\n")
     print(OUT_MD.read_text())
