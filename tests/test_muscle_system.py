@@ -163,3 +163,32 @@ def test_moment_arm_matrix_from_the_plant(rig):
     ref = paths.moment_arms(q, COORDS)
     for k, c in enumerate(COORDS):
         np.testing.assert_allclose(R[:, joints[c].velocity_start()], ref[:, k], atol=1e-5, err_msg=c)  # 0.01 mm
+
+
+def test_static_optimization_at_the_plant_state_balances_the_moments(rig):
+    """Generalized forces made by known activations a*, asked back of the static optimization at
+    the same (moving) state: the optimum makes them exactly (no reserve), with |a| <= |a*|."""
+    from knee_drake.model.static_optimization import StaticOptimizer
+
+    diagram, plant, ms, joints, paths = rig
+    ctx = diagram.CreateDefaultContext()
+    pc, mc = plant.GetMyContextFromRoot(ctx), ms.GetMyContextFromRoot(ctx)
+    for c, v, w in (("hip_flex_r", 0.3, 1.0), ("knee_flex_r", 0.5, -2.0), ("ankle_flex_r", 0.05, 1.5)):
+        joints[c].set_angle(pc, v)
+        joints[c].set_angular_rate(pc, w)
+    a_star = np.linspace(0.05, 0.5, len(paths.names))
+    ms.GetInputPort("activation").FixValue(mc, a_star)
+    F_star = ms.eval_state(mc).force
+    vi = [joints[c].velocity_start() for c in COORDS]
+    R = ms.moment_arms(plant, pc)[:, vi].T
+    tau = R @ F_star
+    so = StaticOptimizer(len(paths.names), len(vi), reserve_torque_Nm=1.0, reserve_weight=1e6)
+    res = ms.solve_activations(plant, pc, tau, vi, so)
+    assert res.success
+    np.testing.assert_allclose(R @ res.muscle_force_N + res.reserve_torque_Nm, tau, atol=1e-6)
+    assert np.abs(res.reserve_torque_Nm).max() < 1e-3
+    assert np.sum(res.activation ** 2) <= np.sum(a_star ** 2) + 1e-9
+    # the speeds the optimization used are the system's
+    L, V = ms.state_from_plant(plant, pc)
+    np.testing.assert_allclose(L, ms.eval_state(mc).length, atol=1e-12)
+    np.testing.assert_allclose(V, ms.eval_state(mc).speed, atol=1e-9)

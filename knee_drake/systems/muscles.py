@@ -30,8 +30,10 @@ from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.laws.muscle import MuscleArrays, MuscleParams, rigid_tendon_force
+from knee_drake.laws.muscle import (MuscleArrays, MuscleParams, active_force_length, force_velocity,
+                                    passive_force_length, rigid_tendon_force, rigid_tendon_state)
 from knee_drake.model.muscle_paths import MusclePathSet
+from knee_drake.model.static_optimization import SOResult, StaticOptimizer
 
 __all__ = ["MuscleSystem"]
 
@@ -143,6 +145,51 @@ class MuscleSystem(LeafSystem):
                 if n > 0.0:
                     R[m] -= (d / n) @ (j1 - j0)
         return R
+
+    def state_from_plant(self, plant, plant_context) -> tuple[np.ndarray, np.ndarray]:
+        """(lengths m, lengthening speeds m/s) of every muscle at the plant's state (no input ports)."""
+        X, W, V = {}, {}, {}
+        for name, (bi, X_BL) in self._frames.items():
+            body = plant.get_body(BodyIndex(bi))
+            X_WB = body.EvalPoseInWorld(plant_context).GetAsMatrix4()
+            X[name] = X_WB @ X_BL
+            sv = body.EvalSpatialVelocityInWorld(plant_context)
+            W[name] = sv.rotational()
+            V[name] = sv.translational() + np.cross(W[name], X[name][:3, 3] - X_WB[:3, 3])
+        if self._cp is not None:
+            cp = self._cp
+            R, p = cp.poses_arrays(X)
+            L = cp.lengths(R, p)
+            speed, _ = cp.speeds_and_forces(p, np.array([W[b] for b in cp.body_names]),
+                                            np.array([V[b] for b in cp.body_names]))
+            return L, speed
+        L, speed = np.zeros(len(self.paths.paths)), np.zeros(len(self.paths.paths))
+        for m, path in enumerate(self.paths.paths):
+            L[m], poly = self.paths.path_geometry(path, X)
+            for (b0, p0, _), (b1, p1, arc) in zip(poly[:-1], poly[1:]):
+                d = p1 - p0
+                n = float(np.linalg.norm(d))
+                if arc or n == 0.0:
+                    continue
+                v0 = V[b0] + np.cross(W[b0], p0 - X[b0][:3, 3])
+                v1 = V[b1] + np.cross(W[b1], p1 - X[b1][:3, 3])
+                speed[m] += float(d @ (v1 - v0)) / n
+        return L, speed
+
+    def solve_activations(self, plant, plant_context, required_N_m, v_indices,
+                          optimizer: StaticOptimizer) -> SOResult:
+        """Static optimization at the plant's state: activations (and reserves) whose muscle forces
+        make the generalized forces ``required_N_m`` (N·m or N) about the velocities ``v_indices``:
+        moment arms from :meth:`moment_arms`, rigid-tendon force capacities from the current lengths
+        and speeds. ``optimizer`` must be sized (n_muscles, len(v_indices))."""
+        v_indices = np.asarray(v_indices, dtype=int)
+        R = self.moment_arms(plant, plant_context)[:, v_indices].T
+        L, V = self.state_from_plant(plant, plant_context)
+        ln, vn, cos_a = rigid_tendon_state(self._arrays, L, V)
+        Fmax = self._arrays.max_isometric_force_N
+        Fa = Fmax * active_force_length(ln) * force_velocity(vn) * cos_a
+        Fp = Fmax * passive_force_length(ln) * cos_a
+        return optimizer.solve(R, Fa, Fp, required_N_m)
 
     def _pieces_python(self, X):
         """Per muscle: the straight pieces [(path body, x_start, path body, x_end)] (world)."""
