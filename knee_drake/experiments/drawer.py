@@ -334,9 +334,38 @@ def protocol(cfg, flexion_deg: float, torque_N_m: float) -> dict:
 
 
 def _scenario_for(scenario, condition: str):
+    """The scenario of one sub-test: ``condition`` (drawer.conditions / drawer.sectioning) and the
+    scenario's ligament edits, without the edits of bundles that condition removes.
+
+    The rule (README "Parameter studies"): a sub-test's condition wins. An edit (graft, rescale,
+    offset, removal) whose every element the condition removes is not applied there — the
+    sub-test measures the knee *without* that bundle, e.g. the sectioning sub-test of a grafted
+    knee cuts the graft and so measures the graft's share. Returns ``(scenario, not_applied)``,
+    ``not_applied`` = ``["ligaments.edits[i] (bundle X)", ...]``, which the sub-test's summary row
+    records as ``edits_not_applied``."""
     s = copy.deepcopy(scenario)
     s.knee.ligaments.condition = condition
-    return s
+    edits = list(s.knee.ligaments.edits)
+    if not edits or not CONDITIONS.get(condition):
+        return s, []
+    from knee_drake.anatomy import load_anatomy
+
+    elements, groups = load_anatomy(s.knee.anatomy).ligament_set(s.knee.ligaments.set)
+    names = {b.name for b in elements}
+
+    def members(name):
+        return {name} if name in names else set(groups.get(name, ()))
+
+    removed = set().union(*(members(n) for n in CONDITIONS[condition]))
+    kept, not_applied = [], []
+    for i, e in enumerate(edits):
+        m = members(e.bundle)
+        if m and m <= removed:
+            not_applied.append(f"ligaments.edits[{i}] (bundle {e.bundle})")
+        else:
+            kept.append(e)
+    s.knee.ligaments.edits = kept
+    return s, not_applied
 
 
 def _bundle_restraint(knee, X_FT_R, X_FT_p, forces, direction_F) -> np.ndarray:
@@ -355,7 +384,7 @@ def _bundle_restraint(knee, X_FT_R, X_FT_p, forces, direction_F) -> np.ndarray:
 def run_subtest(scenario, test: dict, progress=None) -> dict:
     """One sub-test: returns {"table": timeseries, "row": summary row}."""
     cfg = scenario.drawer
-    sc = _scenario_for(scenario, test["condition"])
+    sc, edits_not_applied = _scenario_for(scenario, test["condition"])
     pr = protocol(cfg, test["flexion_deg"], test["axial_torque_N_m"])
     handles = {}
     displacement = test.get("control", "force") == "displacement"
@@ -576,6 +605,7 @@ def run_subtest(scenario, test: dict, progress=None) -> dict:
         "t_loaded_s": pr["t_loaded"],
         "t_end_s": pr["t_end"],
     }
+    row["edits_not_applied"] = edits_not_applied  # the condition removes their bundles
     row["zero_W"] = zero_here  # where a sectioning test of this knee would measure from
     if displacement:
         row["target_translation_mm"] = float(test["target_translation_mm"])
@@ -850,7 +880,8 @@ def summarise(scenario, rows, wall_s, per_test_wall_s=(), sectioning_rows=()) ->
         # set-up; ``time_s`` restarts at 0 per test.
         "condition_codes": dict(CONDITION_CODES),
         "conditions_note": "drawer.conditions sets each sub-test's knee.ligaments.condition (the "
-                           "scenario's own condition is not used); knee.ligaments.edits apply to every sub-test",
+                           "scenario's own condition is not used); knee.ligaments.edits apply to every sub-test "
+                           "except the edits of bundles its condition removes (the row's edits_not_applied)",
         "table": table_rows,
         "tests": rows,
         # drawer.sectioning: the displacement-controlled sub-tests and the shares per angle.
