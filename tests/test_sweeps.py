@@ -325,3 +325,54 @@ def test_cli_dry_run(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "sweep small: 3 case(s)" in out and "pcapm_slack" in out
     assert os.listdir(tmp_path) == ["sweep.yaml"]  # a dry run writes nothing
+
+
+# ---------------------------------------------------------------------------
+# Every shipped sweep file, end to end (the README's `knee-drake sweep sweeps/<file>`), shortened
+# ---------------------------------------------------------------------------
+
+#: Per shipped sweep: the CLI arguments that shorten it (few cases, short phases) and the metrics
+#: that must come out finite at that size. A new sweep file needs an entry here.
+SHIPPED_SWEEPS = {
+    "acl_graft": (["--max-cases", "2", "--set", "drawer.settle_s=0.2", "--set", "drawer.foot_settle_s=0.2",
+                   "--set", "drawer.ramp_s=0.2", "--set", "drawer.hold_s=0.2"],
+                  ["anterior_translation_30_mm", "anterior_translation_90_mm", "graft_force_aACL_30_N",
+                   "graft_force_pACL_30_N", "acl_load_share_30", "internal_rotation_change_30_deg"]),
+    "mc_passive_flexion": (["--samples", "2", "--set", "passive_flexion.target_flexion_deg=15",
+                            "--set", "passive_flexion.settle_time_s=0.2"],
+                           ["peak_internal_rotation_deg", "peak_adduction_deg", "max_strain",
+                            "max_contact_force_N"]),
+}
+
+
+def test_every_shipped_sweep_has_a_reduced_run():
+    assert sorted(p.stem for p in (REPO / "sweeps").glob("*.yaml")) == sorted(SHIPPED_SWEEPS)
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED_SWEEPS))
+def test_shipped_sweep_runs_end_to_end(name, tmp_path, capsys):
+    from knee_drake.cli import main
+
+    args, finite = SHIPPED_SWEEPS[name]
+    out = tmp_path / name
+    code = main(["sweep", str(REPO / "sweeps" / f"{name}.yaml"), "--workers", "1", "--out", str(out), *args])
+    printed = capsys.readouterr()
+    assert code == 0, printed.out + printed.err
+    assert f"sweep folder: {out}" in printed.out
+    table = read_table(out / "results.csv")
+    sweep = load_sweep(REPO / "sweeps" / f"{name}.yaml", samples=2 if name.startswith("mc_") else None)
+    assert len(table) == len(expand_cases(sweep))
+    done = [r for r in table if r["status"] == "COMPLETE"]
+    assert len(done) == 2 and all(r["status"] == "PENDING" for r in table if r not in done), table
+    for r in done:
+        for col in finite:
+            assert isinstance(r[col], float) and math.isfinite(r[col]), (col, r)
+        assert (out / r["run_dir"] / "STATUS").read_text().strip() == "COMPLETE"
+    assert (out / "sweep_summary.md").is_file() and (out / "sweep_summary.json").is_file()
+    if name == "acl_graft":  # the sectioning sub-test cuts the graft: the rule is recorded
+        import json
+
+        summary = json.loads((out / done[0]["run_dir"] / "summary.json").read_text())
+        assert [r["edits_not_applied"] for r in summary["tests"]] == [[], []]
+        assert [r["edits_not_applied"] for r in summary["sectioning_tests"]] == [
+            ["ligaments.edits[0] (bundle aACL)", "ligaments.edits[1] (bundle pACL)"]] * 2
