@@ -118,28 +118,18 @@ def _print_summary(run_dir: Path) -> None:
 
 def _execute(scenario, source: str, args, return_path: bool = False):
     """Validate, run and write one scenario. Returns the exit code (and the run folder)."""
-    from knee_drake.experiments import get_experiment
-    from knee_drake.runs import default_run_dir, run_folder
-    from knee_drake.scenarios import validate_scenario
+    from knee_drake.app.run import run_scenario
+    from knee_drake.runs import default_run_dir
 
     if getattr(args, "meshcat_html", False):
         scenario.output.meshcat_html = True
-    validate_scenario(scenario, source=source)
-    run = get_experiment(scenario.experiment)
     out = Path(args.out) if args.out else default_run_dir(scenario)
     progress = TqdmProgress(scenario.name or scenario.experiment)
     try:
-        with run_folder(out, scenario, force=args.force, command=sys.argv) as folder:
-            try:
-                result = run(scenario, progress)
-            except SimulationFailed as e:
-                progress.close()
-                print(f"error: simulation failed: {e}", file=sys.stderr)
-                raise
-            progress(1.0)
-            progress.close()
-            path = folder.complete(result)
-    except SimulationFailed:
+        path = run_scenario(scenario, out, progress, force=args.force, source=source, command=sys.argv)
+    except SimulationFailed as e:
+        progress.close()
+        print(f"error: simulation failed: {e}", file=sys.stderr)
         print(f"partial results and STATUS in {out}", file=sys.stderr)
         return (EXIT_SIMULATION_FAILED, out) if return_path else EXIT_SIMULATION_FAILED
     finally:

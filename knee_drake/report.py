@@ -316,9 +316,8 @@ def run_scenarios(paths, runs_dir, overrides=(), progress_bar: bool = True) -> l
     kept (STATUS FAILED) and reported."""
     from tqdm import tqdm
 
-    from knee_drake.experiments import get_experiment
-    from knee_drake.runs import run_folder
-    from knee_drake.scenarios import load_scenario, validate_scenario
+    from knee_drake.app.run import run_scenario
+    from knee_drake.scenarios import load_scenario
 
     runs_dir = Path(runs_dir)
     runs_dir.mkdir(parents=True, exist_ok=True)
@@ -331,8 +330,6 @@ def run_scenarios(paths, runs_dir, overrides=(), progress_bar: bool = True) -> l
             scenario = load_scenario(path, list(overrides))
             if not scenario.name:
                 scenario.name = path.stem
-            validate_scenario(scenario, source=str(path))
-            run = get_experiment(scenario.experiment)
             bar.set_postfix_str(scenario.name)
 
             def progress(fraction, message="", _i=i):
@@ -345,10 +342,7 @@ def run_scenarios(paths, runs_dir, overrides=(), progress_bar: bool = True) -> l
 
             target_dir = runs_dir / path.stem
             try:
-                with run_folder(target_dir, scenario, force=True, command=sys.argv) as folder:
-                    result = run(scenario, progress)
-                    folder.complete(result)
-                _close_figures(result.figures)
+                run_scenario(scenario, target_dir, progress, force=True, source=str(path), command=sys.argv)
             except SimulationFailed as e:
                 print(f"\n{scenario.name}: simulation failed: {e}", file=sys.stderr)
             progress(1.0)
@@ -356,13 +350,6 @@ def run_scenarios(paths, runs_dir, overrides=(), progress_bar: bool = True) -> l
     finally:
         bar.close()
     return out
-
-
-def _close_figures(figures) -> None:
-    import matplotlib.pyplot as plt
-
-    for fig in (figures or {}).values():
-        plt.close(fig)
 
 
 # ---------------------------------------------------------------------------

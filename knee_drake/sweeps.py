@@ -697,32 +697,19 @@ _CASE_LOCK = threading.Lock()  # one case at a time per process (matplotlib/pypl
 def run_case(scenario_yaml: str, out_dir: str, label: str = "case") -> dict:
     """Run one case into ``out_dir`` (a run folder; replaced if not COMPLETE). Returns
     ``{"status", "error", "wall_time_s", "summary"}``; never raises for a failing case."""
-    from knee_drake.experiments import get_experiment
-    from knee_drake.runs import run_folder, write_failed_run
-    from knee_drake.scenarios import load_scenario_text, validate_scenario
+    from knee_drake.app.run import run_scenario
+    from knee_drake.scenarios import load_scenario_text
 
     with _CASE_LOCK:
         t0 = time.perf_counter()
         out = Path(out_dir)
-        scenario = None
-        entered = False
         try:
             scenario = load_scenario_text(scenario_yaml, source=label)
-            validate_scenario(scenario, source=label)
-            run = get_experiment(scenario.experiment)
-            with run_folder(out, scenario, force=True,
-                            command=["knee-drake", "sweep", f"({label})"]) as folder:
-                entered = True
-                folder.complete(run(scenario, None))
+            # Errors before the run (validation) still get a run folder with STATUS FAILED.
+            run_scenario(scenario, out, None, force=True, source=label,
+                         command=["knee-drake", "sweep", f"({label})"], record_invalid=True)
         except Exception as e:  # noqa: BLE001 - a failing case must not stop the sweep
             error = " ".join(str(e).split()) or type(e).__name__
-            if not entered and scenario is not None:
-                # Errors before the run (validation) still get a run folder with STATUS FAILED.
-                try:
-                    write_failed_run(scenario, e, None, out, force=True,
-                                     wall_time_s=time.perf_counter() - t0)
-                except Exception:  # noqa: BLE001
-                    pass
             return {"status": STATUS_FAILED, "error": error,
                     "wall_time_s": time.perf_counter() - t0, "summary": None,
                     "traceback": traceback.format_exc(limit=5)}
