@@ -319,7 +319,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="validation report (HTML + Markdown) against the thesis")
     p.add_argument("run_dirs", nargs="*", metavar="RUN_DIR",
                    help="run folders to report on (default: run the report's scenarios first)")
-    p.add_argument("--out", help="report folder (default docs/report/)")
+    p.add_argument("--out", help="report folder (default runs/report/; the committed report: "
+                                   "--out docs/report)")
     p.add_argument("--runs-dir", help="where to run the scenarios when no RUN_DIR is given "
                                       "(default runs/report-<YYYYmmdd-HHMMSS>)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",

@@ -2,7 +2,9 @@
 
     knee-drake report                       run the scenarios the report needs, then report
     knee-drake report RUN_DIR [RUN_DIR...]  report on existing run folders
-    knee-drake report --out docs/report     (default) report.html + report.md + images/
+    knee-drake report --out DIR             report.html + report.md + images/ into DIR
+                                            (default runs/report/, untracked; the committed
+                                            report is regenerated with --out docs/report)
 
 The report is built only from run folders (``scenario.yaml``, ``summary.json``,
 ``metadata.json``, ``timeseries.csv``, ``*.png``), so it can be regenerated at any time from
@@ -36,11 +38,11 @@ from pathlib import Path
 
 import numpy as np
 
-from knee_drake import paths
 from knee_drake.errors import KneeDrakeError, SimulationFailed
 
-REPO_ROOT = paths.REPO_ROOT or Path.cwd()  # an installed package writes under the working folder
-DEFAULT_OUT = REPO_ROOT / "docs" / "report"
+#: Default report folder: under runs/ (git-ignored), relative to the working folder like the run
+#: folders, so that a plain ``knee-drake report`` never overwrites the committed docs/report.
+DEFAULT_OUT = Path("runs") / "report"
 #: Resolution of the figures the report draws itself (modest, keeps the report small).
 DPI = 90
 
@@ -124,6 +126,56 @@ SECTIONS: tuple[Section, ...] = (
                 "lower throughout. The maximum, 205 N, is at 0° in both models; the constraint-based lateral "
                 "contact unloads to zero at 32°.",
                 ("overlay", "contact")),
+        )),
+    Section(
+        "constraint_trace", "M2 — The constraint-based model's mechanism and condyles (§3.1, Figs 3.5–3.7)",
+        "The thesis's constraint-based model (M2): the isometric fibres of aACL, aPCL, aMCL and dMCL become "
+        "rigid links, the mechanism is traced from 0° to 90° of flexion with the remaining freedom decided "
+        "by the quasi-static minimum energy of the other bundles and gravity, and the tibial contact points "
+        "of Table 3.1 traced in the femur frame give the femoral condyle profiles, sampled by 1 mm spheres "
+        "(MISSION.md M2; knee_drake/constraint_model.py). The comparison rows are the traced mechanism's "
+        "own kinematics against the thesis's constraint-based numbers.",
+        (
+            ThesisFigure(
+                "3.5–3.7 (mechanism)", "Kinematics of the traced constraint mechanism",
+                "The motion of the four-link mechanism over 0–90° of flexion: tibial rotations and the "
+                "translation of the reference point (tibial pACL attachment), and how far the solved path "
+                "is from violating its constraints (largest residual, smallest Jacobian singular value: "
+                "distance from locking).",
+                ("run", "mechanism_kinematics")),
+            ThesisFigure(
+                "3.5–3.7 (condyles)", "Femoral condyle profiles generated from the traced motion",
+                "The medial and lateral femoral profiles traced by the Table 3.1 tibial contact points (or "
+                "the plateau envelope, constraint.condyle_method) along the mechanism's path, and the chain "
+                "of 1 mm-spaced spheres that stands for each condyle in the derived knee.",
+                ("run", "condyle_profiles")),
+        )),
+    Section(
+        "model_comparison", "M1 vs M2 (vs mesh) — Spherical and constraint-based knee in passive flexion, "
+        "and the default-knee decision (§4.1, Figs 4.4–4.6)",
+        "The same quasi-static passive flexion 0→90° on each tibiofemoral variant of comparison.articular, "
+        "every model on one plot per quantity, beside the thesis's numbers and the constraint mechanism's "
+        "own trace. constraint_comparison is the thesis's comparison (spherical vs constraint-based); "
+        "default_knee_decision adds the mesh-contact knee and is the measurement that chooses the default "
+        "knee of the other experiments (docs/default_knee.md).",
+        (
+            ThesisFigure(
+                "4.4", "Internal/external rotation and ab/adduction: constraint-based (dashed) vs spherical (solid)",
+                "Both models rotate the tibia internally with flexion, peaking at 24° (constraint-based) and "
+                "27° (spherical); peak adduction −1.2° and −3.2°. Literature band for the peak internal "
+                "rotation: 8.5°–37°; ab/adduction: 9° adduction to 9° abduction.",
+                ("run", "fig4_4_rotations")),
+            ThesisFigure(
+                "4.5", "Translations of the reference point: constraint-based (dashed) vs spherical (solid)",
+                "Antero/posterior, proximo/distal and medio/lateral translation of the tibial pACL attachment: "
+                "by 90° it moves 34.4 mm posterior, 8.7 mm proximal and 4.6 mm medial (bands ~34–39, 6–24 "
+                "and 2–9 mm).",
+                ("run", "fig4_5_translations")),
+            ThesisFigure(
+                "4.6", "Medial and lateral contact forces: constraint-based (dashed) vs spherical (solid)",
+                "Both compartments carry less load in the constraint-based model; the maximum, 205 N, is at 0° "
+                "in both models; the constraint-based lateral contact unloads to zero at 32°.",
+                ("run", "fig4_6_contact")),
         )),
     Section(
         "drawer", "E4/E5 — Anterior drawer test, intact and ACL-deficient (§3.3.2.1, §4.3)",

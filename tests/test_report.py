@@ -124,3 +124,49 @@ def test_report_runs_scenarios_when_no_run_dirs(tmp_path, monkeypatch):
     html = result["html"].read_text(encoding="utf-8")
     assert "Thesis Fig 4.4" in html
     assert report.MARK_OUTSIDE in html or report.MARK_INSIDE in html
+
+
+def test_every_experiment_has_a_section():
+    """A new experiment (in the registry or named by a scenario) without a report section fails
+    here; and the report runs every shipped scenario (none is skipped)."""
+    from knee_drake.experiments import EXPERIMENTS
+
+    used = {load_scenario(p).experiment for p in SCENARIOS_DIR.glob("*.yaml")}
+    assert used <= set(EXPERIMENTS)
+    assert sorted(set(EXPERIMENTS) - set(report.SECTION_BY_EXPERIMENT)) == []
+    assert report.report_scenarios() == sorted(SCENARIOS_DIR.glob("*.yaml"))
+    for section in report.SECTIONS:  # each thesis figure names one of ours, drawn or per run
+        for tf in section.figures:
+            assert tf.ours is None or tf.ours[0] in ("overlay", "run"), (section.experiment, tf.number)
+
+
+def test_cli_report_runs_the_constraint_sections(tmp_path, capsys):
+    """`knee-drake report` (the README's command) reduced to the two constraint scenarios: the M2
+    trace (Figs 3.5-3.7) and the spherical-vs-constraint comparison (Figs 4.4-4.6) get their
+    sections, every thesis figure of them gets our figure, and --out is the folder written."""
+    out, runs_dir = tmp_path / "rep", tmp_path / "runs"
+    code = cli.main(["report", "--only", "constraint_trace", "--only", "constraint_comparison",
+                     "--set", "constraint.max_flexion_deg=20", "--set", "passive_flexion.target_flexion_deg=15",
+                     "--set", "passive_flexion.settle_time_s=0.2", "--out", str(out), "--runs-dir", str(runs_dir)])
+    printed = capsys.readouterr().out
+    assert code == 0 and f"report:  {out / 'report.html'}" in printed
+    assert sorted(p.name for p in runs_dir.iterdir()) == ["constraint_comparison", "constraint_trace"]
+    md = (out / "report.md").read_text(encoding="utf-8")
+    for experiment in ("constraint_trace", "model_comparison"):
+        section = report.SECTION_BY_EXPERIMENT[experiment]
+        assert f"## {section.title}" in md
+        for tf in section.figures:
+            assert f"#### Thesis Fig {tf.number}: {tf.caption}" in md
+    assert "no completed run produced it" not in md and "(no thesis section)" not in md
+    images = sorted(p.name for p in (out / "images").glob("*.png"))
+    assert images == ["constraint_comparison_fig4_4_rotations.png", "constraint_comparison_fig4_5_translations.png",
+                      "constraint_comparison_fig4_6_contact.png", "constraint_trace_condyle_profiles.png",
+                      "constraint_trace_mechanism_kinematics.png"]
+
+
+def test_cli_report_default_out_is_untracked(run_dirs, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["report", str(run_dirs[0])]) == 0
+    assert (tmp_path / "runs" / "report" / "report.md").is_file()
+    assert "runs/report/report.html" in capsys.readouterr().out
+    assert report.DEFAULT_OUT == report.Path("runs") / "report"
