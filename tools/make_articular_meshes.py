@@ -39,6 +39,7 @@ Run:  python tools/make_articular_meshes.py [--geometry DIR] [--out DIR]
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import tempfile
 from pathlib import Path
@@ -325,8 +326,11 @@ def tetrahedralise(solid: trimesh.Trimesh, maxvol_mm3: float) -> tuple[np.ndarra
     import tetgen
     pts_mm = np.asarray(solid.vertices) * 1e3
     tg = tetgen.TetGen(pts_mm, np.asarray(solid.faces, np.int32))
-    nodes, elems, *_ = tg.tetrahedralize(plc=True, quality=True, minratio=1.5, mindihedral=10.0,
-                                         maxvolume=maxvol_mm3, nobisect=False, quiet=True)
+    # TetGen dumps files it cannot use (_skipped.face / _skipped.node) into the working folder:
+    # run it in a temporary one so nothing lands in the repository.
+    with tempfile.TemporaryDirectory() as d, contextlib.chdir(d):
+        nodes, elems, *_ = tg.tetrahedralize(plc=True, quality=True, minratio=1.5, mindihedral=10.0,
+                                             maxvolume=maxvol_mm3, nobisect=False, quiet=True)
     nodes = np.asarray(nodes) * 1e-3
     elems = np.asarray(elems, np.int64)[:, :4]
     vol = signed_volumes(nodes, elems)
