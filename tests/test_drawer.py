@@ -128,13 +128,35 @@ def test_edits_apply_in_drawer_runs():
     """A surgery edit reaches the bundles of every sub-test (graft twice as stiff)."""
     s = _scenario("flexion_deg: [30], conditions: [intact]",
                   ", knee: {ligaments: {edits: [{bundle: pACL, stiffness_scale: 2}]}}")
-    sc = drawer._scenario_for(s, "intact")
+    sc, not_applied = drawer._scenario_for(s, "intact")
+    assert not_applied == []
     anatomy = load_anatomy("lenhart2015")
     base = {b.name: b for b in build_bundles(anatomy, LigamentsConfig())}
     edited = {b.name: b for b in build_bundles(anatomy, sc.knee.ligaments)}
     assert edited["pACL"].k2 == pytest.approx(2.0 * base["pACL"].k2)
     assert edited["aACL"] == base["aACL"]
     assert isinstance(sc.knee.ligaments.edits[0], LigamentEdit)
+
+
+def test_a_sub_test_condition_wins_over_edits_of_the_bundles_it_removes():
+    """README "Parameter studies": in a sub-test whose condition removes a bundle, that bundle's
+    edits are not applied (and listed); the other edits are; fibre and group names count too."""
+    s = _scenario("flexion_deg: [30], conditions: [intact], sectioning: [no_acl]",
+                  ", knee: {ligaments: {edits: [{bundle: aACL, slack_length_scale: 0.95}, "
+                  "{bundle: pACL, tibia_offset_mm: [5, 0, 0]}, {bundle: LCL, stiffness_scale: 2}]}}")
+    sc, not_applied = drawer._scenario_for(s, "no_acl")
+    assert not_applied == ["ligaments.edits[0] (bundle aACL)", "ligaments.edits[1] (bundle pACL)"]
+    assert [e.bundle for e in sc.knee.ligaments.edits] == ["LCL"] and sc.knee.ligaments.condition == "no_acl"
+    names = {b.name for b in build_bundles(load_anatomy("lenhart2015"), sc.knee.ligaments)}
+    assert "aACL" not in names and "LCL" in names  # builds: no "already removed" error
+    sc, not_applied = drawer._scenario_for(s, "no_aacl")  # the pACL edit stays
+    assert not_applied == ["ligaments.edits[0] (bundle aACL)"]
+    assert [e.bundle for e in s.knee.ligaments.edits] == ["aACL", "pACL", "LCL"]  # the input is untouched
+    fibres = _scenario("flexion_deg: [30], conditions: [intact]",
+                       ", knee: {ligaments: {set: lenhart_fibres, edits: [{bundle: ACLam1, stiffness_scale: 2}, "
+                       "{bundle: MCLs, stiffness_scale: 2}]}}")
+    sc, not_applied = drawer._scenario_for(fibres, "no_acl")
+    assert not_applied == ["ligaments.edits[0] (bundle ACLam1)"] and sc.knee.ligaments.edits[0].bundle == "MCLs"
 
 
 # ---------------------------------------------------------------------------
