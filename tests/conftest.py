@@ -1,4 +1,5 @@
-"""Test options: ``--run-slow`` also runs the full-duration scenario runs (marked ``slow``)."""
+"""Test options: ``--run-slow`` also runs the full-duration scenario runs (marked ``slow``);
+``-m quick`` runs the quick suite (``make check``, see QUICK_MODULES below)."""
 
 import pytest
 
@@ -8,7 +9,41 @@ def pytest_addoption(parser):
                      help="also run tests marked slow (full-duration scenario runs)")
 
 
+# --- make check: the quick suite (pytest -m quick) ------------------------------------------
+# Laws, config, systems, kinematics, the app's plumbing and short physics checks: under 2 min on
+# 2 cores. Chosen by measured time (pytest --durations): these modules minus the tests that need
+# a long simulation (their fixtures or their own runs, each > 2 s). `make test` runs everything.
+QUICK_MODULES = {
+    "test_ligaments", "test_ligament_fibres", "test_wrap_cylinder", "test_wrap_ellipsoid",  # laws
+    "test_scenarios", "test_packaging", "test_repository_root",  # config, layout
+    "test_health", "test_kinematics", "test_knee", "test_extension_frames", "test_constraint_envelope",
+    "test_gait_continuation", "test_anatomy_fit", "test_subject_data", "test_drawer",
+    "test_constraint_model", "test_mechanism",  # systems, model data, short physics
+    "test_cli",  # the run folder and the CLI's exit codes
+}
+#: Module fixtures that run a long simulation (a test using one is not quick).
+SLOW_FIXTURES = {"lenhart_path", "comparison", "foot_30", "anterior_30", "posterior_90"}
+#: Tests of the quick modules that take > 2 s by themselves.
+SLOW_TESTS = {
+    "test_planar_wrap_close_to_free_shortest_path", "test_lenhart_4link_mechanism_runs_0_to_90_without_locking",
+    "test_thesis_table_matches_reference", "test_with_the_lenhart_link_bundles_the_acl_link_stretches_beyond_5pct",
+    "test_mutations_raise_only_knee_drake_error", "test_mean_bundle_links_lock_and_the_error_names_the_fibres",
+    "test_foot_hold_rotational_drawer_locks_the_rotated_pose", "test_derivation_reproduces_committed_files",
+    "test_surface_contact_mechanism_locks_near_extension",
+}
+
+
+def _is_quick(item) -> bool:
+    module = item.path.stem if hasattr(item, "path") else ""
+    name = getattr(item, "originalname", None) or item.name.split("[")[0]
+    return (module in QUICK_MODULES and name not in SLOW_TESTS
+            and not SLOW_FIXTURES & set(getattr(item, "fixturenames", ())))
+
+
 def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if _is_quick(item):
+            item.add_marker(pytest.mark.quick)
     if config.getoption("--run-slow"):
         return
     skip = pytest.mark.skip(reason="full-duration run: use --run-slow (make test-all)")
