@@ -33,8 +33,13 @@ summary metrics to collect::
       plots:                             # optional; grids get automatic heat maps / lines
         - {kind: heatmap, x: tunnel_offset_mm, y: graft_slack_scale, metric: ant_translation_30}
 
+Bundle edits on a base with sub-tests of its own conditions (the drawer battery): a sub-test whose
+condition removes a bundle runs without that bundle's edits and records them as
+``edits_not_applied`` (:func:`knee_drake.experiments.drawer._scenario_for`; README "Parameter
+studies"): acl_graft's no-ACL sectioning sub-test cuts the graft.
+
 Cases = grid product × zipped lists × random samples (an absent block counts as one). Each case
-is one scenario run written with :mod:`knee_drake.runs` to ``<out>/cases/<case id>/``; the case
+is one scenario run (:func:`knee_drake.app.run.run_scenario`) written to ``<out>/cases/<case id>/``; the case
 id is the sha256 of the resolved scenario (``scenario_to_yaml``), so a rerun skips the cases whose
 folder says ``STATUS COMPLETE``. The results table (``results.csv``; ``results.parquet`` too if
 pyarrow is installed) has one row per case: status, error, the varied parameters and the metrics.
