@@ -2,7 +2,7 @@
 
 The commands are read from the README itself (the ``.venv/bin/knee-drake ...`` lines of its
 command block and the command ``make demo`` runs), so a command added to the README without a
-check here fails ``test_every_readme_command_is_checked``. Each runs through ``knee_drake.cli.main``
+check here fails ``test_every_readme_command_is_checked``. Each runs through ``knee_drake.app.cli.main``
 in a temporary working folder (``runs/`` lands there) with a few ``--set`` overrides that shorten
 it; the sweep and report commands run in tests/test_sweeps.py and tests/test_report.py (named
 below), the notebook in tests/test_notebook.py."""
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from knee_drake import cli, runs
+from knee_drake.app import cli, runs
 
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"

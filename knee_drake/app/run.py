@@ -2,12 +2,16 @@
 
 The CLI (``run``, ``rerun``), the sweeps (one call per case, in worker processes) and the report
 (its scenarios) all call :func:`run_scenario`, so a run folder means the same whoever wrote it
-(layout and STATUS rules: :mod:`knee_drake.runs`)."""
+(layout and STATUS rules: :mod:`knee_drake.app.runs`)."""
 
 from __future__ import annotations
 
 import time
 from pathlib import Path
+
+from knee_drake.app.runs import run_folder, write_failed_run
+from knee_drake.app.scenarios import validate_scenario
+from knee_drake.experiments import get_experiment
 
 
 def run_scenario(scenario, out_dir, progress=None, force: bool = False, *, source: str = "scenario",
@@ -17,7 +21,7 @@ def run_scenario(scenario, out_dir, progress=None, force: bool = False, *, sourc
     Returns the completed folder (STATUS ``COMPLETE``). ``progress`` is the experiment's
     ``progress(fraction, message)`` (or None); it gets 1.0 when the experiment returns.
 
-    Failures propagate after the folder is marked (:func:`knee_drake.runs.run_folder`):
+    Failures propagate after the folder is marked (:func:`knee_drake.app.runs.run_folder`):
     ``SimulationFailed`` or any other error in the run -> ``FAILED: <message>`` (with the partial
     time series), KeyboardInterrupt / SIGTERM -> ``INCOMPLETE``. An invalid scenario
     (``KneeDrakeError`` from validation, unknown experiment) raises before any folder is made,
@@ -25,10 +29,6 @@ def run_scenario(scenario, out_dir, progress=None, force: bool = False, *, sourc
     ``FAILED`` folder first. An existing ``out_dir`` is refused unless ``force``. ``command`` is
     recorded in metadata.json (default ``sys.argv``); ``source`` names the scenario in messages.
     """
-    from knee_drake.experiments import get_experiment
-    from knee_drake.runs import run_folder, write_failed_run
-    from knee_drake.scenarios import validate_scenario
-
     out_dir = Path(out_dir)
     t0 = time.perf_counter()
     try:
