@@ -15,7 +15,7 @@ def pytest_addoption(parser):
 # a long simulation (their fixtures or their own runs, each > 2 s). `make test` runs everything.
 QUICK_MODULES = {
     "test_ligaments", "test_ligament_fibres", "test_wrap_cylinder", "test_wrap_ellipsoid",  # laws
-    "test_scenarios", "test_packaging", "test_repository_root",  # config, layout
+    "test_scenarios", "test_packaging", "test_repository_root", "test_layers",  # config, layout
     "test_health", "test_kinematics", "test_knee", "test_extension_frames", "test_constraint_envelope",
     "test_gait_continuation", "test_anatomy_fit", "test_subject_data", "test_drawer",
     "test_constraint_model", "test_mechanism",  # systems, model data, short physics
