@@ -32,27 +32,33 @@ EXIT_INTERRUPTED = 130
 
 
 class TqdmProgress:
-    """Adapts a tqdm bar to the ``Progress`` protocol (``progress(fraction, message)``)."""
+    """Adapts a tqdm bar to the ``Progress`` protocol (``progress(fraction, message)``). The bar
+    appears at the first call, so a scenario that fails validation prints no empty bar."""
 
     def __init__(self, description: str = "", disable: bool | None = None):
-        from tqdm import tqdm
-        self._bar = tqdm(total=1000, desc=description, unit="‰", leave=True,
-                         disable=disable, file=sys.stderr,
-                         bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}"
-                                    " {postfix}")
+        self._description = description
+        self._disable = disable
+        self._bar = None
 
     def __call__(self, fraction: float, message: str = "") -> None:
         try:
             n = int(round(1000 * min(max(float(fraction), 0.0), 1.0)))
         except (TypeError, ValueError):
             return
+        if self._bar is None:
+            from tqdm import tqdm
+            self._bar = tqdm(total=1000, desc=self._description, unit="‰", leave=True,
+                             disable=self._disable, file=sys.stderr,
+                             bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}"
+                                        " {postfix}")
         if n > self._bar.n:
             self._bar.update(n - self._bar.n)
         if message:
             self._bar.set_postfix_str(str(message), refresh=False)
 
     def close(self) -> None:
-        self._bar.close()
+        if self._bar is not None:
+            self._bar.close()
 
 
 def _scenarios_dir() -> Path:
