@@ -32,27 +32,33 @@ EXIT_INTERRUPTED = 130
 
 
 class TqdmProgress:
-    """Adapts a tqdm bar to the ``Progress`` protocol (``progress(fraction, message)``)."""
+    """Adapts a tqdm bar to the ``Progress`` protocol (``progress(fraction, message)``). The bar
+    appears at the first call, so a scenario that fails validation prints no empty bar."""
 
     def __init__(self, description: str = "", disable: bool | None = None):
-        from tqdm import tqdm
-        self._bar = tqdm(total=1000, desc=description, unit="‰", leave=True,
-                         disable=disable, file=sys.stderr,
-                         bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}"
-                                    " {postfix}")
+        self._description = description
+        self._disable = disable
+        self._bar = None
 
     def __call__(self, fraction: float, message: str = "") -> None:
         try:
             n = int(round(1000 * min(max(float(fraction), 0.0), 1.0)))
         except (TypeError, ValueError):
             return
+        if self._bar is None:
+            from tqdm import tqdm
+            self._bar = tqdm(total=1000, desc=self._description, unit="‰", leave=True,
+                             disable=self._disable, file=sys.stderr,
+                             bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}"
+                                        " {postfix}")
         if n > self._bar.n:
             self._bar.update(n - self._bar.n)
         if message:
             self._bar.set_postfix_str(str(message), refresh=False)
 
     def close(self) -> None:
-        self._bar.close()
+        if self._bar is not None:
+            self._bar.close()
 
 
 def _scenarios_dir() -> Path:
@@ -122,28 +128,18 @@ def _print_summary(run_dir: Path) -> None:
 
 def _execute(scenario, source: str, args, return_path: bool = False):
     """Validate, run and write one scenario. Returns the exit code (and the run folder)."""
-    from knee_drake.experiments import get_experiment
-    from knee_drake.app.runs import default_run_dir, run_folder
-    from knee_drake.app.scenarios import validate_scenario
+    from knee_drake.app.run import run_scenario
+    from knee_drake.app.runs import default_run_dir
 
     if getattr(args, "meshcat_html", False):
         scenario.output.meshcat_html = True
-    validate_scenario(scenario, source=source)
-    run = get_experiment(scenario.experiment)
     out = Path(args.out) if args.out else default_run_dir(scenario)
     progress = TqdmProgress(scenario.name or scenario.experiment)
     try:
-        with run_folder(out, scenario, force=args.force, command=sys.argv) as folder:
-            try:
-                result = run(scenario, progress)
-            except SimulationFailed as e:
-                progress.close()
-                print(f"error: simulation failed: {e}", file=sys.stderr)
-                raise
-            progress(1.0)
-            progress.close()
-            path = folder.complete(result)
-    except SimulationFailed:
+        path = run_scenario(scenario, out, progress, force=args.force, source=source, command=sys.argv)
+    except SimulationFailed as e:
+        progress.close()
+        print(f"error: simulation failed: {e}", file=sys.stderr)
         print(f"partial results and STATUS in {out}", file=sys.stderr)
         return (EXIT_SIMULATION_FAILED, out) if return_path else EXIT_SIMULATION_FAILED
     finally:
@@ -333,7 +329,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="validation report (HTML + Markdown) against the thesis")
     p.add_argument("run_dirs", nargs="*", metavar="RUN_DIR",
                    help="run folders to report on (default: run the report's scenarios first)")
-    p.add_argument("--out", help="report folder (default docs/report/)")
+    p.add_argument("--out", help="report folder (default runs/report/; the committed report: "
+                                   "--out docs/report)")
     p.add_argument("--runs-dir", help="where to run the scenarios when no RUN_DIR is given "
                                       "(default runs/report-<YYYYmmdd-HHMMSS>)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
