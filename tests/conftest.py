@@ -20,7 +20,8 @@ QUICK_MODULES = {
     "test_gait_continuation", "test_anatomy_fit", "test_subject_data", "test_drawer",
     "test_constraint_model", "test_mechanism",  # systems, model data, short physics
     "test_cli",  # the run folder and the CLI's exit codes
-    "test_muscle_law", "test_static_optimization", "test_muscle_paths", "test_muscle_system",  # muscles
+    "test_muscle_law", "test_static_optimization",  # muscle law and static optimization (the path and
+    # system tests stay out: the numba kernel compiles for ~25 s on a fresh checkout)
 }
 #: Module fixtures that run a long simulation (a test using one is not quick).
 SLOW_FIXTURES = {"lenhart_path", "comparison", "foot_30", "anterior_30", "posterior_90"}
@@ -31,8 +32,7 @@ SLOW_TESTS = {
     "test_mutations_raise_only_knee_drake_error", "test_mean_bundle_links_lock_and_the_error_names_the_fibres",
     "test_foot_hold_rotational_drawer_locks_the_rotated_pose", "test_derivation_reproduces_committed_files",
     "test_surface_contact_mechanism_locks_near_extension",
-    "test_subject01_knee_reaction_peaks_within_10_percent_of_opensim", "test_live_opensim",
-    "test_mapped_muscles_on_the_full_body_match_the_mapped_leg", "test_lengths_and_moment_arms_match_committed_opensim_table",
+    "test_subject01_knee_reaction_peaks_within_10_percent_of_opensim",
 }
 
 
