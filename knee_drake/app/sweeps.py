@@ -33,8 +33,13 @@ summary metrics to collect::
       plots:                             # optional; grids get automatic heat maps / lines
         - {kind: heatmap, x: tunnel_offset_mm, y: graft_slack_scale, metric: ant_translation_30}
 
+Bundle edits on a base with sub-tests of its own conditions (the drawer battery): a sub-test whose
+condition removes a bundle runs without that bundle's edits and records them as
+``edits_not_applied`` (:func:`knee_drake.experiments.drawer._scenario_for`; README "Parameter
+studies"): acl_graft's no-ACL sectioning sub-test cuts the graft.
+
 Cases = grid product × zipped lists × random samples (an absent block counts as one). Each case
-is one scenario run written with :mod:`knee_drake.app.runs` to ``<out>/cases/<case id>/``; the case
+is one scenario run (:func:`knee_drake.app.run.run_scenario`) written to ``<out>/cases/<case id>/``; the case
 id is the sha256 of the resolved scenario (``scenario_to_yaml``), so a rerun skips the cases whose
 folder says ``STATUS COMPLETE``. The results table (``results.csv``; ``results.parquet`` too if
 pyarrow is installed) has one row per case: status, error, the varied parameters and the metrics.
@@ -75,9 +80,9 @@ import yaml
 
 from knee_drake import paths
 from knee_drake.errors import KneeDrakeError
-from knee_drake.app.runs import RunInterrupted, _write_json, read_status, run_folder, write_failed_run
-from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario, load_scenario_text, scenario_to_yaml, validate_scenario
-from knee_drake.experiments import get_experiment
+from knee_drake.app.run import run_scenario
+from knee_drake.app.runs import RunInterrupted, _write_json, read_status
+from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario, load_scenario_text, scenario_to_yaml
 
 SWEEPS_DIR = paths.SWEEPS_DIR
 DISTRIBUTIONS = ("uniform", "normal")
@@ -699,25 +704,13 @@ def run_case(scenario_yaml: str, out_dir: str, label: str = "case") -> dict:
     with _CASE_LOCK:
         t0 = time.perf_counter()
         out = Path(out_dir)
-        scenario = None
-        entered = False
         try:
             scenario = load_scenario_text(scenario_yaml, source=label)
-            validate_scenario(scenario, source=label)
-            run = get_experiment(scenario.experiment)
-            with run_folder(out, scenario, force=True,
-                            command=["knee-drake", "sweep", f"({label})"]) as folder:
-                entered = True
-                folder.complete(run(scenario, None))
+            # Errors before the run (validation) still get a run folder with STATUS FAILED.
+            run_scenario(scenario, out, None, force=True, source=label,
+                         command=["knee-drake", "sweep", f"({label})"], record_invalid=True)
         except Exception as e:  # noqa: BLE001 - a failing case must not stop the sweep
             error = " ".join(str(e).split()) or type(e).__name__
-            if not entered and scenario is not None:
-                # Errors before the run (validation) still get a run folder with STATUS FAILED.
-                try:
-                    write_failed_run(scenario, e, None, out, force=True,
-                                     wall_time_s=time.perf_counter() - t0)
-                except Exception:  # noqa: BLE001
-                    pass
             return {"status": STATUS_FAILED, "error": error,
                     "wall_time_s": time.perf_counter() - t0, "summary": None,
                     "traceback": traceback.format_exc(limit=5)}
