@@ -432,6 +432,8 @@ def main(argv=None) -> int:
             for _ in range(max(1, args.repeat)):  # interleaved: both trees see the same machine load
                 new_runs.append(run_child(f, 1, args.timeout, REPO))
                 prev_runs.append(run_child(f, 1, args.timeout, Path(args.previous)))
+                if time.perf_counter() - t > 3 * REPEAT_BUDGET_S:  # long scenarios: fewer pairs
+                    break
             r = median_result(new_runs)
             r["previous"] = median_result(prev_runs)
             r["repeats"] = len(new_runs)

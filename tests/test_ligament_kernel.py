@@ -113,3 +113,42 @@ def test_compiled_and_numpy_backends_give_the_same_run(scenario):
         if not (math.isclose(other, value, rel_tol=1e-8, abs_tol=1e-9) or (math.isnan(other) and math.isnan(value))):
             bad.append(f"{key}: compiled {other!r} numpy {value!r}")
     assert not bad, "\n".join(bad[:20])
+
+
+def test_kernel_equals_numpy_reference_in_the_full_body():
+    """The detailed knee in the full body (the femur moves with the whole skeleton): the kernel's
+    generalized force, non-zero on the knee joint only, equals J^T F of the reference's spatial
+    forces on every coordinate, on random whole-body states."""
+    from knee_drake.build.fullbody import add_full_body
+    from knee_drake.build.knee import knee_plant_config
+
+    s = load_scenario("scenarios/gait_acl.yaml", [])
+    builder = DiagramBuilder()
+    fb = add_full_body(builder, knee_plant_config(s.plant_config, s.knee.articular), right_knee=s.knee)
+    knee, plant = fb.knee, fb.plant
+    assert isinstance(knee.ligaments, CompiledLigamentSystem)
+    ref = builder.AddSystem(LigamentSystem(plant, knee.bundles, wraps=ligament_wraps(knee.bundles, s.knee.ligaments)))
+    builder.Connect(plant.get_body_poses_output_port(), ref.GetInputPort("body_poses"))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), ref.GetInputPort("body_spatial_velocities"))
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    pc = plant.GetMyContextFromRoot(ctx)
+    rng = np.random.default_rng(11)
+    x0 = plant.GetPositionsAndVelocities(pc)
+    nq, q0, v0 = plant.num_positions(), knee.q_start, knee.v_start
+    qs, vs = random_knee_states(100, seed=5)
+    worst, loaded = 0.0, 0
+    knee_v = np.zeros(plant.num_velocities(), bool)
+    knee_v[v0:v0 + 6] = True
+    for q, v in zip(qs, vs):
+        x = x0 + rng.normal(0.0, 0.2, len(x0))  # every other coordinate and rate moves too
+        x[q0:q0 + 6] = q
+        x[nq + v0:nq + v0 + 6] = v
+        plant.SetPositionsAndVelocities(pc, x)
+        tau_ref = _reference_generalized_force(plant, pc, ref.GetOutputPort("spatial_forces").Eval(ref.GetMyContextFromRoot(ctx)))
+        tau = knee.ligaments.GetOutputPort("generalized_force").Eval(knee.ligaments.GetMyContextFromRoot(ctx))
+        assert np.all(tau[~knee_v] == 0.0)
+        loaded += int(np.max(np.abs(tau_ref)) > 10.0)
+        worst = max(worst, np.max(np.abs(tau - tau_ref)) / (1.0 + np.max(np.abs(tau_ref))))
+    assert loaded > 50, "the random states must load the ligaments"
+    assert worst < 1e-9, worst
