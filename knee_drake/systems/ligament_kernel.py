@@ -377,39 +377,54 @@ def _kernel(x, nq, q0, v0, RJ, on_tibia_a, pa, on_tibia_b, pb, slack, k1, k2, ep
                 qb = t1
             else:
                 qa = t1
+        # scalar arithmetic from here (small-array temporaries dominate the kernel's time)
         if on_tibia_a[i]:
-            ra[i] = _mv(R, qa)
-            xa = ra[i] + t
-            va = _cross(w, ra[i]) + vt
+            for k in range(3):
+                ra[i, k] = R[k, 0] * qa[0] + R[k, 1] * qa[1] + R[k, 2] * qa[2]
+            xa0, xa1, xa2 = ra[i, 0] + t[0], ra[i, 1] + t[1], ra[i, 2] + t[2]
+            va0 = w[1] * ra[i, 2] - w[2] * ra[i, 1] + vt[0]
+            va1 = w[2] * ra[i, 0] - w[0] * ra[i, 2] + vt[1]
+            va2 = w[0] * ra[i, 1] - w[1] * ra[i, 0] + vt[2]
         else:
-            xa = qa
-            va = np.zeros(3)
+            xa0, xa1, xa2 = qa[0], qa[1], qa[2]
+            va0 = va1 = va2 = 0.0
         if on_tibia_b[i]:
-            rb[i] = _mv(R, qb)
-            xb = rb[i] + t
-            vb = _cross(w, rb[i]) + vt
+            for k in range(3):
+                rb[i, k] = R[k, 0] * qb[0] + R[k, 1] * qb[1] + R[k, 2] * qb[2]
+            xb0, xb1, xb2 = rb[i, 0] + t[0], rb[i, 1] + t[1], rb[i, 2] + t[2]
+            vb0 = w[1] * rb[i, 2] - w[2] * rb[i, 1] + vt[0]
+            vb1 = w[2] * rb[i, 0] - w[0] * rb[i, 2] + vt[1]
+            vb2 = w[0] * rb[i, 1] - w[1] * rb[i, 0] + vt[2]
         else:
-            xb = qb
-            vb = np.zeros(3)
-        d = xa - xb
-        L = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-        u[i] = d / max(L, 1e-12)
+            xb0, xb1, xb2 = qb[0], qb[1], qb[2]
+            vb0 = vb1 = vb2 = 0.0
+        d0, d1, d2 = xa0 - xb0, xa1 - xb1, xa2 - xb2
+        L = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        inv = 1.0 / max(L, 1e-12)
+        u[i, 0], u[i, 1], u[i, 2] = d0 * inv, d1 * inv, d2 * inv
         length[i] = L + extra[i]
-        dv = va - vb
-        rate[i] = u[i, 0] * dv[0] + u[i, 1] * dv[1] + u[i, 2] * dv[2]
+        rate[i] = u[i, 0] * (va0 - vb0) + u[i, 1] * (va1 - vb1) + u[i, 2] * (va2 - vb2)
     tension, eps = _tension(length, rate, slack, k1, k2, eps1, c)
     torque = np.zeros(3)
     f_sum = np.zeros(3)
     for i in range(n):
         strain[i] = eps[i]
         force[i] = tension[i]
-        f = tension[i] * u[i]  # on point b (towards a); point a gets -f
+        f0, f1, f2 = tension[i] * u[i, 0], tension[i] * u[i, 1], tension[i] * u[i, 2]  # on b; a gets -f
         if on_tibia_b[i]:
-            f_sum += f
-            torque += _cross(rb[i], f)
+            f_sum[0] += f0
+            f_sum[1] += f1
+            f_sum[2] += f2
+            torque[0] += rb[i, 1] * f2 - rb[i, 2] * f1
+            torque[1] += rb[i, 2] * f0 - rb[i, 0] * f2
+            torque[2] += rb[i, 0] * f1 - rb[i, 1] * f0
         if on_tibia_a[i]:
-            f_sum -= f
-            torque -= _cross(ra[i], f)
+            f_sum[0] -= f0
+            f_sum[1] -= f1
+            f_sum[2] -= f2
+            torque[0] -= ra[i, 1] * f2 - ra[i, 2] * f1
+            torque[1] -= ra[i, 2] * f0 - ra[i, 0] * f2
+            torque[2] -= ra[i, 0] * f1 - ra[i, 1] * f0
     wrench[:3] = torque
     wrench[3:] = f_sum
     tau = np.empty(6)
