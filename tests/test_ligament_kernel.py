@@ -152,3 +152,11 @@ def test_kernel_equals_numpy_reference_in_the_full_body():
         worst = max(worst, np.max(np.abs(tau - tau_ref)) / (1.0 + np.max(np.abs(tau_ref))))
     assert loaded > 50, "the random states must load the ligaments"
     assert worst < 1e-9, worst
+
+
+def test_unknown_force_backend_is_a_clear_error():
+    from knee_drake.app.scenarios import load_and_validate
+    from knee_drake.errors import KneeDrakeError
+
+    with pytest.raises(KneeDrakeError, match=r"knee\.force_backend: must be one of compiled, numpy"):
+        load_and_validate("scenarios/passive_flexion.yaml", ["knee.force_backend=fortran"])
