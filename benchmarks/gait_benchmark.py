@@ -23,7 +23,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def _measure(scenario_file, overrides, repeats):
-    from knee_drake.experiments import gait
+    from knee_drake.gait import experiment as gait
     from knee_drake.scenarios import load_and_validate
 
     best = None
@@ -46,7 +46,7 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--repeats", type=int, default=2)
     args = p.parse_args(argv)
-    from knee_drake.experiments.gait_knee import recorded_events
+    from knee_drake.gait.recording import recorded_events
     from knee_drake.scenarios import load_scenario
 
     cycle = recorded_events(load_scenario(REPO / "scenarios" / "gait_acl.yaml").gait)["cycle"]["duration_s"]

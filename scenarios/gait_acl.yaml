@@ -4,7 +4,7 @@
 # right-cycle period 1.235 s (recorded unchanged to 1.55 s, a C2 bridge 1.55-1.685 s, then the
 # recorded cycle replayed; knee_drake/gait_continuation.py), so that one full simulated right
 # cycle (heel strike to heel strike) fits in the run. The reference is corrected against the
-# floor (knee_drake/experiments/gait.py: _toes_flat_in_stance, _ground_rules): the toes bend
+# floor (knee_drake/gait/ground.py: toes_flat_in_stance, ground_rules): the toes bend
 # (MTP) instead of the foot pivoting on the toe tip; where the recorded GRF loads a foot it is
 # placed at its static contact deflection under that load (the deflection alone, not added to
 # ground_penetration_mm, which put 200 N too many on each touching sphere; both feet in double support); the
@@ -18,7 +18,7 @@
 # (quadriceps via the patellar tendon, medial/lateral hamstrings, gastrocnemius heads, gracilis,
 # sartorius, TFL; gait2354 lines) act as trained length servos about the intact knee's passive
 # path with a co-contraction tone of 20 % Fmax while the recorded foot is loaded and 5 % in swing
-# (knee_drake/experiments/gait_knee.py explains the diagnosis and the choice). The muscles are
+# (docs/gait.md explains the diagnosis and the choice). The muscles are
 # "trained" on the normal knee for every condition, as in the thesis.
 # Load transfer at the heel strike / left toe-off (issue 7 follow-up, measured per contact sphere;
 # benchmarks/gait.md): the first vertical GRF peak was a one-frame spike from three causes, each

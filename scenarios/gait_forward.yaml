@@ -2,7 +2,7 @@
 # (stiff joint servos follow subject01's IK, weak pelvis trajectory marker) records every joint's
 # torque; then the model is driven by those torques as feed-forward with servos at 10 % of the
 # stiffness as PD corrections, the same weak pelvis marker. Revolute knees (the detailed right
-# knee: --set gait.right_knee=detailed, see knee_drake/experiments/gait.py for its status).
+# knee: --set gait.right_knee=detailed, see docs/gait.md for its status).
 name: gait_forward
 description: "E6 forward dynamics: recorded tracking torques + 10 % PD corrections, subject01_walk1 0.4-1.6 s"
 experiment: gait

@@ -220,7 +220,7 @@ def test_fullbody_only_feet_touch_ground(fullbody):
 
 
 def test_standing_holds():
-    from knee_drake.experiments.gait import run
+    from knee_drake.gait.experiment import run
 
     scenario = load_and_validate(SCENARIOS_DIR / "standing.yaml", ["output.plots=false"])
     result = run(scenario)
@@ -236,7 +236,7 @@ def test_tracking_short_segment():
     """0.6 s of the recorded walk (0.4-1.0 s: left stance, right heel strike). Bounds: joint RMS
     error < 1°, every joint < 2°, pelvis tilt < 3°, the weak pelvis marker does < 20 % of the joints'
     work and never pulls harder than 0.3 body weights."""
-    from knee_drake.experiments.gait import run
+    from knee_drake.gait.experiment import run
 
     scenario = load_and_validate(SCENARIOS_DIR / "gait_tracking.yaml",
                                  ["gait.duration_s=0.6", "output.plots=false"])
@@ -267,7 +267,7 @@ def test_gait_scenario_validation():
 
 
 def test_tracking_outside_trial_is_an_error():
-    from knee_drake.experiments.gait import run
+    from knee_drake.gait.experiment import run
 
     scenario = load_and_validate(SCENARIOS_DIR / "gait_tracking.yaml", ["gait.duration_s=5", "output.plots=false"])
     with pytest.raises(KneeDrakeError, match="outside the recorded trial"):
@@ -278,7 +278,7 @@ def test_detailed_right_knee_in_the_body():
     """The detailed knee replaces the right revolute: 80 kg still, the knee's JCS flexion follows
     the recorded knee angle in swing (0.3 s from 0.4 s: 55° -> 0° extension), ligaments and
     condyle contact carry load."""
-    from knee_drake.experiments.gait import run
+    from knee_drake.gait.experiment import run
 
     scenario = load_and_validate(SCENARIOS_DIR / "gait_tracking.yaml",
                                  ["gait.right_knee=detailed", "gait.duration_s=0.3", "output.plots=false"])
@@ -298,7 +298,7 @@ def test_detailed_right_knee_in_the_body():
 def test_forward_stage_with_recorded_efforts():
     """Forward stage on 0.5 s: the tracking torques as feed-forward + servos at 10 % stiffness track
     at least as well as the stiff tracking stage (< 1° RMS) and the pelvis marker stays weak."""
-    from knee_drake.experiments.gait import run
+    from knee_drake.gait.experiment import run
 
     scenario = load_and_validate(SCENARIOS_DIR / "gait_forward.yaml", ["gait.duration_s=0.5", "output.plots=false"])
     s = run(scenario).summary

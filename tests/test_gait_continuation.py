@@ -75,9 +75,9 @@ def test_bad_settings_raise():
     with pytest.raises(KneeDrakeError, match="gait.double_support"):
         load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", ["gait.double_support=glue"])
     with pytest.raises(KneeDrakeError, match="outside the recorded"):
-        from knee_drake.experiments import gait
+        from knee_drake.gait.reference import plant_config_for, reference_motion
         from pydrake.systems.framework import DiagramBuilder
         from knee_drake.fullbody import add_full_body
 
         sc = load_and_validate(SCENARIOS_DIR / "gait_forward.yaml", ["gait.duration_s=1.8"])
-        gait.reference_motion(add_full_body(DiagramBuilder(), gait.plant_config_for(sc)), sc.gait)
+        reference_motion(add_full_body(DiagramBuilder(), plant_config_for(sc)), sc.gait)

@@ -1,4 +1,4 @@
-"""E6 with the detailed right knee (knee_drake.experiments.gait_knee).
+"""E6 with the detailed right knee (knee_drake.gait.detailed_knee, knee_drake.gait.conditions).
 
 Checks: the attachment inside the body (frames, flexion axis and sign, no double-counted mass,
 femur-tibia contact not filtered); the knee muscles (geometry on the right sides, tension only,
@@ -65,7 +65,7 @@ def test_detailed_knee_attachment_frames_mass_contact():
 
 
 def test_knee_muscle_geometry_sides():
-    from knee_drake.experiments.gait_knee import knee_muscle_geometry
+    from knee_drake.gait.detailed_knee import knee_muscle_geometry
 
     _, fb = _body()
     g = knee_muscle_geometry(fb)
@@ -85,7 +85,7 @@ def test_knee_muscle_geometry_sides():
 
 
 def test_standing_holds_with_detailed_knee():
-    from knee_drake.experiments.gait import run
+    from knee_drake.gait.experiment import run
 
     sc = load_and_validate(SCENARIOS_DIR / "standing.yaml",
                            ["gait.right_knee=detailed", "gait.knee_muscle_tone_swing=0.05", "output.plots=false"])
@@ -122,7 +122,7 @@ def test_forward_walk_detailed_knee_all_conditions():
     intact / no_aacl / no_acl, tracking + forward stage each: ~25 s on an idle 2-CPU machine
     (under 60 s, so not marked slow). Acceptance (a): a simulated right heel strike followed by the
     next one, without falling."""
-    from knee_drake.experiments.gait import run
+    from knee_drake.gait.experiment import run
 
     sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", ["output.plots=false"])
     s = run(sc).summary
@@ -131,7 +131,7 @@ def test_forward_walk_detailed_knee_all_conditions():
         fc = s["runs"][cond]["full_cycle"]
         assert fc["walked"], (cond, fc)
         # the simulated cycle lasts 1.39-1.40 s against the recorded 1.235 s (the second strike is
-        # late: the body rolls over the stance foot's lateral edge, see gait_knee's docstring)
+        # late: the body rolls over the stance foot's lateral edge, see docs/gait.md)
         assert abs(fc["duration_s"] - fc["recorded_duration_s"]) < 0.2, (cond, fc)
     # Removing the whole ACL lets the tibia sit more anterior in terminal swing.
     ts = {c: s["runs"][c]["knee"]["terminal_swing"] for c in ("intact", "no_acl")}
@@ -141,7 +141,7 @@ def test_forward_walk_detailed_knee_all_conditions():
 def test_passive_knee_without_muscles_collapses_in_stance():
     """The diagnosed finding: without the muscles crossing the knee the stance adduction moment
     opens the lateral compartment (adduction > 9°) or the model fails before toe-off."""
-    from knee_drake.experiments.gait import run
+    from knee_drake.gait.experiment import run
 
     sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml",
                            ["gait.conditions=[intact]", "gait.knee_muscle_tone_stance=0",

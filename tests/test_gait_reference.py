@@ -1,5 +1,5 @@
-"""The reference motion's floor corrections (knee_drake.experiments.gait: toes flat in stance,
-loaded feet at their contact deflection, mid-swing toe clearance) on the gait_acl settings: the
+"""The reference motion's floor corrections (knee_drake.gait.ground, used by knee_drake.gait.reference:
+toes flat in stance, loaded feet at their contact deflection, mid-swing toe clearance) on the gait_acl settings: the
 measured causes they remove are checked on the posed model, without simulating."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.experiments import gait
+from knee_drake.gait import ground, recording, reference
 from knee_drake.fullbody import add_full_body
 from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
 
@@ -20,8 +20,8 @@ RULES = ["gait.toes=flat_in_stance", "gait.double_support=loaded_feet_on_ground"
 def _posed(overrides):
     sc = load_and_validate(SCENARIOS_DIR / "gait_forward.yaml",
                            ["gait.continuation=periodic", "gait.duration_s=1.85"] + overrides)
-    fb = add_full_body(DiagramBuilder(), gait.plant_config_for(sc))
-    t, Q, _ = gait.reference_motion(fb, sc.gait)
+    fb = add_full_body(DiagramBuilder(), reference.plant_config_for(sc))
+    t, Q, _ = reference.reference_motion(fb, sc.gait)
     ctx = fb.plant.CreateDefaultContext()
     z = []
     for q in Q:
@@ -34,12 +34,12 @@ def _posed(overrides):
 def test_static_sinking():
     k = 1e5
     # one sphere: F/k; two level spheres: F/2k; a second sphere 5 mm up joins only past 5 mm
-    assert gait.static_sinking_m([0.0], 800.0, k) == pytest.approx(8e-3)
-    assert gait.static_sinking_m([0.0, 0.0], 800.0, k) == pytest.approx(4e-3)
-    assert gait.static_sinking_m([0.0, 0.005], 400.0, k) == pytest.approx(4e-3)
-    assert gait.static_sinking_m([0.0, 0.005], 800.0, k) == pytest.approx((8e-3 + 5e-3) / 2)
-    assert gait.static_sinking_m([0.0, 0.01], 0.0, k) == 0.0
-    assert gait.foot_contact_stiffness_N_per_m(None) == pytest.approx(1e5)  # 2e5 and 2e5 in series
+    assert ground.static_sinking_m([0.0], 800.0, k) == pytest.approx(8e-3)
+    assert ground.static_sinking_m([0.0, 0.0], 800.0, k) == pytest.approx(4e-3)
+    assert ground.static_sinking_m([0.0, 0.005], 400.0, k) == pytest.approx(4e-3)
+    assert ground.static_sinking_m([0.0, 0.005], 800.0, k) == pytest.approx((8e-3 + 5e-3) / 2)
+    assert ground.static_sinking_m([0.0, 0.01], 0.0, k) == 0.0
+    assert ground.foot_contact_stiffness_N_per_m(None) == pytest.approx(1e5)  # 2e5 and 2e5 in series
 
 
 def test_double_support_and_toe_clearance():
@@ -57,7 +57,7 @@ def test_double_support_and_toe_clearance():
     assert np.min(z1[mid, 1]) > 0.010, np.min(z1[mid, 1])
     mtp_l = np.degrees(Q1[:, fb.coordinates.index("mtp_angle_l")])
     assert 40.0 < mtp_l.max() < 70.0  # the toes bend in terminal stance (the IK has 0°)
-    rep = gait.reference_motion.last_double_support
+    rep = reference.reference_motion.last_double_support
     assert rep["max_pelvis_height_change_mm"] < 15.0
     assert max(rep["max_joint_change_deg"].values()) < 3.0
 
@@ -70,8 +70,8 @@ def test_stance_deflection_matches_the_recorded_load():
     (2 mm, 200 N per touching sphere) gave 1247 N at 0.60 s for 860 N (+45 %)."""
     sc, t, Q, _, fb = _posed(RULES + ["gait.com_height=recorded_grf", "gait.foot_pitch=recorded"])
     ctx = fb.plant.CreateDefaultContext()
-    k = gait.foot_contact_stiffness_N_per_m(fb)
-    load = gait.foot_load_weights(sc.gait, t)[:, 1] * fb.mass_kg(ctx) / 72.6
+    k = ground.foot_contact_stiffness_N_per_m(fb)
+    load = recording.foot_load_weights(sc.gait, t)[:, 1] * fb.mass_kg(ctx) / 72.6
     m = (t > 0.45) & (t < 0.60)
     assert m.sum() >= 5
     f_left = []
@@ -84,7 +84,7 @@ def test_stance_deflection_matches_the_recorded_load():
 
 def test_recorded_toe_clearance():
     sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", [])
-    c = gait.recorded_toe_clearance_mm(sc.gait)
+    c = recording.recorded_toe_clearance_mm(sc.gait)
     assert 10.0 < c["min_mm"] < 25.0  # subject01: 16-17 mm (toe-tip markers)
 
 
@@ -127,7 +127,7 @@ def test_com_height_follows_the_measured_grf():
     am = _measured_com_accel_g(t0)
     assert np.max(a0[win] - am[win]) > 0.3, (a0[win], am[win])
     assert np.max(np.abs(a1[win] - am[win])) < 0.15, (a1[win], am[win])
-    rep = gait.reference_motion.last_double_support["com_height"]
+    rep = reference.reference_motion.last_double_support["com_height"]
     assert rep["rms_error_before_smoothing_mm"] < 3.0
 
 
@@ -137,7 +137,7 @@ def test_recorded_com_height_is_the_double_integral():
     sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", [])
     t = np.arange(0.4, 1.55, 1.0 / 60.0)
     zg = 1.0 + 0.002 * (t - 0.4)
-    z = gait.recorded_com_height_m(sc.gait, t, zg)
+    z = recording.recorded_com_height_m(sc.gait, t, zg)
     a = np.gradient(np.gradient(z, t), t)[3:-3] / 9.81
     am = _measured_com_accel_g(t)[3:-3]
     assert np.max(np.abs(a - (am - np.mean(am)))) < 0.06  # the cycle mean differs a little from this window's
@@ -154,20 +154,21 @@ def test_foot_pitch_follows_the_subject():
     recorded-load deflection without the extra placement penetration). With the pitch rule the
     loaded foot's pitch is back within 1.3° (0.65-0.85 s), less than 60 % of the deviation
     without it."""
-    from knee_drake.experiments.gait import _calcn_pitch_deg, recorded_foot_pitch_deg
+    from knee_drake.gait.ground import calcn_pitch_deg
+    from knee_drake.gait.recording import recorded_foot_pitch_deg
 
     sc, t, Q0, _, fb = _posed(RULES + ["gait.com_height=recorded_grf"])
     _, _, Q1, _, _ = _posed(RULES + ["gait.com_height=recorded_grf", "gait.foot_pitch=recorded"])
     ctx = fb.plant.CreateDefaultContext()
     fb.set_coordinates(ctx, {n: 0.0 for n in fb.coordinates})
-    flat = _calcn_pitch_deg(fb, ctx, "r")
+    flat = calcn_pitch_deg(fb, ctx, "r")
     target = recorded_foot_pitch_deg(sc.gait, t)[:, 0]
 
     def pitch(Q):
         out = []
         for q in Q:
             fb.set_coordinates(ctx, dict(zip(fb.coordinates, q)))
-            out.append(_calcn_pitch_deg(fb, ctx, "r") - flat)
+            out.append(calcn_pitch_deg(fb, ctx, "r") - flat)
         return np.array(out)
 
     win = (t > 0.65) & (t < 0.85)
@@ -216,7 +217,7 @@ def test_com_forward_follows_the_measured_ap_force():
     base = RULES + ["gait.com_height=recorded_grf", "gait.foot_pitch=recorded"]
     _, t, Q0, _, fb = _posed(base)
     _, _, Q1, _, _ = _posed(base + ["gait.com_forward=recorded_grf"])
-    rep = gait.reference_motion.last_com_forward
+    rep = reference.reference_motion.last_com_forward
     assert rep["max_com_error_before_smoothing_mm"] < 1.0, rep
     grf = read_mot(WALK_DIR / "subject01_walk1_grf.mot")
     am = np.interp(t, grf.time, grf["ground_force_vx"] + grf["1_ground_force_vx"]) / (72.6 * 9.81)

@@ -1,6 +1,7 @@
 """The experiment registry.
 
-Each experiment is one module ``knee_drake.experiments.<name>`` defining::
+Each experiment is one module (``knee_drake.experiments.<name>``, or a package's entry module such
+as ``knee_drake.gait.experiment``) defining::
 
     def run(scenario: knee_drake.scenarios.Scenario,
             progress: knee_drake.runs.Progress | None = None) -> knee_drake.runs.ExperimentResult
@@ -26,7 +27,7 @@ EXPERIMENTS: dict[str, str] = {
     "drawer": "knee_drake.experiments.drawer",
     "constraint_trace": "knee_drake.experiments.constraint_trace",
     "model_comparison": "knee_drake.experiments.model_comparison",
-    "gait": "knee_drake.experiments.gait",
+    "gait": "knee_drake.gait.experiment",
     "extension": "knee_drake.experiments.extension",
 }
 

@@ -1,0 +1,104 @@
+"""E6 with the detailed right knee per ligament condition (``gait.conditions``: intact / no_aacl /
+no_acl in one scenario, ``scenarios/gait_acl.yaml``): the LifeMOD two-stage run with the knee
+muscles for each condition, then the gait-cycle analysis and the target comparisons per condition.
+Time-series columns are prefixed with the condition (``intact_grf_right_z_N``). Findings:
+docs/gait.md."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from knee_drake.errors import KneeDrakeError, SimulationFailed
+from knee_drake.gait.analysis import analyse_cycle, condition_comparisons
+from knee_drake.gait.detailed_knee import KNEE_MUSCLES, DetailedKnee, KneeGaitInstrument, tone_profile
+from knee_drake.gait.figures import condition_figures
+from knee_drake.gait.recording import recorded_events
+from knee_drake.gait.reference import reference_motion_description
+from knee_drake.gait.tracking import run_forward, run_tracking
+from knee_drake.runs import ExperimentResult
+
+
+def _with_condition(scenario, condition):
+    """The scenario with the knee's ligament condition replaced by ``condition``."""
+    lig = dataclasses.replace(scenario.knee.ligaments, condition=condition)
+    return dataclasses.replace(scenario, knee=dataclasses.replace(scenario.knee, ligaments=lig))
+
+
+def run_conditions(scenario, progress=None):
+    """E6 with the detailed right knee: for each ``gait.conditions`` entry (default: the knee
+    section's condition) the LifeMOD two-stage run (``gait.mode`` forward: tracking stage with stiff
+    joint servos, then forward dynamics with the recorded torques + weak servos; ``tracking``: the
+    first stage only), the knee muscles (:class:`knee_drake.systems.knee_muscles.KneeMuscles`) present in both stages, then the
+    gait-cycle analysis. A condition whose run fails (the model falls) is reported as such."""
+    cfg = scenario.gait
+    if cfg.right_knee != "detailed":
+        raise KneeDrakeError("gait.conditions / gait.knee_muscle_tone_*: need gait.right_knee = detailed")
+    if cfg.mode not in ("tracking", "forward"):
+        raise KneeDrakeError("gait.conditions: gait.mode must be tracking or forward")
+    conditions = list(cfg.conditions) or [scenario.knee.ligaments.condition]
+    events = recorded_events(cfg)
+    t0, t1 = cfg.start_s, cfg.start_s + cfg.duration_s
+    tone = tone_profile(cfg, t0, t1)
+    runs, tables, walls = {}, {}, {}
+    n = len(conditions)
+    for k, cond in enumerate(conditions):
+        sc = _with_condition(scenario, cond)
+        inst = KneeGaitInstrument(tone if (cfg.knee_muscle_tone_stance or cfg.knee_muscle_tone_swing) else 0.0,
+                                  cfg.knee_muscle_gamma).for_knee(sc.knee)
+        sub = (lambda f, m, k=k: progress((k + f) / n, f"{cond}: {m}")) if progress is not None else None
+        w0 = time.perf_counter()
+        try:
+            if cfg.mode == "forward":
+                r = run_forward(sc, sub, instrument=inst, knee=DetailedKnee)
+            else:
+                r = run_tracking(sc, sub, instrument=inst, knee=DetailedKnee)
+        except SimulationFailed as e:
+            runs[cond] = {"completed": False, "failure": str(e)}
+            walls[cond] = {"total": time.perf_counter() - w0}
+            continue
+        wall = time.perf_counter() - w0
+        s = r.summary
+        cyc = analyse_cycle(r.timeseries, s, cfg, events)
+        T = r.timeseries
+        tilt_err = np.abs(T["pelvis_tilt_deg"] - T["pelvis_tilt_ref_deg"])
+        walls[cond] = {"total": wall, **(s.get("wall_time_s") or {})}
+        runs[cond] = {
+            "completed": True,
+            "simulated_s": float(cfg.duration_s),
+            "simulated_fraction_of_cycle": float(cfg.duration_s / events["cycle"]["duration_s"]),
+            "reference": reference_motion_description(cfg),
+            "rms_tracking_error_deg": s["rms_tracking_error"]["joints_deg"],
+            "max_pelvis_tilt_error_deg": float(np.max(tilt_err)),
+            "pelvis_marker": s["pelvis_marker"], "inverse_stage": s.get("inverse_stage"),
+            "min_pelvis_height_m": float(np.min(T["pelvis_ty_m"])) if "pelvis_ty_m" in T else None,
+            **cyc}
+        tables[cond] = T
+    first = next((c for c in conditions if runs[c]["completed"]), None)
+    summary = {"experiment": "gait", "mode": f"{cfg.mode} (detailed right knee, conditions)",
+               "conditions": conditions, "runs": runs,
+               "knee_muscles": {"tone_stance_fraction_of_Fmax": cfg.knee_muscle_tone_stance,
+                                "tone_swing_fraction_of_Fmax": cfg.knee_muscle_tone_swing,
+                                "short_range_gamma": cfg.knee_muscle_gamma,
+                                "lines": [m[0] for m in KNEE_MUSCLES]},
+               "comparisons": condition_comparisons(runs),
+               # wall-clock seconds per condition and stage (not a result: not in the regression)
+               "wall_time_s": walls}
+    timeseries = {}
+    if first is not None:
+        n_ = len(tables[first]["time_s"])
+        timeseries["time_s"] = tables[first]["time_s"]
+        timeseries["trial_time_s"] = tables[first]["trial_time_s"]
+        keep = ("cycle_percent", "grf_right_z_N", "grf_right_x_N", "grf_left_z_N", "knee_r_flexion_deg",
+                "knee_r_adduction_deg", "knee_r_internal_rotation_deg", "knee_r_ref_anterior_mm", "contact_medial_N",
+                "contact_lateral_N", "knee_ext_adduction_moment_N_m", "force_aACL_N", "force_pACL_N", "force_LCL_N",
+                "pelvis_tilt_deg", "pelvis_ty_m", "pelvis_ty_ref_m", "grf_left_x_N")
+        for c, T in tables.items():
+            for col in keep:
+                if col in T and len(T[col]) == n_:
+                    timeseries[f"{c}_{col}"] = T[col]
+        timeseries["measured_grf_right_z_N"] = tables[first]["measured_grf_right_z_N"]
+    figures = condition_figures(tables, runs, cfg, events) if scenario.output.plots and tables else {}
+    return ExperimentResult(timeseries=timeseries, summary=summary, figures=figures)

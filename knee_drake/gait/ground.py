@@ -1,0 +1,341 @@
+"""The gait reference against the floor: foot-contact helpers (static sinking of a foot, sphere
+stiffness, foot pitch, centre-of-mass path) and the floor rules that correct the posed IK so this
+model's feet meet the ground as subject01's did (toes flat and subtalar level in stance, loaded feet
+on the ground with swing clearance, centre of mass on the measured-GRF paths). SI units (m, rad, N)
+inside; reports in mm and deg. Why each rule exists (measured): docs/gait.md."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+from scipy.optimize import brentq, least_squares, minimize_scalar
+
+from knee_drake.errors import KneeDrakeError
+from knee_drake.fullbody import FULLBODY_DIR
+from knee_drake.gait.recording import (EVENT_THRESHOLD_N, continuation_for, foot_load_weights, full_load_fraction,
+                                       recorded_events)
+from knee_drake.gait_data import SUBJECT01_MASS_KG
+
+
+#: Joints the floor rules may change (sagittal plane of both legs).
+DS_JOINTS = ("hip_flexion_r", "knee_angle_r", "ankle_angle_r", "hip_flexion_l", "knee_angle_l", "ankle_angle_l")
+
+
+def static_sinking_m(heights_m, force_N: float, k_N_per_m: float) -> float:
+    """How far (m) a rigid foot sinks, without rotating, into the ground under ``force_N`` when its
+    spheres' bottoms are ``heights_m`` above the lowest one and each sphere is a linear spring of
+    ``k_N_per_m``: the d with sum_i k max(0, d - h_i) = F (spheres join as the foot sinks)."""
+    h = np.sort(np.asarray(heights_m, float))
+    if force_N <= 0.0:
+        return 0.0
+    for n in range(1, len(h) + 1):
+        d = (force_N / k_N_per_m + h[:n].sum()) / n  # the first n spheres carry the load
+        if n == len(h) or d <= h[n]:
+            return float(d)
+    return float(d)
+
+
+def foot_contact_stiffness_N_per_m(fb) -> float:
+    """Normal stiffness of one foot sphere on the ground (N/m): the two point-contact stiffnesses
+    of ``fullbody.sdf`` (sphere) and ``ground.sdf`` (half-space) in series, as Drake combines
+    them (k1 k2 / (k1 + k2))."""
+    def first(path):
+        m = re.search(r"<drake:point_contact_stiffness>([^<]+)<", (FULLBODY_DIR / path).read_text())
+        if m is None:
+            raise KneeDrakeError(f"{FULLBODY_DIR / path}: no drake:point_contact_stiffness")
+        return float(m.group(1))
+
+    k1, k2 = first("fullbody.sdf"), first("ground.sdf")
+    return k1 * k2 / (k1 + k2)
+
+
+def com_path_m(fb, ctx, names, Q) -> np.ndarray:
+    """World position (m) of the full body's centre of mass at each pose row of ``Q`` (coordinates
+    in the order of ``names``); the context is left at the last pose."""
+    out = np.empty((len(Q), 3))
+    for k in range(len(Q)):
+        fb.set_coordinates(ctx, dict(zip(names, Q[k])))
+        out[k] = fb.plant.CalcCenterOfMassPositionInWorld(ctx, [fb.model])
+    return out
+
+
+def calcn_pitch_deg(fb, ctx, side: str) -> float:
+    """Inclination (deg, toe up +) of the calcn_<side> x axis (posterior -> anterior) to the floor."""
+    R = fb.plant.GetBodyByName(f"calcn_{side}", fb.model).EvalPoseInWorld(ctx).rotation().matrix()
+    return float(np.degrees(np.arcsin(np.clip(R[2, 0], -1.0, 1.0))))
+
+
+def toes_flat_in_stance(fb, cfg, ctx, t, Q, smooth_s=0.02):
+    """Toe rule of the reference (``gait.toes: flat_in_stance``), in place on the mtp angles.
+    subject01's IK has the metatarsophalangeal joints at 0° throughout (the trial has no toe
+    markers), so in terminal stance, when the heel rises, the rigid toes pivot the whole foot about
+    the toe tip: on this model the trailing foot then stands on its toe sphere alone, 10–40 mm below
+    the metatarsal heads, and the leg is that much longer than with the toes bent. In walking the
+    toes stay flat on the floor while the heel rises (the foot rolls over the metatarsal heads and
+    the MTP joints dorsiflex). While the recorded GRF loads a foot and its toe tip is below its
+    metatarsal heads, its mtp angle is set so that the toes segment keeps the orientation it has
+    with the foot flat on the floor (the standing posture: every coordinate 0): its anterior axis at
+    the same inclination to the ground. The series is then smoothed in time (Gaussian,
+    ``smooth_s``) so that the toes return to the recorded angle over the early swing instead of
+    in one frame. Returns the peak change (deg) per side."""
+    names = fb.coordinates
+    plant = fb.plant
+    w = foot_load_weights(cfg, t)
+    out = {}
+    fb.set_coordinates(ctx, {n: 0.0 for n in names})
+    for j, side in enumerate(("r", "l")):
+        im = names.index(f"mtp_angle_{side}")
+        toes = plant.GetBodyByName(f"toes_{side}", fb.model)
+        fb.set_coordinates(ctx, {n: 0.0 for n in names})
+        incl0 = toes.EvalPoseInWorld(ctx).rotation().matrix()[2, 0]  # z of the toes' x axis, flat foot
+        mtp = Q[:, im].copy()
+
+        def heights(a, k):
+            q = Q[k].copy()
+            q[im] = a
+            fb.set_coordinates(ctx, dict(zip(names, q)))
+            b = fb.sphere_bottoms_world(ctx)
+            fore = min(b[f"calcn_{side}_forefoot_medial"][2], b[f"calcn_{side}_forefoot_lateral"][2])
+            return b[f"toes_{side}_toe"][2] - fore, toes.EvalPoseInWorld(ctx).rotation().matrix()[2, 0] - incl0
+
+        for k in range(len(t)):
+            if w[k, j] <= 0.0 or heights(Q[k, im], k)[0] >= 0.0:
+                continue
+            a0 = Q[k, im]
+            g0 = heights(a0, k)[1]
+            # the bracket: the direction in which the toes' inclination moves towards the flat one
+            sgn = 1.0 if (heights(a0 + 1e-2, k)[1] - g0) * g0 < 0 else -1.0
+            hi = a0 + sgn * np.radians(89.0)
+            if heights(hi, k)[1] * g0 > 0:
+                raise KneeDrakeError(f"gait.toes: no mtp angle within 89° lays the {side} toes flat at t = {t[k]:.3f} s")
+            mtp[k] = brentq(lambda a: heights(a, k)[1], a0, hi, xtol=1e-7)
+        dt = float(np.median(np.diff(t)))
+        mtp_s = gaussian_filter1d(mtp - Q[:, im], smooth_s / dt, mode="nearest") + Q[:, im]
+        out[f"mtp_angle_{side}_max_change_deg"] = float(np.degrees(np.max(np.abs(mtp_s - Q[:, im]))))
+        out[f"mtp_angle_{side}_range_deg"] = [float(np.degrees(mtp_s.min())), float(np.degrees(mtp_s.max()))]
+        Q[:, im] = mtp_s
+    return out
+
+
+def subtalar_level_in_stance(fb, cfg, ctx, t, Q):
+    """Subtalar rule of the reference (``gait.subtalar: level_in_stance``), in place on the
+    subtalar angles. subject01's IK has the subtalar joints locked (5.17° right, 14.95° left,
+    constant to 1e-4°): the angle is not measured. At those angles this model's loaded foot stands
+    on its lateral edge: the medial forefoot sphere is 5-8 mm above the lateral one, it never
+    carries load in the simulation (measured per sphere, Dec 2026), and in single support the
+    body rolls over the heel-lateral-forefoot line (pelvis list error up to 11° and ~0.1 m of
+    lateral drift while every joint tracks its reference within 0.4°). In walking the forefoot is
+    loaded across the metatarsal heads (medial and lateral) from foot flat to heel rise. While the
+    recorded GRF loads a foot (above the 20 N stance threshold of the events), its subtalar angle
+    is blended (by the load, full at :data:`DS_FULL_LOAD_BW`) towards the angle that puts the medial and lateral forefoot spheres at
+    the same height. Returns the change range (deg) per side."""
+    names = fb.coordinates
+    load = foot_load_weights(cfg, t)
+    w = np.where(load > EVENT_THRESHOLD_N, full_load_fraction(load), 0.0)
+    out = {}
+    for j, side in enumerate(("r", "l")):
+        i_s = names.index(f"subtalar_angle_{side}")
+
+        def tilt(a, k):
+            q = Q[k].copy()
+            q[i_s] = a
+            fb.set_coordinates(ctx, dict(zip(names, q)))
+            b = fb.sphere_bottoms_world(ctx)
+            return b[f"calcn_{side}_forefoot_medial"][2] - b[f"calcn_{side}_forefoot_lateral"][2]
+
+        new = Q[:, i_s].copy()
+        unlevel = []
+        for k in range(len(t)):
+            if w[k, j] <= 0.0:
+                continue
+            a0 = Q[k, i_s]
+            lo, hi = a0 - np.radians(30.0), a0 + np.radians(30.0)
+            if tilt(lo, k) * tilt(hi, k) <= 0:
+                a = brentq(lambda a: tilt(a, k), lo, hi, xtol=1e-8)
+            else:  # e.g. at heel strike, foot steeply dorsiflexed: as level as ±30° allows
+                a = minimize_scalar(lambda a: tilt(a, k) ** 2, bounds=(lo, hi), method="bounded").x
+                unlevel.append(float(t[k]))
+            new[k] = a0 + w[k, j] * (a - a0)
+        d = np.degrees(new - Q[:, i_s])
+        out[f"subtalar_angle_{side}_change_deg"] = [float(d.min()), float(d.max())]
+        out[f"{side}_frames_not_levelled_s"] = unlevel
+        Q[:, i_s] = new
+    return out
+
+
+def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflection=False, com_target_m=None,
+                  pitch_target_deg=None):
+    """Correction of the reference against the floor, in place (``gait.double_support:
+    loaded_feet_on_ground``; ``gait.swing_clearance``).
+
+    Double support: placing the lowest sphere on the ground leaves the other foot in the air where
+    subject01 had both feet loaded: this model's segments are not the subject's, so the IK angles
+    that put both of the subject's feet on the floor do not put both of ours there (at the recorded
+    right heel strike the right heel is 24 mm up; 17 mm with ``gait.toes: flat_in_stance``).
+    Swing: the same mismatch leaves the swinging foot's toe 4–6 mm above the floor at mid-swing
+    where the subject's toe cleared it by 15–18 mm (:func:`recorded_toe_clearance_mm`); in the
+    simulation the stance leg sinks a few mm below its reference under body weight and the swing
+    toe strikes the floor (the "mid-stance hop": 3.6 kN on the left toe at 1.05 s).
+
+    For every frame a small least-squares IK changes the pelvis height and the sagittal angles of
+    both legs (:data:`DS_JOINTS`) as little as possible (1° of change costs as much as 1 mm of
+    floor error) so that (i) the lowest sphere of each loaded foot is on the ground, weighted by the
+    foot's recorded load (full at :data:`DS_FULL_LOAD_BW` of body weight), (ii) no sphere is
+    below it, (iii) in the middle of each recorded swing (20–80 % of it, weight sin² rising to 1 at
+    mid-swing) the swinging foot's lowest sphere is at least ``clearance_m`` above the ground. With
+    ``deflection`` the loaded foot's target depth is the static deflection of its spheres under the
+    recorded load (scaled by the body-weight ratio; :func:`static_sinking_m` with k =
+    :func:`foot_contact_stiffness_N_per_m`), in place of the placement penetration ``pen`` (added
+    to it, every touching sphere would carry k·pen = 200 N more than the record: measured, the
+    reference then asked 1247 N of the left foot in single stance where the scaled record has
+    860 N, and 1420 N of the flat right foot at 0.78 s for 824 N): a heel alone under body weight
+    sinks 8 mm, about half the swing toe's clearance. With ``com_target_m`` (per frame, m; see
+    :func:`recorded_com_height_m`) every frame also has (iv) the whole-body centre of mass at that
+    height (1 mm of it costs as much as 1 mm of floor error). With ``pitch_target_deg`` ((n, 2),
+    right/left; :func:`recorded_foot_pitch_deg`) each loaded foot's calcn pitch relative to its
+    pitch in the neutral posture (all coordinates 0: the foot flat) follows the subject's, weighted
+    by the foot's load (1° costs as much as 1 mm of floor error). The
+    correction is then smoothed in time (Gaussian, ``smooth_s``) so that it does not switch on and
+    off within a frame. Returns a summary (max changes, floor errors)."""
+    names = fb.coordinates
+    ity = names.index("pelvis_ty")
+    ij = [names.index(n) for n in DS_JOINTS]
+    recorded = foot_load_weights(cfg, t)
+    w = full_load_fraction(recorded)
+    # recorded load per foot on this model (scaled by the body-weight ratio), N
+    load = recorded * fb.mass_kg(ctx) / SUBJECT01_MASS_KG if deflection else np.zeros((len(t), 2))
+    k_contact = foot_contact_stiffness_N_per_m(fb)
+    # swing weights on the source time of each frame (the recorded events)
+    pc = continuation_for(cfg)
+    ts = pc.source_time(t) if pc is not None else t
+    ev = recorded_events(cfg)
+    sw = np.zeros((len(t), 2))
+    if clearance_m > 0:
+        for j, side in enumerate(("right", "left")):
+            for a in ev[side]["toe_offs_s"]:
+                nxt = [h for h in ev[side]["heel_strikes_s"] if h > a]
+                if not nxt:
+                    continue
+                ph = (ts - a) / (nxt[0] - a)
+                m = (ph > 0.2) & (ph < 0.8)
+                sw[m, j] = np.sin(np.pi * (ph[m] - 0.2) / 0.6) ** 2
+    pitch0 = None
+    if pitch_target_deg is not None:
+        fb.set_coordinates(ctx, {n: 0.0 for n in names})
+        pitch0 = [calcn_pitch_deg(fb, ctx, s_) for s_ in ("r", "l")]
+    X = np.zeros((len(t), 1 + len(ij)))
+    resid_mm, com_err_mm, pitch_err_deg = [], [], []
+    x_prev = np.zeros(1 + len(ij))
+    for k in range(len(t)):
+        if not (min(w[k]) > 0.0 or max(sw[k]) > 0.0 or com_target_m is not None
+                or (pitch_target_deg is not None and max(w[k]) > 0.0)):
+            x_prev[:] = 0.0
+            continue
+        q0 = Q[k].copy()
+
+        def pose(x):
+            q = q0.copy()
+            q[ity] += x[0]
+            q[ij] += x[1:]
+            fb.set_coordinates(ctx, dict(zip(names, q)))
+            return fb.sphere_bottoms_world(ctx)
+
+        def residual(x):
+            b = pose(x)
+            r = []
+            for j, side in enumerate(("r", "l")):
+                zs = np.array([p[2] for n_, p in b.items() if f"_{side}_" in n_])
+                z = zs.min()
+                # with the deflection rule the recorded load alone sets the depth (the placement
+                # penetration pen would add k*pen per touching sphere: 200 N each)
+                depth = static_sinking_m(zs - z, load[k, j], k_contact) if deflection else pen
+                r.append(1e3 * w[k, j] * (z + depth))  # loaded foot at its loaded depth (mm)
+                r.append(1e3 * max(0.0, -depth - z))  # never deeper
+                r.append(1e3 * sw[k, j] * max(0.0, clearance_m - z))  # swing clearance
+            if com_target_m is not None:  # centre of mass on the force record's path (mm)
+                r.append(1e3 * (fb.plant.CalcCenterOfMassPositionInWorld(ctx, [fb.model])[2] - com_target_m[k]))
+            if pitch_target_deg is not None:  # loaded foot at the subject's pitch to the floor (deg)
+                for j, side in enumerate(("r", "l")):
+                    r.append(w[k, j] * (calcn_pitch_deg(fb, ctx, side) - pitch0[j] - pitch_target_deg[k, j]))
+            return np.concatenate([r, np.degrees(x[1:])])
+
+        sol = least_squares(residual, x_prev, method="lm", xtol=1e-10)
+        X[k] = sol.x
+        x_prev = sol.x.copy()
+        res = residual(sol.x)
+        resid_mm.append(float(np.max(np.abs(res[:6]))))
+        if com_target_m is not None:
+            com_err_mm.append(float(res[6]))
+        if pitch_target_deg is not None:
+            i0 = 7 if com_target_m is not None else 6
+            pitch_err_deg.append(float(np.max(np.abs(res[i0:i0 + 2]))))
+    if smooth_s > 0:
+        X = gaussian_filter1d(X, smooth_s / float(np.median(np.diff(t))), axis=0, mode="nearest")
+    Q[:, ity] += X[:, 0]
+    Q[:, ij] += X[:, 1:]
+    return {"rule": ("loaded feet on the ground (recorded GRF) + mid-swing toe clearance, least-squares IK of "
+                     "pelvis height + sagittal leg angles, smoothed"),
+            "swing_clearance_mm": 1e3 * clearance_m, "smooth_s": smooth_s,
+            "frames_solved": len(resid_mm), "frames": len(t),
+            "max_pelvis_height_change_mm": float(1e3 * np.max(np.abs(X[:, 0]))),
+            "max_joint_change_deg": dict(zip(DS_JOINTS, [float(v) for v in np.max(np.abs(np.degrees(X[:, 1:])), axis=0)])),
+            "max_floor_error_before_smoothing_mm": max(resid_mm) if resid_mm else 0.0,
+            "com_height": ({"rule": "centre of mass on the measured-GRF path (recorded_com_height_m)",
+                            "rms_error_before_smoothing_mm": float(np.sqrt(np.mean(np.square(com_err_mm)))),
+                            "max_error_before_smoothing_mm": float(np.max(np.abs(com_err_mm)))}
+                           if com_target_m is not None else "geometric"),
+            "foot_pitch": ({"rule": "loaded foot at subject01's pitch to the floor (recorded_foot_pitch_deg)",
+                            "max_load_weighted_error_before_smoothing_deg": float(np.max(pitch_err_deg))}
+                           if pitch_target_deg is not None else "none")}
+
+
+def com_forward_rule(fb, cfg, ctx, t, Q, target_m, smooth_s=0.0):
+    """In place: per frame, the pelvis translation (forward and vertical) and the sagittal leg
+    angles (:data:`DS_JOINTS`) change as little as possible (1° costs as much as 1 mm) so that the
+    whole-body centre of mass is at ``target_m`` (forward, m; :func:`recorded_com_forward_m`) while
+    every sphere of each loaded foot keeps its position (forward and vertical, weighted by the
+    foot's recorded load as in :func:`ground_rules`): the loaded feet neither slide nor lift.
+    Smoothed in time (Gaussian, ``smooth_s``). Returns a summary."""
+    names = fb.coordinates
+    itx, ity = names.index("pelvis_tx"), names.index("pelvis_ty")
+    ij = [names.index(n) for n in DS_JOINTS]
+    w = full_load_fraction(foot_load_weights(cfg, t))
+    X = np.zeros((len(t), 2 + len(ij)))
+    x_prev = np.zeros(2 + len(ij))
+    err = []
+    for k in range(len(t)):
+        q0 = Q[k].copy()
+        fb.set_coordinates(ctx, dict(zip(names, q0)))
+        b0 = fb.sphere_bottoms_world(ctx)
+
+        def residual(x):
+            q = q0.copy()
+            q[itx] += x[0]
+            q[ity] += x[1]
+            q[ij] += x[2:]
+            fb.set_coordinates(ctx, dict(zip(names, q)))
+            b = fb.sphere_bottoms_world(ctx)
+            r = [1e3 * (fb.plant.CalcCenterOfMassPositionInWorld(ctx, [fb.model])[0] - target_m[k])]
+            for j, side in enumerate(("r", "l")):
+                if w[k, j] > 0:
+                    for n_, p0 in b0.items():
+                        if f"_{side}_" in n_:
+                            r.extend(1e3 * w[k, j] * (b[n_][[0, 2]] - p0[[0, 2]]))
+            return np.concatenate([r, np.degrees(x[2:])])
+
+        sol = least_squares(residual, x_prev, method="lm", xtol=1e-10)
+        X[k] = sol.x
+        x_prev = sol.x.copy()
+        err.append(float(residual(sol.x)[0]))
+    if smooth_s > 0:
+        X = gaussian_filter1d(X, smooth_s / float(np.median(np.diff(t))), axis=0, mode="nearest")
+    Q[:, itx] += X[:, 0]
+    Q[:, ity] += X[:, 1]
+    Q[:, ij] += X[:, 2:]
+    return {"rule": "centre of mass forward on the measured AP-GRF path, loaded feet fixed (recorded_com_forward_m)",
+            "rms_com_error_before_smoothing_mm": float(np.sqrt(np.mean(np.square(err)))),
+            "max_com_error_before_smoothing_mm": float(np.max(np.abs(err))),
+            "max_pelvis_forward_change_mm": float(1e3 * np.max(np.abs(X[:, 0]))),
+            "max_joint_change_deg": dict(zip(DS_JOINTS, [float(v) for v in np.max(np.abs(np.degrees(X[:, 2:])), axis=0)]))}

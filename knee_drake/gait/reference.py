@@ -1,0 +1,127 @@
+"""The reference motion of the tracking runs: subject01's IK on this model's coordinates, the
+pelvis translations (vertical from the ground projection, horizontal from stance-foot odometry or
+the treadmill belt) and the floor rules the scenario asks for (:mod:`knee_drake.gait.ground`).
+SI units (s, m, rad). How the motion is imposed and why: docs/gait.md."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlantConfig
+
+from knee_drake.errors import KneeDrakeError
+from knee_drake.fullbody import PELVIS_COORDS
+from knee_drake.gait.ground import com_forward_rule, com_path_m, ground_rules, subtalar_level_in_stance, toes_flat_in_stance
+from knee_drake.gait.recording import (belt_speed, continuation_for, foot_load_weights, load_ik, recorded_com_forward_m,
+                                       recorded_com_height_m, recorded_foot_pitch_deg, recorded_toe_clearance_mm)
+
+
+def plant_config_for(scenario) -> MultibodyPlantConfig:
+    """The scenario's plant config with point contact (foot spheres on the ground plane)."""
+    cfg = copy.deepcopy(scenario.plant_config)
+    cfg.contact_model = "point"
+    return cfg
+
+
+def reference_motion(fb, cfg):
+    """Desired coordinates on this model on the IK time grid: (t (n,), Q (n, n_coords)) in the
+    model's coordinate order (``fb.coordinates``), rad and m; the pelvis translations relative to
+    the model's standing position, the vertical one from the ground projection."""
+    t0 = cfg.start_s if cfg.start_s is not None and cfg.start_s >= 0 else None
+    table = load_ik(cfg, t_end=(t0 if t0 is not None else 0.0) + cfg.duration_s + 0.05)
+    t = table.time
+    t0 = t[0] if t0 is None else t0
+    t1 = t0 + cfg.duration_s
+    if t0 < t[0] - 1e-9 or t1 > t[-1] + 1e-9:
+        raise KneeDrakeError(f"gait: start_s + duration_s = [{t0:g}, {t1:g}] s is outside the recorded "
+                             f"trial [{t[0]:g}, {t[-1]:g}] s ({table.path}); gait.continuation: periodic "
+                             f"continues the recording periodically")
+    names = fb.coordinates
+    missing = [n for n in names if n not in table]
+    if missing:
+        raise KneeDrakeError(f"{table.path}: no column for the model coordinates {missing}")
+    Q = np.column_stack([table.radians(n) for n in names])
+    scale = fb.data["subject01"]["pelvis_translation_scale"]
+    itx, ity, itz = (names.index(c) for c in PELVIS_COORDS[:3])
+    plant = fb.plant
+    ctx = plant.CreateDefaultContext()
+    pen = 1e-3 * cfg.ground_penetration_mm
+    toes_report = None
+    subtalar_report = None
+    if cfg.subtalar == "level_in_stance":  # first: the toes rule compares toe and forefoot heights
+        subtalar_report = subtalar_level_in_stance(fb, cfg, ctx, t, Q)
+    if cfg.toes == "flat_in_stance":
+        toes_report = toes_flat_in_stance(fb, cfg, ctx, t, Q)
+    # Vertical pelvis translation: lowest foot sphere on the ground (minus the penetration).
+    bottoms = []
+    for k in range(len(t)):
+        Q[k, itx] = Q[k, ity] = Q[k, itz] = 0.0
+        fb.set_coordinates(ctx, dict(zip(names, Q[k])))
+        Q[k, ity] = -fb.lowest_sphere_z(ctx) - pen
+        bottoms.append(fb.sphere_bottoms_world(ctx))
+    ds_report = None
+    if cfg.double_support == "loaded_feet_on_ground":
+        clearance = 0.0
+        if cfg.swing_clearance == "recorded":
+            clearance = 1e-3 * recorded_toe_clearance_mm(cfg)["min_mm"]
+        com_target = None
+        if cfg.com_height == "recorded_grf":
+            com_target = recorded_com_height_m(cfg, t, com_path_m(fb, ctx, names, Q)[:, 2])
+        pitch_target = recorded_foot_pitch_deg(cfg, t) if cfg.foot_pitch == "recorded" else None
+        ds_report = ground_rules(fb, cfg, ctx, t, Q, pen, cfg.double_support_smooth_s, clearance,
+                                  deflection=cfg.stance_deflection, com_target_m=com_target,
+                                  pitch_target_deg=pitch_target)
+        for k in range(len(t)):  # the odometry's anchors on the corrected poses
+            fb.set_coordinates(ctx, dict(zip(names, Q[k])))
+            bottoms[k] = fb.sphere_bottoms_world(ctx)
+    if cfg.pelvis_reference == "belt":
+        # Treadmill -> overground: the recorded pelvis translation plus the belt's travel.
+        belt = belt_speed(cfg)
+        Q[:, itx] = scale * (table.radians("pelvis_tx") - np.interp(t0, t, table.radians("pelvis_tx")) + belt * (t - t0))
+        Q[:, itz] = scale * (table.radians("pelvis_tz") - np.interp(t0, t, table.radians("pelvis_tz")))
+    else:
+        # Stance-foot odometry: the pelvis moves so that the loaded feet do not slide. Each foot's
+        # anchor is its lowest sphere; the pelvis velocity is minus the anchors' velocities
+        # relative to the pelvis, weighted by the recorded vertical GRF of each foot.
+        w = foot_load_weights(cfg, t)
+        vel = np.zeros((len(t), 3))
+        for k in range(len(t) - 1):
+            num = np.zeros(3)
+            den = 0.0
+            for side, wk in (("r", w[k, 0] + w[k + 1, 0]), ("l", w[k, 1] + w[k + 1, 1])):
+                keys = [n for n in bottoms[k] if f"_{side}_" in n]
+                anchor = min(keys, key=lambda n: bottoms[k][n][2])
+                num += wk * (bottoms[k + 1][anchor] - bottoms[k][anchor]) / (t[k + 1] - t[k])
+                den += wk
+            vel[k] = -num / den if den > 0 else (vel[k - 1] if k else 0.0)
+        vel[-1] = vel[-2]
+        # Integrate on the IK grid (world x forward, -y lateral = OpenSim +z).
+        p = np.zeros((len(t), 3))
+        p[1:] = np.cumsum(0.5 * (vel[1:] + vel[:-1]) * np.diff(t)[:, None], axis=0)
+        k0 = np.searchsorted(t, t0)
+        p -= p[min(k0, len(t) - 1)]
+        Q[:, itx] = p[:, 0]
+        Q[:, itz] = -p[:, 1]
+    fwd_report = None
+    if cfg.com_forward == "recorded_grf":
+        x_ref = com_path_m(fb, ctx, names, Q)[:, 0]
+        fwd_report = com_forward_rule(fb, cfg, ctx, t, Q, recorded_com_forward_m(cfg, t, x_ref),
+                                       cfg.double_support_smooth_s)
+    reference_motion.last_com_forward = fwd_report
+    reference_motion.last_double_support = ds_report
+    reference_motion.last_toes = toes_report
+    reference_motion.last_subtalar = subtalar_report
+    return t, Q, (t0, t1)
+
+
+def reference_motion_description(cfg) -> dict:
+    """What the reference motion is made of: recorded IK window, periodic continuation (if any),
+    double-support rule (for the run summaries)."""
+    pc = continuation_for(cfg)
+    return {"continuation": pc.describe() if pc is not None else "none (recorded IK only)",
+            "toes": cfg.toes, "toes_report": getattr(reference_motion, "last_toes", None),
+            "subtalar": cfg.subtalar, "subtalar_report": getattr(reference_motion, "last_subtalar", None),
+            "com_forward": cfg.com_forward, "com_forward_report": getattr(reference_motion, "last_com_forward", None),
+            "double_support": cfg.double_support,
+            "double_support_report": getattr(reference_motion, "last_double_support", None)}

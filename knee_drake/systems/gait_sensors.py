@@ -1,0 +1,104 @@
+"""Drake systems that measure the full body in gait: the ground reaction force per foot
+(``FootForces``), the external knee moments from the right foot's GRF (``KneeLoads``), and the
+simulator monitor that stops a run when the model falls (``gait_monitor``). SI units (N, N·m, m)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+
+class FootForces(LeafSystem):
+    """Ground reaction force on each foot (world, N): [right (3), left (3)] summed over the contact
+    spheres of calcn/toes of each side (read from the plant's contact results; for logging only)."""
+
+    def __init__(self, plant, fullbody):
+        super().__init__()
+        self._plant = plant
+        sides = {}
+        for name in ("calcn_r", "toes_r", "calcn_l", "toes_l"):
+            sides[plant.GetBodyByName(name, fullbody.model).index()] = 0 if name.endswith("_r") else 1
+        self._sides = sides
+        self.DeclareAbstractInputPort("contact_results", plant.get_contact_results_output_port().Allocate())
+        self.DeclareVectorOutputPort("grf", 6, self._calc)
+
+    def _calc(self, context, output):
+        cr = self.get_input_port(0).Eval(context)
+        out = np.zeros(6)
+        for i in range(cr.num_point_pair_contacts()):
+            info = cr.point_pair_contact_info(i)
+            f = info.contact_force()  # on body B, world frame
+            for body, sign in ((info.bodyB_index(), 1.0), (info.bodyA_index(), -1.0)):
+                if body in self._sides:
+                    k = self._sides[body]
+                    out[3 * k: 3 * k + 3] += sign * f
+        output.SetFromVector(out)
+
+
+class KneeLoads(LeafSystem):
+    """The external knee moments of the right leg from the right foot's ground reaction (the
+    clinical "external knee adduction moment"): M = sum over the right foot's contact points of
+    (p - p_knee) x f, about the knee centre (origin of ``knee_frame``: the Lenhart femur frame of
+    the detailed knee, or the tibia_r origin of the revolute), expressed on the tibia's axes
+    (x anterior, y superior, z lateral). Right knee: +x = adduction (varus), +y = internal
+    rotation, −z = flexion. Segment weight and inertia below the knee are left out (the usual
+    GRF-only approximation). If ``reaction_joint`` is given (the revolute knee) also the joint's
+    constraint moment on the tibia on the same axes: what a revolute carries that the detailed knee
+    must carry with contact, ligaments and muscles. Output: [M_ext (3), M_reaction (3)] N·m."""
+
+    def __init__(self, plant, fullbody, knee_body, tibia_body, reaction_joint=None):
+        super().__init__()
+        self._plant = plant
+        self._feet = {plant.GetBodyByName(n, fullbody.model).index() for n in ("calcn_r", "toes_r")}
+        self._iknee = int(knee_body.index())
+        self._itib = int(tibia_body.index())
+        self._joint = reaction_joint
+        self.DeclareAbstractInputPort("contact_results", plant.get_contact_results_output_port().Allocate())
+        self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        if reaction_joint is not None:
+            self.DeclareAbstractInputPort("reaction_forces", plant.get_reaction_forces_output_port().Allocate())
+            self._X_TJc = reaction_joint.frame_on_child().GetFixedPoseInBodyFrame()
+        self.DeclareVectorOutputPort("moments", 6, self._calc)
+
+    def _calc(self, context, output):
+        cr = self.get_input_port(0).Eval(context)
+        poses = self.get_input_port(1).Eval(context)
+        p_knee = poses[self._iknee].translation()
+        R_WT = poses[self._itib].rotation()
+        m = np.zeros(3)
+        for i in range(cr.num_point_pair_contacts()):
+            info = cr.point_pair_contact_info(i)
+            f = info.contact_force()
+            for body, sign in ((info.bodyB_index(), 1.0), (info.bodyA_index(), -1.0)):
+                if body in self._feet:
+                    m += np.cross(info.contact_point() - p_knee, sign * f)
+        out = np.zeros(6)
+        out[:3] = R_WT.inverse().multiply(m)
+        if self._joint is not None:
+            F = self.get_input_port(2).Eval(context)[int(self._joint.index())]
+            # F_CJc_Jc: on the child (tibia) at Jc, on Jc's axes -> tibia axes.
+            out[3:] = self._X_TJc.rotation().multiply(F.rotational())
+        output.SetFromVector(out)
+
+
+def gait_monitor(fb, min_pelvis_height_m):
+    """A ``Simulator`` monitor for a full-body run: fails on a NaN/Inf state or when the pelvis drops
+    below ``min_pelvis_height_m`` (m) above the ground (the model fell)."""
+    plant = fb.plant
+    body = plant.GetBodyByName("pelvis", fb.model)
+
+    def monitor(root_context):
+        pc = plant.GetMyContextFromRoot(root_context)
+        x = plant.GetPositionsAndVelocities(pc)
+        t = root_context.get_time()
+        if not np.all(np.isfinite(x)):
+            return EventStatus.Failed(plant, f"monitor 'finite_state': NaN/Inf in the state at t = {t:.3f} s")
+        z = body.EvalPoseInWorld(pc).translation()[2]
+        if z < min_pelvis_height_m:
+            return EventStatus.Failed(plant, f"monitor 'fall': pelvis {z:.3f} m above the ground at t = {t:.3f} s "
+                                            f"(limit {min_pelvis_height_m:.2f} m): the model fell")
+        return EventStatus.DidNothing()
+
+    return monitor

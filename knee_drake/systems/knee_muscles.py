@@ -1,0 +1,152 @@
+"""Forces standing in for the muscles that cross the knee in gait: the knee muscles as LifeMOD-style
+trained length servos (``KneeMuscles``) and a central compressive co-contraction
+(``KneeCocontraction``), both between the detailed knee's femur and tibia. SI units (m, N);
+the muscle lines are in :data:`knee_drake.gait.detailed_knee.KNEE_MUSCLES`."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce, SpatialVelocity
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.systems.framework import LeafSystem
+
+from knee_drake.kinematics import R_from_jcs, jcs_angles
+
+
+#: Short-range stiffness of active muscle, k = gamma * F / l_opt (Rack & Westbury 1974; Cui et
+#: al. 2008 fit gamma ~ 23): the stiffness a contracting muscle offers against a length change.
+SHORT_RANGE_GAMMA = 23.0
+
+
+class KneeMuscles(LeafSystem):
+    """The muscles crossing the knee as LifeMOD's "trained" muscles: each line (femur point p_F
+    -> tibia point p_T) pulls (tension only) with
+
+        F = max(0, T + k (L - L_ref) + c (dL - dL_ref)),   T = a Fmax,  k = gamma T / l_opt,  c = tau k
+
+    T: the co-contraction tone (``a`` = fraction of Fmax); k: the short-range stiffness of the
+    active muscle at that force; L_ref: the line's length with the tibia on the knee's passive
+    path at the current flexion (same flexion and tibial origin, the intact knee's passive
+    adduction and rotation). A length servo on each line, like LifeMOD's trained muscle (which
+    reproduces its recorded contraction): the lines do not resist flexion (the knee's flexion
+    actuator does) but, being spread medial/lateral and anterior/posterior, they resist varus/valgus
+    and axial rotation away from the passive path as co-contracting muscles do (Schipplein &
+    Andriacchi 1991: the stance adduction moment needs lateral muscle force to keep the lateral
+    condyle loaded). Forces are applied equal and opposite to the knee's femur and tibia.
+    Output ``forces`` (N, one per line)."""
+
+    def __init__(self, femur, tibia, geometry, path, tone_fraction, gamma=SHORT_RANGE_GAMMA, tau_s=0.01):
+        super().__init__()
+        self._f, self._t = femur, tibia
+        self._if, self._it = int(femur.index()), int(tibia.index())
+        self._pF = geometry["p_F"]
+        self._pT = geometry["p_T"]
+        # tone_fraction: a number, or (times (s, simulation time), fractions) interpolated in time.
+        self._tone = tone_fraction
+        self._fmax = geometry["fmax"]
+        self._k1 = gamma * geometry["fmax"] / geometry["lopt"]  # stiffness per unit tone fraction
+        self._tau = tau_s
+        self._path = path
+        self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        self.DeclareAbstractInputPort("body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
+        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+                                       self._calc_spatial)
+        self.DeclareVectorOutputPort("forces", len(self._fmax), self._calc_forces)
+
+    def _ref_R(self, R_FT):
+        fl = float(jcs_angles(R_FT)[0])
+        f, a, i = self._path
+        return R_from_jcs(fl, np.interp(fl, f, a), np.interp(fl, f, i))
+
+    def _state(self, context):
+        poses = self.get_input_port(0).Eval(context)
+        vels = self.get_input_port(1).Eval(context)
+        X_WF, X_WT = poses[self._if], poses[self._it]
+        V_F, V_T = vels[self._if], vels[self._it]
+        X_FT = X_WF.inverse() @ X_WT
+        R, p = X_FT.rotation().matrix(), X_FT.translation()
+        R_WF = X_WF.rotation().matrix()
+        # relative velocities on femur axes
+        w_rel = R_WF.T @ (V_T.rotational() - V_F.rotational())
+        pT_W = X_WT.translation()
+        v_org = R_WF.T @ (V_T.translational() - V_F.translational()
+                          - np.cross(V_F.rotational(), pT_W - X_WF.translation()))
+        return X_WF, R, p, w_rel, v_org
+
+    def _lengths(self, R, p):
+        d = self._pF - (self._pT @ R.T + p)
+        return d, np.linalg.norm(d, axis=1)
+
+    def forces(self, context):
+        X_WF, R, p, w_rel, v_org = self._state(context)
+        # (tension only; see the class docstring)
+        d, L = self._lengths(R, p)
+        Rr = self._ref_R(R)
+        _, Lr = self._lengths(Rr, p)
+        # rates by a small step along the current relative motion (finite difference, h = 1 ms)
+        h = 1e-3
+        W = np.array([[0, -w_rel[2], w_rel[1]], [w_rel[2], 0, -w_rel[0]], [-w_rel[1], w_rel[0], 0]])
+        R2 = R + h * W @ R
+        u, sv, vt = np.linalg.svd(R2)
+        R2 = u @ vt
+        p2 = p + h * v_org
+        _, L2 = self._lengths(R2, p2)
+        _, Lr2 = self._lengths(self._ref_R(R2), p2)
+        e, de = L - Lr, ((L2 - L) - (Lr2 - Lr)) / h
+        a = self._tone
+        if not np.isscalar(a):
+            a = float(np.interp(context.get_time(), a[0], a[1]))
+        k = a * self._k1
+        F = np.maximum(0.0, a * self._fmax + k * e + self._tau * k * de)
+        return F, d, L, X_WF
+
+    def _calc_forces(self, context, output):
+        output.SetFromVector(self.forces(context)[0])
+
+    def _calc_spatial(self, context, output):
+        F, d, L, X_WF = self.forces(context)
+        u = d / np.maximum(L, 1e-9)[:, None]  # tibia point -> femur point, femur axes
+        f_W = (F[:, None] * u) @ X_WF.rotation().matrix().T
+        out = []
+        for j in range(len(F)):
+            for body, pt, sign in ((self._t, self._pT[j], 1.0), (self._f, self._pF[j], -1.0)):
+                s = ExternallyAppliedSpatialForce()
+                s.body_index = body.index()
+                s.p_BoBq_B = pt
+                s.F_Bq_W = SpatialForce(np.zeros(3), sign * f_W[j])
+                out.append(s)
+        output.set_value(out)
+
+
+class KneeCocontraction(LeafSystem):
+    """Stand-in for the knee muscles' co-contraction in the detailed knee (the thesis's LifeMOD body
+    had trained muscles; this one has none): a constant compressive force ``force_N`` pulling the
+    tibia towards the femur along the line from a tibial point (``p_T``, tibia frame, on the shaft)
+    to a femoral point (``p_F``, femur frame, on the shaft), i.e. along the limb, loading both
+    condyles. Applied only while ``active(t)``."""
+
+    def __init__(self, femur, tibia, p_F, p_T, force_N):
+        super().__init__()
+        self._f, self._t = femur, tibia
+        self._if, self._it = int(femur.index()), int(tibia.index())
+        self._pF, self._pT = np.asarray(p_F, float), np.asarray(p_T, float)
+        self._F = float(force_N)
+        self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+                                       self._calc)
+
+    def _calc(self, context, output):
+        poses = self.get_input_port(0).Eval(context)
+        a = poses[self._if].multiply(self._pF)
+        b = poses[self._it].multiply(self._pT)
+        u = (a - b) / max(np.linalg.norm(a - b), 1e-9)
+        out = []
+        for body, p, sign in ((self._t, self._pT, 1.0), (self._f, self._pF, -1.0)):
+            f = ExternallyAppliedSpatialForce()
+            f.body_index = body.index()
+            f.p_BoBq_B = p
+            f.F_Bq_W = SpatialForce(np.zeros(3), sign * self._F * u)
+            out.append(f)
+        output.set_value(out)
