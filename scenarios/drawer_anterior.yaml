@@ -6,11 +6,11 @@
 # 399 mm below the knee) is tied to the ground at its settled pose by a bushing - 1e5 N/m in
 # translation, 1440 N·m/rad about the tibial long axis, free in flexion and ab/adduction - the
 # flexion rig is released, the knee settles 1 s, and the load is applied (ramp 0.5 s, hold 1 s).
-# See knee_drake/experiments/drawer.py ("The foot hold"). Why the foot hold is the default (and
+# See docs/drawer_findings.md ("The foot hold"). Why the foot hold is the default (and
 # the flexion-only rig, drawer_anterior_flexion.yaml, the alternative): benchmarks/drawer_battery.md.
 # Sequential sectioning (Butler et al. 1980): the no-ACL knee is then driven (displacement
 # control) to the intact knee's 100 N translation at each angle; the force drop is the ACL's share
-# of the anterior restraint (knee_drake/experiments/sectioning.py).
+# of the anterior restraint (docs/drawer_findings.md, sequential sectioning).
 name: drawer_anterior
 description: "E4 anterior drawer 100 N at 0/30/60/90° (foot held), intact vs no ACL, ACL share by sectioning (Figs 4.12-4.13)"
 experiment: drawer

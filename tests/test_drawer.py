@@ -13,7 +13,9 @@ import pytest
 
 import regression
 from knee_drake.errors import KneeDrakeError
-from knee_drake.experiments import drawer
+from knee_drake.experiments.drawer import experiment as drawer
+from knee_drake.experiments.drawer.protocol import scenario_for, tuberosity_point_m
+from knee_drake.systems.drawer_rig import ankle_point_m
 from knee_drake.knee import build_bundles
 from knee_drake.anatomy import load_anatomy
 from knee_drake.scenarios import LigamentsConfig, load_scenario_text, validate_scenario
@@ -119,7 +121,7 @@ def test_bad_drawer_fields_are_named():
 
 
 def test_tuberosity_point_is_anterior_and_below_the_plateau():
-    p = drawer.tuberosity_point_m(load_anatomy("lenhart2015")) * 1e3
+    p = tuberosity_point_m(load_anatomy("lenhart2015")) * 1e3
     assert 30.0 < p[0] < 40.0  # anterior tibial surface
     assert -60.0 < p[1] < -40.0  # below the plateau (cartilage top y ~ -18 mm)
 
@@ -128,7 +130,7 @@ def test_edits_apply_in_drawer_runs():
     """A surgery edit reaches the bundles of every sub-test (graft twice as stiff)."""
     s = _scenario("flexion_deg: [30], conditions: [intact]",
                   ", knee: {ligaments: {edits: [{bundle: pACL, stiffness_scale: 2}]}}")
-    sc = drawer._scenario_for(s, "intact")
+    sc = scenario_for(s, "intact")
     anatomy = load_anatomy("lenhart2015")
     base = {b.name: b for b in build_bundles(anatomy, LigamentsConfig())}
     edited = {b.name: b for b in build_bundles(anatomy, sc.knee.ligaments)}
@@ -183,7 +185,7 @@ def test_ankle_point_is_on_the_long_axis_a_shank_below_the_knee():
     sc = Scenario()
     seen = {}
     add_knee(DiagramBuilder(), sc.knee, sc.plant_config,
-             before_finalize=lambda plant, femur, tibia: seen.update(p=drawer.ankle_point_m(tibia)))
+             before_finalize=lambda plant, femur, tibia: seen.update(p=ankle_point_m(tibia)))
     p = seen["p"] * 1e3
     assert p[0] == pytest.approx(6.0) and p[2] == pytest.approx(0.0)  # through the tibia COM
     assert 350.0 < -p[1] < 420.0  # 399 mm: full-body model's knee->ankle / COM ratio x 173 mm
@@ -241,7 +243,7 @@ def test_foot_hold_rotational_drawer_locks_the_rotated_pose():
 
 
 # ---------------------------------------------------------------------------
-# Sequential sectioning (drawer.sectioning; knee_drake.experiments.sectioning)
+# Sequential sectioning (drawer.sectioning; knee_drake.experiments.drawer.sectioning)
 # ---------------------------------------------------------------------------
 
 #: The intact knee driven to its own 100 N translation must need 100 N again (the static state is
@@ -291,7 +293,7 @@ def test_displacement_servo_force_law_and_weight_support():
     hand does (the rig of the sectioning sub-test must be the force test's)."""
     from knee_drake.knee import add_knee
     from knee_drake.scenarios import Scenario
-    from knee_drake.experiments.sectioning import SERVO_KP_N_PER_M, DisplacementDrawer
+    from knee_drake.systems.drawer_rig import SERVO_KP_N_PER_M, DisplacementDrawer
     from pydrake.systems.framework import DiagramBuilder
 
     sc = Scenario()

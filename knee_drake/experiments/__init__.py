@@ -1,7 +1,7 @@
 """The experiment registry.
 
 Each experiment is one module (``knee_drake.experiments.<name>``, or a package's entry module such
-as ``knee_drake.gait.experiment``) defining::
+as ``knee_drake.gait.experiment`` or ``knee_drake.experiments.drawer.experiment``) defining::
 
     def run(scenario: knee_drake.scenarios.Scenario,
             progress: knee_drake.runs.Progress | None = None) -> knee_drake.runs.ExperimentResult
@@ -24,7 +24,7 @@ from knee_drake.errors import KneeDrakeError
 
 EXPERIMENTS: dict[str, str] = {
     "passive_flexion": "knee_drake.experiments.passive_flexion",
-    "drawer": "knee_drake.experiments.drawer",
+    "drawer": "knee_drake.experiments.drawer.experiment",
     "constraint_trace": "knee_drake.experiments.constraint_trace",
     "model_comparison": "knee_drake.experiments.model_comparison",
     "gait": "knee_drake.gait.experiment",

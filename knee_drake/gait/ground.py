@@ -168,37 +168,23 @@ def subtalar_level_in_stance(fb, cfg, ctx, t, Q):
 def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflection=False, com_target_m=None,
                   pitch_target_deg=None):
     """Correction of the reference against the floor, in place (``gait.double_support:
-    loaded_feet_on_ground``; ``gait.swing_clearance``).
-
-    Double support: placing the lowest sphere on the ground leaves the other foot in the air where
-    subject01 had both feet loaded: this model's segments are not the subject's, so the IK angles
-    that put both of the subject's feet on the floor do not put both of ours there (at the recorded
-    right heel strike the right heel is 24 mm up; 17 mm with ``gait.toes: flat_in_stance``).
-    Swing: the same mismatch leaves the swinging foot's toe 4–6 mm above the floor at mid-swing
-    where the subject's toe cleared it by 15–18 mm (:func:`recorded_toe_clearance_mm`); in the
-    simulation the stance leg sinks a few mm below its reference under body weight and the swing
-    toe strikes the floor (the "mid-stance hop": 3.6 kN on the left toe at 1.05 s).
+    loaded_feet_on_ground``; ``gait.swing_clearance``); why (measured): docs/gait.md, "Floor rules".
 
     For every frame a small least-squares IK changes the pelvis height and the sagittal angles of
     both legs (:data:`DS_JOINTS`) as little as possible (1° of change costs as much as 1 mm of
     floor error) so that (i) the lowest sphere of each loaded foot is on the ground, weighted by the
-    foot's recorded load (full at :data:`DS_FULL_LOAD_BW` of body weight), (ii) no sphere is
-    below it, (iii) in the middle of each recorded swing (20–80 % of it, weight sin² rising to 1 at
-    mid-swing) the swinging foot's lowest sphere is at least ``clearance_m`` above the ground. With
-    ``deflection`` the loaded foot's target depth is the static deflection of its spheres under the
-    recorded load (scaled by the body-weight ratio; :func:`static_sinking_m` with k =
-    :func:`foot_contact_stiffness_N_per_m`), in place of the placement penetration ``pen`` (added
-    to it, every touching sphere would carry k·pen = 200 N more than the record: measured, the
-    reference then asked 1247 N of the left foot in single stance where the scaled record has
-    860 N, and 1420 N of the flat right foot at 0.78 s for 824 N): a heel alone under body weight
-    sinks 8 mm, about half the swing toe's clearance. With ``com_target_m`` (per frame, m; see
-    :func:`recorded_com_height_m`) every frame also has (iv) the whole-body centre of mass at that
+    foot's recorded load (full at ``DS_FULL_LOAD_BW`` of body weight), (ii) no sphere is below it,
+    (iii) in the middle of each recorded swing (20–80 % of it, weight sin² rising to 1 at
+    mid-swing) the swinging foot's lowest sphere is at least ``clearance_m`` (m) above the ground.
+    With ``deflection`` the loaded foot's target depth is the static deflection of its spheres under
+    the recorded load (scaled by the body-weight ratio; :func:`static_sinking_m` with k =
+    :func:`foot_contact_stiffness_N_per_m`) in place of the placement penetration ``pen`` (m). With
+    ``com_target_m`` (per frame, m) every frame also has (iv) the whole-body centre of mass at that
     height (1 mm of it costs as much as 1 mm of floor error). With ``pitch_target_deg`` ((n, 2),
-    right/left; :func:`recorded_foot_pitch_deg`) each loaded foot's calcn pitch relative to its
-    pitch in the neutral posture (all coordinates 0: the foot flat) follows the subject's, weighted
-    by the foot's load (1° costs as much as 1 mm of floor error). The
-    correction is then smoothed in time (Gaussian, ``smooth_s``) so that it does not switch on and
-    off within a frame. Returns a summary (max changes, floor errors)."""
+    right/left) each loaded foot's calcn pitch relative to its pitch in the neutral posture (the
+    foot flat) follows the subject's, weighted by the foot's load (1° costs as 1 mm). The correction
+    is then smoothed in time (Gaussian, ``smooth_s``, s) so that it does not switch on and off
+    within a frame. Returns a summary (max changes, floor errors)."""
     names = fb.coordinates
     ity = names.index("pelvis_ty")
     ij = [names.index(n) for n in DS_JOINTS]

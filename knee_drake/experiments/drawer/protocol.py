@@ -1,0 +1,127 @@
+"""The drawer protocol: the sub-tests of a drawer config (conditions × axial torques × angles, then
+the sectioning ones), each sub-test's phase times, flexion schedule and load profiles, the load
+point (tibial tuberosity) and the thesis values the battery is compared with. Times in s, angles
+in deg, loads in N / N·m. The rig and procedure: docs/drawer_findings.md."""
+
+from __future__ import annotations
+
+import copy
+import csv
+
+import numpy as np
+
+from knee_drake.errors import KneeDrakeError
+from knee_drake.ligaments import CONDITIONS
+from knee_drake.loading import FlexionSchedule, LoadProfile
+
+
+#: Lenhart fibres whose tibial insertions define the tibial tuberosity.
+TUBEROSITY_FIBRES = ("PT1", "PT2", "PT3", "PT4", "PT5", "PT6")
+#: Averaging window of the unloaded and loaded states (s).
+AVERAGE_WINDOW_S = 0.1
+#: A state counts as settled when the reference point moves less than this (mm) and the tibia
+#: rotates less than this (deg) within the averaging window.
+SETTLED_MM = 0.1
+SETTLED_DEG = 0.5
+#: Thesis values (MISSION.md §6) for the comparisons of the anterior-drawer battery.
+THESIS_ANGLES = (0.0, 30.0, 60.0, 90.0)
+THESIS_TRANSLATION_MM = {"intact": (0.9, 3.2, 2.9, 2.1), "no_acl": (5.1, 9.0, 7.3, 8.1)}
+CONDITION_CODES = {name: i for i, name in enumerate(CONDITIONS)}
+
+
+def tuberosity_point_m(anatomy) -> np.ndarray:
+    """The tibial tuberosity in the tibia frame (m): mean tibial insertion of PT1–PT6."""
+    path = anatomy.folder / "ligament_fibres.csv"
+    pts = []
+    if path.is_file():
+        with open(path, newline="") as f:
+            for row in csv.DictReader(f):
+                if row["name"] in TUBEROSITY_FIBRES:
+                    pts.append([float(row[f"tibia_{a}_mm"]) for a in "xyz"])
+    if len(pts) != len(TUBEROSITY_FIBRES):
+        raise KneeDrakeError(f"drawer.load_point_mm: anatomy {anatomy.name!r} has no patellar-tendon "
+                             f"fibres {', '.join(TUBEROSITY_FIBRES)} in {path.name}; give the point explicitly")
+    return 1e-3 * np.mean(np.array(pts), axis=0)
+
+
+def torques_of(cfg) -> list[float]:
+    """The axial torques (N·m) of the sub-tests: ``axial_torques_N_m`` or the single ``axial_torque_N_m``."""
+    return [float(t) for t in cfg.axial_torques_N_m] or [float(cfg.axial_torque_N_m)]
+
+
+def subtests(cfg) -> list[dict]:
+    """Every sub-test of a drawer config, in run order."""
+    out = []
+    for cond in cfg.conditions:
+        for tq in torques_of(cfg):
+            for flex in cfg.flexion_deg:
+                out.append({"test": len(out), "condition": cond, "axial_torque_N_m": tq, "flexion_deg": float(flex)})
+    return out
+
+
+def protocol(cfg, flexion_deg: float, torque_N_m: float) -> dict:
+    """Phase end times (s) of one sub-test, its flexion schedule and load profiles."""
+    sign = 1.0 if cfg.direction == "anterior" else -1.0
+    target = np.radians(flexion_deg)
+    rate = np.radians(cfg.flexion_rate_deg_per_s) * (1.0 if target >= 0 else -1.0)
+    t0 = cfg.settle_s
+    t_at = t0 + abs(target / rate) if target else t0
+    t_settled = t_at + cfg.settle_s
+    t_foot = t_settled + (2.0 * cfg.torque_ramp_s if torque_N_m else 0.0)
+    foot = getattr(cfg, "restraint", "flexion") == "foot"
+    t_ref = t_foot + (cfg.foot_settle_s if foot else 0.0)
+    t_loaded = t_ref + cfg.ramp_s
+    t_hold = t_loaded + cfg.hold_s
+    knots = [(0.0, 0.0), (t_ref, 0.0), (t_loaded, sign * cfg.load_N), (t_hold, sign * cfg.load_N)]
+    t_end = t_hold
+    t_rev = t_rev_hold = None
+    if cfg.bidirectional:
+        t_rev = t_hold + 2.0 * cfg.ramp_s
+        t_rev_hold = t_rev + cfg.hold_s
+        knots += [(t_rev, -sign * cfg.load_N), (t_rev_hold, -sign * cfg.load_N)]
+        t_end = t_rev_hold
+    phases = [(t0, "hold", 0.0)]
+    if target:
+        phases.append((t_at, "ramp", (0.0, rate, target)))
+    if foot:  # the foot hold takes over at t_foot: the flexion rig lets go
+        phases += [(t_foot, "hold", target), (t_end, "free", None)]
+    else:
+        phases.append((t_end, "hold", target))
+    torque = LoadProfile([(0.0, 0.0), (t_settled, 0.0), (t_settled + cfg.torque_ramp_s, torque_N_m)])
+    f = lambda x: None if x is None else float(x)  # noqa: E731 - plain floats for the JSON summary
+    return {"t_at": f(t_at), "t_settled": f(t_settled), "t_foot": f(t_foot) if foot else None, "t_ref": f(t_ref), "t_loaded": f(t_loaded),
+            "t_hold": f(t_hold), "t_reverse": f(t_rev), "t_reverse_hold": f(t_rev_hold), "t_end": f(t_end), "sign": sign,
+            "schedule": FlexionSchedule(phases), "force": LoadProfile(knots), "torque": torque}
+
+
+def scenario_for(scenario, condition: str):
+    """A copy of the scenario with the knee's ligament condition ``condition``."""
+    s = copy.deepcopy(scenario)
+    s.knee.ligaments.condition = condition
+    return s
+
+
+def find_row(rows, condition, flexion, torque=0.0):
+    """The summary row of (condition, flexion deg, axial torque N·m), or None."""
+    for r in rows:
+        if r["condition"] == condition and abs(r["flexion_deg"] - flexion) < 1e-9 and abs(r["axial_torque_N_m"] - torque) < 1e-9:
+            return r
+    return None
+
+
+def sectioning_subtests(cfg, force_rows: list[dict], first_index: int) -> list[dict]:
+    """The displacement-controlled sub-tests of ``drawer.sectioning``: per angle and listed knee,
+    the target = the load point's translation in the intact knee's neutral force test there."""
+    out = []
+    for flex in (cfg.flexion_deg if cfg.sectioning else ()):
+        ref = find_row(force_rows, "intact", float(flex))
+        zero = None
+        if cfg.sectioning_zero == "intact":  # Butler: the same origin, the specimen stays clamped
+            zero = dict(ref["zero_W"])
+            if ref.get("foot_hold"):
+                zero["ankle_X_W"] = ref["foot_hold"]["ankle_X_W"]
+        for cond in cfg.sectioning:
+            out.append({"test": first_index + len(out), "condition": cond, "axial_torque_N_m": 0.0,
+                        "flexion_deg": float(flex), "control": "displacement",
+                        "target_translation_mm": ref["load_point_translation_mm"], "zero": zero})
+    return out
