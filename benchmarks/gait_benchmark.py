@@ -24,7 +24,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 def _measure(scenario_file, overrides, repeats):
     from knee_drake.gait import experiment as gait
-    from knee_drake.scenarios import load_and_validate
+    from knee_drake.app.scenarios import load_and_validate
 
     best = None
     for _ in range(repeats):
@@ -47,7 +47,7 @@ def main(argv=None):
     p.add_argument("--repeats", type=int, default=2)
     args = p.parse_args(argv)
     from knee_drake.gait.recording import recorded_events
-    from knee_drake.scenarios import load_scenario
+    from knee_drake.app.scenarios import load_scenario
 
     cycle = recorded_events(load_scenario(REPO / "scenarios" / "gait_acl.yaml").gait)["cycle"]["duration_s"]
     load0 = os.getloadavg()

@@ -15,10 +15,10 @@ import pytest
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
+from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate, load_scenario, validate_scenario
+from knee_drake.build.fullbody import FULLBODY_DIR, PELVIS_COORDS, WALK_DIR, add_full_body, load_model_data
+from knee_drake.data.gait_data import read_mot, read_trc
 from knee_drake.errors import KneeDrakeError
-from knee_drake.fullbody import FULLBODY_DIR, PELVIS_COORDS, WALK_DIR, add_full_body, load_model_data
-from knee_drake.gait_data import read_mot, read_trc
-from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate, load_scenario, validate_scenario
 
 IK = WALK_DIR / "subject01_walk1_ik.mot"
 GRF = WALK_DIR / "subject01_walk1_grf.mot"

@@ -7,7 +7,7 @@ simulation with the knee muscles walks one full gait cycle (right heel strike to
 strike) without falling for intact / no_aacl / no_acl, keeping |adduction| < 9° in stance; without
 the muscles the passive knee does not (the documented finding). The recorded IK ends at 1.6 s,
 before the next right heel strike (1.853 s): the scenario continues it periodically
-(knee_drake.gait_continuation, tests/test_gait_continuation.py)."""
+(knee_drake.model.gait_continuation, tests/test_gait_continuation.py)."""
 
 from __future__ import annotations
 
@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
 
 
 def _body(overrides=()):
-    from knee_drake.fullbody import add_full_body
-    from knee_drake.knee import knee_plant_config
+    from knee_drake.build.fullbody import add_full_body
+    from knee_drake.build.knee import knee_plant_config
 
     sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", list(overrides))
     b = DiagramBuilder()
@@ -32,7 +32,7 @@ def _body(overrides=()):
 def test_detailed_knee_attachment_frames_mass_contact():
     from pydrake.multibody.tree import JacobianWrtVariable
 
-    from knee_drake.knee import IDX_FLEXION
+    from knee_drake.model.kinematics import IDX_FLEXION
 
     sc, fb = _body()
     plant = fb.plant

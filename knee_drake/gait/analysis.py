@@ -7,11 +7,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from knee_drake import targets
+from knee_drake.build.fullbody import WALK_DIR
+from knee_drake.data import targets
+from knee_drake.data.gait_data import SUBJECT01_MASS_KG, read_mot
 from knee_drake.errors import KneeDrakeError
-from knee_drake.fullbody import WALK_DIR
 from knee_drake.gait.recording import EVENT_THRESHOLD_N, G, continuation_for
-from knee_drake.gait_data import SUBJECT01_MASS_KG, read_mot
 
 
 def target_model(scenario):

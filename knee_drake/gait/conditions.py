@@ -12,13 +12,13 @@ import time
 import numpy as np
 
 from knee_drake.errors import KneeDrakeError, SimulationFailed
+from knee_drake.experiments.result import ExperimentResult
 from knee_drake.gait.analysis import analyse_cycle, condition_comparisons
 from knee_drake.gait.detailed_knee import KNEE_MUSCLES, DetailedKnee, KneeGaitInstrument, tone_profile
 from knee_drake.gait.figures import condition_figures
 from knee_drake.gait.recording import recorded_events
 from knee_drake.gait.reference import reference_motion_description
 from knee_drake.gait.tracking import run_forward, run_tracking
-from knee_drake.runs import ExperimentResult
 
 
 def _with_condition(scenario, condition):

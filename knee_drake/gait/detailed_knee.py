@@ -1,5 +1,5 @@
 """The detailed right knee in gait, in one place: attaching the ``knee`` section's model inside the
-full body (:func:`add_detailed_body`, :func:`knee_drake.knee.attach_knee` via ``add_full_body``),
+full body (:func:`add_detailed_body`, :func:`knee_drake.build.knee.attach_knee` via ``add_full_body``),
 its forces and logs in the tracking run (:class:`DetailedKnee`, the ``knee`` of
 :func:`knee_drake.gait.tracking.run_tracking`), its results (JCS angles, translation, ligament and
 contact forces), the knee-loads instrument, and the muscles crossing the knee (lines, geometry on
@@ -14,13 +14,16 @@ import dataclasses
 import numpy as np
 from pydrake.systems.primitives import LogVectorOutput
 
-from knee_drake.contact import COMPARTMENTS, PER_COMPARTMENT
-from knee_drake.fullbody import DEFAULT_GAINS, add_full_body
+from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario
+from knee_drake.build.fullbody import DEFAULT_GAINS, add_full_body
+from knee_drake.build.knee import knee_plant_config
+from knee_drake.data.gait_data import SUBJECT01_MASS_KG
+from knee_drake.experiments import passive_flexion
 from knee_drake.gait.analysis import target_model
 from knee_drake.gait.recording import G, foot_load_weights
-from knee_drake.gait_data import SUBJECT01_MASS_KG
-from knee_drake.kinematics import reference_point_translation
-from knee_drake.knee import knee_plant_config
+from knee_drake.model.kinematics import reference_point_translation
+from knee_drake.model.ligaments import ligament_set as load_ligament_set  # (ligament_set is a parameter name here)
+from knee_drake.systems.contact import COMPARTMENTS, PER_COMPARTMENT
 from knee_drake.systems.gait_sensors import KneeLoads
 from knee_drake.systems.gait_servos import KneeFlexionServo
 from knee_drake.systems.knee_muscles import SHORT_RANGE_GAMMA, KneeCocontraction, KneeMuscles
@@ -133,7 +136,7 @@ def knee_results(fb, X, times, table, knee_logs, context, ligament_set: str = "b
     if ligament_set != "bundles12":
         # With a fibre set (knee.ligaments.set: lenhart_fibres) the plotted thesis bundles are the
         # sums of their fibres (bundles12 has these columns already).
-        _, groups = knee.anatomy.ligament_set(ligament_set)
+        _, groups = load_ligament_set(knee.anatomy, ligament_set)
         for bundle in ("aACL", "pACL", "LCL", "aMCL"):
             cols = [j for j, n in enumerate(names) if n in groups.get(bundle, ())]
             if f"force_{bundle}_N" not in table and cols:
@@ -264,9 +267,6 @@ def passive_path(knee_config):
     passive_flexion_quasistatic.yaml with this knee's anatomy and articular model). The knee
     muscles are "trained" on it: whatever the condition, they act as trained on the normal knee
     (the thesis's §5 explanation of its ACL findings)."""
-    from knee_drake.experiments import passive_flexion
-    from knee_drake.scenarios import SCENARIOS_DIR, load_scenario
-
     key = (knee_config.anatomy, knee_config.articular)
     if key not in _PASSIVE_PATH_CACHE:
         sc = load_scenario(SCENARIOS_DIR / "passive_flexion_quasistatic.yaml", ["output.plots=false"])

@@ -7,11 +7,11 @@ findings: docs/gait.md."""
 from __future__ import annotations
 
 from knee_drake.errors import KneeDrakeError
+from knee_drake.experiments.result import ExperimentResult
 from knee_drake.gait.conditions import run_conditions
 from knee_drake.gait.detailed_knee import DetailedKnee
 from knee_drake.gait.standing import run_standing, run_standing_detailed
 from knee_drake.gait.tracking import run_forward, run_tracking
-from knee_drake.runs import ExperimentResult
 
 
 def run(scenario, progress=None) -> ExperimentResult:

@@ -4,9 +4,9 @@ detailed knee. Inputs are the runs' time series (columns in deg, mm, N, N·m).""
 
 from __future__ import annotations
 
-from knee_drake.fullbody import WALK_DIR
+from knee_drake.build.fullbody import WALK_DIR
+from knee_drake.data.gait_data import SUBJECT01_MASS_KG, read_mot
 from knee_drake.gait.recording import G
-from knee_drake.gait_data import SUBJECT01_MASS_KG, read_mot
 
 
 def _pyplot():

@@ -12,11 +12,11 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.optimize import brentq, least_squares, minimize_scalar
 
+from knee_drake.build.fullbody import FULLBODY_DIR
+from knee_drake.data.gait_data import SUBJECT01_MASS_KG
 from knee_drake.errors import KneeDrakeError
-from knee_drake.fullbody import FULLBODY_DIR
 from knee_drake.gait.recording import (EVENT_THRESHOLD_N, continuation_for, foot_load_weights, full_load_fraction,
                                        recorded_events)
-from knee_drake.gait_data import SUBJECT01_MASS_KG
 
 
 #: Joints the floor rules may change (sagittal plane of both legs).

@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from knee_drake.build.fullbody import WALK_DIR
+from knee_drake.data.gait_data import SUBJECT01_MASS_KG, read_mot, read_trc
 from knee_drake.errors import KneeDrakeError
-from knee_drake.fullbody import WALK_DIR
-from knee_drake.gait_continuation import PeriodicContinuation, continue_periodically
-from knee_drake.gait_data import SUBJECT01_MASS_KG, read_mot, read_trc
+from knee_drake.model.gait_continuation import PeriodicContinuation, continue_periodically
 
 
 #: Standard gravity (m/s²), as the plant's.
@@ -19,7 +19,7 @@ G = 9.81
 
 def load_ik(cfg, t_end=None):
     """The recorded IK table; with ``gait.continuation: periodic`` continued (one right gait cycle
-    of the measured GRF as the period, :mod:`knee_drake.gait_continuation`) to ``t_end`` (s)."""
+    of the measured GRF as the period, :mod:`knee_drake.model.gait_continuation`) to ``t_end`` (s)."""
     path = WALK_DIR / cfg.ik_file
     table = read_mot(path)
     pc = continuation_for(cfg)
@@ -29,7 +29,7 @@ def load_ik(cfg, t_end=None):
 
 
 def continuation_for(cfg):
-    """The :class:`~knee_drake.gait_continuation.PeriodicContinuation` of ``gait.continuation:
+    """The :class:`~knee_drake.model.gait_continuation.PeriodicContinuation` of ``gait.continuation:
     periodic`` (period: the recorded right heel strike to the next, from the GRF), else None."""
     if cfg.continuation == "none":
         return None

@@ -10,8 +10,8 @@ import copy
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlantConfig
 
+from knee_drake.build.fullbody import PELVIS_COORDS
 from knee_drake.errors import KneeDrakeError
-from knee_drake.fullbody import PELVIS_COORDS
 from knee_drake.gait.ground import com_forward_rule, com_path_m, ground_rules, subtalar_level_in_stance, toes_flat_in_stance
 from knee_drake.gait.recording import (belt_speed, continuation_for, foot_load_weights, load_ik, recorded_com_forward_m,
                                        recorded_com_height_m, recorded_foot_pitch_deg, recorded_toe_clearance_mm)

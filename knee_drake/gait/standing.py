@@ -9,14 +9,14 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from knee_drake.contact import PER_COMPARTMENT
-from knee_drake.fullbody import add_full_body
+from knee_drake.build.fullbody import add_full_body
+from knee_drake.experiments.result import ExperimentResult
 from knee_drake.gait.detailed_knee import add_detailed_body, add_standing_knee_systems
 from knee_drake.gait.figures import standing_detailed_figure, standing_figures
 from knee_drake.gait.recording import G
 from knee_drake.gait.reference import plant_config_for
 from knee_drake.gait.tracking import log_foot_forces, simulate
-from knee_drake.runs import ExperimentResult
+from knee_drake.systems.contact import PER_COMPARTMENT
 
 
 def standing_posture(fb, pen_m: float) -> dict:

@@ -17,14 +17,14 @@ from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 from scipy.interpolate import CubicSpline
 
-from knee_drake import targets
+from knee_drake.build.fullbody import PELVIS_COORDS, add_full_body
+from knee_drake.data import targets
 from knee_drake.errors import KneeDrakeError, SimulationFailed
-from knee_drake.fullbody import PELVIS_COORDS, add_full_body
+from knee_drake.experiments.result import ExperimentResult
 from knee_drake.gait.analysis import id_comparison, measured_grf_peaks, two_peaks
 from knee_drake.gait.figures import tracking_figures
 from knee_drake.gait.recording import G, belt_speed, foot_load_weights
 from knee_drake.gait.reference import plant_config_for, reference_motion
-from knee_drake.runs import ExperimentResult
 from knee_drake.systems.gait_sensors import FootForces, gait_monitor
 from knee_drake.systems.gait_servos import PelvisMarker
 

@@ -10,7 +10,7 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import FixedOffsetFrame, LinearBushingRollPitchYaw
 
-from knee_drake.loading import TibialLoad
+from knee_drake.systems.loading import TibialLoad
 
 
 #: Foot hold: the ankle's distance below the knee over the tibia COM's, from the repository's
@@ -54,7 +54,7 @@ class FootHold:
         self.engaged_at_s = None
 
     def add(self, plant, femur, tibia):
-        """``before_finalize`` hook of :func:`knee_drake.knee.add_knee`."""
+        """``before_finalize`` hook of :func:`knee_drake.build.knee.add_knee`."""
         self.point_T = ankle_point_m(tibia, self.distance_m)
         X_TC = RigidTransform(RotationMatrix(R_TIBIA_FOOT), self.point_T)
         self.frame_ankle = plant.AddFrame(FixedOffsetFrame("foot_ankle", tibia.body_frame(), X_TC))
@@ -104,7 +104,7 @@ class DisplacementDrawer(TibialLoad):
     """A displacement-controlled drawer: a servo force at ``point_T_m`` (tibia frame, m) along a
     world-fixed direction that drives the point's displacement along that direction from a zero
     position. Disengaged (zero force) until :meth:`engage` sets the zero, the direction and the
-    ramp of the target. Same ports and logging as :class:`~knee_drake.loading.TibialLoad`
+    ramp of the target. Same ports and logging as :class:`~knee_drake.systems.loading.TibialLoad`
     (``load`` = [force along the direction x ``sign`` N, 0, force_x_W, force_y_W, force_z_W])
     plus the input ``body_spatial_velocities``. ``weight_support``: as in ``TibialLoad``."""
 

@@ -12,7 +12,7 @@ from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
-from knee_drake.kinematics import R_from_jcs, jcs_angles
+from knee_drake.model.kinematics import R_from_jcs, jcs_angles
 
 
 #: Short-range stiffness of active muscle, k = gamma * F / l_opt (Rack & Westbury 1974; Cui et

@@ -14,7 +14,7 @@ from knee_drake.experiments.drawer.figures import drawer_figures
 from knee_drake.experiments.drawer.protocol import sectioning_subtests, subtests
 from knee_drake.experiments.drawer.subtest import run_subtest
 from knee_drake.experiments.drawer.summary import summarise
-from knee_drake.runs import ExperimentResult
+from knee_drake.experiments.result import ExperimentResult
 
 
 def run(scenario, progress=None, meshcat=None) -> ExperimentResult:

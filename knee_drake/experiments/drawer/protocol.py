@@ -11,8 +11,8 @@ import csv
 import numpy as np
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.ligaments import CONDITIONS
-from knee_drake.loading import FlexionSchedule, LoadProfile
+from knee_drake.model.ligaments import CONDITIONS
+from knee_drake.systems.loading import FlexionSchedule, LoadProfile
 
 
 #: Lenhart fibres whose tibial insertions define the tibial tuberosity.

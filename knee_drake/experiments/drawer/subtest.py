@@ -13,14 +13,14 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.primitives import LogVectorOutput
 
-from knee_drake.equilibrium import balance_of, tibia_wrenches
+from knee_drake.build.equilibrium import balance_of, tibia_wrenches
+from knee_drake.build.simulation import build_knee_sim, knee_kinematics, logged, simulate, timeseries_table
 from knee_drake.errors import SimulationFailed
 from knee_drake.experiments.drawer.protocol import (AVERAGE_WINDOW_S, CONDITION_CODES, SETTLED_DEG, SETTLED_MM, protocol,
                                                     scenario_for, tuberosity_point_m)
-from knee_drake.ligaments import lenhart_group
-from knee_drake.loading import TibialLoad
-from knee_drake.simulation import build_knee_sim, knee_kinematics, logged, simulate, timeseries_table
+from knee_drake.model.ligaments import lenhart_group
 from knee_drake.systems.drawer_rig import DisplacementDrawer, FootHold
+from knee_drake.systems.loading import TibialLoad
 
 
 @dataclass
@@ -204,7 +204,7 @@ def measure(run: SubtestRun, phases: dict, table: dict, logs: dict) -> dict:
     table["translation_tibial_proximal_mm"] = tib[:, 1]
     table["translation_tibial_lateral_mm"] = tib[:, 2]
     # The load point's own translation along the same axis: the displacement a sectioning test
-    # (knee_drake.experiments.sectioning) holds.
+    # (knee_drake.experiments.drawer.sectioning) holds.
     p_load_F = p + R @ np.asarray(handles["point"])
     table["translation_load_point_mm"] = 1e3 * (p_load_F - p_load_F[w_ref].mean(axis=0)) @ axes_ref[:, 0]
     ref_ant = mean_at("ref_anterior_mm", pr["t_ref"])

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from knee_drake import targets
+from knee_drake.data import targets
 from knee_drake.experiments.drawer.protocol import CONDITION_CODES, THESIS_ANGLES, find_row, torques_of
 from knee_drake.experiments.drawer.sectioning import share_summary
 from knee_drake.systems.drawer_rig import (FOOT_FORCE_DAMPING_N_S_PER_M, FOOT_FREE_ROTATION_DAMPING_N_M_S_PER_RAD,
