@@ -11,7 +11,8 @@ import csv
 import numpy as np
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.model.ligaments import CONDITIONS
+from knee_drake.data.anatomy import load_anatomy
+from knee_drake.model.ligaments import CONDITIONS, ligament_set
 from knee_drake.systems.loading import FlexionSchedule, LoadProfile
 
 
@@ -95,10 +96,36 @@ def protocol(cfg, flexion_deg: float, torque_N_m: float) -> dict:
 
 
 def scenario_for(scenario, condition: str):
-    """A copy of the scenario with the knee's ligament condition ``condition``."""
+    """The scenario of one sub-test: ``condition`` (drawer.conditions / drawer.sectioning) and the
+    scenario's ligament edits, without the edits of bundles that condition removes.
+
+    The rule (README "Parameter studies"): a sub-test's condition wins. An edit (graft, rescale,
+    offset, removal) whose every element the condition removes is not applied there — the
+    sub-test measures the knee *without* that bundle, e.g. the sectioning sub-test of a grafted
+    knee cuts the graft and so measures the graft's share. Returns ``(scenario, not_applied)``,
+    ``not_applied`` = ``["ligaments.edits[i] (bundle X)", ...]``, which the sub-test's summary row
+    records as ``edits_not_applied``."""
     s = copy.deepcopy(scenario)
     s.knee.ligaments.condition = condition
-    return s
+    edits = list(s.knee.ligaments.edits)
+    if not edits or not CONDITIONS.get(condition):
+        return s, []
+    elements, groups = ligament_set(load_anatomy(s.knee.anatomy), s.knee.ligaments.set)
+    names = {b.name for b in elements}
+
+    def members(name):
+        return {name} if name in names else set(groups.get(name, ()))
+
+    removed = set().union(*(members(n) for n in CONDITIONS[condition]))
+    kept, not_applied = [], []
+    for i, e in enumerate(edits):
+        m = members(e.bundle)
+        if m and m <= removed:
+            not_applied.append(f"ligaments.edits[{i}] (bundle {e.bundle})")
+        else:
+            kept.append(e)
+    s.knee.ligaments.edits = kept
+    return s, not_applied
 
 
 def find_row(rows, condition, flexion, torque=0.0):
