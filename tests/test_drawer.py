@@ -12,12 +12,14 @@ import numpy as np
 import pytest
 
 import regression
-from knee_drake.errors import KneeDrakeError
-from knee_drake.experiments import drawer
+from knee_drake.app.scenarios import LigamentsConfig, load_scenario_text, validate_scenario
 from knee_drake.build.knee import build_bundles
 from knee_drake.data.anatomy import load_anatomy
-from knee_drake.app.scenarios import LigamentsConfig, load_scenario_text, validate_scenario
+from knee_drake.errors import KneeDrakeError
+from knee_drake.experiments.drawer import experiment as drawer
+from knee_drake.experiments.drawer.protocol import scenario_for, tuberosity_point_m
 from knee_drake.model.ligaments import LigamentEdit
+from knee_drake.systems.drawer_rig import ankle_point_m
 
 SHORT = "settle_s: 0.3, ramp_s: 0.3, hold_s: 1.0, flexion_rate_deg_per_s: 90.0"
 #: Static equilibrium at the held load: |sum of all forces on the tibia| relative to the largest
@@ -119,7 +121,7 @@ def test_bad_drawer_fields_are_named():
 
 
 def test_tuberosity_point_is_anterior_and_below_the_plateau():
-    p = drawer.tuberosity_point_m(load_anatomy("lenhart2015")) * 1e3
+    p = tuberosity_point_m(load_anatomy("lenhart2015")) * 1e3
     assert 30.0 < p[0] < 40.0  # anterior tibial surface
     assert -60.0 < p[1] < -40.0  # below the plateau (cartilage top y ~ -18 mm)
 
@@ -128,7 +130,7 @@ def test_edits_apply_in_drawer_runs():
     """A surgery edit reaches the bundles of every sub-test (graft twice as stiff)."""
     s = _scenario("flexion_deg: [30], conditions: [intact]",
                   ", knee: {ligaments: {edits: [{bundle: pACL, stiffness_scale: 2}]}}")
-    sc, not_applied = drawer._scenario_for(s, "intact")
+    sc, not_applied = scenario_for(s, "intact")
     assert not_applied == []
     anatomy = load_anatomy("lenhart2015")
     base = {b.name: b for b in build_bundles(anatomy, LigamentsConfig())}
@@ -144,18 +146,18 @@ def test_a_sub_test_condition_wins_over_edits_of_the_bundles_it_removes():
     s = _scenario("flexion_deg: [30], conditions: [intact], sectioning: [no_acl]",
                   ", knee: {ligaments: {edits: [{bundle: aACL, slack_length_scale: 0.95}, "
                   "{bundle: pACL, tibia_offset_mm: [5, 0, 0]}, {bundle: LCL, stiffness_scale: 2}]}}")
-    sc, not_applied = drawer._scenario_for(s, "no_acl")
+    sc, not_applied = scenario_for(s, "no_acl")
     assert not_applied == ["ligaments.edits[0] (bundle aACL)", "ligaments.edits[1] (bundle pACL)"]
     assert [e.bundle for e in sc.knee.ligaments.edits] == ["LCL"] and sc.knee.ligaments.condition == "no_acl"
     names = {b.name for b in build_bundles(load_anatomy("lenhart2015"), sc.knee.ligaments)}
     assert "aACL" not in names and "LCL" in names  # builds: no "already removed" error
-    sc, not_applied = drawer._scenario_for(s, "no_aacl")  # the pACL edit stays
+    sc, not_applied = scenario_for(s, "no_aacl")  # the pACL edit stays
     assert not_applied == ["ligaments.edits[0] (bundle aACL)"]
     assert [e.bundle for e in s.knee.ligaments.edits] == ["aACL", "pACL", "LCL"]  # the input is untouched
     fibres = _scenario("flexion_deg: [30], conditions: [intact]",
                        ", knee: {ligaments: {set: lenhart_fibres, edits: [{bundle: ACLam1, stiffness_scale: 2}, "
                        "{bundle: MCLs, stiffness_scale: 2}]}}")
-    sc, not_applied = drawer._scenario_for(fibres, "no_acl")
+    sc, not_applied = scenario_for(fibres, "no_acl")
     assert not_applied == ["ligaments.edits[0] (bundle ACLam1)"] and sc.knee.ligaments.edits[0].bundle == "MCLs"
 
 
@@ -205,7 +207,7 @@ def test_ankle_point_is_on_the_long_axis_a_shank_below_the_knee():
     sc = Scenario()
     seen = {}
     add_knee(DiagramBuilder(), sc.knee, sc.plant_config,
-             before_finalize=lambda plant, femur, tibia: seen.update(p=drawer.ankle_point_m(tibia)))
+             before_finalize=lambda plant, femur, tibia: seen.update(p=ankle_point_m(tibia)))
     p = seen["p"] * 1e3
     assert p[0] == pytest.approx(6.0) and p[2] == pytest.approx(0.0)  # through the tibia COM
     assert 350.0 < -p[1] < 420.0  # 399 mm: full-body model's knee->ankle / COM ratio x 173 mm
@@ -263,7 +265,7 @@ def test_foot_hold_rotational_drawer_locks_the_rotated_pose():
 
 
 # ---------------------------------------------------------------------------
-# Sequential sectioning (drawer.sectioning; knee_drake.experiments.sectioning)
+# Sequential sectioning (drawer.sectioning; knee_drake.experiments.drawer.sectioning)
 # ---------------------------------------------------------------------------
 
 #: The intact knee driven to its own 100 N translation must need 100 N again (the static state is
@@ -313,7 +315,7 @@ def test_displacement_servo_force_law_and_weight_support():
     hand does (the rig of the sectioning sub-test must be the force test's)."""
     from knee_drake.build.knee import add_knee
     from knee_drake.app.scenarios import Scenario
-    from knee_drake.experiments.sectioning import SERVO_KP_N_PER_M, DisplacementDrawer
+    from knee_drake.systems.drawer_rig import SERVO_KP_N_PER_M, DisplacementDrawer
     from pydrake.systems.framework import DiagramBuilder
 
     sc = Scenario()
