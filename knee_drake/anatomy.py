@@ -42,7 +42,7 @@ def find_anatomy_folder(name: str, root: Path | None = None) -> Path | None:
     return None
 
 #: Articular variants and the SDF file each one loads.
-ARTICULAR_VARIANTS = ("spherical", "constraint_based", "mesh")
+ARTICULAR_VARIANTS = ("spherical", "constraint_based", "mesh", "cartilage")
 
 
 def available_anatomies() -> list[str]:

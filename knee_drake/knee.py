@@ -33,7 +33,8 @@ R_WORLD_FEMUR_SUPINE = RotationMatrix(np.array([[0.0, -1.0, 0.0],
                                                 [1.0, 0.0, 0.0]]))
 
 #: Contact model each articular variant needs.
-CONTACT_MODEL = {"spherical": "point", "constraint_based": "point", "mesh": "hydroelastic_with_fallback"}
+CONTACT_MODEL = {"spherical": "point", "constraint_based": "point", "mesh": "hydroelastic_with_fallback",
+                 "cartilage": "hydroelastic_with_fallback"}
 
 #: Indices of the JCS coordinates within the joint's 6 positions / velocities.
 #: positions q = [internal, adduction, flexion, tx, ty, tz] (rpy angles, then translation in the

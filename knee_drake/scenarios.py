@@ -51,7 +51,7 @@ SDF_DIR = paths.SDF_ROOT
 SCENARIOS_DIR = paths.SCENARIOS_DIR
 
 CONDITIONS = ("intact", "no_acl", "no_aacl", "no_pcl")
-ARTICULAR_MODELS = ("spherical", "constraint_based", "mesh")
+ARTICULAR_MODELS = ("spherical", "constraint_based", "mesh", "cartilage")
 PASSIVE_FLEXION_MODES = ("gravity", "quasi_static")
 DRAWER_DIRECTIONS = ("anterior", "posterior")
 DRAWER_RESTRAINTS = ("flexion", "foot")
@@ -89,7 +89,8 @@ class KneeConfig:
 
     # A folder under sdf/ holding ligaments.csv, contact.yaml, body.yaml, SDF, meshes.
     anatomy: str = "lenhart2015"
-    # spherical (M1) | constraint_based (M2) | mesh (hydroelastic meshes).
+    # spherical (M1) | constraint_based (M2) | mesh (hydroelastic meshes, stand-in femoral layer) |
+    # cartilage (the mesh knee with the Lenhart femoral cartilage, sdf/lenhart2015/README_cartilage.md).
     articular: str = "spherical"
     # constraint_based only: which traced mechanism made the condyles (knee_drake.constraint_model):
     # thesis_4link (knee_constraint_based.sdf, the thesis's) | mesh_isometric (fibres isometric

@@ -522,6 +522,11 @@ mesh:
   contact_model: hydroelastic_with_fallback
   discrete_contact_approximation: sap
   adjacent_bodies_collision_filters: false
+cartilage:  # knee_mesh.sdf with the Lenhart femoral cartilage (tools/make_cartilage_meshes.py)
+  sdf: knee_cartilage.sdf
+  contact_model: hydroelastic_with_fallback
+  discrete_contact_approximation: sap
+  adjacent_bodies_collision_filters: false
 """
 
 

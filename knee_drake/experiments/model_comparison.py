@@ -226,7 +226,7 @@ def _figures(grids, models, trace=None, subject=None):
 
     from knee_drake.plotting import plot_subject_frames
 
-    style = {"spherical": "b-", "constraint_based": "r--", "mesh": "g-."}
+    style = {"spherical": "b-", "constraint_based": "r--", "mesh": "g-.", "cartilage": "m:"}
     figs = {}
     specs = [("fig4_4_rotations", [("internal_rotation_deg", "internal (+) rotation (deg)"),
                                    ("adduction_deg", "adduction (+) (deg)")]),
