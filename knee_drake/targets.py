@@ -95,6 +95,30 @@ TARGETS: dict[str, Target] = {
         "RMS 3-D difference", "mm", "none (subject data)", None,
         "anterior / proximal / medial RMS combined; the subject's from the MRI (0°) pose, "
         "the model's from its settled 0° pose"),
+    # The Lenhart model in its authors' software (OpenSim-JAM / COMAK passive-flexion example,
+    # jam-resources matlab/example/PassiveKneeFlexion/healthy: supine, flexion prescribed 0->90°,
+    # other coordinates free), read from its published plots (about ±0.3° / ±0.5 mm;
+    # docs/subject_validation.md). The "thesis" column holds the JAM reading; the band is issue
+    # #16's acceptance (within 1° of JAM's rotations, 1.5 mm of its translations). Compared for
+    # prescribed-flexion (quasi-static) runs on the Lenhart anatomy.
+    "jam_pf_internal_rotation_45": _t(
+        "Passive flexion: internal rotation at 45° vs OpenSim-JAM (Lenhart model)", "deg", 2.0, (1.0, 3.0),
+        "JAM reading (plot): rises to about +2° at ~45°; band ±1° (issue #16 acceptance)"),
+    "jam_pf_internal_rotation_90": _t(
+        "Passive flexion: internal rotation at 90° vs OpenSim-JAM (Lenhart model)", "deg", -1.6, (-2.6, -0.6),
+        "JAM reading (plot): ends at -1.6° at 90°; band ±1°"),
+    "jam_pf_max_adduction": _t(
+        "Passive flexion: maximum adduction 0-90° vs OpenSim-JAM (Lenhart model)", "deg", 3.7, (2.7, 4.7),
+        "JAM reading (plot): adduction rises to +3.7°; band ±1°"),
+    "jam_pf_posterior_shift_90": _t(
+        "Passive flexion: reference point posterior shift at 90° vs OpenSim-JAM", "mm", 32.0, (30.5, 33.5),
+        "our reconstruction of JAM's knee_tx/ty/tz at 90° for the tibial pACL point (approximate); band ±1.5 mm"),
+    "jam_pf_proximal_shift_90": _t(
+        "Passive flexion: reference point proximal shift at 90° vs OpenSim-JAM", "mm", 1.0, (-0.5, 2.5),
+        "as above; band ±1.5 mm"),
+    "jam_pf_medial_shift_90": _t(
+        "Passive flexion: reference point medial shift at 90° vs OpenSim-JAM", "mm", 3.0, (1.5, 4.5),
+        "as above; band ±1.5 mm"),
     # --- E2 isometry --------------------------------------------------------------
     "e2_relative_length_range": _t(
         "E2 bundle relative length change over 0-90° (isometric if inside)", "1", 0.05,

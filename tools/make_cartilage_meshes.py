@@ -51,6 +51,15 @@ VISUAL_CARTILAGE_FACES = 8000
 VISUAL_BONE_FACES = 12000
 
 
+def drop_specks(m: trimesh.Trimesh, min_fraction: float = 0.01) -> trimesh.Trimesh:
+    """Remove the few-face islands quadric decimation can leave (one stray triangle at 50 %):
+    the condylar surface is exactly two caps, medial and lateral."""
+    parts = [p for p in m.split(only_watertight=False) if len(p.faces) >= min_fraction * len(m.faces)]
+    out = trimesh.util.concatenate(parts) if len(parts) > 1 else parts[0]
+    out.merge_vertices()
+    return out
+
+
 def deviation_mm(a: trimesh.Trimesh, b: trimesh.Trimesh) -> dict:
     """Vertex-to-surface distances both ways between two surfaces (mm): max and mean."""
     _, dab, _ = trimesh.proximity.closest_point(b, np.asarray(a.vertices))
@@ -163,7 +172,7 @@ def build(geometry: Path, out: Path) -> dict:
                        gap_at_0deg=gaps_at_zero(cond, comps)),
         default_resolution=mam.DEFAULT_RESOLUTION, resolutions={})
     for res, frac in FRACTIONS.items():
-        m = mam.decimate_open(cond, int(round(frac * len(cond.faces))))
+        m = drop_specks(mam.decimate_open(cond, int(round(frac * len(cond.faces)))))
         name = f"femur_cartilage{mam.suffix(res)}.obj"
         mam.write_obj(out / name, m.vertices, m.faces,
                       src.format(what=f"femoral cartilage, condylar region, resolution {res}"))

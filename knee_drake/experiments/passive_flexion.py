@@ -165,6 +165,9 @@ def summarise(scenario, sim, table, balance, v0) -> dict:
     subject = subject_data.compare_for_anatomy(grid, knee.anatomy.folder)
     if subject is not None:
         comparisons += subject_comparison_rows(subject, model)
+    jam = jam_comparison(grid) if (cfg.mode == "quasi_static" and knee.anatomy.name == "lenhart2015") else None
+    if jam is not None:
+        comparisons += jam["rows"]
     isometry = isometry_table(grid, names, tolerance=0.05)
     cop = {}
     for comp in ("medial", "lateral"):
@@ -203,9 +206,37 @@ def summarise(scenario, sim, table, balance, v0) -> dict:
         "isometric_bundles": [n for n in names if isometry[n]["isometric"]],
         "thesis_isometric_bundles": ["aACL", "aPCL", "aMCL", "dMCL"],
         "subject_dynamic_mri": subject,
+        "jam_passive_flexion": jam["curve"] if jam is not None else None,
         "comparisons": comparisons,
     }
     return summary
+
+
+#: Flexion angles (deg) at which a prescribed-flexion run is listed beside OpenSim-JAM's readings.
+JAM_ANGLES_DEG = (0.0, 30.0, 45.0, 60.0, 90.0)
+
+
+def jam_comparison(grid) -> dict | None:
+    """The Lenhart model's passive flexion in OpenSim-JAM (targets ``jam_pf_*``, read from its
+    plots) beside this run: comparison rows and our curve at :data:`JAM_ANGLES_DEG` (deg, mm).
+    None if the sweep did not reach 90°."""
+    flex = grid["flexion_deg"]
+    if flex[-1] < 89.5:
+        return None
+
+    def at(col, angle):
+        return float(np.interp(angle, flex, grid[col]))
+    curve = {f"{a:g}": {"internal_rotation_deg": at("internal_rotation_deg", a), "adduction_deg": at("adduction_deg", a),
+                        "posterior_mm": -at("ref_anterior_mm", a), "proximal_mm": at("ref_proximal_mm", a),
+                        "medial_mm": at("ref_medial_mm", a)} for a in JAM_ANGLES_DEG}
+    to90 = flex <= 90.0 + 1e-9
+    rows = [targets.compare("jam_pf_internal_rotation_45", curve["45"]["internal_rotation_deg"]),
+            targets.compare("jam_pf_internal_rotation_90", curve["90"]["internal_rotation_deg"]),
+            targets.compare("jam_pf_max_adduction", float(np.max(grid["adduction_deg"][to90]))),
+            targets.compare("jam_pf_posterior_shift_90", curve["90"]["posterior_mm"]),
+            targets.compare("jam_pf_proximal_shift_90", curve["90"]["proximal_mm"]),
+            targets.compare("jam_pf_medial_shift_90", curve["90"]["medial_mm"])]
+    return {"rows": rows, "curve": curve}
 
 
 def subject_comparison_rows(subject: dict, model: str) -> list[dict]:

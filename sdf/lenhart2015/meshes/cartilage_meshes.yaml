@@ -44,15 +44,15 @@ resolutions:
       max_mm: 1.3466
       mean_mm: 0.0154
       p99_mm: 0.1283
-    bytes: 133175
+    bytes: 133473
   medium:
     file: femur_cartilage.obj
-    faces: 8074
+    faces: 8073
     deviation_from_stl:
       max_mm: 1.0763
-      mean_mm: 0.0065
-      p99_mm: 0.0403
-    bytes: 272116
+      mean_mm: 0.0067
+      p99_mm: 0.0408
+    bytes: 272024
   fine:
     file: femur_cartilage_fine.obj
     faces: 16149
@@ -60,7 +60,7 @@ resolutions:
       max_mm: 0.0
       mean_mm: 0.0
       p99_mm: 0.0
-    bytes: 550509
+    bytes: 550619
 visual_cartilage:
   file: femur_cartilage_visual.obj
   faces: 7998
