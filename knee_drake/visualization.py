@@ -4,7 +4,8 @@ contact forces as arrows; all of it recordable into an offline HTML replay."""
 from __future__ import annotations
 
 import numpy as np
-from pydrake.geometry import Cylinder, Meshcat, MeshcatParams, MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Role
+from pydrake.geometry import (Cylinder, GeometryInstance, IllustrationProperties, Mesh, Meshcat, MeshcatParams,
+                              MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Role)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.systems.framework import LeafSystem
@@ -84,8 +85,39 @@ def _rotation_z_to(z: np.ndarray) -> RotationMatrix:
     return RotationMatrix(np.column_stack([x, y, z]))
 
 
+#: Femur visual drawn in place of the subchondral condyle shell (an open surface that looks like
+#: a cut-off cap): the anatomy's decimated distal femur bone, if it has one.
+FEMUR_BONE_VISUAL = "meshes/femur_bone.obj"
+BONE_RGBA = (0.89, 0.85, 0.79, 1.0)
+
+
+def show_whole_femur(knee) -> bool:
+    """Swap the femur's ``femur_subchondral`` illustration for the anatomy's whole distal femur
+    bone (``meshes/femur_bone.obj``, from tools/make_cartilage_meshes.py), so a viewer sees the bone
+    rather than the condyle shell. Only the illustration role changes: contact and proximity are
+    untouched. True if swapped (False: no bone file, or the knee already draws the bone)."""
+    path = knee.anatomy.folder / FEMUR_BONE_VISUAL
+    plant, sg = knee.plant, knee.scene_graph
+    inspector = sg.model_inspector()
+    frame = plant.GetBodyFrameIdOrThrow(knee.femur.index())
+    names = {gid: inspector.GetName(gid) for gid in inspector.GetGeometries(frame, Role.kIllustration)}
+    shells = [gid for gid, name in names.items() if name.endswith("femur_subchondral")]
+    if not path.is_file() or not shells or any(n.endswith("femur_bone") for n in names.values()):
+        return False
+    source = plant.get_source_id()
+    for gid in shells:
+        sg.RemoveRole(source, gid, Role.kIllustration)
+    gid = sg.RegisterGeometry(source, frame, GeometryInstance(RigidTransform(), Mesh(str(path)), "femur_bone"))
+    props = IllustrationProperties()
+    props.AddProperty("phong", "diffuse", Rgba(*BONE_RGBA))
+    sg.AssignRole(source, gid, props)
+    return True
+
+
 def add_visualization(builder, knee, meshcat: Meshcat):
-    """Bones (illustration geometry), ligaments and contact-force arrows into ``meshcat``."""
+    """Bones (illustration geometry; the whole femur bone in place of the condyle shell, see
+    :func:`show_whole_femur`), ligaments and contact-force arrows into ``meshcat``."""
+    show_whole_femur(knee)
     MeshcatVisualizer.AddToBuilder(builder, knee.scene_graph, meshcat,
                                    MeshcatVisualizerParams(role=Role.kIllustration, prefix="knee"))
     ContactVisualizer.AddToBuilder(builder, knee.plant, meshcat,

@@ -137,3 +137,22 @@ def test_contact_at_the_mri_pose():
     gap = MANIFEST["cartilage"]["gap_at_0deg"]
     for comp in ("medial", "lateral"):
         assert -0.5 < gap[comp]["min_gap_mm"] < 0.0
+
+
+@pytest.mark.parametrize("articular", ["spherical", "cartilage"])
+def test_viewers_see_the_whole_femur_bone(articular):
+    """Meshcat draws the distal femur bone, not the subchondral condyle shell, for every knee."""
+    from pydrake.geometry import Role
+
+    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.simulation import build_knee_sim
+    from knee_drake.visualization import make_meshcat
+
+    s = load_and_validate(SCENARIOS_DIR / "passive_flexion.yaml", [f"knee.articular={articular}", "output.plots=false"])
+    sim = build_knee_sim(s, meshcat=make_meshcat())
+    insp = sim.knee.scene_graph.model_inspector()
+    frame = sim.knee.plant.GetBodyFrameIdOrThrow(sim.knee.femur.index())
+    names = [insp.GetName(g).split("::")[-1] for g in insp.GetGeometries(frame, Role.kIllustration)]
+    assert "femur_bone" in names and "femur_subchondral" not in names
+    # contact geometry untouched
+    assert sim.knee.plant.GetCollisionGeometriesForBody(sim.knee.femur)

@@ -104,3 +104,23 @@ def test_replay_screenshot_shows_the_knee(replay_run, tmp_path):
     # The knee is framed by the default camera: the drawn pixels sit around the centre.
     rows, cols = np.nonzero(~background)
     assert 0.2 * WIDTH < cols.mean() < 0.8 * WIDTH and 0.15 * HEIGHT < rows.mean() < 0.85 * HEIGHT
+
+
+@pytest.fixture(scope="module")
+def cartilage_replay_run(tmp_path_factory):
+    """A short replay of the cartilage knee (the whole femur bone and the cartilage as visuals)."""
+    scenario = load_scenario(SCENARIOS_DIR / "passive_flexion_jam_protocol.yaml",
+                             ["passive_flexion.target_flexion_deg=2", "passive_flexion.sweep_rate_deg_per_s=40",
+                              "passive_flexion.settle_time_s=0.1", "output.meshcat_html=true", "output.plots=false"])
+    result = passive_flexion.run(scenario)
+    return runs.write_run(scenario, result, tmp_path_factory.mktemp("replay_cartilage") / "run")
+
+
+def test_cartilage_replay_screenshot_shows_the_bone(cartilage_replay_run, tmp_path):
+    html = (cartilage_replay_run / "replay.html").read_text(encoding="utf-8")
+    assert "femur_bone" in html
+    img = screenshot(cartilage_replay_run / "replay.html", tmp_path / "replay.png", tmp_path)
+    scene = img[30:, :, :]
+    r, g, b = scene[..., 0], scene[..., 1], scene[..., 2]
+    bone = (r > 150) & (r < 250) & (r >= g) & (g >= b) & (r - b > 5) & (r - b < 40)
+    assert bone.mean() > 0.005, f"no bone-coloured pixels ({bone.mean():.3%})"
