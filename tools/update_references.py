@@ -39,6 +39,9 @@ SHORT_OVERRIDES: dict[str, list[str]] = {
                         "drawer.foot_settle_s=0.5"],
     # The same battery with the flexion-only rig (8 sub-tests).
     "drawer_anterior_flexion": ["drawer.settle_s=0.3", "drawer.hold_s=0.5", "drawer.flexion_rate_deg_per_s=120"],
+    # The cartilage knee (hydroelastic, 55 wrapped fibres): sweep 0->20° only in the default test.
+    "passive_flexion_jam_protocol": ["passive_flexion.target_flexion_deg=20", "passive_flexion.sweep_rate_deg_per_s=40",
+                                     "passive_flexion.settle_time_s=0.3"],
     "default_knee_decision": ["passive_flexion.target_flexion_deg=20", "passive_flexion.sweep_rate_deg_per_s=40",
                               "passive_flexion.settle_time_s=0.3"],
 }
