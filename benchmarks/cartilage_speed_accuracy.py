@@ -58,7 +58,7 @@ def coarse_anatomy(tmp: Path) -> Path:
 def run_one(name: str, tmp: Path) -> dict:
     from knee_drake.experiments import passive_flexion
     from knee_drake.experiments.common import analysis_on_flexion_grid
-    from knee_drake.scenarios import load_and_validate
+    from knee_drake.app.scenarios import load_and_validate
 
     if name == "coarse_meshes":
         os.environ["KNEE_DRAKE_SDF_PATH"] = str(coarse_anatomy(tmp))

@@ -144,9 +144,9 @@ def test_viewers_see_the_whole_femur_bone(articular):
     """Meshcat draws the distal femur bone, not the subchondral condyle shell, for every knee."""
     from pydrake.geometry import Role
 
-    from knee_drake.scenarios import SCENARIOS_DIR, load_and_validate
-    from knee_drake.simulation import build_knee_sim
-    from knee_drake.visualization import make_meshcat
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.build.simulation import build_knee_sim
+    from knee_drake.build.visualization import make_meshcat
 
     s = load_and_validate(SCENARIOS_DIR / "passive_flexion.yaml", [f"knee.articular={articular}", "output.plots=false"])
     sim = build_knee_sim(s, meshcat=make_meshcat())
