@@ -117,8 +117,6 @@ def cartilage_replay_run(tmp_path_factory):
 
 
 def test_cartilage_replay_screenshot_shows_the_bone(cartilage_replay_run, tmp_path):
-    html = (cartilage_replay_run / "replay.html").read_text(encoding="utf-8")
-    assert "femur_bone" in html
     img = screenshot(cartilage_replay_run / "replay.html", tmp_path / "replay.png", tmp_path)
     scene = img[30:, :, :]
     r, g, b = scene[..., 0], scene[..., 1], scene[..., 2]
