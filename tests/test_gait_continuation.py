@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from knee_drake.errors import KneeDrakeError
 from knee_drake.build.fullbody import WALK_DIR
-from knee_drake.model.gait_continuation import continue_periodically
 from knee_drake.data.gait_data import read_mot
+from knee_drake.errors import KneeDrakeError
+from knee_drake.model.gait_continuation import continue_periodically
 
 PERIOD = 1.235  # subject01_walk1: right heel strikes at 0.618 s and 1.853 s (measured GRF)
 
@@ -75,9 +75,9 @@ def test_bad_settings_raise():
     with pytest.raises(KneeDrakeError, match="gait.double_support"):
         load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", ["gait.double_support=glue"])
     with pytest.raises(KneeDrakeError, match="outside the recorded"):
-        from knee_drake.experiments import gait
+        from knee_drake.gait.reference import plant_config_for, reference_motion
         from pydrake.systems.framework import DiagramBuilder
         from knee_drake.build.fullbody import add_full_body
 
         sc = load_and_validate(SCENARIOS_DIR / "gait_forward.yaml", ["gait.duration_s=1.8"])
-        gait.reference_motion(add_full_body(DiagramBuilder(), gait.plant_config_for(sc)), sc.gait)
+        reference_motion(add_full_body(DiagramBuilder(), plant_config_for(sc)), sc.gait)

@@ -20,7 +20,7 @@ TOP_MODULES = {"knee_drake.__main__": 8}
 #: Known upward imports, each with the reason and the step that removes it. Empty is the goal;
 #: a new entry needs a reason, not a convenience.
 ALLOWED_UPWARD = {
-    ("knee_drake.experiments.gait_knee", "knee_drake.app.scenarios"):
+    ("knee_drake.gait.detailed_knee", "knee_drake.app.scenarios"):
         "passive_path loads the shipped quasi-static passive-flexion scenario; goes when scenarios.py "
         "splits into config/ (dataclasses, typed loading) and app/ (issue #19, next step)",
 }
