@@ -300,9 +300,9 @@ def write_markdown(results: list[dict], machine: dict, path: Path, repeat: int, 
              "| scenario | experiment | time step / scheme | runs | sim time (s) | wall (s) | real-time factor | CPU (s) | RTF on CPU | "
              "steps | µs/step | simulate wall (s) | peak RSS (MB) | bare plant (s) | plant + empty LeafSystem (s) | "
              "plant + ligaments (s) | ratio ligaments/bare | ligaments µs/step | full/bare |"
-             + (" previous µs/step | previous wall (s) | previous full/bare |" if prev else ""),
+             + (" previous µs/step | previous wall (s) | previous CPU (s) | previous full/bare |" if prev else ""),
              "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
-             + ("---:|---:|---:|" if prev else "")]
+             + ("---:|---:|---:|---:|" if prev else "")]
     skipped = []
     for r in results:
         if "error" in r:
@@ -319,7 +319,8 @@ def write_markdown(results: list[dict], machine: dict, path: Path, repeat: int, 
             f"{_fmt(lig.get('wall_s'), '.3f')} | {_fmt(r.get('ligament_cost_ratio'))} | "
             f"{_fmt(r.get('ligament_us_per_step'), '.0f')} | {_fmt(r.get('full_over_bare_ratio'))} |"
             + (f" {_fmt(r.get('previous', {}).get('us_per_step'), '.0f')} | {_fmt(r.get('previous', {}).get('wall_s'))} | "
-               f"{_fmt(r.get('previous', {}).get('full_over_bare_ratio'))} |" if prev else ""))
+               f"{_fmt(r.get('previous', {}).get('cpu_s'))} | {_fmt(r.get('previous', {}).get('full_over_bare_ratio'))} |"
+               if prev else ""))
     lines += ["", "Columns:", "",
               "- **wall**: the experiment's `run()` as `knee-drake run` calls it (plots, Meshcat and the run "
               "folder off): building the diagram, the simulation phases and the analysis.",
