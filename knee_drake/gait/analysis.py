@@ -80,6 +80,51 @@ def strikes(t, f, thr=EVENT_THRESHOLD_N):
     return t[1:][on[1:] & ~on[:-1]], t[1:][~on[1:] & on[:-1]]
 
 
+def gait_cycle_timing(t, f_right, f_left, thr=EVENT_THRESHOLD_N, min_swing_s=0.3) -> dict:
+    """Gait-cycle timing of two vertical foot-force series ``f_right``, ``f_left`` (N) sampled at
+    ``t`` (s): the events of :func:`strikes` (first sample above / at or below ``thr``); a strike
+    counts only after at least ``min_swing_s`` of swing and a toe-off only if at least
+    ``min_swing_s`` of swing follows (a bounce of the landing foot is not a new cycle). Returns the right heel strikes, the first cycle's duration
+    (s, None without two strikes) and its phases (s): right stance (strike → right toe-off), right
+    swing (toe-off → next strike), initial double support (strike → left toe-off), left swing (left
+    toe-off → left strike) and terminal double support (left strike → right toe-off); a phase whose
+    events are not all in the series is None."""
+    t = np.asarray(t, float)
+    hs_r, to_r = strikes(t, np.asarray(f_right, float), thr)
+    hs_l, to_l = strikes(t, np.asarray(f_left, float), thr)
+    def real_strikes(hs, to):
+        return [float(h) for h in hs if not any(0 < h - x < min_swing_s for x in to)]
+
+    def real_toe_offs(hs, to):
+        return [float(x) for x in to if not any(0 < h - x < min_swing_s for h in hs)]
+
+    real = real_strikes(hs_r, to_r)
+    to_r, hs_l, to_l = real_toe_offs(hs_r, to_r), real_strikes(hs_l, to_l), real_toe_offs(hs_l, to_l)
+    out = {"right_heel_strikes_s": real, "duration_s": (real[1] - real[0]) if len(real) >= 2 else None,
+           "phases_s": None}
+    if not real:
+        return out
+
+    def after(ev, t_from):
+        return next((float(x) for x in ev if x > t_from), None)
+
+    h0 = real[0]
+    to_r0 = after(to_r, h0)
+    to_l0 = after(to_l, h0)
+    hs_l0 = after(hs_l, to_l0) if to_l0 is not None else None
+    h1 = real[1] if len(real) >= 2 else None
+
+    def span(a, b):
+        return (b - a) if a is not None and b is not None else None
+
+    out["phases_s"] = {"right_stance": span(h0, to_r0), "right_swing": span(to_r0, h1),
+                       "initial_double_support": span(h0, to_l0), "left_swing": span(to_l0, hs_l0),
+                       "terminal_double_support": span(hs_l0, to_r0)}
+    out["events_s"] = {"right_heel_strike": h0, "left_toe_off": to_l0, "left_heel_strike": hs_l0,
+                       "right_toe_off": to_r0, "next_right_heel_strike": h1}
+    return out
+
+
 def _peaks(pct, f, stance_end_pct):
     """Vertical GRF peaks on the % cycle axis: impact (0–5 %), first (loading response, 5–35 %)
     and second (push-off, 35 % – toe-off) peaks, N."""
@@ -112,7 +157,8 @@ def analyse_cycle(table, summary, cfg, events) -> dict:
     # Acceptance (a): a full simulated right gait cycle = a simulated right heel strike followed
     # by the next one (a strike = right GRF rising through 20 N after >= 0.3 s of swing, so a
     # bounce of the landing foot does not count as a new cycle), all without falling.
-    real_hs = [float(h) for h in hs_sim if not any(0 < h - x < 0.3 for x in to_sim)]
+    timing = gait_cycle_timing(t, fz, table["grf_left_z_N"])
+    real_hs = timing["right_heel_strikes_s"]
     out["full_cycle"] = {"right_heel_strikes_s": real_hs,
                          "walked": len(real_hs) >= 2,
                          "duration_s": (real_hs[1] - real_hs[0]) if len(real_hs) >= 2 else None,
@@ -136,6 +182,15 @@ def analyse_cycle(table, summary, cfg, events) -> dict:
     mpct = 100.0 * (tm - events["cycle"]["heel_strike_s"]) / T
     bw_s = SUBJECT01_MASS_KG * G
     mz, mx_ = grf["ground_force_vy"], grf["ground_force_vx"]
+    # Cycle timing, simulated vs subject01 over the same trial window (same event rule): where a
+    # longer cycle accumulates its delay (docs/gait.md, "Cycle time").
+    win = (tm >= t[0]) & (tm <= t[-1])
+    rec_timing = gait_cycle_timing(tm[win], mz[win], grf["1_ground_force_vy"][win])
+    delays = None
+    if timing.get("events_s") and rec_timing.get("events_s"):
+        delays = {k: (v - rec_timing["events_s"][k]) if v is not None and rec_timing["events_s"][k] is not None
+                  else None for k, v in timing["events_s"].items()}
+    out["cycle_timing"] = {"simulated": timing, "recorded": rec_timing, "event_delay_s": delays}
     pk_m = _peaks(mpct, mz, st_pct)
     out["measured_grf_vertical_peaks_N"] = pk_m
     out["measured_grf_vertical_peaks_BW"] = {k: (v / bw_s if v is not None else None) for k, v in pk_m.items()}
