@@ -255,6 +255,13 @@ class GaitConfig:
     # With loaded_feet_on_ground: none, or recorded = a loaded foot's pitch to the floor follows
     # subject01's (heel and toe-tip markers; knee_drake.gait.recording.recorded_foot_pitch_deg).
     foot_pitch: str = "none"
+    # With foot_pitch recorded: lowest_sphere (a loaded foot's lowest sphere at its loaded depth;
+    # in single stance the foot then stands on one sphere, docs/gait.md "Cycle time") or
+    # forefoot_on_floor = while subject01's forefoot is down (its foot pitch at or below foot flat)
+    # every forefoot sphere (both metatarsal heads and the toe) of the loaded foot is at that depth,
+    # the subtalar and mtp angles joining the floor rules' least squares
+    # (knee_drake.gait.ground.ground_rules).
+    stance_support: str = "lowest_sphere"
     # With pelvis_reference stance_foot: odometry (the forward motion the feet-do-not-slide rule
     # gives) or recorded_grf = the centre of mass also follows the forward path the measured AP GRF
     # implies, the loaded feet fixed (knee_drake.gait.recording.recorded_com_forward_m).
@@ -882,6 +889,9 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
     enum("gait.com_height", g.com_height, ("geometric", "recorded_grf"))
     enum("gait.foot_pitch", g.foot_pitch, ("none", "recorded"))
     enum("gait.com_forward", g.com_forward, ("odometry", "recorded_grf"))
+    enum("gait.stance_support", g.stance_support, ("lowest_sphere", "forefoot_on_floor"))
+    if g.stance_support != "lowest_sphere" and g.foot_pitch != "recorded":
+        bad("gait.stance_support", "forefoot_on_floor needs gait.foot_pitch: recorded (subject01's forefoot-down phase)")
     if g.com_forward != "odometry" and g.pelvis_reference != "stance_foot":
         bad("gait.com_forward", "acts only with gait.pelvis_reference: stance_foot")
     if g.double_support != "loaded_feet_on_ground":

@@ -165,8 +165,12 @@ def subtalar_level_in_stance(fb, cfg, ctx, t, Q):
     return out
 
 
+#: Joints the forefoot rule (``gait.stance_support: forefoot_on_floor``) adds to the floor rules.
+FOREFOOT_JOINTS = ("subtalar_angle_r", "mtp_angle_r", "subtalar_angle_l", "mtp_angle_l")
+
+
 def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflection=False, com_target_m=None,
-                  pitch_target_deg=None):
+                  pitch_target_deg=None, forefoot_on_floor=False):
     """Correction of the reference against the floor, in place (``gait.double_support:
     loaded_feet_on_ground``; ``gait.swing_clearance``); why (measured): docs/gait.md, "Floor rules".
 
@@ -184,10 +188,19 @@ def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflect
     right/left) each loaded foot's calcn pitch relative to its pitch in the neutral posture (the
     foot flat) follows the subject's, weighted by the foot's load (1° costs as 1 mm). The correction
     is then smoothed in time (Gaussian, ``smooth_s``, s) so that it does not switch on and off
-    within a frame. Returns a summary (max changes, floor errors)."""
+    within a frame. With ``forefoot_on_floor`` (needs ``pitch_target_deg``) (v) while subject01's
+    forefoot is down (its pitch at or below foot flat, ``pitch_target_deg`` ≤ 0) every forefoot
+    sphere of a loaded foot (both metatarsal heads and the toe) is at the foot's loaded depth,
+    weighted by the load, and the subtalar and mtp angles (:data:`FOREFOOT_JOINTS`; not measured in
+    subject01's IK: locked / 0°) join the variables, free while that forefoot is down (from the first
+    frame of the stance at or below foot flat until the foot unloads), kept otherwise: the single-stance foot stands on a support polygon instead of its lowest sphere
+    (docs/gait.md, "Cycle time"). Returns a summary (max changes, floor errors)."""
     names = fb.coordinates
     ity = names.index("pelvis_ty")
-    ij = [names.index(n) for n in DS_JOINTS]
+    joints = DS_JOINTS + (FOREFOOT_JOINTS if forefoot_on_floor else ())
+    ij = [names.index(n) for n in joints]
+    if forefoot_on_floor and pitch_target_deg is None:
+        raise KneeDrakeError("gait.stance_support: forefoot_on_floor needs gait.foot_pitch: recorded")
     recorded = foot_load_weights(cfg, t)
     w = full_load_fraction(recorded)
     # recorded load per foot on this model (scaled by the body-weight ratio), N
@@ -211,6 +224,13 @@ def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflect
     if pitch_target_deg is not None:
         fb.set_coordinates(ctx, {n: 0.0 for n in names})
         pitch0 = [calcn_pitch_deg(fb, ctx, s_) for s_ in ("r", "l")]
+    down = np.zeros((len(t), 2), bool)  # subject01's forefoot down: from foot flat (pitch <= 0) to unloading
+    if forefoot_on_floor:
+        for j in range(2):
+            flag = False
+            for k in range(len(t)):
+                flag = w[k, j] > 0.0 and (flag or pitch_target_deg[k, j] <= 0.0)
+                down[k, j] = flag
     X = np.zeros((len(t), 1 + len(ij)))
     resid_mm, com_err_mm, pitch_err_deg = [], [], []
     x_prev = np.zeros(1 + len(ij))
@@ -240,22 +260,32 @@ def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflect
                 r.append(1e3 * w[k, j] * (z + depth))  # loaded foot at its loaded depth (mm)
                 r.append(1e3 * max(0.0, -depth - z))  # never deeper
                 r.append(1e3 * sw[k, j] * max(0.0, clearance_m - z))  # swing clearance
+                if forefoot_on_floor:  # forefoot down: both metatarsal heads and the toe at that depth
+                    wf = w[k, j] * down[k, j]
+                    for n_ in (f"calcn_{side}_forefoot_medial", f"calcn_{side}_forefoot_lateral", f"toes_{side}_toe"):
+                        r.append(1e3 * wf * (b[n_][2] + depth))
             if com_target_m is not None:  # centre of mass on the force record's path (mm)
                 r.append(1e3 * (fb.plant.CalcCenterOfMassPositionInWorld(ctx, [fb.model])[2] - com_target_m[k]))
             if pitch_target_deg is not None:  # loaded foot at the subject's pitch to the floor (deg)
                 for j, side in enumerate(("r", "l")):
                     r.append(w[k, j] * (calcn_pitch_deg(fb, ctx, side) - pitch0[j] - pitch_target_deg[k, j]))
-            return np.concatenate([r, np.degrees(x[1:])])
+            cost = np.degrees(x[1:])
+            if forefoot_on_floor:  # the IK's subtalar and mtp angles are not measured (locked / 0):
+                # free while that foot's forefoot is down, kept otherwise
+                for i, n_ in enumerate(FOREFOOT_JOINTS):
+                    cost[len(DS_JOINTS) + i] *= 0.0 if down[k, 0 if n_.endswith("_r") else 1] else 1.0
+            return np.concatenate([r, cost])
 
         sol = least_squares(residual, x_prev, method="lm", xtol=1e-10)
         X[k] = sol.x
         x_prev = sol.x.copy()
         res = residual(sol.x)
-        resid_mm.append(float(np.max(np.abs(res[:6]))))
+        n_floor = 12 if forefoot_on_floor else 6
+        resid_mm.append(float(np.max(np.abs(res[:n_floor]))))
         if com_target_m is not None:
-            com_err_mm.append(float(res[6]))
+            com_err_mm.append(float(res[n_floor]))
         if pitch_target_deg is not None:
-            i0 = 7 if com_target_m is not None else 6
+            i0 = n_floor + 1 if com_target_m is not None else n_floor
             pitch_err_deg.append(float(np.max(np.abs(res[i0:i0 + 2]))))
     if smooth_s > 0:
         X = gaussian_filter1d(X, smooth_s / float(np.median(np.diff(t))), axis=0, mode="nearest")
@@ -266,7 +296,8 @@ def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflect
             "swing_clearance_mm": 1e3 * clearance_m, "smooth_s": smooth_s,
             "frames_solved": len(resid_mm), "frames": len(t),
             "max_pelvis_height_change_mm": float(1e3 * np.max(np.abs(X[:, 0]))),
-            "max_joint_change_deg": dict(zip(DS_JOINTS, [float(v) for v in np.max(np.abs(np.degrees(X[:, 1:])), axis=0)])),
+            "max_joint_change_deg": dict(zip(joints, [float(v) for v in np.max(np.abs(np.degrees(X[:, 1:])), axis=0)])),
+            "stance_support": "forefoot_on_floor" if forefoot_on_floor else "lowest_sphere",
             "max_floor_error_before_smoothing_mm": max(resid_mm) if resid_mm else 0.0,
             "com_height": ({"rule": "centre of mass on the measured-GRF path (recorded_com_height_m)",
                             "rms_error_before_smoothing_mm": float(np.sqrt(np.mean(np.square(com_err_mm)))),

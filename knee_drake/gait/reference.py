@@ -71,7 +71,8 @@ def reference_motion(fb, cfg):
         pitch_target = recorded_foot_pitch_deg(cfg, t) if cfg.foot_pitch == "recorded" else None
         ds_report = ground_rules(fb, cfg, ctx, t, Q, pen, cfg.double_support_smooth_s, clearance,
                                   deflection=cfg.stance_deflection, com_target_m=com_target,
-                                  pitch_target_deg=pitch_target)
+                                  pitch_target_deg=pitch_target,
+                                  forefoot_on_floor=cfg.stance_support == "forefoot_on_floor")
         for k in range(len(t)):  # the odometry's anchors on the corrected poses
             fb.set_coordinates(ctx, dict(zip(names, Q[k])))
             bottoms[k] = fb.sphere_bottoms_world(ctx)
