@@ -249,3 +249,35 @@ def test_new_rules_need_loaded_feet_on_ground():
         load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", ["gait.com_height=measured"])
     with pytest.raises(KneeDrakeError, match="gait.subtalar"):
         load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", ["gait.subtalar=free"])
+
+
+def test_forefoot_on_floor_gives_the_stance_foot_a_support_polygon():
+    """gait.stance_support: forefoot_on_floor. With the lowest-sphere rule the loaded right foot in
+    mid/late single stance stands on its toe sphere with the medial metatarsal-head sphere up
+    (docs/gait.md, "Cycle time"); with the rule both metatarsal heads and the toe are on the floor
+    (within 1 mm of the foot's lowest sphere) once subject01's forefoot is down, and the swing
+    keeps the recorded subtalar angle (within 0.05°)."""
+    rules = RULES + ["gait.foot_pitch=recorded"]
+
+    def forefoot_spread_mm(overrides):
+        sc, t, Q, z, fb = _posed(overrides)
+        ctx = fb.plant.CreateDefaultContext()
+        out = []
+        for k, q in enumerate(Q):
+            fb.set_coordinates(ctx, dict(zip(fb.coordinates, q)))
+            b = fb.sphere_bottoms_world(ctx)
+            out.append(1e3 * (max(b[n][2] for n in ("calcn_r_forefoot_medial", "calcn_r_forefoot_lateral",
+                                                    "toes_r_toe")) - z[k, 0]))
+        return t, Q, np.array(out), fb
+
+    t, Q0, d0, fb = forefoot_spread_mm(rules)
+    _, Q1, d1, _ = forefoot_spread_mm(rules + ["gait.stance_support=forefoot_on_floor"])
+    mid = (t > 1.0) & (t < 1.2)  # right single support, forefoot down (recorded 0.788-1.247 s)
+    assert np.min(d0[mid]) > 3.0, d0[mid]
+    assert np.max(d1[mid]) < 1.0, d1[mid]
+    i = fb.coordinates.index("subtalar_angle_r")
+    swing = (t > 1.55) & (t < 1.75)  # right swing (recorded 1.41-1.853 s), after the smoothing tail
+    # (in swing the angle still costs 1 mm/deg and moves < 0.01° for the centre-of-mass term)
+    np.testing.assert_allclose(Q1[swing, i], Q0[swing, i], atol=np.radians(0.05))
+    with pytest.raises(KneeDrakeError, match="gait.stance_support"):
+        load_and_validate(SCENARIOS_DIR / "gait_forward.yaml", RULES + ["gait.stance_support=forefoot_on_floor"])
