@@ -25,8 +25,9 @@ from knee_drake.systems.loading import TibialLoad
 
 @dataclass
 class SubtestRun:
-    """A built sub-test: the scenario with its condition, the protocol, the simulation and its
-    context, the hand (``handles["load"]``, ``handles["point"]``) and the foot hold (or None)."""
+    """A built sub-test: the scenario with its condition (and the edits its condition leaves out,
+    ``edits_not_applied``), the protocol, the simulation and its context, the hand
+    (``handles["load"]``, ``handles["point"]``) and the foot hold (or None)."""
 
     sc: object
     cfg: object
@@ -34,6 +35,7 @@ class SubtestRun:
     pr: dict
     displacement: bool
     progress: object
+    edits_not_applied: list = field(default_factory=list)
     sim: object = None
     context: object = None
     foot: object = None
@@ -68,9 +70,10 @@ class SubtestRun:
 def run_subtest(scenario, test: dict, progress=None) -> dict:
     """One sub-test: returns {"table": timeseries, "row": summary row, "bundles", "wall_time_s"}."""
     cfg = scenario.drawer
-    run = SubtestRun(sc=scenario_for(scenario, test["condition"]), cfg=cfg, test=test,
-                     pr=protocol(cfg, test["flexion_deg"], test["axial_torque_N_m"]),
-                     displacement=test.get("control", "force") == "displacement", progress=progress)
+    sc, edits_not_applied = scenario_for(scenario, test["condition"])
+    run = SubtestRun(sc=sc, cfg=cfg, test=test, pr=protocol(cfg, test["flexion_deg"], test["axial_torque_N_m"]),
+                     displacement=test.get("control", "force") == "displacement", progress=progress,
+                     edits_not_applied=edits_not_applied)
     wall0 = time.perf_counter()
     build(run)
     try:
@@ -295,6 +298,7 @@ def measure(run: SubtestRun, phases: dict, table: dict, logs: dict) -> dict:
         "t_loaded_s": pr["t_loaded"],
         "t_end_s": pr["t_end"],
     }
+    row["edits_not_applied"] = run.edits_not_applied  # the condition removes their bundles
     row["zero_W"] = zero_here  # where a sectioning test of this knee would measure from
     if displacement:
         row["target_translation_mm"] = float(test["target_translation_mm"])

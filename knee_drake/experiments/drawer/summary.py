@@ -142,7 +142,8 @@ def summarise(scenario, rows, wall_s, per_test_wall_s=(), sectioning_rows=()) ->
         # set-up; ``time_s`` restarts at 0 per test.
         "condition_codes": dict(CONDITION_CODES),
         "conditions_note": "drawer.conditions sets each sub-test's knee.ligaments.condition (the "
-                           "scenario's own condition is not used); knee.ligaments.edits apply to every sub-test",
+                           "scenario's own condition is not used); knee.ligaments.edits apply to every sub-test "
+                           "except the edits of bundles its condition removes (the row's edits_not_applied)",
         "table": table_rows,
         "tests": rows,
         # drawer.sectioning: the displacement-controlled sub-tests and the shares per angle.
