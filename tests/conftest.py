@@ -17,7 +17,7 @@ QUICK_MODULES = {
     "test_ligaments", "test_ligament_fibres", "test_wrap_cylinder", "test_wrap_ellipsoid",  # laws
     "test_scenarios", "test_packaging", "test_repository_root", "test_layers",  # config, layout
     "test_health", "test_kinematics", "test_knee", "test_extension_frames", "test_constraint_envelope",
-    "test_gait_continuation", "test_anatomy_fit", "test_subject_data", "test_drawer",
+    "test_gait_continuation", "test_gait_cycle", "test_anatomy_fit", "test_subject_data", "test_drawer",
     "test_constraint_model", "test_mechanism",  # systems, model data, short physics
     "test_cli",  # the run folder and the CLI's exit codes
     "test_muscle_law", "test_static_optimization",  # muscle law and static optimization (the path and
