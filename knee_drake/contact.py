@@ -61,8 +61,14 @@ class ContactReporter(LeafSystem):
         super().__init__()
         inspector = scene_graph.model_inspector()
         self._compartment_of = {}
+        # Meniscus geometries (knee.menisci) are left out: a compartment's force is the direct
+        # femur-tibia cartilage contact; the menisci have their own reporter (systems/menisci.py).
+        self._skip = set()
         for gid in inspector.GetAllGeometryIds():
             name = inspector.GetName(gid).lower()
+            if "meniscus" in name:
+                self._skip.add(gid)
+                continue
             for i, comp in enumerate(COMPARTMENTS):
                 if comp in name:
                     self._compartment_of[gid] = i
@@ -72,6 +78,8 @@ class ContactReporter(LeafSystem):
         self.DeclareVectorOutputPort("contact", n, self._calc)
 
     def compartment(self, id_a, id_b) -> int | None:
+        if id_a in self._skip or id_b in self._skip:
+            return None
         c = self._compartment_of.get(id_a)
         return c if c is not None else self._compartment_of.get(id_b)
 
@@ -86,9 +94,12 @@ class ContactReporter(LeafSystem):
         depth = [0.0] * n
         cop = np.zeros((n, 3))  # force-weighted sum of the contact points
         compartment_of = self._compartment_of.get
+        skip = self._skip
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
             pair = info.point_pair()
+            if skip and (pair.id_A in skip or pair.id_B in skip):
+                continue
             c = compartment_of(pair.id_A)
             if c is None:
                 c = compartment_of(pair.id_B)
@@ -102,6 +113,8 @@ class ContactReporter(LeafSystem):
         for i in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(i)
             surface = info.contact_surface()
+            if skip and (surface.id_M() in skip or surface.id_N() in skip):
+                continue
             c = compartment_of(surface.id_M())
             if c is None:
                 c = compartment_of(surface.id_N())

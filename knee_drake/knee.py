@@ -68,6 +68,10 @@ class KneeModel:
     tendons: object = None
     quadriceps: object = None
     patella_handles: object = None
+    #: ``knee.menisci: true`` only, else None: :class:`knee_drake.build.menisci.MenisciHandles`
+    #: (bodies, joints, geometries, initial poses) and the meniscus contact reporter.
+    menisci: object = None
+    meniscus_reporter: object = None
 
     @property
     def q_start(self) -> int:
@@ -223,6 +227,11 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
     plant.WeldFrames(plant.world_frame(), femur.body_frame(), RigidTransform(R_WORLD_FEMUR_SUPINE, [0.0, 0.0, 0.0]))
     joint = add_jcs_joint(plant, femur, tibia, knee_config.joint_angular_damping_N_m_s)
     pf_handles = pf.add_patella_bodies(plant, parser, femur, pf_data) if with_patella else None
+    menisci = None
+    if getattr(knee_config, "menisci", False):
+        from knee_drake.build.menisci import add_meniscus_bodies
+
+        menisci = add_meniscus_bodies(plant, tibia, anatomy.folder, articular)
     if before_finalize is not None:
         before_finalize(plant, femur, tibia)
     try:
@@ -232,6 +241,11 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
     if with_patella:
         pf.filter_patella_collisions(plant, scene_graph, pf_handles, femur, tibia)
         pf.set_default_patella_pose(pf_handles, pt_slack_scale(knee_config, pf_data))
+    if menisci is not None:
+        from knee_drake.build.menisci import filter_meniscus_collisions
+
+        filter_meniscus_collisions(plant, scene_graph, menisci, femur, tibia,
+                                   pf_handles.patella if pf_handles else None)
 
     for body in (femur, tibia):
         if not plant.GetCollisionGeometriesForBody(body):
@@ -241,7 +255,10 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
 
     bundles = build_bundles(anatomy, knee_config.ligaments, knee_config)
     check_attachments(bundles, link_boxes, where=str(anatomy.ligaments_csv))
-    ligaments = builder.AddNamedSystem("ligaments", LigamentSystem(plant, bundles, wraps=ligament_wraps(bundles, knee_config.ligaments)))
+    wraps = ligament_wraps(bundles, knee_config.ligaments)
+    if menisci is not None:  # the meniscal ligaments join the one ligament system (same law)
+        bundles = bundles + meniscal_bundles(menisci, knee_config.ligaments)
+    ligaments = builder.AddNamedSystem("ligaments", LigamentSystem(plant, bundles, wraps=wraps))
     builder.Connect(plant.get_body_poses_output_port(), ligaments.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(),
                     ligaments.GetInputPort("body_spatial_velocities"))
@@ -261,12 +278,27 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
         builder.Connect(quadriceps.GetOutputPort("force"), tendons.GetInputPort("quadriceps_force"))
     reporter = builder.AddNamedSystem("contact_reporter", ContactReporter(plant, scene_graph))
     builder.Connect(plant.get_contact_results_output_port(), reporter.get_input_port())
+    meniscus_reporter = None
+    if menisci is not None:
+        from knee_drake.systems.menisci import MeniscusContactReporter
+
+        meniscus_reporter = builder.AddNamedSystem("meniscus_contact_reporter", MeniscusContactReporter(
+            plant, menisci.superior, menisci.inferior))
+        builder.Connect(plant.get_contact_results_output_port(), meniscus_reporter.get_input_port())
     return KneeModel(plant=plant, scene_graph=scene_graph, anatomy=anatomy, articular=articular, femur=femur,
                      tibia=tibia, joint=joint, bundles=bundles, ligaments=ligaments, contact_reporter=reporter,
                      force_mux=mux, spare_force_inputs=[mux.get_input_port(i + n_own) for i in range(num_extra_force_inputs)],
                      patella=pf_handles.patella if pf_handles else None,
                      patella_joint=pf_handles.joint if pf_handles else None,
-                     tendons=tendons, quadriceps=quadriceps, patella_handles=pf_handles)
+                     tendons=tendons, quadriceps=quadriceps, patella_handles=pf_handles,
+                     menisci=menisci, meniscus_reporter=meniscus_reporter)
+
+
+def meniscal_bundles(menisci, ligaments_config) -> list[Bundle]:
+    """The meniscal ligaments (smith2019.osim), with the scenario's ligament damping as every
+    other bundle; the ligament condition and edits do not touch them."""
+    damping = float(ligaments_config.damping_N_s_per_m)
+    return [dataclasses.replace(b, damping_N_s_per_m=damping) if damping else b for b in menisci.bundles]
 
 
 

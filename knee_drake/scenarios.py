@@ -111,6 +111,10 @@ class KneeConfig:
     constraint_bundles: str = "link_line"
     # Add the patella, patellar and quadriceps tendons (M3).
     patella: bool = False
+    # Add both menisci of Smith et al. 2019 (bodies on free joints from the tibia, their 15
+    # ligaments, hydroelastic meniscus-femur / meniscus-tibia contact; sdf/<anatomy>/menisci/).
+    # Needs a hydroelastic knee (articular mesh or cartilage).
+    menisci: bool = False
     # Patellar-tendon slack lengths as a fraction of the element lengths at the MRI pose. 0 = the
     # thesis's rule, solved (PT force / quadriceps force = 0.6 at 90°: patellofemoral.yaml
     # pt_slack_scale, 0.802); 1.0 = the subject's tendon, just taut at the MRI pose (Lenhart's
@@ -379,6 +383,12 @@ class HealthConfig:
     # Monitor 'energy_growth': allowed rise (J) of the knee's mechanical energy while no
     # external work is done (flexion driver free, no extra loads); null disables it.
     energy_growth_J: float | None = 0.5
+    # Monitor 'meniscus' (knee.menisci): a meniscus centre farther than this from its settled
+    # position on the tibia has been squeezed out of its compartment (mm; the normal excursion
+    # in weight-bearing flexion is <~10 mm, Vedi et al. 1999) ...
+    max_meniscus_displacement_mm: float = 15.0
+    # ... and one faster than this relative to the tibia is flying off (m/s).
+    max_meniscus_speed_m_per_s: float = 1.0
 
 
 def _default_plant_config() -> MultibodyPlantConfig:
@@ -751,6 +761,9 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
                             f"{', '.join(found) or '(none)'}")
         anatomy_ok = False
     enum("knee.articular", k.articular, ARTICULAR_MODELS)
+    if k.menisci is True and k.articular not in ("mesh", "cartilage"):
+        bad("knee.menisci", f"the menisci need a hydroelastic knee (knee.articular: mesh or cartilage), "
+                            f"got {k.articular!r}")
     enum("knee.constraint_reference", k.constraint_reference, ("thesis_4link", "mesh_isometric", "sancisi2017"))
     enum("knee.condyle_method", k.condyle_method, ("table_3_1", "envelope"))
     enum("knee.constraint_bundles", k.constraint_bundles, ("link_line", "lenhart"))
@@ -929,6 +942,8 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
         number("health.max_penetration_mm", h.max_penetration_mm, gt=0)
         number("health.max_strain", h.max_strain, gt=0)
         number("health.max_separation_mm", h.max_separation_mm, gt=0)
+        number("health.max_meniscus_displacement_mm", h.max_meniscus_displacement_mm, gt=0)
+        number("health.max_meniscus_speed_m_per_s", h.max_meniscus_speed_m_per_s, gt=0)
         if h.energy_growth_J is not None:
             number("health.energy_growth_J", h.energy_growth_J, gt=0)
 

@@ -37,6 +37,11 @@ class HealthLimits:
     #: contact damping dissipate). It trips when the energy rises more than this above its
     #: lowest value since the input power became zero. None disables it.
     energy_growth_J: float | None = 0.5
+    #: Monitor 'meniscus' (knee.menisci only): a meniscus centre this far from its settled
+    #: position on the tibia has been squeezed out of its compartment ...
+    max_meniscus_displacement_m: float = 0.015
+    #: ... and one moving this fast relative to the tibia is flying off.
+    max_meniscus_speed_m_per_s: float = 1.0
 
     @classmethod
     def from_scenario(cls, scenario) -> "HealthLimits":
@@ -49,7 +54,9 @@ class HealthLimits:
         return cls(max_penetration_m=1e-3 * float(h.max_penetration_mm),
                    max_strain=float(h.max_strain),
                    max_separation_m=1e-3 * float(h.max_separation_mm),
-                   energy_growth_J=None if growth is None else float(growth))
+                   energy_growth_J=None if growth is None else float(growth),
+                   max_meniscus_displacement_m=1e-3 * float(getattr(h, "max_meniscus_displacement_mm", 15.0)),
+                   max_meniscus_speed_m_per_s=float(getattr(h, "max_meniscus_speed_m_per_s", 1.0)))
 
 
 @dataclass
@@ -89,6 +96,8 @@ def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_
     for name in ("length", "strain", "force"):
         loggers[name] = LogVectorOutput(knee.ligaments.GetOutputPort(name), builder, period)
     loggers["contact"] = LogVectorOutput(knee.contact_reporter.get_output_port(), builder, period)
+    if knee.meniscus_reporter is not None:
+        loggers["meniscus_contact"] = LogVectorOutput(knee.meniscus_reporter.get_output_port(), builder, period)
     if extra_systems is not None:
         loggers.update(extra_systems(builder, knee) or {})
     if meshcat is not None:
@@ -150,6 +159,7 @@ def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0):
         dt = plant.time_step()  # 0 for a continuous plant
         every = max(1, int(round(limits.check_period_s / dt))) if dt > 0 else 1
     energy_state = {"min": None}  # lowest energy since the input power became zero
+    menisci = getattr(sim.knee, "menisci", None)
 
     def monitor(root_context):
         # Called after every step: the common path (no periodic check due) is kept minimal.
@@ -183,6 +193,10 @@ def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0):
         if dist > limits.max_separation_m:
             return EventStatus.Failed(sim.diagram, f"monitor 'separation': tibia origin {1e3 * dist:.4g} mm "
                                             f"from the femur's at t = {t:.4f} s (limit {1e3 * limits.max_separation_m:.0f} mm)")
+        if menisci is not None:
+            failed = meniscus_check(menisci, plant.GetPositions(pc), plant.GetVelocities(pc), limits, t)
+            if failed:
+                return EventStatus.Failed(sim.diagram, failed)
         strain = ligaments.GetOutputPort("strain").Eval(ligaments.GetMyContextFromRoot(root_context))
         if len(strain) and np.max(strain) > limits.max_strain:
             i = int(np.argmax(strain))
@@ -197,6 +211,33 @@ def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0):
         return EventStatus.DidNothing()
 
     return monitor
+
+
+def meniscus_check(menisci, q, v, limits: HealthLimits, t: float) -> str | None:
+    """Monitor 'meniscus': the message when a meniscus has left its compartment (centre more than
+    ``limits.max_meniscus_displacement_m`` from its settled position on the tibia) or flies off
+    (centre speed relative to the tibia above ``limits.max_meniscus_speed_m_per_s``), else None.
+    ``q``, ``v``: the plant's positions and velocities (SI)."""
+    from pydrake.math import RollPitchYaw
+
+    for side, joint in menisci.joints.items():
+        qs = q[joint.position_start():joint.position_start() + 6]  # rpy, translation (tibia frame)
+        vs = v[joint.velocity_start():joint.velocity_start() + 6]  # w, v of the frame origin (tibia frame)
+        com = menisci.data.menisci[side].com_m
+        if not np.all(np.isfinite(qs)) or not np.all(np.isfinite(vs)):
+            return f"monitor 'meniscus': {side} meniscus state is not finite at t = {t:.4f} s"
+        c = RollPitchYaw(qs[:3]).ToRotationMatrix().matrix() @ com + qs[3:]
+        ini = menisci.initial[side]
+        d = float(np.linalg.norm(c - menisci.centre_in_tibia(side, ini["rpy_rad"], ini["translation_m"])))
+        if d > limits.max_meniscus_displacement_m:
+            return (f"monitor 'meniscus': {side} meniscus squeezed out of its compartment: its centre moved "
+                    f"{1e3 * d:.3g} mm from its settled position on the tibia at t = {t:.4f} s "
+                    f"(limit {1e3 * limits.max_meniscus_displacement_m:.3g} mm)")
+        speed = float(np.linalg.norm(vs[3:] + np.cross(vs[:3], c - qs[3:])))
+        if speed > limits.max_meniscus_speed_m_per_s:
+            return (f"monitor 'meniscus': {side} meniscus flying off: its centre moves at {speed:.3g} m/s "
+                    f"relative to the tibia at t = {t:.4f} s (limit {limits.max_meniscus_speed_m_per_s:.3g} m/s)")
+    return None
 
 
 def simulate(sim: KneeSim, context, duration_s: float, simulator_config, progress=None,
@@ -326,4 +367,36 @@ def timeseries_table(sim: KneeSim, times, logs, t_offset=0.0) -> dict[str, np.nd
         table[f"length_{name}_mm"] = 1e3 * logs["length"][:, j]
     if "drive_torque" in logs:
         table["drive_torque_N_m"] = logs["drive_torque"][:, 0]
+    if "meniscus_contact" in logs:
+        table.update(meniscus_columns(knee, logs))
     return table
+
+
+def meniscus_columns(knee: KneeModel, logs) -> dict[str, np.ndarray]:
+    """knee.menisci runs: per meniscus the femur–meniscus and meniscus–tibia contact forces (N),
+    its share of the femoral load on its compartment (femur–meniscus / (femur–meniscus + direct
+    femur–tibia cartilage), NaN without load) and its centre's displacement from the settled
+    position (tibia frame: anterior, proximal, lateral, mm)."""
+    from pydrake.math import RollPitchYaw
+
+    from knee_drake.systems.menisci import meniscus_contact_columns
+
+    out = {}
+    mc = logs["meniscus_contact"]
+    for j, col in enumerate(meniscus_contact_columns()):
+        out[col] = mc[:, j]
+    contact = logs["contact"].reshape(len(mc), len(COMPARTMENTS), PER_COMPARTMENT)
+    menisci = knee.menisci
+    for side, joint in menisci.joints.items():
+        f_men = out[f"contact_meniscus_{side}_femur_N"]
+        total = f_men + contact[:, COMPARTMENTS.index(side), 0]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[f"meniscal_share_{side}"] = np.where(total > 1e-6, f_men / np.where(total > 1e-6, total, 1.0), np.nan)
+        ini = menisci.initial[side]
+        c0 = menisci.centre_in_tibia(side, ini["rpy_rad"], ini["translation_m"])
+        q = logs["state"][:, joint.position_start():joint.position_start() + 6]
+        com = menisci.data.menisci[side].com_m
+        c = np.array([RollPitchYaw(qi[:3]).ToRotationMatrix().matrix() @ com + qi[3:] for qi in q]) - c0
+        for k, axis in enumerate(("anterior", "proximal", "lateral")):
+            out[f"meniscus_{side}_{axis}_mm"] = 1e3 * c[:, k]
+    return out

@@ -1,0 +1,134 @@
+"""Builder pieces of the menisci (``knee.menisci: true``): the two meniscus bodies on 6-DOF joints
+from the tibia with their hydroelastic geometries (before ``Finalize``), and after it the collision
+filters, the settled initial pose and the meniscal ligaments (appended to the knee's bundles, so
+the one :class:`knee_drake.ligaments.LigamentSystem` applies them with the same Blankevoort law).
+
+Contact (details: ``sdf/lenhart2015/menisci/README.md``): each meniscus has a compliant tetrahedral
+mesh ``meniscus_<med|lat>_superior`` that touches only the (rigid) femur, and its rigid inferior
+surface ``meniscus_<med|lat>_inferior`` that touches only the compliant tibial cartilage; the
+superior modulus makes the femur -> meniscus -> tibia path as stiff as the .osim's two lumped pairs. The names hold neither
+"medial" nor "lateral", so the TF compartment forces of :class:`knee_drake.contact.ContactReporter`
+stay the direct femur–tibia cartilage contact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.geometry import (AddCompliantHydroelasticProperties, AddContactMaterial, AddRigidHydroelasticProperties,
+                              CollisionFilterDeclaration, GeometrySet, Mesh, ProximityProperties)
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import CoulombFriction
+from pydrake.multibody.tree import RotationalInertia, RpyFloatingJoint, SpatialInertia
+
+from knee_drake.errors import KneeDrakeError
+from knee_drake.model.menisci import MENISCI, MENISCUS_ARTICULAR, MenisciData, load_menisci
+
+#: Geometry-name stem per meniscus (the .osim's contact-mesh stems: meniscus_med_sup, ...).
+SHORT = {"medial": "med", "lateral": "lat"}
+
+
+@dataclass
+class MenisciHandles:
+    """The meniscus bodies, joints and geometry ids of a built knee."""
+
+    data: MenisciData
+    bodies: dict = field(default_factory=dict)  # side -> RigidBody
+    joints: dict = field(default_factory=dict)  # side -> RpyFloatingJoint (tibia -> meniscus)
+    superior: dict = field(default_factory=dict)  # side -> GeometryId
+    inferior: dict = field(default_factory=dict)  # side -> GeometryId
+    #: side -> {"rpy_rad", "translation_m"}: the initial pose (settled, or zero if none recorded)
+    initial: dict = field(default_factory=dict)
+
+    @property
+    def bundles(self):
+        return self.data.bundles
+
+    def centre_in_tibia(self, side: str, rpy, translation) -> np.ndarray:
+        """Centre of mass (m, tibia frame) of meniscus ``side`` at joint pose (rpy, translation)."""
+        from pydrake.math import RollPitchYaw
+
+        R = RollPitchYaw(np.asarray(rpy, float)).ToRotationMatrix().matrix()
+        return R @ self.data.menisci[side].com_m + np.asarray(translation, float)
+
+
+def _proximity(modulus_Pa: float | None, materials: dict) -> ProximityProperties:
+    """Compliant hydroelastic with ``modulus_Pa``, rigid hydroelastic for None."""
+    props = ProximityProperties()
+    AddContactMaterial(dissipation=float(materials["hunt_crossley_dissipation_s_per_m"]),
+                       friction=CoulombFriction(float(materials["mu"]), float(materials["mu"])),
+                       properties=props)
+    if modulus_Pa is None:
+        AddRigidHydroelasticProperties(properties=props)
+    else:
+        AddCompliantHydroelasticProperties(resolution_hint=1.0, hydroelastic_modulus=float(modulus_Pa),
+                                           properties=props)  # the hint is unused for a mesh
+    props.AddProperty("material", "relaxation_time", float(materials["relaxation_time_s"]))
+    return props
+
+
+def add_meniscus_bodies(plant, tibia, anatomy_folder, articular: str) -> MenisciHandles:
+    """Before ``Finalize``: both meniscus bodies (mass, COM, inertia of smith2019.osim), each on an
+    ``RpyFloatingJoint`` from the tibia (damping = the .osim's coordinate viscosities), with the
+    visual mesh and the superior / inferior hydroelastic geometries."""
+    if articular not in MENISCUS_ARTICULAR:
+        raise KneeDrakeError(f"knee.menisci: needs a hydroelastic knee (knee.articular: "
+                             f"{' or '.join(MENISCUS_ARTICULAR)}), got {articular!r}")
+    data = load_menisci(anatomy_folder)
+    handles = MenisciHandles(data=data)
+    instance = tibia.model_instance()
+    for side in MENISCI:
+        m = data.menisci[side]
+        I = m.inertia_about_com
+        inertia = SpatialInertia.MakeFromCentralInertia(
+            m.mass_kg, m.com_m, RotationalInertia(I["ixx"], I["iyy"], I["izz"], I["ixy"], I["ixz"], I["iyz"]))
+        body = plant.AddRigidBody(m.body_name, instance, inertia)
+        plant.RegisterVisualGeometry(body, RigidTransform(), Mesh(str(m.visual)), f"meniscus_{SHORT[side]}_visual",
+                                     np.array([1.0, 0.84, 0.0, 1.0]))  # the .osim's colour
+        handles.superior[side] = plant.RegisterCollisionGeometry(
+            body, RigidTransform(), Mesh(str(m.collision)), f"meniscus_{SHORT[side]}_superior",
+            _proximity(m.modulus_superior_Pa, data.materials))
+        handles.inferior[side] = plant.RegisterCollisionGeometry(
+            body, RigidTransform(), Mesh(str(m.inferior_surface)), f"meniscus_{SHORT[side]}_inferior",
+            _proximity(None, data.materials))
+        handles.joints[side] = plant.AddJoint(RpyFloatingJoint(
+            f"{m.body_name}_joint", tibia.body_frame(), body.body_frame(),
+            angular_damping=m.angular_damping_N_m_s, translational_damping=m.translational_damping_N_s_per_m))
+        handles.bodies[side] = body
+    settled = data.settled_pose(articular) or {}
+    for side in MENISCI:
+        pose = settled.get(side, {"rpy_rad": [0.0, 0.0, 0.0], "translation_m": [0.0, 0.0, 0.0]})
+        handles.initial[side] = {"rpy_rad": [float(v) for v in pose["rpy_rad"]],
+                                 "translation_m": [float(v) for v in pose["translation_m"]]}
+        handles.joints[side].set_default_angles(handles.initial[side]["rpy_rad"])
+        handles.joints[side].set_default_translation(handles.initial[side]["translation_m"])
+    return handles
+
+
+def filter_meniscus_collisions(plant, scene_graph, handles: MenisciHandles, femur, tibia, patella=None) -> None:
+    """After ``Finalize``: superior geometries touch only the femur, inferior ones only the tibia;
+    menisci never touch each other or the patella."""
+    fem = list(plant.GetCollisionGeometriesForBody(femur))
+    tib = list(plant.GetCollisionGeometriesForBody(tibia))
+    pat = list(plant.GetCollisionGeometriesForBody(patella)) if patella is not None else []
+    mgr = scene_graph.collision_filter_manager()
+    sup = [handles.superior[s] for s in MENISCI]
+    inf = [handles.inferior[s] for s in MENISCI]
+    decl = CollisionFilterDeclaration()
+    decl.ExcludeBetween(GeometrySet(sup), GeometrySet(tib + inf + pat))
+    decl.ExcludeBetween(GeometrySet(inf), GeometrySet(fem + pat))
+    decl.ExcludeWithin(GeometrySet(sup + inf))
+    mgr.Apply(decl)
+
+
+def set_meniscus_pose(handles: MenisciHandles, plant_context, side: str, rpy, translation) -> None:
+    """Pose of meniscus ``side`` on the tibia (rad, m) in a plant context."""
+    handles.joints[side].set_angles(plant_context, np.asarray(rpy, float))
+    handles.joints[side].SetTranslation(plant_context, np.asarray(translation, float))
+
+
+def meniscus_poses(handles: MenisciHandles, plant_context) -> dict:
+    """``{side: (rpy rad (3,), translation m (3,))}`` of each meniscus on the tibia."""
+    return {s: (np.asarray(handles.joints[s].get_angles(plant_context)),
+                np.asarray(handles.joints[s].get_translation(plant_context))) for s in MENISCI}

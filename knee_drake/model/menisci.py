@@ -1,0 +1,133 @@
+"""The menisci of Smith et al. 2019 on the Lenhart knee: data (bodies, contact mapping, the 15
+meniscal ligaments, settled poses) read from ``sdf/<anatomy>/menisci/`` (``tools/derive_menisci.py``
+writes it; provenance in its README.md).
+
+Frames: each meniscus body frame coincides with the tibia frame (Lenhart ``tibia_proximal_r``) when
+its joint coordinates are zero. SI units throughout; the CSV holds mm.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from knee_drake.errors import KneeDrakeError
+from knee_drake.ligaments import Bundle, k1_from_k2, k2_from_linear_stiffness
+
+#: The two menisci, in output order.
+MENISCI = ("medial", "lateral")
+#: Knee variants whose femur carries a hydroelastic femoral surface the menisci can touch.
+MENISCUS_ARTICULAR = ("mesh", "cartilage")
+FOLDER = "menisci"
+SETTLED_FILE = "settled_pose.yaml"
+
+
+@dataclass(frozen=True)
+class Meniscus:
+    """One meniscus body (SI, meniscus frame)."""
+
+    side: str
+    body_name: str
+    mass_kg: float
+    com_m: np.ndarray
+    inertia_about_com: dict  # ixx iyy izz ixy ixz iyz, kg·m²
+    visual: Path
+    #: compliant tetrahedral mesh (touches the femur) and its hydroelastic modulus (Pa)
+    collision: Path
+    modulus_superior_Pa: float
+    #: rigid inferior surface (touches the compliant tibial cartilage)
+    inferior_surface: Path
+    #: joint viscosities of smith2019.osim (SpringGeneralizedForce on the 6 coordinates)
+    angular_damping_N_m_s: float
+    translational_damping_N_s_per_m: float
+
+
+@dataclass
+class MenisciData:
+    """Both menisci, their ligaments and the settled poses (``{articular: {side: pose}}``)."""
+
+    folder: Path
+    menisci: dict[str, Meniscus]
+    bundles: list[Bundle]
+    materials: dict
+    settled: dict = field(default_factory=dict)
+
+    def settled_pose(self, articular: str) -> dict | None:
+        """``{side: {"rpy_rad": [3], "translation_m": [3]}}`` for a knee variant, or None."""
+        return self.settled.get(articular)
+
+
+def menisci_folder(anatomy_folder) -> Path:
+    return Path(anatomy_folder) / FOLDER
+
+
+def _read_yaml(path: Path) -> dict:
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise KneeDrakeError(f"knee.menisci: {path} missing (tools/derive_menisci.py writes it)") from None
+    except yaml.YAMLError as e:
+        raise KneeDrakeError(f"knee.menisci: {path}: not valid YAML: {e}") from None
+    if not isinstance(data, dict):
+        raise KneeDrakeError(f"knee.menisci: {path}: expected a mapping at the top level")
+    return data
+
+
+def load_meniscal_bundles(csv_path: Path) -> list[Bundle]:
+    """The meniscal ligaments as :class:`Bundle` (Blankevoort law, OpenSim's linear stiffness k:
+    K2 = k / L0, K1 = K2 / (4 eps1 L0))."""
+    try:
+        rows = list(csv.DictReader(Path(csv_path).open()))
+    except FileNotFoundError:
+        raise KneeDrakeError(f"knee.menisci: {csv_path} missing (tools/derive_menisci.py writes it)") from None
+    out = []
+    for r in rows:
+        try:
+            slack = 1e-3 * float(r["slack_length_mm"])
+            eps1 = float(r["eps1"])
+            k2 = float(k2_from_linear_stiffness(float(r["k_N_per_strain"]), slack))
+            out.append(Bundle(name=r["name"], body_a=r["body_a"],
+                              p_a_m=1e-3 * np.array([float(r[f"a_{c}_mm"]) for c in "xyz"]),
+                              body_b=r["body_b"], p_b_m=1e-3 * np.array([float(r[f"b_{c}_mm"]) for c in "xyz"]),
+                              slack_length_m=slack, k1=float(k1_from_k2(k2, slack, eps1)), k2=k2, eps1=eps1,
+                              source=r.get("source", "")))
+        except (KeyError, ValueError) as e:
+            raise KneeDrakeError(f"knee.menisci: {csv_path}: row {r.get('name', '?')!r}: {e}") from None
+    return out
+
+
+def load_menisci(anatomy_folder) -> MenisciData:
+    """Read ``<anatomy>/menisci/`` (menisci.yaml, meniscus_ligaments.csv, settled_pose.yaml if
+    present); KneeDrakeError naming the file when something is missing."""
+    folder = menisci_folder(anatomy_folder)
+    if not folder.is_dir():
+        raise KneeDrakeError(f"knee.menisci: the anatomy has no {FOLDER}/ folder ({folder}); "
+                             "tools/derive_menisci.py derives it from the Smith 2019 model")
+    manifest = _read_yaml(folder / "menisci.yaml")
+    menisci = {}
+    for side in MENISCI:
+        m = manifest["menisci"][side]
+        c = manifest["contact"][side]
+        visc = m["joint"]["viscosity"]
+        ang = {visc[k] for k in visc if k.endswith(("_flex_r", "_add_r", "_rot_r"))}
+        lin = {visc[k] for k in visc if k.endswith(("_tx_r", "_ty_r", "_tz_r"))}
+        if len(ang) != 1 or len(lin) != 1:
+            raise KneeDrakeError(f"knee.menisci: {folder / 'menisci.yaml'}: {side} joint viscosities differ "
+                                 "per axis; the free joint takes one angular and one translational value")
+        menisci[side] = Meniscus(
+            side=side, body_name=m["body"], mass_kg=float(m["mass_kg"]), com_m=np.array(m["com_m"], float),
+            inertia_about_com={k: float(v) for k, v in m["inertia_kg_m2_about_com"].items()},
+            visual=folder / m["visual"]["file"], collision=folder / m["collision"]["file"],
+            modulus_superior_Pa=float(c["superior"]["hydroelastic_modulus_Pa"]),
+            inferior_surface=folder / c["inferior"]["file"],
+            angular_damping_N_m_s=float(ang.pop()), translational_damping_N_s_per_m=float(lin.pop()))
+    bundles = load_meniscal_bundles(folder / manifest["ligaments"]["file"])
+    settled = {}
+    if (folder / SETTLED_FILE).is_file():
+        settled = _read_yaml(folder / SETTLED_FILE).get("settled", {}) or {}
+    return MenisciData(folder=folder, menisci=menisci, bundles=bundles,
+                       materials=manifest["contact"]["materials"], settled=settled)

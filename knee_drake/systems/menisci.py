@@ -1,0 +1,59 @@
+"""Meniscus contact reporter: the load each meniscus carries from the femur and passes to the tibia."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from knee_drake.model.menisci import MENISCI
+
+#: Output vector per meniscus: femur-meniscus |force| (N), meniscus-tibia |force| (N).
+PER_MENISCUS = 2
+
+
+class MeniscusContactReporter(LeafSystem):
+    """Reads the plant's ``contact_results``; outputs per meniscus (order ``MENISCI``) the
+    magnitude of the femur–meniscus (superior) and meniscus–tibia (inferior) contact forces, N.
+    Only connect it to loggers (as :class:`knee_drake.contact.ContactReporter`)."""
+
+    def __init__(self, plant, superior_ids: dict, inferior_ids: dict):
+        super().__init__()
+        self._slot = {}
+        for i, side in enumerate(MENISCI):
+            self._slot[superior_ids[side]] = PER_MENISCUS * i
+            self._slot[inferior_ids[side]] = PER_MENISCUS * i + 1
+        self._contact = self.DeclareAbstractInputPort("contact_results", plant.get_contact_results_output_port().Allocate())
+        self.DeclareVectorOutputPort("meniscus_contact", PER_MENISCUS * len(MENISCI), self._calc)
+
+    def _calc(self, context, output):
+        results = self._contact.Eval(context)
+        out = np.zeros(PER_MENISCUS * len(MENISCI))
+        slot = self._slot.get
+        for i in range(results.num_hydroelastic_contacts()):
+            info = results.hydroelastic_contact_info(i)
+            surface = info.contact_surface()
+            k = slot(surface.id_M())
+            if k is None:
+                k = slot(surface.id_N())
+                if k is None:
+                    continue
+            ft = info.F_Ac_W().translational()
+            out[k] += math.sqrt(ft.dot(ft))
+        for i in range(results.num_point_pair_contacts()):  # fallback pairs (none expected)
+            info = results.point_pair_contact_info(i)
+            pair = info.point_pair()
+            k = slot(pair.id_A)
+            if k is None:
+                k = slot(pair.id_B)
+                if k is None:
+                    continue
+            fc = info.contact_force()
+            out[k] += math.sqrt(fc.dot(fc))
+        output.SetFromVector(out)
+
+
+def meniscus_contact_columns() -> list[str]:
+    """Column names matching :class:`MeniscusContactReporter`'s output."""
+    return [c for side in MENISCI for c in (f"contact_meniscus_{side}_femur_N", f"contact_meniscus_{side}_tibia_N")]
