@@ -178,3 +178,94 @@ def test_menisci_need_a_hydroelastic_knee():
     with pytest.raises(KneeDrakeError, match="knee.menisci: the menisci need a hydroelastic knee"):
         validate_scenario(load_scenario(REPO / "scenarios" / "passive_flexion.yaml", ["knee.menisci=true"]))
     validate_scenario(load_scenario(REPO / "scenarios" / "passive_flexion_mesh.yaml", ["knee.menisci=true"]))
+
+
+# ---------------------------------------------------------------------------------------------
+# the built knee
+# ---------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def meniscus_sim():
+    from knee_drake.scenarios import load_scenario
+    from knee_drake.simulation import build_knee_sim
+
+    return build_knee_sim(load_scenario(REPO / "scenarios" / "passive_flexion_mesh.yaml", ["knee.menisci=true"]))
+
+
+def test_builder_adds_bodies_joints_ligaments_and_filters(meniscus_sim):
+    knee = meniscus_sim.knee
+    plant, inspector = knee.plant, knee.scene_graph.model_inspector()
+    data = knee.menisci.data
+    for side in MENISCI:
+        body = knee.menisci.bodies[side]
+        assert body.default_mass() == pytest.approx(0.1)
+        assert np.allclose(body.default_com(), data.menisci[side].com_m)
+        joint = knee.menisci.joints[side]
+        assert joint.parent_body().name() == "tibia" and joint.num_positions() == 6
+        assert joint.default_angular_damping() == pytest.approx(1.0)
+        assert joint.default_translational_damping() == pytest.approx(10.0)
+    names = knee.ligaments.bundle_names
+    assert [n for n in names if n.startswith("meniscus_")] == [b.name for b in data.bundles]
+    assert len(knee.bundles) == len(names)  # the energy monitor's parameters follow the outputs
+    pairs = {frozenset((inspector.GetName(a).split("::")[-1], inspector.GetName(b).split("::")[-1]))
+             for a, b in inspector.GetCollisionCandidates()}
+    for short in ("med", "lat"):
+        assert frozenset(("femur_articular", f"meniscus_{short}_superior")) in pairs
+        assert {p for p in pairs if f"meniscus_{short}_superior" in p} == {frozenset(("femur_articular", f"meniscus_{short}_superior"))}
+        inf = {p for p in pairs if f"meniscus_{short}_inferior" in p}
+        assert inf and all(("medial_cartilage" in p or "lateral_cartilage" in p) for p in inf)
+    assert not any(all(n.startswith("meniscus_") for n in p) for p in pairs)
+
+
+def test_menisci_start_at_their_settled_pose(meniscus_sim):
+    """The builder's default state is the recorded settled pose; there the menisci are in static
+    equilibrium (the settle tool stopped them), so a short run with the knee held at the MRI pose
+    moves their centres < 0.05 mm."""
+    from pydrake.systems.analysis import Simulator
+
+    from knee_drake.build.menisci import meniscus_poses
+
+    knee = meniscus_sim.knee
+    settled = knee.menisci.data.settled_pose("mesh")
+    assert settled is not None, "tools/settle_menisci.py has not recorded the mesh knee"
+    ctx = meniscus_sim.diagram.CreateDefaultContext()
+    pc = knee.plant.GetMyContextFromRoot(ctx)
+    poses = meniscus_poses(knee.menisci, pc)
+    for side in MENISCI:
+        assert np.allclose(poses[side][0], settled[side]["rpy_rad"]) and np.allclose(poses[side][1], settled[side]["translation_m"])
+    knee.joint.Lock(pc)
+    sim = Simulator(meniscus_sim.diagram, ctx)
+    sim.Initialize()
+    sim.AdvanceTo(0.05)
+    after = meniscus_poses(knee.menisci, pc)
+    for side in MENISCI:
+        c0 = knee.menisci.centre_in_tibia(side, *poses[side])
+        c1 = knee.menisci.centre_in_tibia(side, *after[side])
+        assert np.linalg.norm(c1 - c0) < 5e-5, side
+    mc = knee.meniscus_reporter.get_output_port().Eval(knee.meniscus_reporter.GetMyContextFromRoot(ctx))
+    assert np.all(mc > 0.0), "each meniscus is loaded by the femur and rests on the tibia"
+    # static equilibrium of a meniscus: femoral load ~ tibial reaction + ligament pull (small mass)
+    assert np.all(np.abs(mc[0::2] - mc[1::2]) < 0.5 * np.maximum(mc[0::2], mc[1::2]) + 5.0)
+
+
+def test_meniscus_monitor_squeezed_out_and_flying_off(meniscus_sim):
+    from knee_drake.simulation import HealthLimits, meniscus_check
+
+    knee = meniscus_sim.knee
+    plant = knee.plant
+    pc = plant.CreateDefaultContext()
+    limits = HealthLimits()
+    q, v = plant.GetPositions(pc), plant.GetVelocities(pc)
+    assert meniscus_check(knee.menisci, q, v, limits, 0.0) is None
+    j = knee.menisci.joints["lateral"]
+    q2 = q.copy()
+    q2[j.position_start() + 3] += 0.02  # 20 mm anterior: out of its compartment
+    msg = meniscus_check(knee.menisci, q2, v, limits, 0.25)
+    assert msg.startswith("monitor 'meniscus': lateral meniscus squeezed out") and "t = 0.2500 s" in msg and "15 mm" in msg
+    v2 = v.copy()
+    j = knee.menisci.joints["medial"]
+    v2[j.velocity_start() + 4] = 3.0  # 3 m/s upwards relative to the tibia
+    msg = meniscus_check(knee.menisci, q, v2, limits, 0.5)
+    assert msg.startswith("monitor 'meniscus': medial meniscus flying off") and "3 m/s" in msg
+    v3 = v.copy()
+    v3[j.velocity_start()] = 100.0  # spinning at 100 rad/s: its centre moves fast too
+    assert "medial meniscus flying off" in meniscus_check(knee.menisci, q, v3, limits, 0.5)

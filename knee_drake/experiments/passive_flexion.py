@@ -205,7 +205,39 @@ def summarise(scenario, sim, table, balance, v0) -> dict:
         "subject_dynamic_mri": subject,
         "comparisons": comparisons,
     }
+    if getattr(knee, "menisci", None) is not None:
+        summary["menisci"] = meniscus_summary(grid, table, window)
     return summary
+
+
+def meniscus_summary(grid, table, window, angles=(0.0, 30.0, 60.0, 90.0)) -> dict:
+    """knee.menisci: the meniscal share of the femoral load per compartment and in total at
+    ``angles`` (femur–meniscus / (femur–meniscus + direct femur–tibia cartilage); None where the
+    compartment carries < 1 N), the contact forces there, and each meniscus's largest centre
+    displacement from its settled position (mm) over the analysed motion."""
+    out = {"at_deg": {}, "max_displacement_mm": {}}
+    flex = grid["flexion_deg"]
+    for a in angles:
+        if flex[-1] < a - 0.5:
+            continue
+        i = int(np.argmin(np.abs(flex - a)))
+        row = {}
+        men_total = direct_total = 0.0
+        for side in ("medial", "lateral"):
+            f_men = float(grid[f"contact_meniscus_{side}_femur_N"][i])
+            f_dir = float(grid[f"contact_{side}_N"][i])
+            men_total += f_men
+            direct_total += f_dir
+            row[side] = {"femur_meniscus_N": f_men, "meniscus_tibia_N": float(grid[f"contact_meniscus_{side}_tibia_N"][i]),
+                         "femur_tibia_direct_N": f_dir,
+                         "meniscal_share": f_men / (f_men + f_dir) if f_men + f_dir > 1.0 else None}
+        row["total_meniscal_share"] = men_total / (men_total + direct_total) if men_total + direct_total > 1.0 else None
+        out["at_deg"][f"{a:g}"] = row
+    for side in ("medial", "lateral"):
+        d = np.sqrt(sum(np.asarray(table[f"meniscus_{side}_{ax}_mm"])[window] ** 2
+                        for ax in ("anterior", "proximal", "lateral")))
+        out["max_displacement_mm"][side] = float(np.max(d))
+    return out
 
 
 def subject_comparison_rows(subject: dict, model: str) -> list[dict]:
