@@ -44,8 +44,14 @@ def tibia_wrenches(sim, context) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     for i in range(results.num_hydroelastic_contacts()):
         info = results.hydroelastic_contact_info(i)
         surface = info.contact_surface()
-        body_m = plant.GetBodyFromFrameId(knee.scene_graph.model_inspector().GetFrameId(surface.id_M()))
-        sign = 1.0 if body_m.index() == tibia_index else -1.0  # F_Ac_W acts on the body of M
+        inspector = knee.scene_graph.model_inspector()
+        body_m = plant.GetBodyFromFrameId(inspector.GetFrameId(surface.id_M()))
+        body_n = plant.GetBodyFromFrameId(inspector.GetFrameId(surface.id_N()))
+        # F_Ac_W acts on the body of M; pairs without the tibia (femur-meniscus, femur-patella)
+        # do not load it
+        sign = 1.0 if body_m.index() == tibia_index else (-1.0 if body_n.index() == tibia_index else 0.0)
+        if sign == 0.0:
+            continue
         F = info.F_Ac_W()
         fc = sign * F.translational()
         f += fc

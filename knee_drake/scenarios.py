@@ -376,7 +376,8 @@ class HealthConfig:
 
     # Monitor 'penetration': deepest allowed condyle-plateau penetration (mm).
     max_penetration_mm: float = 2.0
-    # Monitor 'ligament_strain': largest allowed bundle strain (rupture; dimensionless).
+    # Monitor 'ligament_strain': largest allowed bundle strain (rupture; dimensionless); the
+    # meniscal ligaments (knee.menisci) are not checked (see monitor 'meniscus').
     max_strain: float = 0.25
     # Monitor 'separation': largest tibia-origin distance from the femur's (mm; dislocation).
     max_separation_mm: float = 60.0

@@ -160,6 +160,9 @@ def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0):
         every = max(1, int(round(limits.check_period_s / dt))) if dt > 0 else 1
     energy_state = {"min": None}  # lowest energy since the input power became zero
     menisci = getattr(sim.knee, "menisci", None)
+    # The meniscal ligaments (appended last) are left out of the rupture check: at 25-40 N per
+    # unit strain a strain of 0.25 is a 6-10 N pull; a meniscus torn loose shows in 'meniscus'.
+    n_rupture = len(names) - (len(menisci.bundles) if menisci is not None else 0)
 
     def monitor(root_context):
         # Called after every step: the common path (no periodic check due) is kept minimal.
@@ -198,6 +201,8 @@ def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0):
             if failed:
                 return EventStatus.Failed(sim.diagram, failed)
         strain = ligaments.GetOutputPort("strain").Eval(ligaments.GetMyContextFromRoot(root_context))
+        if n_rupture < len(strain):
+            strain = strain[:n_rupture]
         if len(strain) and np.max(strain) > limits.max_strain:
             i = int(np.argmax(strain))
             return EventStatus.Failed(sim.diagram, f"monitor 'ligament_strain': {names[i]} strain {strain[i]:.3f} at "

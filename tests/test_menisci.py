@@ -269,3 +269,34 @@ def test_meniscus_monitor_squeezed_out_and_flying_off(meniscus_sim):
     v3 = v.copy()
     v3[j.velocity_start()] = 100.0  # spinning at 100 rad/s: its centre moves fast too
     assert "medial meniscus flying off" in meniscus_check(knee.menisci, q, v3, limits, 0.5)
+
+
+SHORT = ["output.plots=false", "passive_flexion.settle_time_s=0.2", "passive_flexion.target_flexion_deg=5"]
+BROKEN = {
+    # a 5 ms step is too coarse for the 0.1 kg meniscus on its explicit ligament forces: it is
+    # thrown out of its compartment (the rupture monitor, which would trip first, switched off)
+    "time_step_5ms": (["plant_config.time_step=0.005", "health.max_strain=100"], "squeezed out of its compartment"),
+    # a limit set from the scenario: the settling menisci move faster than 1 mm/s
+    "max_speed_1mm_per_s": (["health.max_meniscus_speed_m_per_s=0.001"], "flying off"),
+}
+
+
+@pytest.mark.parametrize("case", list(BROKEN))
+def test_broken_meniscus_scenario_fails_with_exit_3(tmp_path, capsys, case):
+    import re
+
+    from knee_drake import cli
+    from knee_drake.runs import read_status
+
+    sets, what = BROKEN[case]
+    out = tmp_path / "run"
+    argv = ["run", str(REPO / "scenarios" / "passive_flexion_menisci.yaml"), "--out", str(out)]
+    for s in SHORT + sets:
+        argv += ["--set", s]
+    code = cli.main(argv)
+    err = capsys.readouterr().err
+    assert code == cli.EXIT_SIMULATION_FAILED, err
+    status = read_status(out)
+    assert re.match(r"FAILED: monitor 'meniscus': (medial|lateral) meniscus " + what, status), status
+    assert re.search(r"at t = \d+\.\d{4} s", status)
+    assert (out / "timeseries.csv").is_file() and not (out / "summary.json").exists()

@@ -33,6 +33,10 @@ SHORT_OVERRIDES: dict[str, list[str]] = {
     # Hydroelastic contact costs ~9 ms a step: sweep 0->20° only in the default test.
     "passive_flexion_mesh": ["passive_flexion.target_flexion_deg=20", "passive_flexion.sweep_rate_deg_per_s=40",
                              "passive_flexion.settle_time_s=0.3"],
+    # The mesh knee with both menisci: the meniscus contacts cost ~0.1 s a step (loaded machine);
+    # settle 0.1 s and sweep 0->5° only in the default test.
+    "passive_flexion_menisci": ["passive_flexion.target_flexion_deg=5", "passive_flexion.sweep_rate_deg_per_s=40",
+                                "passive_flexion.settle_time_s=0.1"],
     # The anterior-drawer battery with the foot hold (8 force + 4 sectioning sub-tests): settle
     # 0.3 s, hold 0.5 s, 120°/s, 0.5 s of settling under the foot hold.
     "drawer_anterior": ["drawer.settle_s=0.3", "drawer.hold_s=0.5", "drawer.flexion_rate_deg_per_s=120",
