@@ -110,7 +110,7 @@ def test_ligament_table_matches_the_osim_and_the_shared_csv():
 
 
 def test_meniscal_bundles_use_the_shared_law():
-    from knee_drake.ligaments import blankevoort_force
+    from knee_drake.model.ligaments import blankevoort_force
 
     data = load_menisci(REPO / "sdf" / "lenhart2015")
     assert len(data.bundles) == 15
@@ -173,7 +173,7 @@ def test_contact_mapping_numbers():
 
 
 def test_menisci_need_a_hydroelastic_knee():
-    from knee_drake.scenarios import load_scenario, validate_scenario
+    from knee_drake.app.scenarios import load_scenario, validate_scenario
 
     with pytest.raises(KneeDrakeError, match="knee.menisci: the menisci need a hydroelastic knee"):
         validate_scenario(load_scenario(REPO / "scenarios" / "passive_flexion.yaml", ["knee.menisci=true"]))
@@ -185,8 +185,8 @@ def test_menisci_need_a_hydroelastic_knee():
 # ---------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def meniscus_sim():
-    from knee_drake.scenarios import load_scenario
-    from knee_drake.simulation import build_knee_sim
+    from knee_drake.app.scenarios import load_scenario
+    from knee_drake.build.simulation import build_knee_sim
 
     return build_knee_sim(load_scenario(REPO / "scenarios" / "passive_flexion_mesh.yaml", ["knee.menisci=true"]))
 
@@ -248,7 +248,7 @@ def test_menisci_start_at_their_settled_pose(meniscus_sim):
 
 
 def test_meniscus_monitor_squeezed_out_and_flying_off(meniscus_sim):
-    from knee_drake.simulation import HealthLimits, meniscus_check
+    from knee_drake.build.simulation import HealthLimits, meniscus_check
 
     knee = meniscus_sim.knee
     plant = knee.plant
@@ -285,8 +285,8 @@ BROKEN = {
 def test_broken_meniscus_scenario_fails_with_exit_3(tmp_path, capsys, case):
     import re
 
-    from knee_drake import cli
-    from knee_drake.runs import read_status
+    from knee_drake.app import cli
+    from knee_drake.app.runs import read_status
 
     sets, what = BROKEN[case]
     out = tmp_path / "run"

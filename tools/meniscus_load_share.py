@@ -25,9 +25,9 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from knee_drake.loading import FlexionSchedule, TibialLoad  # noqa: E402
-from knee_drake.scenarios import load_scenario  # noqa: E402
-from knee_drake.simulation import build_knee_sim, logged, simulate, timeseries_table  # noqa: E402
+from knee_drake.systems.loading import FlexionSchedule, TibialLoad  # noqa: E402
+from knee_drake.app.scenarios import load_scenario  # noqa: E402
+from knee_drake.build.simulation import build_knee_sim, logged, simulate, timeseries_table  # noqa: E402
 
 ANGLES = (0.0, 30.0, 60.0, 90.0)
 SETTLE_S, RATE_DEG_S, HOLD_S, RAMP_LOAD_S = 0.4, 60.0, 0.3, 0.1

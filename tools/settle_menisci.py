@@ -28,8 +28,8 @@ from pydrake.systems.analysis import Simulator  # noqa: E402
 
 from knee_drake.build.menisci import meniscus_poses, set_meniscus_pose  # noqa: E402
 from knee_drake.model.menisci import MENISCI, SETTLED_FILE  # noqa: E402
-from knee_drake.scenarios import load_scenario  # noqa: E402
-from knee_drake.simulation import build_knee_sim  # noqa: E402
+from knee_drake.app.scenarios import load_scenario  # noqa: E402
+from knee_drake.build.simulation import build_knee_sim  # noqa: E402
 
 #: stop when every meniscus point moves slower than this (m/s) ...
 SPEED_TOL_M_PER_S = 1e-4

@@ -1,13 +1,13 @@
 """Builder pieces of the menisci (``knee.menisci: true``): the two meniscus bodies on 6-DOF joints
 from the tibia with their hydroelastic geometries (before ``Finalize``), and after it the collision
 filters, the settled initial pose and the meniscal ligaments (appended to the knee's bundles, so
-the one :class:`knee_drake.ligaments.LigamentSystem` applies them with the same Blankevoort law).
+the one :class:`knee_drake.model.ligaments.LigamentSystem` applies them with the same Blankevoort law).
 
 Contact (details: ``sdf/lenhart2015/menisci/README.md``): each meniscus has a compliant tetrahedral
 mesh ``meniscus_<med|lat>_superior`` that touches only the (rigid) femur, and its rigid inferior
 surface ``meniscus_<med|lat>_inferior`` that touches only the compliant tibial cartilage; the
 superior modulus makes the femur -> meniscus -> tibia path as stiff as the .osim's two lumped pairs. The names hold neither
-"medial" nor "lateral", so the TF compartment forces of :class:`knee_drake.contact.ContactReporter`
+"medial" nor "lateral", so the TF compartment forces of :class:`knee_drake.systems.contact.ContactReporter`
 stay the direct femur–tibia cartilage contact.
 """
 

@@ -16,7 +16,7 @@ import numpy as np
 import yaml
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.ligaments import Bundle, k1_from_k2, k2_from_linear_stiffness
+from knee_drake.model.ligaments import Bundle, k1_from_k2, k2_from_linear_stiffness
 
 #: The two menisci, in output order.
 MENISCI = ("medial", "lateral")

@@ -16,7 +16,7 @@ PER_MENISCUS = 2
 class MeniscusContactReporter(LeafSystem):
     """Reads the plant's ``contact_results``; outputs per meniscus (order ``MENISCI``) the
     magnitude of the femur–meniscus (superior) and meniscus–tibia (inferior) contact forces, N.
-    Only connect it to loggers (as :class:`knee_drake.contact.ContactReporter`)."""
+    Only connect it to loggers (as :class:`knee_drake.systems.contact.ContactReporter`)."""
 
     def __init__(self, plant, superior_ids: dict, inferior_ids: dict):
         super().__init__()
