@@ -300,3 +300,18 @@ def test_broken_meniscus_scenario_fails_with_exit_3(tmp_path, capsys, case):
     assert re.match(r"FAILED: monitor 'meniscus': (medial|lateral) meniscus " + what, status), status
     assert re.search(r"at t = \d+\.\d{4} s", status)
     assert (out / "timeseries.csv").is_file() and not (out / "summary.json").exists()
+
+
+def test_knee_preset_lenhart_jam_expands_under_explicit_keys():
+    from knee_drake.app.scenarios import KNEE_PRESETS, load_scenario
+
+    s = load_scenario(REPO / "scenarios" / "passive_flexion_mesh.yaml", ["knee.preset=lenhart_jam"])
+    # passive_flexion_mesh.yaml sets articular: mesh explicitly, and explicit keys win
+    assert s.knee.articular == "mesh" and s.knee.menisci and s.knee.patella
+    assert (s.knee.ligaments.set, s.knee.ligaments.wrapping) == ("lenhart_fibres", "lenhart_all")
+    s = load_scenario(REPO / "scenarios" / "passive_flexion_mesh.yaml", ["knee.preset=lenhart_jam",
+                                                                     "knee.ligaments.condition=no_acl"])
+    assert s.knee.ligaments.condition == "no_acl" and s.knee.ligaments.set == "lenhart_fibres"
+    assert set(KNEE_PRESETS) == {"lenhart_jam"}
+    with pytest.raises(KneeDrakeError, match="knee.preset: unknown preset 'jam'; known: lenhart_jam"):
+        load_scenario(REPO / "scenarios" / "passive_flexion_mesh.yaml", ["knee.preset=jam"])

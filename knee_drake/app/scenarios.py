@@ -87,6 +87,31 @@ class LigamentsConfig:
     damping_N_s_per_m: float = 0.0
 
 
+#: Named knee configurations (``knee.preset``): the KneeConfig keys each one sets.
+KNEE_PRESETS = {
+    "lenhart_jam": {"articular": "cartilage", "menisci": True, "patella": True,
+                    "ligaments": {"set": "lenhart_fibres", "wrapping": "lenhart_all"}},
+}
+
+
+def _expand_preset(raw: dict) -> None:
+    """Replace ``knee.preset`` by the keys it stands for, under the scenario's own keys."""
+    knee = raw.get("knee")
+    if not isinstance(knee, dict) or not knee.get("preset"):
+        return
+    name = knee["preset"]
+    if name not in KNEE_PRESETS:
+        raise KneeDrakeError(f"knee.preset: unknown preset {name!r}; known: {', '.join(KNEE_PRESETS)}")
+
+    def merge(base: dict, over: dict) -> dict:
+        out = copy.deepcopy(base)
+        for k, v in over.items():
+            out[k] = merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+        return out
+
+    raw["knee"] = merge(KNEE_PRESETS[name], knee)
+
+
 @dc.dataclass
 class KneeConfig:
     """The knee model: anatomy data set, articular model and passive elements."""
@@ -119,6 +144,11 @@ class KneeConfig:
     # ligaments, hydroelastic meniscus-femur / meniscus-tibia contact; sdf/<anatomy>/menisci/).
     # Needs a hydroelastic knee (articular mesh or cartilage).
     menisci: bool = False
+    # A named whole-knee configuration (KNEE_PRESETS), expanded when the scenario is read; keys
+    # the scenario also sets explicitly win. lenhart_jam: the authors' model as OpenSim-JAM runs
+    # it (Lenhart femoral cartilage, both menisci, the Lenhart fibres with all their wraps, the
+    # patella). "" = none.
+    preset: str = ""
     # Patellar-tendon slack lengths as a fraction of the element lengths at the MRI pose. 0 = the
     # thesis's rule, solved (PT force / quadriceps force = 0.6 at 90°: patellofemoral.yaml
     # pt_slack_scale, 0.802); 1.0 = the subject's tendon, just taut at the MRI pose (Lenhart's
@@ -673,13 +703,20 @@ def load_scenario_text(text: str, source: str = "<string>",
         raise KneeDrakeError(f"{source}: a scenario must be a YAML mapping of keys "
                              f"({', '.join(_schema_fields(Scenario))}), got "
                              f"{type(raw).__name__}")
-    if overrides:
-        defaults = _plain_defaults(Scenario())
+    # The preset (from the file or a --set) is expanded before the other overrides, so that a
+    # --set of one of its keys (which fills that section's defaults) still wins over it.
+    overrides = list(overrides)
+    preset_sets = [o for o in overrides if o.split("=", 1)[0].strip() == "knee.preset"]
+    defaults = _plain_defaults(Scenario()) if overrides else None
+    try:
+        for item in preset_sets:
+            _apply_override(raw, defaults, item)
+        _expand_preset(raw)
         for item in overrides:
-            try:
+            if item not in preset_sets:
                 _apply_override(raw, defaults, item)
-            except KneeDrakeError as e:
-                raise KneeDrakeError(f"{source}: {e}") from None
+    except KneeDrakeError as e:
+        raise KneeDrakeError(f"{source}: {e}") from None
     problems: list[str] = []
     checked = _check_data(raw, Scenario, "", problems)
     if problems:
