@@ -345,6 +345,8 @@ def _bundle_restraint(knee, X_FT_R, X_FT_p, forces, direction_F) -> np.ndarray:
     (femur frame), N. Tension pulls the tibial attachment towards the femoral one."""
     out = np.zeros(len(knee.bundles))
     for j, b in enumerate(knee.bundles):
+        if (b.body_a, b.body_b) != ("femur", "tibia"):  # meniscal ligaments restrain the menisci
+            continue
         p_b = X_FT_p + X_FT_R @ b.p_b_m
         u = b.p_a_m - p_b
         n = np.linalg.norm(u)

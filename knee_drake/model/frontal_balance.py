@@ -89,6 +89,8 @@ def tibia_frontal_balance(knee, states, contact, ligament_force_N, tendon_force_
     total = np.zeros(n)
     for j, name in enumerate(names):
         b = bundles[name]
+        if (b.body_a, b.body_b) != ("femur", "tibia"):  # meniscal ligaments (knee.menisci)
+            continue
         r = on_tibia(b.p_b_m)
         other = p_F + np.einsum("nij,j->ni", R_F, b.p_a_m)
         dirn = other - r
