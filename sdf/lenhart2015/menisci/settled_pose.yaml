@@ -22,6 +22,25 @@ settled:
       - -9.9157e-05
       - -0.000264804
       - -0.002260796
+  cartilage:
+    medial:
+      rpy_rad:
+      - -0.01786196
+      - 0.03142131
+      - -0.09469805
+      translation_m:
+      - 0.005102019
+      - 5.162e-05
+      - -0.000119642
+    lateral:
+      rpy_rad:
+      - -0.04368006
+      - 0.07100041
+      - -0.0793477
+      translation_m:
+      - -0.000154809
+      - -0.000751641
+      - -0.003028975
 report:
   mesh:
     time_s: 2.0
@@ -107,3 +126,88 @@ report:
       meniscus_TRANSVLIG1:
         force_N: 0.761
         strain: 0.0478
+  cartilage:
+    time_s: 0.3
+    joint_damping_scale: 0.05
+    max_speed_mm_per_s: 0.04625
+    tf_contact_N:
+      medial: 0.0
+      lateral: 0.0
+    medial:
+      rpy_deg:
+      - -1.023
+      - 1.8
+      - -5.426
+      translation_mm:
+      - 5.102
+      - 0.052
+      - -0.12
+      centre_displacement_mm:
+      - 2.7
+      - 0.001
+      - 0.279
+      contact_femur_N: 18.646
+      contact_tibia_N: 17.848
+      ligaments:
+        meniscus_medial_COR1:
+          force_N: 0.0
+          strain: -0.4915
+        meniscus_medial_COR2:
+          force_N: 0.0
+          strain: -0.407
+        meniscus_medial_COR3:
+          force_N: 0.0
+          strain: -0.1125
+        meniscus_medial_AHORN1:
+          force_N: 1.351
+          strain: 0.0638
+        meniscus_medial_AHORN2:
+          force_N: 2.953
+          strain: 0.1038
+        meniscus_medial_PHORN1:
+          force_N: 5.585
+          strain: 0.1696
+        meniscus_medial_PHORN2:
+          force_N: 2.006
+          strain: 0.0801
+    lateral:
+      rpy_deg:
+      - -2.503
+      - 4.068
+      - -4.546
+      translation_mm:
+      - -0.155
+      - -0.752
+      - -3.029
+      centre_displacement_mm:
+      - -0.052
+      - 0.08
+      - -2.305
+      contact_femur_N: 7.209
+      contact_tibia_N: 8.581
+      ligaments:
+        meniscus_lateral_COR1:
+          force_N: 0.0
+          strain: -0.0101
+        meniscus_lateral_COR2:
+          force_N: 1.164
+          strain: 0.0766
+        meniscus_lateral_COR3:
+          force_N: 0.19
+          strain: 0.0302
+        meniscus_lateral_AHORN1:
+          force_N: 0.0
+          strain: -0.0346
+        meniscus_lateral_AHORN2:
+          force_N: 0.27
+          strain: 0.0285
+        meniscus_lateral_PHORN1:
+          force_N: 0.0
+          strain: -0.0256
+        meniscus_lateral_PHORN2:
+          force_N: 0.754
+          strain: 0.0476
+    ligaments_between:
+      meniscus_TRANSVLIG1:
+        force_N: 1.22
+        strain: 0.0605
