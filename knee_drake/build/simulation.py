@@ -88,10 +88,14 @@ def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_
     plant = knee.plant
     period = scenario.output.sample_period_s
     driver = None
+    # The compiled path (knee.force_backend: compiled, and a femur-tibia ligament set the kernel
+    # took): its flexion rig and health checks as Drake primitives too; otherwise the previous,
+    # Python ones (the numpy reference path unchanged).
+    compiled = knee.generalized_force_source is not None
     loggers = {}
     if schedule is not None:
         iq, iv = knee.q_start + IDX_FLEXION, knee.v_start + IDX_FLEXION
-        if getattr(scenario.knee, "force_backend", "compiled") == "compiled" and isinstance(schedule, FlexionSchedule):
+        if compiled and isinstance(schedule, FlexionSchedule):
             # Drake primitives, no Python per step (knee_drake.systems.flexion_drive)
             from knee_drake.systems.flexion_drive import FlexionDrive, NarrowPhase, schedule_pieces
 
@@ -117,7 +121,7 @@ def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_
         add_visualization(builder, knee, meshcat)
     limits = HealthLimits.from_scenario(scenario)
     health_check = None
-    if getattr(scenario.knee, "force_backend", "compiled") == "compiled" and plant.time_step() > 0:
+    if compiled and plant.time_step() > 0:
         # the checks as a periodic publish event (no Python per step): knee_drake.systems.health
         from knee_drake.systems.health import HealthCheck
 
