@@ -315,3 +315,22 @@ def test_knee_preset_lenhart_jam_expands_under_explicit_keys():
     assert set(KNEE_PRESETS) == {"lenhart_jam"}
     with pytest.raises(KneeDrakeError, match="knee.preset: unknown preset 'jam'; known: lenhart_jam"):
         load_scenario(REPO / "scenarios" / "passive_flexion_mesh.yaml", ["knee.preset=jam"])
+
+
+def test_knee_preset_lenhart_jam_builds_the_whole_authors_knee():
+    """One key: the cartilage knee with the menisci at their cartilage-knee settled pose, the 55
+    Lenhart femur-tibia fibres (+ 15 meniscal ligaments) with their wraps, and the patella."""
+    from knee_drake.app.scenarios import load_scenario, validate_scenario
+    from knee_drake.build.menisci import meniscus_poses
+    from knee_drake.build.simulation import build_knee_sim
+
+    s = validate_scenario(load_scenario(REPO / "scenarios" / "passive_flexion.yaml",
+                                        ["knee.preset=lenhart_jam", "knee.articular=cartilage"]))
+    knee = build_knee_sim(s).knee
+    assert knee.articular == "cartilage" and knee.patella is not None and knee.menisci is not None
+    names = knee.ligaments.bundle_names
+    assert len(names) == 55 + 15 and len(knee.ligaments._wraps) > 0
+    settled = knee.menisci.data.settled_pose("cartilage")
+    poses = meniscus_poses(knee.menisci, knee.plant.CreateDefaultContext())
+    for side in MENISCI:
+        assert np.allclose(poses[side][1], settled[side]["translation_m"])
