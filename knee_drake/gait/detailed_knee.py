@@ -76,7 +76,7 @@ class DetailedKnee:
             plant, fb.index["knee_angle_r"][0], fb.index["knee_angle_r"][1], t_sim, -q_grid[:, ik],
             kp, cfg.knee_servo_kd_over_kp_s * kp, feedforward=ff))
         builder.Connect(plant.get_state_output_port(), self.servo.get_input_port(0))
-        builder.Connect(self.servo.get_output_port(0), plant.get_applied_generalized_force_input_port())
+        fb.knee.connect_generalized_force(builder, self.servo.get_output_port(0))  # + the compiled ligaments
 
     def add_logs(self, builder, fb, period_s):
         """Loggers of the flexion servo's torque, the ligament forces and the contact report."""
@@ -342,7 +342,7 @@ def add_standing_knee_systems(builder, fb, scenario, pose: dict):
         plant, fb.index["knee_angle_r"][0], fb.index["knee_angle_r"][1], tgrid,
         -np.full(2, pose["knee_angle_r"]), kp, cfg.knee_servo_kd_over_kp_s * kp))
     builder.Connect(plant.get_state_output_port(), servo.get_input_port(0))
-    builder.Connect(servo.get_output_port(0), plant.get_applied_generalized_force_input_port())
+    fb.knee.connect_generalized_force(builder, servo.get_output_port(0))  # + the compiled ligaments
     geom = knee_muscle_geometry(fb)
     m = builder.AddNamedSystem("knee_muscles", KneeMuscles(fb.knee.femur, fb.knee.tibia, geom,
                                                             passive_path(scenario.knee), cfg.knee_muscle_tone_swing,
