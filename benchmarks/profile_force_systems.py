@@ -163,7 +163,7 @@ def callback_times(scenario, sim_time_s: float, repeat: int = 3) -> dict:
     ligament outputs, plant contact results), so the entries overlap."""
     import knee_drake.build.simulation as simulation
     from knee_drake.systems.contact import ContactReporter
-    from knee_drake.model.ligaments import LigamentSystem
+    from knee_drake.systems.ligaments import LigamentSystem
     from knee_drake.systems.loading import FlexionDriver
 
     spent = {}

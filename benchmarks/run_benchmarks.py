@@ -90,35 +90,20 @@ def build_plain_diagram(scenario, with_ligaments):
     """Plant (+ optional LigamentSystem) only, as :func:`knee_drake.build.knee.add_knee` builds it.
     ``with_ligaments``: False (bare plant), True (the scenario's bundles) or "empty" (a
     LigamentSystem with no bundles: the cost of the Python callback alone)."""
-    from pydrake.math import RigidTransform
-    from pydrake.multibody.parsing import Parser
     from pydrake.multibody.plant import AddMultibodyPlant
-    from pydrake.multibody.tree import FixedOffsetFrame, RpyFloatingJoint
     from pydrake.systems.framework import DiagramBuilder
 
-    from knee_drake.data.anatomy import load_anatomy
-    from knee_drake.model.kinematics import JCS_FRAME_ROTATION
-    from knee_drake.build.knee import R_WORLD_FEMUR_SUPINE, build_bundles, knee_plant_config
-    from knee_drake.model.ligaments import LigamentSystem
+    from knee_drake.build.knee import add_knee_bodies, knee_plant_config
+    from knee_drake.model.ligament_resolve import resolve_ligaments
+    from knee_drake.systems.ligaments import LigamentSystem
 
     kc = scenario.knee
-    anatomy = load_anatomy(kc.anatomy)
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(knee_plant_config(scenario.plant_config, kc.articular), builder)
-    parser = Parser(plant)
-    parser.package_map().PopulateFromFolder(str(anatomy.folder))
-    parser.AddModels(str(anatomy.sdf_path(kc.articular)))
-    femur = plant.GetBodyByName("femur")
-    tibia = plant.GetBodyByName("tibia")
-    plant.WeldFrames(plant.world_frame(), femur.body_frame(), RigidTransform(R_WORLD_FEMUR_SUPINE, [0, 0, 0]))
-    X_J = RigidTransform(JCS_FRAME_ROTATION, [0.0, 0.0, 0.0])
-    ff = plant.AddFrame(FixedOffsetFrame("femur_jcs", femur.body_frame(), X_J))
-    ft = plant.AddFrame(FixedOffsetFrame("tibia_jcs", tibia.body_frame(), X_J))
-    plant.AddJoint(RpyFloatingJoint("knee_jcs", ff, ft, angular_damping=float(kc.joint_angular_damping_N_m_s),
-                                    translational_damping=0.0))
+    anatomy = add_knee_bodies(plant, kc).anatomy  # phase 1 of the knee builder only (no force systems)
     plant.Finalize()
     if with_ligaments:
-        bundles = [] if with_ligaments == "empty" else build_bundles(anatomy, kc.ligaments)
+        bundles = [] if with_ligaments == "empty" else resolve_ligaments(anatomy, kc.ligaments).bundles
         lig = builder.AddSystem(LigamentSystem(plant, bundles))
         builder.Connect(plant.get_body_poses_output_port(), lig.GetInputPort("body_poses"))
         builder.Connect(plant.get_body_spatial_velocities_output_port(), lig.GetInputPort("body_spatial_velocities"))

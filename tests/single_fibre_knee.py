@@ -10,7 +10,8 @@ def single_fibre_knee(fibre: str, wrapping: str, joint_angles_rad):
 
     from knee_drake.data.anatomy import load_anatomy
     from knee_drake.build.knee import add_knee
-    from knee_drake.model.ligaments import LigamentEdit, ligament_set
+    from knee_drake.model.ligament_edits import LigamentEdit
+    from knee_drake.model.ligament_set import ligament_set
     from knee_drake.app.scenarios import load_scenario
 
     s = load_scenario("scenarios/passive_flexion_fibres.yaml", [f"knee.ligaments.wrapping={wrapping}"])

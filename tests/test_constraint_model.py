@@ -18,7 +18,7 @@ from knee_drake.model import constraint_model as cm  # noqa: E402
 from knee_drake.model import mechanism as mech  # noqa: E402
 from knee_drake.model.condyles import distance_to_polyline  # noqa: E402
 from knee_drake.errors import KneeDrakeError  # noqa: E402
-from knee_drake.model.ligaments import anatomy_bundles
+from knee_drake.model.ligament_set import anatomy_bundles
 
 LEN = ROOT / "sdf/lenhart2015"
 #: Residual tolerance of a traced (rigid-link) mechanism path, m.
@@ -167,11 +167,11 @@ def test_beyond_60deg_the_leg_weight_pulls_the_traced_pose_apart_and_the_acl_bun
 
     from knee_drake.data.anatomy import load_anatomy
     from knee_drake.experiments.model_comparison import mechanism_path_table
-    from knee_drake.build.knee import build_bundles
+    from knee_drake.model.ligament_resolve import resolve_ligaments
     from knee_drake.app.scenarios import load_and_validate
 
     sc = load_and_validate(ROOT / "scenarios/constraint_comparison.yaml", [])
-    bundles = build_bundles(load_anatomy(sc.knee.anatomy), sc.knee.ligaments)  # the Lenhart bundles
+    bundles = resolve_ligaments(load_anatomy(sc.knee.anatomy), sc.knee.ligaments).bundles  # the Lenhart bundles
     tibia = [lk for lk in ET.parse(LEN / "knee_constraint_based_envelope.sdf").iter("link") if lk.get("name") == "tibia"][0]
     weight_N = float(tibia.find("inertial/mass").text) * 9.81
     pl = cm.plateaus("lenhart2015")

@@ -14,10 +14,10 @@ import pytest
 import regression
 from knee_drake.errors import KneeDrakeError
 from knee_drake.experiments import drawer
-from knee_drake.build.knee import build_bundles
+from knee_drake.model.ligament_resolve import resolve_ligaments
 from knee_drake.data.anatomy import load_anatomy
 from knee_drake.app.scenarios import LigamentsConfig, load_scenario_text, validate_scenario
-from knee_drake.model.ligaments import LigamentEdit
+from knee_drake.model.ligament_edits import LigamentEdit
 
 SHORT = "settle_s: 0.3, ramp_s: 0.3, hold_s: 1.0, flexion_rate_deg_per_s: 90.0"
 #: Static equilibrium at the held load: |sum of all forces on the tibia| relative to the largest
@@ -81,8 +81,8 @@ def test_acl_carries_the_anterior_load_in_the_intact_knee(anterior_30):
 
 def test_removing_aacl_changes_only_aacl(anterior_30):
     anatomy = load_anatomy("lenhart2015")
-    intact = {b.name: b for b in build_bundles(anatomy, LigamentsConfig(condition="intact"))}
-    cut = {b.name: b for b in build_bundles(anatomy, LigamentsConfig(condition="no_aacl"))}
+    intact = {b.name: b for b in resolve_ligaments(anatomy, LigamentsConfig(condition="intact")).bundles}
+    cut = {b.name: b for b in resolve_ligaments(anatomy, LigamentsConfig(condition="no_aacl")).bundles}
     assert set(intact) - set(cut) == {"aACL"}
     for name, b in cut.items():
         assert b == intact[name], name  # every other bundle's parameters identical
@@ -130,8 +130,8 @@ def test_edits_apply_in_drawer_runs():
                   ", knee: {ligaments: {edits: [{bundle: pACL, stiffness_scale: 2}]}}")
     sc = drawer._scenario_for(s, "intact")
     anatomy = load_anatomy("lenhart2015")
-    base = {b.name: b for b in build_bundles(anatomy, LigamentsConfig())}
-    edited = {b.name: b for b in build_bundles(anatomy, sc.knee.ligaments)}
+    base = {b.name: b for b in resolve_ligaments(anatomy, LigamentsConfig()).bundles}
+    edited = {b.name: b for b in resolve_ligaments(anatomy, sc.knee.ligaments).bundles}
     assert edited["pACL"].k2 == pytest.approx(2.0 * base["pACL"].k2)
     assert edited["aACL"] == base["aACL"]
     assert isinstance(sc.knee.ligaments.edits[0], LigamentEdit)

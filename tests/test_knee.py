@@ -11,7 +11,7 @@ from knee_drake.experiments.passive_flexion import schedule_for
 from knee_drake.build.equilibrium import tibia_force_balance, tibia_wrenches
 from knee_drake.model.kinematics import R_from_jcs
 from knee_drake.build.knee import add_knee
-from knee_drake.model.ligaments import LigamentEdit
+from knee_drake.model.ligament_edits import LigamentEdit
 from knee_drake.app.scenarios import Scenario
 from knee_drake.build.simulation import build_knee_sim, simulate
 from knee_drake.data.targets import TARGETS

@@ -8,7 +8,8 @@ import pytest
 
 from knee_drake.data.anatomy import load_anatomy
 from knee_drake.errors import KneeDrakeError
-from knee_drake.model.ligaments import LIGAMENT_SETS, LigamentEdit, anatomy_bundles, apply_edits, ligament_set, load_fibres
+from knee_drake.model.ligament_edits import LigamentEdit, apply_edits
+from knee_drake.model.ligament_set import LIGAMENT_SETS, anatomy_bundles, ligament_set, load_fibres
 from knee_drake.app.scenarios import LigamentsConfig, load_scenario, validate_scenario
 
 ANATOMY = load_anatomy("lenhart2015")

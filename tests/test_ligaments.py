@@ -12,9 +12,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.model.ligaments import (CONDITIONS, Bundle, LigamentEdit, LigamentSystem, apply_edits,
-                                  blankevoort_energy, blankevoort_force, damping_force, k1_from_k2, k2_from_k1,
-                                  k2_from_linear_stiffness, load_bundles, strain)
+from knee_drake.model.ligament_edits import CONDITIONS, LigamentEdit, apply_edits
+from knee_drake.model.ligament_set import Bundle, load_bundles
+from knee_drake.model.ligaments import blankevoort_energy, blankevoort_force, damping_force, k1_from_k2, k2_from_k1, k2_from_linear_stiffness, strain
+from knee_drake.systems.ligaments import LigamentSystem
 
 L0 = 0.03      # m
 K2 = 1.0e5     # N/m

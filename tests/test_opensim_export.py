@@ -19,7 +19,7 @@ from knee_drake.data.anatomy import load_anatomy
 from knee_drake.app.cli import main
 from knee_drake.app.opensim_export import (COORDINATES, export_osim, hunt_crossley_force, hunt_crossley_parameters)
 from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario
-from knee_drake.model.ligaments import anatomy_bundles
+from knee_drake.model.ligament_set import anatomy_bundles
 
 
 @pytest.fixture(scope="module")

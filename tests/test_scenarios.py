@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from knee_drake.app import scenarios as sc
 from knee_drake.data import targets
 from knee_drake.errors import KneeDrakeError
-from knee_drake.model.ligaments import LigamentEdit
+from knee_drake.model.ligament_edits import LigamentEdit
 
 _LIGAMENTS_CSV = """\
 name,femur_x_mm,femur_y_mm,femur_z_mm,tibia_x_mm,tibia_y_mm,tibia_z_mm,slack_length_mm,k_N_per_strain,k1_N_per_mm2,k2_N_per_mm,eps1

@@ -9,7 +9,7 @@ from knee_drake.data.anatomy import load_anatomy
 from knee_drake.model.kinematics import R_from_jcs
 from knee_drake.model.wrap_cylinder import LENHART_WRAP_CYLINDERS, Cylinder, cylinder_wrap_path
 from knee_drake.model.wrap_ellipsoid import _rot_xyz_body
-from knee_drake.model.ligaments import ligament_set
+from knee_drake.model.ligament_set import ligament_set
 
 CAPSULE = LENHART_WRAP_CYLINDERS["Capsule_r"]
 ANATOMY = load_anatomy("lenhart2015")
@@ -133,12 +133,12 @@ def test_pcap_wrap_over_flexion_is_continuous():
 
 
 def test_lenhart_all_wraps_mcl_and_pcap_and_keeps_reference_strains():
-    from knee_drake.build.knee import build_bundles, ligament_wraps
+    from knee_drake.model.ligament_resolve import resolve_ligaments
     from knee_drake.app.scenarios import load_scenario
 
     s = load_scenario("scenarios/passive_flexion_fibres.yaml", ["knee.ligaments.wrapping=lenhart_all"])
-    bundles = build_bundles(ANATOMY, s.knee.ligaments)
-    wraps = ligament_wraps(bundles, s.knee.ligaments)
+    bundles = resolve_ligaments(ANATOMY, s.knee.ligaments).bundles
+    wraps = resolve_ligaments(ANATOMY, s.knee.ligaments).wraps
     assert sorted(wraps) == sorted(n for n in FIBRES if n.startswith(("MCLs", "MCLd", "MCLp", "pCAP")))
     assert all(wraps[n] is CAPSULE for n in PCAP)
     with open(ANATOMY.ligament_fibres_csv, newline="") as handle:
@@ -152,7 +152,7 @@ def test_lenhart_all_wraps_mcl_and_pcap_and_keeps_reference_strains():
         assert b.slack_length_m == pytest.approx(1e-3 * float(rows[name]["slack_length_mm"]), abs=5e-5)
     # lenhart_ellipsoids is unchanged: MCL only
     s.knee.ligaments.wrapping = "lenhart_ellipsoids"
-    assert not any(n.startswith("pCAP") for n in ligament_wraps(bundles, s.knee.ligaments))
+    assert not any(n.startswith("pCAP") for n in resolve_ligaments(ANATOMY, s.knee.ligaments).wraps)
 
 
 def test_ligament_system_applies_the_capsule_wrap():

@@ -10,7 +10,7 @@ from knee_drake.data.anatomy import load_anatomy
 from knee_drake.model.kinematics import R_from_jcs
 from knee_drake.model.wrap_ellipsoid import (LENHART_WRAP_ELLIPSOIDS, Ellipsoid, distance_inside,
                                        segment_penetration, wrap_path)
-from knee_drake.model.ligaments import ligament_set
+from knee_drake.model.ligament_set import ligament_set
 
 MED_LIG = LENHART_WRAP_ELLIPSOIDS["Med_Lig_r"]
 ANATOMY = load_anatomy("lenhart2015")
@@ -196,12 +196,12 @@ def test_wrapped_force_acts_along_the_first_segment():
 
 
 def test_wrapped_fibre_keeps_its_reference_strain_and_only_mcl_fibres_wrap():
-    from knee_drake.build.knee import build_bundles, ligament_wraps
+    from knee_drake.model.ligament_resolve import resolve_ligaments
     from knee_drake.app.scenarios import load_scenario
 
     s = load_scenario("scenarios/passive_flexion_fibres.yaml", ["knee.ligaments.wrapping=lenhart_ellipsoids"])
-    bundles = build_bundles(ANATOMY, s.knee.ligaments)
-    wraps = ligament_wraps(bundles, s.knee.ligaments)
+    bundles = resolve_ligaments(ANATOMY, s.knee.ligaments).bundles
+    wraps = resolve_ligaments(ANATOMY, s.knee.ligaments).wraps
     assert sorted(wraps) == sorted(n for n in FIBRES if n.startswith(("MCLs", "MCLd", "MCLp")))
     with open(ANATOMY.ligament_fibres_csv, newline="") as handle:
         rows = {r["name"]: r for r in csv.DictReader(handle)}

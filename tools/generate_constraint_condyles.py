@@ -144,7 +144,7 @@ def mesh_reference(run_dir, fmax=90.0):
     from knee_drake.model import constraint_model as cm
     from knee_drake.data.anatomy import load_anatomy
     from knee_drake.experiments.common import analysis_on_flexion_grid
-    from knee_drake.build.knee import build_bundles
+    from knee_drake.model.ligament_resolve import resolve_ligaments
     from knee_drake.app.scenarios import LigamentsConfig
 
     rows = list(csv.DictReader(open(Path(run_dir) / "timeseries.csv")))
@@ -153,7 +153,7 @@ def mesh_reference(run_dir, fmax=90.0):
     mask = np.zeros(len(table["flexion_deg"]), bool)
     mask[: int(np.argmax(table["flexion_deg"])) + 1] = True
     grid = analysis_on_flexion_grid(table, mask, step_deg=2.0, max_deg=fmax)
-    ref_path = cm.path_from_motion(grid, build_bundles(load_anatomy("lenhart2015"), LigamentsConfig()))
+    ref_path = cm.path_from_motion(grid, resolve_ligaments(load_anatomy("lenhart2015"), LigamentsConfig()).bundles)
     chosen = iso.search(ROOT / "sdf/lenhart2015/ligament_fibres.csv", ref_path, fmax=fmax)
     out = ROOT / "sdf/lenhart2015" / cm.ISOMETRIC_CSV["mesh_isometric"]
     iso.write_csv(chosen, out, "mesh-contact knee quasi-static passive flexion (scenarios/passive_flexion_mesh.yaml), 0-90 deg")
@@ -293,7 +293,7 @@ def iterate(cp, n, out_dir: Path):
     from knee_drake.experiments import passive_flexion
     from knee_drake.experiments.common import analysis_on_flexion_grid
     from knee_drake.model.constraint_model import reconstruct_poses
-    from knee_drake.build.knee import build_bundles
+    from knee_drake.model.ligament_resolve import resolve_ligaments
     from knee_drake.app.scenarios import load_and_validate
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -329,7 +329,7 @@ def iterate(cp, n, out_dir: Path):
         prev = cur
         if it == n:
             break
-        poses = reconstruct_poses(g, build_bundles(load_anatomy("lenhart2015_iter"), sc.knee.ligaments, sc.knee))
+        poses = reconstruct_poses(g, resolve_ligaments(load_anatomy("lenhart2015_iter"), sc.knee.ligaments, sc.knee).bundles)
         from knee_drake.model.kinematics import jcs_angles
 
         q = np.array([[*jcs_angles(R), *t] for R, t in poses])

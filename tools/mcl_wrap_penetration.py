@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))  # this checkout's package, not an installed one
 from knee_drake.data.anatomy import load_anatomy  # noqa: E402
 from knee_drake.model.kinematics import R_from_jcs  # noqa: E402
 from knee_drake.model.wrap_ellipsoid import LENHART_WRAP_ELLIPSOIDS, segment_penetration  # noqa: E402
-from knee_drake.model.ligaments import anatomy_bundles, ligament_set
+from knee_drake.model.ligament_set import anatomy_bundles, ligament_set
 
 GRID_DEG = (0, 15, 30, 45, 60, 75, 90)
 ELEMENT_WRAP = {"MCLs": "Med_Lig_r", "MCLd": "Med_Lig_r", "MCLp": "Med_LigP_r",

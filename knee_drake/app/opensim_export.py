@@ -63,7 +63,7 @@ from pathlib import Path
 import numpy as np
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.build.knee import build_bundles
+from knee_drake.model.ligament_resolve import resolve_ligaments
 from knee_drake.data.anatomy import load_anatomy
 
 #: OpenSim coordinate names of the knee joint, in SpatialTransform order.
@@ -142,7 +142,7 @@ def knee_model_data(scenario, reference_force_N: float = DEFAULT_REFERENCE_FORCE
     if kc.patella:
         raise KneeDrakeError("knee.patella: export-osim writes the tibiofemoral knee only")
     anatomy = load_anatomy(kc.anatomy)
-    bundles = build_bundles(anatomy, kc.ligaments)
+    bundles = resolve_ligaments(anatomy, kc.ligaments).bundles
     body = anatomy.body
     contact = anatomy.contact
     law = contact.get("contact_law", {})

@@ -31,11 +31,12 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from knee_drake import paths
 from knee_drake.errors import KneeDrakeError
-from knee_drake.model.ligaments import LIGAMENT_SETS, LIGAMENT_WRAPPINGS, LigamentEdit
-from knee_drake.data.anatomy import extra_sdf_dirs, find_anatomy_folder
+from knee_drake.model.ligament_edits import LigamentEdit
+from knee_drake.model.ligament_resolve import resolve_ligaments
+from knee_drake.model.ligament_set import LIGAMENT_SETS, LIGAMENT_WRAPPINGS
+from knee_drake.data.anatomy import Anatomy, extra_sdf_dirs, find_anatomy_folder
 from knee_drake.experiments import EXPERIMENTS
-from knee_drake.model.constraint_model import FIFTH_LINKS, REFERENCES
-from knee_drake.model.ligaments import apply_edits, load_bundles, load_fibres
+from knee_drake.model.constraint_model import CONSTRAINT_BUNDLES, FIFTH_LINKS, REFERENCES
 
 
 def _resolve_annotations(cls):
@@ -56,6 +57,8 @@ SCENARIOS_DIR = paths.SCENARIOS_DIR
 
 CONDITIONS = ("intact", "no_acl", "no_aacl", "no_pcl")
 ARTICULAR_MODELS = ("spherical", "constraint_based", "mesh")
+#: knee.constraint_reference values with generated condyles (constraint_model.REFERENCES less surface_contact).
+CONSTRAINT_REFERENCES = ("thesis_4link", "mesh_isometric", "sancisi2017")
 PASSIVE_FLEXION_MODES = ("gravity", "quasi_static")
 DRAWER_DIRECTIONS = ("anterior", "posterior")
 DRAWER_RESTRAINTS = ("flexion", "foot")
@@ -752,9 +755,9 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
                             f"{', '.join(found) or '(none)'}")
         anatomy_ok = False
     enum("knee.articular", k.articular, ARTICULAR_MODELS)
-    enum("knee.constraint_reference", k.constraint_reference, ("thesis_4link", "mesh_isometric", "sancisi2017"))
+    enum("knee.constraint_reference", k.constraint_reference, CONSTRAINT_REFERENCES)
     enum("knee.condyle_method", k.condyle_method, ("table_3_1", "envelope"))
-    enum("knee.constraint_bundles", k.constraint_bundles, ("link_line", "lenhart"))
+    enum("knee.constraint_bundles", k.constraint_bundles, CONSTRAINT_BUNDLES)
     number("knee.joint_angular_damping_N_m_s", k.joint_angular_damping_N_m_s, ge=0)
     number("knee.pt_slack_scale", k.pt_slack_scale, lo_hi=(0.0, 1.5))
     if isinstance(k.pt_slack_scale, (int, float)) and 0.0 < k.pt_slack_scale < 0.5:
@@ -790,17 +793,16 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
             number(f"{key}.graft_pretension_N", e.graft_pretension_N, ge=0)
         edits_ok = edits_ok and len(problems) == n0
     csv_path = anatomy_folder / "ligaments.csv" if anatomy_ok else None
-    if (edits_ok and lig.condition in CONDITIONS and lig.set in LIGAMENT_SETS and csv_path is not None
-            and csv_path.is_file()):
-        # Bundle names are known only to the anatomy: let the ligament module judge.
+    wrapping_ok = lig.wrapping == "none" or (lig.wrapping in LIGAMENT_WRAPPINGS and lig.set == "lenhart_fibres")
+    knee_keys_ok = (k.articular in ARTICULAR_MODELS and k.constraint_bundles in CONSTRAINT_BUNDLES
+                    and k.constraint_reference in CONSTRAINT_REFERENCES)
+    if (edits_ok and wrapping_ok and knee_keys_ok and lig.condition in CONDITIONS and lig.set in LIGAMENT_SETS
+            and csv_path is not None and csv_path.is_file()):
+        # Bundle names are known only to the anatomy: the one resolve judges (the build reuses its
+        # memoised result). Only the ligament files of the anatomy are needed here.
         try:
-            fibres_csv = anatomy_folder / "ligament_fibres.csv"
-            if lig.set == "lenhart_fibres" and not fibres_csv.is_file():
-                raise KneeDrakeError(f"knee.ligaments.set: anatomy {k.anatomy!r} has no {fibres_csv.name}; "
-                                     f"use bundles12")
-            elements, groups = (load_fibres(fibres_csv, csv_path) if lig.set == "lenhart_fibres"
-                                else (load_bundles(csv_path), {}))
-            apply_edits(elements, lig.edits, lig.condition, groups=groups)
+            resolve_ligaments(Anatomy(name=k.anatomy, folder=anatomy_folder, contact={}, body={},
+                                      reference_point_m=None), lig, k)
         except KneeDrakeError as err:
             msg = str(err)
             problems.append(f"knee.{msg}" if msg.startswith("ligaments.") else msg)

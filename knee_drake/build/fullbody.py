@@ -25,7 +25,7 @@ from pydrake.multibody.tree import JointActuatorIndex, PdControllerGains
 
 from knee_drake import paths
 from knee_drake.errors import KneeDrakeError
-from knee_drake.build.knee import add_knee_systems, attach_knee
+from knee_drake.build.knee import add_knee_bodies, add_knee_forces
 from knee_drake.model.kinematics import IDX_FLEXION
 
 FULLBODY_DIR = paths.SDF_ROOT / "fullbody"
@@ -125,7 +125,8 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     (kp, kd); ``gain_scale`` multiplies all of them.
 
     ``right_knee`` (a :class:`knee_drake.app.scenarios.KneeConfig`) replaces the right knee's revolute
-    by the detailed knee (:func:`knee_drake.build.knee.attach_knee`): the Lenhart femur frame is welded to
+    by the detailed knee (:func:`knee_drake.build.knee.add_knee_bodies`, then after ``Finalize``
+    :func:`knee_drake.build.knee.add_knee_forces`): the Lenhart femur frame is welded to
     femur_r at gait2354's knee centre (the tibia_r origin at 0°; both frames x anterior, y superior,
     z lateral, so no rotation), tibia_r is welded to the knee's tibia, and the ligament system,
     contact reporter and a spatial-force multiplexer (``num_extra_force_inputs`` spare inputs) are
@@ -150,6 +151,10 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     if right_knee is not None:
         from pydrake.math import RigidTransform
 
+        if right_knee.patella:
+            raise KneeDrakeError("knee.patella: the patellofemoral knee (M3) is not supported in the full body "
+                                 "yet (its hydroelastic contact and quadriceps are not wired there); "
+                                 "set knee.patella: false")
         joint = plant.GetJointByName("knee_angle_r", model)
         for i in range(plant.num_actuators()):
             act = plant.get_joint_actuator(JointActuatorIndex(i))
@@ -161,8 +166,10 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
         femur_r = plant.GetBodyByName("femur_r", model)
         tibia_r = plant.GetBodyByName("tibia_r", model)
         offset = np.asarray(data["knee_translation_frozen_at_0deg_m"], dtype=float)
-        attached = attach_knee(plant, parser, right_knee, femur_r.body_frame(), RigidTransform(offset), tibia_r,
-                               RigidTransform())
+        # The knee's bodies, phase 1 (every knee key as in the knee alone); tibia_r, which has no
+        # inboard joint now, rides on the knee's tibia.
+        attached = add_knee_bodies(plant, right_knee, femur_r.body_frame(), RigidTransform(offset), parser=parser)
+        plant.WeldFrames(attached.tibia.body_frame(), tibia_r.body_frame(), RigidTransform())
     # The ground is loaded last: on Drake 1.58, registering the ground's half-space before the
     # constraint-based knee's 70 collision spheres segfaults while parsing (measured). With this
     # order that knee parses but the simulation still segfaults at its first step (not
@@ -189,6 +196,6 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(segs))
     knee = None
     if attached is not None:
-        knee = add_knee_systems(builder, plant, scene_graph, attached, right_knee, num_extra_force_inputs)
+        knee = add_knee_forces(builder, plant, scene_graph, attached, right_knee, num_extra_force_inputs)
     return FullBody(plant=plant, scene_graph=scene_graph, model=model, ground=ground, data=data, index=index,
                     actuated=actuated, gains=chosen, knee=knee, sign=sign)

@@ -1,17 +1,28 @@
-"""Builders: the knee as a Drake diagram fragment.
+"""The knee builder, in two phases around ``plant.Finalize()`` (the caller owns the plant, as in
+Drake's ``examples/hardware_sim``: it calls ``AddMultibodyPlant``, may add its own bodies, and
+finalizes):
 
-``add_knee`` loads ``sdf/<anatomy>/knee_<articular>.sdf`` into a ``MultibodyPlant``, welds the femur
-supine (horizontal, anterior up, so gravity pulls the tibia into flexion), connects femur→tibia with
-a 6-DOF ``RpyFloatingJoint`` whose coordinates are the Grood–Suntay angles (see
-:mod:`knee_drake.model.kinematics`), adds the ligament bundles as one :class:`LigamentSystem`, and returns
-handles. Frames and conventions: ``docs/architecture.md``.
+1. :func:`add_knee_bodies` (before ``Finalize``) loads ``sdf/<anatomy>/knee_<articular>.sdf`` (the
+   constraint-based knee's file per ``knee.constraint_reference`` / ``knee.condyle_method``) into the
+   plant, welds the femur to a parent frame (default: the world, supine: horizontal, anterior up, so
+   gravity pulls the tibia into flexion), connects femur→tibia with the 6-DOF ``RpyFloatingJoint``
+   whose coordinates are the Grood–Suntay angles (:mod:`knee_drake.model.kinematics`), then runs the
+   body parts (:data:`BODY_PARTS`: the patella with ``knee.patella``).
+2. :func:`add_knee_forces` (after ``Finalize``) runs the force parts (:data:`FORCE_PARTS`: the ligament
+   system of :func:`knee_drake.model.ligament_resolve.resolve_ligaments`; the patellar tendons and
+   quadriceps), sums their spatial forces with the caller's in one multiplexer into the plant, adds
+   the contact reporter and returns a :class:`KneeModel`.
+
+:func:`add_knee` is the knee alone (its own plant); :func:`knee_drake.build.fullbody.add_full_body`
+puts the same knee into the full body. A new body (e.g. a meniscus) is a body part, a new force
+system a force part: docs/architecture.md "Where to put". Frames and conventions: docs/architecture.md.
 """
 
 from __future__ import annotations
 
 import copy
-import dataclasses
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
@@ -21,13 +32,13 @@ from pydrake.multibody.tree import FixedOffsetFrame, RpyFloatingJoint
 
 from knee_drake.data.anatomy import Anatomy, load_anatomy
 from knee_drake.systems.contact import ContactReporter
+from knee_drake.systems.ligaments import LigamentSystem
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.kinematics import IDX_FLEXION, JCS_FRAME_ROTATION
-from knee_drake.model.ligaments import LIGAMENT_WRAPPINGS, Bundle, LigamentSystem, apply_edits, lenhart_group, ligament_set
+from knee_drake.model.ligament_resolve import resolve_ligaments
+from knee_drake.model.ligament_set import Bundle
 from knee_drake.model import patellofemoral as pf
-from knee_drake.model.constraint_model import link_line_bundles, sdf_name
-from knee_drake.model.wrap_cylinder import LENHART_ALL_WRAPPED_GROUPS, LENHART_WRAP_OBJECTS
-from knee_drake.model.wrap_ellipsoid import LENHART_WRAPPED_GROUPS, wrapped_reference_lengths
+from knee_drake.model.constraint_model import sdf_name
 
 #: Femur pose in world (supine): femur +x (anterior) → world +z (up), femur +y (towards the hip)
 #: → world −x, femur +z (lateral) → world −y. Gravity (−z world) then points along the femur's
@@ -41,8 +52,30 @@ CONTACT_MODEL = {"spherical": "point", "constraint_based": "point", "mesh": "hyd
 
 
 @dataclass
+class KneeBodies:
+    """Phase 1's result (:func:`add_knee_bodies`): the knee's bodies and joint in a plant that is not
+    finalized yet, and what phase 2 needs. Body parts store their handles in ``parts`` (name ->
+    handles) and may add elements that join the one ligament system to ``extra_bundles`` (SI
+    :class:`Bundle`; the scenario's condition and edits do not touch them)."""
+
+    anatomy: Anatomy
+    articular: str
+    sdf: Path
+    femur: object
+    tibia: object
+    joint: RpyFloatingJoint
+    model_instance: object
+    #: ``{link name: (min, max)}`` mesh boxes of the knee SDF (m), for the attachment check.
+    link_boxes: dict
+    parser: object
+    parts: dict = field(default_factory=dict)
+    extra_bundles: list = field(default_factory=list)
+
+
+@dataclass
 class KneeModel:
-    """Handles of a built knee. ``plant`` is finalized; ``ligaments`` is the bundle system."""
+    """Handles of a built knee (phase 2's result, :func:`add_knee_forces`). ``plant`` is finalized;
+    ``ligaments`` is the bundle system."""
 
     plant: object
     scene_graph: object
@@ -65,6 +98,10 @@ class KneeModel:
     tendons: object = None
     quadriceps: object = None
     patella_handles: object = None
+    #: Phase 1's bodies (:class:`KneeBodies`, with the body parts' handles in ``bodies.parts``).
+    bodies: KneeBodies | None = None
+    #: Systems a force part added that have no field above (name -> system).
+    systems: dict = field(default_factory=dict)
 
     @property
     def q_start(self) -> int:
@@ -95,7 +132,6 @@ class KneeModel:
         return X_WF.inverse() @ X_WT
 
 
-
 def add_jcs_joint(plant, femur, tibia, angular_damping_N_m_s: float) -> RpyFloatingJoint:
     """The 6-DOF femur→tibia joint whose coordinates are the Grood–Suntay angles
     (:data:`knee_drake.model.kinematics.JCS_FRAME_ROTATION` orients both joint frames) and the
@@ -106,6 +142,7 @@ def add_jcs_joint(plant, femur, tibia, angular_damping_N_m_s: float) -> RpyFloat
     return plant.AddJoint(RpyFloatingJoint("knee_jcs", frame_f, frame_t,
                                            angular_damping=float(angular_damping_N_m_s),
                                            translational_damping=0.0))
+
 
 def knee_plant_config(plant_config, articular: str, patella: bool = False):
     """A copy of ``plant_config`` with what the knee needs: the variant's contact model and
@@ -119,141 +156,182 @@ def knee_plant_config(plant_config, articular: str, patella: bool = False):
     return cfg
 
 
-def build_bundles(anatomy: Anatomy, ligaments_config, knee_config=None) -> list[Bundle]:
-    """The anatomy's bundles after the scenario's condition and surgery edits, with the scenario's
-    damping applied to every bundle. With ``knee_config`` of the constraint-based knee and
-    ``constraint_bundles: link_line`` the mechanism's link bundles are first moved onto its links
-    (:func:`knee_drake.model.constraint_model.link_line_bundles`), so edits apply to those."""
-    elements, groups = ligament_set(anatomy, getattr(ligaments_config, "set", "bundles12"))
-    if (knee_config is not None and knee_config.articular == "constraint_based"
-            and getattr(knee_config, "constraint_bundles", "lenhart") == "link_line"):
-        elements = link_line_bundles(elements, knee_config.constraint_reference, anatomy.name)
-    wraps = ligament_wraps(elements, ligaments_config)
-    if wraps:
-        # A wrapped fibre keeps its Lenhart reference strain at 0°: L0 scales with the wrapped
-        # over the straight reference length (k in N/strain kept, K2 = k/L0, K1 = K2/(4 eps1 L0)).
-        wrapped = wrapped_reference_lengths(elements, wraps)
-        rescaled = []
-        for b in elements:
-            if b.name in wrapped:
-                slack = b.slack_length_m * wrapped[b.name] / b.reference_length_m()
-                k2 = b.linear_stiffness_N_per_strain / slack
-                b = dataclasses.replace(b, slack_length_m=slack, k2=k2, k1=k2 / (4.0 * b.eps1 * slack))
-            rescaled.append(b)
-        elements = rescaled
-    bundles = apply_edits(elements, list(ligaments_config.edits), condition=ligaments_config.condition,
-                          groups=groups)
-    damping = float(ligaments_config.damping_N_s_per_m)
-    if damping:
-        bundles = [dataclasses.replace(b, damping_N_s_per_m=damping) for b in bundles]
-    return bundles
+def knee_sdf(anatomy: Anatomy, knee_config) -> Path:
+    """The SDFormat file of the knee: ``anatomy``'s file of ``knee.articular``; for the
+    constraint-based knee the one generated for ``knee.constraint_reference`` and
+    ``knee.condyle_method`` (tools/generate_constraint_condyles.py)."""
+    sdf = anatomy.sdf_path(knee_config.articular)
+    key = (knee_config.constraint_reference, knee_config.condyle_method)
+    if knee_config.articular == "constraint_based" and key != ("thesis_4link", "table_3_1"):
+        sdf = sdf.with_name(sdf_name(*key))
+        if not sdf.is_file():
+            raise KneeDrakeError(f"knee.constraint_reference / knee.condyle_method: {sdf} missing "
+                                 "(tools/generate_constraint_condyles.py)")
+    return sdf
 
 
-def ligament_wraps(bundles, ligaments_config) -> dict:
-    """Wrap surfaces of the scenario's wrapping option: ``{bundle name: surface}`` for the bundles
-    present (empty for ``none``). ``lenhart_ellipsoids``: each fibre of a Lenhart MCL group gets its
-    tibia-fixed ellipsoid (knee_drake.model.wrap_ellipsoid.LENHART_WRAPPED_GROUPS); ``lenhart_all``: also
-    each pCAP fibre the femur-fixed cylinder Capsule_r (wrap_cylinder.LENHART_ALL_WRAPPED_GROUPS)."""
-    mode = getattr(ligaments_config, "wrapping", "none")
-    if mode == "none":
-        return {}
-    if mode not in LIGAMENT_WRAPPINGS:
-        raise KneeDrakeError(f"knee.ligaments.wrapping: unknown option {mode!r}; "
-                             f"known: {', '.join(LIGAMENT_WRAPPINGS)}")
-    groups = LENHART_ALL_WRAPPED_GROUPS if mode == "lenhart_all" else LENHART_WRAPPED_GROUPS
-    out = {}
-    for b in bundles:
-        group = lenhart_group(b.name)
-        if group in groups:
-            out[b.name] = LENHART_WRAP_OBJECTS[groups[group]]
-    return out
+# ---------------------------------------------------------------------------
+# Phase 1: bodies (before Finalize)
+# ---------------------------------------------------------------------------
+
+
+def patella_bodies(plant, parser, bodies: KneeBodies, knee_config) -> None:
+    """Body part of ``knee.patella`` (M3): the patella on its femur→patella joint
+    (:func:`knee_drake.model.patellofemoral.add_patella_bodies`); handles in ``bodies.parts["patella"]``
+    as ``(PatellaHandles, PatellofemoralData)``."""
+    if not knee_config.patella:
+        return
+    data = pf.load_patellofemoral(bodies.anatomy.folder)
+    bodies.parts["patella"] = (pf.add_patella_bodies(plant, parser, bodies.femur, data), data)
+
+
+#: Body parts, run in order by :func:`add_knee_bodies` after the femur weld and the knee joint:
+#: ``part(plant, parser, bodies: KneeBodies, knee_config) -> None``; each does nothing unless its
+#: knee key asks for it. A new body (a meniscus) is a new entry.
+BODY_PARTS = [patella_bodies]
+
+
+def add_knee_bodies(plant, knee_config, parent_frame=None, X_PF: RigidTransform | None = None,
+                    parser=None) -> KneeBodies:
+    """Phase 1: add the knee of ``knee_config`` (a ``KneeConfig``) to ``plant`` before ``Finalize``.
+
+    The knee's ``femur`` link is welded to ``parent_frame`` at ``X_PF`` (pose of the Lenhart femur
+    frame in the parent frame, m); default the world frame, supine
+    (:data:`R_WORLD_FEMUR_SUPINE`). The tibia hangs on the Grood–Suntay joint (:func:`add_jcs_joint`,
+    ``knee.joint_angular_damping_N_m_s``). Then :data:`BODY_PARTS`. ``parser`` (a ``Parser`` of
+    ``plant``) is created when not given. The plant's config must be
+    :func:`knee_plant_config`'s. Raises ``KneeDrakeError`` naming the SDF for a file Drake cannot
+    load or one without ``femur`` and ``tibia`` links."""
+    anatomy = load_anatomy(knee_config.anatomy)
+    sdf = knee_sdf(anatomy, knee_config)
+    link_boxes = sdf_link_mesh_boxes(sdf)  # also a clear error for a malformed .obj
+    if parser is None:
+        parser = Parser(plant)
+    try:
+        parser.package_map().PopulateFromFolder(str(anatomy.folder))
+        (instance,) = parser.AddModels(str(sdf))
+    except (RuntimeError, ValueError) as e:
+        raise KneeDrakeError(f"{sdf}: Drake cannot load the knee model: {_first_lines(e)}") from None
+    for link in ("femur", "tibia"):
+        if not plant.HasBodyNamed(link, instance):
+            raise KneeDrakeError(f"{sdf}: the model has no link named '{link}' (it needs 'femur' and 'tibia')")
+    femur = plant.GetBodyByName("femur", instance)
+    tibia = plant.GetBodyByName("tibia", instance)
+    if parent_frame is None:
+        parent_frame = plant.world_frame()
+        X_PF = RigidTransform(R_WORLD_FEMUR_SUPINE, [0.0, 0.0, 0.0]) if X_PF is None else X_PF
+    plant.WeldFrames(parent_frame, femur.body_frame(), RigidTransform() if X_PF is None else X_PF)
+    joint = add_jcs_joint(plant, femur, tibia, knee_config.joint_angular_damping_N_m_s)
+    bodies = KneeBodies(anatomy=anatomy, articular=knee_config.articular, sdf=sdf, femur=femur, tibia=tibia,
+                        joint=joint, model_instance=instance, link_boxes=link_boxes, parser=parser)
+    for part in BODY_PARTS:
+        part(plant, parser, bodies, knee_config)
+    return bodies
+
+
+# ---------------------------------------------------------------------------
+# Phase 2: force systems (after Finalize)
+# ---------------------------------------------------------------------------
+
+
+def ligament_forces(builder, model: KneeModel, knee_config) -> list:
+    """Force part: the one :class:`LigamentSystem` with the resolved bundles
+    (:func:`resolve_ligaments`, checked against the bone meshes) and the body parts'
+    ``extra_bundles``; sets ``model.bundles`` and ``model.ligaments``."""
+    bodies, plant = model.bodies, model.plant
+    resolved = resolve_ligaments(bodies.anatomy, knee_config.ligaments, knee_config)
+    check_attachments(resolved.bundles, bodies.link_boxes, where=str(bodies.anatomy.ligaments_csv))
+    bundles = resolved.bundles + list(bodies.extra_bundles)
+    ligaments = builder.AddNamedSystem("ligaments", LigamentSystem(plant, bundles, wraps=resolved.wraps))
+    builder.Connect(plant.get_body_poses_output_port(), ligaments.GetInputPort("body_poses"))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                    ligaments.GetInputPort("body_spatial_velocities"))
+    model.bundles, model.ligaments = bundles, ligaments
+    return [ligaments.GetOutputPort("spatial_forces")]
+
+
+def patella_forces(builder, model: KneeModel, knee_config) -> list:
+    """Force part of ``knee.patella``: the patella's collision filters and default pose, the
+    patellar/quadriceps tendon system and the quadriceps force source
+    (:mod:`knee_drake.model.patellofemoral`)."""
+    if "patella" not in model.bodies.parts:
+        return []
+    handles, data = model.bodies.parts["patella"]
+    plant, femur, tibia = model.plant, model.femur, model.tibia
+    scale = pt_slack_scale(knee_config, data)
+    pf.filter_patella_collisions(plant, model.scene_graph, handles, femur, tibia)
+    pf.set_default_patella_pose(handles, scale)
+    tendons = builder.AddNamedSystem("tendons", pf.TendonSystem(plant, femur, tibia, handles.patella, data, scale))
+    builder.Connect(plant.get_body_poses_output_port(), tendons.GetInputPort("body_poses"))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), tendons.GetInputPort("body_spatial_velocities"))
+    quadriceps = builder.AddNamedSystem("quadriceps", pf.QuadricepsForce(plant, model.joint.position_start() + IDX_FLEXION))
+    builder.Connect(plant.get_state_output_port(), quadriceps.GetInputPort("state"))
+    builder.Connect(quadriceps.GetOutputPort("force"), tendons.GetInputPort("quadriceps_force"))
+    model.patella, model.patella_joint, model.patella_handles = handles.patella, handles.joint, handles
+    model.tendons, model.quadriceps = tendons, quadriceps
+    return [tendons.GetOutputPort("spatial_forces")]
+
+
+#: Force parts, run in order by :func:`add_knee_forces` after ``Finalize``:
+#: ``part(builder, model: KneeModel, knee_config) -> [spatial-force output ports]``; the ports feed
+#: the knee's multiplexer in this order. A part sets its handles on ``model`` (or in
+#: ``model.systems``) and does nothing unless its knee key (or a body part's handles) asks for it.
+#: A new force system (muscles, a compiled ligament kernel) is a new entry or replaces one.
+FORCE_PARTS = [ligament_forces, patella_forces]
+
+
+def add_knee_forces(builder, plant, scene_graph, bodies: KneeBodies, knee_config,
+                    num_extra_force_inputs: int = 0) -> KneeModel:
+    """Phase 2: the knee's force systems for a finalized ``plant`` holding ``bodies`` (phase 1's):
+    :data:`FORCE_PARTS`, one ``ExternallyAppliedSpatialForceMultiplexer`` into the plant's applied
+    spatial-force input (the parts' ports first, then ``num_extra_force_inputs`` spare inputs,
+    ``KneeModel.spare_force_inputs``, for the caller's loads) and the contact reporter."""
+    for body in (bodies.femur, bodies.tibia):
+        if not plant.GetCollisionGeometriesForBody(body):
+            raise KneeDrakeError(
+                f"{bodies.sdf}: link '{body.name()}' has no <collision> geometry: without the condyle/plateau "
+                f"contact the tibia would sink into the femur (restore the collision elements)")
+    model = KneeModel(plant=plant, scene_graph=scene_graph, anatomy=bodies.anatomy, articular=bodies.articular,
+                      femur=bodies.femur, tibia=bodies.tibia, joint=bodies.joint, bundles=[], ligaments=None,
+                      contact_reporter=None, force_mux=None, bodies=bodies)
+    ports = []
+    for part in FORCE_PARTS:
+        ports += part(builder, model, knee_config) or []
+    n_own = len(ports)
+    mux = builder.AddNamedSystem("spatial_forces", ExternallyAppliedSpatialForceMultiplexer(n_own + num_extra_force_inputs))
+    for i, port in enumerate(ports):
+        builder.Connect(port, mux.get_input_port(i))
+    builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
+    reporter = builder.AddNamedSystem("contact_reporter", ContactReporter(plant, scene_graph))
+    builder.Connect(plant.get_contact_results_output_port(), reporter.get_input_port())
+    model.force_mux, model.contact_reporter = mux, reporter
+    model.spare_force_inputs = [mux.get_input_port(i + n_own) for i in range(num_extra_force_inputs)]
+    return model
+
+
+# ---------------------------------------------------------------------------
+# The knee alone
+# ---------------------------------------------------------------------------
 
 
 def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0,
              before_finalize=None) -> KneeModel:
-    """Add the knee (plant, scene graph, ligament system, contact reporter) to ``builder``.
-
-    ``knee_config`` is a :class:`knee_drake.app.scenarios.KneeConfig`; ``plant_config`` a
-    ``MultibodyPlantConfig``. ``num_extra_force_inputs`` reserves inputs on the spatial-force
-    multiplexer for other force systems (drawer load, tendons). ``before_finalize(plant, femur,
-    tibia)``, if given, is called just before ``plant.Finalize()`` (after the femur weld and the
-    knee joint), so a caller can add frames and force elements (e.g. the drawer's foot-hold
-    bushing, :mod:`knee_drake.experiments.drawer`)."""
-    with_patella = bool(knee_config.patella)
-    anatomy = load_anatomy(knee_config.anatomy)
-    articular = knee_config.articular
-    sdf = anatomy.sdf_path(articular)
-    reference = getattr(knee_config, "constraint_reference", "thesis_4link")
-    condyle_method = getattr(knee_config, "condyle_method", "table_3_1")
-    if articular == "constraint_based" and (reference, condyle_method) != ("thesis_4link", "table_3_1"):
-        sdf = sdf.with_name(sdf_name(reference, condyle_method))
-        if not sdf.is_file():
-            raise KneeDrakeError(f"knee.constraint_reference / knee.condyle_method: {sdf} missing "
-                                 "(tools/generate_constraint_condyles.py)")
-    link_boxes = sdf_link_mesh_boxes(sdf)  # also a clear error for a malformed .obj
-    pf_data = None
-    if with_patella:  # M3: knee_drake.model.patellofemoral
-        pf_data = pf.load_patellofemoral(anatomy.folder)
-    plant, scene_graph = AddMultibodyPlant(knee_plant_config(plant_config, articular, with_patella), builder)
-    parser = Parser(plant)
-    try:
-        parser.package_map().PopulateFromFolder(str(anatomy.folder))
-        parser.AddModels(str(sdf))
-    except RuntimeError as e:
-        raise KneeDrakeError(f"{sdf}: Drake cannot load the knee model: {_first_lines(e)}") from None
-    for link in ("femur", "tibia"):
-        if not plant.HasBodyNamed(link):
-            raise KneeDrakeError(f"{sdf}: the model has no link named '{link}' (it needs 'femur' and 'tibia')")
-    femur = plant.GetBodyByName("femur")
-    tibia = plant.GetBodyByName("tibia")
-    plant.WeldFrames(plant.world_frame(), femur.body_frame(), RigidTransform(R_WORLD_FEMUR_SUPINE, [0.0, 0.0, 0.0]))
-    joint = add_jcs_joint(plant, femur, tibia, knee_config.joint_angular_damping_N_m_s)
-    pf_handles = pf.add_patella_bodies(plant, parser, femur, pf_data) if with_patella else None
+    """The knee alone in ``builder``: its own plant and scene graph (``plant_config``, a
+    ``MultibodyPlantConfig``, with :func:`knee_plant_config`'s changes), the femur welded supine to the
+    world (:func:`add_knee_bodies`), ``before_finalize(plant, femur, tibia)`` if given (the caller's
+    frames and force elements, e.g. the drawer's foot-hold bushing,
+    :mod:`knee_drake.experiments.drawer`), ``Finalize`` and :func:`add_knee_forces`
+    (``num_extra_force_inputs`` spare multiplexer inputs for drawer loads and the like)."""
+    plant, scene_graph = AddMultibodyPlant(
+        knee_plant_config(plant_config, knee_config.articular, bool(knee_config.patella)), builder)
+    bodies = add_knee_bodies(plant, knee_config)
     if before_finalize is not None:
-        before_finalize(plant, femur, tibia)
+        before_finalize(plant, bodies.femur, bodies.tibia)
     try:
         plant.Finalize()
     except RuntimeError as e:
-        raise KneeDrakeError(f"{sdf}: Drake cannot finalize the knee model: {_first_lines(e)}") from None
-    if with_patella:
-        pf.filter_patella_collisions(plant, scene_graph, pf_handles, femur, tibia)
-        pf.set_default_patella_pose(pf_handles, pt_slack_scale(knee_config, pf_data))
-
-    for body in (femur, tibia):
-        if not plant.GetCollisionGeometriesForBody(body):
-            raise KneeDrakeError(
-                f"{sdf}: link '{body.name()}' has no <collision> geometry: without the condyle/plateau "
-                f"contact the tibia would sink into the femur (restore the collision elements)")
-
-    bundles = build_bundles(anatomy, knee_config.ligaments, knee_config)
-    check_attachments(bundles, link_boxes, where=str(anatomy.ligaments_csv))
-    ligaments = builder.AddNamedSystem("ligaments", LigamentSystem(plant, bundles, wraps=ligament_wraps(bundles, knee_config.ligaments)))
-    builder.Connect(plant.get_body_poses_output_port(), ligaments.GetInputPort("body_poses"))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                    ligaments.GetInputPort("body_spatial_velocities"))
-    n_own = 2 if with_patella else 1
-    mux = builder.AddNamedSystem("spatial_forces", ExternallyAppliedSpatialForceMultiplexer(n_own + num_extra_force_inputs))
-    builder.Connect(ligaments.GetOutputPort("spatial_forces"), mux.get_input_port(0))
-    builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
-    tendons = quadriceps = None
-    if with_patella:
-        scale = pt_slack_scale(knee_config, pf_data)
-        tendons = builder.AddNamedSystem("tendons", pf.TendonSystem(plant, femur, tibia, pf_handles.patella, pf_data, scale))
-        builder.Connect(plant.get_body_poses_output_port(), tendons.GetInputPort("body_poses"))
-        builder.Connect(plant.get_body_spatial_velocities_output_port(), tendons.GetInputPort("body_spatial_velocities"))
-        builder.Connect(tendons.GetOutputPort("spatial_forces"), mux.get_input_port(1))
-        quadriceps = builder.AddNamedSystem("quadriceps", pf.QuadricepsForce(plant, joint.position_start() + IDX_FLEXION))
-        builder.Connect(plant.get_state_output_port(), quadriceps.GetInputPort("state"))
-        builder.Connect(quadriceps.GetOutputPort("force"), tendons.GetInputPort("quadriceps_force"))
-    reporter = builder.AddNamedSystem("contact_reporter", ContactReporter(plant, scene_graph))
-    builder.Connect(plant.get_contact_results_output_port(), reporter.get_input_port())
-    return KneeModel(plant=plant, scene_graph=scene_graph, anatomy=anatomy, articular=articular, femur=femur,
-                     tibia=tibia, joint=joint, bundles=bundles, ligaments=ligaments, contact_reporter=reporter,
-                     force_mux=mux, spare_force_inputs=[mux.get_input_port(i + n_own) for i in range(num_extra_force_inputs)],
-                     patella=pf_handles.patella if pf_handles else None,
-                     patella_joint=pf_handles.joint if pf_handles else None,
-                     tendons=tendons, quadriceps=quadriceps, patella_handles=pf_handles)
-
+        raise KneeDrakeError(f"{bodies.sdf}: Drake cannot finalize the knee model: {_first_lines(e)}") from None
+    return add_knee_forces(builder, plant, scene_graph, bodies, knee_config, num_extra_force_inputs)
 
 
 def pt_slack_scale(knee_config, pf_data) -> float:
@@ -398,72 +476,3 @@ def check_attachments(bundles, link_boxes: dict, margin_m: float = ATTACHMENT_MA
         raise KneeDrakeError(f"{where}: {len(problems)} attachment point(s) off the bone", problems)
 
 
-# ---------------------------------------------------------------------------
-# The knee inside another model (E6: the detailed right knee in the full body)
-# ---------------------------------------------------------------------------
-
-
-@dataclass
-class AttachedKnee:
-    """Knee bodies loaded into an existing (not yet finalized) plant by :func:`attach_knee`."""
-
-    anatomy: Anatomy
-    articular: str
-    femur: object
-    tibia: object
-    joint: RpyFloatingJoint
-    model_instance: object
-    link_boxes: dict
-
-
-def attach_knee(plant, parser, knee_config, parent_frame, X_PF: RigidTransform, child_body=None,
-                X_TC: RigidTransform | None = None) -> AttachedKnee:
-    """Load the knee's ``femur`` and ``tibia`` links into ``plant`` (before ``Finalize``): the knee
-    femur is welded to ``parent_frame`` at ``X_PF`` (pose of the Lenhart femur frame in the parent
-    frame), the tibia hangs on the 6-DOF Grood–Suntay ``RpyFloatingJoint`` exactly as in
-    :func:`add_knee`, and ``child_body`` (e.g. a body model's shank, which must have no inboard
-    joint) is welded to the knee tibia at ``X_TC`` (its pose in the tibia frame). The plant's config
-    must use the knee's contact model and ``adjacent_bodies_collision_filters = False``.
-    After ``Finalize`` call :func:`add_knee_systems`. The patella is not supported here yet."""
-    if knee_config.patella:
-        raise KneeDrakeError("knee.patella: the patellofemoral knee cannot be attached to a body model yet")
-    anatomy = load_anatomy(knee_config.anatomy)
-    sdf = anatomy.sdf_path(knee_config.articular)
-    link_boxes = sdf_link_mesh_boxes(sdf)
-    try:
-        parser.package_map().PopulateFromFolder(str(anatomy.folder))
-        (instance,) = parser.AddModels(str(sdf))
-    except (RuntimeError, ValueError) as e:
-        raise KneeDrakeError(f"{sdf}: Drake cannot load the knee model: {_first_lines(e)}") from None
-    femur = plant.GetBodyByName("femur", instance)
-    tibia = plant.GetBodyByName("tibia", instance)
-    plant.WeldFrames(parent_frame, femur.body_frame(), X_PF)
-    joint = add_jcs_joint(plant, femur, tibia, knee_config.joint_angular_damping_N_m_s)
-    if child_body is not None:
-        plant.WeldFrames(tibia.body_frame(), child_body.body_frame(), X_TC or RigidTransform())
-    return AttachedKnee(anatomy=anatomy, articular=knee_config.articular, femur=femur, tibia=tibia, joint=joint,
-                        model_instance=instance, link_boxes=link_boxes)
-
-
-def add_knee_systems(builder, plant, scene_graph, attached: AttachedKnee, knee_config,
-                     num_extra_force_inputs: int = 0) -> KneeModel:
-    """The ligament system, spatial-force multiplexer (its output drives the plant's applied
-    spatial force input; ``num_extra_force_inputs`` spare inputs for other force systems) and the
-    contact reporter of an attached knee, after ``plant.Finalize()``."""
-    for body in (attached.femur, attached.tibia):
-        if not plant.GetCollisionGeometriesForBody(body):
-            raise KneeDrakeError(f"knee link '{body.name()}' has no <collision> geometry")
-    bundles = build_bundles(attached.anatomy, knee_config.ligaments, knee_config)
-    check_attachments(bundles, attached.link_boxes, where=str(attached.anatomy.ligaments_csv))
-    ligaments = builder.AddNamedSystem("ligaments", LigamentSystem(plant, bundles, wraps=ligament_wraps(bundles, knee_config.ligaments)))
-    builder.Connect(plant.get_body_poses_output_port(), ligaments.GetInputPort("body_poses"))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(), ligaments.GetInputPort("body_spatial_velocities"))
-    mux = builder.AddNamedSystem("spatial_forces", ExternallyAppliedSpatialForceMultiplexer(1 + num_extra_force_inputs))
-    builder.Connect(ligaments.GetOutputPort("spatial_forces"), mux.get_input_port(0))
-    builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
-    reporter = builder.AddNamedSystem("contact_reporter", ContactReporter(plant, scene_graph))
-    builder.Connect(plant.get_contact_results_output_port(), reporter.get_input_port())
-    return KneeModel(plant=plant, scene_graph=scene_graph, anatomy=attached.anatomy, articular=attached.articular,
-                     femur=attached.femur, tibia=attached.tibia, joint=attached.joint, bundles=bundles,
-                     ligaments=ligaments, contact_reporter=reporter, force_mux=mux,
-                     spare_force_inputs=[mux.get_input_port(i + 1) for i in range(num_extra_force_inputs)])

@@ -165,7 +165,8 @@ import numpy as np
 from knee_drake.data import targets
 from knee_drake.build.equilibrium import balance_of, tibia_wrenches
 from knee_drake.errors import SimulationFailed
-from knee_drake.model.ligaments import CONDITIONS, lenhart_group
+from knee_drake.model.ligament_edits import CONDITIONS
+from knee_drake.model.ligament_set import lenhart_group
 from knee_drake.systems.loading import FlexionSchedule, LoadProfile, TibialLoad
 from knee_drake.experiments.result import ExperimentResult
 from knee_drake.build.simulation import build_knee_sim, logged, simulate, timeseries_table

@@ -50,7 +50,7 @@ is available but not used (measured in :mod:`knee_drake.experiments.gait_knee`).
 Right knee (``gait.right_knee``): ``revolute`` (gait2354's knee axis, an actuated joint like the
 others) or ``detailed``: the ``knee`` section's model (Lenhart spherical knee: tibia on the 6-DOF
 JCS joint, 12 ligament bundles, condyle contact) replaces it inside the body
-(:func:`knee_drake.build.knee.attach_knee`); its flexion follows the recorded knee angle through an
+(:func:`knee_drake.build.knee.add_knee_bodies`); its flexion follows the recorded knee angle through an
 explicit PD servo (``KneeFlexionServo``), the five other knee coordinates are free. Measured
 (Dec 2026): in swing the detailed knee follows within 0.5°; in the right stance (body weight, no
 muscles) it drifts into varus (adduction to ~13° by mid-stance, lateral condyle unloaded), snaps
@@ -84,7 +84,7 @@ from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.build.fullbody import PELVIS_COORDS, WALK_DIR, add_full_body
 from knee_drake.data.gait_data import SUBJECT01_MASS_KG, read_mot, read_trc
 from knee_drake.experiments.result import ExperimentResult
-from knee_drake.model.ligaments import ligament_set as load_ligament_set  # (ligament_set is a parameter name here)
+from knee_drake.model.ligament_set import ligament_set as load_ligament_set  # (ligament_set is a parameter name here)
 from knee_drake.build.fullbody import DEFAULT_GAINS, FULLBODY_DIR
 from knee_drake.build.knee import knee_plant_config
 from knee_drake.model.gait_continuation import PeriodicContinuation, continue_periodically

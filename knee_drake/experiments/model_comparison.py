@@ -32,11 +32,12 @@ from knee_drake.data import targets
 from knee_drake.experiments import passive_flexion
 from knee_drake.experiments.common import analysis_on_flexion_grid
 from knee_drake.experiments.result import ExperimentResult
-from knee_drake.build.knee import add_knee, build_bundles
+from knee_drake.build.knee import add_knee
+from knee_drake.model.ligament_resolve import resolve_ligaments
 from knee_drake.data.anatomy import load_anatomy
 from knee_drake.experiments.plotting import plot_subject_frames, subject_frames
 from knee_drake.model.kinematics import jcs_angles
-from knee_drake.model.ligaments import Bundle
+from knee_drake.model.ligament_set import Bundle
 
 THESIS = {"peak_internal_rotation_deg": {"constraint_based": 24.0, "spherical": 27.0},
           "peak_adduction_deg": {"constraint_based": -1.2, "spherical": -3.2},
@@ -150,7 +151,7 @@ def run(scenario, progress=None) -> ExperimentResult:
         if articular == "constraint_based":
             sc = copy.deepcopy(scenario)
             sc.knee.articular = articular
-            bundles = build_bundles(load_anatomy(sc.knee.anatomy), sc.knee.ligaments, sc.knee)
+            bundles = resolve_ligaments(load_anatomy(sc.knee.anatomy), sc.knee.ligaments, sc.knee).bundles
             poses = reconstruct_poses(g, bundles)
             ref = sc.knee.constraint_reference
             per_model[articular]["constraint_reference"] = ref
