@@ -6,7 +6,6 @@ knee alone (or rejecting it by name), and the body/force part hooks."""
 from __future__ import annotations
 
 import copy
-import dataclasses
 
 import numpy as np
 import pytest
