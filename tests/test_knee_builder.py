@@ -157,3 +157,9 @@ def test_body_and_force_parts_are_hooks(monkeypatch):
     assert knee.bodies.parts["extra"] is seen["body"] and "extra_force" in knee.systems
     assert knee.force_mux.num_input_ports() == 3  # ligaments, the new part, one spare
     assert knee.spare_force_inputs[0].get_index() == 2
+
+
+def test_validation_rejects_the_patella_in_the_gait_detailed_knee():
+    s = load_scenario(SCENARIOS_DIR / "gait_acl.yaml", ["gait.right_knee=detailed", "knee.patella=true"])
+    with pytest.raises(KneeDrakeError, match="knee.patella: the patellofemoral knee"):
+        validate_scenario(s)

@@ -894,6 +894,10 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
     number("gait.double_support_smooth_s", g.double_support_smooth_s, ge=0, le=0.2)
     number("gait.continuation_blend_s", g.continuation_blend_s, gt=0, le=0.3)
     enum("gait.right_knee", g.right_knee, ("revolute", "detailed"))
+    if s.experiment == "gait" and g.right_knee == "detailed" and k.patella is True:
+        # knee_drake.build.fullbody.add_full_body rejects it too (any caller of the full body).
+        bad("knee.patella", "the patellofemoral knee (M3) is not supported in the full body yet "
+                            "(gait.right_knee: detailed); set knee.patella: false")
     number("gait.knee_servo_kd_over_kp_s", g.knee_servo_kd_over_kp_s, ge=0, le=0.1)
     number("gait.forward_gain_fraction", g.forward_gain_fraction, gt=0, le=1)
     number("gait.knee_cocontraction_N", g.knee_cocontraction_N, lo_hi=(0.0, 5000.0))
