@@ -56,7 +56,7 @@ SDF_DIR = paths.SDF_ROOT
 SCENARIOS_DIR = paths.SCENARIOS_DIR
 
 CONDITIONS = ("intact", "no_acl", "no_aacl", "no_pcl")
-ARTICULAR_MODELS = ("spherical", "constraint_based", "mesh")
+ARTICULAR_MODELS = ("spherical", "constraint_based", "mesh", "cartilage")
 #: knee.constraint_reference values with generated condyles (constraint_model.REFERENCES less surface_contact).
 CONSTRAINT_REFERENCES = ("thesis_4link", "mesh_isometric", "sancisi2017")
 PASSIVE_FLEXION_MODES = ("gravity", "quasi_static")
@@ -96,7 +96,8 @@ class KneeConfig:
 
     # A folder under sdf/ holding ligaments.csv, contact.yaml, body.yaml, SDF, meshes.
     anatomy: str = "lenhart2015"
-    # spherical (M1) | constraint_based (M2) | mesh (hydroelastic meshes).
+    # spherical (M1) | constraint_based (M2) | mesh (hydroelastic meshes, stand-in femoral layer) |
+    # cartilage (the mesh knee with the Lenhart femoral cartilage, sdf/lenhart2015/README_cartilage.md).
     articular: str = "spherical"
     # constraint_based only: which traced mechanism made the condyles (knee_drake.model.constraint_model):
     # thesis_4link (knee_constraint_based.sdf, the thesis's) | mesh_isometric (fibres isometric
@@ -189,7 +190,7 @@ class DrawerConfig:
     foot_hold_long_axis: bool = True
     # Foot hold: settling after the hold takes over, before the unloaded reference (s).
     foot_settle_s: float = 1.0
-    # Sequential sectioning (Butler et al. 1980; knee_drake.experiments.sectioning): after the
+    # Sequential sectioning (Butler et al. 1980; knee_drake.experiments.drawer.sectioning): after the
     # force-controlled sub-tests, these knees are driven (displacement control) to the intact
     # knee's translation under load_N at each angle; the force drop is the cut ligaments' share.
     # Empty = none; needs "intact" in conditions and the neutral (0 N·m) torque.
@@ -233,15 +234,15 @@ class GaitConfig:
     continuation_blend_s: float = 0.05
     # Reference where the recorded GRF loads both feet: lowest_sphere = only the lowest sphere on
     # the ground (the other foot may hang); loaded_feet_on_ground = a small IK puts both loaded
-    # feet on the ground (knee_drake.experiments.gait._loaded_feet_on_ground).
+    # feet on the ground (knee_drake.gait.ground.ground_rules).
     double_support: str = "lowest_sphere"
     # Toes of the reference: recorded (the IK's mtp angles, 0° in subject01) or flat_in_stance
     # (while the recorded foot is loaded the mtp joint bends so the toes lie flat instead of the
-    # foot pivoting on the toe tip; knee_drake.experiments.gait._toes_flat_in_stance).
+    # foot pivoting on the toe tip; knee_drake.gait.ground.toes_flat_in_stance).
     toes: str = "recorded"
     # Subtalar angles of the reference: recorded (the IK's, locked: 5.17° right, 14.95° left) or
     # level_in_stance (a loaded foot's medial and lateral forefoot spheres at the same height;
-    # knee_drake.experiments.gait._subtalar_level_in_stance).
+    # knee_drake.gait.ground.subtalar_level_in_stance).
     subtalar: str = "recorded"
     # Gaussian smoothing (s, standard deviation) of that correction in time; 0 = none.
     double_support_smooth_s: float = 0.0
@@ -253,14 +254,21 @@ class GaitConfig:
     stance_deflection: bool = False
     # With loaded_feet_on_ground: geometric (the pelvis height is what the floor rules give) or
     # recorded_grf = the whole-body centre of mass height also follows the path the measured total
-    # vertical GRF implies (Newton, double integral; knee_drake.experiments.gait.recorded_com_height_m).
+    # vertical GRF implies (Newton, double integral; knee_drake.gait.recording.recorded_com_height_m).
     com_height: str = "geometric"
     # With loaded_feet_on_ground: none, or recorded = a loaded foot's pitch to the floor follows
-    # subject01's (heel and toe-tip markers; knee_drake.experiments.gait.recorded_foot_pitch_deg).
+    # subject01's (heel and toe-tip markers; knee_drake.gait.recording.recorded_foot_pitch_deg).
     foot_pitch: str = "none"
+    # With foot_pitch recorded: lowest_sphere (a loaded foot's lowest sphere at its loaded depth;
+    # in single stance the foot then stands on one sphere, docs/gait.md "Cycle time") or
+    # forefoot_on_floor = while subject01's forefoot is down (its foot pitch at or below foot flat)
+    # every forefoot sphere (both metatarsal heads and the toe) of the loaded foot is at that depth,
+    # the subtalar and mtp angles joining the floor rules' least squares
+    # (knee_drake.gait.ground.ground_rules).
+    stance_support: str = "lowest_sphere"
     # With pelvis_reference stance_foot: odometry (the forward motion the feet-do-not-slide rule
     # gives) or recorded_grf = the centre of mass also follows the forward path the measured AP GRF
-    # implies, the loaded feet fixed (knee_drake.experiments.gait.recorded_com_forward_m).
+    # implies, the loaded feet fixed (knee_drake.gait.recording.recorded_com_forward_m).
     com_forward: str = "odometry"
     # Multiplies every joint servo's gains (knee_drake.build.fullbody.DEFAULT_GAINS).
     gain_scale: float = 1.0
@@ -283,11 +291,11 @@ class GaitConfig:
     # forward mode: servo stiffness of the forward stage as a fraction of the tracking stage's
     # (the recorded torques are the feed-forward; the servos are the PD corrections).
     forward_gain_fraction: float = 0.1
-    # Detailed knee in gait (knee_drake.experiments.gait_knee): ligament conditions run one after
+    # Detailed knee in gait (knee_drake.gait.conditions, knee_drake.gait.detailed_knee): ligament conditions run one after
     # the other in forward mode (each: tracking stage, then forward stage); empty = the `knee`
     # section's condition only (the original single run).
     conditions: list[str] = dc.field(default_factory=list)
-    # Muscles crossing the knee (gait_knee.KNEE_MUSCLES: quadriceps via the patellar tendon,
+    # Muscles crossing the knee (gait.detailed_knee.KNEE_MUSCLES: quadriceps via the patellar tendon,
     # hamstrings, gastrocnemius, gracilis, sartorius, TFL) as trained length servos about the
     # intact knee's passive path: co-contraction tone as a fraction of each muscle's Fmax while the
     # right foot carries load in the recorded trial (stance) and in swing; 0 and 0 = no muscles.
@@ -884,6 +892,9 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
     enum("gait.com_height", g.com_height, ("geometric", "recorded_grf"))
     enum("gait.foot_pitch", g.foot_pitch, ("none", "recorded"))
     enum("gait.com_forward", g.com_forward, ("odometry", "recorded_grf"))
+    enum("gait.stance_support", g.stance_support, ("lowest_sphere", "forefoot_on_floor"))
+    if g.stance_support != "lowest_sphere" and g.foot_pitch != "recorded":
+        bad("gait.stance_support", "forefoot_on_floor needs gait.foot_pitch: recorded (subject01's forefoot-down phase)")
     if g.com_forward != "odometry" and g.pelvis_reference != "stance_foot":
         bad("gait.com_forward", "acts only with gait.pelvis_reference: stance_foot")
     if g.double_support != "loaded_feet_on_ground":

@@ -202,7 +202,7 @@ def _figures(grids, models, trace=None, subject=None):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    style = {"spherical": "b-", "constraint_based": "r--", "mesh": "g-."}
+    style = {"spherical": "b-", "constraint_based": "r--", "mesh": "g-.", "cartilage": "m:"}
     figs = {}
     specs = [("fig4_4_rotations", [("internal_rotation_deg", "internal (+) rotation (deg)"),
                                    ("adduction_deg", "adduction (+) (deg)")]),
