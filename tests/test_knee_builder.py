@@ -163,3 +163,7 @@ def test_validation_rejects_the_patella_in_the_gait_detailed_knee():
     s = load_scenario(SCENARIOS_DIR / "gait_acl.yaml", ["gait.right_knee=detailed", "knee.patella=true"])
     with pytest.raises(KneeDrakeError, match="knee.patella: the patellofemoral knee"):
         validate_scenario(s)
+    s = load_scenario(SCENARIOS_DIR / "gait_acl.yaml", ["gait.right_knee=detailed", "knee.articular=mesh",
+                                                        "knee.menisci=true"])
+    with pytest.raises(KneeDrakeError, match="knee.menisci: the menisci are not supported in the full body"):
+        validate_scenario(s)

@@ -90,6 +90,31 @@ class LigamentsConfig:
     damping_N_s_per_m: float = 0.0
 
 
+#: Named knee configurations (``knee.preset``): the KneeConfig keys each one sets.
+KNEE_PRESETS = {
+    "lenhart_jam": {"articular": "cartilage", "menisci": True, "patella": True,
+                    "ligaments": {"set": "lenhart_fibres", "wrapping": "lenhart_all"}},
+}
+
+
+def _expand_preset(raw: dict) -> None:
+    """Replace ``knee.preset`` by the keys it stands for, under the scenario's own keys."""
+    knee = raw.get("knee")
+    if not isinstance(knee, dict) or not knee.get("preset"):
+        return
+    name = knee["preset"]
+    if name not in KNEE_PRESETS:
+        raise KneeDrakeError(f"knee.preset: unknown preset {name!r}; known: {', '.join(KNEE_PRESETS)}")
+
+    def merge(base: dict, over: dict) -> dict:
+        out = copy.deepcopy(base)
+        for k, v in over.items():
+            out[k] = merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+        return out
+
+    raw["knee"] = merge(KNEE_PRESETS[name], knee)
+
+
 @dc.dataclass
 class KneeConfig:
     """The knee model: anatomy data set, articular model and passive elements."""
@@ -118,6 +143,15 @@ class KneeConfig:
     constraint_bundles: str = "link_line"
     # Add the patella, patellar and quadriceps tendons (M3).
     patella: bool = False
+    # Add both menisci of Smith et al. 2019 (bodies on free joints from the tibia, their 15
+    # ligaments, hydroelastic meniscus-femur / meniscus-tibia contact; sdf/<anatomy>/menisci/).
+    # Needs a hydroelastic knee (articular mesh or cartilage).
+    menisci: bool = False
+    # A named whole-knee configuration (KNEE_PRESETS), expanded when the scenario is read; keys
+    # the scenario also sets explicitly win. lenhart_jam: the authors' model as OpenSim-JAM runs
+    # it (Lenhart femoral cartilage, both menisci, the Lenhart fibres with all their wraps, the
+    # patella). "" = none.
+    preset: str = ""
     # Patellar-tendon slack lengths as a fraction of the element lengths at the MRI pose. 0 = the
     # thesis's rule, solved (PT force / quadriceps force = 0.6 at 90°: patellofemoral.yaml
     # pt_slack_scale, 0.802); 1.0 = the subject's tendon, just taut at the MRI pose (Lenhart's
@@ -386,13 +420,20 @@ class HealthConfig:
 
     # Monitor 'penetration': deepest allowed condyle-plateau penetration (mm).
     max_penetration_mm: float = 2.0
-    # Monitor 'ligament_strain': largest allowed bundle strain (rupture; dimensionless).
+    # Monitor 'ligament_strain': largest allowed bundle strain (rupture; dimensionless); the
+    # meniscal ligaments (knee.menisci) are not checked (see monitor 'meniscus').
     max_strain: float = 0.25
     # Monitor 'separation': largest tibia-origin distance from the femur's (mm; dislocation).
     max_separation_mm: float = 60.0
     # Monitor 'energy_growth': allowed rise (J) of the knee's mechanical energy while no
     # external work is done (flexion driver free, no extra loads); null disables it.
     energy_growth_J: float | None = 0.5
+    # Monitor 'meniscus' (knee.menisci): a meniscus centre farther than this from its settled
+    # position on the tibia has been squeezed out of its compartment (mm; the normal excursion
+    # in weight-bearing flexion is <~10 mm, Vedi et al. 1999) ...
+    max_meniscus_displacement_mm: float = 15.0
+    # ... and one faster than this relative to the tibia is flying off (m/s).
+    max_meniscus_speed_m_per_s: float = 1.0
 
 
 def _default_plant_config() -> MultibodyPlantConfig:
@@ -672,13 +713,20 @@ def load_scenario_text(text: str, source: str = "<string>",
         raise KneeDrakeError(f"{source}: a scenario must be a YAML mapping of keys "
                              f"({', '.join(_schema_fields(Scenario))}), got "
                              f"{type(raw).__name__}")
-    if overrides:
-        defaults = _plain_defaults(Scenario())
+    # The preset (from the file or a --set) is expanded before the other overrides, so that a
+    # --set of one of its keys (which fills that section's defaults) still wins over it.
+    overrides = list(overrides)
+    preset_sets = [o for o in overrides if o.split("=", 1)[0].strip() == "knee.preset"]
+    defaults = _plain_defaults(Scenario()) if overrides else None
+    try:
+        for item in preset_sets:
+            _apply_override(raw, defaults, item)
+        _expand_preset(raw)
         for item in overrides:
-            try:
+            if item not in preset_sets:
                 _apply_override(raw, defaults, item)
-            except KneeDrakeError as e:
-                raise KneeDrakeError(f"{source}: {e}") from None
+    except KneeDrakeError as e:
+        raise KneeDrakeError(f"{source}: {e}") from None
     problems: list[str] = []
     checked = _check_data(raw, Scenario, "", problems)
     if problems:
@@ -763,6 +811,9 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
                             f"{', '.join(found) or '(none)'}")
         anatomy_ok = False
     enum("knee.articular", k.articular, ARTICULAR_MODELS)
+    if k.menisci is True and k.articular not in ("mesh", "cartilage"):
+        bad("knee.menisci", f"the menisci need a hydroelastic knee (knee.articular: mesh or cartilage), "
+                            f"got {k.articular!r}")
     enum("knee.constraint_reference", k.constraint_reference, CONSTRAINT_REFERENCES)
     enum("knee.condyle_method", k.condyle_method, ("table_3_1", "envelope"))
     enum("knee.constraint_bundles", k.constraint_bundles, CONSTRAINT_BUNDLES)
@@ -909,6 +960,9 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
         # knee_drake.build.fullbody.add_full_body rejects it too (any caller of the full body).
         bad("knee.patella", "the patellofemoral knee (M3) is not supported in the full body yet "
                             "(gait.right_knee: detailed); set knee.patella: false")
+    if s.experiment == "gait" and g.right_knee == "detailed" and k.menisci is True:
+        bad("knee.menisci", "the menisci are not supported in the full body yet (gait.right_knee: detailed); "
+                            "set knee.menisci: false")
     number("gait.knee_servo_kd_over_kp_s", g.knee_servo_kd_over_kp_s, ge=0, le=0.1)
     number("gait.forward_gain_fraction", g.forward_gain_fraction, gt=0, le=1)
     number("gait.knee_cocontraction_N", g.knee_cocontraction_N, lo_hi=(0.0, 5000.0))
@@ -945,6 +999,8 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
         number("health.max_penetration_mm", h.max_penetration_mm, gt=0)
         number("health.max_strain", h.max_strain, gt=0)
         number("health.max_separation_mm", h.max_separation_mm, gt=0)
+        number("health.max_meniscus_displacement_mm", h.max_meniscus_displacement_mm, gt=0)
+        number("health.max_meniscus_speed_m_per_s", h.max_meniscus_speed_m_per_s, gt=0)
         if h.energy_growth_J is not None:
             number("health.energy_growth_J", h.energy_growth_J, gt=0)
 

@@ -155,6 +155,9 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
             raise KneeDrakeError("knee.patella: the patellofemoral knee (M3) is not supported in the full body "
                                  "yet (its hydroelastic contact and quadriceps are not wired there); "
                                  "set knee.patella: false")
+        if right_knee.menisci:
+            raise KneeDrakeError("knee.menisci: the menisci are not supported in the full body yet (untested "
+                                 "there; the meniscus monitor is the knee-alone simulation's); set knee.menisci: false")
         joint = plant.GetJointByName("knee_angle_r", model)
         for i in range(plant.num_actuators()):
             act = plant.get_joint_actuator(JointActuatorIndex(i))

@@ -21,6 +21,7 @@ system a force part: docs/architecture.md "Where to put". Frames and conventions
 from __future__ import annotations
 
 import copy
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -30,8 +31,10 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, ExternallyAppliedSpatialForceMultiplexer
 from pydrake.multibody.tree import FixedOffsetFrame, RpyFloatingJoint
 
+from knee_drake.build.menisci import add_meniscus_bodies, filter_meniscus_collisions
 from knee_drake.data.anatomy import Anatomy, load_anatomy
 from knee_drake.systems.contact import ContactReporter
+from knee_drake.systems.menisci import MeniscusContactReporter
 from knee_drake.systems.ligaments import LigamentSystem
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.kinematics import IDX_FLEXION, JCS_FRAME_ROTATION
@@ -99,6 +102,10 @@ class KneeModel:
     tendons: object = None
     quadriceps: object = None
     patella_handles: object = None
+    #: ``knee.menisci: true`` only, else None: :class:`knee_drake.build.menisci.MenisciHandles`
+    #: (bodies, joints, geometries, initial poses) and the meniscus contact reporter.
+    menisci: object = None
+    meniscus_reporter: object = None
     #: Phase 1's bodies (:class:`KneeBodies`, with the body parts' handles in ``bodies.parts``).
     bodies: KneeBodies | None = None
     #: Systems a force part added that have no field above (name -> system).
@@ -186,10 +193,24 @@ def patella_bodies(plant, parser, bodies: KneeBodies, knee_config) -> None:
     bodies.parts["patella"] = (pf.add_patella_bodies(plant, parser, bodies.femur, data), data)
 
 
+def menisci_bodies(plant, parser, bodies: KneeBodies, knee_config) -> None:
+    """Body part of ``knee.menisci``: both menisci on free joints from the tibia
+    (:func:`knee_drake.build.menisci.add_meniscus_bodies`, handles in ``bodies.parts["menisci"]``); their
+    meniscal ligaments join the one ligament system (``bodies.extra_bundles``) with the scenario's
+    ligament damping, untouched by the ligament condition and edits."""
+    if not knee_config.menisci:
+        return
+    handles = add_meniscus_bodies(plant, bodies.tibia, bodies.anatomy.folder, bodies.articular)
+    bodies.parts["menisci"] = handles
+    damping = float(knee_config.ligaments.damping_N_s_per_m)
+    bodies.extra_bundles += [dataclasses.replace(b, damping_N_s_per_m=damping) if damping else b
+                             for b in handles.bundles]
+
+
 #: Body parts, run in order by :func:`add_knee_bodies` after the femur weld and the knee joint:
 #: ``part(plant, parser, bodies: KneeBodies, knee_config) -> None``; each does nothing unless its
-#: knee key asks for it. A new body (a meniscus) is a new entry.
-BODY_PARTS = [patella_bodies]
+#: knee key asks for it. A new body is a new entry.
+BODY_PARTS = [patella_bodies, menisci_bodies]
 
 
 def add_knee_bodies(plant, knee_config, parent_frame=None, X_PF: RigidTransform | None = None,
@@ -273,12 +294,28 @@ def patella_forces(builder, model: KneeModel, knee_config) -> list:
     return [tendons.GetOutputPort("spatial_forces")]
 
 
+def menisci_forces(builder, model: KneeModel, knee_config) -> list:
+    """Force part of ``knee.menisci``: the menisci's collision filters
+    (:func:`knee_drake.build.menisci.filter_meniscus_collisions`) and their contact reporter
+    (``model.meniscus_reporter``); their ligaments are in the ligament system, their contact is the
+    plant's."""
+    handles = model.bodies.parts.get("menisci")
+    if handles is None:
+        return []
+    filter_meniscus_collisions(model.plant, model.scene_graph, handles, model.femur, model.tibia, model.patella)
+    reporter = builder.AddNamedSystem("meniscus_contact_reporter", MeniscusContactReporter(
+        model.plant, handles.superior, handles.inferior))
+    builder.Connect(model.plant.get_contact_results_output_port(), reporter.get_input_port())
+    model.menisci, model.meniscus_reporter = handles, reporter
+    return []
+
+
 #: Force parts, run in order by :func:`add_knee_forces` after ``Finalize``:
 #: ``part(builder, model: KneeModel, knee_config) -> [spatial-force output ports]``; the ports feed
 #: the knee's multiplexer in this order. A part sets its handles on ``model`` (or in
 #: ``model.systems``) and does nothing unless its knee key (or a body part's handles) asks for it.
 #: A new force system (muscles, a compiled ligament kernel) is a new entry or replaces one.
-FORCE_PARTS = [ligament_forces, patella_forces]
+FORCE_PARTS = [ligament_forces, patella_forces, menisci_forces]
 
 
 def add_knee_forces(builder, plant, scene_graph, bodies: KneeBodies, knee_config,
