@@ -13,12 +13,12 @@ import pytest
 
 import regression
 from knee_drake.app.scenarios import LigamentsConfig, load_scenario_text, validate_scenario
-from knee_drake.build.knee import build_bundles
 from knee_drake.data.anatomy import load_anatomy
 from knee_drake.errors import KneeDrakeError
 from knee_drake.experiments.drawer import experiment as drawer
 from knee_drake.experiments.drawer.protocol import scenario_for, tuberosity_point_m
-from knee_drake.model.ligaments import LigamentEdit
+from knee_drake.model.ligament_edits import LigamentEdit
+from knee_drake.model.ligament_resolve import resolve_ligaments
 from knee_drake.systems.drawer_rig import ankle_point_m
 
 SHORT = "settle_s: 0.3, ramp_s: 0.3, hold_s: 1.0, flexion_rate_deg_per_s: 90.0"
@@ -83,8 +83,8 @@ def test_acl_carries_the_anterior_load_in_the_intact_knee(anterior_30):
 
 def test_removing_aacl_changes_only_aacl(anterior_30):
     anatomy = load_anatomy("lenhart2015")
-    intact = {b.name: b for b in build_bundles(anatomy, LigamentsConfig(condition="intact"))}
-    cut = {b.name: b for b in build_bundles(anatomy, LigamentsConfig(condition="no_aacl"))}
+    intact = {b.name: b for b in resolve_ligaments(anatomy, LigamentsConfig(condition="intact")).bundles}
+    cut = {b.name: b for b in resolve_ligaments(anatomy, LigamentsConfig(condition="no_aacl")).bundles}
     assert set(intact) - set(cut) == {"aACL"}
     for name, b in cut.items():
         assert b == intact[name], name  # every other bundle's parameters identical
@@ -133,8 +133,8 @@ def test_edits_apply_in_drawer_runs():
     sc, not_applied = scenario_for(s, "intact")
     assert not_applied == []
     anatomy = load_anatomy("lenhart2015")
-    base = {b.name: b for b in build_bundles(anatomy, LigamentsConfig())}
-    edited = {b.name: b for b in build_bundles(anatomy, sc.knee.ligaments)}
+    base = {b.name: b for b in resolve_ligaments(anatomy, LigamentsConfig()).bundles}
+    edited = {b.name: b for b in resolve_ligaments(anatomy, sc.knee.ligaments).bundles}
     assert edited["pACL"].k2 == pytest.approx(2.0 * base["pACL"].k2)
     assert edited["aACL"] == base["aACL"]
     assert isinstance(sc.knee.ligaments.edits[0], LigamentEdit)
@@ -149,7 +149,7 @@ def test_a_sub_test_condition_wins_over_edits_of_the_bundles_it_removes():
     sc, not_applied = scenario_for(s, "no_acl")
     assert not_applied == ["ligaments.edits[0] (bundle aACL)", "ligaments.edits[1] (bundle pACL)"]
     assert [e.bundle for e in sc.knee.ligaments.edits] == ["LCL"] and sc.knee.ligaments.condition == "no_acl"
-    names = {b.name for b in build_bundles(load_anatomy("lenhart2015"), sc.knee.ligaments)}
+    names = {b.name for b in resolve_ligaments(load_anatomy("lenhart2015"), sc.knee.ligaments).bundles}
     assert "aACL" not in names and "LCL" in names  # builds: no "already removed" error
     sc, not_applied = scenario_for(s, "no_aacl")  # the pACL edit stays
     assert not_applied == ["ligaments.edits[0] (bundle aACL)"]

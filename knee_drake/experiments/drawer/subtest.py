@@ -18,7 +18,7 @@ from knee_drake.build.simulation import build_knee_sim, knee_kinematics, logged,
 from knee_drake.errors import SimulationFailed
 from knee_drake.experiments.drawer.protocol import (AVERAGE_WINDOW_S, CONDITION_CODES, SETTLED_DEG, SETTLED_MM, protocol,
                                                     scenario_for, tuberosity_point_m)
-from knee_drake.model.ligaments import lenhart_group
+from knee_drake.model.ligament_set import lenhart_group
 from knee_drake.systems.drawer_rig import DisplacementDrawer, FootHold
 from knee_drake.systems.loading import TibialLoad
 
