@@ -19,11 +19,10 @@ TOP_MODULES = {"knee_drake.__main__": 8}
 
 #: Known upward imports, each with the reason and the step that removes it. Empty is the goal;
 #: a new entry needs a reason, not a convenience.
-ALLOWED_UPWARD = {
-    ("knee_drake.experiments.gait_knee", "knee_drake.app.scenarios"):
-        "passive_path loads the shipped quasi-static passive-flexion scenario; goes when scenarios.py "
-        "splits into config/ (dataclasses, typed loading) and app/ (issue #19, next step)",
-}
+ALLOWED_UPWARD: dict[tuple[str, str], str] = {}
+
+#: Longest module allowed under knee_drake/ (lines): a longer one is split by what it does.
+MAX_MODULE_LINES = 900
 
 
 def module_name(path: Path, root: Path = PACKAGE) -> str:
@@ -141,6 +140,29 @@ def test_allowed_upward_imports_still_exist():
     graph = import_graph()
     for m, target in ALLOWED_UPWARD:
         assert target in {t for t, _ in graph.get(m, [])}, f"ALLOWED_UPWARD entry {m} -> {target} is stale: remove it"
+
+
+def long_modules(root: Path = PACKAGE, limit: int = MAX_MODULE_LINES) -> list[str]:
+    """``"<module path>: <n> lines"`` for every module under ``root`` longer than ``limit``."""
+    out = []
+    for p in sorted(root.rglob("*.py")):
+        n = len(p.read_text(encoding="utf-8").splitlines())
+        if n > limit:
+            out.append(f"{p.relative_to(root.parent)}: {n} lines")
+    return out
+
+
+def test_no_module_over_the_size_limit():
+    long = long_modules()
+    assert not long, f"modules over {MAX_MODULE_LINES} lines (split them by what they do):\n" + "\n".join(long)
+
+
+def test_size_check_names_a_long_module(tmp_path):
+    root = tmp_path / "knee_drake"
+    _write(root, "__init__.py", "")
+    _write(root, "app/big.py", "x = 1\n" * 12)
+    _write(root, "app/small.py", "x = 1\n" * 10)
+    assert long_modules(root, limit=10) == [str(Path("knee_drake/app/big.py")) + ": 12 lines"]
 
 
 def _write(root: Path, rel: str, text: str):

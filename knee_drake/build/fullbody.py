@@ -124,7 +124,7 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     finalized). ``gains`` maps a coordinate or a group (hip, knee, ankle, subtalar, mtp, lumbar) to
     (kp, kd); ``gain_scale`` multiplies all of them.
 
-    ``right_knee`` (a :class:`knee_drake.app.scenarios.KneeConfig`) replaces the right knee's revolute
+    ``right_knee`` (a :class:`knee_drake.config.knee.KneeConfig`) replaces the right knee's revolute
     by the detailed knee (:func:`knee_drake.build.knee.attach_knee`): the Lenhart femur frame is welded to
     femur_r at gait2354's knee centre (the tibia_r origin at 0°; both frames x anterior, y superior,
     z lateral, so no rotation), tibia_r is welded to the knee's tibia, and the ligament system,

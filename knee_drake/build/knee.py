@@ -173,7 +173,7 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
              before_finalize=None) -> KneeModel:
     """Add the knee (plant, scene graph, ligament system, contact reporter) to ``builder``.
 
-    ``knee_config`` is a :class:`knee_drake.app.scenarios.KneeConfig`; ``plant_config`` a
+    ``knee_config`` is a :class:`knee_drake.config.knee.KneeConfig`; ``plant_config`` a
     ``MultibodyPlantConfig``. ``num_extra_force_inputs`` reserves inputs on the spatial-force
     multiplexer for other force systems (drawer load, tendons). ``before_finalize(plant, femur,
     tibia)``, if given, is called just before ``plant.Finalize()`` (after the femur weld and the

@@ -42,7 +42,7 @@ class HealthLimits:
 
     @classmethod
     def from_scenario(cls, scenario) -> "HealthLimits":
-        """The limits of ``scenario.health`` (a :class:`knee_drake.app.scenarios.HealthConfig`);
+        """The limits of ``scenario.health`` (a :class:`knee_drake.config.output.HealthConfig`);
         the defaults when the scenario has no such section."""
         h = getattr(scenario, "health", None)
         if h is None:

@@ -2,7 +2,7 @@
 
 Each experiment is one module ``knee_drake.experiments.<name>`` defining::
 
-    def run(scenario: knee_drake.app.scenarios.Scenario,
+    def run(scenario: knee_drake.config.scenario.Scenario,
             progress: knee_drake.experiments.result.Progress | None = None) -> knee_drake.experiments.result.ExperimentResult
 
 ``run`` reads its own section of the scenario (e.g. ``scenario.passive_flexion``), calls

@@ -45,7 +45,7 @@ THESIS_INITIAL = {"tibial_flexion_deg": 89.8, "patellar_flexion_deg": 61.0, "add
 
 
 def quadriceps_profile(cfg) -> pf.QuadricepsProfile:
-    """The forcing function of an :class:`knee_drake.app.scenarios.ExtensionConfig`."""
+    """The forcing function of an :class:`knee_drake.config.extension.ExtensionConfig`."""
     if cfg.quadriceps_mode == "flexion" and not cfg.quadriceps_x:
         raise KneeDrakeError("extension.quadriceps_x: quadriceps_mode 'flexion' needs a force-flexion table "
                              "(the default stand-in is a force-time table)")

@@ -139,7 +139,8 @@ from pydrake.systems.primitives import LogVectorOutput
 from knee_drake.data.gait_data import SUBJECT01_MASS_KG
 from knee_drake.experiments import gait
 from knee_drake.experiments.gait import EVENT_THRESHOLD_N, WALK_DIR, foot_load_weights, read_mot, recorded_events
-from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario
+from knee_drake.config.scenario import read_scenario
+from knee_drake.paths import SCENARIOS_DIR
 from knee_drake.build.fullbody import DEFAULT_GAINS, add_full_body
 from knee_drake.build.knee import knee_plant_config
 from knee_drake.data import targets
@@ -306,9 +307,10 @@ def passive_path(knee_config):
 
     key = (knee_config.anatomy, knee_config.articular)
     if key not in _PASSIVE_PATH_CACHE:
-        sc = load_scenario(SCENARIOS_DIR / "passive_flexion_quasistatic.yaml", ["output.plots=false"])
+        sc = read_scenario(SCENARIOS_DIR / "passive_flexion_quasistatic.yaml")
         knee = dataclasses.replace(sc.knee, anatomy=knee_config.anatomy, articular=knee_config.articular)
-        r = passive_flexion.run(dataclasses.replace(sc, knee=knee))
+        output = dataclasses.replace(sc.output, plots=False)
+        r = passive_flexion.run(dataclasses.replace(sc, knee=knee, output=output))
         T = r.timeseries
         f = np.radians(T["flexion_deg"])
         order = np.argsort(f)

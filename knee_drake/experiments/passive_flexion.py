@@ -43,7 +43,7 @@ def schedule_for(config) -> tuple[FlexionSchedule, float]:
 
 
 def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
-    """Run E1/E2 for ``scenario`` (a :class:`knee_drake.app.scenarios.Scenario`)."""
+    """Run E1/E2 for ``scenario`` (a :class:`knee_drake.config.scenario.Scenario`)."""
     cfg = scenario.passive_flexion
     if meshcat is None and scenario.output.meshcat_html:
         meshcat = make_meshcat()

@@ -47,6 +47,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from knee_drake import paths
+from knee_drake.config.constraint import FIFTH_LINKS, REFERENCES
 from knee_drake.model import mechanism as mech
 from knee_drake.model.condyles import (ContactPoints, generate_condyles, generate_envelope_condyles,
                                  plateaus_from_contacts, table_3_1_contact_points)
@@ -55,8 +56,7 @@ from knee_drake.model.kinematics import jcs_angles
 
 ROOT = paths.DATA_ROOT
 
-#: Mechanism structures (``constraint.reference``).
-REFERENCES = ("thesis_4link", "surface_contact", "mesh_isometric", "sancisi2017")
+#: Mechanism structures (``constraint.reference``): REFERENCES, from knee_drake.config.constraint.
 #: Links of each structure before an optional 5th.
 LINKS = {"thesis_4link": ["aACL", "aPCL", "aMCL", "dMCL"], "surface_contact": ["aACL", "aPCL", "aMCL"],
          "mesh_isometric": ["aACL", "aPCL", "aMCL", "dMCL"], "sancisi2017": ["aACL", "aPCL", "aMCL", "dMCL"]}
@@ -65,8 +65,7 @@ LINKS = {"thesis_4link": ["aACL", "aPCL", "aMCL", "dMCL"], "surface_contact": ["
 ISOMETRIC_CSV = {"thesis_4link": "isometric_fibres.csv", "surface_contact": "isometric_fibres.csv",
                  "mesh_isometric": "isometric_fibres_mesh_reference.csv",
                  "sancisi2017": "isometric_fibres_sancisi2017.csv"}
-#: Optional 5th constraints (``constraint.fifth_link``): "" = none.
-FIFTH_LINKS = ("", "pACL", "pPCL", "dMCL")
+#: Optional 5th constraints (``constraint.fifth_link``; "" = none): FIFTH_LINKS, from knee_drake.config.constraint.
 #: SDF file (in ``sdf/<anatomy>/``) of the derived model of each reference.
 SDF_NAME = {"thesis_4link": "knee_constraint_based.sdf",
             "surface_contact": "knee_constraint_based_surface_contact.sdf",

@@ -18,7 +18,7 @@ import csv
 import dataclasses
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -28,6 +28,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
+from knee_drake.config.knee import LIGAMENT_SETS, LIGAMENT_WRAPPINGS, LigamentEdit
 from knee_drake.errors import KneeDrakeError
 from knee_drake.data.tables import data_lines
 from knee_drake.model.wrap_ellipsoid import wrap_ends
@@ -300,13 +301,7 @@ def load_bundles(csv_path, body_a: str = "femur", body_b: str = "tibia",
 # Ligament sets: the 12 lumped bundles or every Lenhart tibiofemoral fibre
 # ---------------------------------------------------------------------------
 
-# ``bundles12``: the thesis's 12 bundles, one mean line per Lenhart fibre group (ligaments.csv).
-# ``lenhart_fibres``: every Lenhart fibre from femur to tibia as its own element
-# (ligament_fibres.csv), so that each fibre goes taut at its own flexion angle.
-LIGAMENT_SETS = ("bundles12", "lenhart_fibres")
-# knee.ligaments.wrapping: straight lines, Lenhart's MCL ellipsoids only, or every Lenhart wrap
-# object of the tibiofemoral fibres (MCL ellipsoids + the Capsule_r cylinder under pCAP).
-LIGAMENT_WRAPPINGS = ("none", "lenhart_ellipsoids", "lenhart_all")
+# LIGAMENT_SETS and LIGAMENT_WRAPPINGS (the scenario's names of them) live in knee_drake.config.knee.
 
 # The Lenhart frames of the two bodies of the tibiofemoral joint (fibres between other frames,
 # e.g. the patellar tendon and the patellofemoral ligaments on ``patella_r``, or the ITB from
@@ -414,33 +409,6 @@ def ligament_set(anatomy, set_name: str = "bundles12"):
         return load_fibres(anatomy.ligament_fibres_csv, anatomy.ligaments_csv)
     raise KneeDrakeError(f"knee.ligaments.set: unknown set {set_name!r}; "
                          f"known: {', '.join(LIGAMENT_SETS)}")
-
-
-@dataclass
-class LigamentEdit:
-    """One surgical edit of a bundle (YAML-loadable with ``yaml_load_typed``).
-
-    - ``remove``: cut the bundle.
-    - ``slack_length_scale``: multiply L0 (K2 kept, K1 recomputed for continuity).
-    - ``stiffness_scale``: multiply K1 and K2.
-    - ``femur_offset_mm`` / ``tibia_offset_mm``: move the attachment on body_a / body_b (mm,
-      in that body's frame).
-    - ``graft_stiffness_N_per_strain``: replace with a graft of linear stiffness k (N/strain):
-      K2 = k/L0, K1 = K2/(4 eps1 L0); None = keep the native stiffness.
-    - ``graft_pretension_N``: set L0 so the bundle carries this tension (N) at the reference
-      pose (femur and tibia frames coincident), from the (edited) attachment points; None = keep.
-
-    Order of application: offsets, graft stiffness, pretension, slack scale, stiffness scale.
-    """
-
-    bundle: str = ""
-    remove: bool = False
-    slack_length_scale: float = 1.0
-    stiffness_scale: float = 1.0
-    femur_offset_mm: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    tibia_offset_mm: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    graft_stiffness_N_per_strain: float | None = None
-    graft_pretension_N: float | None = None
 
 
 def _slack_for_tension(reference_length_m: float, tension_N: float, k_N_per_strain: float,

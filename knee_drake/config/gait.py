@@ -1,0 +1,165 @@
+"""The ``gait`` section (experiment E6 on the full-body model: standing, tracking the recorded
+gait, forward dynamics; :mod:`knee_drake.experiments.gait`) with its schema validation. Whether
+the named recorded files exist is a data check (:func:`knee_drake.app.scenarios.validate_scenario`)."""
+
+import dataclasses as dc
+import typing
+
+from knee_drake.config.knee import CONDITION_NAMES
+from knee_drake.config.schema import Problems
+
+GAIT_MODES = ("standing", "tracking", "forward")
+#: The fields naming files under sdf/fullbody/subject01_walk/.
+GAIT_FILE_KEYS = ("ik_file", "grf_file", "trc_file", "id_file")
+
+
+@dc.dataclass
+class GaitConfig:
+    """E6 on the full-body model (sdf/fullbody): standing, or tracking the recorded gait."""
+
+    # standing: the joint servos hold the posture; tracking: the joints follow the recorded IK
+    # angles and the pelvis a weak trajectory-marker spring (LifeMOD's inverse-dynamics stage);
+    # forward: tracking, then forward dynamics driven by the recorded torques + weak PD corrections.
+    mode: str = "standing"
+    # Standing: simulated time (s) and the band the pelvis height must stay within (mm).
+    standing_duration_s: float = 2.0
+    standing_band_mm: float = 20.0
+    # Tracking: the recorded trial (files under sdf/fullbody/subject01_walk/) and the segment used.
+    ik_file: str = "subject01_walk1_ik.mot"
+    grf_file: str = "subject01_walk1_grf.mot"
+    trc_file: str = "subject01_walk1.trc"
+    # OpenSim inverse dynamics of the same trial (planar model), compared with the servo torques.
+    id_file: str = "subject01_walk_ID.sto"
+    # Horizontal pelvis reference on this model. subject01_walk1 is a treadmill trial (the recorded
+    # pelvis stays put). stance_foot: the pelvis moves so the loaded feet (recorded GRF) do not
+    # slide, from this model's own kinematics; belt: recorded translation + belt travel.
+    pelvis_reference: str = "stance_foot"
+    # Belt speed (m/s) for pelvis_reference=belt; null = estimated from the midfoot markers.
+    belt_speed_m_s: typing.Optional[float] = None
+    start_s: float = 0.4
+    duration_s: float = 1.2
+    # Beyond the recorded IK (0.4-1.6 s, 35 ms short of a gait cycle): none = error; periodic =
+    # the recorded cycle replayed with the measured right-cycle period and a C2 bridge of
+    # continuation_blend_s (s) either side of the seam (knee_drake.model.gait_continuation).
+    continuation: str = "none"
+    continuation_blend_s: float = 0.05
+    # Reference where the recorded GRF loads both feet: lowest_sphere = only the lowest sphere on
+    # the ground (the other foot may hang); loaded_feet_on_ground = a small IK puts both loaded
+    # feet on the ground (knee_drake.experiments.gait._loaded_feet_on_ground).
+    double_support: str = "lowest_sphere"
+    # Toes of the reference: recorded (the IK's mtp angles, 0° in subject01) or flat_in_stance
+    # (while the recorded foot is loaded the mtp joint bends so the toes lie flat instead of the
+    # foot pivoting on the toe tip; knee_drake.experiments.gait._toes_flat_in_stance).
+    toes: str = "recorded"
+    # Subtalar angles of the reference: recorded (the IK's, locked: 5.17° right, 14.95° left) or
+    # level_in_stance (a loaded foot's medial and lateral forefoot spheres at the same height;
+    # knee_drake.experiments.gait._subtalar_level_in_stance).
+    subtalar: str = "recorded"
+    # Gaussian smoothing (s, standard deviation) of that correction in time; 0 = none.
+    double_support_smooth_s: float = 0.0
+    # With loaded_feet_on_ground: none, or recorded = the swinging foot's lowest sphere kept at
+    # least subject01's minimum toe clearance (toe-tip markers, ~15 mm) above the floor mid-swing.
+    swing_clearance: str = "none"
+    # With loaded_feet_on_ground: place each loaded foot at its static contact deflection under the
+    # recorded load (F / (n k) of the touching spheres) instead of ground_penetration_mm only.
+    stance_deflection: bool = False
+    # With loaded_feet_on_ground: geometric (the pelvis height is what the floor rules give) or
+    # recorded_grf = the whole-body centre of mass height also follows the path the measured total
+    # vertical GRF implies (Newton, double integral; knee_drake.experiments.gait.recorded_com_height_m).
+    com_height: str = "geometric"
+    # With loaded_feet_on_ground: none, or recorded = a loaded foot's pitch to the floor follows
+    # subject01's (heel and toe-tip markers; knee_drake.experiments.gait.recorded_foot_pitch_deg).
+    foot_pitch: str = "none"
+    # With pelvis_reference stance_foot: odometry (the forward motion the feet-do-not-slide rule
+    # gives) or recorded_grf = the centre of mass also follows the forward path the measured AP GRF
+    # implies, the loaded feet fixed (knee_drake.experiments.gait.recorded_com_forward_m).
+    com_forward: str = "odometry"
+    # Multiplies every joint servo's gains (knee_drake.build.fullbody.DEFAULT_GAINS).
+    gain_scale: float = 1.0
+    # The pelvis trajectory marker (weak spring-damper at the pelvis centre of mass).
+    pelvis_spring_N_per_m: float = 2000.0
+    pelvis_damping_N_s_per_m: float = 200.0
+    pelvis_spring_N_m_per_rad: float = 100.0
+    pelvis_damping_N_m_s_per_rad: float = 10.0
+    # How deep the lowest foot sphere starts in the ground (mm) when the model is placed.
+    ground_penetration_mm: float = 2.0
+    # Right knee of the body: revolute (gait2354's axis) or detailed (the `knee` section's model:
+    # tibia on the 6-DOF JCS joint with ligaments and contact; flexion servo-driven, the five
+    # other coordinates free). Tracking mode only.
+    right_knee: str = "revolute"
+    # Damping/stiffness ratio of the detailed knee's explicit flexion servo (s).
+    knee_servo_kd_over_kp_s: float = 0.01
+    # Detailed knee: compressive force (N) along the limb standing in for the muscles'
+    # co-contraction (the body has no muscles); 0 = off.
+    knee_cocontraction_N: float = 0.0
+    # forward mode: servo stiffness of the forward stage as a fraction of the tracking stage's
+    # (the recorded torques are the feed-forward; the servos are the PD corrections).
+    forward_gain_fraction: float = 0.1
+    # Detailed knee in gait (knee_drake.experiments.gait_knee): ligament conditions run one after
+    # the other in forward mode (each: tracking stage, then forward stage); empty = the `knee`
+    # section's condition only (the original single run).
+    conditions: list[str] = dc.field(default_factory=list)
+    # Muscles crossing the knee (gait_knee.KNEE_MUSCLES: quadriceps via the patellar tendon,
+    # hamstrings, gastrocnemius, gracilis, sartorius, TFL) as trained length servos about the
+    # intact knee's passive path: co-contraction tone as a fraction of each muscle's Fmax while the
+    # right foot carries load in the recorded trial (stance) and in swing; 0 and 0 = no muscles.
+    knee_muscle_tone_stance: float = 0.0
+    knee_muscle_tone_swing: float = 0.0
+    # Short-range stiffness factor of the active muscles (k = gamma * force / optimal fibre length).
+    knee_muscle_gamma: float = 23.0
+
+
+def is_file_name(name) -> bool:
+    """A plain file name (no folder, not hidden): what the ``gait.*_file`` fields hold."""
+    return isinstance(name, str) and bool(name) and "/" not in name and "\\" not in name \
+        and not name.startswith(".")
+
+
+def validate_gait(g: GaitConfig, problems: Problems, key: str = "gait") -> None:
+    """Schema checks of ``gait``: enums, times s, gains and springs >= 0, penetration 0-10 mm,
+    the options that act only with ``double_support: loaded_feet_on_ground`` or
+    ``pelvis_reference: stance_foot``, muscle tones 0-1, and the recorded files' names."""
+    bad, number, enum = problems.bad, problems.number, problems.enum
+    enum(f"{key}.mode", g.mode, GAIT_MODES)
+    number(f"{key}.standing_duration_s", g.standing_duration_s, gt=0)
+    number(f"{key}.standing_band_mm", g.standing_band_mm, gt=0)
+    number(f"{key}.start_s", g.start_s, ge=0)
+    number(f"{key}.duration_s", g.duration_s, gt=0)
+    number(f"{key}.gain_scale", g.gain_scale, gt=0)
+    for name in ("pelvis_spring_N_per_m", "pelvis_damping_N_s_per_m", "pelvis_spring_N_m_per_rad",
+                 "pelvis_damping_N_m_s_per_rad"):
+        number(f"{key}.{name}", getattr(g, name), ge=0)
+    number(f"{key}.ground_penetration_mm", g.ground_penetration_mm, lo_hi=(0.0, 10.0))
+    enum(f"{key}.pelvis_reference", g.pelvis_reference, ("stance_foot", "belt"))
+    enum(f"{key}.continuation", g.continuation, ("none", "periodic"))
+    enum(f"{key}.double_support", g.double_support, ("lowest_sphere", "loaded_feet_on_ground"))
+    enum(f"{key}.toes", g.toes, ("recorded", "flat_in_stance"))
+    enum(f"{key}.subtalar", g.subtalar, ("recorded", "level_in_stance"))
+    enum(f"{key}.swing_clearance", g.swing_clearance, ("none", "recorded"))
+    enum(f"{key}.com_height", g.com_height, ("geometric", "recorded_grf"))
+    enum(f"{key}.foot_pitch", g.foot_pitch, ("none", "recorded"))
+    enum(f"{key}.com_forward", g.com_forward, ("odometry", "recorded_grf"))
+    if g.com_forward != "odometry" and g.pelvis_reference != "stance_foot":
+        bad(f"{key}.com_forward", "acts only with gait.pelvis_reference: stance_foot")
+    if g.double_support != "loaded_feet_on_ground":
+        for name, off in (("swing_clearance", "none"), ("stance_deflection", False), ("double_support_smooth_s", 0.0),
+                          ("com_height", "geometric"), ("foot_pitch", "none")):
+            if getattr(g, name) != off:
+                bad(f"{key}.{name}", "acts only with gait.double_support: loaded_feet_on_ground")
+    number(f"{key}.double_support_smooth_s", g.double_support_smooth_s, ge=0, le=0.2)
+    number(f"{key}.continuation_blend_s", g.continuation_blend_s, gt=0, le=0.3)
+    enum(f"{key}.right_knee", g.right_knee, ("revolute", "detailed"))
+    number(f"{key}.knee_servo_kd_over_kp_s", g.knee_servo_kd_over_kp_s, ge=0, le=0.1)
+    number(f"{key}.forward_gain_fraction", g.forward_gain_fraction, gt=0, le=1)
+    number(f"{key}.knee_cocontraction_N", g.knee_cocontraction_N, lo_hi=(0.0, 5000.0))
+    for c in g.conditions:
+        enum(f"{key}.conditions", c, CONDITION_NAMES)
+    number(f"{key}.knee_muscle_tone_stance", g.knee_muscle_tone_stance, lo_hi=(0.0, 1.0))
+    number(f"{key}.knee_muscle_tone_swing", g.knee_muscle_tone_swing, lo_hi=(0.0, 1.0))
+    number(f"{key}.knee_muscle_gamma", g.knee_muscle_gamma, lo_hi=(0.0, 200.0))
+    if g.belt_speed_m_s is not None:
+        number(f"{key}.belt_speed_m_s", g.belt_speed_m_s, lo_hi=(-5.0, 5.0))
+    for name in GAIT_FILE_KEYS:
+        value = getattr(g, name)
+        if not is_file_name(value):
+            bad(f"{key}.{name}", f"a file name under sdf/fullbody/subject01_walk/, got {value!r}")

@@ -1,0 +1,163 @@
+"""The knee section of a scenario (``knee:``): anatomy data set, articular model, patella and
+ligaments (set, wrapping, condition, surgical edits), with its schema validation.
+
+What an edit does to a bundle is the model's (:func:`knee_drake.model.ligaments.apply_edits`);
+whether the bundle an edit names exists in the anatomy is a data check
+(:func:`knee_drake.app.scenarios.validate_scenario`). Units follow the field names.
+"""
+
+import dataclasses as dc
+import math
+
+from knee_drake.config.schema import Problems, show
+
+#: knee.ligaments.condition: intact | no_acl (aACL + pACL removed) | no_aacl | no_pcl (aPCL + pPCL
+#: removed); the bundles each removes: knee_drake.model.ligaments.CONDITIONS.
+CONDITION_NAMES = ("intact", "no_acl", "no_aacl", "no_pcl")
+ARTICULAR_MODELS = ("spherical", "constraint_based", "mesh")
+CONSTRAINT_REFERENCES = ("thesis_4link", "mesh_isometric", "sancisi2017")
+CONDYLE_METHODS = ("table_3_1", "envelope")
+CONSTRAINT_BUNDLES = ("link_line", "lenhart")
+# ``bundles12``: the thesis's 12 bundles, one mean line per Lenhart fibre group (ligaments.csv).
+# ``lenhart_fibres``: every Lenhart fibre from femur to tibia as its own element
+# (ligament_fibres.csv), so that each fibre goes taut at its own flexion angle.
+LIGAMENT_SETS = ("bundles12", "lenhart_fibres")
+# knee.ligaments.wrapping: straight lines, Lenhart's MCL ellipsoids only, or every Lenhart wrap
+# object of the tibiofemoral fibres (MCL ellipsoids + the Capsule_r cylinder under pCAP).
+LIGAMENT_WRAPPINGS = ("none", "lenhart_ellipsoids", "lenhart_all")
+
+
+@dc.dataclass
+class LigamentEdit:
+    """One surgical edit of a bundle (YAML-loadable with ``yaml_load_typed``).
+
+    - ``remove``: cut the bundle.
+    - ``slack_length_scale``: multiply L0 (K2 kept, K1 recomputed for continuity).
+    - ``stiffness_scale``: multiply K1 and K2.
+    - ``femur_offset_mm`` / ``tibia_offset_mm``: move the attachment on body_a / body_b (mm,
+      in that body's frame).
+    - ``graft_stiffness_N_per_strain``: replace with a graft of linear stiffness k (N/strain):
+      K2 = k/L0, K1 = K2/(4 eps1 L0); None = keep the native stiffness.
+    - ``graft_pretension_N``: set L0 so the bundle carries this tension (N) at the reference
+      pose (femur and tibia frames coincident), from the (edited) attachment points; None = keep.
+
+    Order of application: offsets, graft stiffness, pretension, slack scale, stiffness scale.
+    """
+
+    bundle: str = ""
+    remove: bool = False
+    slack_length_scale: float = 1.0
+    stiffness_scale: float = 1.0
+    femur_offset_mm: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    tibia_offset_mm: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    graft_stiffness_N_per_strain: float | None = None
+    graft_pretension_N: float | None = None
+
+
+@dc.dataclass
+class LigamentsConfig:
+    """Which bundles exist and how they are edited (see ``knee_drake.model.ligaments``)."""
+
+    # bundles12 (the thesis's 12 lumped bundles, ligaments.csv) | lenhart_fibres (every Lenhart
+    # femur-tibia fibre as its own element, ligament_fibres.csv; edits may name fibres or groups).
+    set: str = "bundles12"
+    # none (straight lines) | lenhart_ellipsoids (lenhart_fibres only: the MCLs/MCLd fibres wrap
+    # Lenhart's ellipsoid Med_Lig_r, MCLp Med_LigP_r; knee_drake.model.wrap_ellipsoid) | lenhart_all
+    # (those + pCAP over the femur-fixed cylinder Capsule_r; knee_drake.model.wrap_cylinder).
+    wrapping: str = "none"
+    # intact | no_acl (aACL + pACL removed) | no_aacl | no_pcl (aPCL + pPCL removed).
+    condition: str = "intact"
+    # Surgical edits applied in order after the condition's removals.
+    edits: list[LigamentEdit] = dc.field(default_factory=list)
+    # Per-bundle damping (N·s/m), active only while the bundle is taut and lengthening.
+    damping_N_s_per_m: float = 0.0
+
+
+@dc.dataclass
+class KneeConfig:
+    """The knee model: anatomy data set, articular model and passive elements."""
+
+    # A folder under sdf/ holding ligaments.csv, contact.yaml, body.yaml, SDF, meshes.
+    anatomy: str = "lenhart2015"
+    # spherical (M1) | constraint_based (M2) | mesh (hydroelastic meshes).
+    articular: str = "spherical"
+    # constraint_based only: which traced mechanism made the condyles (knee_drake.model.constraint_model):
+    # thesis_4link (knee_constraint_based.sdf, the thesis's) | mesh_isometric (fibres isometric
+    # along the mesh-contact knee's path; knee_constraint_based_mesh_isometric.sdf) | sancisi2017
+    # (fibres isometric along the Sancisi et al. 2017 knee's motion; ..._sancisi2017.sdf).
+    constraint_reference: str = "thesis_4link"
+    # constraint_based only: how the condyles were generated from the traced path: table_3_1 (the
+    # thesis's: Table 3.1 contact points traced) | envelope (envelope of the plateau plane, a
+    # conjugate surface; knee_constraint_based[_<reference>]_envelope.sdf). Default envelope, by
+    # measurement: its derived model follows its trace (2.9° vs 11.9° of rotation) and its contact
+    # force falls from 0° as in the thesis (Table 3.1 condyles cut the plateau: 765 N at 53°).
+    condyle_method: str = "envelope"
+    # constraint_based only: the mechanism's link bundles (aACL, aPCL, aMCL, dMCL) in the derived
+    # model: link_line (the thesis's: strings on the rods' attachments, slack = link length) |
+    # lenhart (the Lenhart mean bundles as in ligaments.csv). Default link_line, by measurement: with
+    # the Lenhart aACL (11 % slack at 0°) the aACL link stretches to 1.08 once the leg's weight pulls
+    # the tibia off the plateaus (>55°); on the link line all four stay within ±5 % (knee_drake.model.constraint_model).
+    constraint_bundles: str = "link_line"
+    # Add the patella, patellar and quadriceps tendons (M3).
+    patella: bool = False
+    # Patellar-tendon slack lengths as a fraction of the element lengths at the MRI pose. 0 = the
+    # thesis's rule, solved (PT force / quadriceps force = 0.6 at 90°: patellofemoral.yaml
+    # pt_slack_scale, 0.802); 1.0 = the subject's tendon, just taut at the MRI pose (Lenhart's
+    # PT fibres carry 0-2 % reference strain).
+    pt_slack_scale: float = 0.0
+    # Angular damping on the femur->tibia joint (N·m·s/rad); ~2 settles the fall near 90°.
+    joint_angular_damping_N_m_s: float = 2.0
+    ligaments: LigamentsConfig = dc.field(default_factory=LigamentsConfig)
+
+
+def validate_ligament_edits(edits, problems: Problems, key: str = "knee.ligaments.edits") -> bool:
+    """Schema checks of the surgical edits (scales > 0, offsets 3 finite mm, graft stiffness
+    N/strain > 0, pretension N >= 0). Returns True if every edit passed."""
+    n_before = len(problems)
+    for i, e in enumerate(edits):
+        k = f"{key}[{i}]"
+        if not e.bundle:
+            problems.bad(f"{k}.bundle", "a bundle name is required")
+        problems.number(f"{k}.slack_length_scale", e.slack_length_scale, gt=0)
+        problems.number(f"{k}.stiffness_scale", e.stiffness_scale, gt=0)
+        for name in ("femur_offset_mm", "tibia_offset_mm"):
+            off = getattr(e, name)
+            try:
+                ok = len(off) == 3 and all(math.isfinite(float(v)) for v in off)
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                problems.bad(f"{k}.{name}", f"expected 3 finite numbers (mm), got {list(off)!r}")
+        if e.graft_stiffness_N_per_strain is not None:
+            problems.number(f"{k}.graft_stiffness_N_per_strain", e.graft_stiffness_N_per_strain, gt=0)
+        if e.graft_pretension_N is not None:
+            problems.number(f"{k}.graft_pretension_N", e.graft_pretension_N, ge=0)
+    return len(problems) == n_before
+
+
+def validate_ligaments(lig: LigamentsConfig, problems: Problems, key: str = "knee.ligaments") -> None:
+    """Schema checks of ``knee.ligaments`` (set, wrapping, condition, damping N·s/m >= 0, edits)."""
+    problems.enum(f"{key}.set", lig.set, LIGAMENT_SETS)
+    problems.enum(f"{key}.wrapping", lig.wrapping, LIGAMENT_WRAPPINGS)
+    if lig.wrapping in ("lenhart_ellipsoids", "lenhart_all") and lig.set != "lenhart_fibres":
+        problems.bad(f"{key}.wrapping", f"{lig.wrapping} wraps Lenhart fibres: needs "
+                                        f"knee.ligaments.set: lenhart_fibres (got {lig.set!r})")
+    problems.enum(f"{key}.condition", lig.condition, CONDITION_NAMES)
+    problems.number(f"{key}.damping_N_s_per_m", lig.damping_N_s_per_m, ge=0)
+    validate_ligament_edits(lig.edits, problems, f"{key}.edits")
+
+
+def validate_knee(k: KneeConfig, problems: Problems, key: str = "knee") -> None:
+    """Schema checks of the ``knee`` section (enums, damping N·m·s/rad >= 0, patellar-tendon
+    slack scale, ligaments). ``knee.anatomy`` names a data folder: checked by the app."""
+    problems.enum(f"{key}.articular", k.articular, ARTICULAR_MODELS)
+    problems.enum(f"{key}.constraint_reference", k.constraint_reference, CONSTRAINT_REFERENCES)
+    problems.enum(f"{key}.condyle_method", k.condyle_method, CONDYLE_METHODS)
+    problems.enum(f"{key}.constraint_bundles", k.constraint_bundles, CONSTRAINT_BUNDLES)
+    problems.number(f"{key}.joint_angular_damping_N_m_s", k.joint_angular_damping_N_m_s, ge=0)
+    problems.number(f"{key}.pt_slack_scale", k.pt_slack_scale, lo_hi=(0.0, 1.5))
+    if isinstance(k.pt_slack_scale, (int, float)) and 0.0 < k.pt_slack_scale < 0.5:
+        problems.bad(f"{key}.pt_slack_scale", f"{show(k.pt_slack_scale)} would make the patellar tendon "
+                                               "less than half its MRI length; use 0 (the thesis's solved "
+                                               "value) or 0.5-1.5")
+    validate_ligaments(k.ligaments, problems, f"{key}.ligaments")

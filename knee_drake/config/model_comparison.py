@@ -1,0 +1,21 @@
+"""The ``comparison`` section (experiment ``model_comparison``) with its schema validation."""
+
+import dataclasses as dc
+
+from knee_drake.config.knee import ARTICULAR_MODELS
+from knee_drake.config.schema import Problems
+
+
+@dc.dataclass
+class ComparisonConfig:
+    """model_comparison: passive flexion on several articular models, thesis Figs 4.4-4.6."""
+
+    articular: list[str] = dc.field(default_factory=lambda: ["spherical", "constraint_based"])
+
+
+def validate_comparison(c: ComparisonConfig, problems: Problems, key: str = "comparison") -> None:
+    """Schema checks of ``comparison``: at least one known articular model."""
+    if not c.articular:
+        problems.bad(f"{key}.articular", "needs at least one articular model")
+    for i, a in enumerate(c.articular):
+        problems.enum(f"{key}.articular[{i}]", a, ARTICULAR_MODELS)

@@ -1,0 +1,34 @@
+"""The ``passive_flexion`` section (experiments E1/E2, :mod:`knee_drake.experiments.passive_flexion`)
+with its schema validation."""
+
+import dataclasses as dc
+
+from knee_drake.config.schema import Problems
+
+PASSIVE_FLEXION_MODES = ("gravity", "quasi_static")
+#: Flexion angles a knee experiment may ask for (deg).
+FLEXION_RANGE_DEG = (-10.0, 140.0)
+
+
+@dc.dataclass
+class PassiveFlexionConfig:
+    """E1/E2: passive flexion 0 -> target under gravity, or a quasi-static sweep."""
+
+    # gravity: the tibia falls freely; quasi_static: flexion is driven slowly.
+    mode: str = "gravity"
+    duration_s: float = 4.0
+    target_flexion_deg: float = 90.0
+    # Static-equilibrium search at 0° flexion before the fall (s of simulated settling).
+    settle_time_s: float = 0.5
+    # Flexion rate of the quasi-static sweep.
+    sweep_rate_deg_per_s: float = 30.0
+
+
+def validate_passive_flexion(pf: PassiveFlexionConfig, problems: Problems, key: str = "passive_flexion") -> None:
+    """Schema checks of ``passive_flexion`` (mode; durations s > 0 or >= 0; target within
+    :data:`FLEXION_RANGE_DEG`; sweep rate deg/s > 0)."""
+    problems.enum(f"{key}.mode", pf.mode, PASSIVE_FLEXION_MODES)
+    problems.number(f"{key}.duration_s", pf.duration_s, gt=0)
+    problems.number(f"{key}.target_flexion_deg", pf.target_flexion_deg, lo_hi=FLEXION_RANGE_DEG)
+    problems.number(f"{key}.settle_time_s", pf.settle_time_s, ge=0)
+    problems.number(f"{key}.sweep_rate_deg_per_s", pf.sweep_rate_deg_per_s, gt=0)
