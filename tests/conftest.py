@@ -20,6 +20,7 @@ QUICK_MODULES = {
     "test_gait_continuation", "test_anatomy_fit", "test_subject_data", "test_drawer",
     "test_constraint_model", "test_mechanism",  # systems, model data, short physics
     "test_cli",  # the run folder and the CLI's exit codes
+    "test_config", "test_layers",  # scenario sections, the house rules
 }
 #: Module fixtures that run a long simulation (a test using one is not quick).
 SLOW_FIXTURES = {"lenhart_path", "comparison", "foot_30", "anterior_30", "posterior_90"}

@@ -1,4 +1,4 @@
-"""Parameter sweeps (knee_drake.app.sweeps, ``knee-drake sweep``): the sweep file loader, case
+"""Parameter sweeps (the package knee_drake.app.sweeps, ``knee-drake sweep``): the sweep file loader, case
 expansion, metric selectors, the analysis outputs, and real (shortened) sweeps run locally and
 through a Dask LocalCluster, resumed after an interruption, with a failing case."""
 
@@ -13,10 +13,12 @@ from pathlib import Path
 import pytest
 import yaml
 
-from knee_drake.app import sweeps
+from knee_drake.app.sweeps.analysis import analyse, sensitivity
+from knee_drake.app.sweeps.cases import case_hash, expand_cases
+from knee_drake.app.sweeps.metrics import select
+from knee_drake.app.sweeps.runner import read_table, run_sweep
+from knee_drake.app.sweeps.spec import load_sweep, sweep_from_data
 from knee_drake.errors import KneeDrakeError
-from knee_drake.app.sweeps import (expand_cases, load_sweep, read_table, run_sweep, select,
-                               sweep_from_data)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -132,7 +134,7 @@ def test_grid_is_a_cartesian_product_and_ids_are_scenario_hashes():
     assert (e0.bundle, e1.bundle) == ("aACL", "pACL")
     assert e0.tibia_offset_mm == [-5.0, 0.0, 0.0] and e1.tibia_offset_mm == [-5.0, 0.0, 0.0]
     assert e0.slack_length_scale == 1.05 and e1.slack_length_scale == 1.0
-    assert cases[1].case_id == sweeps.case_hash(cases[1].scenario_yaml)[:16]
+    assert cases[1].case_id == case_hash(cases[1].scenario_yaml)[:16]
     # Same file, same ids (resumability).
     assert [c.case_id for c in expand_cases(sweep_from_data(grid_sweep(), source="g.yaml"))] == \
         [c.case_id for c in cases]
@@ -207,7 +209,7 @@ def test_analysis_outputs(tmp_path):
     sw = sweep_from_data(d, source="g.yaml")
     rows = [{"case": c.index, "status": "COMPLETE", "resumed": False, **c.params,
              "ir_deg": 2 * c.params["offset"] + 10 * c.params["slack"]} for c in expand_cases(sw)]
-    summary, figs = sweeps.analyse(sw, rows, tmp_path)
+    summary, figs = analyse(sw, rows, tmp_path)
     assert {p.name for p in figs} == {"heatmap_ir_offset_slack.png", "line_ir_offset_slack.png"}
     g = summary["grid"]["ir|offset|slack"]
     assert g["mean"][0][0] == pytest.approx(-10 + 9.5)
@@ -216,11 +218,11 @@ def test_analysis_outputs(tmp_path):
     rng = np.random.default_rng(0)
     table = [{"status": "COMPLETE", "a": float(a), "b": float(b), "y": 3 * a + 0.3 * b + 0.01 * e}
              for a, b, e in rng.normal(size=(40, 3))]
-    sens = sweeps.sensitivity(table, ["a", "b"], ["y"])["y"]
+    sens = sensitivity(table, ["a", "b"], ["y"])["y"]
     assert sens["method"] == "src" and sens["ranking"] == ["a", "b"] and sens["r2"] > 0.99
     assert sens["src"]["a"] == pytest.approx(3 / math.hypot(3, 0.3), abs=0.05)
     assert sens["spearman"]["a"] > 0.9
-    few = sweeps.sensitivity(table[:5], ["a", "b"], ["y"])["y"]  # 5 < 2 (2 + 1): ranks only
+    few = sensitivity(table[:5], ["a", "b"], ["y"])["y"]  # 5 < 2 (2 + 1): ranks only
     assert few["method"] == "spearman" and few["src"] is None and few["ranking"][0] == "a"
 
 

@@ -228,7 +228,9 @@ def cmd_report(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from knee_drake.app.sweeps import expand_cases, load_sweep, resolve_sweep_path, run_sweep
+    from knee_drake.app.sweeps.cases import expand_cases
+    from knee_drake.app.sweeps.runner import run_sweep
+    from knee_drake.app.sweeps.spec import load_sweep, resolve_sweep_path
     path = resolve_sweep_path(args.file)
     sweep = load_sweep(path, extra_overrides=args.set or [], samples=args.samples)
     if args.dry_run:
