@@ -15,12 +15,12 @@ def pytest_addoption(parser):
 # a long simulation (their fixtures or their own runs, each > 2 s). `make test` runs everything.
 QUICK_MODULES = {
     "test_ligaments", "test_ligament_fibres", "test_wrap_cylinder", "test_wrap_ellipsoid",  # laws
-    "test_scenarios", "test_packaging", "test_repository_root",  # config, layout
+    "test_scenarios", "test_packaging", "test_repository_root", "test_layers",  # config, layout
     "test_health", "test_kinematics", "test_knee", "test_extension_frames", "test_constraint_envelope",
     "test_gait_continuation", "test_anatomy_fit", "test_subject_data", "test_drawer",
     "test_constraint_model", "test_mechanism",  # systems, model data, short physics
     "test_cli",  # the run folder and the CLI's exit codes
-    "test_config", "test_layers",  # scenario sections, the house rules
+    "test_config",  # the scenario sections
 }
 #: Module fixtures that run a long simulation (a test using one is not quick).
 SLOW_FIXTURES = {"lenhart_path", "comparison", "foot_30", "anterior_30", "posterior_90"}

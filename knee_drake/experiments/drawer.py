@@ -163,9 +163,9 @@ import time
 import numpy as np
 
 from knee_drake.data import targets
+from knee_drake.data.anatomy import load_anatomy
 from knee_drake.build.equilibrium import balance_of, tibia_wrenches
 from knee_drake.errors import SimulationFailed
-from knee_drake.data.anatomy import load_anatomy
 from knee_drake.model.ligaments import CONDITIONS, lenhart_group, ligament_set
 from knee_drake.systems.loading import FlexionSchedule, LoadProfile, TibialLoad
 from knee_drake.experiments.result import ExperimentResult
