@@ -160,6 +160,7 @@ class Problems(list):
     """The problems found so far, each ``"<key path>: <what is wrong>"``."""
 
     def bad(self, key: str, msg: str) -> None:
+        """Record that ``key`` is wrong: ``msg`` says how."""
         self.append(f"{key}: {msg}")
 
     def number(self, key, value, *, gt=None, ge=None, le=None, lo_hi=None) -> None:
@@ -181,5 +182,6 @@ class Problems(list):
             self.bad(key, f"must be within [{lo_hi[0]:g}, {lo_hi[1]:g}], got {show(value)}")
 
     def enum(self, key, value, allowed) -> None:
+        """``value`` must be one of ``allowed``."""
         if value not in allowed:
             self.bad(key, f"must be one of {', '.join(allowed)}, got {value!r}")

@@ -24,6 +24,7 @@ def _numeric(v):
 
 
 def metric_stats(values: list[float]) -> dict:
+    """n, mean, std, min, 5/50/95th percentiles and max of a metric (its unit); None values skipped."""
     import numpy as np
     x = np.asarray([v for v in values if v is not None], dtype=float)
     if not len(x):

@@ -49,6 +49,7 @@ def random_samples(spec: RandomSpec) -> list[dict]:
 
 
 def case_hash(scenario_yaml: str) -> str:
+    """The sha256 (hex) of a resolved scenario: the case id's source (its first 16 digits)."""
     return hashlib.sha256(scenario_yaml.encode("utf-8")).hexdigest()
 
 

@@ -72,6 +72,7 @@ class Executor(typing.Protocol):
 
 
 def default_workers() -> int:
+    """The CPU cores this process may use (at least 1)."""
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):

@@ -135,6 +135,7 @@ def select(summary, path: str):
 
 
 def extract_metrics(summary, metrics: list[MetricSpec]) -> tuple[dict, list[str]]:
+    """``({column: value}, [errors])`` of the sweep's metrics selected from a case's summary."""
     values, errors = {}, []
     for m in metrics:
         try:

@@ -33,6 +33,8 @@ from knee_drake.errors import KneeDrakeError
 
 @dc.dataclass
 class SweepResult:
+    """A finished sweep: its folder, results table (row dicts), summary and the files written."""
+
     out_dir: Path
     table: list[dict]
     summary: dict

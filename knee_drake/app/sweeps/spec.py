@@ -89,6 +89,8 @@ class Parameter:
 
 @dc.dataclass
 class RandomSpec:
+    """The Monte Carlo block: samples, seed, method (random | lhs) and the sampled parameters."""
+
     samples: int = 0
     seed: int = 0
     method: str = "random"
@@ -97,6 +99,8 @@ class RandomSpec:
 
 @dc.dataclass
 class PlotSpec:
+    """One requested plot: kind (heatmap | line), the metric and the parameter(s) on its axes."""
+
     kind: str
     metric: str
     x: str
@@ -105,6 +109,8 @@ class PlotSpec:
 
 @dc.dataclass
 class Sweep:
+    """A loaded sweep file: the base scenario and its overrides, the varied parameters, metrics, plots."""
+
     name: str
     scenario: Path
     description: str = ""
@@ -123,6 +129,8 @@ class Sweep:
 
 @dc.dataclass
 class Case:
+    """One case of a sweep: its parameter values, its overrides and its resolved scenario."""
+
     index: int
     params: dict          # parameter name -> value
     overrides: list[str]  # base overrides + this case's
@@ -298,6 +306,8 @@ def load_sweep(path, extra_overrides: typing.Sequence[str] = (), samples: int | 
 
 def sweep_from_data(raw, source: str = "<sweep>", base_dir: Path | None = None,
                     extra_overrides: typing.Sequence[str] = (), samples: int | None = None) -> Sweep:
+    """A :class:`Sweep` from a sweep file's YAML mapping; every problem named by key path in one
+    ``KneeDrakeError``. ``base_dir`` resolves a relative base path; ``samples`` overrides random.samples."""
     P = _Problems(source)
     if not isinstance(raw, dict):
         raise KneeDrakeError(f"{source}: a sweep file must be a YAML mapping (name, base, "
