@@ -59,7 +59,7 @@ class DrawerConfig:
     foot_hold_long_axis: bool = True
     # Foot hold: settling after the hold takes over, before the unloaded reference (s).
     foot_settle_s: float = 1.0
-    # Sequential sectioning (Butler et al. 1980; knee_drake.experiments.sectioning): after the
+    # Sequential sectioning (Butler et al. 1980; knee_drake.experiments.drawer.sectioning): after the
     # force-controlled sub-tests, these knees are driven (displacement control) to the intact
     # knee's translation under load_N at each angle; the force drop is the cut ligaments' share.
     # Empty = none; needs "intact" in conditions and the neutral (0 N·m) torque.

@@ -35,7 +35,7 @@ summary metrics to collect::
 
 Bundle edits on a base with sub-tests of its own conditions (the drawer battery): a sub-test whose
 condition removes a bundle runs without that bundle's edits and records them as
-``edits_not_applied`` (:func:`knee_drake.experiments.drawer._scenario_for`; README "Parameter
+``edits_not_applied`` (:func:`knee_drake.experiments.drawer.protocol.scenario_for`; README "Parameter
 studies"): acl_graft's no-ACL sectioning sub-test cuts the graft.
 """
 
