@@ -53,7 +53,7 @@ pytest: {result}
 
 ## What is checked
 
-- **Validated inputs** (`knee_drake/app/scenarios.py`): every scenario key is checked for type, range and
+- **Validated inputs** (schema: `knee_drake/config/`; data checks: `knee_drake/app/scenarios.py`): every scenario key is checked for type, range and
   enum; Hypothesis mutates a valid scenario (delete/rename/swap keys, damage the text) and
   only `KneeDrakeError`s naming the file may come out (`tests/test_scenarios.py`,
   `tests/test_cli.py`); every prefix of a real scenario file is either valid or a clear error.

@@ -14,7 +14,7 @@ from knee_drake.config.schema import Problems, show
 #: knee.ligaments.condition: intact | no_acl (aACL + pACL removed) | no_aacl | no_pcl (aPCL + pPCL
 #: removed); the bundles each removes: knee_drake.model.ligaments.CONDITIONS.
 CONDITION_NAMES = ("intact", "no_acl", "no_aacl", "no_pcl")
-ARTICULAR_MODELS = ("spherical", "constraint_based", "mesh")
+ARTICULAR_MODELS = ("spherical", "constraint_based", "mesh", "cartilage")
 CONSTRAINT_REFERENCES = ("thesis_4link", "mesh_isometric", "sancisi2017")
 CONDYLE_METHODS = ("table_3_1", "envelope")
 CONSTRAINT_BUNDLES = ("link_line", "lenhart")
@@ -79,7 +79,8 @@ class KneeConfig:
 
     # A folder under sdf/ holding ligaments.csv, contact.yaml, body.yaml, SDF, meshes.
     anatomy: str = "lenhart2015"
-    # spherical (M1) | constraint_based (M2) | mesh (hydroelastic meshes).
+    # spherical (M1) | constraint_based (M2) | mesh (hydroelastic meshes, stand-in femoral layer) |
+    # cartilage (the mesh knee with the Lenhart femoral cartilage, sdf/lenhart2015/README_cartilage.md).
     articular: str = "spherical"
     # constraint_based only: which traced mechanism made the condyles (knee_drake.model.constraint_model):
     # thesis_4link (knee_constraint_based.sdf, the thesis's) | mesh_isometric (fibres isometric
