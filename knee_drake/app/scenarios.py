@@ -29,8 +29,8 @@ from knee_drake.config.constraint import ConstraintConfig
 from knee_drake.config.drawer import DRAWER_DIRECTIONS, DRAWER_RESTRAINTS, DrawerConfig
 from knee_drake.config.extension import ExtensionConfig
 from knee_drake.config.gait import GAIT_FILE_KEYS, GAIT_MODES, GaitConfig, is_file_name
-from knee_drake.config.knee import (ARTICULAR_MODELS, CONDITION_NAMES, LIGAMENT_SETS, KneeConfig, LigamentEdit,
-                                    LigamentsConfig, validate_ligament_edits)
+from knee_drake.config.knee import (ARTICULAR_MODELS, CONDITION_NAMES, KNEE_PRESETS, LIGAMENT_SETS, KneeConfig,
+                                    LigamentEdit, LigamentsConfig, expand_knee_preset, validate_ligament_edits)
 from knee_drake.config.model_comparison import ComparisonConfig
 from knee_drake.config.output import HealthConfig, OutputConfig
 from knee_drake.config.passive_flexion import FLEXION_RANGE_DEG, PASSIVE_FLEXION_MODES, PassiveFlexionConfig
@@ -47,7 +47,7 @@ __all__ = [  # the config names re-exported here are the app's public scenario A
     "Scenario", "KneeConfig", "LigamentsConfig", "LigamentEdit", "PassiveFlexionConfig", "DrawerConfig",
     "GaitConfig", "ExtensionConfig", "ConstraintConfig", "ComparisonConfig", "OutputConfig", "HealthConfig",
     "CONDITIONS", "ARTICULAR_MODELS", "PASSIVE_FLEXION_MODES", "DRAWER_DIRECTIONS", "DRAWER_RESTRAINTS",
-    "FLEXION_RANGE_DEG", "MAX_TIME_STEP_S", "GAIT_MODES", "SDF_DIR", "SCENARIOS_DIR",
+    "FLEXION_RANGE_DEG", "MAX_TIME_STEP_S", "GAIT_MODES", "KNEE_PRESETS", "SDF_DIR", "SCENARIOS_DIR",
     "load_scenario", "load_scenario_text", "scenario_to_yaml", "validate_scenario", "load_and_validate",
 ]
 
@@ -162,13 +162,20 @@ def load_scenario_text(text: str, source: str = "<string>",
                        overrides: typing.Sequence[str] = ()) -> Scenario:
     """Like :func:`load_scenario` for YAML text; ``source`` names it in messages."""
     raw = parse_scenario_text(text, source)
-    if overrides:
-        defaults = _plain_defaults(Scenario())
+    # The preset (from the file or a --set) is expanded before the other overrides, so that a
+    # --set of one of its keys (which fills that section's defaults) still wins over it.
+    overrides = list(overrides)
+    preset_sets = [o for o in overrides if o.split("=", 1)[0].strip() == "knee.preset"]
+    defaults = _plain_defaults(Scenario()) if overrides else None
+    try:
+        for item in preset_sets:
+            _apply_override(raw, defaults, item)
+        expand_knee_preset(raw)
         for item in overrides:
-            try:
+            if item not in preset_sets:
                 _apply_override(raw, defaults, item)
-            except KneeDrakeError as e:
-                raise KneeDrakeError(f"{source}: {e}") from None
+    except KneeDrakeError as e:
+        raise KneeDrakeError(f"{source}: {e}") from None
     what = "scenario" + (" (with --set overrides)" if overrides else "")
     return scenario_from_data(raw, source, what)
 

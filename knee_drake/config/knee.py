@@ -6,10 +6,12 @@ whether the bundle an edit names exists in the anatomy is a data check
 (:func:`knee_drake.app.scenarios.validate_scenario`). Units follow the field names.
 """
 
+import copy
 import dataclasses as dc
 import math
 
 from knee_drake.config.schema import Problems, show
+from knee_drake.errors import KneeDrakeError
 
 #: knee.ligaments.condition: intact | no_acl (aACL + pACL removed) | no_aacl | no_pcl (aPCL + pPCL
 #: removed); the bundles each removes: knee_drake.model.ligaments.CONDITIONS.
@@ -73,6 +75,32 @@ class LigamentsConfig:
     damping_N_s_per_m: float = 0.0
 
 
+#: Named knee configurations (``knee.preset``): the KneeConfig keys each one sets.
+KNEE_PRESETS = {
+    "lenhart_jam": {"articular": "cartilage", "menisci": True, "patella": True,
+                    "ligaments": {"set": "lenhart_fibres", "wrapping": "lenhart_all"}},
+}
+
+
+def expand_knee_preset(raw: dict) -> None:
+    """Replace ``knee.preset`` in a scenario's plain mapping ``raw`` (in place) by the keys it
+    stands for, under the scenario's own keys (those win)."""
+    knee = raw.get("knee")
+    if not isinstance(knee, dict) or not knee.get("preset"):
+        return
+    name = knee["preset"]
+    if name not in KNEE_PRESETS:
+        raise KneeDrakeError(f"knee.preset: unknown preset {name!r}; known: {', '.join(KNEE_PRESETS)}")
+
+    def merge(base: dict, over: dict) -> dict:
+        out = copy.deepcopy(base)
+        for k, v in over.items():
+            out[k] = merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+        return out
+
+    raw["knee"] = merge(KNEE_PRESETS[name], knee)
+
+
 @dc.dataclass
 class KneeConfig:
     """The knee model: anatomy data set, articular model and passive elements."""
@@ -101,6 +129,15 @@ class KneeConfig:
     constraint_bundles: str = "link_line"
     # Add the patella, patellar and quadriceps tendons (M3).
     patella: bool = False
+    # Add both menisci of Smith et al. 2019 (bodies on free joints from the tibia, their 15
+    # ligaments, hydroelastic meniscus-femur / meniscus-tibia contact; sdf/<anatomy>/menisci/).
+    # Needs a hydroelastic knee (articular mesh or cartilage).
+    menisci: bool = False
+    # A named whole-knee configuration (KNEE_PRESETS), expanded when the scenario is read; keys
+    # the scenario also sets explicitly win. lenhart_jam: the authors' model as OpenSim-JAM runs
+    # it (Lenhart femoral cartilage, both menisci, the Lenhart fibres with all their wraps, the
+    # patella). "" = none.
+    preset: str = ""
     # Patellar-tendon slack lengths as a fraction of the element lengths at the MRI pose. 0 = the
     # thesis's rule, solved (PT force / quadriceps force = 0.6 at 90°: patellofemoral.yaml
     # pt_slack_scale, 0.802); 1.0 = the subject's tendon, just taut at the MRI pose (Lenhart's
@@ -152,6 +189,9 @@ def validate_knee(k: KneeConfig, problems: Problems, key: str = "knee") -> None:
     """Schema checks of the ``knee`` section (enums, damping N·m·s/rad >= 0, patellar-tendon
     slack scale, ligaments). ``knee.anatomy`` names a data folder: checked by the app."""
     problems.enum(f"{key}.articular", k.articular, ARTICULAR_MODELS)
+    if k.menisci is True and k.articular not in ("mesh", "cartilage"):
+        problems.bad(f"{key}.menisci", f"the menisci need a hydroelastic knee (knee.articular: mesh or cartilage), "
+                                       f"got {k.articular!r}")
     problems.enum(f"{key}.constraint_reference", k.constraint_reference, CONSTRAINT_REFERENCES)
     problems.enum(f"{key}.condyle_method", k.condyle_method, CONDYLE_METHODS)
     problems.enum(f"{key}.constraint_bundles", k.constraint_bundles, CONSTRAINT_BUNDLES)

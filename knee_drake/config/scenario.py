@@ -26,7 +26,7 @@ from knee_drake.config.constraint import ConstraintConfig, validate_constraint
 from knee_drake.config.drawer import DrawerConfig, validate_drawer
 from knee_drake.config.extension import ExtensionConfig, validate_extension
 from knee_drake.config.gait import GaitConfig, validate_gait
-from knee_drake.config.knee import KneeConfig, validate_knee
+from knee_drake.config.knee import KneeConfig, expand_knee_preset, validate_knee
 from knee_drake.config.model_comparison import ComparisonConfig, validate_comparison
 from knee_drake.config.output import HealthConfig, OutputConfig, validate_health, validate_output
 from knee_drake.config.passive_flexion import PassiveFlexionConfig, validate_passive_flexion
@@ -108,8 +108,14 @@ def scenario_from_data(raw: dict, source: str = "<string>", what: str = "scenari
 
 
 def read_scenario(path) -> Scenario:
-    """A scenario file read against the schema (no overrides, no data checks)."""
-    return scenario_from_data(parse_scenario_text(read_scenario_text(path), str(path)), str(path))
+    """A scenario file read against the schema, its ``knee.preset`` expanded (no overrides, no
+    data checks)."""
+    raw = parse_scenario_text(read_scenario_text(path), str(path))
+    try:
+        expand_knee_preset(raw)
+    except KneeDrakeError as e:
+        raise KneeDrakeError(f"{path}: {e}") from None
+    return scenario_from_data(raw, str(path))
 
 
 def scenario_to_yaml(scenario: Scenario) -> str:
