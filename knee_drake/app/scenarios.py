@@ -29,8 +29,9 @@ from knee_drake.config.constraint import ConstraintConfig
 from knee_drake.config.drawer import DRAWER_DIRECTIONS, DRAWER_RESTRAINTS, DrawerConfig
 from knee_drake.config.extension import ExtensionConfig
 from knee_drake.config.gait import GAIT_FILE_KEYS, GAIT_MODES, GaitConfig, is_file_name
-from knee_drake.config.knee import (ARTICULAR_MODELS, CONDITION_NAMES, KNEE_PRESETS, LIGAMENT_SETS, KneeConfig,
-                                    LigamentEdit, LigamentsConfig, expand_knee_preset, validate_ligament_edits)
+from knee_drake.config.knee import (ARTICULAR_MODELS, CONDITION_NAMES, CONSTRAINT_BUNDLES, CONSTRAINT_REFERENCES,
+                                    KNEE_PRESETS, LIGAMENT_SETS, LIGAMENT_WRAPPINGS, KneeConfig, LigamentEdit,
+                                    LigamentsConfig, expand_knee_preset, validate_ligament_edits)
 from knee_drake.config.model_comparison import ComparisonConfig
 from knee_drake.config.output import HealthConfig, OutputConfig
 from knee_drake.config.passive_flexion import FLEXION_RANGE_DEG, PASSIVE_FLEXION_MODES, PassiveFlexionConfig
@@ -38,10 +39,10 @@ from knee_drake.config.plant import MAX_TIME_STEP_S
 from knee_drake.config.scenario import (Scenario, parse_scenario_text, read_scenario_text, scenario_from_data,
                                         scenario_to_yaml, schema_problems)
 from knee_drake.config.schema import Problems, describe, is_optional, schema_fields, type_name, yaml_problem
-from knee_drake.data.anatomy import extra_sdf_dirs, find_anatomy_folder
+from knee_drake.data.anatomy import Anatomy, extra_sdf_dirs, find_anatomy_folder
 from knee_drake.errors import KneeDrakeError
 from knee_drake.experiments import EXPERIMENTS
-from knee_drake.model.ligaments import apply_edits, load_bundles, load_fibres
+from knee_drake.model.ligament_resolve import resolve_ligaments
 
 __all__ = [  # the config names re-exported here are the app's public scenario API
     "Scenario", "KneeConfig", "LigamentsConfig", "LigamentEdit", "PassiveFlexionConfig", "DrawerConfig",
@@ -191,8 +192,9 @@ def _experiment_names() -> list[str]:
 
 def data_problems(scenario: Scenario) -> Problems:
     """The problems only the data can tell: the experiment registry, the anatomy folder under
-    :data:`SDF_DIR`, the bundles the ligament edits name (judged by the ligament model itself)
-    and the recorded gait files; each ``"<key path>: <what is wrong>"``."""
+    :data:`SDF_DIR`, the bundles the ligament edits name (judged by the one ligament resolve,
+    :func:`knee_drake.model.ligament_resolve.resolve_ligaments`) and the recorded gait files;
+    each ``"<key path>: <what is wrong>"``."""
     s = scenario
     p = Problems()
     try:
@@ -215,17 +217,17 @@ def data_problems(scenario: Scenario) -> Problems:
         anatomy_folder = None
     lig = k.ligaments
     csv_path = anatomy_folder / "ligaments.csv" if anatomy_folder is not None else None
-    if (validate_ligament_edits(lig.edits, Problems()) and lig.condition in CONDITION_NAMES
-            and lig.set in LIGAMENT_SETS and csv_path is not None and csv_path.is_file()):
-        # Bundle names are known only to the anatomy: let the ligament module judge.
+    wrapping_ok = lig.wrapping == "none" or (lig.wrapping in LIGAMENT_WRAPPINGS and lig.set == "lenhart_fibres")
+    knee_keys_ok = (k.articular in ARTICULAR_MODELS and k.constraint_bundles in CONSTRAINT_BUNDLES
+                    and k.constraint_reference in CONSTRAINT_REFERENCES)
+    if (validate_ligament_edits(lig.edits, Problems()) and wrapping_ok and knee_keys_ok
+            and lig.condition in CONDITION_NAMES and lig.set in LIGAMENT_SETS
+            and csv_path is not None and csv_path.is_file()):
+        # Bundle names are known only to the anatomy: the one resolve judges (the build reuses its
+        # memoised result). Only the ligament files of the anatomy are needed here.
         try:
-            fibres_csv = anatomy_folder / "ligament_fibres.csv"
-            if lig.set == "lenhart_fibres" and not fibres_csv.is_file():
-                raise KneeDrakeError(f"knee.ligaments.set: anatomy {k.anatomy!r} has no {fibres_csv.name}; "
-                                     f"use bundles12")
-            elements, groups = (load_fibres(fibres_csv, csv_path) if lig.set == "lenhart_fibres"
-                                else (load_bundles(csv_path), {}))
-            apply_edits(elements, lig.edits, lig.condition, groups=groups)
+            resolve_ligaments(Anatomy(name=k.anatomy, folder=anatomy_folder, contact={}, body={},
+                                      reference_point_m=None), lig, k)
         except KneeDrakeError as err:
             msg = str(err)
             p.append(f"knee.{msg}" if msg.startswith("ligaments.") else msg)

@@ -1,5 +1,5 @@
 """The detailed right knee in gait, in one place: attaching the ``knee`` section's model inside the
-full body (:func:`add_detailed_body`, :func:`knee_drake.build.knee.attach_knee` via ``add_full_body``),
+full body (:func:`add_detailed_body`, :func:`knee_drake.build.knee.add_knee_bodies` and ``add_knee_forces`` via ``add_full_body``),
 its forces and logs in the tracking run (:class:`DetailedKnee`, the ``knee`` of
 :func:`knee_drake.gait.tracking.run_tracking`), its results (JCS angles, translation, ligament and
 contact forces), the knee-loads instrument, and the muscles crossing the knee (lines, geometry on
@@ -22,8 +22,8 @@ from knee_drake.experiments import passive_flexion
 from knee_drake.gait.analysis import target_model
 from knee_drake.gait.recording import G, foot_load_weights
 from knee_drake.model.kinematics import reference_point_translation
+from knee_drake.model.ligament_set import ligament_set as load_ligament_set  # (ligament_set is a parameter name here)
 from knee_drake.paths import SCENARIOS_DIR
-from knee_drake.model.ligaments import ligament_set as load_ligament_set  # (ligament_set is a parameter name here)
 from knee_drake.systems.contact import COMPARTMENTS, PER_COMPARTMENT
 from knee_drake.systems.gait_sensors import KneeLoads
 from knee_drake.systems.gait_servos import KneeFlexionServo

@@ -48,6 +48,7 @@ from scipy.optimize import least_squares
 
 from knee_drake import paths
 from knee_drake.config.constraint import FIFTH_LINKS, REFERENCES
+from knee_drake.config.knee import CONSTRAINT_BUNDLES
 from knee_drake.model import mechanism as mech
 from knee_drake.model.condyles import (ContactPoints, generate_condyles, generate_envelope_condyles,
                                  plateaus_from_contacts, table_3_1_contact_points)
@@ -218,7 +219,7 @@ def load_links(names, anatomy: str = "lenhart2015", table: str = "isometric_fibr
 #: representing the ligaments"): each link's bundle runs between the link's attachments with slack
 #: length = the link length, so it is taut, unstrained, along the traced path; ``lenhart`` — the
 #: Lenhart mean bundles of ``ligaments.csv`` as they are (the aACL is 11 % below its slack length at 0°).
-CONSTRAINT_BUNDLES = ("link_line", "lenhart")
+#: (CONSTRAINT_BUNDLES, the scenario's names, is knee_drake.config.knee's.)
 
 
 def link_line_bundles(bundles, reference: str = "thesis_4link", anatomy: str = "lenhart2015") -> list:

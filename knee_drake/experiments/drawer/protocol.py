@@ -12,7 +12,8 @@ import numpy as np
 
 from knee_drake.errors import KneeDrakeError
 from knee_drake.data.anatomy import load_anatomy
-from knee_drake.model.ligaments import CONDITIONS, ligament_set
+from knee_drake.model.ligament_edits import CONDITIONS
+from knee_drake.model.ligament_set import ligament_set
 from knee_drake.systems.loading import FlexionSchedule, LoadProfile
 
 
