@@ -1,7 +1,8 @@
 """The knee section of a scenario (``knee:``): anatomy data set, articular model, patella and
 ligaments (set, wrapping, condition, surgical edits), with its schema validation.
 
-What an edit does to a bundle is the model's (:func:`knee_drake.model.ligaments.apply_edits`);
+What an edit does to a bundle is the model's (:func:`knee_drake.model.ligament_edits.apply_edits`, in the
+order of :func:`knee_drake.model.ligament_resolve.resolve_ligaments`);
 whether the bundle an edit names exists in the anatomy is a data check
 (:func:`knee_drake.app.scenarios.validate_scenario`). Units follow the field names.
 """
