@@ -20,6 +20,7 @@ QUICK_MODULES = {
     "test_gait_continuation", "test_gait_cycle", "test_anatomy_fit", "test_subject_data", "test_drawer",
     "test_constraint_model", "test_mechanism",  # systems, model data, short physics
     "test_cli",  # the run folder and the CLI's exit codes
+    "test_config",  # the scenario sections
     "test_muscle_law", "test_static_optimization",  # muscle law and static optimization (the path and
     # system tests stay out: the numba kernel compiles for ~25 s on a fresh checkout)
 }

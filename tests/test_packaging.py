@@ -20,6 +20,13 @@ def test_pyproject_maps_every_data_folder_into_the_package():
     assert cfg["package-data"]["knee_drake._data.sdf"] == ["**/*"]  # nested meshes, READMEs, licences
 
 
+def test_pyproject_lists_every_package():
+    """A package left out of the list is missing from the wheel (an installed knee-drake fails on import)."""
+    listed = set(tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(REPO).parts) for p in (REPO / "knee_drake").rglob("__init__.py")}
+    assert sorted(found - listed) == []
+
+
 def test_paths_point_at_the_checkout_data():
     assert paths.REPO_ROOT == REPO
     assert (paths.SDF_ROOT / "lenhart2015" / "knee_spherical.sdf").is_file()

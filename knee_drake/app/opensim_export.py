@@ -134,7 +134,7 @@ def _plateau_frame(normal, axis1) -> np.ndarray:
 
 
 def knee_model_data(scenario, reference_force_N: float = DEFAULT_REFERENCE_FORCE_N) -> dict:
-    """Everything the .osim needs, from a :class:`knee_drake.app.scenarios.Scenario` (SI)."""
+    """Everything the .osim needs, from a :class:`knee_drake.config.scenario.Scenario` (SI)."""
     kc = scenario.knee
     if kc.articular != "spherical":
         raise KneeDrakeError(f"knee.articular: export-osim supports the spherical knee (M1) only, got "

@@ -14,15 +14,16 @@ import dataclasses
 import numpy as np
 from pydrake.systems.primitives import LogVectorOutput
 
-from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario
 from knee_drake.build.fullbody import DEFAULT_GAINS, add_full_body
 from knee_drake.build.knee import knee_plant_config
+from knee_drake.config.scenario import read_scenario
 from knee_drake.data.gait_data import SUBJECT01_MASS_KG
 from knee_drake.experiments import passive_flexion
 from knee_drake.gait.analysis import target_model
 from knee_drake.gait.recording import G, foot_load_weights
 from knee_drake.model.kinematics import reference_point_translation
 from knee_drake.model.ligament_set import ligament_set as load_ligament_set  # (ligament_set is a parameter name here)
+from knee_drake.paths import SCENARIOS_DIR
 from knee_drake.systems.contact import COMPARTMENTS, PER_COMPARTMENT
 from knee_drake.systems.gait_sensors import KneeLoads
 from knee_drake.systems.gait_servos import KneeFlexionServo
@@ -269,9 +270,10 @@ def passive_path(knee_config):
     (the thesis's §5 explanation of its ACL findings)."""
     key = (knee_config.anatomy, knee_config.articular)
     if key not in _PASSIVE_PATH_CACHE:
-        sc = load_scenario(SCENARIOS_DIR / "passive_flexion_quasistatic.yaml", ["output.plots=false"])
+        sc = read_scenario(SCENARIOS_DIR / "passive_flexion_quasistatic.yaml")
         knee = dataclasses.replace(sc.knee, anatomy=knee_config.anatomy, articular=knee_config.articular)
-        r = passive_flexion.run(dataclasses.replace(sc, knee=knee))
+        output = dataclasses.replace(sc.output, plots=False)
+        r = passive_flexion.run(dataclasses.replace(sc, knee=knee, output=output))
         T = r.timeseries
         f = np.radians(T["flexion_deg"])
         order = np.argsort(f)

@@ -7,10 +7,10 @@ says on which elements it acts (after the set's own slack-length rules).
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 
+from knee_drake.config.knee import LigamentEdit
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.ligament_set import Bundle
 
@@ -28,31 +28,7 @@ CONDITIONS: dict[str, list[str]] = {
 }
 
 
-@dataclass
-class LigamentEdit:
-    """One surgical edit of a bundle (YAML-loadable with ``yaml_load_typed``).
-
-    - ``remove``: cut the bundle.
-    - ``slack_length_scale``: multiply L0 (K2 kept, K1 recomputed for continuity).
-    - ``stiffness_scale``: multiply K1 and K2.
-    - ``femur_offset_mm`` / ``tibia_offset_mm``: move the attachment on body_a / body_b (mm,
-      in that body's frame).
-    - ``graft_stiffness_N_per_strain``: replace with a graft of linear stiffness k (N/strain):
-      K2 = k/L0, K1 = K2/(4 eps1 L0); None = keep the native stiffness.
-    - ``graft_pretension_N``: set L0 so the bundle carries this tension (N) at the reference
-      pose (femur and tibia frames coincident), from the (edited) attachment points; None = keep.
-
-    Order of application: offsets, graft stiffness, pretension, slack scale, stiffness scale.
-    """
-
-    bundle: str = ""
-    remove: bool = False
-    slack_length_scale: float = 1.0
-    stiffness_scale: float = 1.0
-    femur_offset_mm: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    tibia_offset_mm: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    graft_stiffness_N_per_strain: float | None = None
-    graft_pretension_N: float | None = None
+# LigamentEdit (the scenario's edit, YAML-loadable) is knee_drake.config.knee's.
 
 
 def _slack_for_tension(reference_length_m: float, tension_N: float, k_N_per_strain: float,

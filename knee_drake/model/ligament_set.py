@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from knee_drake.config.knee import LIGAMENT_SETS, LIGAMENT_WRAPPINGS
 from knee_drake.errors import KneeDrakeError
 from knee_drake.data.tables import data_lines
 from knee_drake.model.ligaments import DEFAULT_EPS1, blankevoort_force
@@ -198,13 +199,7 @@ def load_bundles(csv_path, body_a: str = "femur", body_b: str = "tibia",
 # Ligament sets: the 12 lumped bundles or every Lenhart tibiofemoral fibre
 # ---------------------------------------------------------------------------
 
-# ``bundles12``: the thesis's 12 bundles, one mean line per Lenhart fibre group (ligaments.csv).
-# ``lenhart_fibres``: every Lenhart fibre from femur to tibia as its own element
-# (ligament_fibres.csv), so that each fibre goes taut at its own flexion angle.
-LIGAMENT_SETS = ("bundles12", "lenhart_fibres")
-# knee.ligaments.wrapping: straight lines, Lenhart's MCL ellipsoids only, or every Lenhart wrap
-# object of the tibiofemoral fibres (MCL ellipsoids + the Capsule_r cylinder under pCAP).
-LIGAMENT_WRAPPINGS = ("none", "lenhart_ellipsoids", "lenhart_all")
+# LIGAMENT_SETS and LIGAMENT_WRAPPINGS (the scenario's names of them) live in knee_drake.config.knee.
 
 # The Lenhart frames of the two bodies of the tibiofemoral joint (fibres between other frames,
 # e.g. the patellar tendon and the patellofemoral ligaments on ``patella_r``, or the ITB from
