@@ -89,7 +89,7 @@ SECTIONS: tuple[Section, ...] = (
         "rigid links, the mechanism is traced from 0° to 90° of flexion with the remaining freedom decided "
         "by the quasi-static minimum energy of the other bundles and gravity, and the tibial contact points "
         "of Table 3.1 traced in the femur frame give the femoral condyle profiles, sampled by 1 mm spheres "
-        "(MISSION.md M2; knee_drake/constraint_model.py). The comparison rows are the traced mechanism's "
+        "(MISSION.md M2; knee_drake/model/constraint_model.py). The comparison rows are the traced mechanism's "
         "own kinematics against the thesis's constraint-based numbers.",
         (
             ThesisFigure(
