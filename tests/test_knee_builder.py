@@ -155,8 +155,11 @@ def test_body_and_force_parts_are_hooks(monkeypatch):
     s = Scenario()
     knee = kb.add_knee(DiagramBuilder(), s.knee, s.plant_config, num_extra_force_inputs=1)
     assert knee.bodies.parts["extra"] is seen["body"] and "extra_force" in knee.systems
-    assert knee.force_mux.num_input_ports() == 3  # ligaments, the new part, one spare
-    assert knee.spare_force_inputs[0].get_index() == 2
+    # the new part and one spare; the numpy ligaments add a spatial-force input, the compiled ones
+    # drive the plant's generalized-force input instead
+    n_own = 1 if s.knee.force_backend == "compiled" else 2
+    assert knee.force_mux.num_input_ports() == n_own + 1
+    assert knee.spare_force_inputs[0].get_index() == n_own  # the spare inputs follow the parts' ports
 
 
 def test_validation_rejects_the_patella_in_the_gait_detailed_knee():

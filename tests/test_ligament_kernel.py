@@ -8,8 +8,9 @@ import pytest
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 
-from knee_drake.build.knee import add_knee, ligament_wraps
-from knee_drake.model.ligaments import LigamentSystem
+from knee_drake.build.knee import add_knee
+from knee_drake.model.ligament_set import ligament_wraps
+from knee_drake.systems.ligaments import LigamentSystem
 from knee_drake.app.scenarios import load_scenario
 from knee_drake.systems.ligament_kernel import CompiledLigamentSystem
 
