@@ -21,7 +21,7 @@ patellar one at the patella origin (its COM), so all coordinates are 0 at the Le
 **Patellar shift** = displacement of the patella origin from its position at the start of the
 analysed motion, in femoral axes: lateral (+z), proximal (+y), posterior (−x).
 
-Tendons (one vectorised ``LeafSystem``, :class:`TendonSystem`):
+Tendons (one vectorised ``LeafSystem``, :class:`knee_drake.systems.tendons.TendonSystem`):
 
 - PT: 3 straight tension-only linear elements tibial tuberosity → patella inferior pole,
   ``F = kp (L − L0)`` for L > L0 (kp = 200 N/mm each, thesis) plus damping ``c dL/dt`` while taut
@@ -47,14 +47,11 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from pydrake.common.value import AbstractValue
 from pydrake.geometry import (CollisionFilterDeclaration, GeometrySet, Mesh, ProximityProperties,
                               AddContactMaterial, AddRigidHydroelasticProperties)
 from pydrake.math import RigidTransform
-from pydrake.multibody.math import SpatialForce, SpatialVelocity
-from pydrake.multibody.plant import CoulombFriction, ExternallyAppliedSpatialForce
-from pydrake.multibody.tree import BodyIndex, FixedOffsetFrame, RpyFloatingJoint
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.multibody.plant import CoulombFriction
+from pydrake.multibody.tree import FixedOffsetFrame, RpyFloatingJoint
 
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.kinematics import JCS_FRAME_ROTATION
@@ -190,131 +187,6 @@ def solve_bar(e_m, k_N_per_m, force_N):
 # ------------------------------------------------------------------------------------------------
 # the tendon system
 # ------------------------------------------------------------------------------------------------
-class _TendonState:
-    __slots__ = ("length", "force", "wrapped", "spatial_forces", "pt_total", "qt_force_on_patella_W")
-
-    def __init__(self):
-        self.length = np.zeros(6)
-        self.force = np.zeros(6)
-        self.wrapped = np.zeros(3)
-        self.spatial_forces = []
-        self.pt_total = 0.0
-        self.qt_force_on_patella_W = np.zeros(3)
-
-
-class TendonSystem(LeafSystem):
-    """PT (3 elements, tibia → patella) and QT (3 wrapped elements, patella → quadriceps bar).
-
-    Inputs: ``body_poses``, ``body_spatial_velocities`` (from the plant), ``quadriceps_force`` (N,
-    1-vector). Numeric parameter 0: the PT slack scale s (L0_i = s · L_ref_i).
-    Outputs: ``spatial_forces`` (to the plant), ``length`` (m, 6: PT medial/central/lateral then QT),
-    ``force`` (N, 6), ``qt_wrapped`` (3, 1 = wrapping the groove cylinder)."""
-
-    def __init__(self, plant, femur, tibia, patella, data: PatellofemoralData, pt_slack_scale: float):
-        super().__init__()
-        if not (math.isfinite(pt_slack_scale) and pt_slack_scale > 0):
-            raise KneeDrakeError(f"patellar tendon: slack scale must be > 0, got {pt_slack_scale}")
-        for what, k in (("patellar tendon stiffness", data.pt_k_N_per_m), ("quadriceps tendon stiffness", data.qt_k_N_per_m)):
-            if not (math.isfinite(k) and k > 0):
-                raise KneeDrakeError(f"{what} must be > 0 N/mm, got {k / 1e3}")
-        self.data = data
-        self.names = list(TENDON_NAMES)
-        self._if, self._it, self._ip = int(femur.index()), int(tibia.index()), int(patella.index())
-        self._L_ref = data.pt_reference_lengths_m()
-        self._qt_slack = qt_slack_lengths(data)
-        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
-        self._vels = self.DeclareAbstractInputPort("body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
-        self._quad = self.DeclareVectorInputPort("quadriceps_force", 1)
-        self._param = self.DeclareNumericParameter(BasicVector([float(pt_slack_scale)]))
-        self._cache = self.DeclareCacheEntry(
-            "tendon_state", ValueProducer(allocate=lambda: AbstractValue.Make(_TendonState()), calc=self._calc),
-            {self._poses.ticket(), self._vels.ticket(), self._quad.ticket(), self.all_parameters_ticket()})
-        prereq = {self._cache.ticket()}
-        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-                                       lambda c, o: o.set_value(self._cache.Eval(c).spatial_forces),
-                                       prerequisites_of_calc=prereq)
-        for name, n in (("length", 6), ("force", 6), ("qt_wrapped", 3)):
-            attr = {"qt_wrapped": "wrapped"}.get(name, name)
-            self.DeclareVectorOutputPort(name, BasicVector(n), self._vector_calc(attr), prerequisites_of_calc=prereq)
-
-    def _vector_calc(self, attr):
-        def calc(context, output):
-            output.SetFromVector(getattr(self._cache.Eval(context), attr))
-        return calc
-
-    # -- helpers -------------------------------------------------------------------------------
-    def pt_slack_m(self, context) -> np.ndarray:
-        return self.pt_slack_scale(context) * self._L_ref
-
-    def pt_slack_scale(self, context) -> float:
-        return float(context.get_numeric_parameter(0).GetAtIndex(0))
-
-    def set_pt_slack_scale(self, context, scale: float):
-        if not (math.isfinite(scale) and scale > 0):
-            raise KneeDrakeError(f"patellar tendon: slack scale must be > 0, got {scale}")
-        context.get_mutable_numeric_parameter(0).SetAtIndex(0, float(scale))
-
-    def eval_state(self, context) -> _TendonState:
-        return self._cache.Eval(context)
-
-    # -- computation ---------------------------------------------------------------------------
-    def _calc(self, context, value):
-        st = value.get_mutable_value()
-        d = self.data
-        poses = self._poses.Eval(context)
-        vels = self._vels.Eval(context)
-        F_quad = float(self._quad.Eval(context)[0])
-        Xf, Xt, Xp = poses[self._if], poses[self._it], poses[self._ip]
-        Rf, Rt, Rp = Xf.rotation().matrix(), Xt.rotation().matrix(), Xp.rotation().matrix()
-        pf, pt_, pp = Xf.translation(), Xt.translation(), Xp.translation()
-        Vt, Vp = vels[self._it], vels[self._ip]
-        # --- patellar tendon
-        rA = d.pt_patella_m @ Rp.T  # patella origin -> attachment, world
-        rB = d.pt_tibia_m @ Rt.T
-        A = pp + rA
-        B = pt_ + rB
-        vA = Vp.translational() + np.cross(Vp.rotational(), rA)
-        vB = Vt.translational() + np.cross(Vt.rotational(), rB)
-        dv = A - B
-        L = np.sqrt(np.einsum("ij,ij->i", dv, dv))
-        u = dv / L[:, None]
-        rate = np.einsum("ij,ij->i", u, vA - vB)
-        slack = self.pt_slack_scale(context) * self._L_ref
-        taut = L > slack
-        f_pt = np.where(taut, d.pt_k_N_per_m * (L - slack), 0.0)
-        f_pt = f_pt + np.where(taut & (rate > 0.0), d.pt_damping_N_s_per_m * rate, 0.0)
-        f_on_patella_pt = -f_pt[:, None] * u
-        # --- quadriceps tendon (femur frame, sagittal)
-        rQ = d.qt_patella_m @ Rp.T
-        Q_F = (pp + rQ - pf) @ Rf  # = Rf^T (Q_W - pf)
-        offset, direction, wrapped, _ = qt_paths(Q_F[:, :2], d.wrap_centre_m, d.wrap_radius_m)
-        Y, f_qt = solve_bar(self._qt_slack - offset, d.qt_k_N_per_m, F_quad)
-        L_qt = Y + offset
-        dir_F = np.column_stack([direction, np.zeros(3)])
-        f_on_patella_qt = f_qt[:, None] * (dir_F @ Rf.T)
-        # --- wrenches about body origins
-        fp = f_on_patella_pt.sum(0) + f_on_patella_qt.sum(0)
-        tp = np.cross(rA, f_on_patella_pt).sum(0) + np.cross(rQ, f_on_patella_qt).sum(0)
-        ft = -f_on_patella_pt.sum(0)
-        tt = np.cross(rB, -f_on_patella_pt).sum(0)
-        forces = []
-        for bi, tau, f in ((self._ip, tp, fp), (self._it, tt, ft)):
-            ext = ExternallyAppliedSpatialForce()
-            ext.body_index = BodyIndex(bi)
-            ext.p_BoBq_B = np.zeros(3)
-            ext.F_Bq_W = SpatialForce(tau, f)
-            forces.append(ext)
-        st.length = np.concatenate([L, L_qt])
-        st.force = np.concatenate([f_pt, f_qt])
-        st.wrapped = wrapped.astype(float)
-        st.spatial_forces = forces
-        st.pt_total = float(np.linalg.norm(f_on_patella_pt.sum(0)))
-        st.qt_force_on_patella_W = f_on_patella_qt.sum(0)
-
-
-# ------------------------------------------------------------------------------------------------
-# quadriceps forcing function
-# ------------------------------------------------------------------------------------------------
 def default_quadriceps_table(duration_s: float = 1.0, mean_N: float = 400.0, base_fraction: float = 0.625):
     """The STAND-IN for Caruntu & Hefzy's (unpublished) forcing function: 7 samples of a smooth bell
     F(t) = F0 + A sin(π t / T), F0 = base_fraction · mean, A chosen so the mean over [0, T] is
@@ -379,41 +251,6 @@ class QuadricepsProfile:
     def mean_N(self) -> float:
         xs = np.linspace(self.x[0], self.x[-1], 2001)
         return float(np.trapezoid([self(v) for v in xs], xs) / (self.x[-1] - self.x[0]))
-
-
-class QuadricepsForce(LeafSystem):
-    """Source of the quadriceps force (N, 1-vector output ``force``).
-
-    Time mode: F = profile(t − t_start) (before t_start: profile at 0, the pre-load while the rig
-    holds the knee). Flexion mode: F = profile(knee flexion in deg), read from the plant state
-    (input ``state``; no feedthrough loop: the plant state has no direct feedthrough). With no
-    profile the force is 0."""
-
-    def __init__(self, plant, flexion_q_index: int, profile: QuadricepsProfile | None = None, t_start_s: float = 0.0):
-        super().__init__()
-        self.profile = profile
-        self.t_start_s = float(t_start_s)
-        self._iq = int(flexion_q_index)
-        self._state = self.DeclareVectorInputPort("state", plant.num_multibody_states())
-        self.DeclareVectorOutputPort("force", 1, self._calc)
-
-    def set_profile(self, profile: QuadricepsProfile | None, t_start_s: float = 0.0):
-        """Set before creating contexts (a Python-side setting, not context state)."""
-        self.profile = profile
-        self.t_start_s = float(t_start_s)
-
-    def force_at(self, t: float, flexion_rad: float = 0.0) -> float:
-        if self.profile is None:
-            return 0.0
-        if self.profile.mode == "flexion":
-            return self.profile(math.degrees(flexion_rad))
-        return self.profile(max(t - self.t_start_s, 0.0))
-
-    def _calc(self, context, output):
-        flex = 0.0
-        if self.profile is not None and self.profile.mode == "flexion":
-            flex = float(self._state.Eval(context)[self._iq])
-        output.SetAtIndex(0, self.force_at(context.get_time(), flex))
 
 
 # ------------------------------------------------------------------------------------------------
