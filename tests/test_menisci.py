@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
+from knee_drake.data.meshes import read_vtk_tets
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.menisci import MENISCI, load_menisci
 
@@ -37,17 +38,6 @@ def read_obj(path):
         elif line.startswith("f "):
             f.append([int(t) - 1 for t in line.split()[1:4]])
     return np.array(v), np.array(f)
-
-
-def read_vtk(path):
-    tok = Path(path).read_text().split()
-    i = tok.index("POINTS")
-    n = int(tok[i + 1])
-    pts = np.array(tok[i + 3:i + 3 + 3 * n], dtype=float).reshape(n, 3)
-    j = tok.index("CELLS")
-    m = int(tok[j + 1])
-    cells = np.array(tok[j + 3:j + 3 + 5 * m], dtype=np.int64).reshape(m, 5)
-    return pts, cells[:, 1:]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -147,7 +137,7 @@ def test_meshes_sit_on_the_tibial_plateau_between_femur_and_tibia():
 def test_tet_meshes_are_valid_and_match_the_visual():
     m = manifest()
     for side in MENISCI:
-        pts, tets = read_vtk(FOLDER / f"meniscus_{side}.vtk")
+        pts, tets, _ = read_vtk_tets(FOLDER / f"meniscus_{side}.vtk")
         a, b, c, d = (pts[tets[:, k]] for k in range(4))
         vol = np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
         assert np.all(vol > 0), "VTK/Drake orientation"

@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 import yaml
 
+from knee_drake.data.meshes import read_vtk_tets
+
 REPO = Path(__file__).resolve().parents[1]
 SDF_DIR = REPO / "sdf" / "lenhart2015"
 MESH_DIR = SDF_DIR / "meshes"
@@ -20,19 +22,6 @@ VTK_FILES = [t["file"] for r in MANIFEST["resolutions"].values() for t in r["tib
 OBJ_FILES = [r["femur"]["file"] for r in MANIFEST["resolutions"].values()] + ["femur_trochlea.obj"]
 
 sys.path.insert(0, str(REPO / "tools"))
-
-
-def read_vtk(path: Path):
-    tok = path.read_text().split()
-    i = tok.index("POINTS")
-    n = int(tok[i + 1])
-    pts = np.array(tok[i + 3:i + 3 + 3 * n], dtype=float).reshape(n, 3)
-    j = tok.index("CELLS")
-    m = int(tok[j + 1])
-    cells = np.array(tok[j + 3:j + 3 + 5 * m], dtype=np.int64).reshape(m, 5)
-    k = tok.index("CELL_TYPES")
-    types = np.array(tok[k + 2:k + 2 + m], dtype=int)
-    return pts, cells, types
 
 
 def boundary(tets):
@@ -45,9 +34,8 @@ def boundary(tets):
 
 @pytest.mark.parametrize("name", VTK_FILES)
 def test_tet_mesh_valid(name):
-    pts, cells, types = read_vtk(MESH_DIR / name)
-    assert np.all(cells[:, 0] == 4) and np.all(types == 10), "linear tetrahedra only"
-    tets = cells[:, 1:]
+    pts, tets, types = read_vtk_tets(MESH_DIR / name)  # raises unless every cell has 4 vertices
+    assert tets.shape[1] == 4 and np.all(types == 10), "linear tetrahedra only"
     a, b, c, d = (pts[tets[:, k]] for k in range(4))
     vol = np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
     assert vol.min() > 1e-15, f"inverted or degenerate tet: min volume {vol.min():.3e} m^3"
@@ -76,7 +64,7 @@ def test_drake_reads_default_tet_meshes(name):
     txt = RefineVolumeMeshIntoVtkFileContents(MeshSource(str(MESH_DIR / name)))
     tok = txt.split()
     ncells = int(tok[tok.index("CELLS") + 1])
-    assert ncells == read_vtk(MESH_DIR / name)[1].shape[0]
+    assert ncells == read_vtk_tets(MESH_DIR / name)[1].shape[0]
 
 
 @pytest.mark.parametrize("name", OBJ_FILES)

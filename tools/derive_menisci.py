@@ -48,6 +48,8 @@ import numpy as np
 import trimesh
 import yaml
 
+from knee_drake.data.meshes import read_vtk_tets
+
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_DATA = Path(os.environ.get("KNEE_DRAKE_SMITH_DATA", "/work/shared/data/smith2019"))
 DEFAULT_OUT = REPO / "sdf" / "lenhart2015" / "menisci"
@@ -179,18 +181,6 @@ def write_vtk(path: Path, points, tets, title: str) -> None:
     path.write_text("\n".join(out) + "\n")
 
 
-def read_vtk_tets(path: Path):
-    tok = Path(path).read_text().split()
-    i = tok.index("POINTS")
-    n = int(tok[i + 1])
-    pts = np.array(tok[i + 3:i + 3 + 3 * n], dtype=float).reshape(n, 3)
-    j = tok.index("CELLS")
-    m = int(tok[j + 1])
-    cells = np.array(tok[j + 3:j + 3 + 5 * m], dtype=np.int64).reshape(m, 5)
-    assert np.all(cells[:, 0] == 4), "only tetrahedra expected"
-    return pts, cells[:, 1:]
-
-
 def signed_volumes(points, tets):
     a, b, c, d = (points[tets[:, k]] for k in range(4))
     return np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
@@ -292,7 +282,7 @@ def drake_refine(points, tets):
         write_vtk(p, points, tets, "tmp")
         q = Path(d) / "out.vtk"
         q.write_text(RefineVolumeMeshIntoVtkFileContents(MeshSource(str(p))))
-        pts, tets = read_vtk_tets(q)
+        pts, tets = read_vtk_tets(q)[:2]
     neg = signed_volumes(pts, tets) < 0
     tets[neg] = tets[neg][:, [0, 2, 1, 3]]
     return pts, tets

@@ -47,6 +47,8 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from knee_drake.data.meshes import read_vtk_tets
+
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_GEOMETRY = Path(os.environ.get("KNEE_DRAKE_LENHART_GEOMETRY",
                                        "/work/shared/data/lenhart2015/geometry"))
@@ -110,19 +112,6 @@ def write_vtk(path: Path, points: np.ndarray, tets: np.ndarray, title: str) -> N
     out.append(f"CELL_TYPES {len(tets)}")
     out += ["10"] * len(tets)
     path.write_text("\n".join(out) + "\n")
-
-
-def read_vtk_tets(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Minimal legacy-ASCII VTK reader (POINTS + CELLS of tets); also reads Drake's output."""
-    tok = Path(path).read_text().split()
-    i = tok.index("POINTS")
-    n = int(tok[i + 1])
-    pts = np.array(tok[i + 3:i + 3 + 3 * n], dtype=float).reshape(n, 3)
-    j = tok.index("CELLS")
-    m = int(tok[j + 1])
-    cells = np.array(tok[j + 3:j + 3 + 5 * m], dtype=np.int64).reshape(m, 5)
-    assert np.all(cells[:, 0] == 4), "only tetrahedra expected"
-    return pts, cells[:, 1:]
 
 
 def signed_volumes(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
@@ -349,7 +338,7 @@ def drake_refine(points: np.ndarray, tets: np.ndarray) -> tuple[np.ndarray, np.n
         txt = RefineVolumeMeshIntoVtkFileContents(MeshSource(str(p)))
         q = Path(d) / "out.vtk"
         q.write_text(txt)
-        return read_vtk_tets(q)
+        return read_vtk_tets(q)[:2]
 
 
 # ------------------------------------------------------------------------------------------
