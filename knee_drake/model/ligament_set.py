@@ -31,6 +31,7 @@ __all__ = [
     "anatomy_bundles",
     "ligament_set",
     "ligament_wraps",
+    "bundle_arrays",
 ]
 
 
@@ -102,6 +103,20 @@ class Bundle:
     def reference_length_m(self) -> float:
         """Straight length (m) with both body frames coincident (the reference pose)."""
         return float(np.linalg.norm(self.p_a_m - self.p_b_m))
+
+
+
+def bundle_arrays(bundles) -> tuple[np.ndarray, ...]:
+    """The elements' law and attachment data as arrays for the force systems:
+    ``(p_a (n, 3) m, p_b (n, 3) m, slack (n,) m, k1 (n,) N/m², k2 (n,) N/m, eps1 (n,), c (n,) N·s/m)``."""
+    n = len(bundles)
+    return (np.array([b.p_a_m for b in bundles], dtype=float).reshape(n, 3),
+            np.array([b.p_b_m for b in bundles], dtype=float).reshape(n, 3),
+            np.array([b.slack_length_m for b in bundles], dtype=float),
+            np.array([b.k1 for b in bundles], dtype=float),
+            np.array([b.k2 for b in bundles], dtype=float),
+            np.array([b.eps1 for b in bundles], dtype=float),
+            np.array([b.damping_N_s_per_m for b in bundles], dtype=float))
 
 
 _REQUIRED_COLUMNS = (

@@ -34,6 +34,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.kinematics import JCS_FRAME_ROTATION
 from knee_drake.laws.ligament import elastic_energy, ligament_tension
+from knee_drake.model.ligament_set import bundle_arrays
 
 __all__ = ["CompiledLigamentSystem", "ligament_kernel", "warm_up"]
 
@@ -498,13 +499,7 @@ class CompiledLigamentSystem(LeafSystem):
 
         self._on_tibia_a = np.array([on_tibia(b, b.body_a) for b in bundles], dtype=np.bool_)
         self._on_tibia_b = np.array([on_tibia(b, b.body_b) for b in bundles], dtype=np.bool_)
-        self._pa = np.array([b.p_a_m for b in bundles], dtype=float).reshape(n, 3)
-        self._pb = np.array([b.p_b_m for b in bundles], dtype=float).reshape(n, 3)
-        self._slack = np.array([b.slack_length_m for b in bundles], dtype=float)
-        self._k1 = np.array([b.k1 for b in bundles], dtype=float)
-        self._k2 = np.array([b.k2 for b in bundles], dtype=float)
-        self._eps1 = np.array([b.eps1 for b in bundles], dtype=float)
-        self._c = np.array([b.damping_N_s_per_m for b in bundles], dtype=float)
+        self._pa, self._pb, self._slack, self._k1, self._k2, self._eps1, self._c = bundle_arrays(bundles)
         self._wrap_kind = np.zeros(n, dtype=np.int64)
         self._wrap_on_b = np.zeros(n, dtype=np.bool_)
         self._wrap_centre = np.zeros((n, 3))

@@ -14,7 +14,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
 from knee_drake.laws.ligament import ligament_tension
-from knee_drake.model.ligament_set import Bundle
+from knee_drake.model.ligament_set import Bundle, bundle_arrays
 from knee_drake.model.wrap_ellipsoid import wrap_ends
 
 __all__ = ["LigamentSystem"]
@@ -80,13 +80,7 @@ class LigamentSystem(LeafSystem):
         slot = {bi: k for k, bi in enumerate(self._body_indices)}
         self._ia = np.array([slot[body_index[b.body_a]] for b in bundles], dtype=int)
         self._ib = np.array([slot[body_index[b.body_b]] for b in bundles], dtype=int)
-        self._pa = np.array([b.p_a_m for b in bundles], dtype=float).reshape(n, 3)
-        self._pb = np.array([b.p_b_m for b in bundles], dtype=float).reshape(n, 3)
-        self._slack = np.array([b.slack_length_m for b in bundles], dtype=float)
-        self._k1 = np.array([b.k1 for b in bundles], dtype=float)
-        self._k2 = np.array([b.k2 for b in bundles], dtype=float)
-        self._eps1 = np.array([b.eps1 for b in bundles], dtype=float)
-        self._c = np.array([b.damping_N_s_per_m for b in bundles], dtype=float)
+        self._pa, self._pb, self._slack, self._k1, self._k2, self._eps1, self._c = bundle_arrays(bundles)
         self._index = {name: i for i, name in enumerate(self.bundle_names)}
         # Precomputed arrays for the hot path (_calc_state). The 2n attachment points are
         # ordered: first the n on body_a, then the n on body_b; ``_slots`` is each point's body.
