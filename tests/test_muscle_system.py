@@ -192,3 +192,47 @@ def test_static_optimization_at_the_plant_state_balances_the_moments(rig):
     L, V = ms.state_from_plant(plant, pc)
     np.testing.assert_allclose(L, ms.eval_state(mc).length, atol=1e-12)
     np.testing.assert_allclose(V, ms.eval_state(mc).speed, atol=1e-9)
+
+
+def _generalized_force(plant, pc, forces):
+    mbf = MultibodyForces(plant)
+    for e in forces:
+        plant.get_body(e.body_index).AddInForce(pc, e.p_BoBq_B, e.F_Bq_W, plant.world_frame(), mbf)
+    return plant.CalcGeneralizedForces(pc, mbf)
+
+
+def test_compiled_equals_python_reference_on_random_states():
+    """The compiled evaluation (one kernel call: poses, wraps, speeds, law, body wrenches) equals the
+    Python path module's on random poses and rates of the chain, to round-off: lengths, speeds,
+    forces, activations and the generalized force of the spatial forces on every coordinate (the
+    forces must act on the right bodies, at the right points, with the right sign)."""
+    diagram, plant, ms, joints, paths = _build(True)
+    ref_diagram, ref_plant, ref_ms, ref_joints, _ = _build(False)
+    ctx, rctx = diagram.CreateDefaultContext(), ref_diagram.CreateDefaultContext()
+    pc, mc = plant.GetMyContextFromRoot(ctx), ms.GetMyContextFromRoot(ctx)
+    rpc, rmc = ref_plant.GetMyContextFromRoot(rctx), ref_ms.GetMyContextFromRoot(rctx)
+    rng = np.random.default_rng(3)
+    worst, wrapped, loaded = {}, 0, 0
+    for _ in range(25):
+        q = {"hip_flex_r": rng.uniform(-0.3, 1.2), "knee_flex_r": rng.uniform(0.0, 1.8),
+             "ankle_flex_r": rng.uniform(-0.5, 0.4)}
+        for c in COORDS:
+            rate = rng.uniform(-4.0, 4.0)
+            for js, cx in ((joints, pc), (ref_joints, rpc)):
+                js[c].set_angle(cx, q[c])
+                js[c].set_angular_rate(cx, rate)
+        a = rng.uniform(-0.1, 1.1, len(paths.names))  # outside [0, 1] too: both clip
+        ms.GetInputPort("activation").FixValue(mc, a)
+        ref_ms.GetInputPort("activation").FixValue(rmc, a)
+        got, ref = ms.eval_state(mc), ref_ms.eval_state(rmc)
+        wrapped += int(np.sum(ms._cp.seg_wrap >= 0))
+        loaded += int(np.sum(ref.force > 10.0))
+        for attr in ("length", "speed", "force", "activation"):
+            scale = 1.0 + (np.max(np.abs(ref.force)) if attr == "force" else 0.0)
+            worst[attr] = max(worst.get(attr, 0.0), np.max(np.abs(getattr(got, attr) - getattr(ref, attr))) / scale)
+        tau = _generalized_force(plant, pc, ms.GetOutputPort("spatial_forces").Eval(mc))
+        tau_ref = _generalized_force(ref_plant, rpc, ref_ms.GetOutputPort("spatial_forces").Eval(rmc))
+        worst["tau"] = max(worst.get("tau", 0.0), np.max(np.abs(tau - tau_ref)) / (1.0 + np.max(np.abs(tau_ref))))
+    print(wrapped, loaded, {k: f"{e:.1e}" for k, e in worst.items()})
+    assert wrapped > 50 and loaded > 200, "the random states must wrap and load the muscles"
+    assert all(e < 1e-9 for e in worst.values()), worst

@@ -21,12 +21,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba.extending import register_jitable
 
 from knee_drake.errors import KneeDrakeError
 
 __all__ = ["MuscleParams", "MuscleArrays", "active_force_length", "passive_force_length", "force_velocity",
            "tendon_force_strain", "rigid_tendon_state", "rigid_tendon_force", "equilibrium_fiber_length",
-           "elastic_tendon_force", "TENDON_STRAIN_AT_FMAX"]
+           "elastic_tendon_force", "rigid_tendon_force_arrays", "TENDON_STRAIN_AT_FMAX"]
 
 # De Groote et al. 2016: three Gaussian-like terms b1·exp(-½ (l - b2)² / (b3 + b4 l)²)
 _B = ((0.8150671134243542, 1.055033428970575, 0.162384573599574, 0.063303448465465),
@@ -91,25 +92,59 @@ class MuscleArrays:
                    f("tendon_slack_length_m"), f("pennation_angle_at_optimal_rad"), f("max_contraction_velocity_per_s"))
 
 
+# The curve bodies below (``_fl_active`` ... ``rigid_tendon_force_arrays``) use only operations numpy
+# and numba both provide; ``register_jitable`` leaves them plain Python functions here and lets the
+# compiled muscle kernel (model.muscle_kernel) compile these very functions: the law is written once.
+(_B10, _B20, _B30, _B40), (_B11, _B21, _B31, _B41), (_B12, _B22, _B32, _B42) = _B
+_OFF_PASSIVE = float(np.exp(_KPE * (_LMIN_PASSIVE - 1.0) / _E0))
+_DEN_PASSIVE = float(np.exp(_KPE)) - _OFF_PASSIVE
+
+
+@register_jitable
+def _fl_active(x):
+    return (_B10 * np.exp(-0.5 * (x - _B20) ** 2 / (_B30 + _B40 * x) ** 2)
+            + _B11 * np.exp(-0.5 * (x - _B21) ** 2 / (_B31 + _B41 * x) ** 2)
+            + _B12 * np.exp(-0.5 * (x - _B22) ** 2 / (_B32 + _B42 * x) ** 2))
+
+
+@register_jitable
+def _fl_passive(x):
+    return (np.exp(_KPE * (np.maximum(x, _LMIN_PASSIVE) - 1.0) / _E0) - _OFF_PASSIVE) / _DEN_PASSIVE
+
+
+@register_jitable
+def _fv(v):
+    return np.maximum(_D1 * np.arcsinh(_D2 * np.minimum(np.maximum(v, -1.0), 1.0) + _D3) + _D4, 0.0)
+
+
+@register_jitable
+def rigid_tendon_force_arrays(f_max, l_opt, l_ts, alpha_opt, v_max, activation, mt_length_m, mt_speed_m_s):
+    """:func:`rigid_tendon_force` on float arrays of one length (the parameter fields of
+    :class:`MuscleArrays`, same units; activation, length m, speed m/s): tendon force (N)."""
+    h = l_opt * np.sin(alpha_opt)
+    along = np.maximum(mt_length_m - l_ts, 1e-6)
+    lm = np.sqrt(along * along + h * h)
+    cos_a = along / lm
+    ln = lm / l_opt
+    vn = (mt_speed_m_s * cos_a) / (v_max * l_opt)
+    return f_max * (activation * _fl_active(ln) * _fv(vn) + _fl_passive(ln)) * cos_a
+
+
 def active_force_length(l_norm):
     """Active force-length multiplier f_L(l̃) (dimensionless; 1 at l̃ = 1, → 0 far from it)."""
-    x = np.asarray(l_norm, float)
-    return sum(b1 * np.exp(-0.5 * (x - b2) ** 2 / (b3 + b4 * x) ** 2) for b1, b2, b3, b4 in _B)
+    return _fl_active(np.asarray(l_norm, float))
 
 
 def passive_force_length(l_norm):
     """Passive fibre force f_P(l̃) (fraction of max isometric force): 0 at l̃ ≤ 0.2 (clamped below),
     1 at l̃ = 1.6 (strain e0 = 0.6), exponential with shape factor 4."""
-    x = np.maximum(np.asarray(l_norm, float), _LMIN_PASSIVE)
-    off = np.exp(_KPE * (_LMIN_PASSIVE - 1.0) / _E0)
-    return (np.exp(_KPE * (x - 1.0) / _E0) - off) / (np.exp(_KPE) - off)
+    return _fl_passive(np.asarray(l_norm, float))
 
 
 def force_velocity(v_norm):
     """Force-velocity multiplier f_V(ṽ) (dimensionless): 0 at ṽ = -1 (max shortening speed), 1 at
     0, 1.79 at ṽ = +1 (lengthening). ``ṽ`` is clipped to [-1, 1]."""
-    v = np.clip(np.asarray(v_norm, float), -1.0, 1.0)
-    return np.maximum(_D1 * np.arcsinh(_D2 * v + _D3) + _D4, 0.0)
+    return _fv(np.asarray(v_norm, float))
 
 
 def tendon_force_strain(strain):

@@ -16,151 +16,19 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from knee_drake.laws.muscle import rigid_tendon_force_arrays
 from knee_drake.model.muscle_paths import MusclePathSet
 from knee_drake.model.wrap_cylinder import Cylinder
+from knee_drake.model.wrap_kernels import ellipsoid_wrap_local
 
 __all__ = ["CompiledPaths"]
 
 _TWO_PI = 2.0 * np.pi
-_ARC_K = (np.arange(48) + 0.5) / 48.0
-_PHI_COARSE = np.radians(np.arange(0.0, 360.0, 10.0))
-_PHI_FINE = np.radians(np.linspace(-10.0, 10.0, 21))
-_S65 = np.linspace(0.0, 1.0, 65)
 
 
 @njit(cache=True)
 def _mod2pi(x):
     return x - _TWO_PI * np.floor(x / _TWO_PI)
-
-
-@njit(cache=True)
-def _planar(a, P, Q, e1, w1, w2, L, phi, arc_k, out_T1, out_T2):
-    """Length of the planar wrap on the plane turned by phi (nan if invalid); tangent points out."""
-    A0, A1, A2 = 1.0 / (a[0] * a[0]), 1.0 / (a[1] * a[1]), 1.0 / (a[2] * a[2])
-    cph, sph = np.cos(phi), np.sin(phi)
-    e2 = cph * w1 + sph * w2
-    m11 = e1[0] * A0 * e1[0] + e1[1] * A1 * e1[1] + e1[2] * A2 * e1[2]
-    m12 = e2[0] * A0 * e1[0] + e2[1] * A1 * e1[1] + e2[2] * A2 * e1[2]
-    m22 = e2[0] * A0 * e2[0] + e2[1] * A1 * e2[1] + e2[2] * A2 * e2[2]
-    b1 = e1[0] * A0 * P[0] + e1[1] * A1 * P[1] + e1[2] * A2 * P[2]
-    b2 = e2[0] * A0 * P[0] + e2[1] * A1 * P[1] + e2[2] * A2 * P[2]
-    c = P[0] * A0 * P[0] + P[1] * A1 * P[1] + P[2] * A2 * P[2] - 1.0
-    det = m11 * m22 - m12 * m12
-    z0u = -(m22 * b1 - m12 * b2) / det
-    z0v = -(-m12 * b1 + m11 * b2) / det
-    r = -(b1 * z0u + b2 * z0v) - c
-    if not r > 0.0:
-        return np.nan
-    tr = m11 + m22
-    disc = np.sqrt(max(0.0, (0.5 * (m11 - m22)) ** 2 + m12 * m12))
-    lam1, lam2 = 0.5 * tr + disc, 0.5 * tr - disc
-    ang = 0.5 * np.arctan2(2.0 * m12, m11 - m22)
-    ca, sa = np.cos(ang), np.sin(ang)
-    s1, s2 = np.sqrt(r / lam1), np.sqrt(r / lam2)
-    g00 = ca * ca * s1 + sa * sa * s2
-    g01 = ca * sa * (s1 - s2)
-    g11 = sa * sa * s1 + ca * ca * s2
-    i00 = ca * ca / s1 + sa * sa / s2
-    i01 = ca * sa * (1.0 / s1 - 1.0 / s2)
-    i11 = sa * sa / s1 + ca * ca / s2
-    wp0, wp1 = i00 * (-z0u) + i01 * (-z0v), i01 * (-z0u) + i11 * (-z0v)
-    wq0, wq1 = i00 * (L - z0u) + i01 * (-z0v), i01 * (L - z0u) + i11 * (-z0v)
-    rp, rq = np.sqrt(wp0 * wp0 + wp1 * wp1), np.sqrt(wq0 * wq0 + wq1 * wq1)
-    if not (rp > 1.0 and rq > 1.0):
-        return np.nan
-    tp = np.arctan2(wp1, wp0) - np.arccos(1.0 / rp)
-    tq = np.arctan2(wq1, wq0) + np.arccos(1.0 / rq)
-    span = _mod2pi(tp - tq)
-    acc = 0.0
-    for k in range(arc_k.shape[0]):
-        th = tq + span * arc_k[k]
-        t0, t1 = -np.sin(th), np.cos(th)
-        u0, u1 = g00 * t0 + g01 * t1, g01 * t0 + g11 * t1
-        acc += np.sqrt(u0 * u0 + u1 * u1)
-    arc = span * acc / arc_k.shape[0]
-    z10 = z0u + g00 * np.cos(tp) + g01 * np.sin(tp)
-    z11 = z0v + g01 * np.cos(tp) + g11 * np.sin(tp)
-    z20 = z0u + g00 * np.cos(tq) + g01 * np.sin(tq)
-    z21 = z0v + g01 * np.cos(tq) + g11 * np.sin(tq)
-    length = np.sqrt(z10 * z10 + z11 * z11) + arc + np.sqrt((z20 - L) ** 2 + z21 * z21)
-    if not np.isfinite(length):
-        return np.nan
-    for i in range(3):
-        out_T1[i] = P[i] + z10 * e1[i] + z11 * e2[i]
-        out_T2[i] = P[i] + z20 * e1[i] + z21 * e2[i]
-    return length
-
-
-@njit(cache=True)
-def _ellipsoid_wrap(a, P, Q, hint, arc_k, coarse, fine, s65, T1, T2):
-    """(status 0 none / 1 mandatory, length, new hint); tangent points (local) in T1, T2."""
-    d = Q - P
-    L = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-    lp = np.sqrt((P[0] / a[0]) ** 2 + (P[1] / a[1]) ** 2 + (P[2] / a[2]) ** 2)
-    lq = np.sqrt((Q[0] / a[0]) ** 2 + (Q[1] / a[1]) ** 2 + (Q[2] / a[2]) ** 2)
-    if lp <= 1.0 or lq <= 1.0:
-        return 0, L, hint
-    cut = False
-    for k in range(s65.shape[0]):
-        x = P + s65[k] * d
-        if np.sqrt((x[0] / a[0]) ** 2 + (x[1] / a[1]) ** 2 + (x[2] / a[2]) ** 2) < 1.0:
-            cut = True
-            break
-    if not cut:
-        return 0, L, hint
-    e1 = d / L
-    j0 = 0
-    if abs(e1[1]) < abs(e1[j0]):
-        j0 = 1
-    if abs(e1[2]) < abs(e1[j0]):
-        j0 = 2
-    ej = np.zeros(3)
-    ej[j0] = 1.0
-    w1 = np.cross(e1, ej)
-    w1 = w1 / np.sqrt(w1[0] ** 2 + w1[1] ** 2 + w1[2] ** 2)
-    w2 = np.cross(e1, w1)
-    is_coarse = np.isnan(hint)
-    phis = coarse.copy() if is_coarse else hint + fine
-    tmp1, tmp2 = np.empty(3), np.empty(3)
-    lengths = np.empty(coarse.shape[0])
-    j = -1
-    n = 0
-    for _ in range(4):
-        n = phis.shape[0]
-        best = np.inf
-        j = -1
-        for m in range(n):
-            lengths[m] = _planar(a, P, Q, e1, w1, w2, L, phis[m], arc_k, tmp1, tmp2)
-            if lengths[m] < best:
-                best = lengths[m]
-                j = m
-        if j < 0:
-            phis, is_coarse = coarse.copy(), True
-            continue
-        if is_coarse:
-            phis, is_coarse = phis[j] + fine, False
-            continue
-        if j == 0 or j == n - 1:
-            phis, is_coarse = coarse.copy(), True
-            continue
-        break
-    if j < 0:
-        return 0, L, hint
-    phi_j = phis[j]
-    len_j = lengths[j]
-    if 0 < j < n - 1 and np.isfinite(lengths[j - 1]) and np.isfinite(lengths[j + 1]):
-        y0, y1, y2 = lengths[j - 1], lengths[j], lengths[j + 1]
-        h = phis[1] - phis[0]
-        den = y0 - 2.0 * y1 + y2
-        if den > 0:
-            phi = phis[j] + 0.5 * h * (y0 - y2) / den
-            l2 = _planar(a, P, Q, e1, w1, w2, L, phi, arc_k, tmp1, tmp2)
-            if np.isfinite(l2) and l2 <= len_j:
-                T1[:] = tmp1
-                T2[:] = tmp2
-                return 1, l2, phi
-    _planar(a, P, Q, e1, w1, w2, L, phi_j, arc_k, T1, T2)
-    return 1, len_j, phi_j
 
 
 @njit(cache=True)
@@ -229,7 +97,7 @@ def _cylinder_wrap(r, half, ax, sign, P, Q, T1, T2):
 
 @njit(cache=True)
 def _geometry(Rb, pb, pt_body, pt_loc, m_start, w_muscle, w_obj, w_first, w_last, o_type, o_body, o_c, o_R, o_dim,
-              o_ax, o_sign, hints, arc_k, coarse, fine, s65, lengths, world, seg_wrap, t1w, t2w):
+              o_ax, o_sign, hints, lengths, world, seg_wrap, t1w, t2w):
     """Lengths (per muscle), world points, and per wrap: the wrapped segment (-1 none) and its
     tangent points (world). hints: (n_wraps, max_segments) plane angles, updated."""
     npt = pt_body.shape[0]
@@ -270,8 +138,10 @@ def _geometry(Rb, pb, pt_body, pt_loc, m_start, w_muscle, w_obj, w_first, w_last
                     o_R[o, 2, c] * (Q[2] - o_c[o, 2])
             straight = np.sqrt((Ql[0] - Pl[0]) ** 2 + (Ql[1] - Pl[1]) ** 2 + (Ql[2] - Pl[2]) ** 2)
             if o_type[o] == 0:
-                status, L, h = _ellipsoid_wrap(o_dim[o], Pl, Ql, hints[w, i], arc_k, coarse, fine, s65, T1, T2)
-                if status == 1:
+                wrapped, L, h = ellipsoid_wrap_local(o_dim[o], Pl, Ql, hints[w, i], T1, T2)
+                status = 0
+                if wrapped:
+                    status = 1
                     hints[w, i] = h
             else:
                 status, L = _cylinder_wrap(o_dim[o, 0], 0.5 * o_dim[o, 1], o_ax[o], o_sign[o], Pl, Ql, T1, T2)
@@ -420,11 +290,86 @@ class CompiledPaths:
                         np.zeros(0) if tension is None else np.asarray(tension, float), speed, F)
         return speed, F
 
+    def tables(self):
+        """The integer and float path tables :func:`_step` takes (tuples of arrays, built once)."""
+        if getattr(self, "_tables", None) is None:
+            self._tables = ((self.pt_body, self.m_start, self.w_muscle, self.w_obj, self.w_first, self.w_last,
+                             self.o_type, self.o_body, self.o_ax, self.m_wrap),
+                            (self.pt_loc, self.o_c, self.o_R, self.o_dim, self.o_sign))
+        return self._tables
+
+    def step(self, X34, V6, XBL, slot, law, activation, length, speed, force, act_out, body_out, touched):
+        """One compiled evaluation (:func:`_step`; the arguments as there)."""
+        gi, gf = self.tables()
+        _step(X34, V6, XBL, slot, gi, gf, self.hints, law, activation, self._world, self.seg_wrap, self.t1w,
+              self.t2w, length, speed, force, act_out, body_out, touched)
+
     def lengths(self, R, p) -> np.ndarray:
         """Path lengths (m) for body rotations R (nb,3,3) and positions p (nb,3)."""
         out = np.zeros(len(self.m_start) - 1)
         _geometry(R, p, self.pt_body, self.pt_loc, self.m_start, self.w_muscle, self.w_obj, self.w_first,
                   self.w_last, self.o_type, self.o_body, self.o_c, self.o_R, self.o_dim, self.o_ax, self.o_sign,
-                  self.hints, _ARC_K, _PHI_COARSE, _PHI_FINE, _S65, out, self._world, self.seg_wrap, self.t1w,
+                  self.hints, out, self._world, self.seg_wrap, self.t1w,
                   self.t2w)
         return out
+
+
+@njit(cache=True)
+def _step(X34, V6, XBL, slot, geo_i, geo_f, hints, law, activation, world, seg_wrap, t1w, t2w,
+          length, speed, force, act_out, body_out, touched):
+    """One MuscleSystem evaluation: plant-body poses X34 (ns, 3, 4) and spatial velocities V6 (ns, 6:
+    w, v; world) of the ``ns`` plant bodies, path body k on plant body ``slot[k]`` at X_BL = XBL[k]
+    (4x4). ``geo_i``/``geo_f``: the integer and float path tables of :class:`CompiledPaths`
+    (:meth:`CompiledPaths._tables`). Writes per muscle ``length`` (m), ``speed`` (m/s), ``force``
+    (N, rigid tendon, :func:`laws.muscle.rigid_tendon_force_arrays` on ``law`` (5, n)) and the
+    clipped ``act_out``; per plant body ``body_out`` (ns, 6: moment about its origin N m, force N;
+    world) and ``touched`` (a path frame of that body carries a force)."""
+    pt_body, m_start, w_muscle, w_obj, w_first, w_last, o_type, o_body, o_ax, m_wrap = geo_i
+    pt_loc, o_c, o_R, o_dim, o_sign = geo_f
+    nb = XBL.shape[0]
+    R = np.empty((nb, 3, 3))
+    p = np.empty((nb, 3))
+    pB = np.empty((nb, 3))
+    W = np.empty((nb, 3))
+    V = np.empty((nb, 3))
+    for k in range(nb):
+        s = slot[k]
+        for i in range(3):
+            for j in range(3):
+                R[k, i, j] = X34[s, i, 0] * XBL[k, 0, j] + X34[s, i, 1] * XBL[k, 1, j] + X34[s, i, 2] * XBL[k, 2, j]
+            p[k, i] = (X34[s, i, 0] * XBL[k, 0, 3] + X34[s, i, 1] * XBL[k, 1, 3] + X34[s, i, 2] * XBL[k, 2, 3]
+                       + X34[s, i, 3])
+            pB[k, i] = X34[s, i, 3]
+            W[k, i] = V6[s, i]
+        r0, r1, r2 = p[k, 0] - pB[k, 0], p[k, 1] - pB[k, 1], p[k, 2] - pB[k, 2]
+        V[k, 0] = V6[s, 3] + (W[k, 1] * r2 - W[k, 2] * r1)  # velocity of the path frame's origin
+        V[k, 1] = V6[s, 4] + (W[k, 2] * r0 - W[k, 0] * r2)
+        V[k, 2] = V6[s, 5] + (W[k, 0] * r1 - W[k, 1] * r0)
+    _geometry(R, p, pt_body, pt_loc, m_start, w_muscle, w_obj, w_first, w_last, o_type, o_body, o_c, o_R, o_dim,
+              o_ax, o_sign, hints, length, world, seg_wrap, t1w, t2w)
+    F = np.zeros((nb, 6))
+    _segments_apply(p, W, V, world, pt_body, m_start, m_wrap, o_body, w_obj, seg_wrap, t1w, t2w, np.zeros(0),
+                    speed, F)
+    a = np.minimum(np.maximum(activation, 0.0), 1.0)
+    act_out[:] = a
+    force[:] = rigid_tendon_force_arrays(law[0], law[1], law[2], law[3], law[4], a, length, speed)
+    speed2 = np.empty(speed.shape[0])
+    _segments_apply(p, W, V, world, pt_body, m_start, m_wrap, o_body, w_obj, seg_wrap, t1w, t2w, force, speed2, F)
+    body_out[:] = 0.0
+    touched[:] = False
+    for k in range(nb):
+        s = slot[k]
+        nz = False
+        for c in range(6):
+            if F[k, c] != 0.0:
+                nz = True
+        if not nz:
+            continue
+        touched[s] = True
+        r0, r1, r2 = p[k, 0] - pB[k, 0], p[k, 1] - pB[k, 1], p[k, 2] - pB[k, 2]
+        body_out[s, 0] += F[k, 0] + (r1 * F[k, 5] - r2 * F[k, 4])  # moment about the plant body origin
+        body_out[s, 1] += F[k, 1] + (r2 * F[k, 3] - r0 * F[k, 5])
+        body_out[s, 2] += F[k, 2] + (r0 * F[k, 4] - r1 * F[k, 3])
+        body_out[s, 3] += F[k, 3]
+        body_out[s, 4] += F[k, 4]
+        body_out[s, 5] += F[k, 5]

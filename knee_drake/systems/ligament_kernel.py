@@ -35,6 +35,7 @@ from knee_drake.errors import KneeDrakeError
 from knee_drake.model.kinematics import JCS_FRAME_ROTATION
 from knee_drake.laws.ligament import elastic_energy, ligament_tension
 from knee_drake.model.ligament_set import bundle_arrays
+from knee_drake.model.wrap_kernels import ellipsoid_wrap_local
 
 __all__ = ["CompiledLigamentSystem", "ligament_kernel", "warm_up"]
 
@@ -47,20 +48,12 @@ def _total_energy(length, slack, k1, k2, eps1):
     return np.sum(_energy(length, slack, k1, k2, eps1))
 
 _WRAP_NONE, _WRAP_ELLIPSOID, _WRAP_CYLINDER = 0, 1, 2
-_ARC_SAMPLES = 48  # as knee_drake.wrap_ellipsoid._ARC_SAMPLES
-_PHI_COARSE = np.radians(np.arange(0.0, 360.0, 10.0))
-_PHI_FINE = np.radians(np.linspace(-10.0, 10.0, 21))
 _TWO_PI = 2.0 * np.pi
 
 
 # ---------------------------------------------------------------------------------------------
 # wrap geometry (ports of model.wrap_ellipsoid.wrap_path and model.wrap_cylinder.cylinder_wrap_path)
 # ---------------------------------------------------------------------------------------------
-
-
-@numba.njit(cache=True)
-def _cross(a, b):
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 @numba.njit(cache=True)
@@ -89,164 +82,16 @@ def _mm(A, B):
 
 
 @numba.njit(cache=True)
-def _planar_wrap(a, P, Q, phi):
-    """One plane of ``wrap_ellipsoid._planar_wraps``: (length m or NaN, T1, T2) in the local frame."""
-    A = 1.0 / (a * a)
-    d = Q - P
-    L = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-    e1 = d / L
-    k = int(np.argmin(np.abs(e1)))
-    ek = np.zeros(3)
-    ek[k] = 1.0
-    w1 = _cross(e1, ek)
-    w1 = w1 / math.sqrt(w1[0] * w1[0] + w1[1] * w1[1] + w1[2] * w1[2])
-    w2 = _cross(e1, w1)
-    e2 = math.cos(phi) * w1 + math.sin(phi) * w2
-    m11 = np.sum(e1 * (A * e1))
-    m12 = np.sum(e2 * (A * e1))
-    m22 = np.sum(e2 * (A * e2))
-    b1 = np.sum(e1 * (A * P))
-    b2 = np.sum(e2 * (A * P))
-    c = np.sum(P * (A * P)) - 1.0
-    det = m11 * m22 - m12 * m12
-    z0u = -(m22 * b1 - m12 * b2) / det
-    z0v = -(-m12 * b1 + m11 * b2) / det
-    r = -(b1 * z0u + b2 * z0v) - c
-    tr = m11 + m22
-    disc = math.sqrt(max(0.0, (0.5 * (m11 - m22)) ** 2 + m12 * m12))
-    lam1, lam2 = 0.5 * tr + disc, 0.5 * tr - disc
-    ang = 0.5 * math.atan2(2.0 * m12, m11 - m22)
-    ca, sa = math.cos(ang), math.sin(ang)
-    T1 = np.full(3, np.nan)
-    T2 = np.full(3, np.nan)
-    if not (r > 0.0 and lam1 > 0.0 and lam2 > 0.0):
-        return np.nan, T1, T2
-    s1, s2 = math.sqrt(r / lam1), math.sqrt(r / lam2)
-    g00 = ca * ca * s1 + sa * sa * s2
-    g01 = ca * sa * (s1 - s2)
-    g11 = sa * sa * s1 + ca * ca * s2
-    i00 = ca * ca / s1 + sa * sa / s2
-    i01 = ca * sa * (1.0 / s1 - 1.0 / s2)
-    i11 = sa * sa / s1 + ca * ca / s2
-    wp0 = i00 * -z0u + i01 * -z0v
-    wp1 = i01 * -z0u + i11 * -z0v
-    wq0 = i00 * (L - z0u) + i01 * (0.0 - z0v)
-    wq1 = i01 * (L - z0u) + i11 * (0.0 - z0v)
-    rp = math.sqrt(wp0 * wp0 + wp1 * wp1)
-    rq = math.sqrt(wq0 * wq0 + wq1 * wq1)
-    if not (rp > 1.0 and rq > 1.0):
-        return np.nan, T1, T2
-    tp = math.atan2(wp1, wp0) - math.acos(1.0 / rp)
-    tq = math.atan2(wq1, wq0) + math.acos(1.0 / rq)
-    span = np.mod(tp - tq, _TWO_PI)
-    speed_sum = 0.0
-    # the midpoint samples th_k = tq + span (k + 1/2) / K by rotation (two trig calls instead of
-    # 2K; the recurrence drifts by ~K ulp)
-    step = span / _ARC_SAMPLES
-    cs, ss = math.cos(step), math.sin(step)
-    th0 = tq + 0.5 * step
-    c, sn = math.cos(th0), math.sin(th0)
-    for kk in range(_ARC_SAMPLES):
-        tx, ty = -sn, c
-        gx = g00 * tx + g01 * ty
-        gy = g01 * tx + g11 * ty
-        speed_sum += math.sqrt(gx * gx + gy * gy)
-        c, sn = c * cs - sn * ss, sn * cs + c * ss
-    arc = span * (speed_sum / _ARC_SAMPLES)
-    cp, sp, cq, sq = math.cos(tp), math.sin(tp), math.cos(tq), math.sin(tq)
-    zt1u = z0u + g00 * cp + g01 * sp
-    zt1v = z0v + g01 * cp + g11 * sp
-    zt2u = z0u + g00 * cq + g01 * sq
-    zt2v = z0v + g01 * cq + g11 * sq
-    length = math.sqrt(zt1u * zt1u + zt1v * zt1v) + arc + math.sqrt((zt2u - L) ** 2 + zt2v * zt2v)
-    if not np.isfinite(length):
-        return np.nan, T1, T2
-    T1 = P + zt1u * e1 + zt1v * e2
-    T2 = P + zt2u * e1 + zt2v * e2
-    return length, T1, T2
-
-
-@numba.njit(cache=True)
-def _search(a, P, Q, phis):
-    """Lengths and first tangent points of the planar wraps at the angles ``phis``."""
-    m = len(phis)
-    lengths = np.empty(m)
-    T1s = np.empty((m, 3))
-    for i in range(m):
-        lengths[i], T1s[i], _ = _planar_wrap(a, P, Q, phis[i])
-    return lengths, T1s
-
-
-@numba.njit(cache=True)
-def _nanargmin(x):
-    j = -1
-    best = np.inf
-    for i in range(len(x)):
-        if x[i] == x[i] and (j < 0 or x[i] < best):
-            best = x[i]
-            j = i
-    return j
-
-
-@numba.njit(cache=True)
-def _level(centre, R, semi, p):
-    y = _mtv(R, p - centre) / semi
-    return math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
-
-
-@numba.njit(cache=True)
 def ellipsoid_wrap(centre, R, semi, P_b, Q_b, hint):
-    """``model.wrap_ellipsoid.wrap_path`` compiled: (length m, T1 in the body frame, new hint rad or NaN)."""
+    """``model.wrap_ellipsoid.wrap_path`` compiled (:func:`knee_drake.model.wrap_kernels.ellipsoid_wrap_local`
+    in the surface's frame): (length m, T1 in the body frame, new hint rad or NaN)."""
     dq = Q_b - P_b
     straight = math.sqrt(dq[0] * dq[0] + dq[1] * dq[1] + dq[2] * dq[2])
-    enters = False
-    for i in range(65):
-        s = i / 64.0
-        if _level(centre, R, semi, P_b + s * dq) < 1.0:
-            enters = True
-            break
-    if _level(centre, R, semi, P_b) <= 1.0 or _level(centre, R, semi, Q_b) <= 1.0 or not enters:
+    T1, T2 = np.empty(3), np.empty(3)
+    wrapped, length, new_hint = ellipsoid_wrap_local(semi, _mtv(R, P_b - centre), _mtv(R, Q_b - centre), hint, T1, T2)
+    if not wrapped:
         return straight, Q_b.copy(), hint
-    P = _mtv(R, P_b - centre)
-    Q = _mtv(R, Q_b - centre)
-    coarse = hint != hint
-    phis = _PHI_COARSE.copy() if coarse else hint + _PHI_FINE
-    j = -1
-    lengths = np.empty(0)
-    T1s = np.empty((0, 3))
-    for _ in range(4):
-        lengths, T1s = _search(semi, P, Q, phis)
-        jj = _nanargmin(lengths)
-        if jj < 0:
-            phis = _PHI_COARSE.copy()
-            coarse = True
-            continue
-        j = jj
-        if coarse:
-            phis = phis[j] + _PHI_FINE
-            coarse = False
-            continue
-        if j == 0 or j == len(phis) - 1:
-            phis = _PHI_COARSE.copy()
-            coarse = True
-            continue
-        break
-    if j < 0:  # no plane wraps (the numpy version fails here too): the straight segment
-        return straight, Q_b.copy(), hint
-    length_j = lengths[j]
-    T1 = T1s[j]
-    phi_j = phis[j]
-    if 0 < j < len(phis) - 1 and np.isfinite(lengths[j - 1]) and np.isfinite(lengths[j]) \
-            and np.isfinite(lengths[j + 1]):
-        y0, y1, y2 = lengths[j - 1], lengths[j], lengths[j + 1]
-        h = phis[1] - phis[0]
-        den = y0 - 2.0 * y1 + y2
-        if den > 0:
-            phi = phis[j] + 0.5 * h * (y0 - y2) / den
-            l2, t1b, _ = _planar_wrap(semi, P, Q, phi)
-            if np.isfinite(l2) and l2 <= length_j:
-                length_j, T1, phi_j = l2, t1b, phi
-    return length_j, centre + _mv(R, T1), phi_j
+    return length, centre + _mv(R, T1), new_hint
 
 
 @numba.njit(cache=True)

@@ -15,7 +15,8 @@ sliding does not change the length to first order). Which plant body carries eac
 bodies is given by ``body_frames``: {path body name: (plant Body, X_BL)} with X_BL the path body's
 frame in the plant body's frame (e.g. the Lenhart ``femur_distal_r`` frame in the knee's femur).
 ``compiled=True`` (default) evaluates paths, speeds and forces with ``model.muscle_kernel`` (numba;
-~0.5 ms for the 44 Lenhart muscles, after a one-time compilation cached on disk); ``compiled=False``
+one compiled call per evaluation, ~0.1 ms for the 44 Lenhart muscles, after a one-time compilation
+cached on disk); ``compiled=False``
 uses the Python path module (~20-100 ms; the reference the kernel is tested against).
 """
 
@@ -39,9 +40,10 @@ __all__ = ["MuscleSystem"]
 
 
 class _MuscleState:
-    __slots__ = ("length", "speed", "force", "activation", "spatial_forces")
+    __slots__ = ("length", "speed", "force", "activation", "spatial_forces", "ext")
 
     def __init__(self, n: int):
+        self.ext = None
         self.length = np.zeros(n)
         self.speed = np.zeros(n)
         self.force = np.zeros(n)
@@ -82,6 +84,19 @@ class MuscleSystem(LeafSystem):
 
             self._cp = CompiledPaths(paths)
             self._cp_frames = [self._frames[b] for b in self._cp.body_names]
+            # the kernel's inputs: the plant bodies carrying path bodies (sorted by index, as the force
+            # list), each path body's slot among them and its frame X_BL; the law's parameter rows
+            self._slot_bodies = sorted({bi for bi, _ in self._cp_frames})
+            slot_of = {bi: s for s, bi in enumerate(self._slot_bodies)}
+            self._slot = np.array([slot_of[bi] for bi, _ in self._cp_frames], dtype=np.int64)
+            self._XBL = np.ascontiguousarray(np.array([X_BL for _, X_BL in self._cp_frames], float).reshape(-1, 4, 4))
+            ns = len(self._slot_bodies)
+            self._X34, self._V6 = np.zeros((ns, 3, 4)), np.zeros((ns, 6))
+            self._body_out, self._touched = np.zeros((ns, 6)), np.zeros(ns, dtype=np.bool_)
+            ar = self._arrays
+            self._law = np.ascontiguousarray(np.array([ar.max_isometric_force_N, ar.optimal_fiber_length_m,
+                                                       ar.tendon_slack_length_m, ar.pennation_angle_at_optimal_rad,
+                                                       ar.max_contraction_velocity_per_s], float))
         self._poses_port = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self._vel_port = self.DeclareAbstractInputPort("body_spatial_velocities",
                                                        AbstractValue.Make([SpatialVelocity()]))
@@ -232,32 +247,34 @@ class MuscleSystem(LeafSystem):
         return calc
 
     def _calc_compiled(self, context, value):
+        # One compiled call (model.muscle_kernel._step) for poses, paths, speeds, law and body wrenches;
+        # the Python left is two pybind reads per plant body and the force objects.
         st = value.get_mutable_value()
         poses = self._poses_port.Eval(context)
         vels = self._vel_port.Eval(context)
-        a = np.clip(self._act_port.Eval(context), 0.0, 1.0)
-        nb = len(self._cp_frames)
-        R, p, W, V, pB = np.empty((nb, 3, 3)), np.empty((nb, 3)), np.empty((nb, 3)), np.empty((nb, 3)), np.empty((nb, 3))
-        for k, (bi, X_BL) in enumerate(self._cp_frames):
-            X_WB = poses[bi].GetAsMatrix4()
-            X = X_WB @ X_BL
-            R[k], p[k], pB[k] = X[:3, :3], X[:3, 3], X_WB[:3, 3]
-            sv = vels[bi]
-            W[k] = sv.rotational()
-            V[k] = sv.translational() + np.cross(W[k], p[k] - pB[k])  # velocity of the path frame's origin
-        L = self._cp.lengths(R, p)
-        speed, _ = self._cp.speeds_and_forces(p, W, V)
-        F = np.asarray(rigid_tendon_force(self._arrays, a, L, speed), float)
-        _, FB = self._cp.speeds_and_forces(p, W, V, F)
-        st.length[:], st.speed[:], st.force[:], st.activation[:] = L, speed, F, a
-        per_body: dict[int, np.ndarray] = {}
-        for k, (bi, _) in enumerate(self._cp_frames):
-            if not FB[k].any():
-                continue
-            acc = per_body.setdefault(bi, np.zeros(6))
-            acc[:3] += FB[k, :3] + np.cross(p[k] - pB[k], FB[k, 3:])  # moment about the plant body origin
-            acc[3:] += FB[k, 3:]
-        st.spatial_forces = self._force_list(per_body)
+        X34, V6 = self._X34, self._V6
+        for s, bi in enumerate(self._slot_bodies):
+            X34[s] = poses[bi].GetAsMatrix34()
+            V6[s] = vels[bi].get_coeffs()
+        body, touched = self._body_out, self._touched
+        self._cp.step(X34, V6, self._XBL, self._slot, self._law, self._act_port.Eval(context), st.length, st.speed,
+                      st.force, st.activation, body, touched)
+        # one force object per plant body, made once per context (this state is the context's cache
+        # value) and updated in place: the output port copies them into a C++ vector
+        if st.ext is None:
+            st.ext = []
+            for bi in self._slot_bodies:
+                e = ExternallyAppliedSpatialForce()
+                e.body_index = BodyIndex(bi)
+                e.p_BoBq_B = np.zeros(3)
+                st.ext.append(e)
+        out = []
+        for s, bi in enumerate(self._slot_bodies):
+            if touched[s] and bi != 0:  # the world takes no force
+                e = st.ext[s]
+                e.F_Bq_W = SpatialForce(body[s, :3], body[s, 3:])
+                out.append(e)
+        st.spatial_forces = out
 
     def _force_list(self, per_body):
         out = []
