@@ -161,3 +161,66 @@ def test_unknown_force_backend_is_a_clear_error():
 
     with pytest.raises(KneeDrakeError, match=r"knee\.force_backend: must be one of compiled, numpy"):
         load_and_validate("scenarios/passive_flexion.yaml", ["knee.force_backend=fortran"])
+
+
+def test_tree_kernel_equals_numpy_reference_with_menisci():
+    """knee.menisci: the meniscal ligaments (tibia–meniscus, meniscus–meniscus transverse) and the
+    knee's bundles by the compiled tree kernel equal the numpy reference on random states of the
+    knee and of both menisci's free joints: every element output, and the generalized force on
+    every coordinate equals J^T F of the reference's spatial forces (a wrong sign, frame or body
+    fails this); the analysis spatial forces equal the reference's too."""
+    from knee_drake.model.menisci import MENISCI
+
+    s = load_scenario("scenarios/passive_flexion_menisci.yaml", ["knee.force_backend=numpy"])
+    builder = DiagramBuilder()
+    knee = add_knee(builder, s.knee, s.plant_config)
+    assert isinstance(knee.ligaments, LigamentSystem)
+    children = [(knee.menisci.bodies[side], knee.menisci.joints[side]) for side in MENISCI]
+    compiled = builder.AddSystem(CompiledLigamentSystem(knee.plant, knee.bundles, knee.joint, knee.femur, knee.tibia,
+                                                        wraps=ligament_wraps(knee.bundles, s.knee.ligaments),
+                                                        children=children))
+    assert compiled._is_tree
+    builder.Connect(knee.plant.get_state_output_port(), compiled.get_state_input_port())
+    builder.Connect(knee.plant.get_body_poses_output_port(), compiled.GetInputPort("body_poses"))
+    diagram = builder.Build()
+    plant = knee.plant
+    ctx = diagram.CreateDefaultContext()
+    pc = plant.GetMyContextFromRoot(ctx)
+    ref_ctx, cmp_ctx = knee.ligaments.GetMyContextFromRoot(ctx), compiled.GetMyContextFromRoot(ctx)
+    nq = plant.num_positions()
+    x0 = plant.GetPositionsAndVelocities(pc)
+    qs, vs = random_knee_states(200, seed=21)
+    rng = np.random.default_rng(4)
+    meniscal = np.array([b.body_a not in ("femur", "tibia") or b.body_b not in ("femur", "tibia")
+                         for b in knee.bundles])
+    assert meniscal.sum() >= 10
+    worst, n_taut = {}, 0
+    for q, v in zip(qs, vs):
+        x = x0.copy()
+        x[knee.q_start:knee.q_start + 6] = q
+        x[nq + knee.v_start:nq + knee.v_start + 6] = v
+        for side in MENISCI:  # each meniscus displaced and moving on its free joint
+            j = knee.menisci.joints[side]
+            x[j.position_start():j.position_start() + 3] += rng.uniform(-0.1, 0.1, 3)
+            x[j.position_start() + 3:j.position_start() + 6] += rng.uniform(-0.003, 0.003, 3)
+            x[nq + j.velocity_start():nq + j.velocity_start() + 3] = rng.uniform(-3, 3, 3)
+            x[nq + j.velocity_start() + 3:nq + j.velocity_start() + 6] = rng.uniform(-0.1, 0.1, 3)
+        plant.SetPositionsAndVelocities(pc, x)
+        ref, got = knee.ligaments.eval_state(ref_ctx), compiled.eval_state(cmp_ctx)
+        n_taut += int(np.sum(ref.force[meniscal] > 0))
+        for attr in ("length", "strain", "rate", "force"):
+            scale = 1.0 + (np.max(ref.force) if attr == "force" else 0.0)
+            worst[attr] = max(worst.get(attr, 0.0), np.max(np.abs(getattr(got, attr) - getattr(ref, attr))) / scale)
+        ref_forces = knee.ligaments.GetOutputPort("spatial_forces").Eval(ref_ctx)
+        tau_ref = _reference_generalized_force(plant, pc, ref_forces)
+        tau = compiled.GetOutputPort("generalized_force").Eval(cmp_ctx)
+        worst["tau"] = max(worst.get("tau", 0.0), np.max(np.abs(tau - tau_ref)) / (1.0 + np.max(np.abs(tau_ref))))
+        got_forces = {int(sf.body_index): sf.F_Bq_W.get_coeffs()
+                      for sf in compiled.GetOutputPort("spatial_forces").Eval(cmp_ctx)}
+        for sf in ref_forces:
+            c = sf.F_Bq_W.get_coeffs()
+            worst["spatial"] = max(worst.get("spatial", 0.0),
+                                   np.max(np.abs(got_forces[int(sf.body_index)] - c)) / (1.0 + np.max(np.abs(c))))
+    print("menisci", n_taut, {k: f"{e:.1e}" for k, e in worst.items()})
+    assert n_taut > 200, "the random states must load the meniscal ligaments"
+    assert all(e < 1e-9 for e in worst.values()), worst

@@ -44,6 +44,7 @@ from knee_drake.errors import KneeDrakeError
 from knee_drake.model.kinematics import IDX_FLEXION, JCS_FRAME_ROTATION
 from knee_drake.model.ligament_resolve import resolve_ligaments
 from knee_drake.model.ligament_set import Bundle
+from knee_drake.model.menisci import MENISCI
 from knee_drake.model import patellofemoral as pf
 from knee_drake.model.constraint_model import sdf_name
 
@@ -289,9 +290,9 @@ def ligament_forces(builder, model: KneeModel, knee_config) -> list:
     check_attachments(resolved.bundles, bodies.link_boxes, where=str(bodies.anatomy.ligaments_csv))
     bundles = resolved.bundles + list(bodies.extra_bundles)
     backend = knee_config.force_backend
-    femur_tibia = {model.femur.name(), model.tibia.name()}
-    if backend == "compiled" and any({b.body_a, b.body_b} - femur_tibia for b in bundles):
-        backend = "numpy"  # the kernel handles femur-tibia elements; the meniscal ligaments are not
+    menisci = bodies.parts.get("menisci")
+    # the meniscal ligaments join menisci (free joints from the tibia) and the tibia: the kernel's tree
+    children = [(menisci.bodies[side], menisci.joints[side]) for side in MENISCI] if menisci else []
     model.bundles = bundles
     if backend == "numpy":
         ligaments = builder.AddNamedSystem("ligaments", LigamentSystem(plant, bundles, wraps=resolved.wraps))
@@ -303,7 +304,7 @@ def ligament_forces(builder, model: KneeModel, knee_config) -> list:
     if backend != "compiled":
         raise KneeDrakeError(f"knee.force_backend: unknown option {backend!r}; known: compiled, numpy")
     ligaments = builder.AddNamedSystem("ligaments", CompiledLigamentSystem(
-        plant, bundles, model.joint, model.femur, model.tibia, wraps=resolved.wraps))
+        plant, bundles, model.joint, model.femur, model.tibia, wraps=resolved.wraps, children=children))
     builder.Connect(plant.get_state_output_port(), ligaments.get_state_input_port())
     builder.Connect(plant.get_body_poses_output_port(), ligaments.GetInputPort("body_poses"))
     model.ligaments = ligaments

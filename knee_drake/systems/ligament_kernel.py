@@ -37,7 +37,7 @@ from knee_drake.laws.ligament import elastic_energy, ligament_tension
 from knee_drake.model.ligament_set import bundle_arrays
 from knee_drake.model.wrap_kernels import ellipsoid_wrap_local
 
-__all__ = ["CompiledLigamentSystem", "ligament_kernel", "warm_up"]
+__all__ = ["CompiledLigamentSystem", "ligament_kernel", "tree_kernel", "warm_up"]
 
 _tension = numba.njit(cache=True)(ligament_tension)
 _energy = numba.njit(cache=True)(elastic_energy)
@@ -279,6 +279,122 @@ def _kernel(x, nq, q0, v0, RJ, on_tibia_a, pa, on_tibia_b, pb, slack, k1, k2, ep
     return R, t, tau
 
 
+@numba.njit(cache=True)
+def _rpy(r_, p_, y_):
+    cr, sr, cp, sp, cy, sy = math.cos(r_), math.sin(r_), math.cos(p_), math.sin(p_), math.cos(y_), math.sin(y_)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+@numba.njit(cache=True)
+def tree_kernel(x, ints, tree, RJs, geom, flags, hints, out_el, tau, wrench):
+    """The ligament step for elements between any bodies of a small tree rooted at the femur (the
+    tibia on the knee joint, e.g. the menisci on RpyFloatingJoints from the tibia). ``ints`` = [nq];
+    ``tree`` (nb, 3) int = parent body (row; -1 for the femur, row 0), joint position start,
+    joint velocity start; ``RJs`` (nb, 3, 3): both joint frames' rotation from their bodies (no
+    offsets); ``geom`` as :func:`ligament_kernel`; ``flags`` (n, 4) = body row of point a, body
+    row of point b, wrap kind, wrap on b's body. Writes ``out_el`` (4, n) as :func:`ligament_kernel`
+    and ADDS each joint's generalized force (N·m, N) into ``tau`` (nv) at its velocity start;
+    ``wrench`` (nb, 6) gets each body's wrench (torque about its origin N·m, force N; femur frame).
+
+    Exact for forces between bodies of the tree: the pair of forces of an element does no work
+    through the joints the two bodies share (the knee's parents, the knee for tibia–meniscus
+    elements), so with every pose and velocity taken relative to the femur, each force's
+    generalized force on a joint is J^T f of its point for the joints between the femur and its
+    body: [(x - o_child) x f, f] expressed in the joint's parent-side frame."""
+    nq = ints[0]
+    nb = tree.shape[0]
+    n = geom.shape[0]
+    Rb = np.zeros((nb, 3, 3))  # body orientation, origin, angular velocity, origin velocity (femur frame)
+    ob = np.zeros((nb, 3))
+    wb = np.zeros((nb, 3))
+    vb = np.zeros((nb, 3))
+    RFJ = np.zeros((nb, 3, 3))  # each joint's parent-side frame in the femur frame
+    Rb[0] = np.eye(3)
+    for k in range(1, nb):
+        par, q0, v0 = tree[k, 0], tree[k, 1], tree[k, 2]
+        RJ = RJs[k]
+        R_PM = _mm(_mm(RJ, _rpy(x[q0], x[q0 + 1], x[q0 + 2])), RJ.T)
+        RFJ[k] = _mm(Rb[par], RJ)
+        Rb[k] = _mm(Rb[par], R_PM)
+        d = _mv(RFJ[k], x[q0 + 3:q0 + 6])
+        ob[k] = ob[par] + d
+        wb[k] = wb[par] + _mv(RFJ[k], x[nq + v0:nq + v0 + 3])
+        w = wb[par]
+        vb[k] = vb[par] + np.array([w[1] * d[2] - w[2] * d[1], w[2] * d[0] - w[0] * d[2], w[0] * d[1] - w[1] * d[0]]) \
+            + _mv(RFJ[k], x[nq + v0 + 3:nq + v0 + 6])
+    length, strain, force, rate = out_el[0], out_el[1], out_el[2], out_el[3]
+    law = np.ascontiguousarray(geom[:, _G_LAW:_G_LAW + 5].T)
+    xa = np.empty((n, 3))
+    xb = np.empty((n, 3))
+    u = np.empty((n, 3))
+    extra = np.zeros(n)
+    for i in range(n):
+        ba, bb = flags[i, _F_TIBIA_A], flags[i, _F_TIBIA_B]
+        qa = geom[i, _G_PA:_G_PA + 3].copy()
+        qb = geom[i, _G_PB:_G_PB + 3].copy()
+        kind = flags[i, _F_WRAP_KIND]
+        if kind != 0:
+            on_b = flags[i, _F_WRAP_ON_B] != 0
+            bs, bf = (bb, ba) if on_b else (ba, bb)
+            free_p = qa if on_b else qb
+            fixed = qb if on_b else qa
+            p_from = _mtv(Rb[bs], _mv(Rb[bf], free_p) + ob[bf] - ob[bs])  # the free end in the surface's body
+            wR = np.empty((3, 3))
+            for a_ in range(3):
+                for b_ in range(3):
+                    wR[a_, b_] = geom[i, _G_WR + 3 * a_ + b_]
+            wc = geom[i, _G_WC:_G_WC + 3].copy()
+            ws = geom[i, _G_WS:_G_WS + 3].copy()
+            if kind == 1:
+                wl, t1, hints[i] = ellipsoid_wrap(wc, wR, ws, p_from, fixed, hints[i])
+            else:
+                wl, t1 = cylinder_wrap(wc, wR, ws[0], p_from, fixed)
+            dd = t1 - p_from
+            extra[i] = wl - math.sqrt(dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2])
+            if on_b:
+                qb = t1
+            else:
+                qa = t1
+        ra = _mv(Rb[ba], qa)
+        rb = _mv(Rb[bb], qb)
+        xa[i] = ob[ba] + ra
+        xb[i] = ob[bb] + rb
+        wa, wbb = wb[ba], wb[bb]
+        va = vb[ba] + np.array([wa[1] * ra[2] - wa[2] * ra[1], wa[2] * ra[0] - wa[0] * ra[2], wa[0] * ra[1] - wa[1] * ra[0]])
+        vbb = vb[bb] + np.array([wbb[1] * rb[2] - wbb[2] * rb[1], wbb[2] * rb[0] - wbb[0] * rb[2],
+                                 wbb[0] * rb[1] - wbb[1] * rb[0]])
+        dv = xa[i] - xb[i]
+        L = math.sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2])
+        inv = 1.0 / max(L, 1e-12)
+        u[i] = dv * inv
+        length[i] = L + extra[i]
+        rate[i] = u[i, 0] * (va[0] - vbb[0]) + u[i, 1] * (va[1] - vbb[1]) + u[i, 2] * (va[2] - vbb[2])
+    tension, eps = _tension(length, rate, law[0], law[1], law[2], law[3], law[4])
+    wrench[:] = 0.0
+    for i in range(n):
+        strain[i] = eps[i]
+        force[i] = tension[i]
+        for side in range(2):  # b is pulled towards a (+f), a the opposite way
+            k = flags[i, _F_TIBIA_B] if side == 0 else flags[i, _F_TIBIA_A]
+            sg = 1.0 if side == 0 else -1.0
+            f = (sg * tension[i]) * u[i]
+            p = xb[i] if side == 0 else xa[i]
+            r = p - ob[k]
+            wrench[k, 0] += r[1] * f[2] - r[2] * f[1]
+            wrench[k, 1] += r[2] * f[0] - r[0] * f[2]
+            wrench[k, 2] += r[0] * f[1] - r[1] * f[0]
+            wrench[k, 3:] += f
+            while k > 0:
+                r = p - ob[k]
+                m = np.array([r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0]])
+                v0 = tree[k, 2]
+                tau[v0:v0 + 3] += _mtv(RFJ[k], m)
+                tau[v0 + 3:v0 + 6] += _mtv(RFJ[k], f)
+                k = tree[k, 0]
+
+
 # ---------------------------------------------------------------------------------------------
 # the system
 # ---------------------------------------------------------------------------------------------
@@ -290,9 +406,10 @@ class _KernelState:
     ``wrench`` (torque about its origin, force; femur frame); the plant's generalized force ``tau``.
     (Views made on access: Drake deep-copies cache values, which would cut stored views loose.)"""
 
-    __slots__ = ("out_el", "out_body", "tau")
+    __slots__ = ("out_el", "out_body", "tau", "tree_wrench")
 
     def __init__(self, n: int, nv: int):
+        self.tree_wrench = np.zeros((0, 6))  # tree kernel only: per body row (torque about its origin, force)
         self.out_el = np.zeros((4, n))
         self.out_body = np.zeros(24)
         self.out_body[0:9] = np.eye(3).reshape(9)
@@ -320,7 +437,11 @@ class CompiledLigamentSystem(LeafSystem):
              ``ExternallyAppliedSpatialForce`` on femur and tibia, world frame; not for the plant).
     One kernel call per context and step (a cache entry on the state)."""
 
-    def __init__(self, plant, bundles, joint, femur, tibia, wraps: dict | None = None):
+    def __init__(self, plant, bundles, joint, femur, tibia, wraps: dict | None = None, children=()):
+        """``children``: further bodies as (body, joint) pairs, each on an ``RpyFloatingJoint`` whose
+        frames are its parent's and its own body frames (no offsets) and whose parent is the tibia or
+        an earlier child (the menisci). With elements on them the system evaluates
+        :func:`tree_kernel` (any pair of these bodies); else :func:`ligament_kernel`."""
         super().__init__()
         bundles = list(bundles)
         wraps = dict(wraps or {})
@@ -332,18 +453,40 @@ class CompiledLigamentSystem(LeafSystem):
         n = len(bundles)
         self._n = n
         femur_name, tibia_name = femur.name(), tibia.name()
+        # body rows: 0 femur, 1 tibia, then the children; (parent row, joint q start, v start) each
+        self._rows = {femur_name: 0, tibia_name: 1}
+        self._row_bodies = [femur, tibia]
+        tree = [(-1, 0, 0), (0, int(joint.position_start()), int(joint.velocity_start()))]
+        RJs = [np.eye(3), np.ascontiguousarray(JCS_FRAME_ROTATION.matrix())]
+        for body, child_joint in children:
+            parent = child_joint.parent_body().name()
+            if (child_joint.type_name() != "rpy_floating" or parent not in self._rows
+                    or child_joint.child_body().index() != body.index()
+                    or not child_joint.frame_on_parent().GetFixedPoseInBodyFrame().IsExactlyIdentity()
+                    or not child_joint.frame_on_child().GetFixedPoseInBodyFrame().IsExactlyIdentity()):
+                raise KneeDrakeError(f"CompiledLigamentSystem: body '{body.name()}' must hang on an RpyFloatingJoint "
+                                     f"without frame offsets from the tibia or an earlier child")
+            self._rows[body.name()] = len(tree)
+            self._row_bodies.append(body)
+            tree.append((self._rows[parent], int(child_joint.position_start()), int(child_joint.velocity_start())))
+            RJs.append(np.eye(3))
 
-        def on_tibia(b, body):
-            if body == tibia_name:
-                return True
-            if body == femur_name:
-                return False
-            raise KneeDrakeError(f"bundle {b.name}: body '{body}' is neither '{femur_name}' nor '{tibia_name}': "
-                                 "the compiled ligament path handles femur–tibia elements only "
-                                 "(knee.force_backend: numpy handles any bodies)")
+        def row(b, body):
+            if body not in self._rows:
+                raise KneeDrakeError(f"bundle {b.name}: body '{body}' is none of {sorted(self._rows)}: the compiled "
+                                     "ligament path handles elements between these bodies only "
+                                     "(knee.force_backend: numpy handles any bodies)")
+            return self._rows[body]
 
-        self._on_tibia_a = np.array([on_tibia(b, b.body_a) for b in bundles], dtype=np.bool_)
-        self._on_tibia_b = np.array([on_tibia(b, b.body_b) for b in bundles], dtype=np.bool_)
+        self._row_a = np.array([row(b, b.body_a) for b in bundles], dtype=np.int64)
+        self._row_b = np.array([row(b, b.body_b) for b in bundles], dtype=np.int64)
+        # the femur–tibia kernel unless an element touches a child body
+        self._is_tree = bool(n and max(self._row_a.max(), self._row_b.max()) > 1)
+        self._tree = np.array(tree, dtype=np.int64)
+        self._RJs = np.ascontiguousarray(np.array(RJs))
+        self._tree_wrench = np.zeros((len(tree), 6))
+        self._on_tibia_a = self._row_a == 1
+        self._on_tibia_b = self._row_b == 1
         self._pa, self._pb, self._slack, self._k1, self._k2, self._eps1, self._c = bundle_arrays(bundles)
         self._wrap_kind = np.zeros(n, dtype=np.int64)
         self._wrap_on_b = np.zeros(n, dtype=np.bool_)
@@ -382,7 +525,8 @@ class CompiledLigamentSystem(LeafSystem):
         self._geom[:, _G_WR:_G_WR + 9] = self._wrap_R.reshape(n, 9)
         self._geom[:, _G_WS:_G_WS + 3] = self._wrap_size
         self._law = np.ascontiguousarray(self._geom[:, _G_LAW:_G_LAW + 5].T)
-        self._flags = np.column_stack([self._on_tibia_a, self._on_tibia_b, self._wrap_kind,
+        # point a's / b's body: on the tibia (1) or the femur (0), or in the tree kernel the body row
+        self._flags = np.column_stack([self._row_a, self._row_b, self._wrap_kind,
                                        self._wrap_on_b]).astype(np.int64).reshape(n, 4)
         # The ellipsoid search's plane angle per element (rad, NaN = none yet), carried from one
         # evaluation to the next exactly as LigamentSystem's _wrap_hint.
@@ -461,6 +605,10 @@ class CompiledLigamentSystem(LeafSystem):
         if self._n == 0:
             return
         st = self._scratch
+        if self._is_tree:
+            tree_kernel(self._state_port.Eval(context), self._ints, self._tree, self._RJs, self._geom, self._flags,
+                        self._hints, st.out_el, tau, self._tree_wrench)
+            return
         ligament_kernel(self._state_port.Eval(context), self._ints, self._RJ, self._geom, self._flags, self._hints,
                         st.out_el, st.out_body)
         tau[self._v0:self._v0 + 6] = st.out_body[12:18]
@@ -470,6 +618,12 @@ class CompiledLigamentSystem(LeafSystem):
         if self._n == 0:
             return
         hints = self._hints.copy()
+        if self._is_tree:
+            st.tau[:] = 0.0
+            st.tree_wrench = np.zeros_like(self._tree_wrench)
+            tree_kernel(self._state_port.Eval(context), self._ints, self._tree, self._RJs, self._geom, self._flags,
+                        hints, st.out_el, st.tau, st.tree_wrench)
+            return
         ligament_kernel(self._state_port.Eval(context), self._ints, self._RJ, self._geom, self._flags, hints,
                         st.out_el, st.out_body)
         st.tau[self._v0:self._v0 + 6] = st.out_body[12:18]
@@ -483,6 +637,19 @@ class CompiledLigamentSystem(LeafSystem):
         st = self._cache.Eval(context)
         X_WF = self._poses_port.Eval(context)[self._femur_index]
         R_WF = X_WF.rotation().matrix()
+        if self._is_tree:
+            out = []
+            for k, body in enumerate(self._row_bodies):
+                bi = int(body.index())
+                if bi == 0 or not np.any(self._flags[:, :2] == k):
+                    continue
+                ext = ExternallyAppliedSpatialForce()
+                ext.body_index = BodyIndex(bi)
+                ext.p_BoBq_B = np.zeros(3)
+                ext.F_Bq_W = SpatialForce(R_WF @ st.tree_wrench[k, :3], R_WF @ st.tree_wrench[k, 3:])
+                out.append(ext)
+            output.set_value(out)
+            return
         torque_T, force_T = st.wrench[:3], st.wrench[3:]
         # the femur gets the opposite force, its moment about the femur origin
         torque_F = -(torque_T + np.cross(st.p, force_T))
