@@ -39,6 +39,7 @@ from knee_drake.systems.contact import ContactReporter
 from knee_drake.systems.menisci import MeniscusContactReporter
 from knee_drake.systems.ligament_kernel import CompiledLigamentSystem
 from knee_drake.systems.ligaments import LigamentSystem
+from knee_drake.systems.tendon_kernel import CompiledTendonSystem
 from knee_drake.systems.tendons import QuadricepsForce, TendonSystem
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.kinematics import IDX_FLEXION, JCS_FRAME_ROTATION
@@ -323,14 +324,27 @@ def patella_forces(builder, model: KneeModel, knee_config) -> list:
     scale = pt_slack_scale(knee_config, data)
     pf.filter_patella_collisions(plant, model.scene_graph, handles, femur, tibia)
     pf.set_default_patella_pose(handles, scale)
-    tendons = builder.AddNamedSystem("tendons", TendonSystem(plant, femur, tibia, handles.patella, data, scale))
-    builder.Connect(plant.get_body_poses_output_port(), tendons.GetInputPort("body_poses"))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(), tendons.GetInputPort("body_spatial_velocities"))
+    # the compiled tendons need the femur welded to the world (the quadriceps pull is external)
+    compiled = (knee_config.force_backend == "compiled"
+                and femur.index() in {b.index() for b in plant.GetBodiesWeldedTo(plant.world_body())})
+    if compiled:
+        tendons = builder.AddNamedSystem("tendons", CompiledTendonSystem(plant, femur, tibia, handles.patella,
+                                                                         model.joint, handles.joint, data, scale))
+        builder.Connect(plant.get_state_output_port(), tendons.GetInputPort("state"))
+        builder.Connect(plant.get_body_poses_output_port(), tendons.GetInputPort("body_poses"))
+    else:
+        tendons = builder.AddNamedSystem("tendons", TendonSystem(plant, femur, tibia, handles.patella, data, scale))
+        builder.Connect(plant.get_body_poses_output_port(), tendons.GetInputPort("body_poses"))
+        builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                        tendons.GetInputPort("body_spatial_velocities"))
     quadriceps = builder.AddNamedSystem("quadriceps", QuadricepsForce(plant, model.joint.position_start() + IDX_FLEXION))
     builder.Connect(plant.get_state_output_port(), quadriceps.GetInputPort("state"))
     builder.Connect(quadriceps.GetOutputPort("force"), tendons.GetInputPort("quadriceps_force"))
     model.patella, model.patella_joint, model.patella_handles = handles.patella, handles.joint, handles
     model.tendons, model.quadriceps = tendons, quadriceps
+    if compiled:
+        model.connect_generalized_force(builder, tendons.GetOutputPort("generalized_force"))
+        return []
     return [tendons.GetOutputPort("spatial_forces")]
 
 

@@ -1,0 +1,96 @@
+"""The compiled tendon path (knee_drake.systems.tendon_kernel) equals the numpy reference
+TendonSystem to round-off on random states of the knee and the patella, and the extension scenario
+runs the same with either backend."""
+
+import math
+import zlib
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+
+from knee_drake.app.scenarios import load_scenario
+from knee_drake.build.knee import add_knee, pt_slack_scale
+from knee_drake.systems.tendon_kernel import CompiledTendonSystem
+from knee_drake.systems.tendons import TendonSystem
+from test_ligament_kernel import _reference_generalized_force, random_knee_states
+
+
+def test_tendon_kernel_equals_numpy_reference_on_random_states():
+    """Lengths, forces, wrap flags, the PT resultant, the QT force and the generalized force on every
+    coordinate (J^T F of the reference's spatial forces: a wrong sign, frame or point fails this)."""
+    s = load_scenario("scenarios/extension.yaml", ["knee.force_backend=numpy"])
+    builder = DiagramBuilder()
+    knee = add_knee(builder, s.knee, s.plant_config)
+    assert isinstance(knee.tendons, TendonSystem)
+    plant = knee.plant
+    data = knee.patella_handles.data
+    comp = builder.AddSystem(CompiledTendonSystem(plant, knee.femur, knee.tibia, knee.patella, knee.joint,
+                                                  knee.patella_joint, data, pt_slack_scale(s.knee, data)))
+    builder.Connect(plant.get_state_output_port(), comp.GetInputPort("state"))
+    builder.Connect(plant.get_body_poses_output_port(), comp.GetInputPort("body_poses"))
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    pc = plant.GetMyContextFromRoot(ctx)
+    rc, cc = knee.tendons.GetMyContextFromRoot(ctx), comp.GetMyContextFromRoot(ctx)
+    x0 = plant.GetPositionsAndVelocities(pc)
+    nq = plant.num_positions()
+    qs, vs = random_knee_states(200, seed=zlib.crc32(b"tendons"))
+    rng = np.random.default_rng(8)
+    pj = knee.patella_joint
+    worst, n_pt, n_wrap = {}, 0, 0
+    for q, v in zip(qs, vs):
+        x = x0.copy()
+        x[knee.q_start:knee.q_start + 6] = q
+        x[nq + knee.v_start:nq + knee.v_start + 6] = v
+        # the patella turned and moved about its default pose, far enough for the QT to wrap the groove
+        x[pj.position_start():pj.position_start() + 3] += rng.uniform(-0.3, 0.3, 3)
+        x[pj.position_start() + 3:pj.position_start() + 6] += rng.uniform(-0.04, 0.04, 3)
+        x[nq + pj.velocity_start():nq + pj.velocity_start() + 6] = np.r_[rng.uniform(-4, 4, 3), rng.uniform(-0.2, 0.2, 3)]
+        plant.SetPositionsAndVelocities(pc, x)
+        F = rng.uniform(-50.0, 800.0)
+        knee.tendons.GetInputPort("quadriceps_force").FixValue(rc, [F])
+        comp.GetInputPort("quadriceps_force").FixValue(cc, [F])
+        if rng.uniform() < 0.3:
+            scale = rng.uniform(0.9, 1.1)
+            knee.tendons.set_pt_slack_scale(knee.tendons.GetMyMutableContextFromRoot(ctx), scale)
+            comp.set_pt_slack_scale(comp.GetMyMutableContextFromRoot(ctx), scale)
+        ref, got = knee.tendons.eval_state(rc), comp.eval_state(cc)
+        n_pt += int(np.sum(ref.force[:3] > 0))
+        n_wrap += int(np.sum(ref.wrapped))
+        scale_f = 1.0 + np.max(np.abs(ref.force))
+        for name, a, b, sc in (("length", got.length, ref.length, 1.0), ("force", got.force, ref.force, scale_f),
+                               ("wrapped", got.wrapped, ref.wrapped, 1.0),
+                               ("pt_total", got.pt_total, ref.pt_total, scale_f),
+                               ("qt_W", got.qt_force_on_patella_W, ref.qt_force_on_patella_W, scale_f)):
+            worst[name] = max(worst.get(name, 0.0), float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) / sc)
+        ref_forces = knee.tendons.GetOutputPort("spatial_forces").Eval(rc)
+        tau_ref = _reference_generalized_force(plant, pc, ref_forces)
+        tau = comp.GetOutputPort("generalized_force").Eval(cc)
+        worst["tau"] = max(worst.get("tau", 0.0), np.max(np.abs(tau - tau_ref)) / (1.0 + np.max(np.abs(tau_ref))))
+        for sf_ref, sf in zip(ref_forces, comp.GetOutputPort("spatial_forces").Eval(cc)):
+            assert sf_ref.body_index == sf.body_index
+            c = sf_ref.F_Bq_W.get_coeffs()
+            worst["spatial"] = max(worst.get("spatial", 0.0),
+                                   np.max(np.abs(sf.F_Bq_W.get_coeffs() - c)) / (1.0 + np.max(np.abs(c))))
+    print("tendons", n_pt, n_wrap, {k: f"{e:.1e}" for k, e in worst.items()})
+    assert n_pt > 100 and n_wrap > 50, "the random states must load the PT and wrap the QT"
+    assert all(e < 1e-9 for e in worst.values()), worst
+
+
+def test_extension_runs_the_same_with_either_tendon_backend():
+    """A short extension run (settling with the rig, then the quadriceps forcing) with each backend:
+    every summary number equal to round-off growth."""
+    import regression
+
+    path = regression.REPO / "scenarios" / "extension.yaml"
+    short = ["extension.duration_s=0.3"]
+    ref = regression.flatten(regression.run_summary(path, short + ["knee.force_backend=numpy"]))
+    got = regression.flatten(regression.run_summary(path, short + ["knee.force_backend=compiled"]))
+    bad = []
+    for key, value in ref.items():
+        if key.startswith(regression.IGNORED_PREFIXES) or not isinstance(value, float):
+            continue
+        other = got[key]
+        if not (math.isclose(other, value, rel_tol=1e-7, abs_tol=1e-8) or (math.isnan(other) and math.isnan(value))):
+            bad.append(f"{key}: compiled {other!r} numpy {value!r}")
+    assert not bad, "\n".join(bad[:20])
