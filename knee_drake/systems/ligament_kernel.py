@@ -357,20 +357,26 @@ def tree_kernel(x, ints, tree, RJs, geom, flags, hints, out_el, tau, wrench):
                 qb = t1
             else:
                 qa = t1
-        ra = _mv(Rb[ba], qa)
-        rb = _mv(Rb[bb], qb)
-        xa[i] = ob[ba] + ra
-        xb[i] = ob[bb] + rb
-        wa, wbb = wb[ba], wb[bb]
-        va = vb[ba] + np.array([wa[1] * ra[2] - wa[2] * ra[1], wa[2] * ra[0] - wa[0] * ra[2], wa[0] * ra[1] - wa[1] * ra[0]])
-        vbb = vb[bb] + np.array([wbb[1] * rb[2] - wbb[2] * rb[1], wbb[2] * rb[0] - wbb[0] * rb[2],
-                                 wbb[0] * rb[1] - wbb[1] * rb[0]])
-        dv = xa[i] - xb[i]
-        L = math.sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2])
+        xa0 = ob[ba, 0] + Rb[ba, 0, 0] * qa[0] + Rb[ba, 0, 1] * qa[1] + Rb[ba, 0, 2] * qa[2]
+        xa1 = ob[ba, 1] + Rb[ba, 1, 0] * qa[0] + Rb[ba, 1, 1] * qa[1] + Rb[ba, 1, 2] * qa[2]
+        xa2 = ob[ba, 2] + Rb[ba, 2, 0] * qa[0] + Rb[ba, 2, 1] * qa[1] + Rb[ba, 2, 2] * qa[2]
+        xb0 = ob[bb, 0] + Rb[bb, 0, 0] * qb[0] + Rb[bb, 0, 1] * qb[1] + Rb[bb, 0, 2] * qb[2]
+        xb1 = ob[bb, 1] + Rb[bb, 1, 0] * qb[0] + Rb[bb, 1, 1] * qb[1] + Rb[bb, 1, 2] * qb[2]
+        xb2 = ob[bb, 2] + Rb[bb, 2, 0] * qb[0] + Rb[bb, 2, 1] * qb[1] + Rb[bb, 2, 2] * qb[2]
+        xa[i, 0], xa[i, 1], xa[i, 2] = xa0, xa1, xa2
+        xb[i, 0], xb[i, 1], xb[i, 2] = xb0, xb1, xb2
+        ra0, ra1, ra2 = xa0 - ob[ba, 0], xa1 - ob[ba, 1], xa2 - ob[ba, 2]
+        rb0, rb1, rb2 = xb0 - ob[bb, 0], xb1 - ob[bb, 1], xb2 - ob[bb, 2]
+        # relative point velocity v_a - v_b (v + w x r of each body)
+        dv0 = (vb[ba, 0] + wb[ba, 1] * ra2 - wb[ba, 2] * ra1) - (vb[bb, 0] + wb[bb, 1] * rb2 - wb[bb, 2] * rb1)
+        dv1 = (vb[ba, 1] + wb[ba, 2] * ra0 - wb[ba, 0] * ra2) - (vb[bb, 1] + wb[bb, 2] * rb0 - wb[bb, 0] * rb2)
+        dv2 = (vb[ba, 2] + wb[ba, 0] * ra1 - wb[ba, 1] * ra0) - (vb[bb, 2] + wb[bb, 0] * rb1 - wb[bb, 1] * rb0)
+        d0, d1, d2 = xa0 - xb0, xa1 - xb1, xa2 - xb2
+        L = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         inv = 1.0 / max(L, 1e-12)
-        u[i] = dv * inv
+        u[i, 0], u[i, 1], u[i, 2] = d0 * inv, d1 * inv, d2 * inv
         length[i] = L + extra[i]
-        rate[i] = u[i, 0] * (va[0] - vbb[0]) + u[i, 1] * (va[1] - vbb[1]) + u[i, 2] * (va[2] - vbb[2])
+        rate[i] = u[i, 0] * dv0 + u[i, 1] * dv1 + u[i, 2] * dv2
     tension, eps = _tension(length, rate, law[0], law[1], law[2], law[3], law[4])
     wrench[:] = 0.0
     for i in range(n):
@@ -378,21 +384,33 @@ def tree_kernel(x, ints, tree, RJs, geom, flags, hints, out_el, tau, wrench):
         force[i] = tension[i]
         for side in range(2):  # b is pulled towards a (+f), a the opposite way
             k = flags[i, _F_TIBIA_B] if side == 0 else flags[i, _F_TIBIA_A]
-            sg = 1.0 if side == 0 else -1.0
-            f = (sg * tension[i]) * u[i]
-            p = xb[i] if side == 0 else xa[i]
-            r = p - ob[k]
-            wrench[k, 0] += r[1] * f[2] - r[2] * f[1]
-            wrench[k, 1] += r[2] * f[0] - r[0] * f[2]
-            wrench[k, 2] += r[0] * f[1] - r[1] * f[0]
-            wrench[k, 3:] += f
-            while k > 0:
-                r = p - ob[k]
-                m = np.array([r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0]])
-                v0 = tree[k, 2]
-                tau[v0:v0 + 3] += _mtv(RFJ[k], m)
-                tau[v0 + 3:v0 + 6] += _mtv(RFJ[k], f)
-                k = tree[k, 0]
+            t = tension[i] if side == 0 else -tension[i]
+            f0, f1, f2 = t * u[i, 0], t * u[i, 1], t * u[i, 2]
+            if side == 0:
+                r0, r1, r2 = xb[i, 0] - ob[k, 0], xb[i, 1] - ob[k, 1], xb[i, 2] - ob[k, 2]
+            else:
+                r0, r1, r2 = xa[i, 0] - ob[k, 0], xa[i, 1] - ob[k, 1], xa[i, 2] - ob[k, 2]
+            wrench[k, 0] += r1 * f2 - r2 * f1
+            wrench[k, 1] += r2 * f0 - r0 * f2
+            wrench[k, 2] += r0 * f1 - r1 * f0
+            wrench[k, 3] += f0
+            wrench[k, 4] += f1
+            wrench[k, 5] += f2
+    # each joint carries the wrench of its child body and of that body's descendants, about the
+    # child's origin (rows are ordered parents first: accumulate from the leaves)
+    sub = wrench.copy()
+    for k in range(nb - 1, 0, -1):
+        par = tree[k, 0]
+        if par > 0:
+            dd = ob[k] - ob[par]
+            fk = sub[k, 3:]
+            sub[par, 0] += sub[k, 0] + (dd[1] * fk[2] - dd[2] * fk[1])
+            sub[par, 1] += sub[k, 1] + (dd[2] * fk[0] - dd[0] * fk[2])
+            sub[par, 2] += sub[k, 2] + (dd[0] * fk[1] - dd[1] * fk[0])
+            sub[par, 3:] += fk
+        v0 = tree[k, 2]
+        tau[v0:v0 + 3] += _mtv(RFJ[k], sub[k, :3])
+        tau[v0 + 3:v0 + 6] += _mtv(RFJ[k], sub[k, 3:])
 
 
 # ---------------------------------------------------------------------------------------------
