@@ -6,9 +6,9 @@ ligaments (tree kernel), the tendons and the muscles, per evaluation and per sim
   compiled system on the same plant, and the MuscleSystem (44 Lenhart muscles on the sagittal
   chain of tests/test_muscle_system.py) at a fixed pose with rates;
 - ``step``: µs of CPU per simulated step of whole scenario runs, by difference of two runs of
-  different length (build and analysis cancel): ``passive_flexion_menisci`` (the sweep to 15° and
-  to 30°) and ``extension`` (0.3 s and 0.6 s of forcing), each with ``knee.force_backend`` numpy and
-  compiled.
+  different length (build and analysis cancel): ``passive_flexion_menisci`` (the sweep to 3° and
+  to 9°), and ``extension``'s diagram over 0.3 s of its settle phase, each with
+  ``knee.force_backend`` numpy and compiled.
 
 The "before" numbers of benchmarks/force_system_profile.md were measured by running this script on
 the tree before the change (``--repo <copy>``: the systems that exist there).
@@ -143,14 +143,34 @@ def _run_cpu(path: str, overrides: list[str]) -> tuple[float, float]:
     return time.process_time() - c, float(scenario.plant_config.time_step)
 
 
+def extension_step_us(backend: str) -> float:
+    """µs CPU per step of the extension scenario's diagram (``build_extension_sim`` at the approach
+    pose) over 0.3 s of its settle phase after a 0.02 s warm-up, through ``simulate()``."""
+    from knee_drake.app.scenarios import load_and_validate
+    from knee_drake.build.simulation import simulate
+    from knee_drake.experiments import extension as ex
+
+    sc = load_and_validate(Path("scenarios/extension.yaml"), [f"knee.force_backend={backend}", "output.plots=false"])
+    pose = ex.approach_pose(sc)
+    profile = ex.quadriceps_profile(sc.extension)
+    sim = ex.build_extension_sim(sc, profile, t_release=sc.extension.settle_s)
+    ctx = sim.diagram.CreateDefaultContext()
+    ex.set_initial_state(sim, ctx, sc, pose, profile=profile)
+    simulate(sim, ctx, 0.02, sc.simulator_config)
+    c = time.process_time()
+    simulate(sim, ctx, 0.3, sc.simulator_config)
+    return 1e6 * (time.process_time() - c) / (0.3 / sc.plant_config.time_step)
+
+
 def step_times(repeat: int) -> dict:
     cases = {
-        "passive_flexion_menisci": ("scenarios/passive_flexion_menisci.yaml", ["passive_flexion.settle_time_s=0.1"],
-                                    ["passive_flexion.target_flexion_deg=15"], ["passive_flexion.target_flexion_deg=30"],
-                                    1.0),  # 15° at 15°/s: 1 s more
-        "extension": ("scenarios/extension.yaml", [], ["extension.duration_s=0.3"], ["extension.duration_s=0.6"], 0.3),
+        "passive_flexion_menisci": ("scenarios/passive_flexion_menisci.yaml", ["passive_flexion.settle_time_s=0.05"],
+                                    ["passive_flexion.target_flexion_deg=3"], ["passive_flexion.target_flexion_deg=9"],
+                                    0.4),  # 6° at 15°/s: 0.4 s more
     }
     out = {}
+    for backend in ("numpy", "compiled"):
+        out[f"extension_{backend}_us_per_step"] = min(extension_step_us(backend) for _ in range(repeat))
     for name, (path, common, short, long_, extra_s) in cases.items():
         for backend in ("numpy", "compiled"):
             o = common + [f"knee.force_backend={backend}"]
@@ -161,6 +181,8 @@ def step_times(repeat: int) -> dict:
                 best_s, best_l = min(best_s, cs), min(best_l, cl)
             steps = extra_s / dt
             out[f"{name}_{backend}_us_per_step"] = 1e6 * (best_l - best_s) / steps
+            print(f"{name} {backend}: {best_s:.2f} s / {best_l:.2f} s CPU -> "
+                  f"{out[f'{name}_{backend}_us_per_step']:.0f} us/step", flush=True)
     return out
 
 
