@@ -5,8 +5,10 @@ with their wraps, lengthening speeds from body velocities, and the muscles' forc
 The same algorithms as the Python path module, ported line for line: the straight polyline, the
 cylinder wrap of :func:`muscle_paths.cylinder_wrap` (quadrant rules, finite length) and the ellipsoid
 wrap of ``wrap_ellipsoid.wrap_path`` (the shortest of the plane-section wraps: 10° coarse search or
-±10° around the last plane angle, parabolic refinement, 48-point arc rule), with OpenSim's segment
-choice. ``tests/test_muscle_paths.py`` checks it against the Python evaluation (lengths within 1e-9 m
+±10° around the last plane angle, parabolic refinement, 48-point arc rule; the shared
+:func:`knee_drake.model.wrap_kernels.ellipsoid_wrap_local`), with OpenSim's segment choice. One
+:meth:`CompiledPaths.step` call is a whole ``MuscleSystem`` evaluation (poses, paths, speeds, the
+rigid-tendon law of :mod:`knee_drake.laws.muscle`, the wrenches per plant body). ``tests/test_muscle_paths.py`` checks it against the Python evaluation (lengths within 1e-9 m
 on the OpenSim reference poses). Wrap plane angles are kept per muscle segment between calls, as
 the Python module's hints are.
 """
