@@ -36,7 +36,7 @@ from knee_drake.model.kinematics import JCS_FRAME_ROTATION
 from knee_drake.laws.ligament import elastic_energy, ligament_tension
 from knee_drake.model.ligament_set import bundle_arrays
 
-__all__ = ["CompiledLigamentSystem", "ligament_kernel", "warm_up"]
+__all__ = ["CompiledLigamentSystem", "ligament_kernel", "ligament_step", "pack_step_tables", "warm_up"]
 
 _tension = numba.njit(cache=True)(ligament_tension)
 _energy = numba.njit(cache=True)(elastic_energy)
@@ -327,6 +327,62 @@ def ligament_kernel(x, ints, RJ, geom, flags, hints, out_el, out_body):
     out_body[18:24] = wrench
 
 
+#: Layout of the prepared tables of :func:`pack_step_tables` / :func:`ligament_step`.
+_P_NQ, _P_Q0, _P_V0, _P_N = 0, 1, 2, 3
+
+
+def pack_step_tables(ints, RJ, geom, flags):
+    """The constant tables of :func:`ligament_kernel` rearranged once (per system) for
+    :func:`ligament_step`: ``fpack`` = RJ (9), then contiguous blocks of n rows: point a (3n),
+    point b (3n), law (5 rows of n: L0, K1, K2, eps1, c), wrap centre (3n), wrap axes (9n),
+    wrap size (3n); ``ipack`` = [nq, q0, v0, n], then on_tibia_a (n), on_tibia_b (n), wrap kind
+    (n), wrap on b (n). SI as :func:`ligament_kernel`."""
+    n = geom.shape[0]
+    fpack = np.concatenate([np.ascontiguousarray(RJ, dtype=float).reshape(9),
+                            geom[:, _G_PA:_G_PA + 3].reshape(-1), geom[:, _G_PB:_G_PB + 3].reshape(-1),
+                            geom[:, _G_LAW:_G_LAW + 5].T.reshape(-1), geom[:, _G_WC:_G_WC + 3].reshape(-1),
+                            geom[:, _G_WR:_G_WR + 9].reshape(-1), geom[:, _G_WS:_G_WS + 3].reshape(-1)])
+    ipack = np.concatenate([np.asarray(ints, dtype=np.int64)[:3], [n],
+                            np.asarray(flags, dtype=np.int64).T.reshape(-1)]).astype(np.int64)
+    return np.ascontiguousarray(fpack), np.ascontiguousarray(ipack)
+
+
+@numba.njit(cache=True)
+def ligament_step(x, fpack, ipack, hints, out_el, out_body, tau):
+    """:func:`ligament_kernel` on the prepared tables of :func:`pack_step_tables` (views only,
+    nothing copied or allocated per call but the kernel's own temporaries), writing also the
+    plant's whole generalized force ``tau`` (nv; zero but on the knee joint's six velocities).
+    The per-step entry of :class:`CompiledLigamentSystem` (7 arguments: numba's dispatch costs
+    ~0.3-0.5 µs per argument)."""
+    nq, q0, v0, n = ipack[_P_NQ], ipack[_P_Q0], ipack[_P_V0], ipack[_P_N]
+    RJ = fpack[0:9].reshape(3, 3)
+    o = 9
+    pa = fpack[o:o + 3 * n].reshape(n, 3)
+    o += 3 * n
+    pb = fpack[o:o + 3 * n].reshape(n, 3)
+    o += 3 * n
+    law = fpack[o:o + 5 * n].reshape(5, n)
+    o += 5 * n
+    wc = fpack[o:o + 3 * n].reshape(n, 3)
+    o += 3 * n
+    wR = fpack[o:o + 9 * n].reshape(n, 3, 3)
+    o += 9 * n
+    ws = fpack[o:o + 3 * n].reshape(n, 3)
+    fl = ipack[4:4 + 4 * n].reshape(4, n)
+    wrench = out_body[18:24]
+    R, t, tau6 = _kernel(x, nq, q0, v0, RJ, fl[0], pa, fl[1], pb, law[0], law[1], law[2], law[3], law[4],
+                         fl[2], fl[3], wc, wR, ws, hints, out_el[0], out_el[1], out_el[2], out_el[3], wrench)
+    for a in range(3):
+        for b in range(3):
+            out_body[3 * a + b] = R[a, b]
+        out_body[9 + a] = t[a]
+    for k in range(len(tau)):
+        tau[k] = 0.0
+    for k in range(6):
+        out_body[12 + k] = tau6[k]
+        tau[v0 + k] = tau6[k]
+
+
 @numba.njit(cache=True)
 def _kernel(x, nq, q0, v0, RJ, on_tibia_a, pa, on_tibia_b, pb, slack, k1, k2, eps1, c,
                     wrap_kind, wrap_on_b, wrap_centre, wrap_R, wrap_size, hints,
@@ -548,6 +604,7 @@ class CompiledLigamentSystem(LeafSystem):
         self._v0 = int(joint.velocity_start())
         self._RJ = np.ascontiguousarray(JCS_FRAME_ROTATION.matrix())
         self._ints = np.array([self._nq, self._q0, self._v0], dtype=np.int64)
+        self._fpack, self._ipack = pack_step_tables(self._ints, self._RJ, self._geom, self._flags)
         self._femur_index = int(femur.index())
         self._tibia_index = int(tibia.index())
         self._state_port = self.DeclareVectorInputPort("state", self._nq + self._nv)
@@ -611,23 +668,22 @@ class CompiledLigamentSystem(LeafSystem):
 
     # -- computation -------------------------------------------------------------------------
     def _calc_generalized_force(self, context, output):
-        tau = output.get_mutable_value()  # a view of the output vector: the kernel fills it
-        tau[:] = 0.0
+        # The whole per-step Python: one state read, one view of the output vector, one compiled
+        # call on the tables prepared in __init__ (which writes every entry of the output).
         if self._n == 0:
+            output.SetZero()
             return
         st = self._scratch
-        ligament_kernel(self._state_port.Eval(context), self._ints, self._RJ, self._geom, self._flags, self._hints,
-                        st.out_el, st.out_body)
-        tau[self._v0:self._v0 + 6] = st.out_body[12:18]
+        # EvalBasicVector().get_value(): a read-only view of the plant's state output (Eval copies)
+        ligament_step(self._state_port.EvalBasicVector(context).get_value(), self._fpack, self._ipack, self._hints, st.out_el, st.out_body,
+                      output.get_mutable_value())
 
     def _calc_state(self, context, abstract_value):
         st = abstract_value.get_mutable_value()
         if self._n == 0:
             return
         hints = self._hints.copy()
-        ligament_kernel(self._state_port.Eval(context), self._ints, self._RJ, self._geom, self._flags, hints,
-                        st.out_el, st.out_body)
-        st.tau[self._v0:self._v0 + 6] = st.out_body[12:18]
+        ligament_step(self._state_port.EvalBasicVector(context).get_value(), self._fpack, self._ipack, hints, st.out_el, st.out_body, st.tau)
 
     def _make_vector_calc(self, attr):
         def calc(context, output):
@@ -667,5 +723,9 @@ def warm_up() -> None:
     out_el = np.zeros((4, n))
     ligament_kernel(np.zeros(12), np.array([6, 0, 0], dtype=np.int64), np.eye(3), geom, flags,
                     np.full(n, np.nan), out_el, np.zeros(24))
+    fpack, ipack = pack_step_tables(np.array([6, 0, 0], dtype=np.int64), np.eye(3), geom, flags)
+    x = np.zeros(12)
+    x.setflags(write=False)  # the systems pass a read-only view of the state (its own specialisation)
+    ligament_step(x, fpack, ipack, np.full(n, np.nan), out_el, np.zeros(24), np.zeros(6))
     law = np.ascontiguousarray(geom[:, _G_LAW:_G_LAW + 5].T)
     _total_energy(out_el[0], law[0], law[1], law[2], law[3])
