@@ -26,7 +26,7 @@ from knee_drake.model.ligament_set import ligament_set as load_ligament_set  # (
 from knee_drake.paths import SCENARIOS_DIR
 from knee_drake.systems.contact import COMPARTMENTS, PER_COMPARTMENT
 from knee_drake.systems.gait_sensors import KneeLoads
-from knee_drake.systems.gait_servos import KneeFlexionServo
+from knee_drake.systems.gait_servos import KneeFlexionServoDrive
 from knee_drake.systems.knee_muscles import SHORT_RANGE_GAMMA, KneeCocontraction, KneeMuscles
 
 
@@ -45,7 +45,7 @@ class DetailedKnee:
     """The detailed right knee as the ``knee`` of :func:`knee_drake.gait.tracking.run_tracking`
     (same methods as :class:`knee_drake.gait.tracking.RevoluteKnee`): the pelvis marker and a
     central co-contraction (``gait.knee_cocontraction_N``) on spare force inputs, the JCS flexion on
-    an explicit PD servo (:class:`KneeFlexionServo`) towards the recorded knee angle (flexion =
+    an explicit PD servo (:class:`KneeFlexionServoDrive`, Drake primitives) towards the recorded knee angle (flexion =
     −knee_angle_r), the five other knee coordinates free."""
 
     def __init__(self, scenario, gain_scale: float):
@@ -73,9 +73,9 @@ class DetailedKnee:
         ik = names.index("knee_angle_r")
         kp = self.gain_scale * DEFAULT_GAINS["knee"][0]
         ff = (feedforward[0], feedforward[2]) if feedforward is not None and feedforward[2] is not None else None
-        self.servo = builder.AddNamedSystem("knee_flexion_servo", KneeFlexionServo(
-            plant, fb.index["knee_angle_r"][0], fb.index["knee_angle_r"][1], t_sim, -q_grid[:, ik],
-            kp, cfg.knee_servo_kd_over_kp_s * kp, feedforward=ff))
+        self.servo = KneeFlexionServoDrive(  # Drake primitives (the Python KneeFlexionServo's law)
+            builder, plant, fb.index["knee_angle_r"][0], fb.index["knee_angle_r"][1], t_sim, -q_grid[:, ik],
+            kp, cfg.knee_servo_kd_over_kp_s * kp, feedforward=ff)
         builder.Connect(plant.get_state_output_port(), self.servo.get_input_port(0))
         fb.knee.connect_generalized_force(builder, self.servo.get_output_port(0))  # + the compiled ligaments
 
@@ -340,9 +340,9 @@ def add_standing_knee_systems(builder, fb, scenario, pose: dict):
     plant = fb.plant
     kp = cfg.gain_scale * DEFAULT_GAINS["knee"][0]
     tgrid = np.array([0.0, cfg.standing_duration_s + 1.0])
-    servo = builder.AddNamedSystem("knee_flexion_servo", KneeFlexionServo(
-        plant, fb.index["knee_angle_r"][0], fb.index["knee_angle_r"][1], tgrid,
-        -np.full(2, pose["knee_angle_r"]), kp, cfg.knee_servo_kd_over_kp_s * kp))
+    servo = KneeFlexionServoDrive(
+        builder, plant, fb.index["knee_angle_r"][0], fb.index["knee_angle_r"][1], tgrid,
+        -np.full(2, pose["knee_angle_r"]), kp, cfg.knee_servo_kd_over_kp_s * kp)
     builder.Connect(plant.get_state_output_port(), servo.get_input_port(0))
     fb.knee.connect_generalized_force(builder, servo.get_output_port(0))  # + the compiled ligaments
     geom = knee_muscle_geometry(fb)

@@ -124,3 +124,62 @@ class KneeFlexionServo(LeafSystem):
 
     def _calc_torque(self, context, output):
         output.SetFromVector([self.torque(context)])
+
+
+class KneeFlexionServoDrive:
+    """:class:`KneeFlexionServo` as Drake primitives (issue #18: no Python on the stepping path).
+
+    The servo's law tau = -kp (q - f(t)) - kd (v - f'(t)) + ff(t) is affine in the plant state:
+    a ``TrajectoryAffineSystem`` with the constant row [-kp on q, -kd on v] and the offset
+    y1(t) = kp f(t) + kd f'(t). f is the same not-a-knot cubic spline (scipy's ``CubicSpline``);
+    y1 is cubic on each grid interval with a continuous slope kp f' + kd f'' (a C2 spline), so a
+    cubic Hermite through its values and slopes at the grid times reproduces it to round-off; Drake
+    holds it at its end value after ``t_grid[-1]``, as the Python servo clamps its time there
+    (before ``t_grid[0]``, where no run starts, Drake holds and the Python servo extrapolates). The
+    feed-forward (times s, torque N·m), linearly interpolated and held at its ends like ``np.interp``,
+    is a ``FirstOrderHold`` trajectory source summed by an ``Adder``; a ``MatrixGain`` places the
+    torque (N·m) on the flexion velocity ``iv`` of the plant's generalized force.
+    Same ports as the Python servo: ``get_input_port(0)`` (plant state), ``get_output_port(0)``
+    (generalized force, nv), ``get_output_port(1)`` (torque, 1). Gains in N·m/rad, N·m·s/rad."""
+
+    def __init__(self, builder, plant, iq, iv, t_grid, flexion, kp, kd, feedforward=None,
+                 name: str = "knee_flexion_servo"):
+        from pydrake.systems.primitives import Adder, MatrixGain, TrajectoryAffineSystem, TrajectorySource
+        from pydrake.trajectories import PiecewisePolynomial
+
+        nq, nv = plant.num_positions(), plant.num_velocities()
+        nx = nq + nv
+        t_grid = np.asarray(t_grid, dtype=float)
+        f = CubicSpline(t_grid, np.asarray(flexion, dtype=float))
+        df, d2f = f.derivative(), f.derivative(2)
+        kp, kd = float(kp), float(kd)
+        y1 = (kp * f(t_grid) + kd * df(t_grid)).reshape(1, -1)
+        y1_dot = (kp * df(t_grid) + kd * d2f(t_grid)).reshape(1, -1)
+        D = np.zeros((1, nx))
+        D[0, iq] = -kp
+        D[0, nq + iv] = -kd
+        const = lambda m, n: PiecewisePolynomial(np.zeros((m, n)))  # noqa: E731
+        self.pd = builder.AddNamedSystem(name, TrajectoryAffineSystem(
+            const(0, 0), const(0, nx), const(0, 1), const(1, 0), PiecewisePolynomial(D),
+            PiecewisePolynomial.CubicHermite(t_grid, y1, y1_dot), 0.0))
+        torque = self.pd.get_output_port()
+        self.feedforward = None
+        if feedforward is not None:
+            t_ff, v_ff = (np.asarray(a, dtype=float) for a in feedforward)
+            self.feedforward = builder.AddNamedSystem(f"{name}_feedforward", TrajectorySource(
+                PiecewisePolynomial.FirstOrderHold(t_ff, v_ff.reshape(1, -1))))
+            adder = builder.AddNamedSystem(f"{name}_sum", Adder(2, 1))
+            builder.Connect(torque, adder.get_input_port(0))
+            builder.Connect(self.feedforward.get_output_port(), adder.get_input_port(1))
+            torque = adder.get_output_port()
+        place = np.zeros((nv, 1))
+        place[iv, 0] = 1.0
+        self.spread = builder.AddNamedSystem(f"{name}_generalized_force", MatrixGain(place))
+        builder.Connect(torque, self.spread.get_input_port())
+        self._torque = torque
+
+    def get_input_port(self, index: int = 0):
+        return self.pd.get_input_port()
+
+    def get_output_port(self, index: int):
+        return self.spread.get_output_port() if index == 0 else self._torque
