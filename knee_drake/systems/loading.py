@@ -9,6 +9,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import math
+
+import numba
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
@@ -85,6 +88,54 @@ class FlexionDriver(LeafSystem):
         output.SetFromVector([self.torque(context)])
 
 
+@numba.njit(cache=True)
+def _hand_generalized_force(x, t, ints, consts, fk, tk, tau):
+    """The hand load of :class:`TibialLoad` as the plant's generalized force ``tau`` (nv, written
+    whole; nonzero on the knee joint only), from the plant state ``x`` at time ``t`` (s). The femur
+    is welded, the knee an RpyFloatingJoint femur -> tibia with both frames rotated by RJ (as
+    :mod:`knee_drake.systems.ligament_kernel`, whose mapping this is): the joint's generalized force
+    is [torque about the tibia origin, force] on the tibia, in the femur frame, rotated by RJ^T.
+    ``ints`` = [q0, v0]; ``consts`` = load point (m), direction, torque axis (tibia frame), weight
+    support force (N, femur frame), tibia COM (m, tibia frame), RJ (9, row-major); ``fk``/``tk`` =
+    knot times (s) and values (N / N·m) of the force / torque profiles (np.interp: held at the ends)."""
+    q0, v0 = ints[0], ints[1]
+    r_, p_, y_ = x[q0], x[q0 + 1], x[q0 + 2]
+    cr, sr, cp, sp, cy, sy = math.cos(r_), math.sin(r_), math.cos(p_), math.sin(p_), math.cos(y_), math.sin(y_)
+    M = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],  # Drake RollPitchYaw
+                  [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                  [-sp, cp * sr, cp * cr]])
+    RJ = consts[15:24].reshape(3, 3)
+    R = np.zeros((3, 3))  # R_FT = RJ M RJ^T (3x3 products by hand: numba's @ calls BLAS)
+    RM = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            RM[i, j] = RJ[i, 0] * M[0, j] + RJ[i, 1] * M[1, j] + RJ[i, 2] * M[2, j]
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = RM[i, 0] * RJ[j, 0] + RM[i, 1] * RJ[j, 1] + RM[i, 2] * RJ[j, 2]
+    f_mag = np.interp(t, fk[0], fk[1])
+    t_mag = np.interp(t, tk[0], tk[1])
+    p, d, a, w, com = consts[0:3], consts[3:6], consts[6:9], consts[9:12], consts[12:15]
+    # tibia frame: force and torque about the tibia origin
+    fT = f_mag * d
+    mT = np.array([p[1] * fT[2] - p[2] * fT[1], p[2] * fT[0] - p[0] * fT[2], p[0] * fT[1] - p[1] * fT[0]]) + t_mag * a
+    wrench = np.zeros(6)  # femur frame: torque, force
+    for i in range(3):
+        wrench[i] = R[i, 0] * mT[0] + R[i, 1] * mT[1] + R[i, 2] * mT[2]
+        wrench[3 + i] = R[i, 0] * fT[0] + R[i, 1] * fT[1] + R[i, 2] * fT[2] + w[i]
+    c = np.array([R[0, 0] * com[0] + R[0, 1] * com[1] + R[0, 2] * com[2],
+                  R[1, 0] * com[0] + R[1, 1] * com[1] + R[1, 2] * com[2],
+                  R[2, 0] * com[0] + R[2, 1] * com[1] + R[2, 2] * com[2]])
+    wrench[0] += c[1] * w[2] - c[2] * w[1]
+    wrench[1] += c[2] * w[0] - c[0] * w[2]
+    wrench[2] += c[0] * w[1] - c[1] * w[0]
+    for k in range(len(tau)):
+        tau[k] = 0.0
+    for k in range(3):
+        tau[v0 + k] = RJ[0, k] * wrench[0] + RJ[1, k] * wrench[1] + RJ[2, k] * wrench[2]
+        tau[v0 + 3 + k] = RJ[0, k] * wrench[3] + RJ[1, k] * wrench[4] + RJ[2, k] * wrench[5]
+
+
 class LoadProfile:
     """Piecewise-linear magnitude of a load over time: ``knots`` = [(t_s, value), ...] with
     increasing times; constant before the first and after the last knot."""
@@ -117,7 +168,7 @@ class TibialLoad(LeafSystem):
 
     def __init__(self, plant, tibia, point_T_m, direction_T=(1.0, 0.0, 0.0),
                  force_profile=None, torque_profile=None, axis_T=(0.0, 1.0, 0.0),
-                 weight_support: bool = False):
+                 weight_support: bool = False, knee_joint=None, femur=None):
         super().__init__()
         from pydrake.common.value import AbstractValue
         from pydrake.multibody.math import SpatialForce
@@ -148,9 +199,61 @@ class TibialLoad(LeafSystem):
             w.F_Bq_W = SpatialForce(np.zeros(3), self._weight)
             self._weight_force = w
         self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
-        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-                                       self._calc_forces)
+        self.compiled = knee_joint is not None and self._compiled_tables(plant, tibia, knee_joint, femur,
+                                                                          force_profile, torque_profile)
+        if self.compiled:
+            # The hand as the knee joint's generalized force, compiled from the plant state: one
+            # compiled call per step, no pose objects (see _hand_generalized_force). The spatial
+            # output stays for the force multiplexer's reserved input: empty, computed once.
+            self._state = self.DeclareVectorInputPort("state", plant.num_positions() + plant.num_velocities())
+            self.DeclareVectorOutputPort("generalized_force", plant.num_velocities(), self._calc_generalized_force,
+                                         prerequisites_of_calc={self.time_ticket(), self._state.ticket()})
+            self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+                                           lambda context, output: output.set_value([]),
+                                           prerequisites_of_calc={self.nothing_ticket()})
+        else:
+            self.DeclareAbstractOutputPort("spatial_forces",
+                                           lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+                                           self._calc_forces)
         self.DeclareVectorOutputPort("load", 5, self._calc_load)
+
+    def _compiled_tables(self, plant, tibia, joint, femur, force_profile, torque_profile) -> bool:
+        """The constant tables of the compiled path, or False when it does not apply: it needs the
+        knee joint from the welded femur to the tibia (then the hand's generalized force lives on
+        the joint's six velocities only) and piecewise-linear profiles (:class:`LoadProfile`)."""
+        from pydrake.multibody.tree import WeldJoint
+
+        from knee_drake.model.kinematics import JCS_FRAME_ROTATION
+
+        profiles = [p if p is not None else LoadProfile([(0.0, 0.0)]) for p in (force_profile, torque_profile)]
+        if femur is None or not all(isinstance(p, LoadProfile) for p in profiles):
+            return False
+        if joint.child_body().index() != tibia.index() or joint.parent_body().index() != femur.index():
+            return False
+        welded = any(isinstance(plant.get_joint(j), WeldJoint) and plant.get_joint(j).child_body().index() == femur.index()
+                     and plant.get_joint(j).parent_body().index() == plant.world_body().index()
+                     for j in plant.GetJointIndices())
+        if not welded:
+            return False
+        ctx = plant.CreateDefaultContext()
+        R_FW = femur.EvalPoseInWorld(ctx).rotation().matrix().T  # constant: the femur is welded
+        weight_F = np.zeros(3) if self._weight is None else R_FW @ self._weight
+        com = self._com_T if self._weight is not None else np.zeros(3)
+        RJ = np.ascontiguousarray(JCS_FRAME_ROTATION.matrix())
+        self._consts = np.ascontiguousarray(np.concatenate(
+            [self._point, self._direction, self._axis, weight_F, com, RJ.reshape(9)]))
+        self._ints = np.array([joint.position_start(), joint.velocity_start()], dtype=np.int64)
+        self._fk = np.ascontiguousarray(np.vstack([profiles[0]._t, profiles[0]._v]))
+        self._tk = np.ascontiguousarray(np.vstack([profiles[1]._t, profiles[1]._v]))
+        return True
+
+    def get_state_input_port(self):
+        """The plant state input of the compiled path (``knee_joint`` given)."""
+        return self._state
+
+    def _calc_generalized_force(self, context, output):
+        _hand_generalized_force(self._state.EvalBasicVector(context).get_value(), context.get_time(), self._ints,
+                                self._consts, self._fk, self._tk, output.get_mutable_value())
 
     def get_body_poses_input_port(self):
         return self._poses
