@@ -10,7 +10,7 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import FixedOffsetFrame, LinearBushingRollPitchYaw
 
-from knee_drake.systems.loading import TibialLoad
+from knee_drake.systems.loading import TibialLoad, _servo_generalized_force, servo_error
 
 
 #: Foot hold: the ankle's distance below the knee over the tibia COM's, from the repository's
@@ -110,9 +110,11 @@ class DisplacementDrawer(TibialLoad):
 
     def __init__(self, plant, tibia, point_T_m, period_s: float, sign: float = 1.0,
                  kp=SERVO_KP_N_PER_M, kd=SERVO_KD_N_S_PER_M, integral_time_s=SERVO_INTEGRAL_TIME_S,
-                 weight_support: bool = False):
+                 weight_support: bool = False, knee_joint=None, femur=None):
         # weight_support as in TibialLoad: the same rig as the force test it is compared with.
-        super().__init__(plant, tibia, point_T_m, weight_support=weight_support)
+        # knee_joint/femur as in TibialLoad: the compiled path (generalized_force output, state input;
+        # the servo's force and its integral's update compiled from the plant state).
+        super().__init__(plant, tibia, point_T_m, weight_support=weight_support, knee_joint=knee_joint, femur=femur)
         from pydrake.common.value import AbstractValue
         from pydrake.multibody.math import SpatialVelocity
         from pydrake.systems.framework import BasicVector
@@ -122,6 +124,7 @@ class DisplacementDrawer(TibialLoad):
         self._sign = float(sign)
         self._kp, self._kd, self._ki = float(kp), float(kd), float(kp) / float(integral_time_s)
         self._dt = float(period_s)
+        self._gains = np.array([self._kp, self._kd])
         self._velocities = self.DeclareAbstractInputPort(
             "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
         # [integral of the error (N)]
@@ -177,9 +180,23 @@ class DisplacementDrawer(TibialLoad):
         return self._error(context)[2]
 
     def _update(self, context, discrete_state):
+        if self.compiled:
+            prm = context.get_numeric_parameter(0).get_value()
+            i = 0.0
+            if prm[0] >= 0.5:
+                target, d, _ = servo_error(self._state.EvalBasicVector(context).get_value(), context.get_time(),
+                                           self._ints, self._consts, prm)
+                i = context.get_discrete_state(0).get_value()[0] + self._ki * self._dt * (target - d)
+            discrete_state.get_mutable_vector(0).SetAtIndex(0, i)
+            return
         on, target, d, _, _, _ = self._error(context)
         i = context.get_discrete_state(0).get_value()[0]
         discrete_state.get_mutable_vector(0).SetFromVector([i + self._ki * self._dt * (target - d) if on else 0.0])
+
+    def _calc_generalized_force(self, context, output):
+        _servo_generalized_force(self._state.EvalBasicVector(context).get_value(), context.get_time(), self._ints,
+                                 self._consts, context.get_numeric_parameter(0).get_value(), self._gains,
+                                 context.get_discrete_state(0).get_value()[0], output.get_mutable_value())
 
     def _hand(self, context):
         on, target, d, v, n, X_WT = self._error(context)

@@ -89,51 +89,121 @@ class FlexionDriver(LeafSystem):
 
 
 @numba.njit(cache=True)
-def _hand_generalized_force(x, t, ints, consts, fk, tk, tau):
-    """The hand load of :class:`TibialLoad` as the plant's generalized force ``tau`` (nv, written
-    whole; nonzero on the knee joint only), from the plant state ``x`` at time ``t`` (s). The femur
-    is welded, the knee an RpyFloatingJoint femur -> tibia with both frames rotated by RJ (as
-    :mod:`knee_drake.systems.ligament_kernel`, whose mapping this is): the joint's generalized force
-    is [torque about the tibia origin, force] on the tibia, in the femur frame, rotated by RJ^T.
-    ``ints`` = [q0, v0]; ``consts`` = load point (m), direction, torque axis (tibia frame), weight
-    support force (N, femur frame), tibia COM (m, tibia frame), RJ (9, row-major); ``fk``/``tk`` =
-    knot times (s) and values (N / N·m) of the force / torque profiles (np.interp: held at the ends)."""
-    q0, v0 = ints[0], ints[1]
+def tibia_pose_in_femur(x, q0, RJ):
+    """(R_FT (3,3), p_FT (3) m): the tibia body's pose in the femur body's frame from the knee
+    joint's six positions ``x[q0:q0+6]`` (an RpyFloatingJoint whose frames are both rotated by
+    ``RJ`` from their bodies, no offset; as :mod:`knee_drake.systems.ligament_kernel`)."""
     r_, p_, y_ = x[q0], x[q0 + 1], x[q0 + 2]
     cr, sr, cp, sp, cy, sy = math.cos(r_), math.sin(r_), math.cos(p_), math.sin(p_), math.cos(y_), math.sin(y_)
     M = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],  # Drake RollPitchYaw
                   [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
                   [-sp, cp * sr, cp * cr]])
-    RJ = consts[15:24].reshape(3, 3)
-    R = np.zeros((3, 3))  # R_FT = RJ M RJ^T (3x3 products by hand: numba's @ calls BLAS)
-    RM = np.zeros((3, 3))
+    RM = np.zeros((3, 3))  # R_FT = RJ M RJ^T (3x3 products by hand: numba's @ calls BLAS)
+    R = np.zeros((3, 3))
     for i in range(3):
         for j in range(3):
             RM[i, j] = RJ[i, 0] * M[0, j] + RJ[i, 1] * M[1, j] + RJ[i, 2] * M[2, j]
     for i in range(3):
         for j in range(3):
             R[i, j] = RM[i, 0] * RJ[j, 0] + RM[i, 1] * RJ[j, 1] + RM[i, 2] * RJ[j, 2]
-    f_mag = np.interp(t, fk[0], fk[1])
-    t_mag = np.interp(t, tk[0], tk[1])
-    p, d, a, w, com = consts[0:3], consts[3:6], consts[6:9], consts[9:12], consts[12:15]
-    # tibia frame: force and torque about the tibia origin
-    fT = f_mag * d
-    mT = np.array([p[1] * fT[2] - p[2] * fT[1], p[2] * fT[0] - p[0] * fT[2], p[0] * fT[1] - p[1] * fT[0]]) + t_mag * a
-    wrench = np.zeros(6)  # femur frame: torque, force
+    t = np.zeros(3)
     for i in range(3):
-        wrench[i] = R[i, 0] * mT[0] + R[i, 1] * mT[1] + R[i, 2] * mT[2]
-        wrench[3 + i] = R[i, 0] * fT[0] + R[i, 1] * fT[1] + R[i, 2] * fT[2] + w[i]
-    c = np.array([R[0, 0] * com[0] + R[0, 1] * com[1] + R[0, 2] * com[2],
-                  R[1, 0] * com[0] + R[1, 1] * com[1] + R[1, 2] * com[2],
-                  R[2, 0] * com[0] + R[2, 1] * com[1] + R[2, 2] * com[2]])
-    wrench[0] += c[1] * w[2] - c[2] * w[1]
-    wrench[1] += c[2] * w[0] - c[0] * w[2]
-    wrench[2] += c[0] * w[1] - c[1] * w[0]
+        t[i] = RJ[i, 0] * x[q0 + 3] + RJ[i, 1] * x[q0 + 4] + RJ[i, 2] * x[q0 + 5]
+    return R, t
+
+
+@numba.njit(cache=True)
+def _cross(a, b):
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+@numba.njit(cache=True)
+def _mv(R, v):
+    return np.array([R[0, 0] * v[0] + R[0, 1] * v[1] + R[0, 2] * v[2],
+                     R[1, 0] * v[0] + R[1, 1] * v[1] + R[1, 2] * v[2],
+                     R[2, 0] * v[0] + R[2, 1] * v[1] + R[2, 2] * v[2]])
+
+
+@numba.njit(cache=True)
+def _mtv(R, v):
+    return np.array([R[0, 0] * v[0] + R[1, 0] * v[1] + R[2, 0] * v[2],
+                     R[0, 1] * v[0] + R[1, 1] * v[1] + R[2, 1] * v[2],
+                     R[0, 2] * v[0] + R[1, 2] * v[1] + R[2, 2] * v[2]])
+
+
+@numba.njit(cache=True)
+def _write_knee_tau(R, RJ, torque_F, force_F, weight_F, com_T, v0, tau):
+    """``tau`` (nv, written whole) = the knee joint's generalized force of a wrench on the tibia
+    (torque about the tibia origin, force; femur frame) plus the weight support ``weight_F`` (N,
+    femur frame) at the tibia COM ``com_T`` (m, tibia frame); R = R_FT. The joint's generalized
+    force is [torque, force] in the femur frame rotated by RJ^T (the ligament kernel's mapping)."""
+    c = _mv(R, com_T)
+    m = torque_F + _cross(c, weight_F)
+    f = force_F + weight_F
     for k in range(len(tau)):
         tau[k] = 0.0
     for k in range(3):
-        tau[v0 + k] = RJ[0, k] * wrench[0] + RJ[1, k] * wrench[1] + RJ[2, k] * wrench[2]
-        tau[v0 + 3 + k] = RJ[0, k] * wrench[3] + RJ[1, k] * wrench[4] + RJ[2, k] * wrench[5]
+        tau[v0 + k] = RJ[0, k] * m[0] + RJ[1, k] * m[1] + RJ[2, k] * m[2]
+        tau[v0 + 3 + k] = RJ[0, k] * f[0] + RJ[1, k] * f[1] + RJ[2, k] * f[2]
+
+
+#: Layout of the compiled hands' ``consts``: load point (tibia frame, m), direction, torque axis
+#: (tibia frame), weight support force (N, femur frame), tibia COM (m, tibia frame), RJ (9),
+#: R_WF (9), p_WF (3, m); ``ints`` = [q0, v0, nq].
+_C_P, _C_D, _C_A, _C_W, _C_COM, _C_RJ, _C_RWF, _C_PWF, _C_N = 0, 3, 6, 9, 12, 15, 24, 33, 36
+
+
+@numba.njit(cache=True)
+def _hand_generalized_force(x, t, ints, consts, fk, tk, tau):
+    """The hand load of :class:`TibialLoad` as the plant's generalized force ``tau`` (nv, written
+    whole; nonzero on the knee joint only) from the plant state ``x`` at time ``t`` (s), the femur
+    welded. ``consts``/``ints`` as ``_C_*``; ``fk``/``tk`` = knot times (s) and values (N / N·m)
+    of the force / torque profiles (np.interp: held at the ends, as :class:`LoadProfile`)."""
+    RJ = consts[_C_RJ:_C_RJ + 9].reshape(3, 3)
+    R, _ = tibia_pose_in_femur(x, ints[0], RJ)
+    f_mag = np.interp(t, fk[0], fk[1])
+    t_mag = np.interp(t, tk[0], tk[1])
+    fT = f_mag * consts[_C_D:_C_D + 3]
+    mT = _cross(consts[_C_P:_C_P + 3], fT) + t_mag * consts[_C_A:_C_A + 3]
+    _write_knee_tau(R, RJ, _mv(R, mT), _mv(R, fT), consts[_C_W:_C_W + 3], consts[_C_COM:_C_COM + 3], ints[1], tau)
+
+
+@numba.njit(cache=True)
+def servo_error(x, t, ints, consts, prm):
+    """The displacement servo's (target m, displacement m, point velocity along the direction m/s)
+    from the plant state (systems.drawer_rig.DisplacementDrawer; ``prm`` its numeric parameter)."""
+    q0, v0, nq = ints[0], ints[1], ints[2]
+    RJ = consts[_C_RJ:_C_RJ + 9].reshape(3, 3)
+    R_WF = consts[_C_RWF:_C_RWF + 9].reshape(3, 3)
+    R, tF = tibia_pose_in_femur(x, q0, RJ)
+    rF = _mv(R, consts[_C_P:_C_P + 3])
+    pW = consts[_C_PWF:_C_PWF + 3] + _mv(R_WF, tF + rF)
+    n = prm[4:7]
+    d = n[0] * (pW[0] - prm[1]) + n[1] * (pW[1] - prm[2]) + n[2] * (pW[2] - prm[3])
+    w = _mv(RJ, x[nq + v0:nq + v0 + 3])
+    vt = _mv(RJ, x[nq + v0 + 3:nq + v0 + 6])
+    vW = _mv(R_WF, vt + _cross(w, rF))
+    v = n[0] * vW[0] + n[1] * vW[1] + n[2] * vW[2]
+    d0, d1, t0, t1 = prm[7], prm[8], prm[9], prm[10]
+    target = d0 + (d1 - d0) * min(1.0, max(0.0, (t - t0) / (t1 - t0))) if t1 > t0 else d1
+    return target, d, v
+
+
+@numba.njit(cache=True)
+def _servo_generalized_force(x, t, ints, consts, prm, gains, integral, tau):
+    """The displacement servo's force (kp (target - d) - kd v + integral, N, along the world
+    direction n at the load point) as the plant's generalized force ``tau`` (and the weight
+    support); zero force while not engaged. ``gains`` = [kp N/m, kd N·s/m]."""
+    RJ = consts[_C_RJ:_C_RJ + 9].reshape(3, 3)
+    R, _ = tibia_pose_in_femur(x, ints[0], RJ)
+    fF = np.zeros(3)
+    mF = np.zeros(3)
+    if prm[0] >= 0.5:
+        target, d, v = servo_error(x, t, ints, consts, prm)
+        f_mag = gains[0] * (target - d) - gains[1] * v + integral
+        fF = f_mag * _mtv(consts[_C_RWF:_C_RWF + 9].reshape(3, 3), prm[4:7])
+        mF = _cross(_mv(R, consts[_C_P:_C_P + 3]), fF)
+    _write_knee_tau(R, RJ, mF, fF, consts[_C_W:_C_W + 3], consts[_C_COM:_C_COM + 3], ints[1], tau)
 
 
 class LoadProfile:
@@ -206,8 +276,10 @@ class TibialLoad(LeafSystem):
             # compiled call per step, no pose objects (see _hand_generalized_force). The spatial
             # output stays for the force multiplexer's reserved input: empty, computed once.
             self._state = self.DeclareVectorInputPort("state", plant.num_positions() + plant.num_velocities())
+            # (a subclass's discrete state and parameters too: DisplacementDrawer's servo)
             self.DeclareVectorOutputPort("generalized_force", plant.num_velocities(), self._calc_generalized_force,
-                                         prerequisites_of_calc={self.time_ticket(), self._state.ticket()})
+                                         prerequisites_of_calc={self.time_ticket(), self._state.ticket(),
+                                                                self.xd_ticket(), self.all_parameters_ticket()})
             self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
                                            lambda context, output: output.set_value([]),
                                            prerequisites_of_calc={self.nothing_ticket()})
@@ -240,9 +312,12 @@ class TibialLoad(LeafSystem):
         weight_F = np.zeros(3) if self._weight is None else R_FW @ self._weight
         com = self._com_T if self._weight is not None else np.zeros(3)
         RJ = np.ascontiguousarray(JCS_FRAME_ROTATION.matrix())
+        X_WF = femur.EvalPoseInWorld(ctx)
         self._consts = np.ascontiguousarray(np.concatenate(
-            [self._point, self._direction, self._axis, weight_F, com, RJ.reshape(9)]))
-        self._ints = np.array([joint.position_start(), joint.velocity_start()], dtype=np.int64)
+            [self._point, self._direction, self._axis, weight_F, com, RJ.reshape(9),
+             X_WF.rotation().matrix().reshape(9), X_WF.translation()]))
+        assert len(self._consts) == _C_N
+        self._ints = np.array([joint.position_start(), joint.velocity_start(), plant.num_positions()], dtype=np.int64)
         self._fk = np.ascontiguousarray(np.vstack([profiles[0]._t, profiles[0]._v]))
         self._tk = np.ascontiguousarray(np.vstack([profiles[1]._t, profiles[1]._v]))
         return True

@@ -99,22 +99,22 @@ def build(run: SubtestRun) -> None:
     def extra(builder, knee):
         point = (np.asarray(cfg.load_point_mm, dtype=float) * 1e-3 if cfg.load_point_mm
                  else tuberosity_point_m(knee.anatomy))
+        # With the compiled ligaments the hand is compiled too (the knee joint's generalized force)
+        compiled = knee.generalized_force_source is not None
+        joint = dict(knee_joint=knee.joint, femur=knee.femur) if compiled else {}
         if displacement:  # sequential sectioning: the servo drives the load point to d0
             load = builder.AddNamedSystem("tibial_load", DisplacementDrawer(
                 knee.plant, knee.tibia, point, knee.plant.time_step(), sign=pr["sign"],
-                weight_support=cfg.support_limb_weight))
+                weight_support=cfg.support_limb_weight, **joint))
             builder.Connect(knee.plant.get_body_spatial_velocities_output_port(),
                             load.get_body_spatial_velocities_input_port())
         else:
-            # With the compiled ligaments the hand is compiled too (the knee joint's generalized force)
-            compiled = knee.generalized_force_source is not None
             load = builder.AddNamedSystem("tibial_load", TibialLoad(
                 knee.plant, knee.tibia, point, direction_T=(1.0, 0.0, 0.0), force_profile=pr["force"],
-                torque_profile=pr["torque"], weight_support=cfg.support_limb_weight,
-                knee_joint=knee.joint if compiled else None, femur=knee.femur if compiled else None))
-            if load.compiled:
-                builder.Connect(knee.plant.get_state_output_port(), load.get_state_input_port())
-                knee.connect_generalized_force(builder, load.GetOutputPort("generalized_force"))
+                torque_profile=pr["torque"], weight_support=cfg.support_limb_weight, **joint))
+        if load.compiled:
+            builder.Connect(knee.plant.get_state_output_port(), load.get_state_input_port())
+            knee.connect_generalized_force(builder, load.GetOutputPort("generalized_force"))
         builder.Connect(knee.plant.get_body_poses_output_port(), load.get_body_poses_input_port())
         builder.Connect(load.GetOutputPort("spatial_forces"), knee.spare_force_inputs[0])
         handles["load"] = load
