@@ -81,7 +81,7 @@ def osim_child(job_path: str) -> dict:
         rows.append([s.getTime()] + q + [pr.get(0), pr.get(1), pr.get(2)])
 
     rows = []
-    wall = 0.0
+    wall = cpu = 0.0
     steps = 0
     settle, duration = job["settle_time_s"], job["duration_s"]
     for phase, (t_end, locked) in enumerate(((settle, True), (settle + duration, False))):
@@ -97,16 +97,17 @@ def osim_child(job_path: str) -> dict:
             record(state, rows)
         n = int(round((t_end - t) / SAMPLE_S))
         for k in range(1, n + 1):
-            w = time.perf_counter()
+            w, c = time.perf_counter(), time.process_time()
             state = manager.integrate(t + k * SAMPLE_S)
             wall += time.perf_counter() - w
+            cpu += time.process_time() - c
             record(state, rows)
         try:
             steps += int(manager.getIntegrator().getNumStepsTaken())
         except Exception:
             pass
         state = osim.State(state)
-    return {"wall_s": wall, "rows": rows, "checks": checks, "opensim_version": osim.__version__, "steps": steps}
+    return {"wall_s": wall, "cpu_s": cpu, "rows": rows, "checks": checks, "opensim_version": osim.__version__, "steps": steps}
 
 
 # ---------------------------------------------------------------------------
@@ -131,26 +132,28 @@ def drake_run(scenario_path: Path) -> dict:
     if scenario.passive_flexion.mode != "gravity":
         raise SystemExit("opensim_comparison: needs a gravity-mode passive_flexion scenario")
     # Wall time of the stepping itself (the two simulate phases), best of 3.
-    timing = {"simulate_wall_s": 0.0}
+    timing = {"simulate_wall_s": 0.0, "simulate_cpu_s": 0.0}
     original = simulation.simulate
 
     def timed(*a, **k):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = original(*a, **k)
         timing["simulate_wall_s"] += time.perf_counter() - t
+        timing["simulate_cpu_s"] += time.process_time() - c
         return out
 
     import knee_drake.experiments.passive_flexion as pf
 
     pf.simulate = timed
-    best, result = None, None
+    best, result, best_cpu = None, None, float("inf")
     for _ in range(3):
-        timing["simulate_wall_s"] = 0.0
+        timing["simulate_wall_s"] = timing["simulate_cpu_s"] = 0.0
         t = time.perf_counter()
         result = get_experiment(scenario.experiment)(scenario)
         total = time.perf_counter() - t
         if best is None or timing["simulate_wall_s"] < best[0]:
             best = (timing["simulate_wall_s"], total)
+        best_cpu = min(best_cpu, timing["simulate_cpu_s"])
     pf.simulate = original
     # The 0° equilibrium pose (phase 1 alone).
     schedule, _ = schedule_for(scenario.passive_flexion)
@@ -172,7 +175,7 @@ def drake_run(scenario_path: Path) -> dict:
         Xc = sim.knee.X_FT(ctx)
         check_q.append(q.tolist())
         check_X.append({"R": Xc.rotation().matrix().tolist(), "p": Xc.translation().tolist()})
-    return {"scenario": scenario, "table": result.timeseries, "simulate_wall_s": best[0], "experiment_wall_s": best[1],
+    return {"scenario": scenario, "table": result.timeseries, "simulate_wall_s": best[0], "simulate_cpu_s": best_cpu, "experiment_wall_s": best[1],
             "q0": [float(v) for v in q0], "check_q": check_q, "check_X_FT": check_X,
             "reference_point_m": sim.knee.anatomy.reference_point_m.tolist(),
             "time_step_s": scenario.plant_config.time_step}
@@ -280,6 +283,8 @@ def main(argv=None) -> int:
         "drake_simulate_wall_s": d["simulate_wall_s"], "drake_experiment_wall_s": d["experiment_wall_s"],
         "opensim_integrate_wall_s": o["wall_s"], "opensim_process_wall_s": child_total,
         "wall_ratio_opensim_over_drake": o["wall_s"] / d["simulate_wall_s"],
+        "drake_simulate_cpu_s": d["simulate_cpu_s"], "opensim_integrate_cpu_s": o.get("cpu_s"),
+        "cpu_ratio_opensim_over_drake": o["cpu_s"] / d["simulate_cpu_s"] if o.get("cpu_s") else None,
         "drake_rtf": sim_time / d["simulate_wall_s"], "opensim_rtf": sim_time / o["wall_s"],
         "convention_check": o["checks"],
         "max_diff": {"flexion_vs_time_deg": float(np.max(np.abs(f_o - dt["flexion_deg"])[both])),
@@ -295,7 +300,7 @@ def main(argv=None) -> int:
     }
     (out / "opensim_comparison.json").write_text(json.dumps(res, indent=2))
     write_markdown(res, out / "opensim_comparison.md")
-    print(json.dumps({k: res[k] for k in ("wall_ratio_opensim_over_drake", "max_diff")}, indent=1), file=sys.stderr)
+    print(json.dumps({k: res[k] for k in ("wall_ratio_opensim_over_drake", "cpu_ratio_opensim_over_drake", "max_diff")}, indent=1), file=sys.stderr)
     return 0
 
 
@@ -317,7 +322,10 @@ def write_markdown(r: dict, path: Path) -> None:
         "| | simulated (s) | wall (s) | real-time factor |", "|---|---:|---:|---:|",
         f"| Drake (knee_drake, the experiment's two simulate phases, best of 3) | {r['simulated_s']:.2f} | {r['drake_simulate_wall_s']:.2f} | {r['drake_rtf']:.2f} |",
         f"| OpenSim (Manager.integrate, one run) | {r['simulated_s']:.2f} | {r['opensim_integrate_wall_s']:.2f} | {r['opensim_rtf']:.2f} |",
-        "", f"OpenSim / Drake wall-time ratio: **{r['wall_ratio_opensim_over_drake']:.2f}**.", "",
+        "", f"OpenSim / Drake wall-time ratio: **{r['wall_ratio_opensim_over_drake']:.2f}**"
+        + (f"; process CPU time ratio (the machine is shared: the stable one): **{r['cpu_ratio_opensim_over_drake']:.2f}** "
+           f"(OpenSim {r['opensim_integrate_cpu_s']:.2f} s, Drake best of 3 {r['drake_simulate_cpu_s']:.2f} s)"
+           if r.get("cpu_ratio_opensim_over_drake") else "") + ".", "",
         "## Agreement (first fall 0→peak)", "",
         "| quantity | max |OpenSim − Drake| |", "|---|---:|",
         f"| flexion vs time (deg) | {m['flexion_vs_time_deg']:.2f} |",
