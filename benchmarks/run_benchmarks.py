@@ -61,11 +61,12 @@ class _SimulateRecorder:
         def advance_to(simulator, boundary_time, *args, **kwargs):
             t0 = simulator.get_context().get_time()
             n0 = simulator.get_num_steps_taken()
-            w = time.perf_counter()
+            w, c = time.perf_counter(), time.process_time()
             try:
                 return original(simulator, boundary_time, *args, **kwargs)
             finally:
                 recorder.wall_s += time.perf_counter() - w
+                recorder.cpu_s += time.process_time() - c
                 recorder.sim_s += simulator.get_context().get_time() - t0
                 recorder.steps += simulator.get_num_steps_taken() - n0
                 recorder.calls += 1
@@ -74,6 +75,7 @@ class _SimulateRecorder:
 
     def reset(self):
         self.wall_s = 0.0
+        self.cpu_s = 0.0
         self.sim_s = 0.0
         self.steps = 0
         self.discrete_updates = 0
@@ -188,7 +190,8 @@ def child_main(path: str, repeat: int) -> dict:
         c = time.process_time()
         run(scenario)
         wall = time.perf_counter() - t
-        return {"wall_s": wall, "cpu_s": time.process_time() - c, "simulate_wall_s": recorder.wall_s, "sim_s": recorder.sim_s,
+        return {"wall_s": wall, "cpu_s": time.process_time() - c, "simulate_wall_s": recorder.wall_s,
+                "simulate_cpu_s": recorder.cpu_s, "sim_s": recorder.sim_s,
                 "steps": recorder.steps, "discrete_updates": recorder.discrete_updates,
                 "simulate_calls": recorder.calls}
 
@@ -204,6 +207,8 @@ def child_main(path: str, repeat: int) -> dict:
     out["rtf"] = best["sim_s"] / best["wall_s"] if best["wall_s"] > 0 else None
     out["rtf_simulate"] = best["sim_s"] / out["simulate_wall_s"] if out["simulate_wall_s"] > 0 else None
     out["us_per_step"] = 1e6 * out["simulate_wall_s"] / out["steps"] if out["steps"] else None
+    out["simulate_cpu_s"] = min(r["simulate_cpu_s"] for r in runs)
+    out["us_per_step_cpu"] = 1e6 * out["simulate_cpu_s"] / out["steps"] if out["steps"] else None
     # Force-system cost: plant alone vs plant + ligaments, same simulated time.
     sim_time = best["sim_s"] or 1.0
     try:
@@ -286,11 +291,12 @@ def write_markdown(results: list[dict], machine: dict, path: Path, repeat: int, 
              "(a shared machine: other jobs inflate wall times; best-of-N reduces, not removes, that noise)", "",
              "## Scenarios", "",
              "| scenario | experiment | time step / scheme | runs | sim time (s) | wall (s) | real-time factor | CPU (s) | RTF on CPU | "
-             "steps | µs/step | simulate wall (s) | peak RSS (MB) | bare plant (s) | plant + empty LeafSystem (s) | "
+             "steps | µs/step | µs/step CPU | simulate wall (s) | peak RSS (MB) | bare plant (s) | plant + empty LeafSystem (s) | "
              "plant + ligaments (s) | ratio ligaments/bare | ligaments µs/step | full/bare |"
-             + (" previous µs/step | previous wall (s) | previous CPU (s) | previous full/bare |" if prev else ""),
-             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
-             + ("---:|---:|---:|---:|" if prev else "")]
+             + (" previous µs/step | previous µs/step CPU | previous wall (s) | previous CPU (s) | previous full/bare |"
+                if prev else ""),
+             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+             + ("---:|---:|---:|---:|---:|" if prev else "")]
     skipped = []
     for r in results:
         if "error" in r:
@@ -302,11 +308,12 @@ def write_markdown(results: list[dict], machine: dict, path: Path, repeat: int, 
         empty = r.get("empty_ligament_system", {})
         lines.append(
             f"| {r['scenario']} | {r['experiment']} | {ts} | {r.get('repeats', '?')} | {_fmt(r['sim_s'])} | {_fmt(r['wall_s'])} | "
-            f"{_fmt(r['rtf'])} | {_fmt(r.get('cpu_s'))} | {_fmt(r.get('rtf_cpu'))} | {r['steps']} | {_fmt(r['us_per_step'], '.0f')} | {_fmt(r['simulate_wall_s'])} | "
+            f"{_fmt(r['rtf'])} | {_fmt(r.get('cpu_s'))} | {_fmt(r.get('rtf_cpu'))} | {r['steps']} | {_fmt(r['us_per_step'], '.0f')} | {_fmt(r.get('us_per_step_cpu'), '.0f')} | {_fmt(r['simulate_wall_s'])} | "
             f"{_fmt(r['peak_rss_MB'], '.0f')} | {_fmt(bare.get('wall_s'), '.3f')} | {_fmt(empty.get('wall_s'), '.3f')} | "
             f"{_fmt(lig.get('wall_s'), '.3f')} | {_fmt(r.get('ligament_cost_ratio'))} | "
             f"{_fmt(r.get('ligament_us_per_step'), '.0f')} | {_fmt(r.get('full_over_bare_ratio'))} |"
-            + (f" {_fmt(r.get('previous', {}).get('us_per_step'), '.0f')} | {_fmt(r.get('previous', {}).get('wall_s'))} | "
+            + (f" {_fmt(r.get('previous', {}).get('us_per_step'), '.0f')} | "
+               f"{_fmt(r.get('previous', {}).get('us_per_step_cpu'), '.0f')} | {_fmt(r.get('previous', {}).get('wall_s'))} | "
                f"{_fmt(r.get('previous', {}).get('cpu_s'))} | {_fmt(r.get('previous', {}).get('full_over_bare_ratio'))} |"
                if prev else ""))
     lines += ["", "Columns:", "",
@@ -317,7 +324,8 @@ def write_markdown(results: list[dict], machine: dict, path: Path, repeat: int, 
               "the better guide to what an idle machine does.",
               "- **steps**: discrete plant updates (time-stepping plant) or integrator steps (continuous plant).",
               "- **simulate wall**: time inside `Simulator.AdvanceTo` (Drake stepping with every "
-              "force system, logger and the health monitor); **µs/step** = simulate wall / steps.",
+              "force system, logger and the health monitor); **µs/step** = simulate wall / steps; **µs/step CPU** = "
+              "the process CPU time inside `AdvanceTo` / steps (the column to read on a shared machine).",
               "- **bare plant**: the same MultibodyPlant (same SDF, contact, time step, joint damping, gravity) "
               "alone, from the 0° pose, for the same simulated time; **plant + ligaments**: with the "
               "`LigamentSystem` added and nothing else; **plant + empty LeafSystem**: a `LigamentSystem` with no "
