@@ -214,7 +214,16 @@ def patella_bodies(plant, parser, bodies: KneeBodies, knee_config) -> None:
     if not knee_config.patella:
         return
     data = pf.load_patellofemoral(bodies.anatomy.folder)
-    bodies.parts["patella"] = (pf.add_patella_bodies(plant, parser, bodies.femur, data), data)
+    handles = pf.add_patella_bodies(plant, parser, bodies.femur, data)
+    bodies.parts["patella"] = (handles, data)
+    if knee_config.patellar_tendon == "implicit":
+        # SAP solves compliant distance constraints implicitly: the 600 N/mm tendon on the 0.1 kg
+        # patella is then stable at any step (as explicit forces it needs < ~0.8 ms).
+        L0 = pt_slack_scale(knee_config, data) * data.pt_reference_lengths_m()
+        bodies.parts["patellar_tendon_constraints"] = [
+            plant.AddDistanceConstraint(bodies.tibia, data.pt_tibia_m[i], handles.patella, data.pt_patella_m[i],
+                                        float(L0[i]), stiffness=data.pt_k_N_per_m, damping=data.pt_damping_N_s_per_m)
+            for i in range(len(L0))]
 
 
 def menisci_bodies(plant, parser, bodies: KneeBodies, knee_config) -> None:
@@ -322,7 +331,9 @@ def patella_forces(builder, model: KneeModel, knee_config) -> list:
     scale = pt_slack_scale(knee_config, data)
     pf.filter_patella_collisions(plant, model.scene_graph, handles, femur, tibia)
     pf.set_default_patella_pose(handles, scale)
-    tendons = builder.AddNamedSystem("tendons", TendonSystem(plant, femur, tibia, handles.patella, data, scale))
+    tendons = builder.AddNamedSystem("tendons", TendonSystem(
+        plant, femur, tibia, handles.patella, data, scale,
+        pt_constraints=model.bodies.parts.get("patellar_tendon_constraints")))
     builder.Connect(plant.get_body_poses_output_port(), tendons.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(), tendons.GetInputPort("body_spatial_velocities"))
     quadriceps = builder.AddNamedSystem("quadriceps", QuadricepsForce(plant, model.joint.position_start() + IDX_FLEXION))

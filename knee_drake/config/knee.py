@@ -19,6 +19,8 @@ from knee_drake.errors import KneeDrakeError
 CONDITION_NAMES = ("intact", "no_acl", "no_aacl", "no_pcl")
 ARTICULAR_MODELS = ("spherical", "constraint_based", "mesh", "cartilage")
 FORCE_BACKENDS = ("compiled", "numpy")
+#: How the patellar tendon acts (``knee.patellar_tendon``): docs/contact_speed.md "The patella's step".
+PATELLAR_TENDON_MODELS = ("explicit", "implicit")
 CONSTRAINT_REFERENCES = ("thesis_4link", "mesh_isometric", "sancisi2017")
 CONDYLE_METHODS = ("table_3_1", "envelope")
 CONSTRAINT_BUNDLES = ("link_line", "lenhart")
@@ -145,6 +147,12 @@ class KneeConfig:
     # pt_slack_scale, 0.802); 1.0 = the subject's tendon, just taut at the MRI pose (Lenhart's
     # PT fibres carry 0-2 % reference strain).
     pt_slack_scale: float = 0.0
+    # explicit: the PT elements as forces of the tendon system (tension-only; their 600 N/mm on the
+    # 0.1 kg patella is stable only below ~0.8 ms steps) | implicit: each PT element a compliant
+    # distance constraint of the plant (same stiffness, damping and slack length, solved implicitly
+    # by SAP, so any step is stable), bilateral: it also pushes if the element goes slack (the run
+    # reports the smallest PT stretch; docs/contact_speed.md).
+    patellar_tendon: str = "explicit"
     # Angular damping on the femur->tibia joint (N·m·s/rad); ~2 settles the fall near 90°.
     joint_angular_damping_N_m_s: float = 2.0
     # How the femur-tibia ligament forces are computed each step: compiled (one numba kernel from
@@ -196,6 +204,7 @@ def validate_knee(k: KneeConfig, problems: Problems, key: str = "knee") -> None:
     slack scale, ligaments). ``knee.anatomy`` names a data folder: checked by the app."""
     problems.enum(f"{key}.articular", k.articular, ARTICULAR_MODELS)
     problems.enum(f"{key}.force_backend", k.force_backend, FORCE_BACKENDS)
+    problems.enum(f"{key}.patellar_tendon", k.patellar_tendon, PATELLAR_TENDON_MODELS)
     if k.menisci is True and k.articular not in ("mesh", "cartilage"):
         problems.bad(f"{key}.menisci", f"the menisci need a hydroelastic knee (knee.articular: mesh or cartilage), "
                                        f"got {k.articular!r}")

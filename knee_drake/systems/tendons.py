@@ -40,10 +40,17 @@ class TendonSystem(LeafSystem):
     Inputs: ``body_poses``, ``body_spatial_velocities`` (from the plant), ``quadriceps_force`` (N,
     1-vector). Numeric parameter 0: the PT slack scale s (L0_i = s · L_ref_i).
     Outputs: ``spatial_forces`` (to the plant), ``length`` (m, 6: PT medial/central/lateral then QT),
-    ``force`` (N, 6), ``qt_wrapped`` (3, 1 = wrapping the groove cylinder)."""
+    ``force`` (N, 6), ``qt_wrapped`` (3, 1 = wrapping the groove cylinder).
 
-    def __init__(self, plant, femur, tibia, patella, data: PatellofemoralData, pt_slack_scale: float):
+    ``pt_constraints`` (``knee.patellar_tendon: implicit``): the plant's compliant distance
+    constraints that apply the PT instead; the system then applies only the QT and reports the
+    PT force the constraints apply (k (L − L0) + c dL/dt, negative when an element is shorter
+    than its slack length: the constraint is bilateral)."""
+
+    def __init__(self, plant, femur, tibia, patella, data: PatellofemoralData, pt_slack_scale: float,
+                 pt_constraints=None):
         super().__init__()
+        self.pt_constraints = list(pt_constraints) if pt_constraints else None
         if not (math.isfinite(pt_slack_scale) and pt_slack_scale > 0):
             raise KneeDrakeError(f"patellar tendon: slack scale must be > 0, got {pt_slack_scale}")
         for what, k in (("patellar tendon stiffness", data.pt_k_N_per_m), ("quadriceps tendon stiffness", data.qt_k_N_per_m)):
@@ -82,6 +89,9 @@ class TendonSystem(LeafSystem):
         return float(context.get_numeric_parameter(0).GetAtIndex(0))
 
     def set_pt_slack_scale(self, context, scale: float):
+        if self.pt_constraints is not None:
+            raise KneeDrakeError("knee.patellar_tendon: implicit fixes the PT slack lengths when the knee is "
+                                 "built (set knee.pt_slack_scale); use explicit for a solved slack scale")
         if not (math.isfinite(scale) and scale > 0):
             raise KneeDrakeError(f"patellar tendon: slack scale must be > 0, got {scale}")
         context.get_mutable_numeric_parameter(0).SetAtIndex(0, float(scale))
@@ -112,10 +122,14 @@ class TendonSystem(LeafSystem):
         u = dv / L[:, None]
         rate = np.einsum("ij,ij->i", u, vA - vB)
         slack = self.pt_slack_scale(context) * self._L_ref
-        taut = L > slack
-        f_pt = np.where(taut, d.pt_k_N_per_m * (L - slack), 0.0)
-        f_pt = f_pt + np.where(taut & (rate > 0.0), d.pt_damping_N_s_per_m * rate, 0.0)
-        f_on_patella_pt = -f_pt[:, None] * u
+        if self.pt_constraints is None:
+            taut = L > slack
+            f_pt = np.where(taut, d.pt_k_N_per_m * (L - slack), 0.0)
+            f_pt = f_pt + np.where(taut & (rate > 0.0), d.pt_damping_N_s_per_m * rate, 0.0)
+            f_on_patella_pt = -f_pt[:, None] * u
+        else:  # the plant's distance constraints apply it (reported here, not applied)
+            f_pt = d.pt_k_N_per_m * (L - slack) + d.pt_damping_N_s_per_m * rate
+            f_on_patella_pt = np.zeros((len(L), 3))
         # --- quadriceps tendon (femur frame, sagittal)
         rQ = d.qt_patella_m @ Rp.T
         Q_F = (pp + rQ - pf) @ Rf  # = Rf^T (Q_W - pf)
@@ -140,7 +154,7 @@ class TendonSystem(LeafSystem):
         st.force = np.concatenate([f_pt, f_qt])
         st.wrapped = wrapped.astype(float)
         st.spatial_forces = forces
-        st.pt_total = float(np.linalg.norm(f_on_patella_pt.sum(0)))
+        st.pt_total = float(np.linalg.norm((-f_pt[:, None] * u).sum(0)))  # as applied (forces or constraints)
         st.qt_force_on_patella_W = f_on_patella_qt.sum(0)
 
 
