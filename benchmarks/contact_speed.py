@@ -1,0 +1,185 @@
+"""Speed and accuracy of the hydroelastic knees' passive flexion (issue #18 item 3, #16's "full
+preset under 2 min"): time step, mesh resolution and cropped contact meshes against a reference.
+
+    python benchmarks/contact_speed.py run NAME [NAME ...] --tmp DIR   # one configuration per call
+    python benchmarks/contact_speed.py report --tmp DIR                # writes docs/contact_speed_table.md/.json
+
+Each configuration runs ``passive_flexion.run`` in this process (plots off) and records wall time,
+CPU time (``time.process_time``; on the shared 2-core machine the CPU time is the better guide to
+an idle machine), the build time, the simulated time, the curves on a 1° grid and the plant state
+at every logged sample (``<name>_states.npz``: the traced poses that tools/crop_contact_meshes.py
+reads). Mesh variants run on a temporary anatomy folder (the committed files linked one by one)
+whose knee SDF names other meshes. Deviations in the report are maxima over the common flexion
+range (1° grid) against the configuration's reference.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "tools"))
+MESH = REPO / "scenarios" / "passive_flexion_mesh.yaml"
+PRESET = REPO / "scenarios" / "passive_flexion_jam_preset.yaml"
+
+#: name -> (scenario, overrides, mesh variant for the temporary anatomy or None, reference name)
+CONFIGS = {
+    # the mesh knee (stand-in femoral layer)
+    "mesh_fine_1ms": (MESH, ["plant_config.time_step=0.001"], "mesh:fine", "mesh_fine_1ms"),
+    "mesh_medium_1ms": (MESH, ["plant_config.time_step=0.001"], None, "mesh_fine_1ms"),
+    "mesh_medium_2ms": (MESH, ["plant_config.time_step=0.002"], None, "mesh_fine_1ms"),
+    "mesh_medium_3ms": (MESH, ["plant_config.time_step=0.003"], None, "mesh_fine_1ms"),
+    "mesh_medium_4ms": (MESH, ["plant_config.time_step=0.004"], None, "mesh_fine_1ms"),
+    "mesh_cropped_3ms": (MESH, ["plant_config.time_step=0.003"], "mesh:cropped", "mesh_fine_1ms"),
+    "mesh_coarse_2ms": (MESH, ["plant_config.time_step=0.002"], "mesh:coarse", "mesh_fine_1ms"),
+    "mesh_cropped_2ms": (MESH, ["plant_config.time_step=0.002"], "mesh:cropped", "mesh_fine_1ms"),
+    "mesh_cropped_coarse_2ms": (MESH, ["plant_config.time_step=0.002"], "mesh:cropped_coarse", "mesh_fine_1ms"),
+    "mesh_shipped": (MESH, [], None, "mesh_fine_1ms"),
+    # the full authors' knee (knee.preset: lenhart_jam)
+    "preset_2ms": (PRESET, [], None, "preset_2ms"),
+}
+COLUMNS = ("internal_rotation_deg", "adduction_deg", "ref_anterior_mm", "ref_proximal_mm", "ref_medial_mm",
+           "contact_medial_N", "contact_lateral_N")
+
+
+def variant_anatomy(tmp: Path, variant: str) -> Path:
+    """sdf/lenhart2015 linked file by file into tmp/<variant>/lenhart2015 with the knee SDF of
+    ``variant`` ("mesh:fine", "mesh:coarse", "mesh:cropped", "mesh:cropped_coarse"), named
+    lenhart2015_<resolution> (the committed sdf/ folder is searched first, so the name must differ);
+    returns (folder to put on KNEE_DRAKE_SDF_PATH, anatomy name)."""
+    import yaml
+    import make_articular_meshes as mam
+
+    articular, res = variant.split(":")
+    src = REPO / "sdf" / "lenhart2015"
+    root = tmp / variant.replace(":", "_").replace("+", "_")
+    dst = root / f"lenhart2015_{res.replace('+', '_')}"
+    dst.mkdir(parents=True, exist_ok=True)
+    sdf = f"knee_{articular}.sdf"
+    for p in src.iterdir():
+        if p.name != sdf and not (dst / p.name).exists():
+            (dst / p.name).symlink_to(p)
+    manifest = yaml.safe_load((src / "meshes" / "articular_meshes.yaml").read_text())
+    if res.startswith("cropped"):
+        crop = yaml.safe_load((src / "meshes" / "cropped_meshes.yaml").read_text())
+        base = "coarse" if res == "cropped_coarse" else "medium"
+        text = mam.sdf_text(manifest, base)
+        for old, new in crop["replace"][base].items():
+            text = text.replace(old, new)
+    elif "+" in res:  # "<femur resolution>+<tibia resolution>"
+        fres, tres = res.split("+")
+        text = mam.sdf_text(manifest, tres)
+        ffile = manifest["resolutions"][fres]["femur"]["file"]
+        text = text.replace(f"meshes/{manifest['resolutions'][tres]['femur']['file']}<", f"meshes/{ffile}<")
+    else:
+        text = mam.sdf_text(manifest, res)
+    (dst / sdf).write_text(text)
+    return root, dst.name
+
+
+def run_one(name: str, tmp: Path) -> dict:
+    from knee_drake.experiments import passive_flexion
+    from knee_drake.experiments.common import analysis_on_flexion_grid
+    from knee_drake.app.scenarios import load_and_validate
+    from knee_drake.build import simulation
+
+    scenario_path, overrides, variant, _ = CONFIGS[name]
+    extra = []
+    if variant:
+        folder, anatomy = variant_anatomy(tmp, variant)
+        os.environ["KNEE_DRAKE_SDF_PATH"] = str(folder)
+        extra = [f"knee.anatomy={anatomy}"]
+    scenario = load_and_validate(scenario_path, overrides + extra + ["output.plots=false"])
+    captured = {}
+    build, logged = passive_flexion.build_knee_sim, passive_flexion.logged
+
+    def timed_build(*a, **k):
+        t = time.process_time()
+        sim = build(*a, **k)
+        captured["build_cpu_s"] = time.process_time() - t
+        return sim
+
+    def keep_logs(sim, context):
+        times, logs = logged(sim, context)
+        captured["times"], captured["state"] = times, logs["state"]
+        return times, logs
+
+    passive_flexion.build_knee_sim, passive_flexion.logged = timed_build, keep_logs
+    w0, c0 = time.perf_counter(), time.process_time()
+    try:
+        result = passive_flexion.run(scenario)
+    finally:
+        passive_flexion.build_knee_sim, passive_flexion.logged = build, logged
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    table = result.timeseries
+    grid = analysis_on_flexion_grid(table, passive_flexion.analysis_window(table, "quasi_static"))
+    sim_s = float(captured["times"][-1])
+    np.savez_compressed(tmp / f"{name}_states.npz", times=captured["times"], state=captured["state"])
+    load = os.getloadavg()
+    out = {"name": name, "overrides": overrides, "variant": variant, "wall_s": wall, "cpu_s": cpu,
+           "build_cpu_s": captured["build_cpu_s"], "simulated_s": sim_s,
+           "time_step_s": scenario.plant_config.time_step, "loadavg": list(load),
+           "grid": {k: np.asarray(grid[k]).tolist() for k in ("flexion_deg", *COLUMNS)}}
+    (tmp / f"{name}.json").write_text(json.dumps(out))
+    print(name, f"wall {wall:.1f} s, cpu {cpu:.1f} s (build {captured['build_cpu_s']:.1f} s), "
+                f"simulated {sim_s:.2f} s, load {load}")
+    return out
+
+
+def deviations(g: dict, ref: dict) -> dict:
+    """Max |difference| over the common flexion range (1° grid) per column; 3-D translation."""
+    f, f_ref = np.asarray(g["flexion_deg"]), np.asarray(ref["flexion_deg"])
+    common = f_ref[f_ref <= min(f.max(), f_ref.max()) + 1e-9]
+
+    def at(grid, k):
+        return np.interp(common, np.asarray(grid["flexion_deg"]), np.asarray(grid[k]))
+    d = {k: float(np.max(np.abs(at(g, k) - at(ref, k)))) for k in COLUMNS}
+    d["translation_mm"] = float(np.max(np.linalg.norm(np.stack([at(g, k) - at(ref, k) for k in COLUMNS[2:5]]), axis=0)))
+    return d
+
+
+def report(tmp: Path) -> None:
+    rows = {n: json.loads((tmp / f"{n}.json").read_text()) for n in CONFIGS if (tmp / f"{n}.json").exists()}
+    lines = ["| configuration | step (ms) | meshes | CPU sim (s) | CPU / simulated s | real-time factor (CPU) | wall (s) | load | Δ IR (deg) | Δ adduction (deg) | Δ translation (mm) | Δ contact (N) |",
+             "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    summary = {}
+    for n, r in rows.items():
+        ref_name = CONFIGS[n][3]
+        if ref_name not in rows:
+            continue
+        d = deviations(r["grid"], rows[ref_name]["grid"])
+        cpu_sim = r["cpu_s"] - r["build_cpu_s"]
+        rtf = r["simulated_s"] / cpu_sim
+        summary[n] = {"cpu_sim_s": cpu_sim, "real_time_factor_cpu": rtf, "wall_s": r["wall_s"], **d}
+        dc = max(d["contact_medial_N"], d["contact_lateral_N"])
+        lines.append(f"| {n} | {1e3 * r['time_step_s']:g} | {r['variant'] or 'committed (medium)'} | {cpu_sim:.0f} | "
+                     f"{cpu_sim / r['simulated_s']:.2f} | {rtf:.2f} | {r['wall_s']:.0f} | {r['loadavg'][0]:.1f} | "
+                     f"{d['internal_rotation_deg']:.3f} | {d['adduction_deg']:.3f} | {d['translation_mm']:.3f} | {dc:.1f} |")
+    (REPO / "docs" / "contact_speed_table.md").write_text("\n".join(lines) + "\n")
+    (REPO / "docs" / "contact_speed_table.json").write_text(json.dumps(summary, indent=1) + "\n")
+    print("\n".join(lines))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("command", choices=["run", "report"])
+    ap.add_argument("names", nargs="*")
+    ap.add_argument("--tmp", type=Path, required=True)
+    a = ap.parse_args()
+    a.tmp.mkdir(parents=True, exist_ok=True)
+    if a.command == "run":
+        for n in a.names:
+            run_one(n, a.tmp)
+    else:
+        report(a.tmp)
+
+
+if __name__ == "__main__":
+    main()
