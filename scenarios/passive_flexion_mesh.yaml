@@ -15,3 +15,8 @@ passive_flexion:
   settle_time_s: 0.5
 output:
   sample_period_s: 0.01
+# 3 ms SAP steps (docs/contact_speed.md): SAP solves the contact implicitly, the explicit ligament
+# forces set the limit (4 ms diverges); the curves stay within 0.035° of internal rotation,
+# 0.03 mm and 1.6 N of the finest setting (fine meshes, 1 ms), for a third of the 1 ms cost.
+plant_config:
+  time_step: 3.0e-3
