@@ -27,7 +27,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "tools"))
 MESH = REPO / "scenarios" / "passive_flexion_mesh.yaml"
-PRESET = REPO / "scenarios" / "passive_flexion_jam_preset.yaml"
+JAM = REPO / "scenarios" / "passive_flexion_jam_protocol.yaml"
 
 #: name -> (scenario, overrides, mesh variant for the temporary anatomy or None, reference name)
 CONFIGS = {
@@ -42,8 +42,8 @@ CONFIGS = {
     "mesh_cropped_2ms": (MESH, ["plant_config.time_step=0.002"], "mesh:cropped", "mesh_fine_1ms"),
     "mesh_cropped_coarse_2ms": (MESH, ["plant_config.time_step=0.002"], "mesh:cropped_coarse", "mesh_fine_1ms"),
     "mesh_shipped": (MESH, [], None, "mesh_fine_1ms"),
-    # the full authors' knee (knee.preset: lenhart_jam)
-    "preset_2ms": (PRESET, [], None, "preset_2ms"),
+    # the full authors' knee (knee.preset: lenhart_jam) on JAM's passive protocol, 2 ms, implicit PT
+    "preset_2ms": (JAM, ["knee.preset=lenhart_jam", "knee.patellar_tendon=implicit"], None, "preset_2ms"),
 }
 COLUMNS = ("internal_rotation_deg", "adduction_deg", "ref_anterior_mm", "ref_proximal_mm", "ref_medial_mm",
            "contact_medial_N", "contact_lateral_N")
