@@ -216,7 +216,16 @@ def patella_bodies(plant, parser, bodies: KneeBodies, knee_config) -> None:
     if not knee_config.patella:
         return
     data = pf.load_patellofemoral(bodies.anatomy.folder)
-    bodies.parts["patella"] = (pf.add_patella_bodies(plant, parser, bodies.femur, data), data)
+    handles = pf.add_patella_bodies(plant, parser, bodies.femur, data)
+    bodies.parts["patella"] = (handles, data)
+    if knee_config.patellar_tendon == "implicit":
+        # SAP solves compliant distance constraints implicitly: the 600 N/mm tendon on the 0.1 kg
+        # patella is then stable at any step (as explicit forces it needs < ~0.8 ms).
+        L0 = pt_slack_scale(knee_config, data) * data.pt_reference_lengths_m()
+        bodies.parts["patellar_tendon_constraints"] = [
+            plant.AddDistanceConstraint(bodies.tibia, data.pt_tibia_m[i], handles.patella, data.pt_patella_m[i],
+                                        float(L0[i]), stiffness=data.pt_k_N_per_m, damping=data.pt_damping_N_s_per_m)
+            for i in range(len(L0))]
 
 
 def menisci_bodies(plant, parser, bodies: KneeBodies, knee_config) -> None:
@@ -324,8 +333,10 @@ def patella_forces(builder, model: KneeModel, knee_config) -> list:
     scale = pt_slack_scale(knee_config, data)
     pf.filter_patella_collisions(plant, model.scene_graph, handles, femur, tibia)
     pf.set_default_patella_pose(handles, scale)
-    # the compiled tendons need the femur welded to the world (the quadriceps pull is external)
-    compiled = (knee_config.force_backend == "compiled"
+    pt_constraints = model.bodies.parts.get("patellar_tendon_constraints")
+    # the compiled tendons need the femur welded to the world (the quadriceps pull is external) and
+    # the explicit patellar tendon (the implicit one is a set of plant constraints)
+    compiled = (knee_config.force_backend == "compiled" and pt_constraints is None
                 and femur.index() in {b.index() for b in plant.GetBodiesWeldedTo(plant.world_body())})
     if compiled:
         tendons = builder.AddNamedSystem("tendons", CompiledTendonSystem(plant, femur, tibia, handles.patella,
@@ -333,7 +344,8 @@ def patella_forces(builder, model: KneeModel, knee_config) -> list:
         builder.Connect(plant.get_state_output_port(), tendons.GetInputPort("state"))
         builder.Connect(plant.get_body_poses_output_port(), tendons.GetInputPort("body_poses"))
     else:
-        tendons = builder.AddNamedSystem("tendons", TendonSystem(plant, femur, tibia, handles.patella, data, scale))
+        tendons = builder.AddNamedSystem("tendons", TendonSystem(plant, femur, tibia, handles.patella, data, scale,
+                                                                 pt_constraints=pt_constraints))
         builder.Connect(plant.get_body_poses_output_port(), tendons.GetInputPort("body_poses"))
         builder.Connect(plant.get_body_spatial_velocities_output_port(),
                         tendons.GetInputPort("body_spatial_velocities"))
