@@ -264,6 +264,33 @@ def test_scenario_rejects_extension_without_patella():
         load_and_validate(SCENARIOS_DIR / "extension.yaml", ["knee.patella=false"])
 
 
+def test_extension_run_ends_at_its_stop_flexion():
+    """The run (time series) ends at the first sample at or below extension.stop_flexion_deg
+    (+ continue_after_stop_s), where the analysis ends: no run-on into hyperextension."""
+    from knee_drake.experiments.extension import run
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
+
+    base = ["output.plots=false", "extension.settle_s=0.1", "extension.duration_s=0.3",
+            "extension.approach_rate_deg_per_s=180", "extension.stop_flexion_deg=85"]
+    res = run(load_and_validate(SCENARIOS_DIR / "extension.yaml", base))
+    flex, t = res.timeseries["flexion_deg"], res.timeseries["time_s"]
+    assert flex[-1] <= 85.0 < flex[-2]
+    assert np.all(flex[:-1] > 85.0)
+    assert res.summary["reached_flexion_deg"] == pytest.approx(flex[-1])
+    assert t[-1] < 0.3 - 1e-6  # stopped before duration_s
+    res2 = run(load_and_validate(SCENARIOS_DIR / "extension.yaml", base + ["extension.continue_after_stop_s=0.02"]))
+    t2 = res2.timeseries["time_s"]
+    assert t2[-1] == pytest.approx(t[-1] + 0.02, abs=1e-6)
+    assert res2.summary["reached_flexion_deg"] == res.summary["reached_flexion_deg"]  # same analysis window
+
+
+def test_negative_continue_after_stop_is_a_clear_error():
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
+
+    with pytest.raises(KneeDrakeError, match="extension.continue_after_stop_s"):
+        load_and_validate(SCENARIOS_DIR / "extension.yaml", ["extension.continue_after_stop_s=-0.1"])
+
+
 # ------------------------------------------------------------------------------------------------
 # E3 acceptance (full exercise, ~20 s)
 # ------------------------------------------------------------------------------------------------
@@ -283,6 +310,8 @@ def test_exercise_extends_the_knee_with_the_patella_in_the_groove(exercise):
     assert s["extended"] and s["reached_flexion_deg"] < 10.0
     assert s["patella_stayed_in_groove"]
     assert s["pf_contact_min_N"] > 10.0
+    # The time series ends where the analysis ends (no run-on into hyperextension).
+    assert exercise.timeseries["flexion_deg"][-1] == pytest.approx(s["reached_flexion_deg"])
 
 
 @pytest.mark.slow

@@ -35,6 +35,8 @@ class ExtensionConfig:
     quadriceps_mean_N: float | None = 400.0
     # The analysis stops when the knee first reaches this flexion (deg) or at duration_s.
     stop_flexion_deg: float = 2.0
+    # The run (simulation and time series) ends this long after the stop (s); 0 = at the stop.
+    continue_after_stop_s: float = 0.0
     # Sensitivity only (the thesis's protocol has none): a constant torque about the tibial long
     # axis (N·m, + internal) from the settle on, to test how the tibial rotation moves the
     # medial/lateral split (knee_drake.model.frontal_balance).
@@ -63,4 +65,5 @@ def validate_extension(e: ExtensionConfig, problems: Problems, key: str = "exten
     if e.quadriceps_mean_N is not None:
         number(f"{key}.quadriceps_mean_N", e.quadriceps_mean_N, gt=0)
     number(f"{key}.stop_flexion_deg", e.stop_flexion_deg, lo_hi=(-20.0, 90.0))
+    number(f"{key}.continue_after_stop_s", e.continue_after_stop_s, ge=0)
     number(f"{key}.axial_torque_N_m", e.axial_torque_N_m, lo_hi=(-50.0, 50.0))

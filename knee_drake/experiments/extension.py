@@ -33,7 +33,7 @@ from knee_drake.data import subject_data, targets
 from knee_drake.errors import KneeDrakeError
 from knee_drake.systems.loading import FlexionSchedule, TibialLoad
 from knee_drake.experiments.result import ExperimentResult
-from knee_drake.build.simulation import build_knee_sim, logged, simulate, timeseries_table
+from knee_drake.build.simulation import HealthLimits, build_knee_sim, check_period, logged, simulate, timeseries_table
 from knee_drake.build.visualization import finish_replay
 from pydrake.systems.primitives import LogVectorOutput
 from knee_drake.build.visualization import make_meshcat
@@ -293,18 +293,22 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
                                  np.zeros(sim.knee.plant.num_velocities()))
     jcs0 = np.degrees(sim.knee.jcs(pc))
     pat0 = np.degrees(pf.patella_coordinates(sim.knee.patella_joint, pc)[0])
-    # The exercise runs until the knee has extended (flexion <= stop_flexion_deg, then 0.05 s more
-    # for the plots) or for duration_s.
-    chunk = 0.05
+    # The exercise ends where its analysis ends: at the first output sample with flexion <=
+    # stop_flexion_deg (the knee has no extension stop of its own: run on, the spherical knee ends
+    # in ~25° of hyperextension with pACL ~750 N), plus continue_after_stop_s, or at duration_s.
+    # Checked every two health-check periods (a chunk must hold a check: each chunk's first check
+    # comes a full period after its start); the table is then cut at the stop sample.
+    chunk = max(scenario.output.sample_period_s,
+                2.0 * check_period(sim.knee.plant, sim.extra.get("health") or HealthLimits()))
     n = max(1, int(math.ceil(cfg.duration_s / chunk - 1e-9)))
     stop_at = None
     for k in range(n):
         simulate(sim, context, min(chunk, cfg.duration_s - k * chunk), scenario.simulator_config, t_offset=t_rel)
         report(0.2 + 0.75 * (k + 1) / n, "extension")
-        if stop_at is not None:
-            break
-        if math.degrees(sim.knee.jcs(pc)[0]) <= cfg.stop_flexion_deg:
+        if stop_at is None and math.degrees(sim.knee.jcs(pc)[0]) <= cfg.stop_flexion_deg:
             stop_at = context.get_time()
+        if stop_at is not None and context.get_time() >= stop_at + cfg.continue_after_stop_s - 1e-9:
+            break
     times, logs = logged(sim, context)
     table = timeseries_table(sim, times, logs, t_offset=t_rel)
     i0 = int(np.searchsorted(times, t_rel - 1e-9))
@@ -314,6 +318,11 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     balance.update({f"moment_{g}_N_m": m for g, m in frontal_balance.group_moments(balance).items()})
     table.update({f"frontal_{k}": v for k, v in balance.items()})
     keep = table["time_s"] >= -1e-9
+    if stop_at is not None:
+        flex = table["flexion_deg"]
+        below = np.nonzero(keep & (flex <= cfg.stop_flexion_deg))[0]
+        if len(below):
+            keep &= table["time_s"] <= table["time_s"][below[0]] + cfg.continue_after_stop_s + 1e-9
     table = {k: v[keep] for k, v in table.items()}
     replay = finish_replay(meshcat)
     initial = {"tibial_flexion_deg": float(jcs0[0]), "adduction_deg": float(jcs0[1]),
