@@ -119,6 +119,23 @@ TARGETS: dict[str, Target] = {
     "jam_pf_medial_shift_90": _t(
         "Passive flexion: reference point medial shift at 90° vs OpenSim-JAM", "mm", 3.0, (1.5, 4.5),
         "as above; band ±1.5 mm"),
+    # OpenSim-JAM's anterior-laxity example on the same knee (jam-resources
+    # matlab/example/PassiveKneeLaxity/AnteriorLaxity/healthy, lenhart2015.osim: supine, 25° flexion,
+    # 100 N anterior ramped over 0.9-1.4 s and held to 1.9 s, 10 cm below the tibia_proximal_r
+    # origin, muscles at 2 % activation), read from results/graphics/tibiofemoral_kinematics.png
+    # (about ±0.5 mm / ±0.3°; docs/jam_protocols.md). Bands = issue #16's acceptance.
+    "jam_drawer_intact_translation_25": _t(
+        "JAM anterior laxity 25°/100 N, intact: anterior translation vs OpenSim-JAM", "mm", 7.7, (6.7, 8.7),
+        "JAM plot: knee_tx -0.9 mm at the start of the force ramp -> 6.8 mm at the end of the hold "
+        "(the healthy_meniscus example: 6.8 mm); band ±1 mm (issue #16)"),
+    "jam_drawer_intact_rotation_change_25": _t(
+        "JAM anterior laxity 25°/100 N, intact: internal rotation change vs OpenSim-JAM", "deg", -4.9, (-6.9, -2.9),
+        "JAM plot: knee_rot -0.3° -> -5.2° (external), still falling at the end of the hold "
+        "(healthy_meniscus: -5.3°); same sign and within 2° (issue #16)"),
+    "jam_drawer_no_acl_translation_25": _t(
+        "JAM anterior laxity 25°/100 N, no ACL: anterior translation vs OpenSim-JAM", "mm", 16.0, (13.0, 19.0),
+        "issue #16's figure (~16 mm), NOT verified: jam-resources' ACL-deficient example "
+        "(healthy_meniscus_acl_deficient) ships no results; band ±3 mm (issue #16)"),
     # --- E2 isometry --------------------------------------------------------------
     "e2_relative_length_range": _t(
         "E2 bundle relative length change over 0-90° (isometric if inside)", "1", 0.05,

@@ -36,6 +36,17 @@ def summarise(scenario, rows, wall_s, per_test_wall_s=(), sectioning_rows=()) ->
         if len(intact) >= 3:
             peak = max(intact, key=lambda r: r["translation_mm"])
             comparisons.append(targets.compare("e4_peak_laxity_flexion", peak["flexion_deg"]))
+    # OpenSim-JAM's anterior-laxity protocol (25°, 100 N, 10 cm below the tibial origin) on the
+    # Lenhart knee: the rows beside JAM's own results (targets jam_drawer_*).
+    jam_protocol = (thesis_load and scenario.knee.anatomy == "lenhart2015"
+                    and np.allclose(list(cfg.load_point_mm) or [np.nan] * 3, [0.0, -100.0, 0.0]))
+    if jam_protocol:
+        ri, rn = find_row(rows, "intact", 25.0), find_row(rows, "no_acl", 25.0)
+        if ri is not None:
+            comparisons.append(targets.compare("jam_drawer_intact_translation_25", ri["translation_mm"]))
+            comparisons.append(targets.compare("jam_drawer_intact_rotation_change_25", ri["internal_rotation_change_deg"]))
+        if rn is not None:
+            comparisons.append(targets.compare("jam_drawer_no_acl_translation_25", rn["translation_mm"]))
     # Qualitative findings.
     neutral = [r for r in rows if r["axial_torque_N_m"] == 0.0]
     for cond in sorted({r["condition"] for r in neutral}):
