@@ -1,13 +1,16 @@
-# Which knee is the default (docs/default_knee.md): quasi-static passive flexion 0->90° on all three
-# tibiofemoral variants (spherical M1, constraint-based M2, hydroelastic mesh contact), each
-# against the MISSION.md §6 bands, one plot per quantity with every model.
+# Which knee is the default (docs/default_knee.md): quasi-static passive flexion 0->90° on the four
+# tibiofemoral variants (spherical M1, constraint-based M2, hydroelastic mesh contact with the
+# stand-in femoral layer, and the Lenhart femoral cartilage), each against the MISSION.md §6 bands,
+# OpenSim-JAM's passive-flexion readings (jam_pf_*) and the subject's MRI, one plot per quantity
+# with every model. Same 12 bundles on all four. The menisci (knee.menisci) are measured
+# separately (docs/default_knee.md: ~0.15 s a step, an hour of this run).
 name: default_knee_decision
-description: "Spherical vs constraint-based vs mesh-contact knee in passive flexion: the default-knee measurement"
+description: "Spherical vs constraint-based vs mesh-contact vs cartilage knee in passive flexion: the default-knee measurement"
 experiment: model_comparison
 knee:
   anatomy: lenhart2015
 comparison:
-  articular: [spherical, constraint_based, mesh]
+  articular: [spherical, constraint_based, mesh, cartilage]
 passive_flexion:
   mode: quasi_static
   target_flexion_deg: 90.0
