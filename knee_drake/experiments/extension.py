@@ -33,7 +33,7 @@ from knee_drake.data import subject_data, targets
 from knee_drake.errors import KneeDrakeError
 from knee_drake.systems.loading import FlexionSchedule, TibialLoad
 from knee_drake.experiments.result import ExperimentResult
-from knee_drake.build.simulation import HealthLimits, build_knee_sim, check_period, logged, simulate, timeseries_table
+from knee_drake.build.simulation import build_knee_sim, logged, simulate, timeseries_table
 from knee_drake.build.visualization import finish_replay
 from pydrake.systems.primitives import LogVectorOutput
 from knee_drake.build.visualization import make_meshcat
@@ -296,10 +296,9 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     # The exercise ends where its analysis ends: at the first output sample with flexion <=
     # stop_flexion_deg (the knee has no extension stop of its own: run on, the spherical knee ends
     # in ~25° of hyperextension with pACL ~750 N), plus continue_after_stop_s, or at duration_s.
-    # Checked every two health-check periods (a chunk must hold a check: each chunk's first check
-    # comes a full period after its start); the table is then cut at the stop sample.
-    chunk = max(scenario.output.sample_period_s,
-                2.0 * check_period(sim.knee.plant, sim.extra.get("health") or HealthLimits()))
+    # Checked every 0.05 s chunk (the simulation overshoots the stop by less than one chunk); the
+    # time series is then cut at the stop sample (+ continue_after_stop_s).
+    chunk = 0.05
     n = max(1, int(math.ceil(cfg.duration_s / chunk - 1e-9)))
     stop_at = None
     for k in range(n):
