@@ -35,7 +35,8 @@ class ExtensionConfig:
     quadriceps_mean_N: float | None = 400.0
     # The analysis stops when the knee first reaches this flexion (deg) or at duration_s.
     stop_flexion_deg: float = 2.0
-    # The run (simulation and time series) ends this long after the stop (s); 0 = at the stop.
+    # The time series ends this long after the stop sample (s; 0 = at it); the simulation stops
+    # within one 0.05 s chunk after that.
     continue_after_stop_s: float = 0.0
     # Sensitivity only (the thesis's protocol has none): a constant torque about the tibial long
     # axis (N·m, + internal) from the settle on, to test how the tibial rotation moves the
