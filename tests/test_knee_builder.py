@@ -119,13 +119,26 @@ def test_phase_one_in_a_caller_plant_loads_the_chosen_constraint_knee_at_the_giv
     assert np.allclose(model.femur.EvalPoseInWorld(ctx).translation(), [0.0, 0.0, 1.0])
 
 
-def test_full_body_rejects_the_patella_by_name():
+def test_full_body_carries_the_patella():
+    """knee.patella in the full body: the same body and force parts as the knee alone (patella on
+    its femur joint, tendons, quadriceps source), the hydroelastic PF pair not filtered, the
+    patella touching nothing else."""
     from knee_drake.build.fullbody import add_full_body
 
     s = load_scenario(SCENARIOS_DIR / "gait_acl.yaml")
     s.knee.patella = True
-    with pytest.raises(KneeDrakeError, match="knee.patella"):
-        add_full_body(DiagramBuilder(), kb.knee_plant_config(s.plant_config, s.knee.articular), right_knee=s.knee)
+    cfg = kb.knee_plant_config(s.plant_config, s.knee.articular, True)
+    assert cfg.contact_model == "hydroelastic_with_fallback"
+    fb = add_full_body(DiagramBuilder(), cfg, right_knee=s.knee)
+    knee, plant = fb.knee, fb.plant
+    assert knee.patella is not None and knee.tendons is not None and knee.quadriceps is not None
+    insp = fb.scene_graph.model_inspector()
+    pat = plant.GetCollisionGeometriesForBody(knee.patella)
+    assert pat and not insp.CollisionFiltered(pat[0], knee.patella_handles.trochlea_id)
+    assert all(insp.CollisionFiltered(pat[0], g) for g in plant.GetCollisionGeometriesForBody(knee.tibia))
+    ctx = plant.CreateDefaultContext()
+    fb.init_context(ctx)
+    assert fb.mass_kg(ctx) == pytest.approx(80.0, abs=1e-3)  # the patella is its own model instance
 
 
 def test_body_and_force_parts_are_hooks(monkeypatch):
@@ -162,10 +175,9 @@ def test_body_and_force_parts_are_hooks(monkeypatch):
     assert knee.spare_force_inputs[0].get_index() == n_own  # the spare inputs follow the parts' ports
 
 
-def test_validation_rejects_the_patella_in_the_gait_detailed_knee():
+def test_validation_accepts_the_patella_rejects_menisci_in_the_gait_detailed_knee():
     s = load_scenario(SCENARIOS_DIR / "gait_acl.yaml", ["gait.right_knee=detailed", "knee.patella=true"])
-    with pytest.raises(KneeDrakeError, match="knee.patella: the patellofemoral knee"):
-        validate_scenario(s)
+    validate_scenario(s)  # the patella is carried by the full body now
     s = load_scenario(SCENARIOS_DIR / "gait_acl.yaml", ["gait.right_knee=detailed", "knee.articular=mesh",
                                                         "knee.menisci=true"])
     with pytest.raises(KneeDrakeError, match="knee.menisci: the menisci are not supported in the full body"):

@@ -131,7 +131,9 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     z lateral, so no rotation), tibia_r is welded to the knee's tibia, and the ligament system,
     contact reporter and a spatial-force multiplexer (``num_extra_force_inputs`` spare inputs) are
     added; ``FullBody.knee`` holds its handles. ``plant_config`` must then suit the knee
-    (``knee_drake.build.knee.knee_plant_config``)."""
+    (``knee_drake.build.knee.knee_plant_config``, with ``patella`` for ``knee.patella``: the patella,
+    its patellar/quadriceps tendons and the hydroelastic patellofemoral contact come from the same
+    body and force parts as in the knee alone)."""
     data = load_model_data(folder)
     plant, scene_graph = AddMultibodyPlant(plant_config, builder)
     parser = Parser(plant)
@@ -151,10 +153,6 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     if right_knee is not None:
         from pydrake.math import RigidTransform
 
-        if right_knee.patella:
-            raise KneeDrakeError("knee.patella: the patellofemoral knee (M3) is not supported in the full body "
-                                 "yet (its hydroelastic contact and quadriceps are not wired there); "
-                                 "set knee.patella: false")
         if right_knee.menisci:
             raise KneeDrakeError("knee.menisci: the menisci are not supported in the full body yet (untested "
                                  "there; the meniscus monitor is the knee-alone simulation's); set knee.menisci: false")

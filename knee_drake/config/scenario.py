@@ -140,10 +140,6 @@ def schema_problems(scenario: Scenario) -> Problems:
     validate_passive_flexion(s.passive_flexion, p)
     validate_drawer(s.drawer, p)
     validate_gait(s.gait, p)
-    if s.experiment == "gait" and s.gait.right_knee == "detailed" and s.knee.patella is True:
-        # knee_drake.build.fullbody.add_full_body rejects it too (any caller of the full body).
-        p.bad("knee.patella", "the patellofemoral knee (M3) is not supported in the full body yet "
-                              "(gait.right_knee: detailed); set knee.patella: false")
     if s.experiment == "gait" and s.gait.right_knee == "detailed" and s.knee.menisci is True:
         p.bad("knee.menisci", "the menisci are not supported in the full body yet (gait.right_knee: detailed); "
                               "set knee.menisci: false")

@@ -37,7 +37,8 @@ TRACKING_FORCE_INPUTS = 2
 def add_detailed_body(builder, scenario, gain_scale: float, num_extra_force_inputs: int):
     """The full body with the ``knee`` section's model as its right knee (plant config for the
     knee's articular model) and ``num_extra_force_inputs`` spare spatial-force inputs."""
-    return add_full_body(builder, knee_plant_config(scenario.plant_config, scenario.knee.articular),
+    return add_full_body(builder, knee_plant_config(scenario.plant_config, scenario.knee.articular,
+                                           bool(scenario.knee.patella)),
                          gain_scale=gain_scale, right_knee=scenario.knee, num_extra_force_inputs=num_extra_force_inputs)
 
 

@@ -16,6 +16,8 @@ from knee_drake.gait.figures import standing_detailed_figure, standing_figures
 from knee_drake.gait.recording import G
 from knee_drake.gait.reference import plant_config_for
 from knee_drake.gait.tracking import log_foot_forces, simulate
+from knee_drake.build.knee import pt_slack_scale
+from knee_drake.model.patellofemoral import QuadricepsProfile, place_patella_for_knee
 from knee_drake.systems.contact import PER_COMPARTMENT
 
 
@@ -138,11 +140,21 @@ def run_standing_detailed(scenario, progress=None) -> ExperimentResult:
     log_x = LogVectorOutput(plant.get_state_output_port(), builder, period)
     log_f = log_foot_forces(builder, fb, period)
     log_c = LogVectorOutput(fb.knee.contact_reporter.get_output_port(), builder, period)
+    log_t = None
+    if fb.knee.patella is not None:
+        log_t = LogVectorOutput(fb.knee.tendons.GetOutputPort("force"), builder, period)
+        if cfg.standing_quadriceps_N > 0:
+            F = float(cfg.standing_quadriceps_N)
+            fb.knee.quadriceps.set_profile(QuadricepsProfile([0.0, 1.0], [F, F], interpolation="linear"))
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     pc = plant.GetMyMutableContextFromRoot(context)
     fb.init_context(pc)
     fb.set_coordinates(pc, pose)
+    if fb.knee.patella is not None:
+        # the MRI patella rolled along the groove until the PT is just taut at this tibia pose
+        place_patella_for_knee(fb.knee, pc, pt_slack_scale(scenario.knee, fb.knee.patella_handles.data),
+                               guess=(0.0, 0.0, 0.0, np.zeros(3)))
     simulate(diagram, context, fb, cfg.standing_duration_s, scenario, progress, "standing (detailed knee)")
     times = log_x.FindLog(context).sample_times()
     X = log_x.FindLog(context).data().T
@@ -175,7 +187,39 @@ def run_standing_detailed(scenario, progress=None) -> ExperimentResult:
                "knee_internal_rotation_range_deg": [float(ang[:, 2].min()), float(ang[:, 2].max())],
                "contact_end_N": {"medial": float(np.mean(C[tail, 0])), "lateral": float(np.mean(C[tail, PER_COMPARTMENT]))},
                "comparisons": []}
+    if log_t is not None:
+        summary["patella"] = patella_summary(fb, X, times, log_t.FindLog(context).data().T, C)
     figures = {}
     if scenario.output.plots:
         figures["standing_detailed_knee"] = standing_detailed_figure(times, zp, ang, table)
     return ExperimentResult(timeseries=table, summary=summary, figures=figures)
+
+
+def patella_summary(fb, X, times, tendon_force, C) -> dict:
+    """The patella over a standing run: its origin's excursion in the femur frame (mm, from the
+    start), the patellofemoral contact force (N), the patellar tendon's total force (N) and the unit
+    direction of its pull on the tibia in the tibia frame at the end (from the mean tibial
+    attachment towards the mean patellar one: x anterior, y superior)."""
+    plant, knee = fb.plant, fb.knee
+    d = knee.patella_handles.data
+    ctx = plant.CreateDefaultContext()
+    nq = plant.num_positions()
+    p_F = []
+    for x in X:
+        plant.SetPositions(ctx, x[:nq])
+        X_FP = knee.femur.EvalPoseInWorld(ctx).inverse() @ knee.patella.EvalPoseInWorld(ctx)
+        p_F.append(X_FP.translation())
+    p_F = np.array(p_F)
+    X_TP = knee.tibia.EvalPoseInWorld(ctx).inverse() @ knee.patella.EvalPoseInWorld(ctx)
+    A_T = X_TP.multiply(np.mean(d.pt_patella_m, axis=0))
+    u = A_T - np.mean(d.pt_tibia_m, axis=0)
+    u = u / np.linalg.norm(u)
+    tail = times >= times[-1] - 0.5
+    pt = tendon_force[:, :3].sum(axis=1)
+    i_pf = 2 * PER_COMPARTMENT
+    return {"shift_max_mm": float(1e3 * np.max(np.linalg.norm(p_F - p_F[0], axis=1))),
+            "shift_end_mm": (1e3 * (p_F[-1] - p_F[0])).tolist(),
+            "pf_contact_end_N": float(np.mean(C[tail, i_pf])),
+            "pt_force_end_N": float(np.mean(pt[tail])), "pt_force_min_N": float(np.min(pt)),
+            "qt_force_end_N": float(np.mean(tendon_force[tail, 3:].sum(axis=1))),
+            "pt_direction_on_tibia_T": u.tolist()}

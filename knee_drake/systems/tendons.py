@@ -129,8 +129,14 @@ class TendonSystem(LeafSystem):
         tp = np.cross(rA, f_on_patella_pt).sum(0) + np.cross(rQ, f_on_patella_qt).sum(0)
         ft = -f_on_patella_pt.sum(0)
         tt = np.cross(rB, -f_on_patella_pt).sum(0)
+        # The quadriceps and their tendon are internal to the leg: the femur (the muscles' origin and
+        # the groove the tendon wraps) takes the opposite of the QT wrench on the patella. No effect
+        # on a femur welded to the world (the knee alone); in the full body it keeps the leg free of
+        # an external 'lift'.
+        ff = -f_on_patella_qt.sum(0)
+        tf = -np.cross(pp + rQ - pf, f_on_patella_qt).sum(0)
         forces = []
-        for bi, tau, f in ((self._ip, tp, fp), (self._it, tt, ft)):
+        for bi, tau, f in ((self._ip, tp, fp), (self._it, tt, ft), (self._if, tf, ff)):
             ext = ExternallyAppliedSpatialForce()
             ext.body_index = BodyIndex(bi)
             ext.p_BoBq_B = np.zeros(3)
