@@ -114,6 +114,26 @@ class GaitConfig:
     knee_muscle_tone_swing: float = 0.0
     # Short-range stiffness factor of the active muscles (k = gamma * force / optimal fibre length).
     knee_muscle_gamma: float = 23.0
+    # Standing with the detailed knee and knee.patella: a constant quadriceps force (N) through the
+    # quadriceps tendon (the knee's flexion servo holds the posture against it); 0 = none.
+    standing_quadriceps_N: float = 0.0
+    # Detailed knee in walking: what flexes and extends it. servo = the explicit flexion servo (and
+    # the knee_muscle_tone_* lines); muscles = the Lenhart right-leg muscles by static optimization
+    # each control step (knee_drake.gait.muscle_walk; needs knee.patella and gait.mode tracking).
+    knee_drive: str = "servo"
+    # Control period of the muscle-driven walk's static optimization (s).
+    muscle_control_period_s: float = 0.001
+    # Time constant (s) of the hand-over of the right hip/ankle/subtalar/mtp moments from their
+    # servos to the muscles (knee_drake.systems.muscle_control: must be slower than the servos).
+    muscle_takeover_time_s: float = 0.05
+    # Coordinates whose moments the muscles make: leg = right hip (3), knee flexion, ankle,
+    # subtalar, mtp; knee = the knee flexion only (the other joints' moments stay with their servos).
+    muscle_coordinates: str = "leg"
+    # Muscle-driven knee: the PD added to the recorded inverse-dynamics knee moment (N·m/rad,
+    # N·m·s/rad): ~5 Hz for the ~0.35 kg m^2 swinging shank and foot, below the activation
+    # dynamics' bandwidth (1 / (2 pi 20 ms) ~ 8 Hz).
+    muscle_knee_kp_N_m_per_rad: float = 350.0
+    muscle_knee_kd_N_m_s_per_rad: float = 20.0
 
 
 def is_file_name(name) -> bool:
@@ -166,6 +186,19 @@ def validate_gait(g: GaitConfig, problems: Problems, key: str = "gait") -> None:
         enum(f"{key}.conditions", c, CONDITION_NAMES)
     number(f"{key}.knee_muscle_tone_stance", g.knee_muscle_tone_stance, lo_hi=(0.0, 1.0))
     number(f"{key}.knee_muscle_tone_swing", g.knee_muscle_tone_swing, lo_hi=(0.0, 1.0))
+    number(f"{key}.standing_quadriceps_N", g.standing_quadriceps_N, lo_hi=(0.0, 5000.0))
+    enum(f"{key}.knee_drive", g.knee_drive, ("servo", "muscles"))
+    number(f"{key}.muscle_control_period_s", g.muscle_control_period_s, gt=0, le=0.02)
+    number(f"{key}.muscle_takeover_time_s", g.muscle_takeover_time_s, gt=0, le=1.0)
+    enum(f"{key}.muscle_coordinates", g.muscle_coordinates, ("leg", "knee"))
+    number(f"{key}.muscle_knee_kp_N_m_per_rad", g.muscle_knee_kp_N_m_per_rad, ge=0, le=1e5)
+    number(f"{key}.muscle_knee_kd_N_m_s_per_rad", g.muscle_knee_kd_N_m_s_per_rad, ge=0, le=1e4)
+    if g.knee_drive == "muscles" and g.mode != "tracking":
+        bad(f"{key}.knee_drive", "muscles needs gait.mode: tracking (the static optimization is the controller)")
+    if g.knee_drive == "muscles" and g.right_knee != "detailed":
+        bad(f"{key}.knee_drive", "muscles needs gait.right_knee: detailed")
+    if g.knee_drive == "muscles" and (g.knee_muscle_tone_stance or g.knee_muscle_tone_swing):
+        bad(f"{key}.knee_drive", "muscles replaces the knee_muscle_tone_* lines: set them to 0")
     number(f"{key}.knee_muscle_gamma", g.knee_muscle_gamma, lo_hi=(0.0, 200.0))
     if g.belt_speed_m_s is not None:
         number(f"{key}.belt_speed_m_s", g.belt_speed_m_s, lo_hi=(-5.0, 5.0))

@@ -14,7 +14,8 @@ import numpy as np
 from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.experiments.result import ExperimentResult
 from knee_drake.gait.analysis import analyse_cycle, condition_comparisons
-from knee_drake.gait.detailed_knee import KNEE_MUSCLES, DetailedKnee, KneeGaitInstrument, tone_profile
+from knee_drake.gait.detailed_knee import KNEE_MUSCLES, DetailedKnee, KneeGaitInstrument, knee_loads_instrument, tone_profile
+from knee_drake.gait.muscle_walk import MuscleKnee
 from knee_drake.gait.figures import condition_figures
 from knee_drake.gait.recording import recorded_events
 from knee_drake.gait.reference import reference_motion_description
@@ -46,15 +47,19 @@ def run_conditions(scenario, progress=None):
     n = len(conditions)
     for k, cond in enumerate(conditions):
         sc = _with_condition(scenario, cond)
-        inst = KneeGaitInstrument(tone if (cfg.knee_muscle_tone_stance or cfg.knee_muscle_tone_swing) else 0.0,
-                                  cfg.knee_muscle_gamma).for_knee(sc.knee)
+        if cfg.knee_drive == "muscles":  # the Lenhart muscles by static optimization (gait.muscle_walk)
+            inst, knee_cls = knee_loads_instrument, MuscleKnee
+        else:
+            inst = KneeGaitInstrument(tone if (cfg.knee_muscle_tone_stance or cfg.knee_muscle_tone_swing) else 0.0,
+                                      cfg.knee_muscle_gamma).for_knee(sc.knee)
+            knee_cls = DetailedKnee
         sub = (lambda f, m, k=k: progress((k + f) / n, f"{cond}: {m}")) if progress is not None else None
         w0 = time.perf_counter()
         try:
             if cfg.mode == "forward":
-                r = run_forward(sc, sub, instrument=inst, knee=DetailedKnee)
+                r = run_forward(sc, sub, instrument=inst, knee=knee_cls)
             else:
-                r = run_tracking(sc, sub, instrument=inst, knee=DetailedKnee)
+                r = run_tracking(sc, sub, instrument=inst, knee=knee_cls)
         except SimulationFailed as e:
             runs[cond] = {"completed": False, "failure": str(e)}
             walls[cond] = {"total": time.perf_counter() - w0}

@@ -20,7 +20,8 @@ def run(scenario, progress=None) -> ExperimentResult:
     detailed = cfg.right_knee == "detailed"
     if cfg.mode == "standing":
         return run_standing_detailed(scenario, progress) if detailed else run_standing(scenario, progress)
-    if detailed and (cfg.conditions or cfg.knee_muscle_tone_stance > 0 or cfg.knee_muscle_tone_swing > 0):
+    if detailed and (cfg.conditions or cfg.knee_muscle_tone_stance > 0 or cfg.knee_muscle_tone_swing > 0
+                     or cfg.knee_drive == "muscles"):
         return run_conditions(scenario, progress)
     knee = DetailedKnee if detailed else None
     if cfg.mode == "tracking":

@@ -159,6 +159,8 @@ def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None, ins
         v[fb.index[n][1]] = fb.sign.get(n, 1.0) * v_init[k]
     plant.SetPositions(pc, q)
     plant.SetVelocities(pc, v)
+    if hasattr(knee, "init_state"):  # e.g. the patella placed for the initial knee pose
+        knee.init_state(fb, pc)
     duration = t1 - t0
     simulate(diagram, context, fb, duration, scenario, progress, "tracking")
     times = log_x.FindLog(context).sample_times()

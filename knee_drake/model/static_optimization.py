@@ -58,10 +58,11 @@ def muscle_force_capacity(params: list[MuscleParams], mt_length_m, mt_speed_m_s=
 class StaticOptimizer:
     """Quadratic program of the module docstring for ``n_muscles`` and ``n_coords``, reserve torque
     at ρ = 1 ``reserve_torque_Nm`` (N·m, scalar or per coordinate) and reserve weight
-    ``reserve_weight`` (w). ``solver``: "daqp" or "osqp"."""
+    ``reserve_weight`` (w). ``solver``: "daqp" or "osqp". ``min_activation`` (scalar or per muscle,
+    default 0): the activations' lower bound."""
 
     def __init__(self, n_muscles: int, n_coords: int, reserve_torque_Nm=1.0, reserve_weight: float = 1000.0,
-                 solver: str = "daqp"):
+                 solver: str = "daqp", min_activation=0.0):
         if n_muscles < 1 or n_coords < 1:
             raise KneeDrakeError(f"static optimization: need at least one muscle and one coordinate, got "
                                  f"{n_muscles}, {n_coords}")
@@ -79,7 +80,11 @@ class StaticOptimizer:
         x = np.concatenate([self.a, self.rho])
         Q = 2.0 * np.diag(np.concatenate([np.ones(n_muscles), self.w * np.ones(n_coords)]))
         self.prog.AddQuadraticCost(Q, np.zeros(n_muscles + n_coords), x, is_convex=True)
-        self.prog.AddBoundingBoxConstraint(np.zeros(n_muscles), np.ones(n_muscles), self.a)
+        # lower bound: the muscle model's minimum activation (Millard 2012 in lenhart2015.osim: 0.01)
+        self.a_min = np.broadcast_to(np.asarray(min_activation, float), (n_muscles,)).copy()
+        if np.any(self.a_min < 0) or np.any(self.a_min >= 1):
+            raise KneeDrakeError(f"static optimization: min_activation must be in [0, 1), got {min_activation}")
+        self.prog.AddBoundingBoxConstraint(self.a_min, np.ones(n_muscles), self.a)
         self._eq = self.prog.AddLinearEqualityConstraint(np.zeros((n_coords, n_muscles + n_coords)),
                                                          np.zeros(n_coords), x)
         self.solver_name = solver
@@ -102,5 +107,5 @@ class StaticOptimizer:
         res = self.solver.Solve(self.prog)
         dt = time.perf_counter() - t0
         x = res.GetSolution(self._x)
-        a, rho = np.clip(x[:self.n], 0.0, 1.0), x[self.n:]
+        a, rho = np.clip(x[:self.n], self.a_min, 1.0), x[self.n:]
         return SOResult(a, rho, rho * self.T_res, a * Fa + Fp, self.solver_name, dt, bool(res.is_success()))

@@ -1,0 +1,296 @@
+"""Muscle forces per control step by static optimization (issue #17 item 2): a discrete-time
+``LeafSystem`` that, every ``period_s``, reads the plant state and the joint servos' torques, forms
+the joint moments the tracking needs, solves min Σa² + w Σρ² (``model.static_optimization``, DAQP)
+for the muscles of a :class:`knee_drake.systems.muscles.MuscleSystem`; the optimum is taken as the
+excitation, which the activations follow with first-order activation dynamics (a jump of the
+quadriceps from 0.01 to 1 within one 1 ms step tore the patella out of the groove: measured), held
+until the next step. SI: N·m, rad, m.
+
+Required moments, per coordinate of ``coords``:
+
+- the detailed knee's JCS flexion: the recorded inverse-dynamics knee moment plus a soft PD towards
+  the reference angle (no knee servo in the plant), so the muscles flex and extend the knee. The
+  knee servo's stiff explicit PD (12000 N·m/rad) cannot be used: behind the activation dynamics'
+  10-30 ms lag it asked for ±500 N·m within 10 ms in swing (measured);
+- every other coordinate (hip, ankle, subtalar, mtp, each with its implicit joint servo): the
+  servo's measured torque plus the muscles' own moment there at the previous step, i.e. the total
+  moment the joint needed, through a first-order filter (``takeover_time_s``); the muscles take it
+  over and the servo is left with the residual and the fast transients (it stays as the
+  stabilizing "reserve" of that joint).
+
+The quadriceps end on the patella (a child of the femur), so their rigid-chain arm about knee
+flexion is 0. Their knee moment is the virtual work along the patella's instantaneous motion: as the
+knee flexes by dθ the patella rolls along the groove (a rotation about the quadriceps-tendon wrap
+cylinder's axis, as :func:`knee_drake.model.patellofemoral.roll_patella_to_slack`) by the dβ that
+keeps the mean patellar-tendon length constant (the tendon, 600 N/mm, is nearly inextensible). The
+knee column of the moment-arm matrix is R · v_θ with v_θ the generalized velocity of that motion
+(unit flexion rate + the patella's roll rate); for muscles not on the patella it is their ordinary
+arm. Only the knee's reserve is applied as a generalized force (output ``generalized_force``); the
+other joints' reserves are their servos.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+from scipy.interpolate import CubicSpline
+
+from knee_drake.errors import KneeDrakeError
+from knee_drake.laws.muscle import active_force_length, force_velocity, passive_force_length, rigid_tendon_state
+from knee_drake.model.static_optimization import StaticOptimizer
+from knee_drake.systems.muscles import MuscleSystem
+
+__all__ = ["MuscleController", "HeldForceMuscles", "patella_roll_velocity", "ACTIVATION_TIME_CONSTANTS_S"]
+
+#: Activation and deactivation time constants (s): lenhart2015.osim's muscle defaults
+#: (activation_time_constant 0.01, deactivation_time_constant 0.03), in Thelen 2003's first-order
+#: form tau = t_act (0.5 + 1.5 a) rising, t_deact / (0.5 + 1.5 a) falling.
+ACTIVATION_TIME_CONSTANTS_S = (0.01, 0.03)
+
+
+def _roll_pose(data, R0, o0, beta):
+    """Patella pose (R, o in the femur frame) rolled by ``beta`` about the wrap cylinder's axis (−z)."""
+    c = np.array([data.wrap_centre_m[0], data.wrap_centre_m[1], 0.0])
+    cb, sb = math.cos(beta), math.sin(beta)
+    Rz = np.array([[cb, sb, 0.0], [-sb, cb, 0.0], [0.0, 0.0, 1.0]])
+    return Rz @ R0, c + Rz @ (o0 - c)
+
+
+def _mean_pt_length(data, R, o, B):
+    return float(np.mean(np.linalg.norm(o + data.pt_patella_m @ R.T - B, axis=1)))
+
+
+def patella_roll_velocity(knee, plant, pc, scratch, eps: float = 1e-4) -> np.ndarray:
+    """Generalized velocity (plant.num_velocities(),) of a unit knee-flexion rate with the patella
+    rolling along the groove at the rate that keeps the mean patellar-tendon length constant (see the
+    module docstring). ``pc``: the plant context at the state; ``scratch``: a plant context it may
+    overwrite. Convention-free: the patella joint's rates come from its coordinates by central
+    differences and ``MapQDotToVelocity``."""
+    from knee_drake.model.kinematics import IDX_FLEXION
+    from knee_drake.model.patellofemoral import _joint_coordinates
+
+    h = knee.patella_handles
+    d = h.data
+    q = plant.GetPositions(pc)
+    X_WF = knee.femur.EvalPoseInWorld(pc)
+    X_FP = X_WF.inverse() @ knee.patella.EvalPoseInWorld(pc)
+    R0, o0 = X_FP.rotation().matrix(), X_FP.translation()
+    iq = knee.joint.position_start() + IDX_FLEXION
+    B = []
+    for s in (+1.0, -1.0):
+        qs = q.copy()
+        qs[iq] += s * eps
+        plant.SetPositions(scratch, qs)
+        X_FT = knee.femur.EvalPoseInWorld(scratch).inverse() @ knee.tibia.EvalPoseInWorld(scratch)
+        B.append(np.array([X_FT.multiply(p) for p in d.pt_tibia_m]))
+    g_theta = (_mean_pt_length(d, R0, o0, B[0]) - _mean_pt_length(d, R0, o0, B[1])) / (2 * eps)
+    B0 = 0.5 * (B[0] + B[1])
+    Rp, op = _roll_pose(d, R0, o0, eps)
+    Rm, om = _roll_pose(d, R0, o0, -eps)
+    g_beta = (_mean_pt_length(d, Rp, op, B0) - _mean_pt_length(d, Rm, om, B0)) / (2 * eps)
+    if abs(g_beta) < 1e-6:
+        raise KneeDrakeError(f"patella: the groove roll does not change the patellar tendon length (patella "
+                             f"off the groove? origin {np.round(1e3 * o0, 1).tolist()} mm in the femur frame); "
+                             f"no quadriceps knee moment arm")
+    dbeta = -g_theta / g_beta
+    qdot = np.zeros(plant.num_positions())
+    qdot[iq] = 1.0
+    pq = h.joint.position_start()
+    cp = []
+    for s in (+1.0, -1.0):
+        R, o = _roll_pose(d, R0, o0, s * eps * dbeta)
+        rpy, t = _joint_coordinates(d, R, o)
+        cp.append(np.concatenate([rpy, t]))
+    qdot[pq:pq + 6] = (cp[0] - cp[1]) / (2 * eps)
+    plant.SetPositions(scratch, q)
+    return np.asarray(plant.MapQDotToVelocity(scratch, qdot)).ravel()
+
+
+class MuscleController(LeafSystem):
+    """Static optimization every ``period_s`` (module docstring).
+
+    Inputs: ``state`` (plant state), ``servo_torque`` (the body's net actuation, actuator order).
+    Outputs: ``activation`` (n muscles, to the MuscleSystem), ``generalized_force`` (nv: the knee
+    reserve on the knee flexion velocity), ``log`` (per coordinate: required moment, reserve torque,
+    muscles' moment; N·m). All outputs depend on the discrete state only (no feedthrough).
+
+    ``coords``: [(name, velocity index, actuator index or None)]; the knee's entry has actuator None
+    and gets the PD ``kp (θ_ref − θ) + kd (θ̇_ref − θ̇)`` towards ``flexion_ref`` = (times s, rad[,
+    feed-forward moment N·m]) plus the feed-forward."""
+
+    def __init__(self, plant, knee, muscles, coords, flexion_ref, kp, kd, period_s: float,
+                 min_activation=0.01, reserve_torque_Nm: float = 1.0, reserve_weight: float = 1.0,
+                 n_servo: int | None = None, takeover_time_s: float = 0.05,
+                 activation_time_constants_s=ACTIVATION_TIME_CONSTANTS_S):
+        super().__init__()
+        self.plant, self.knee, self.muscles = plant, knee, muscles
+        self.coords = list(coords)
+        self.n = len(muscles.muscle_names)
+        self.m = len(self.coords)
+        self._iknee = [k for k, c in enumerate(self.coords) if c[2] is None]
+        if len(self._iknee) != 1:
+            raise KneeDrakeError("MuscleController: exactly one coordinate (the knee flexion) without a servo")
+        self._iknee = self._iknee[0]
+        self._viq = self.coords[self._iknee][1]
+        from knee_drake.model.kinematics import IDX_FLEXION
+
+        self._iq = knee.joint.position_start() + IDX_FLEXION
+        pv0 = knee.patella_handles.joint.velocity_start()
+        self._pv = np.arange(pv0, pv0 + 6)
+        t, f = flexion_ref[0], flexion_ref[1]
+        self._ff = (np.asarray(t, float), np.asarray(flexion_ref[2], float)) if len(flexion_ref) > 2 else None
+        self._f = CubicSpline(np.asarray(t, float), np.asarray(f, float))
+        self._df = self._f.derivative()
+        self._t1 = float(t[-1])
+        self.kp, self.kd = float(kp), float(kd)
+        self.so = StaticOptimizer(self.n, self.m, reserve_torque_Nm=reserve_torque_Nm,
+                                  reserve_weight=reserve_weight, min_activation=min_activation)
+        self._pc = plant.CreateDefaultContext()
+        self._scratch = plant.CreateDefaultContext()
+        self._nx = plant.num_multibody_states()
+        self._state = self.DeclareVectorInputPort("state", self._nx)
+        self._servo = self.DeclareVectorInputPort("servo_torque", plant.num_actuators() if n_servo is None
+                                                  else int(n_servo))
+        a0 = self.so.a_min.copy()
+        # discrete state: activations (n), tendon forces (n, N), then per coordinate required,
+        # reserve and muscles' moment (3 m, N·m)
+        self._xd = self.DeclareDiscreteState(np.concatenate([a0, np.zeros(self.n), np.zeros(3 * self.m)]))
+        self._o = 2 * self.n  # offset of the log
+        self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), 0.0, self._update)
+        tick = {self.discrete_state_ticket(self._xd)}
+        self.DeclareVectorOutputPort("activation", BasicVector(self.n), self._out_activation,
+                                     prerequisites_of_calc=tick)
+        self.DeclareVectorOutputPort("tendon_force", BasicVector(self.n), self._out_force,
+                                     prerequisites_of_calc=tick)
+        self.DeclareVectorOutputPort("generalized_force", BasicVector(plant.num_velocities()), self._out_reserve,
+                                     prerequisites_of_calc=tick)
+        self.DeclareVectorOutputPort("log", BasicVector(3 * self.m), self._out_log, prerequisites_of_calc=tick)
+        # first-order filter on the servo coordinates' needed moment: the joint servos (kp/kd = 0.04 s)
+        # take ~10 ms to release a moment the muscles take over; a faster hand-over double counts
+        # and runs away (measured: the hip moment doubled within 3 ms without it)
+        self._alpha = min(1.0, float(period_s) / float(takeover_time_s))
+        self._h = float(period_s)
+        self.t_act, self.t_deact = (float(v) for v in activation_time_constants_s)
+        self.solve_times_s = []
+        self.failures = 0
+
+    def log_names(self) -> list[str]:
+        names = [c[0] for c in self.coords]
+        return ([f"{n}_required_N_m" for n in names] + [f"{n}_reserve_N_m" for n in names]
+                + [f"{n}_muscle_moment_N_m" for n in names])
+
+    def _out_activation(self, context, out):
+        out.SetFromVector(context.get_discrete_state(self._xd).value()[:self.n])
+
+    def _out_force(self, context, out):
+        out.SetFromVector(context.get_discrete_state(self._xd).value()[self.n:2 * self.n])
+
+    def _out_reserve(self, context, out):
+        x = context.get_discrete_state(self._xd).value()
+        tau = np.zeros(self.plant.num_velocities())
+        tau[self._viq] = x[self._o + self.m + self._iknee]
+        out.SetFromVector(tau)
+
+    def _out_log(self, context, out):
+        out.SetFromVector(context.get_discrete_state(self._xd).value()[self._o:])
+
+    def _update(self, context, discrete_state):
+        plant, pc = self.plant, self._pc
+        xd = context.get_discrete_state(self._xd).value()
+        a_prev = xd[:self.n]
+        x = self._state.Eval(context)
+        u = self._servo.Eval(context)
+        plant.SetPositionsAndVelocities(pc, x)
+        ms = self.muscles
+        R = ms.moment_arms(plant, pc)  # (n, nv)
+        L, _ = ms.state_from_plant(plant, pc)
+        v_knee = patella_roll_velocity(self.knee, plant, pc, self._scratch)
+        # Lengthening speeds for the force-velocity capacity with the patella on its rolling
+        # kinematics (v_knee x flexion rate), not its own ~400 Hz vibration on the stiff tendon.
+        v = x[plant.num_positions():].copy()
+        v[self._pv] = v_knee[self._pv] * v[self._viq]
+        V = -(R @ v)
+        ln, vn, cos_a = rigid_tendon_state(ms._arrays, L, V)
+        Fmax = ms._arrays.max_isometric_force_N
+        Fa = Fmax * active_force_length(ln) * force_velocity(vn) * cos_a
+        Fp = Fmax * passive_force_length(ln) * cos_a
+        A = np.empty((self.m, self.n))
+        tau = np.empty(self.m)
+        F_prev = a_prev * Fa + Fp
+        import os
+        if os.environ.get("H5DBG"):
+            X_FP = self.knee.femur.EvalPoseInWorld(pc).inverse() @ self.knee.patella.EvalPoseInWorld(pc)
+            print("t", context.get_time(), "pat", np.round(1e3 * X_FP.translation(), 1), "a_max", a_prev.max(),
+                  "knee", np.degrees(x[self._iq]), np.degrees(self._f(min(context.get_time(), self._t1))),
+                  "u", np.round([u[c[2]] for c in self.coords if c[2] is not None], 1), flush=True)
+        t = min(context.get_time(), self._t1)
+        for k, (_, iv, ia) in enumerate(self.coords):
+            if ia is None:
+                A[k] = R @ v_knee
+                tau[k] = (self.kp * (self._f(t) - x[self._iq])
+                          + self.kd * (self._df(t) - x[plant.num_positions() + iv]))
+                if self._ff is not None:
+                    tau[k] += float(np.interp(t, *self._ff))
+            else:
+                A[k] = R[:, iv]
+                prev = xd[self._o + k]
+                tau[k] = prev + self._alpha * (u[ia] + A[k] @ F_prev - prev)
+        res = self.so.solve(A, Fa, Fp, tau)
+        if os.environ.get("H5DBG"):
+            top = np.argsort(-res.activation)[:6]
+            print("  tau", np.round(tau, 1), "res", np.round(res.reserve_torque_Nm, 1),
+                  [(ms.muscle_names[i], round(float(res.activation[i]), 2), round(float(Fa[i])), round(float(Fp[i])),
+                    np.round(A[:, i] * 1e3, 1).tolist()) for i in top], flush=True)
+        self.solve_times_s.append(res.solve_time_s)
+        a = res.activation
+        if not res.success or not np.all(np.isfinite(a)):
+            self.failures += 1
+            a = a_prev
+        # the optimum is the excitation; activation follows it (first-order, exact over the period)
+        tau_a = np.where(a > a_prev, self.t_act * (0.5 + 1.5 * a_prev), self.t_deact / (0.5 + 1.5 * a_prev))
+        a = a + (a_prev - a) * np.exp(-self._h / tau_a)
+        F = a * Fa + Fp
+        new = np.concatenate([a, F, tau, res.reserve_torque_Nm if res.success else np.zeros(self.m), A @ F])
+        discrete_state.get_mutable_vector(self._xd).SetFromVector(new)
+
+
+class HeldForceMuscles(MuscleSystem):
+    """A :class:`MuscleSystem` whose tendon forces come from the input ``tendon_force`` (N, held
+    by :class:`MuscleController` over its period) instead of the force law at the instantaneous
+    speed: the force-velocity term of the quadriceps on the 0.1 kg patella is an explicit damper of
+    ~10^4 N s/m (c h / m ~ 50 at h = 0.5 ms), measured to make their forces flip between ~20 and
+    ~1500 N every step. Lengths, speeds and the force directions are the current ones."""
+
+    def __init__(self, plant, paths, body_frames, params=None):
+        super().__init__(plant, paths, body_frames, params, compiled=True)
+        self._force_in = self.DeclareVectorInputPort("tendon_force", BasicVector(self._n))
+
+    def _calc(self, context, value):
+        st = value.get_mutable_value()
+        poses = self._poses_port.Eval(context)
+        vels = self._vel_port.Eval(context)
+        a = np.clip(self._act_port.Eval(context), 0.0, 1.0)
+        nb = len(self._cp_frames)
+        R, p, W, V, pB = np.empty((nb, 3, 3)), np.empty((nb, 3)), np.empty((nb, 3)), np.empty((nb, 3)), np.empty((nb, 3))
+        for k, (bi, X_BL) in enumerate(self._cp_frames):
+            X_WB = poses[bi].GetAsMatrix4()
+            X = X_WB @ X_BL
+            R[k], p[k], pB[k] = X[:3, :3], X[:3, 3], X_WB[:3, 3]
+            sv = vels[bi]
+            W[k] = sv.rotational()
+            V[k] = sv.translational() + np.cross(W[k], p[k] - pB[k])
+        L = self._cp.lengths(R, p)
+        speed, _ = self._cp.speeds_and_forces(p, W, V)
+        F = np.maximum(np.asarray(self._force_in.Eval(context), float), 0.0)
+        _, FB = self._cp.speeds_and_forces(p, W, V, F)
+        st.length[:], st.speed[:], st.force[:], st.activation[:] = L, speed, F, a
+        per_body: dict[int, np.ndarray] = {}
+        for k, (bi, _) in enumerate(self._cp_frames):
+            if not FB[k].any():
+                continue
+            acc = per_body.setdefault(bi, np.zeros(6))
+            acc[:3] += FB[k, :3] + np.cross(p[k] - pB[k], FB[k, 3:])
+            acc[3:] += FB[k, 3:]
+        st.spatial_forces = self._force_list(per_body)

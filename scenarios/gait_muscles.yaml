@@ -1,0 +1,40 @@
+# E6 walking driven by the Lenhart right-leg muscles (issue #17 items 2-3; knee_drake/gait/muscle_walk.py,
+# docs/muscles.md "The muscle-driven walk"). The detailed right knee (Lenhart spherical knee, 12
+# bundles) now carries its patella (patellar tendon, hydroelastic patellofemoral contact); the 44
+# Lenhart right-leg muscles (mapped onto our body, rigid tendon) act along their wrapped paths, the
+# quadriceps on the patella. Every control step a static optimization (min sum a^2 + reserves,
+# 0.01 <= a <= 1, DAQP) gives the activations that make the moments the tracking needs: the knee's
+# flexion PD towards the recorded angle (no knee servo in the plant) and, at the right hip, ankle,
+# subtalar and mtp, the moment each joint's servo needed (the servo keeps the residual). No
+# co-contraction tone (knee_muscle_tone_* = 0). The left leg and trunk keep their servos (no left-leg
+# muscle set here). Same reference motion and floor corrections as gait_acl.yaml; tracking stage only
+# (the static optimization is the controller). Time step 0.5 ms: at 1 ms the patella (0.1 kg on the
+# 3 x 200 N/mm patellar tendon, an explicit force, omega*h = 2.4 > 2) diverges within 13 ms (measured).
+plant_config:
+  discrete_contact_approximation: lagged
+  time_step: 0.0005
+name: gait_muscles
+description: "E6 walking driven by the right-leg muscles (static optimization per control step), detailed knee with patella: intact / no aACL / no ACL / ACL graft"
+experiment: gait
+knee:
+  patella: true
+gait:
+  mode: tracking
+  right_knee: detailed
+  knee_drive: muscles
+  muscle_control_period_s: 0.001
+  start_s: 0.4
+  duration_s: 1.85
+  continuation: periodic
+  continuation_blend_s: 0.05
+  toes: flat_in_stance
+  double_support: loaded_feet_on_ground
+  stance_deflection: true
+  swing_clearance: recorded
+  double_support_smooth_s: 0.02
+  com_height: recorded_grf
+  foot_pitch: recorded
+  com_forward: recorded_grf
+  conditions: [intact, no_aacl, no_acl]
+output:
+  sample_period_s: 0.01

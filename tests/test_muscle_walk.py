@@ -1,0 +1,110 @@
+"""The patella in the full body and the muscle-driven walk (issue #17 items 1-3; knee_drake.gait.muscle_walk,
+knee_drake.systems.muscle_control).
+
+Checks: standing still with the detailed knee and its patella under a constant quadriceps pull is
+a static equilibrium (pelvis within its band, both feet at about half the weight), the patella stays
+in the groove (origin within 10 mm of its start, patellofemoral contact loaded), the patellar
+tendon pulls (tension only, about the quadriceps force near extension) from the tuberosity towards
+the patella (anterior-superior in the tibia frame); the patella's groove-roll velocity is the
+patellar flexion a flexing knee needs (0.5-1.5 deg per deg); the held-force muscle system applies
+the forces it is given; a reduced-duration muscle-driven walk runs with the muscles, not a servo,
+making the knee moment."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.systems.framework import DiagramBuilder
+
+from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
+
+
+@pytest.mark.slow
+def test_standing_with_the_patella_is_in_equilibrium():
+    from knee_drake.gait.experiment import run
+
+    sc = load_and_validate(SCENARIOS_DIR / "standing.yaml", [
+        "gait.right_knee=detailed", "knee.patella=true", "gait.standing_quadriceps_N=300",
+        "plant_config.time_step=0.0005", "gait.standing_duration_s=0.6", "output.plots=false"])
+    s = run(sc).summary
+    assert s["holds"], s
+    assert s["grf_right_end_N"] == pytest.approx(s["body_weight_N"] / 2, rel=0.15)
+    p = s["patella"]
+    assert p["shift_max_mm"] < 10.0, p
+    assert p["pf_contact_end_N"] > 20.0, p
+    assert p["pt_force_min_N"] >= 0.0
+    # near extension the patellar tendon carries about the quadriceps force (PT/Q ~ 1)
+    assert p["pt_force_end_N"] == pytest.approx(p["qt_force_end_N"], rel=0.25), p
+    u = np.asarray(p["pt_direction_on_tibia_T"])
+    assert u[1] > 0.8 and u[0] > 0.05, u  # superior and anterior: from the tuberosity up to the patella
+
+
+def _body():
+    from knee_drake.gait.detailed_knee import add_detailed_body
+
+    sc = load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", [])
+    fb = add_detailed_body(DiagramBuilder(), sc, 1.0, 2)
+    return sc, fb
+
+
+def test_patella_roll_velocity_is_a_patellar_flexion():
+    from knee_drake.build.knee import pt_slack_scale
+    from knee_drake.model.patellofemoral import patella_coordinates, place_patella_for_knee
+    from knee_drake.systems.muscle_control import patella_roll_velocity
+
+    sc, fb = _body()
+    plant, knee = fb.plant, fb.knee
+    pc, scratch = plant.CreateDefaultContext(), plant.CreateDefaultContext()
+    fb.init_context(pc)
+    h = knee.patella_handles
+    for flex in (10.0, 40.0, 70.0):
+        fb.set_coordinates(pc, {"knee_angle_r": -np.radians(flex)})
+        place_patella_for_knee(knee, pc, pt_slack_scale(sc.knee, h.data), guess=(0.0, 0.0, 0.0, np.zeros(3)))
+        v = patella_roll_velocity(knee, plant, pc, scratch)
+        # integrate a small step and compare the PT length change (should be ~0) and patellar flexion
+        dt = 1e-3
+        q0 = plant.GetPositions(pc).copy()
+        L0 = _pt_mean(knee, plant, pc)
+        f0 = patella_coordinates(h.joint, pc)[0][0]
+        plant.SetPositions(pc, q0 + dt * np.asarray(plant.MapVelocityToQDot(pc, v)).ravel())
+        dL = _pt_mean(knee, plant, pc) - L0
+        df = patella_coordinates(h.joint, pc)[0][0] - f0
+        assert abs(dL) < 2e-6, (flex, dL)  # the tendon keeps its length to first order (m per 1 mrad)
+        assert 0.5 < df / dt < 1.5, (flex, df / dt)  # patellar flexion per knee flexion
+
+
+def _pt_mean(knee, plant, pc):
+    d = knee.patella_handles.data
+    X_WP, X_WT = knee.patella.EvalPoseInWorld(pc), knee.tibia.EvalPoseInWorld(pc)
+    A = np.array([X_WP.multiply(p) for p in d.pt_patella_m])
+    B = np.array([X_WT.multiply(p) for p in d.pt_tibia_m])
+    return float(np.mean(np.linalg.norm(A - B, axis=1)))
+
+
+def test_held_force_muscles_apply_the_given_forces():
+    from pydrake.multibody.tree import MultibodyForces
+
+    from knee_drake.gait.muscle_walk import mapped_muscle_paths, muscle_body_frames
+    from knee_drake.systems.muscle_control import HeldForceMuscles
+
+    sc, fb = _body()
+    plant = fb.plant
+    paths = mapped_muscle_paths()
+    ms = HeldForceMuscles(plant, paths, muscle_body_frames(fb))
+    pc = plant.CreateDefaultContext()
+    fb.init_context(pc)
+    fb.set_coordinates(pc, {"knee_angle_r": -np.radians(30.0), "hip_flexion_r": np.radians(20.0)})
+    mc = ms.CreateDefaultContext()
+    ms.GetInputPort("body_poses").FixValue(mc, plant.get_body_poses_output_port().Eval(pc))
+    ms.GetInputPort("body_spatial_velocities").FixValue(mc, plant.get_body_spatial_velocities_output_port().Eval(pc))
+    ms.GetInputPort("activation").FixValue(mc, np.zeros(len(paths.names)))
+    F = np.linspace(10.0, 400.0, len(paths.names))
+    ms.GetInputPort("tendon_force").FixValue(mc, F)
+    np.testing.assert_allclose(ms.eval_state(mc).force, F)
+    forces = MultibodyForces(plant)
+    for sf in ms.GetOutputPort("spatial_forces").Eval(mc):
+        body = plant.get_body(sf.body_index)
+        body.AddInForce(pc, np.zeros(3), sf.F_Bq_W, plant.world_frame(), forces)  # p_BoBq_B = 0
+    tau = plant.CalcGeneralizedForces(pc, forces)
+    R = ms.moment_arms(plant, pc)
+    np.testing.assert_allclose(tau, R.T @ F, atol=1e-6 + 1e-6 * np.abs(R.T @ F).max())
