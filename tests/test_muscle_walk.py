@@ -108,3 +108,31 @@ def test_held_force_muscles_apply_the_given_forces():
     tau = plant.CalcGeneralizedForces(pc, forces)
     R = ms.moment_arms(plant, pc)
     np.testing.assert_allclose(tau, R.T @ F, atol=1e-6 + 1e-6 * np.abs(R.T @ F).max())
+
+
+def test_muscle_driven_walk_reduced_duration():
+    """The first 30 ms of the muscle-driven walk (right leg in terminal swing): the static
+    optimization runs every control step without failure, the knee moment is the muscles' (the
+    knee reserve a small part of it; no knee servo exists in this walk), the quadriceps pull the
+    patella, which stays on the groove (patellofemoral contact loaded), and the summary carries the
+    bands."""
+    from knee_drake.gait.experiment import run
+
+    sc = load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml",
+                           ["gait.duration_s=0.03", "gait.conditions=[intact]", "output.plots=false"])
+    r = run(sc)
+    s = r.summary
+    run_ = s["runs"]["intact"]
+    assert run_["completed"], run_.get("failure")
+    so = run_["right_knee"]["static_optimization"]
+    assert so["failures"] == 0 and so["updates"] >= 30
+    T = r.timeseries
+    muscle = T["intact_knee_flexion_r_muscle_moment_N_m"]
+    reserve = T["intact_knee_flexion_r_reserve_N_m"]
+    assert np.max(np.abs(reserve)) < 0.25 * np.max(np.abs(muscle + reserve))
+    assert np.all(T["intact_muscle_vaslat_r_N"] >= 0.0) and np.max(T["intact_muscle_vaslat_r_N"]) > 10.0
+    assert T["intact_contact_patellofemoral_N"][-1] > 10.0
+    mw = run_["muscle_walk"]
+    assert set(mw["bands"]) == {"tf_first_peak_BW", "tf_second_peak_BW", "tf_swing_max_BW", "knee_reserve_share",
+                                "pelvis_residual_work_ratio"}
+    assert any("tf_swing_max_BW" in line for line in s["summary_lines"])

@@ -30,6 +30,9 @@ SHORT_OVERRIDES: dict[str, list[str]] = {
     # right stance); --full runs 0.4-2.25 s (one full simulated gait cycle, the IK continued
     # periodically past 1.6 s), ~30 s.
     "gait_acl": ["gait.duration_s=0.6"],
+    # E6 driven by the muscles (static optimization every 1 ms, patella at a 0.5 ms step, ~0.3 s of
+    # wall time per ms simulated on the shared 2 cores): the first 40 ms of two conditions.
+    "gait_muscles": ["gait.duration_s=0.04", "gait.conditions=[intact, no_acl]"],
     # Hydroelastic contact costs ~9 ms a step: sweep 0->20° only in the default test.
     "passive_flexion_mesh": ["passive_flexion.target_flexion_deg=20", "passive_flexion.sweep_rate_deg_per_s=40",
                              "passive_flexion.settle_time_s=0.3"],

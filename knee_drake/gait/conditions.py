@@ -15,7 +15,7 @@ from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.experiments.result import ExperimentResult
 from knee_drake.gait.analysis import analyse_cycle, condition_comparisons
 from knee_drake.gait.detailed_knee import KNEE_MUSCLES, DetailedKnee, KneeGaitInstrument, knee_loads_instrument, tone_profile
-from knee_drake.gait.muscle_walk import MuscleKnee
+from knee_drake.gait.muscle_walk import MuscleKnee, muscle_walk_figures, muscle_walk_summary, summary_lines
 from knee_drake.gait.figures import condition_figures
 from knee_drake.gait.recording import recorded_events
 from knee_drake.gait.reference import reference_motion_description
@@ -80,6 +80,10 @@ def run_conditions(scenario, progress=None):
             "pelvis_marker": s["pelvis_marker"], "inverse_stage": s.get("inverse_stage"),
             "min_pelvis_height_m": float(np.min(T["pelvis_ty_m"])) if "pelvis_ty_m" in T else None,
             **cyc}
+        if cfg.knee_drive == "muscles":
+            bw_N = s["model"]["body_weight_N"]
+            runs[cond]["muscle_walk"] = muscle_walk_summary(T, {**s, **cyc}, bw_N)
+            runs[cond]["right_knee"] = s.get("right_knee")
         tables[cond] = T
     first = next((c for c in conditions if runs[c]["completed"]), None)
     summary = {"experiment": "gait", "mode": f"{cfg.mode} (detailed right knee, conditions)",
@@ -91,6 +95,12 @@ def run_conditions(scenario, progress=None):
                "comparisons": condition_comparisons(runs),
                # wall-clock seconds per condition and stage (not a result: not in the regression)
                "wall_time_s": walls}
+    if cfg.knee_drive == "muscles":
+        summary["knee_muscles"] = {"drive": "Lenhart right-leg muscles, static optimization per control step",
+                                   "control_period_s": cfg.muscle_control_period_s,
+                                   "coordinates": cfg.muscle_coordinates}
+        summary["summary_lines"] = [ln for c in conditions if runs[c].get("muscle_walk")
+                                    for ln in summary_lines(c, runs[c]["muscle_walk"])]
     timeseries = {}
     if first is not None:
         n_ = len(tables[first]["time_s"])
@@ -100,10 +110,15 @@ def run_conditions(scenario, progress=None):
                 "knee_r_adduction_deg", "knee_r_internal_rotation_deg", "knee_r_ref_anterior_mm", "contact_medial_N",
                 "contact_lateral_N", "knee_ext_adduction_moment_N_m", "force_aACL_N", "force_pACL_N", "force_LCL_N",
                 "pelvis_tilt_deg", "pelvis_ty_m", "pelvis_ty_ref_m", "grf_left_x_N")
+        if cfg.knee_drive == "muscles":
+            keep = keep + tuple(k for k in tables[first] if k.startswith(("muscle_", "activation_", "knee_flexion_r_"))
+                                or k in ("patellar_tendon_N", "contact_patellofemoral_N"))
         for c, T in tables.items():
             for col in keep:
                 if col in T and len(T[col]) == n_:
                     timeseries[f"{c}_{col}"] = T[col]
         timeseries["measured_grf_right_z_N"] = tables[first]["measured_grf_right_z_N"]
     figures = condition_figures(tables, runs, cfg, events) if scenario.output.plots and tables else {}
+    if cfg.knee_drive == "muscles" and scenario.output.plots and tables:
+        figures.update(muscle_walk_figures(tables, bw_N))
     return ExperimentResult(timeseries=timeseries, summary=summary, figures=figures)

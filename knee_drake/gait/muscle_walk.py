@@ -159,13 +159,162 @@ class MuscleKnee(DetailedKnee):
         summary = knee_results(fb, X, times, table, self.logs, context, self.scenario.knee.ligaments.set)
         pf = self.logs["contact"].FindLog(context).data().T[:, 2 * 5]
         table["contact_patellofemoral_N"] = pf
-        st = np.asarray(ctrl.solve_times_s)
+        # (solve times are wall-clock, not results: ctrl.solve_times_s, kept out of the summary)
         summary["static_optimization"] = {
-            "updates": int(len(st)), "failures": int(ctrl.failures),
-            "solve_time_ms_mean": float(1e3 * st.mean()) if len(st) else None,
+            "updates": int(len(ctrl.solve_times_s)), "failures": int(ctrl.failures),
             "period_s": float(self.scenario.gait.muscle_control_period_s)}
         return joint_power, summary
 
     def description(self) -> str:
         k = self.scenario.knee
         return f"detailed + patella, muscle-driven ({k.anatomy} {k.articular}, {k.ligaments.condition})"
+
+
+# ---------------------------------------------------------------------------
+# Outputs of the muscle-driven walk (per condition), with the issue's bands beside them
+
+#: Bands of the issue (#17): instrumented knee implants in level walking (Kutzner et al. 2010,
+#: J Biomech 43:2164-2173: peaks ~2.2-3.2 BW in stance), and the model checks.
+BANDS = {"tf_first_peak_BW": (2.2, 3.2), "tf_second_peak_BW": (None, 3.5), "tf_swing_max_BW": (None, 0.6),
+         "knee_reserve_share": (None, 0.10), "pelvis_residual_work_ratio": (None, 0.10)}
+#: Approximate EMG on-windows of healthy walking (% gait cycle from heel strike), as summarised in
+#: Perry & Burnfield 2010 (Gait Analysis: Normal and Pathological Function, 2nd ed., ch. 4-5):
+#: vasti terminal swing through loading response / early mid-stance; hamstrings terminal swing and
+#: loading response; gastrocnemius mid- and terminal stance; rectus femoris pre-swing / initial
+#: swing. Read off the textbook's bar charts (+- ~5 %), not digitised data.
+EMG_WINDOWS = {"vasti": [(90.0, 100.0), (0.0, 20.0)], "hamstrings": [(80.0, 100.0), (0.0, 10.0)],
+               "gastrocnemius": [(10.0, 50.0)], "rectus_femoris": [(55.0, 65.0)]}
+EMG_GROUPS = {"vasti": ("vasmed_r", "vaslat_r", "vasint_r"), "hamstrings": ("bflh_r", "semimem_r", "semiten_r"),
+              "gastrocnemius": ("gasmed_r", "gaslat_r"), "rectus_femoris": ("recfem_r",)}
+
+
+def _band(value, band):
+    lo, hi = band
+    if value is None:
+        return {"value": None, "band": list(band), "inside": None}
+    return {"value": float(value), "band": list(band),
+            "inside": bool((lo is None or value >= lo) and (hi is None or value <= hi))}
+
+
+def _in_windows(pct, windows):
+    return np.any([(pct >= a) & (pct <= b) for a, b in windows], axis=0)
+
+
+def muscle_walk_summary(T, run_summary, bw_N: float) -> dict:
+    """The muscle-driven walk's outputs from one condition's time series ``T`` (with ``cycle_percent``
+    and the simulated right heel strike / toe-off in ``run_summary``; None where the run is shorter
+    than the phase): TF contact peaks in BW (first = first half of the right stance, second = second
+    half, swing = toe-off to the next heel strike or the run's end), medial share in stance, ACL
+    element forces, anterior translation and rotation ranges, reserve shares, the pelvis residual
+    work ratio, each band marked inside/outside, and the EMG-window overlap of the activation timing."""
+    t = T["time_s"]
+    tf = T["contact_medial_N"] + T["contact_lateral_N"]
+    ev = run_summary.get("simulated_events", {})
+    hs = [x for x in ev.get("right_heel_strikes_s", [])]
+    to = [x for x in ev.get("right_toe_offs_s", []) if hs and x > hs[0]]
+    t_trial = T["trial_time_s"]
+    out = {"tf_contact_BW": {}, "bands": {}}
+    first = second = swing = share = None
+    if hs:
+        h0 = hs[0]
+        t_to = to[0] if to else None
+        mid = h0 + 0.5 * ((t_to if t_to else t_trial[-1]) - h0)
+        w1 = (t_trial >= h0) & (t_trial <= mid)
+        first = float(tf[w1].max() / bw_N) if np.any(w1) else None
+        if t_to:
+            w2 = (t_trial > mid) & (t_trial <= t_to)
+            second = float(tf[w2].max() / bw_N) if np.any(w2) else None
+            st = (t_trial >= h0) & (t_trial <= t_to)
+            share = float(np.sum(T["contact_medial_N"][st]) / max(np.sum(tf[st]), 1e-9))
+            h1 = next((x for x in hs if x > t_to), None)
+            ws = (t_trial > t_to + 0.02) & (t_trial <= (h1 if h1 else t_trial[-1]))
+            swing = float(tf[ws].max() / bw_N) if np.any(ws) else None
+    else:  # the run ends before the right heel strike: swing only
+        swing = float(tf.max() / bw_N)
+    out["tf_contact_BW"] = {"first_peak": first, "second_peak": second, "swing_max": swing,
+                            "max_total": float(tf.max() / bw_N), "max_medial": float(T["contact_medial_N"].max() / bw_N),
+                            "max_lateral": float(T["contact_lateral_N"].max() / bw_N), "medial_share_stance": share}
+    out["acl_element_force_max_N"] = {k[6:-2]: float(np.max(T[k])) for k in T if k.startswith("force_") and "ACL" in k}
+    out["knee_r_ref_anterior_range_mm"] = [float(T["knee_r_ref_anterior_mm"].min()), float(T["knee_r_ref_anterior_mm"].max())]
+    out["knee_r_internal_rotation_range_deg"] = [float(T["knee_r_internal_rotation_deg"].min()),
+                                                 float(T["knee_r_internal_rotation_deg"].max())]
+    out["knee_r_adduction_range_deg"] = [float(T["knee_r_adduction_deg"].min()), float(T["knee_r_adduction_deg"].max())]
+    km = T["knee_flexion_r_muscle_moment_N_m"] + T["knee_flexion_r_reserve_N_m"]
+    peak = float(np.max(np.abs(km)))
+    share_res = float(np.max(np.abs(T["knee_flexion_r_reserve_N_m"])) / peak) if peak > 0 else None
+    out["knee_moment_peak_N_m"] = peak
+    out["knee_reserve_max_N_m"] = float(np.max(np.abs(T["knee_flexion_r_reserve_N_m"])))
+    servo = {}
+    for c in SERVO_COORDS:
+        if f"{c}_required_N_m" in T:
+            req = float(np.max(np.abs(T[f"{c}_required_N_m"])))
+            res = float(np.max(np.abs(T[f"{c}_torque_N_m"])))
+            servo[c] = {"servo_residual_max_N_m": res, "required_peak_N_m": req, "share": res / req if req > 0 else None}
+    out["servo_residuals"] = servo
+    ratio = run_summary.get("pelvis_marker", {}).get("work_ratio")
+    out["bands"] = {"tf_first_peak_BW": _band(first, BANDS["tf_first_peak_BW"]),
+                    "tf_second_peak_BW": _band(second, BANDS["tf_second_peak_BW"]),
+                    "tf_swing_max_BW": _band(swing, BANDS["tf_swing_max_BW"]),
+                    "knee_reserve_share": _band(share_res, BANDS["knee_reserve_share"]),
+                    "pelvis_residual_work_ratio": _band(ratio, BANDS["pelvis_residual_work_ratio"])}
+    if "cycle_percent" in T:
+        pct = T["cycle_percent"]
+        emg = {}
+        for g, names in EMG_GROUPS.items():
+            a = np.sum([T[f"activation_{m}"] for m in names if f"activation_{m}" in T], axis=0)
+            on = a > 0.2 * a.max() if np.ndim(a) and a.max() > 0 else np.zeros_like(pct, bool)
+            inside = _in_windows(pct, EMG_WINDOWS[g])
+            emg[g] = {"published_windows_pct": [list(w) for w in EMG_WINDOWS[g]],
+                      "active_fraction_inside_windows": float(np.mean(inside[on])) if np.any(on) else None,
+                      "window_fraction_active": float(np.mean(on[inside])) if np.any(inside) else None}
+        out["emg_timing"] = emg
+    out["source_bands"] = ("Kutzner et al. 2010 (TF contact, instrumented implants, level walking); issue #17 "
+                           "(reserves, residual work); EMG windows: Perry & Burnfield 2010 (approximate)")
+    return out
+
+
+def summary_lines(cond: str, ms: dict) -> list[str]:
+    """One line per band: value, band, inside/outside."""
+    lines = []
+    for k, b in ms["bands"].items():
+        v = "n/a (run too short)" if b["value"] is None else f"{b['value']:.3g}"
+        lo, hi = b["band"]
+        band = f"{lo if lo is not None else ''}-{hi if hi is not None else ''}"
+        state = "" if b["inside"] is None else ("inside" if b["inside"] else "OUTSIDE")
+        lines.append(f"{cond}: {k} = {v} (band {band}) {state}")
+    return lines
+
+
+def muscle_walk_figures(tables: dict, bw_N: float) -> dict:
+    """Muscle forces and activations of the knee-crossing muscles vs % cycle (OpenSim-style
+    panels), per condition; TF contact (BW) vs % cycle."""
+    from knee_drake.gait.figures import _pyplot
+
+    plt = _pyplot()
+    figs = {}
+    show = ("vasmed_r", "vaslat_r", "vasint_r", "recfem_r", "bflh_r", "bfsh_r", "semimem_r", "semiten_r",
+            "gasmed_r", "gaslat_r", "soleus_r", "tibant_r")
+    for cond, T in tables.items():
+        x = T.get("cycle_percent", T["time_s"])
+        fig, ax = plt.subplots(3, 4, figsize=(13, 8), sharex=True)
+        for a, m in zip(ax.ravel(), show):
+            if f"muscle_{m}_N" not in T:
+                continue
+            a.plot(x, T[f"muscle_{m}_N"], "b-")
+            a.set_title(m, fontsize=9)
+            a2 = a.twinx()
+            a2.plot(x, T[f"activation_{m}"], "r:")
+            a2.set_ylim(0, 1)
+        ax[-1, 0].set_xlabel("% gait cycle" if "cycle_percent" in T else "time (s)")
+        ax[0, 0].set_ylabel("force (N, blue)")
+        fig.suptitle(f"{cond}: muscle forces (blue, N) and activations (red, right axis)")
+        figs[f"muscles_{cond}"] = fig
+    fig, ax = plt.subplots(1, 1, figsize=(8, 4))
+    for cond, T in tables.items():
+        x = T.get("cycle_percent", T["time_s"])
+        ax.plot(x, (T["contact_medial_N"] + T["contact_lateral_N"]) / bw_N, label=cond)
+    ax.axhspan(2.2, 3.2, color="g", alpha=0.1, label="Kutzner 2010 stance peaks")
+    ax.set_ylabel("TF contact (BW)")
+    ax.legend()
+    figs["tf_contact_muscle_walk"] = fig
+    return figs

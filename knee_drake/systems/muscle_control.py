@@ -37,7 +37,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 from scipy.interpolate import CubicSpline
 
-from knee_drake.errors import KneeDrakeError
+from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.laws.muscle import active_force_length, force_velocity, passive_force_length, rigid_tendon_state
 from knee_drake.model.static_optimization import StaticOptimizer
 from knee_drake.systems.muscles import MuscleSystem
@@ -91,7 +91,7 @@ def patella_roll_velocity(knee, plant, pc, scratch, eps: float = 1e-4) -> np.nda
     Rm, om = _roll_pose(d, R0, o0, -eps)
     g_beta = (_mean_pt_length(d, Rp, op, B0) - _mean_pt_length(d, Rm, om, B0)) / (2 * eps)
     if abs(g_beta) < 1e-6:
-        raise KneeDrakeError(f"patella: the groove roll does not change the patellar tendon length (patella "
+        raise SimulationFailed(f"patella: the groove roll does not change the patellar tendon length (patella "
                              f"off the groove? origin {np.round(1e3 * o0, 1).tolist()} mm in the femur frame); "
                              f"no quadriceps knee moment arm")
     dbeta = -g_theta / g_beta
@@ -218,13 +218,11 @@ class MuscleController(LeafSystem):
         Fp = Fmax * passive_force_length(ln) * cos_a
         A = np.empty((self.m, self.n))
         tau = np.empty(self.m)
-        F_prev = a_prev * Fa + Fp
-        import os
-        if os.environ.get("H5DBG"):
-            X_FP = self.knee.femur.EvalPoseInWorld(pc).inverse() @ self.knee.patella.EvalPoseInWorld(pc)
-            print("t", context.get_time(), "pat", np.round(1e3 * X_FP.translation(), 1), "a_max", a_prev.max(),
-                  "knee", np.degrees(x[self._iq]), np.degrees(self._f(min(context.get_time(), self._t1))),
-                  "u", np.round([u[c[2]] for c in self.coords if c[2] is not None], 1), flush=True)
+        F_prev = xd[self.n:2 * self.n]  # the forces applied over the last period
+        if not (np.all(np.isfinite(Fp)) and np.all(np.isfinite(Fa))):
+            bad = [ms.muscle_names[i] for i in np.nonzero(~np.isfinite(Fp + Fa))[0]]
+            raise SimulationFailed(f"muscle-driven walk: non-finite muscle force capacity at t = {context.get_time():.4f} s "
+                                   f"({', '.join(bad[:5])}: path far beyond its length range; the patella left the groove?)")
         t = min(context.get_time(), self._t1)
         for k, (_, iv, ia) in enumerate(self.coords):
             if ia is None:
@@ -238,11 +236,6 @@ class MuscleController(LeafSystem):
                 prev = xd[self._o + k]
                 tau[k] = prev + self._alpha * (u[ia] + A[k] @ F_prev - prev)
         res = self.so.solve(A, Fa, Fp, tau)
-        if os.environ.get("H5DBG"):
-            top = np.argsort(-res.activation)[:6]
-            print("  tau", np.round(tau, 1), "res", np.round(res.reserve_torque_Nm, 1),
-                  [(ms.muscle_names[i], round(float(res.activation[i]), 2), round(float(Fa[i])), round(float(Fp[i])),
-                    np.round(A[:, i] * 1e3, 1).tolist()) for i in top], flush=True)
         self.solve_times_s.append(res.solve_time_s)
         a = res.activation
         if not res.success or not np.all(np.isfinite(a)):
