@@ -19,13 +19,13 @@ from pydrake.systems.framework import DiagramBuilder
 from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
 
 
-@pytest.mark.slow
+@pytest.mark.slow  # 65 s on the loaded 2-core machine (0.3 s at the patella's 0.5 ms step)
 def test_standing_with_the_patella_is_in_equilibrium():
     from knee_drake.gait.experiment import run
 
     sc = load_and_validate(SCENARIOS_DIR / "standing.yaml", [
         "gait.right_knee=detailed", "knee.patella=true", "gait.standing_quadriceps_N=300",
-        "plant_config.time_step=0.0005", "gait.standing_duration_s=0.6", "output.plots=false"])
+        "plant_config.time_step=0.0005", "gait.standing_duration_s=0.3", "output.plots=false"])
     s = run(sc).summary
     assert s["holds"], s
     assert s["grf_right_end_N"] == pytest.approx(s["body_weight_N"] / 2, rel=0.15)
