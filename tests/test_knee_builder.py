@@ -178,6 +178,12 @@ def test_body_and_force_parts_are_hooks(monkeypatch):
 def test_validation_accepts_the_patella_rejects_menisci_in_the_gait_detailed_knee():
     s = load_scenario(SCENARIOS_DIR / "gait_acl.yaml", ["gait.right_knee=detailed", "knee.patella=true"])
     validate_scenario(s)  # the patella is carried by the full body now
+    s = load_scenario(SCENARIOS_DIR / "gait_muscles.yaml", ["knee.patella=false"])
+    with pytest.raises(KneeDrakeError, match="knee.patella: gait.knee_drive: muscles needs the patella"):
+        validate_scenario(s)
+    s = load_scenario(SCENARIOS_DIR / "gait_muscles.yaml", ["gait.mode=forward"])
+    with pytest.raises(KneeDrakeError, match="gait.knee_drive: muscles needs gait.mode: tracking"):
+        validate_scenario(s)
     s = load_scenario(SCENARIOS_DIR / "gait_acl.yaml", ["gait.right_knee=detailed", "knee.articular=mesh",
                                                         "knee.menisci=true"])
     with pytest.raises(KneeDrakeError, match="knee.menisci: the menisci are not supported in the full body"):
