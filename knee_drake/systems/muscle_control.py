@@ -254,7 +254,9 @@ class HeldForceMuscles(MuscleSystem):
     by :class:`MuscleController` over its period) instead of the force law at the instantaneous
     speed: the force-velocity term of the quadriceps on the 0.1 kg patella is an explicit damper of
     ~10^4 N s/m (c h / m ~ 50 at h = 0.5 ms), measured to make their forces flip between ~20 and
-    ~1500 N every step. Lengths, speeds and the force directions are the current ones."""
+    ~1500 N every step. Lengths, speeds and the force directions are the current ones. The base
+    class's cache does not list ``tendon_force`` as a prerequisite: connect it and ``activation``
+    to the same controller state (as :class:`MuscleController` does), so both change together."""
 
     def __init__(self, plant, paths, body_frames, params=None):
         super().__init__(plant, paths, body_frames, params, compiled=True)
