@@ -1,0 +1,320 @@
+"""The muscle-driven walk (issue #17 items 2-3): the detailed right knee with its patella, the 44
+Lenhart right-leg muscles (``model.muscle_mapping`` onto our body; ``systems.muscles.MuscleSystem``,
+rigid tendon) whose activations come from a static optimization every control step
+(``systems.muscle_control.MuscleController``). The muscles, not a knee servo, flex and extend the
+knee: the quadriceps pull the patella, the patellar tendon pulls the tibia; the knee's five
+secondary coordinates and the patella's six are free. No knee-flexion servo and no co-contraction
+tone (``KneeMuscles``) in this walk.
+
+Left leg and trunk keep their joint servos (the Lenhart muscle set of this repository is the right
+leg's: sdf/lenhart2015/right_leg_muscles.yaml; the left knee is gait2354's revolute, whose loads
+are not studied here). On the right leg the hip, ankle, subtalar and mtp servos stay too, as each
+joint's reserve: the muscles take over the moment the joint needs (servo torque + the muscles'
+moment of the previous step), the servo keeps only the residual. :class:`MuscleKnee` is the
+``knee`` of :func:`knee_drake.gait.tracking.run_tracking` (same methods as ``DetailedKnee``).
+SI inside; columns in N, N·m, deg, mm."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.primitives import LogVectorOutput
+
+from knee_drake.build.fullbody import WALK_DIR
+from knee_drake.data.gait_data import SUBJECT01_MASS_KG, read_mot
+from knee_drake.gait.recording import continuation_for
+from knee_drake.build.knee import pt_slack_scale
+from knee_drake.model.patellofemoral import place_patella_for_knee
+from knee_drake.errors import KneeDrakeError
+from knee_drake.gait.detailed_knee import DetailedKnee, add_detailed_body, knee_results
+from knee_drake.model.lenhart_leg import LenhartLeg
+from knee_drake.model.muscle_mapping import mapped_leg_data
+from knee_drake.model.muscle_paths import MusclePathSet
+from knee_drake.systems.muscle_control import HeldForceMuscles, MuscleController
+
+#: Force inputs this knee uses before an instrument's: the pelvis marker and the muscles.
+MUSCLE_FORCE_INPUTS = 2
+#: Right-leg coordinates of the static optimization besides the knee (each with its joint servo).
+SERVO_COORDS = ("hip_flexion_r", "hip_adduction_r", "hip_rotation_r", "ankle_angle_r", "subtalar_angle_r",
+                "mtp_angle_r")
+#: Path bodies of the mapped Lenhart leg -> body names of the full body (the knee's three are the knee's).
+BODY_MAP = {"pelvis": "pelvis", "femur_r": "femur_r", "tibia_r": "tibia_r", "talus_r": "talus_r",
+            "calcn_r": "calcn_r", "toes_r": "toes_r"}
+
+
+def mapped_muscle_paths() -> MusclePathSet:
+    """The 44 Lenhart right-leg muscles mapped onto the full body (model.muscle_mapping)."""
+    data = mapped_leg_data()
+    return MusclePathSet(data, LenhartLeg(data))
+
+
+def muscle_body_frames(fb) -> dict:
+    """MuscleSystem ``body_frames`` on the full body: the gait2354 segments by name, femur_distal_r /
+    tibia_proximal_r / patella_r on the knee's femur, tibia and patella (identity: the knee's links
+    are Lenhart's frames, the patella link's frame is patella_r)."""
+    if fb.knee is None or fb.knee.patella is None:
+        raise KneeDrakeError("knee.patella: the muscle-driven walk needs the patella (the quadriceps end on it); "
+                             "set knee.patella: true and gait.right_knee: detailed")
+    frames = {k: (fb.plant.GetBodyByName(v, fb.model), RigidTransform()) for k, v in BODY_MAP.items()}
+    frames.update({"femur_distal_r": (fb.knee.femur, RigidTransform()),
+                   "tibia_proximal_r": (fb.knee.tibia, RigidTransform()),
+                   "patella_r": (fb.knee.patella, RigidTransform())})
+    return frames
+
+
+def recorded_knee_moment(cfg, t_sim, fb) -> np.ndarray:
+    """subject01's inverse-dynamics knee moment (``gait.id_file``, OpenSim's knee_angle_r moment)
+    at simulation times ``t_sim`` (s from ``gait.start_s``; the periodic continuation's source times),
+    in the JCS flexion sense (= −knee_angle_r) and scaled by the mass ratio (N·m)."""
+    pc = continuation_for(cfg)
+    t = np.asarray(t_sim, float) + cfg.start_s
+    ref = read_mot(WALK_DIR / cfg.id_file)
+    src = pc.source_time(t) if pc is not None else t
+    plant_ctx = fb.plant.CreateDefaultContext()
+    fb.init_context(plant_ctx)
+    return -np.interp(src, ref.time, ref["knee_angle_r_moment"]) * fb.mass_kg(plant_ctx) / SUBJECT01_MASS_KG
+
+
+class MuscleKnee(DetailedKnee):
+    """The detailed right knee with its patella driven by the right-leg muscles (module docstring)."""
+
+    def __init__(self, scenario, gain_scale: float):
+        super().__init__(scenario, gain_scale)
+        if not scenario.knee.patella:
+            raise KneeDrakeError("gait.knee_drive: muscles needs knee.patella: true (the quadriceps end on the patella)")
+        self.muscles = self.controller = None
+
+    def add_body(self, builder, instrument):
+        n_extra = MUSCLE_FORCE_INPUTS + int(getattr(instrument, "num_force_inputs", 0))
+        return add_detailed_body(builder, self.scenario, self.gain_scale, n_extra)
+
+    def connect_forces(self, builder, fb, marker, reference):
+        """Pelvis marker and muscles into the knee's spare force inputs; the static-optimization
+        controller's activations into the muscles, its knee reserve into the generalized force."""
+        t_sim, q_grid, names, _ = reference
+        cfg = self.scenario.gait
+        plant = fb.plant
+        builder.Connect(marker.get_output_port(0), fb.knee.spare_force_inputs[0])
+        paths = mapped_muscle_paths()
+        ms = builder.AddNamedSystem("muscles", HeldForceMuscles(plant, paths, muscle_body_frames(fb)))
+        builder.Connect(plant.get_body_poses_output_port(), ms.GetInputPort("body_poses"))
+        builder.Connect(plant.get_body_spatial_velocities_output_port(), ms.GetInputPort("body_spatial_velocities"))
+        builder.Connect(ms.GetOutputPort("spatial_forces"), fb.knee.spare_force_inputs[1])
+        servo = SERVO_COORDS if cfg.muscle_coordinates == "leg" else ()
+        coords = [(c, fb.index[c][1], fb.actuated.index(c)) for c in servo]
+        coords.insert(min(3, len(coords)), ("knee_flexion_r", fb.index["knee_angle_r"][1], None))
+        kp, kd = cfg.muscle_knee_kp_N_m_per_rad, cfg.muscle_knee_kd_N_m_s_per_rad
+        a_min = np.array([paths.params[m].get("minimum_activation", 0.0) for m in paths.names], float)
+        ik = names.index("knee_angle_r")
+        ctrl = builder.AddNamedSystem("muscle_controller", MuscleController(
+            plant, fb.knee, ms, coords, (t_sim, -q_grid[:, ik], recorded_knee_moment(cfg, t_sim, fb)), kp, kd,
+            cfg.muscle_control_period_s, min_activation=a_min, n_servo=len(fb.actuated),
+            takeover_time_s=cfg.muscle_takeover_time_s))
+        builder.Connect(plant.get_state_output_port(), ctrl.GetInputPort("state"))
+        builder.Connect(plant.get_net_actuation_output_port(fb.model), ctrl.GetInputPort("servo_torque"))
+        builder.Connect(ctrl.GetOutputPort("activation"), ms.GetInputPort("activation"))
+        builder.Connect(ctrl.GetOutputPort("tendon_force"), ms.GetInputPort("tendon_force"))
+        fb.knee.connect_generalized_force(builder, ctrl.GetOutputPort("generalized_force"))
+        self.muscles, self.controller = ms, ctrl
+
+    def init_state(self, fb, plant_context):
+        """The MRI patella rolled along the groove until the patellar tendon is just taut at the
+        initial knee pose."""
+        scale = pt_slack_scale(self.scenario.knee, fb.knee.patella_handles.data)
+        place_patella_for_knee(fb.knee, plant_context, scale, guess=(0.0, 0.0, 0.0, np.zeros(3)))
+
+    def add_logs(self, builder, fb, period_s):
+        """Loggers: muscle forces and activations, the controller's moments, ligaments, contact, tendons."""
+        ms, ctrl = self.muscles, self.controller
+        self.logs["muscle_force"] = LogVectorOutput(ms.GetOutputPort("force"), builder, period_s)
+        self.logs["activation"] = LogVectorOutput(ms.GetOutputPort("activation"), builder, period_s)
+        self.logs["control"] = LogVectorOutput(ctrl.GetOutputPort("log"), builder, period_s)
+        self.logs["force"] = LogVectorOutput(fb.knee.ligaments.GetOutputPort("force"), builder, period_s)
+        self.logs["contact"] = LogVectorOutput(fb.knee.contact_reporter.get_output_port(), builder, period_s)
+        self.logs["tendons"] = LogVectorOutput(fb.knee.tendons.GetOutputPort("force"), builder, period_s)
+
+    def spare_force_inputs(self, fb):
+        return fb.knee.spare_force_inputs[MUSCLE_FORCE_INPUTS:]
+
+    def results(self, fb, X, times, table, context, joint_power):
+        """(joint power with the knee's muscle moment, knee summary); muscle, activation, controller
+        and tendon columns into ``table``."""
+        nq_all = fb.plant.num_positions()
+        ctrl = self.controller
+        C = self.logs["control"].FindLog(context).data().T
+        for j, col in enumerate(ctrl.log_names()):
+            table[col] = C[:, j]
+        k = ctrl._iknee
+        m = ctrl.m  # log columns: required (m), reserve (m), muscles' moment (m)
+        tk = C[:, 2 * m + k] + C[:, m + k]  # muscles' knee moment + knee reserve
+        table["knee_angle_r_torque_N_m"] = -tk  # OpenSim sign
+        joint_power = joint_power + np.abs(tk * X[:, nq_all + fb.index["knee_angle_r"][1]])
+        F = self.logs["muscle_force"].FindLog(context).data().T
+        A = self.logs["activation"].FindLog(context).data().T
+        for j, name in enumerate(self.muscles.muscle_names):
+            table[f"muscle_{name}_N"] = F[:, j]
+            table[f"activation_{name}"] = A[:, j]
+        T = self.logs["tendons"].FindLog(context).data().T
+        table["patellar_tendon_N"] = T[:, :3].sum(axis=1)
+        summary = knee_results(fb, X, times, table, self.logs, context, self.scenario.knee.ligaments.set)
+        pf = self.logs["contact"].FindLog(context).data().T[:, 2 * 5]
+        table["contact_patellofemoral_N"] = pf
+        # (solve times are wall-clock, not results: ctrl.solve_times_s, kept out of the summary)
+        summary["static_optimization"] = {
+            "updates": int(len(ctrl.solve_times_s)), "failures": int(ctrl.failures),
+            "period_s": float(self.scenario.gait.muscle_control_period_s)}
+        return joint_power, summary
+
+    def description(self) -> str:
+        k = self.scenario.knee
+        return f"detailed + patella, muscle-driven ({k.anatomy} {k.articular}, {k.ligaments.condition})"
+
+
+# ---------------------------------------------------------------------------
+# Outputs of the muscle-driven walk (per condition), with the issue's bands beside them
+
+#: Bands of the issue (#17): instrumented knee implants in level walking (Kutzner et al. 2010,
+#: J Biomech 43:2164-2173: peaks ~2.2-3.2 BW in stance), and the model checks.
+BANDS = {"tf_first_peak_BW": (2.2, 3.2), "tf_second_peak_BW": (None, 3.5), "tf_swing_max_BW": (None, 0.6),
+         "knee_reserve_share": (None, 0.10), "pelvis_residual_work_ratio": (None, 0.10)}
+#: Approximate EMG on-windows of healthy walking (% gait cycle from heel strike), as summarised in
+#: Perry & Burnfield 2010 (Gait Analysis: Normal and Pathological Function, 2nd ed., ch. 4-5):
+#: vasti terminal swing through loading response / early mid-stance; hamstrings terminal swing and
+#: loading response; gastrocnemius mid- and terminal stance; rectus femoris pre-swing / initial
+#: swing. Read off the textbook's bar charts (+- ~5 %), not digitised data.
+EMG_WINDOWS = {"vasti": [(90.0, 100.0), (0.0, 20.0)], "hamstrings": [(80.0, 100.0), (0.0, 10.0)],
+               "gastrocnemius": [(10.0, 50.0)], "rectus_femoris": [(55.0, 65.0)]}
+EMG_GROUPS = {"vasti": ("vasmed_r", "vaslat_r", "vasint_r"), "hamstrings": ("bflh_r", "semimem_r", "semiten_r"),
+              "gastrocnemius": ("gasmed_r", "gaslat_r"), "rectus_femoris": ("recfem_r",)}
+
+
+def _band(value, band):
+    lo, hi = band
+    if value is None:
+        return {"value": None, "band": list(band), "inside": None}
+    return {"value": float(value), "band": list(band),
+            "inside": bool((lo is None or value >= lo) and (hi is None or value <= hi))}
+
+
+def _in_windows(pct, windows):
+    return np.any([(pct >= a) & (pct <= b) for a, b in windows], axis=0)
+
+
+def muscle_walk_summary(T, run_summary, bw_N: float) -> dict:
+    """The muscle-driven walk's outputs from one condition's time series ``T`` (with ``cycle_percent``
+    and the simulated right heel strike / toe-off in ``run_summary``; None where the run is shorter
+    than the phase): TF contact peaks in BW (first = first half of the right stance, second = second
+    half, swing = toe-off to the next heel strike or the run's end), medial share in stance, ACL
+    element forces, anterior translation and rotation ranges, reserve shares, the pelvis residual
+    work ratio, each band marked inside/outside, and the EMG-window overlap of the activation timing."""
+    t = T["time_s"]
+    tf = T["contact_medial_N"] + T["contact_lateral_N"]
+    ev = run_summary.get("simulated_events", {})
+    hs = [x for x in ev.get("right_heel_strikes_s", [])]
+    to = [x for x in ev.get("right_toe_offs_s", []) if hs and x > hs[0]]
+    t_trial = T["trial_time_s"]
+    out = {"tf_contact_BW": {}, "bands": {}}
+    first = second = swing = share = None
+    if hs:
+        h0 = hs[0]
+        t_to = to[0] if to else None
+        mid = h0 + 0.5 * ((t_to if t_to else t_trial[-1]) - h0)
+        w1 = (t_trial >= h0) & (t_trial <= mid)
+        first = float(tf[w1].max() / bw_N) if np.any(w1) else None
+        if t_to:
+            w2 = (t_trial > mid) & (t_trial <= t_to)
+            second = float(tf[w2].max() / bw_N) if np.any(w2) else None
+            st = (t_trial >= h0) & (t_trial <= t_to)
+            share = float(np.sum(T["contact_medial_N"][st]) / max(np.sum(tf[st]), 1e-9))
+            h1 = next((x for x in hs if x > t_to), None)
+            ws = (t_trial > t_to + 0.02) & (t_trial <= (h1 if h1 else t_trial[-1]))
+            swing = float(tf[ws].max() / bw_N) if np.any(ws) else None
+    else:  # the run ends before the right heel strike: swing only
+        swing = float(tf.max() / bw_N)
+    out["tf_contact_BW"] = {"first_peak": first, "second_peak": second, "swing_max": swing,
+                            "max_total": float(tf.max() / bw_N), "max_medial": float(T["contact_medial_N"].max() / bw_N),
+                            "max_lateral": float(T["contact_lateral_N"].max() / bw_N), "medial_share_stance": share}
+    out["acl_element_force_max_N"] = {k[6:-2]: float(np.max(T[k])) for k in T if k.startswith("force_") and "ACL" in k}
+    out["knee_r_ref_anterior_range_mm"] = [float(T["knee_r_ref_anterior_mm"].min()), float(T["knee_r_ref_anterior_mm"].max())]
+    out["knee_r_internal_rotation_range_deg"] = [float(T["knee_r_internal_rotation_deg"].min()),
+                                                 float(T["knee_r_internal_rotation_deg"].max())]
+    out["knee_r_adduction_range_deg"] = [float(T["knee_r_adduction_deg"].min()), float(T["knee_r_adduction_deg"].max())]
+    km = T["knee_flexion_r_muscle_moment_N_m"] + T["knee_flexion_r_reserve_N_m"]
+    peak = float(np.max(np.abs(km)))
+    share_res = float(np.max(np.abs(T["knee_flexion_r_reserve_N_m"])) / peak) if peak > 0 else None
+    out["knee_moment_peak_N_m"] = peak
+    out["knee_reserve_max_N_m"] = float(np.max(np.abs(T["knee_flexion_r_reserve_N_m"])))
+    servo = {}
+    for c in SERVO_COORDS:
+        if f"{c}_required_N_m" in T:
+            req = float(np.max(np.abs(T[f"{c}_required_N_m"])))
+            res = float(np.max(np.abs(T[f"{c}_torque_N_m"])))
+            servo[c] = {"servo_residual_max_N_m": res, "required_peak_N_m": req, "share": res / req if req > 0 else None}
+    out["servo_residuals"] = servo
+    ratio = run_summary.get("pelvis_marker", {}).get("work_ratio")
+    out["bands"] = {"tf_first_peak_BW": _band(first, BANDS["tf_first_peak_BW"]),
+                    "tf_second_peak_BW": _band(second, BANDS["tf_second_peak_BW"]),
+                    "tf_swing_max_BW": _band(swing, BANDS["tf_swing_max_BW"]),
+                    "knee_reserve_share": _band(share_res, BANDS["knee_reserve_share"]),
+                    "pelvis_residual_work_ratio": _band(ratio, BANDS["pelvis_residual_work_ratio"])}
+    if "cycle_percent" in T:
+        pct = T["cycle_percent"]
+        emg = {}
+        for g, names in EMG_GROUPS.items():
+            a = np.sum([T[f"activation_{m}"] for m in names if f"activation_{m}" in T], axis=0)
+            on = a > 0.2 * a.max() if np.ndim(a) and a.max() > 0 else np.zeros_like(pct, bool)
+            inside = _in_windows(pct, EMG_WINDOWS[g])
+            emg[g] = {"published_windows_pct": [list(w) for w in EMG_WINDOWS[g]],
+                      "active_fraction_inside_windows": float(np.mean(inside[on])) if np.any(on) else None,
+                      "window_fraction_active": float(np.mean(on[inside])) if np.any(inside) else None}
+        out["emg_timing"] = emg
+    out["source_bands"] = ("Kutzner et al. 2010 (TF contact, instrumented implants, level walking); issue #17 "
+                           "(reserves, residual work); EMG windows: Perry & Burnfield 2010 (approximate)")
+    return out
+
+
+def summary_lines(cond: str, ms: dict) -> list[str]:
+    """One line per band: value, band, inside/outside."""
+    lines = []
+    for k, b in ms["bands"].items():
+        v = "n/a (run too short)" if b["value"] is None else f"{b['value']:.3g}"
+        lo, hi = b["band"]
+        band = f"{lo if lo is not None else ''}-{hi if hi is not None else ''}"
+        state = "" if b["inside"] is None else ("inside" if b["inside"] else "OUTSIDE")
+        lines.append(f"{cond}: {k} = {v} (band {band}) {state}")
+    return lines
+
+
+def muscle_walk_figures(tables: dict, bw_N: float) -> dict:
+    """Muscle forces and activations of the knee-crossing muscles vs % cycle (OpenSim-style
+    panels), per condition; TF contact (BW) vs % cycle."""
+    from knee_drake.gait.figures import _pyplot
+
+    plt = _pyplot()
+    figs = {}
+    show = ("vasmed_r", "vaslat_r", "vasint_r", "recfem_r", "bflh_r", "bfsh_r", "semimem_r", "semiten_r",
+            "gasmed_r", "gaslat_r", "soleus_r", "tibant_r")
+    for cond, T in tables.items():
+        x = T.get("cycle_percent", T["time_s"])
+        fig, ax = plt.subplots(3, 4, figsize=(13, 8), sharex=True)
+        for a, m in zip(ax.ravel(), show):
+            if f"muscle_{m}_N" not in T:
+                continue
+            a.plot(x, T[f"muscle_{m}_N"], "b-")
+            a.set_title(m, fontsize=9)
+            a2 = a.twinx()
+            a2.plot(x, T[f"activation_{m}"], "r:")
+            a2.set_ylim(0, 1)
+        ax[-1, 0].set_xlabel("% gait cycle" if "cycle_percent" in T else "time (s)")
+        ax[0, 0].set_ylabel("force (N, blue)")
+        fig.suptitle(f"{cond}: muscle forces (blue, N) and activations (red, right axis)")
+        figs[f"muscles_{cond}"] = fig
+    fig, ax = plt.subplots(1, 1, figsize=(8, 4))
+    for cond, T in tables.items():
+        x = T.get("cycle_percent", T["time_s"])
+        ax.plot(x, (T["contact_medial_N"] + T["contact_lateral_N"]) / bw_N, label=cond)
+    ax.axhspan(2.2, 3.2, color="g", alpha=0.1, label="Kutzner 2010 stance peaks")
+    ax.set_ylabel("TF contact (BW)")
+    ax.legend()
+    figs["tf_contact_muscle_walk"] = fig
+    return figs
