@@ -77,6 +77,10 @@ class GaitConfig:
     # the subtalar and mtp angles joining the floor rules' least squares
     # (knee_drake.gait.ground.ground_rules).
     stance_support: str = "lowest_sphere"
+    # heel_off: marker_pitch (the loaded foot follows subject01's heel/toe-tip marker pitch throughout)
+    # or cop (flat from foot flat until the measured centre of pressure reaches this model's
+    # metatarsal heads, then the recorded rotation from there; knee_drake.gait.recording.recorded_heel_off_s)
+    heel_off: str = "marker_pitch"
     # With pelvis_reference stance_foot: odometry (the forward motion the feet-do-not-slide rule
     # gives) or recorded_grf = the centre of mass also follows the forward path the measured AP GRF
     # implies, the loaded feet fixed (knee_drake.gait.recording.recorded_com_forward_m).
@@ -140,13 +144,16 @@ def validate_gait(g: GaitConfig, problems: Problems, key: str = "gait") -> None:
     enum(f"{key}.pelvis_reference", g.pelvis_reference, ("stance_foot", "belt"))
     enum(f"{key}.continuation", g.continuation, ("none", "periodic"))
     enum(f"{key}.double_support", g.double_support, ("lowest_sphere", "loaded_feet_on_ground"))
-    enum(f"{key}.toes", g.toes, ("recorded", "flat_in_stance"))
+    enum(f"{key}.toes", g.toes, ("recorded", "flat_in_stance", "level_with_forefoot"))
     enum(f"{key}.subtalar", g.subtalar, ("recorded", "level_in_stance"))
     enum(f"{key}.swing_clearance", g.swing_clearance, ("none", "recorded"))
     enum(f"{key}.com_height", g.com_height, ("geometric", "recorded_grf"))
     enum(f"{key}.foot_pitch", g.foot_pitch, ("none", "recorded"))
     enum(f"{key}.com_forward", g.com_forward, ("odometry", "recorded_grf"))
     enum(f"{key}.stance_support", g.stance_support, ("lowest_sphere", "forefoot_on_floor"))
+    enum(f"{key}.heel_off", g.heel_off, ("marker_pitch", "cop"))
+    if g.heel_off != "marker_pitch" and g.foot_pitch != "recorded":
+        bad(f"{key}.heel_off", "cop needs gait.foot_pitch: recorded (it changes the recorded pitch target)")
     if g.stance_support != "lowest_sphere" and g.foot_pitch != "recorded":
         bad(f"{key}.stance_support", "forefoot_on_floor needs gait.foot_pitch: recorded (subject01's forefoot-down phase)")
     if g.com_forward != "odometry" and g.pelvis_reference != "stance_foot":

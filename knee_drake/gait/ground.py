@@ -15,7 +15,7 @@ from scipy.optimize import brentq, least_squares, minimize_scalar
 from knee_drake.build.fullbody import FULLBODY_DIR
 from knee_drake.data.gait_data import SUBJECT01_MASS_KG
 from knee_drake.errors import KneeDrakeError
-from knee_drake.gait.recording import (EVENT_THRESHOLD_N, continuation_for, foot_load_weights, full_load_fraction,
+from knee_drake.gait.recording import (EVENT_THRESHOLD_N, SUBJECT01_CALCN_SCALE, SUBJECT01_FOOT_MARKERS_CALCN_M, continuation_for, foot_load_weights, full_load_fraction,
                                        recorded_events)
 
 
@@ -67,7 +67,23 @@ def calcn_pitch_deg(fb, ctx, side: str) -> float:
     return float(np.degrees(np.arcsin(np.clip(R[2, 0], -1.0, 1.0))))
 
 
-def toes_flat_in_stance(fb, cfg, ctx, t, Q, smooth_s=0.02):
+def metatarsal_head_fraction(fb) -> dict:
+    """Where this model's metatarsal-head spheres (the mean of the medial and lateral forefoot sphere
+    centres) lie on the line from subject01's heel marker to its toe-tip marker, both placed on this
+    model's calcn (the subject's calcn-frame locations scaled by our length scale over the subject's
+    calcn scale): a fraction of that line per side ({"right": f, "left": f}; 0.66 / 0.69 here)."""
+    s = fb.data["scaling"]["length_scale"] / SUBJECT01_CALCN_SCALE
+    out = {}
+    for side, body in (("right", "calcn_r"), ("left", "calcn_l")):
+        sp = fb.data["contact_spheres"][body]
+        p = 0.5 * (np.asarray(sp["forefoot_medial"]) + np.asarray(sp["forefoot_lateral"]))
+        h = s * np.asarray(SUBJECT01_FOOT_MARKERS_CALCN_M[side]["heel"])
+        u = s * np.asarray(SUBJECT01_FOOT_MARKERS_CALCN_M[side]["toe_tip"]) - h
+        out[side] = float(np.dot(p - h, u) / np.dot(u, u))
+    return out
+
+
+def toes_flat_in_stance(fb, cfg, ctx, t, Q, smooth_s=0.02, level=False):
     """Toe rule of the reference (``gait.toes: flat_in_stance``), in place on the mtp angles.
     subject01's IK has the metatarsophalangeal joints at 0° throughout (the trial has no toe
     markers), so in terminal stance, when the heel rises, the rigid toes pivot the whole foot about
@@ -91,6 +107,7 @@ def toes_flat_in_stance(fb, cfg, ctx, t, Q, smooth_s=0.02):
         fb.set_coordinates(ctx, {n: 0.0 for n in names})
         incl0 = toes.EvalPoseInWorld(ctx).rotation().matrix()[2, 0]  # z of the toes' x axis, flat foot
         mtp = Q[:, im].copy()
+        n_unlevel = 0
 
         def heights(a, k):
             q = Q[k].copy()
@@ -111,10 +128,20 @@ def toes_flat_in_stance(fb, cfg, ctx, t, Q, smooth_s=0.02):
             if heights(hi, k)[1] * g0 > 0:
                 raise KneeDrakeError(f"gait.toes: no mtp angle within 89° lays the {side} toes flat at t = {t[k]:.3f} s")
             mtp[k] = brentq(lambda a: heights(a, k)[1], a0, hi, xtol=1e-7)
+            if level:  # the toe sphere's bottom on the level of the lower metatarsal-head sphere
+                sgn = 1.0 if heights(a0 + 1e-2, k)[0] > heights(a0, k)[0] else -1.0
+                grid = a0 + sgn * np.radians(np.arange(1.0, 90.0))  # the first crossing, 1° steps
+                up = next((a for a in grid if heights(a, k)[0] >= 0.0), None)
+                if up is None:  # steep pre-swing: no MTP angle levels it; the toes stay flat
+                    n_unlevel += 1
+                else:
+                    mtp[k] = brentq(lambda a: heights(a, k)[0], up - sgn * np.radians(1.0), up, xtol=1e-7)
         dt = float(np.median(np.diff(t)))
         mtp_s = gaussian_filter1d(mtp - Q[:, im], smooth_s / dt, mode="nearest") + Q[:, im]
         out[f"mtp_angle_{side}_max_change_deg"] = float(np.degrees(np.max(np.abs(mtp_s - Q[:, im]))))
         out[f"mtp_angle_{side}_range_deg"] = [float(np.degrees(mtp_s.min())), float(np.degrees(mtp_s.max()))]
+        if level:
+            out[f"toes_{side}_frames_not_levelled"] = n_unlevel
         Q[:, im] = mtp_s
     return out
 
@@ -170,7 +197,7 @@ FOREFOOT_JOINTS = ("subtalar_angle_r", "mtp_angle_r", "subtalar_angle_l", "mtp_a
 
 
 def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflection=False, com_target_m=None,
-                  pitch_target_deg=None, forefoot_on_floor=False):
+                  pitch_target_deg=None, forefoot_on_floor=False, heel_down=None):
     """Correction of the reference against the floor, in place (``gait.double_support:
     loaded_feet_on_ground``; ``gait.swing_clearance``); why (measured): docs/gait.md, "Floor rules".
 
@@ -269,6 +296,11 @@ def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflect
             if pitch_target_deg is not None:  # loaded foot at the subject's pitch to the floor (deg)
                 for j, side in enumerate(("r", "l")):
                     r.append(w[k, j] * (calcn_pitch_deg(fb, ctx, side) - pitch0[j] - pitch_target_deg[k, j]))
+            if heel_down is not None:  # before the measured heel-off the heel sphere is on the floor too (mm)
+                for j, side in enumerate(("r", "l")):
+                    zs = np.array([p[2] for n_, p in b.items() if f"_{side}_" in n_])
+                    depth = static_sinking_m(zs - zs.min(), load[k, j], k_contact) if deflection else pen
+                    r.append(1e3 * w[k, j] * heel_down[k, j] * (b[f"calcn_{side}_heel"][2] + depth))
             cost = np.degrees(x[1:])
             if forefoot_on_floor:  # the IK's subtalar and mtp angles are not measured (locked / 0):
                 # free while that foot's forefoot is down, kept otherwise

@@ -138,7 +138,88 @@ def recorded_toe_clearance_mm(cfg) -> dict:
 FOOT_FLAT_WINDOW_S = 0.1
 
 
-def recorded_foot_pitch_deg(cfg, t) -> np.ndarray:
+#: subject01's heel and toe-tip markers in its calcn frames (m; OpenSim body axes, x anterior, y up),
+#: the IK-fitted MarkerSet of ../shared/data/gait2354/subject01_simbody.osim (R/L.Heel, R/L.Toe.Tip;
+#: both on calcn_r / calcn_l); that model's calcn is gait2354's scaled by 1.02708 (calcn_r/l mesh
+#: scale_factors, same file). Used to place subject01's measured centre of pressure on this model's foot.
+SUBJECT01_FOOT_MARKERS_CALCN_M = {
+    "right": {"heel": (-0.0204819, 0.0172884, -0.00503742), "toe_tip": (0.270734, 0.00315, -0.00061239)},
+    "left": {"heel": (-0.0226192, 0.0268642, 0.00786184), "toe_tip": (0.260978, 0.00906903, 0.00201311)},
+}
+SUBJECT01_CALCN_SCALE = 1.02708
+
+
+def recorded_cop_fraction(cfg, t) -> np.ndarray:
+    """Where subject01's measured centre of pressure lies along each foot (right, left: (n, 2) at the
+    times ``t``, s): its horizontal projection on the line from the heel marker to the toe-tip marker
+    as a fraction of that line (0 at the heel marker, 1 at the toe tip); NaN while the foot's vertical
+    force is at or below the event threshold (the plate's CoP is undefined there). With the periodic
+    continuation at the replayed time."""
+    pc = continuation_for(cfg)
+    ts = pc.source_time(np.asarray(t, float)) if pc is not None else np.asarray(t, float)
+    return _cop_fraction(cfg, ts)
+
+
+def _cop_fraction(cfg, ts) -> np.ndarray:
+    """:func:`recorded_cop_fraction` at recorded times ``ts`` (s)."""
+    markers = read_trc(WALK_DIR / cfg.trc_file)
+    grf = read_mot(WALK_DIR / cfg.grf_file)
+    P = markers.positions_m()
+    out = np.full((len(ts), 2), np.nan)
+    for j, (pre, col) in enumerate((("R", ""), ("L", "1_"))):
+        heel = np.column_stack([np.interp(ts, markers.time, P[:, markers.markers.index(f"{pre}.Heel"), c]) for c in (0, 2)])
+        tip = np.column_stack([np.interp(ts, markers.time, P[:, markers.markers.index(f"{pre}.Toe.Tip"), c]) for c in (0, 2)])
+        cop = np.column_stack([np.interp(ts, grf.time, grf[f"{col}ground_force_p{c}"]) for c in "xz"])
+        fy = np.interp(ts, grf.time, grf[f"{col}ground_force_vy"])
+        u = tip - heel
+        f = np.sum((cop - heel) * u, axis=1) / np.sum(u * u, axis=1)
+        out[:, j] = np.where(fy > EVENT_THRESHOLD_N, f, np.nan)
+    return out
+
+
+def recorded_heel_off_s(cfg, metatarsal_fraction: dict) -> dict:
+    """Heel-off (s) of each recorded stance, right and left ({side: [(heel strike, heel-off), ...]}):
+    the first time after the strike at which subject01's centre of pressure (:func:`recorded_cop_fraction`)
+    reaches ``metatarsal_fraction[side]``, this model's metatarsal-head spheres on the same heel →
+    toe-tip marker line: from then on the forefoot alone carries the foot's load. None if it never
+    does in that stance."""
+    grf = read_mot(WALK_DIR / cfg.grf_file)
+    ev = recorded_events(cfg)
+    tt = grf.time
+    f = _cop_fraction(cfg, tt)
+    out = {}
+    for j, side in enumerate(("right", "left")):
+        rows = []
+        strikes = list(ev[side]["heel_strikes_s"])
+        first_to = min(ev[side]["toe_offs_s"], default=np.inf)
+        if not strikes or first_to < strikes[0]:  # a stance already under way when the recording starts
+            strikes.insert(0, float(tt[0]))
+        for hs in strikes:
+            to = [x for x in ev[side]["toe_offs_s"] if x > hs]
+            if not to:
+                continue
+            win = (tt > hs) & (tt < to[0]) & (f[:, j] >= metatarsal_fraction[side])
+            rows.append((float(hs), float(tt[np.flatnonzero(win)[0]]) if win.any() else None))
+        out[side] = rows
+    return out
+
+
+def recorded_heel_down(cfg, t, heel_off) -> np.ndarray:
+    """(n, 2) bool at the reference times ``t`` (s), right and left: the recorded stance is between
+    its heel strike and its CoP-defined heel-off (``heel_off``: :func:`recorded_heel_off_s`), i.e.
+    subject01's heel carries part of the foot's load; with the periodic continuation at the
+    replayed time."""
+    pc = continuation_for(cfg)
+    ts = pc.source_time(np.asarray(t, float)) if pc is not None else np.asarray(t, float)
+    out = np.zeros((len(ts), 2), bool)
+    for j, side in enumerate(("right", "left")):
+        for hs, ho in heel_off[side]:
+            if ho is not None:
+                out[:, j] |= (ts >= hs) & (ts <= ho)
+    return out
+
+
+def recorded_foot_pitch_deg(cfg, t, heel_off=None) -> np.ndarray:
     """subject01's foot pitch to the floor (deg, toe up +) at the reference times ``t`` (s), right
     and left: (n, 2) (``gait.foot_pitch: recorded``). The pitch is the inclination of the line
     from the heel marker to the toe-tip marker (``R/L.Heel`` -> ``R/L.Toe.Tip``) minus its median
@@ -176,7 +257,27 @@ def recorded_foot_pitch_deg(cfg, t) -> np.ndarray:
             flats.append(float(np.mean(pitch[idx[i:i + n]])))
         if not flats:
             raise KneeDrakeError(f"gait.foot_pitch: no complete {side} stance in {markers.path}")
-        out[:, j] = np.interp(ts, markers.time, pitch - float(np.median(flats)))
+        rel = pitch - float(np.median(flats))
+        if heel_off is not None:
+            # The markers' pitch includes the heel and forefoot pads' deformation as the load moves
+            # forward (docs/gait.md, "Cycle time"); this model's contact springs make their own. From
+            # the first frame at or below foot flat to the CoP-defined heel-off the foot stays flat,
+            # afterwards it rotates as recorded from there.
+            for hs, ho in heel_off[side]:
+                if ho is None:
+                    continue
+                to = min([x for x in ev[side]["toe_offs_s"] if x > hs] + [np.inf])
+                flat = np.flatnonzero((markers.time >= hs) & (markers.time < ho) & (rel <= 0.0))
+                if not len(flat):
+                    continue
+                t_ff = markers.time[flat[0]]
+                mid = (markers.time >= t_ff) & (markers.time <= ho)
+                late = (markers.time > ho) & (markers.time <= to + 0.2)
+                r_ho = float(np.interp(ho, markers.time, rel))
+                rel = rel.copy()
+                rel[mid] = 0.0
+                rel[late] = rel[late] - r_ho
+        out[:, j] = np.interp(ts, markers.time, rel)
     return out
 
 

@@ -12,9 +12,11 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 
 from knee_drake.build.fullbody import PELVIS_COORDS
 from knee_drake.errors import KneeDrakeError
-from knee_drake.gait.ground import com_forward_rule, com_path_m, ground_rules, subtalar_level_in_stance, toes_flat_in_stance
+from knee_drake.gait.ground import (com_forward_rule, com_path_m, ground_rules, metatarsal_head_fraction,
+                                    subtalar_level_in_stance, toes_flat_in_stance)
 from knee_drake.gait.recording import (belt_speed, continuation_for, foot_load_weights, load_ik, recorded_com_forward_m,
-                                       recorded_com_height_m, recorded_foot_pitch_deg, recorded_toe_clearance_mm)
+                                       recorded_com_height_m, recorded_foot_pitch_deg, recorded_heel_down, recorded_heel_off_s,
+                                       recorded_toe_clearance_mm)
 
 
 def plant_config_for(scenario) -> MultibodyPlantConfig:
@@ -51,8 +53,8 @@ def reference_motion(fb, cfg):
     subtalar_report = None
     if cfg.subtalar == "level_in_stance":  # first: the toes rule compares toe and forefoot heights
         subtalar_report = subtalar_level_in_stance(fb, cfg, ctx, t, Q)
-    if cfg.toes == "flat_in_stance":
-        toes_report = toes_flat_in_stance(fb, cfg, ctx, t, Q)
+    if cfg.toes in ("flat_in_stance", "level_with_forefoot"):
+        toes_report = toes_flat_in_stance(fb, cfg, ctx, t, Q, level=cfg.toes == "level_with_forefoot")
     # Vertical pelvis translation: lowest foot sphere on the ground (minus the penetration).
     bottoms = []
     for k in range(len(t)):
@@ -68,11 +70,15 @@ def reference_motion(fb, cfg):
         com_target = None
         if cfg.com_height == "recorded_grf":
             com_target = recorded_com_height_m(cfg, t, com_path_m(fb, ctx, names, Q)[:, 2])
-        pitch_target = recorded_foot_pitch_deg(cfg, t) if cfg.foot_pitch == "recorded" else None
+        pitch_target = heel_down = None
+        if cfg.foot_pitch == "recorded":
+            heel_off = recorded_heel_off_s(cfg, metatarsal_head_fraction(fb)) if cfg.heel_off == "cop" else None
+            pitch_target = recorded_foot_pitch_deg(cfg, t, heel_off=heel_off)
+            heel_down = recorded_heel_down(cfg, t, heel_off) if heel_off is not None else None
         ds_report = ground_rules(fb, cfg, ctx, t, Q, pen, cfg.double_support_smooth_s, clearance,
                                   deflection=cfg.stance_deflection, com_target_m=com_target,
                                   pitch_target_deg=pitch_target,
-                                  forefoot_on_floor=cfg.stance_support == "forefoot_on_floor")
+                                  forefoot_on_floor=cfg.stance_support == "forefoot_on_floor", heel_down=heel_down)
         for k in range(len(t)):  # the odometry's anchors on the corrected poses
             fb.set_coordinates(ctx, dict(zip(names, Q[k])))
             bottoms[k] = fb.sphere_bottoms_world(ctx)
