@@ -34,6 +34,12 @@
 # foot_pitch: recorded keeps the loaded foot on the subject's pitch (heel/toe-tip markers).
 # (4) Likewise forward: the odometry reference's COM accelerated at +0.46 g where the measured AP
 # force says +0.17 g: com_forward: recorded_grf (COM on the AP-force path, loaded feet fixed).
+# (5) Heel-off (issue 17 item 4, docs/gait.md "Cycle time"): the marker pitch lifted the loaded
+# heel 0.1-0.2 s before subject01's centre of pressure reached the metatarsal heads (the markers'
+# pitch includes the heel and forefoot pads' deformation, which this model's contact springs make
+# themselves); the stiff body then rolled back onto its heel, pitched back ~2.6 deg and the swing
+# heel landed late. heel_off: cop keeps the heel on the floor until the measured CoP reaches this
+# model's metatarsal heads.
 plant_config:
   discrete_contact_approximation: lagged
 name: gait_acl
@@ -54,6 +60,7 @@ gait:
   com_height: recorded_grf
   foot_pitch: recorded
   com_forward: recorded_grf
+  heel_off: cop
   forward_gain_fraction: 0.1
   conditions: [intact, no_aacl, no_acl]
   knee_muscle_tone_stance: 0.2

@@ -61,3 +61,23 @@ def test_incomplete_cycle():
     assert r["phases_s"]["right_swing"] is None
     assert r["phases_s"]["right_stance"] == pytest.approx(0.72)
     assert gait_cycle_timing(t, 0 * fr, fl)["phases_s"] is None
+
+
+@pytest.mark.slow
+def test_cycle_time_of_the_real_walk():
+    """The measure on the real walk (issue 17 item 4): gait_acl's reference (floor rules, measured
+    centre of mass, subject01's foot pitch with the CoP-defined heel-off) driving the body with
+    gait2354's revolute right knee, forward stage, 0.4-2.25 s. subject01: right heel strike 0.618 s,
+    right toe-off 1.410 s, next strike 1.853 s (1.235 s). Measured Dec 2026: 1.29 s with
+    ``heel_off: cop``, 1.38 s with the marker pitch (docs/gait.md, "Cycle time"). Band: 5 %."""
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.gait.tracking import run_forward
+
+    sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", ["gait.right_knee=revolute", "gait.conditions=[intact]",
+                                                             "output.plots=false"])
+    ts = run_forward(sc).timeseries
+    r = gait_cycle_timing(ts["trial_time_s"], ts["grf_right_z_N"], ts["grf_left_z_N"])
+    ev = r["events_s"]
+    assert abs(ev["right_heel_strike"] - 0.618) < 0.04, ev
+    assert abs(ev["right_toe_off"] - 1.410) < 0.03, ev
+    assert 0.95 * 1.235 <= r["duration_s"] <= 1.05 * 1.235, r

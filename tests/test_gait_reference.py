@@ -281,3 +281,47 @@ def test_forefoot_on_floor_gives_the_stance_foot_a_support_polygon():
     np.testing.assert_allclose(Q1[swing, i], Q0[swing, i], atol=np.radians(0.05))
     with pytest.raises(KneeDrakeError, match="gait.stance_support"):
         load_and_validate(SCENARIOS_DIR / "gait_forward.yaml", RULES + ["gait.stance_support=forefoot_on_floor"])
+
+
+def test_heel_off_from_the_measured_centre_of_pressure():
+    """gait.heel_off: cop (docs/gait.md, "Cycle time"). Geometry and signs: this model's
+    metatarsal-head spheres lie at 0.6-0.75 of subject01's heel -> toe-tip marker line placed on our
+    calcn (the heel sphere near its start); subject01's CoP moves forward through the right stance
+    (heel strike 0.618 s, toe-off 1.41 s) and reaches the metatarsal heads at the heel-off, after
+    mid-stance and before the terminal double support (1.247 s). On the posed reference the
+    marker-pitch rule lifts the right heel sphere > 2 mm above the foot's lowest sphere before that
+    heel-off; with the rule it stays within 1 mm of it up to the heel-off."""
+    sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", [])
+    fb = add_full_body(DiagramBuilder(), reference.plant_config_for(sc))
+    frac = ground.metatarsal_head_fraction(fb)
+    s = fb.data["scaling"]["length_scale"] / recording.SUBJECT01_CALCN_SCALE
+    for side, body in (("right", "calcn_r"), ("left", "calcn_l")):
+        assert 0.6 < frac[side] < 0.75, frac
+        heel_x = fb.data["contact_spheres"][body]["heel"][0]
+        h = s * recording.SUBJECT01_FOOT_MARKERS_CALCN_M[side]["heel"][0]
+        tip = s * recording.SUBJECT01_FOOT_MARKERS_CALCN_M[side]["toe_tip"][0]
+        assert 0.0 < (heel_x - h) / (tip - h) < 0.2
+    cfg = sc.gait
+    ho = next(h for hs, h in recording.recorded_heel_off_s(cfg, frac)["right"] if abs(hs - 0.6183) < 2e-3)
+    assert 0.9 < ho < 1.1, ho
+    cop = recording._cop_fraction(cfg, np.array([0.70, 0.85, ho - 0.02, ho, 1.30]))[:, 0]
+    assert np.all(np.diff(cop) > 0.0), cop  # heel -> forefoot
+    assert cop[2] < frac["right"] <= cop[3], cop
+    pitch_rules = RULES + ["gait.com_height=recorded_grf", "gait.foot_pitch=recorded", "gait.com_forward=recorded_grf"]
+
+    def heel_above_lowest_mm(overrides):
+        _, t, Q, z, fb_ = _posed(overrides)
+        ctx = fb_.plant.CreateDefaultContext()
+        out = []
+        for k, q in enumerate(Q):
+            fb_.set_coordinates(ctx, dict(zip(fb_.coordinates, q)))
+            out.append(1e3 * (fb_.sphere_bottoms_world(ctx)["calcn_r_heel"][2] - z[k, 0]))
+        return t, np.array(out)
+
+    t, d0 = heel_above_lowest_mm(pitch_rules)
+    _, d1 = heel_above_lowest_mm(pitch_rules + ["gait.heel_off=cop"])
+    before = (t > 0.80) & (t < ho - 0.01)
+    assert np.max(d0[before]) > 2.0, d0[before]
+    assert np.max(d1[before]) < 1.0, d1[before]
+    with pytest.raises(KneeDrakeError, match="gait.heel_off"):
+        load_and_validate(SCENARIOS_DIR / "gait_forward.yaml", RULES + ["gait.heel_off=cop"])
