@@ -144,7 +144,7 @@ def validate_gait(g: GaitConfig, problems: Problems, key: str = "gait") -> None:
     enum(f"{key}.pelvis_reference", g.pelvis_reference, ("stance_foot", "belt"))
     enum(f"{key}.continuation", g.continuation, ("none", "periodic"))
     enum(f"{key}.double_support", g.double_support, ("lowest_sphere", "loaded_feet_on_ground"))
-    enum(f"{key}.toes", g.toes, ("recorded", "flat_in_stance", "level_with_forefoot"))
+    enum(f"{key}.toes", g.toes, ("recorded", "flat_in_stance"))
     enum(f"{key}.subtalar", g.subtalar, ("recorded", "level_in_stance"))
     enum(f"{key}.swing_clearance", g.swing_clearance, ("none", "recorded"))
     enum(f"{key}.com_height", g.com_height, ("geometric", "recorded_grf"))

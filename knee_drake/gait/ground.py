@@ -15,8 +15,8 @@ from scipy.optimize import brentq, least_squares, minimize_scalar
 from knee_drake.build.fullbody import FULLBODY_DIR
 from knee_drake.data.gait_data import SUBJECT01_MASS_KG
 from knee_drake.errors import KneeDrakeError
-from knee_drake.gait.recording import (EVENT_THRESHOLD_N, SUBJECT01_CALCN_SCALE, SUBJECT01_FOOT_MARKERS_CALCN_M, continuation_for, foot_load_weights, full_load_fraction,
-                                       recorded_events)
+from knee_drake.gait.recording import (EVENT_THRESHOLD_N, SUBJECT01_CALCN_SCALE, SUBJECT01_FOOT_MARKERS_CALCN_M,
+                                       continuation_for, foot_load_weights, full_load_fraction, recorded_events)
 
 
 #: Joints the floor rules may change (sagittal plane of both legs).
@@ -83,7 +83,7 @@ def metatarsal_head_fraction(fb) -> dict:
     return out
 
 
-def toes_flat_in_stance(fb, cfg, ctx, t, Q, smooth_s=0.02, level=False):
+def toes_flat_in_stance(fb, cfg, ctx, t, Q, smooth_s=0.02):
     """Toe rule of the reference (``gait.toes: flat_in_stance``), in place on the mtp angles.
     subject01's IK has the metatarsophalangeal joints at 0° throughout (the trial has no toe
     markers), so in terminal stance, when the heel rises, the rigid toes pivot the whole foot about
@@ -107,7 +107,6 @@ def toes_flat_in_stance(fb, cfg, ctx, t, Q, smooth_s=0.02, level=False):
         fb.set_coordinates(ctx, {n: 0.0 for n in names})
         incl0 = toes.EvalPoseInWorld(ctx).rotation().matrix()[2, 0]  # z of the toes' x axis, flat foot
         mtp = Q[:, im].copy()
-        n_unlevel = 0
 
         def heights(a, k):
             q = Q[k].copy()
@@ -128,20 +127,10 @@ def toes_flat_in_stance(fb, cfg, ctx, t, Q, smooth_s=0.02, level=False):
             if heights(hi, k)[1] * g0 > 0:
                 raise KneeDrakeError(f"gait.toes: no mtp angle within 89° lays the {side} toes flat at t = {t[k]:.3f} s")
             mtp[k] = brentq(lambda a: heights(a, k)[1], a0, hi, xtol=1e-7)
-            if level:  # the toe sphere's bottom on the level of the lower metatarsal-head sphere
-                sgn = 1.0 if heights(a0 + 1e-2, k)[0] > heights(a0, k)[0] else -1.0
-                grid = a0 + sgn * np.radians(np.arange(1.0, 90.0))  # the first crossing, 1° steps
-                up = next((a for a in grid if heights(a, k)[0] >= 0.0), None)
-                if up is None:  # steep pre-swing: no MTP angle levels it; the toes stay flat
-                    n_unlevel += 1
-                else:
-                    mtp[k] = brentq(lambda a: heights(a, k)[0], up - sgn * np.radians(1.0), up, xtol=1e-7)
         dt = float(np.median(np.diff(t)))
         mtp_s = gaussian_filter1d(mtp - Q[:, im], smooth_s / dt, mode="nearest") + Q[:, im]
         out[f"mtp_angle_{side}_max_change_deg"] = float(np.degrees(np.max(np.abs(mtp_s - Q[:, im]))))
         out[f"mtp_angle_{side}_range_deg"] = [float(np.degrees(mtp_s.min())), float(np.degrees(mtp_s.max()))]
-        if level:
-            out[f"toes_{side}_frames_not_levelled"] = n_unlevel
         Q[:, im] = mtp_s
     return out
 
@@ -221,7 +210,10 @@ def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflect
     weighted by the load, and the subtalar and mtp angles (:data:`FOREFOOT_JOINTS`; not measured in
     subject01's IK: locked / 0°) join the variables, free while that forefoot is down (from the first
     frame of the stance at or below foot flat until the foot unloads), kept otherwise: the single-stance foot stands on a support polygon instead of its lowest sphere
-    (docs/gait.md, "Cycle time"). Returns a summary (max changes, floor errors)."""
+    (docs/gait.md, "Cycle time"). With ``heel_down`` ((n, 2) bool, ``gait.heel_off: cop``;
+    :func:`knee_drake.gait.recording.recorded_heel_down`) (vi) the loaded foot's heel sphere is also
+    at the foot's loaded depth while subject01's heel carries load (heel strike to the CoP-defined
+    heel-off). Returns a summary (max changes, floor errors)."""
     names = fb.coordinates
     ity = names.index("pelvis_ty")
     joints = DS_JOINTS + (FOREFOOT_JOINTS if forefoot_on_floor else ())

@@ -232,7 +232,9 @@ def recorded_foot_pitch_deg(cfg, t, heel_off=None) -> np.ndarray:
     sagittal leg angles, ankle included, and alone pitches the foot 1.7-2° past the subject's at
     0.77-0.87 s: the forefoot then slaps the floor (881 N on one sphere within one 10 ms sample,
     measured Dec 2026). This rule keeps the loaded foot on the subject's pitch while the centre
-    of mass is corrected."""
+    of mass is corrected. With ``heel_off`` (:func:`recorded_heel_off_s`, ``gait.heel_off: cop``)
+    the pitch is 0 (flat) from the first frame at or below foot flat to the heel-off and the recorded
+    rotation from there afterwards (docs/gait.md, "Cycle time", round 2)."""
     markers = read_trc(WALK_DIR / cfg.trc_file)
     P = markers.positions_m()
     ev = recorded_events(cfg)

@@ -53,8 +53,8 @@ def reference_motion(fb, cfg):
     subtalar_report = None
     if cfg.subtalar == "level_in_stance":  # first: the toes rule compares toe and forefoot heights
         subtalar_report = subtalar_level_in_stance(fb, cfg, ctx, t, Q)
-    if cfg.toes in ("flat_in_stance", "level_with_forefoot"):
-        toes_report = toes_flat_in_stance(fb, cfg, ctx, t, Q, level=cfg.toes == "level_with_forefoot")
+    if cfg.toes == "flat_in_stance":
+        toes_report = toes_flat_in_stance(fb, cfg, ctx, t, Q)
     # Vertical pelvis translation: lowest foot sphere on the ground (minus the penetration).
     bottoms = []
     for k in range(len(t)):
