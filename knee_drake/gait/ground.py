@@ -15,8 +15,8 @@ from scipy.optimize import brentq, least_squares, minimize_scalar
 from knee_drake.build.fullbody import FULLBODY_DIR
 from knee_drake.data.gait_data import SUBJECT01_MASS_KG
 from knee_drake.errors import KneeDrakeError
-from knee_drake.gait.recording import (EVENT_THRESHOLD_N, continuation_for, foot_load_weights, full_load_fraction,
-                                       recorded_events)
+from knee_drake.gait.recording import (EVENT_THRESHOLD_N, SUBJECT01_CALCN_SCALE, SUBJECT01_FOOT_MARKERS_CALCN_M,
+                                       continuation_for, foot_load_weights, full_load_fraction, recorded_events)
 
 
 #: Joints the floor rules may change (sagittal plane of both legs).
@@ -65,6 +65,22 @@ def calcn_pitch_deg(fb, ctx, side: str) -> float:
     """Inclination (deg, toe up +) of the calcn_<side> x axis (posterior -> anterior) to the floor."""
     R = fb.plant.GetBodyByName(f"calcn_{side}", fb.model).EvalPoseInWorld(ctx).rotation().matrix()
     return float(np.degrees(np.arcsin(np.clip(R[2, 0], -1.0, 1.0))))
+
+
+def metatarsal_head_fraction(fb) -> dict:
+    """Where this model's metatarsal-head spheres (the mean of the medial and lateral forefoot sphere
+    centres) lie on the line from subject01's heel marker to its toe-tip marker, both placed on this
+    model's calcn (the subject's calcn-frame locations scaled by our length scale over the subject's
+    calcn scale): a fraction of that line per side ({"right": f, "left": f}; 0.66 / 0.69 here)."""
+    s = fb.data["scaling"]["length_scale"] / SUBJECT01_CALCN_SCALE
+    out = {}
+    for side, body in (("right", "calcn_r"), ("left", "calcn_l")):
+        sp = fb.data["contact_spheres"][body]
+        p = 0.5 * (np.asarray(sp["forefoot_medial"]) + np.asarray(sp["forefoot_lateral"]))
+        h = s * np.asarray(SUBJECT01_FOOT_MARKERS_CALCN_M[side]["heel"])
+        u = s * np.asarray(SUBJECT01_FOOT_MARKERS_CALCN_M[side]["toe_tip"]) - h
+        out[side] = float(np.dot(p - h, u) / np.dot(u, u))
+    return out
 
 
 def toes_flat_in_stance(fb, cfg, ctx, t, Q, smooth_s=0.02):
@@ -170,7 +186,7 @@ FOREFOOT_JOINTS = ("subtalar_angle_r", "mtp_angle_r", "subtalar_angle_l", "mtp_a
 
 
 def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflection=False, com_target_m=None,
-                  pitch_target_deg=None, forefoot_on_floor=False):
+                  pitch_target_deg=None, forefoot_on_floor=False, heel_down=None):
     """Correction of the reference against the floor, in place (``gait.double_support:
     loaded_feet_on_ground``; ``gait.swing_clearance``); why (measured): docs/gait.md, "Floor rules".
 
@@ -194,7 +210,10 @@ def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflect
     weighted by the load, and the subtalar and mtp angles (:data:`FOREFOOT_JOINTS`; not measured in
     subject01's IK: locked / 0°) join the variables, free while that forefoot is down (from the first
     frame of the stance at or below foot flat until the foot unloads), kept otherwise: the single-stance foot stands on a support polygon instead of its lowest sphere
-    (docs/gait.md, "Cycle time"). Returns a summary (max changes, floor errors)."""
+    (docs/gait.md, "Cycle time"). With ``heel_down`` ((n, 2) bool, ``gait.heel_off: cop``;
+    :func:`knee_drake.gait.recording.recorded_heel_down`) (vi) the loaded foot's heel sphere is also
+    at the foot's loaded depth while subject01's heel carries load (heel strike to the CoP-defined
+    heel-off). Returns a summary (max changes, floor errors)."""
     names = fb.coordinates
     ity = names.index("pelvis_ty")
     joints = DS_JOINTS + (FOREFOOT_JOINTS if forefoot_on_floor else ())
@@ -269,6 +288,11 @@ def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflect
             if pitch_target_deg is not None:  # loaded foot at the subject's pitch to the floor (deg)
                 for j, side in enumerate(("r", "l")):
                     r.append(w[k, j] * (calcn_pitch_deg(fb, ctx, side) - pitch0[j] - pitch_target_deg[k, j]))
+            if heel_down is not None:  # before the measured heel-off the heel sphere is on the floor too (mm)
+                for j, side in enumerate(("r", "l")):
+                    zs = np.array([p[2] for n_, p in b.items() if f"_{side}_" in n_])
+                    depth = static_sinking_m(zs - zs.min(), load[k, j], k_contact) if deflection else pen
+                    r.append(1e3 * w[k, j] * heel_down[k, j] * (b[f"calcn_{side}_heel"][2] + depth))
             cost = np.degrees(x[1:])
             if forefoot_on_floor:  # the IK's subtalar and mtp angles are not measured (locked / 0):
                 # free while that foot's forefoot is down, kept otherwise
