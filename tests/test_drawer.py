@@ -126,6 +126,15 @@ def test_tuberosity_point_is_anterior_and_below_the_plateau():
     assert -60.0 < p[1] < -40.0  # below the plateau (cartilage top y ~ -18 mm)
 
 
+def test_zero_load_runs_the_unloaded_settle_without_shares():
+    """drawer.load_N: 0 is valid (the schema allows it): the run completes, the tibia stays where
+    the unloaded settle put it, and no load share is reported for a load that is not there."""
+    res = drawer.run(_scenario("flexion_deg: [30], conditions: [intact], load_N: 0"))
+    (row,) = res.summary["tests"]
+    assert row["acl_load_share"] is None and row["pcl_load_share"] is None
+    assert abs(row["translation_mm"]) < 0.5
+
+
 def test_edits_apply_in_drawer_runs():
     """A surgery edit reaches the bundles of every sub-test (graft twice as stiff)."""
     s = _scenario("flexion_deg: [30], conditions: [intact]",

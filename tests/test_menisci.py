@@ -264,8 +264,10 @@ def test_meniscus_monitor_squeezed_out_and_flying_off(meniscus_sim):
 SHORT = ["output.plots=false", "passive_flexion.settle_time_s=0.2", "passive_flexion.target_flexion_deg=5"]
 BROKEN = {
     # a 5 ms step is too coarse for the 0.1 kg meniscus on its explicit ligament forces: it is
-    # thrown out of its compartment (the rupture monitor, which would trip first, switched off)
-    "time_step_5ms": (["plant_config.time_step=0.005", "health.max_strain=100"], "squeezed out of its compartment"),
+    # thrown out of its compartment or off at speed, whichever check sees it first (the rupture
+    # monitor, which would trip first, switched off)
+    "time_step_5ms": (["plant_config.time_step=0.005", "health.max_strain=100"],
+                      "(squeezed out of its compartment|flying off)"),
     # a limit set from the scenario: the settling menisci move faster than 1 mm/s
     "max_speed_1mm_per_s": (["health.max_meniscus_speed_m_per_s=0.001"], "flying off"),
 }
@@ -319,7 +321,9 @@ def test_knee_preset_lenhart_jam_builds_the_whole_authors_knee():
     knee = build_knee_sim(s).knee
     assert knee.articular == "cartilage" and knee.patella is not None and knee.menisci is not None
     names = knee.ligaments.bundle_names
-    assert len(names) == 55 + 15 and len(knee.ligaments._wraps) > 0
+    # the compiled tree kernel carries the meniscal ligaments too (no numpy fallback)
+    assert type(knee.ligaments).__name__ == "CompiledLigamentSystem"
+    assert len(names) == 55 + 15 and len(knee.ligaments.wraps) > 0
     settled = knee.menisci.data.settled_pose("cartilage")
     poses = meniscus_poses(knee.menisci, knee.plant.CreateDefaultContext())
     for side in MENISCI:

@@ -520,6 +520,7 @@ class CompiledLigamentSystem(LeafSystem):
         bundles = list(bundles)
         wraps = dict(wraps or {})
         self.bundles = bundles
+        self.wraps = wraps  # bundle name -> wrap surface (model.wrap_cylinder / wrap_ellipsoid)
         self.bundle_names = [b.name for b in bundles]
         if len(set(self.bundle_names)) != len(self.bundle_names):
             raise KneeDrakeError(f"CompiledLigamentSystem: duplicate bundle names in {self.bundle_names}")

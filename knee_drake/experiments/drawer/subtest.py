@@ -282,8 +282,9 @@ def measure(run: SubtestRun, phases: dict, table: dict, logs: dict) -> dict:
         "contact_N": {c: mean_at(f"contact_{c}_N", pr["t_hold"]) for c in ("medial", "lateral")},
         "contact_unloaded_N": {c: mean_at(f"contact_{c}_N", pr["t_ref"]) for c in ("medial", "lateral")},
         "load_share_fraction": share,
-        "acl_load_share": float(sum(share[n] for n in acl)) if acl else 0.0,
-        "pcl_load_share": float(sum(share[n] for n in pcl)) if pcl else 0.0,
+        # no share of a zero load (drawer.load_N: 0 is allowed: the unloaded settle alone)
+        "acl_load_share": (float(sum(share[n] for n in acl)) if acl else 0.0) if load_N else None,
+        "pcl_load_share": (float(sum(share[n] for n in pcl)) if pcl else 0.0) if load_N else None,
         "foot_load_share": foot_share,
         "translation_peak_mm": float(np.max(pr["sign"] * table["translation_mm"][ramp | w_load]) * pr["sign"]),
         "max_speed_at_hold": v_loaded,

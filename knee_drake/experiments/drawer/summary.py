@@ -60,7 +60,8 @@ def summarise(scenario, rows, wall_s, per_test_wall_s=(), sectioning_rows=()) ->
     if pairs and anterior:
         findings["acl_removal_increases_translation_every_angle"] = bool(
             all(b["translation_mm"] > a["translation_mm"] for a, b in pairs))
-    intact_rows = [r for r in neutral if r["condition"] == "intact"]
+    # shares exist only under a load (drawer.load_N: 0 runs the unloaded settle alone)
+    intact_rows = [r for r in neutral if r["condition"] == "intact" and r["acl_load_share"] is not None]
     if intact_rows and anterior:
         findings["acl_carries_most_anterior_load_intact"] = bool(all(r["acl_load_share"] > 0.5 for r in intact_rows))
         findings["acl_load_share_intact_by_flexion"] = {f"{r['flexion_deg']:g}": r["acl_load_share"] for r in intact_rows}
