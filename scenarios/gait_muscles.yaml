@@ -14,7 +14,7 @@ plant_config:
   discrete_contact_approximation: lagged
   time_step: 0.0005
 name: gait_muscles
-description: "E6 walking driven by the right-leg muscles (static optimization per control step), detailed knee with patella: intact / no aACL / no ACL / ACL graft"
+description: "E6 walking driven by the right-leg muscles (static optimization per control step), detailed knee with patella: intact / no aACL / no ACL"
 experiment: gait
 knee:
   patella: true
