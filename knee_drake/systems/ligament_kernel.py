@@ -35,6 +35,8 @@ from knee_drake.errors import KneeDrakeError
 from knee_drake.model.kinematics import JCS_FRAME_ROTATION
 from knee_drake.laws.ligament import elastic_energy, ligament_tension
 from knee_drake.model.ligament_set import bundle_arrays
+from knee_drake.model.joint_kernels import mm as _mm, mtv as _mtv, mv as _mv, rpy_matrix as _rpy
+from knee_drake.model.joint_kernels import tibia_pose_in_femur
 from knee_drake.model.wrap_kernels import ellipsoid_wrap_local
 
 __all__ = ["CompiledLigamentSystem", "ligament_kernel", "ligament_step", "pack_step_tables", "tree_kernel", "warm_up"]
@@ -54,31 +56,6 @@ _TWO_PI = 2.0 * np.pi
 # ---------------------------------------------------------------------------------------------
 # wrap geometry (ports of model.wrap_ellipsoid.wrap_path and model.wrap_cylinder.cylinder_wrap_path)
 # ---------------------------------------------------------------------------------------------
-
-
-@numba.njit(cache=True)
-def _mv(R, v):
-    """R v for a 3x3 R (numba's matrix product calls BLAS: microseconds for 3x3)."""
-    return np.array([R[0, 0] * v[0] + R[0, 1] * v[1] + R[0, 2] * v[2],
-                     R[1, 0] * v[0] + R[1, 1] * v[1] + R[1, 2] * v[2],
-                     R[2, 0] * v[0] + R[2, 1] * v[1] + R[2, 2] * v[2]])
-
-
-@numba.njit(cache=True)
-def _mtv(R, v):
-    """R^T v for a 3x3 R."""
-    return np.array([R[0, 0] * v[0] + R[1, 0] * v[1] + R[2, 0] * v[2],
-                     R[0, 1] * v[0] + R[1, 1] * v[1] + R[2, 1] * v[2],
-                     R[0, 2] * v[0] + R[1, 2] * v[1] + R[2, 2] * v[2]])
-
-
-@numba.njit(cache=True)
-def _mm(A, B):
-    C = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            C[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
-    return C
 
 
 @numba.njit(cache=True)
@@ -242,14 +219,7 @@ def _kernel(x, nq, q0, v0, RJ, on_tibia_a, pa, on_tibia_b, pb, slack, k1, k2, ep
     Writes ``length`` (m), ``strain`` (-), ``force`` (N), ``rate`` (m/s) and ``wrench`` (6: torque
     about the tibia origin N·m, force N, on the tibia, femur frame); returns the tibia pose in the
     femur frame (R, p) and the joint's generalized force (6, N·m and N)."""
-    r_, p_, y_ = x[q0], x[q0 + 1], x[q0 + 2]
-    cr, sr, cp, sp, cy, sy = math.cos(r_), math.sin(r_), math.cos(p_), math.sin(p_), math.cos(y_), math.sin(y_)
-    # Drake RollPitchYaw: R = Rz(y) Ry(p) Rx(r)
-    R_FM = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
-    R = _mm(_mm(RJ, R_FM), RJ.T)
-    t = _mv(RJ, x[q0 + 3:q0 + 6])
+    R, t = tibia_pose_in_femur(x, q0, RJ)
     w = _mv(RJ, x[nq + v0:nq + v0 + 3])
     vt = _mv(RJ, x[nq + v0 + 3:nq + v0 + 6])
     n = len(slack)
@@ -333,14 +303,6 @@ def _kernel(x, nq, q0, v0, RJ, on_tibia_a, pa, on_tibia_b, pb, slack, k1, k2, ep
     tau[:3] = _mtv(RJ, torque)
     tau[3:] = _mtv(RJ, f_sum)
     return R, t, tau
-
-
-@numba.njit(cache=True)
-def _rpy(r_, p_, y_):
-    cr, sr, cp, sp, cy, sy = math.cos(r_), math.sin(r_), math.cos(p_), math.sin(p_), math.cos(y_), math.sin(y_)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
 
 
 @numba.njit(cache=True)

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import math
-
 import numba
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
+
+from knee_drake.model.joint_kernels import cross3 as _cross, mtv as _mtv, mv as _mv, tibia_pose_in_femur
 
 #: Default PD gains of the flexion hold: stiff enough to hold the tibia (~7 N·m of gravity torque
 #: at 0°) within ~0.2°, well inside the explicit-stability limit at a 1 ms step (the knee's flexion
@@ -86,49 +86,6 @@ class FlexionDriver(LeafSystem):
 
     def _calc_torque(self, context, output):
         output.SetFromVector([self.torque(context)])
-
-
-@numba.njit(cache=True)
-def tibia_pose_in_femur(x, q0, RJ):
-    """(R_FT (3,3), p_FT (3) m): the tibia body's pose in the femur body's frame from the knee
-    joint's six positions ``x[q0:q0+6]`` (an RpyFloatingJoint whose frames are both rotated by
-    ``RJ`` from their bodies, no offset; as :mod:`knee_drake.systems.ligament_kernel`)."""
-    r_, p_, y_ = x[q0], x[q0 + 1], x[q0 + 2]
-    cr, sr, cp, sp, cy, sy = math.cos(r_), math.sin(r_), math.cos(p_), math.sin(p_), math.cos(y_), math.sin(y_)
-    M = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],  # Drake RollPitchYaw
-                  [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                  [-sp, cp * sr, cp * cr]])
-    RM = np.zeros((3, 3))  # R_FT = RJ M RJ^T (3x3 products by hand: numba's @ calls BLAS)
-    R = np.zeros((3, 3))
-    for i in range(3):
-        for j in range(3):
-            RM[i, j] = RJ[i, 0] * M[0, j] + RJ[i, 1] * M[1, j] + RJ[i, 2] * M[2, j]
-    for i in range(3):
-        for j in range(3):
-            R[i, j] = RM[i, 0] * RJ[j, 0] + RM[i, 1] * RJ[j, 1] + RM[i, 2] * RJ[j, 2]
-    t = np.zeros(3)
-    for i in range(3):
-        t[i] = RJ[i, 0] * x[q0 + 3] + RJ[i, 1] * x[q0 + 4] + RJ[i, 2] * x[q0 + 5]
-    return R, t
-
-
-@numba.njit(cache=True)
-def _cross(a, b):
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-@numba.njit(cache=True)
-def _mv(R, v):
-    return np.array([R[0, 0] * v[0] + R[0, 1] * v[1] + R[0, 2] * v[2],
-                     R[1, 0] * v[0] + R[1, 1] * v[1] + R[1, 2] * v[2],
-                     R[2, 0] * v[0] + R[2, 1] * v[1] + R[2, 2] * v[2]])
-
-
-@numba.njit(cache=True)
-def _mtv(R, v):
-    return np.array([R[0, 0] * v[0] + R[1, 0] * v[1] + R[2, 0] * v[2],
-                     R[0, 1] * v[0] + R[1, 1] * v[1] + R[2, 1] * v[2],
-                     R[0, 2] * v[0] + R[1, 2] * v[1] + R[2, 2] * v[2]])
 
 
 @numba.njit(cache=True)

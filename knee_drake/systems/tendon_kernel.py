@@ -30,16 +30,10 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.model.kinematics import JCS_FRAME_ROTATION
 from knee_drake.model.patellofemoral import TENDON_NAMES, PatellofemoralData, qt_slack_lengths
-from knee_drake.systems.ligament_kernel import _mm, _mtv, _mv, _rpy
+from knee_drake.model.joint_kernels import cross3 as _cross, mm as _mm, mtv as _mtv, mv as _mv, rpy_matrix as _rpy
 
 __all__ = ["CompiledTendonSystem", "tendon_kernel"]
-
-
-@numba.njit(cache=True)
-def _cross(a, b):
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 @numba.njit(cache=True)
