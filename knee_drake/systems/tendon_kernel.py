@@ -31,6 +31,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.patellofemoral import TENDON_NAMES, PatellofemoralData, qt_slack_lengths
+from knee_drake.systems.tendons import PatellarTendonSlack
 from knee_drake.model.joint_kernels import cross3 as _cross, mm as _mm, mtv as _mtv, mv as _mv, rpy_matrix as _rpy
 
 __all__ = ["CompiledTendonSystem", "tendon_kernel"]
@@ -162,7 +163,7 @@ class _State:
     wrapped = property(lambda self: self.out_el[2, :3])
 
 
-class CompiledTendonSystem(LeafSystem):
+class CompiledTendonSystem(PatellarTendonSlack, LeafSystem):
     """Drop-in for :class:`knee_drake.systems.tendons.TendonSystem` on a knee whose femur is welded
     to the world. Inputs: ``state`` (the plant's [q; v]), ``quadriceps_force`` (N, 1-vector),
     ``body_poses`` (for the analysis outputs only). Numeric parameter 0: the PT slack scale.
@@ -234,19 +235,6 @@ class CompiledTendonSystem(LeafSystem):
         return calc
 
     # -- helpers (as TendonSystem) ---------------------------------------------------------------
-    def pt_slack_m(self, context) -> np.ndarray:
-        """PT slack lengths (m)."""
-        return self.pt_slack_scale(context) * self._L_ref
-
-    def pt_slack_scale(self, context) -> float:
-        """PT slack / reference length (-)."""
-        return float(context.get_numeric_parameter(0).GetAtIndex(0))
-
-    def set_pt_slack_scale(self, context, scale: float):
-        if not (math.isfinite(scale) and scale > 0):
-            raise KneeDrakeError(f"patellar tendon: slack scale must be > 0, got {scale}")
-        context.get_mutable_numeric_parameter(0).SetAtIndex(0, float(scale))
-
     def eval_state(self, context) -> _State:
         """The cached per-context results (``length``, ``force``, ``wrapped``, ``pt_total``,
         ``qt_force_on_patella_W`` (world; needs ``body_poses`` connected))."""

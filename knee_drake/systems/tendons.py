@@ -34,7 +34,33 @@ class _TendonState:
         self.qt_force_on_patella_W = np.zeros(3)
 
 
-class TendonSystem(LeafSystem):
+class PatellarTendonSlack:
+    """The patellar tendon's slack length as numeric parameter 0 of the context (slack / the
+    reference length ``self._L_ref``, m): shared by :class:`TendonSystem` and the compiled
+    ``systems.tendon_kernel.CompiledTendonSystem``. With the implicit tendon
+    (``self.pt_constraints``) the slack lengths are fixed when the knee is built."""
+
+    pt_constraints = None
+
+    def pt_slack_m(self, context) -> np.ndarray:
+        """PT slack lengths (m)."""
+        return self.pt_slack_scale(context) * self._L_ref
+
+    def pt_slack_scale(self, context) -> float:
+        """PT slack / reference length (-)."""
+        return float(context.get_numeric_parameter(0).GetAtIndex(0))
+
+    def set_pt_slack_scale(self, context, scale: float):
+        """Set the PT slack scale (-, > 0) in ``context``."""
+        if self.pt_constraints is not None:
+            raise KneeDrakeError("knee.patellar_tendon: implicit fixes the PT slack lengths when the knee is "
+                                 "built (set knee.pt_slack_scale); use explicit for a solved slack scale")
+        if not (math.isfinite(scale) and scale > 0):
+            raise KneeDrakeError(f"patellar tendon: slack scale must be > 0, got {scale}")
+        context.get_mutable_numeric_parameter(0).SetAtIndex(0, float(scale))
+
+
+class TendonSystem(PatellarTendonSlack, LeafSystem):
     """PT (3 elements, tibia → patella) and QT (3 wrapped elements, patella → quadriceps bar).
 
     Inputs: ``body_poses``, ``body_spatial_velocities`` (from the plant), ``quadriceps_force`` (N,
@@ -82,20 +108,6 @@ class TendonSystem(LeafSystem):
         return calc
 
     # -- helpers -------------------------------------------------------------------------------
-    def pt_slack_m(self, context) -> np.ndarray:
-        return self.pt_slack_scale(context) * self._L_ref
-
-    def pt_slack_scale(self, context) -> float:
-        return float(context.get_numeric_parameter(0).GetAtIndex(0))
-
-    def set_pt_slack_scale(self, context, scale: float):
-        if self.pt_constraints is not None:
-            raise KneeDrakeError("knee.patellar_tendon: implicit fixes the PT slack lengths when the knee is "
-                                 "built (set knee.pt_slack_scale); use explicit for a solved slack scale")
-        if not (math.isfinite(scale) and scale > 0):
-            raise KneeDrakeError(f"patellar tendon: slack scale must be > 0, got {scale}")
-        context.get_mutable_numeric_parameter(0).SetAtIndex(0, float(scale))
-
     def eval_state(self, context) -> _TendonState:
         return self._cache.Eval(context)
 
