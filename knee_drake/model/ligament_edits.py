@@ -98,6 +98,36 @@ def _apply_one(b: Bundle, edit: LigamentEdit, where: str) -> Bundle:
     return dataclasses.replace(b, p_a_m=p_a, p_b_m=p_b, slack_length_m=slack, k1=k1, k2=k2)
 
 
+def _members(name: str, names, groups: dict[str, list[str]]) -> list[str] | None:
+    """The elements an edit or condition naming ``name`` acts on: the element itself, a group's
+    elements among ``names``, or None for an unknown name."""
+    if name in names:
+        return [name]
+    if name in groups:
+        return [m for m in groups[name] if m in names]
+    return None
+
+
+def edits_the_condition_overrides(names, groups: dict[str, list[str]], edits: list[LigamentEdit],
+                                  condition: str) -> tuple[list[LigamentEdit], list[int]]:
+    """``(kept, dropped)``: ``edits`` without those whose every element ``condition`` removes, and
+    the indices (in ``edits``) of the dropped ones. The drawer's sub-test rule (README "Parameter
+    studies"): a sub-test's condition wins over the edits of the bundles it removes. ``names``:
+    the set's element names; unknown names are kept (:func:`apply_edits` reports them)."""
+    names = set(names)
+    removed = set()
+    for n in CONDITIONS.get(condition, ()):
+        removed |= set(_members(n, names, groups) or ())
+    kept, dropped = [], []
+    for i, e in enumerate(edits):
+        m = set(_members(e.bundle, names, groups) or ())
+        if m and m <= removed:
+            dropped.append(i)
+        else:
+            kept.append(e)
+    return kept, dropped
+
+
 def apply_edits(bundles: list[Bundle], edits: list[LigamentEdit] | None = None,
                 condition: str = "intact", groups: dict[str, list[str]] | None = None) -> list[Bundle]:
     """Return new bundles after a named ``condition`` (see ``CONDITIONS``) and ``edits``.
@@ -120,11 +150,7 @@ def apply_edits(bundles: list[Bundle], edits: list[LigamentEdit] | None = None,
     known = ", ".join(order + [g for g in groups if g not in by_name])
 
     def members(name: str) -> list[str] | None:
-        if name in by_name:
-            return [name]
-        if name in groups:
-            return [m for m in groups[name] if m in by_name]
-        return None
+        return _members(name, by_name, groups)
 
     removed: dict[str, str] = {}
     for name in CONDITIONS[condition]:

@@ -12,7 +12,7 @@ import numpy as np
 
 from knee_drake.errors import KneeDrakeError
 from knee_drake.data.anatomy import load_anatomy
-from knee_drake.model.ligament_edits import CONDITIONS
+from knee_drake.model.ligament_edits import CONDITIONS, edits_the_condition_overrides
 from knee_drake.model.ligament_set import ligament_set
 from knee_drake.systems.loading import FlexionSchedule, LoadProfile
 
@@ -112,19 +112,8 @@ def scenario_for(scenario, condition: str):
     if not edits or not CONDITIONS.get(condition):
         return s, []
     elements, groups = ligament_set(load_anatomy(s.knee.anatomy), s.knee.ligaments.set)
-    names = {b.name for b in elements}
-
-    def members(name):
-        return {name} if name in names else set(groups.get(name, ()))
-
-    removed = set().union(*(members(n) for n in CONDITIONS[condition]))
-    kept, not_applied = [], []
-    for i, e in enumerate(edits):
-        m = members(e.bundle)
-        if m and m <= removed:
-            not_applied.append(f"ligaments.edits[{i}] (bundle {e.bundle})")
-        else:
-            kept.append(e)
+    kept, dropped = edits_the_condition_overrides([b.name for b in elements], groups, edits, condition)
+    not_applied = [f"ligaments.edits[{i}] (bundle {edits[i].bundle})" for i in dropped]
     s.knee.ligaments.edits = kept
     return s, not_applied
 
