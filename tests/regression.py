@@ -58,8 +58,9 @@ def _jsonable(x):
     return str(x)
 
 
-def compare(reference: dict, actual: dict) -> list[str]:
-    """Differences between two flattened summaries (reference keys must all be present)."""
+def compare(reference: dict, actual: dict, rtol: float = RTOL, atol: float = ATOL) -> list[str]:
+    """Differences between two flattened summaries (reference keys must all be present; floats
+    within ``rtol`` / ``atol``, everything else equal)."""
     problems = []
     for key, ref in reference.items():
         if key.startswith(IGNORED_PREFIXES):
@@ -69,7 +70,7 @@ def compare(reference: dict, actual: dict) -> list[str]:
             continue
         got = actual[key]
         if isinstance(ref, float) and isinstance(got, float):
-            if not (math.isclose(got, ref, rel_tol=RTOL, abs_tol=ATOL) or (math.isnan(got) and math.isnan(ref))):
+            if not (math.isclose(got, ref, rel_tol=rtol, abs_tol=atol) or (math.isnan(got) and math.isnan(ref))):
                 problems.append(f"{key}: {got!r} != reference {ref!r}")
         elif got != ref:
             problems.append(f"{key}: {got!r} != reference {ref!r}")

@@ -98,21 +98,13 @@ def test_kernel_equals_numpy_reference_on_random_states(variant):
 def test_compiled_and_numpy_backends_give_the_same_run(scenario):
     """A whole short scenario (settling, fall, analysis) with each backend: every summary number
     equal to round-off growth (the two paths differ by rounding only)."""
-    import math
-
     import regression
 
     path = regression.REPO / "scenarios" / f"{scenario}.yaml"
     short = ["passive_flexion.settle_time_s=0.1", "passive_flexion.duration_s=0.4"]
     ref = regression.flatten(regression.run_summary(path, short + ["knee.force_backend=numpy"]))
     got = regression.flatten(regression.run_summary(path, short + ["knee.force_backend=compiled"]))
-    bad = []
-    for key, value in ref.items():
-        if key.startswith(regression.IGNORED_PREFIXES) or not isinstance(value, float):
-            continue
-        other = got[key]
-        if not (math.isclose(other, value, rel_tol=1e-8, abs_tol=1e-9) or (math.isnan(other) and math.isnan(value))):
-            bad.append(f"{key}: compiled {other!r} numpy {value!r}")
+    bad = regression.compare(ref, got, rtol=1e-8, atol=1e-9)  # compiled vs the numpy reference
     assert not bad, "\n".join(bad[:20])
 
 

@@ -2,7 +2,6 @@
 TendonSystem to round-off on random states of the knee and the patella, and the extension scenario
 runs the same with either backend."""
 
-import math
 import zlib
 
 import numpy as np
@@ -86,11 +85,5 @@ def test_extension_runs_the_same_with_either_tendon_backend():
     short = ["extension.duration_s=0.3"]
     ref = regression.flatten(regression.run_summary(path, short + ["knee.force_backend=numpy"]))
     got = regression.flatten(regression.run_summary(path, short + ["knee.force_backend=compiled"]))
-    bad = []
-    for key, value in ref.items():
-        if key.startswith(regression.IGNORED_PREFIXES) or not isinstance(value, float):
-            continue
-        other = got[key]
-        if not (math.isclose(other, value, rel_tol=1e-7, abs_tol=1e-8) or (math.isnan(other) and math.isnan(value))):
-            bad.append(f"{key}: compiled {other!r} numpy {value!r}")
+    bad = regression.compare(ref, got, rtol=1e-7, atol=1e-8)  # compiled vs the numpy reference
     assert not bad, "\n".join(bad[:20])
