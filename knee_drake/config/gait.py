@@ -138,6 +138,14 @@ class GaitConfig:
     # dynamics' bandwidth (1 / (2 pi 20 ms) ~ 8 Hz).
     muscle_knee_kp_N_m_per_rad: float = 350.0
     muscle_knee_kd_N_m_s_per_rad: float = 20.0
+    # Muscle-driven walk, the knee moment's feed-forward (the knee PD is added to it; hip, ankle,
+    # subtalar, mtp take their servos' torques over in every case): recorded = subject01's
+    # recorded inverse-dynamics knee moment; model = the model's own inverse dynamics at the current
+    # state, the reference accelerations and the simulated ground reaction; model_swing = model
+    # while the right foot carries no ground reaction, recorded otherwise. Measured in docs/gait.md
+    # "Muscle-driven walk: where the knee load comes from" (model fails at pre-swing; kept for the
+    # walk with corrected foot timing).
+    muscle_requirement: str = "recorded"
 
 
 def is_file_name(name) -> bool:
@@ -198,6 +206,7 @@ def validate_gait(g: GaitConfig, problems: Problems, key: str = "gait") -> None:
     number(f"{key}.muscle_control_period_s", g.muscle_control_period_s, gt=0, le=0.02)
     number(f"{key}.muscle_takeover_time_s", g.muscle_takeover_time_s, gt=0, le=1.0)
     enum(f"{key}.muscle_coordinates", g.muscle_coordinates, ("leg", "knee"))
+    enum(f"{key}.muscle_requirement", g.muscle_requirement, ("recorded", "model", "model_swing"))
     number(f"{key}.muscle_knee_kp_N_m_per_rad", g.muscle_knee_kp_N_m_per_rad, ge=0, le=1e5)
     number(f"{key}.muscle_knee_kd_N_m_s_per_rad", g.muscle_knee_kd_N_m_s_per_rad, ge=0, le=1e4)
     if g.knee_drive == "muscles" and g.mode != "tracking":

@@ -111,8 +111,15 @@ def run_conditions(scenario, progress=None):
                 "contact_lateral_N", "knee_ext_adduction_moment_N_m", "force_aACL_N", "force_pACL_N", "force_LCL_N",
                 "pelvis_tilt_deg", "pelvis_ty_m", "pelvis_ty_ref_m", "grf_left_x_N")
         if cfg.knee_drive == "muscles":
-            keep = keep + tuple(k for k in tables[first] if k.startswith(("muscle_", "activation_", "knee_flexion_r_"))
-                                or k in ("patellar_tendon_N", "contact_patellofemoral_N"))
+            # + the diagnostics of the knee loads (docs/gait.md): passive forces, tibial axial pulls, the
+            # right-leg joints' required / muscle / servo moments, the pelvis residual
+            leg = ("hip_flexion_r", "hip_adduction_r", "hip_rotation_r", "knee_flexion_r", "ankle_angle_r",
+                   "subtalar_angle_r", "mtp_angle_r")
+            keep = keep + tuple(k for k in tables[first]
+                                if k.startswith(("muscle_", "activation_", "passive_", "tibia_axial_", "pelvis_marker_", "force_")
+                                                + leg)
+                                or k in ("patellar_tendon_N", "contact_patellofemoral_N", "patellar_tendon_axial_cos",
+                                         "knee_angle_r_torque_N_m", "knee_angle_r_deg", "knee_angle_r_ref_deg"))
         for c, T in tables.items():
             for col in keep:
                 if col in T and len(T[col]) == n_:

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.math import RigidTransform
+from scipy.interpolate import CubicSpline
+from scipy.signal import butter, filtfilt
 from pydrake.systems.primitives import LogVectorOutput
 
 from knee_drake.build.fullbody import WALK_DIR
@@ -75,6 +77,28 @@ def recorded_knee_moment(cfg, t_sim, fb) -> np.ndarray:
     return -np.interp(src, ref.time, ref["knee_angle_r_moment"]) * fb.mass_kg(plant_ctx) / SUBJECT01_MASS_KG
 
 
+#: Low-pass of the reference motion before its second derivative (Hz; 3rd-order Butterworth, zero
+#: phase): OpenSim's inverse-dynamics setup of the subject01 example filters its coordinates at
+#: 6 Hz. Unfiltered, the reference's second derivative (pelvis height from the lowest foot
+#: sphere, the stance-foot odometry) reaches 17 m/s^2 and 42 rad/s^2 (pelvis) and swung the
+#: knee requirement by +-60 N·m within 30 ms in swing (measured).
+REFERENCE_ACCELERATION_CUTOFF_HZ = 6.0
+
+
+def reference_accelerations(fb, t_sim, q_grid, names) -> tuple[np.ndarray, np.ndarray]:
+    """(times s, accelerations (n_times, nv)): the reference motion's second derivative, low-passed
+    (``REFERENCE_ACCELERATION_CUTOFF_HZ``), in the plant's velocity order and signs (the knee's
+    secondary coordinates and the patella 0). ``t_sim``: a uniform grid (s)."""
+    t_sim = np.asarray(t_sim, float)
+    b, a = butter(3, REFERENCE_ACCELERATION_CUTOFF_HZ * 2.0 * (t_sim[1] - t_sim[0]))
+    q_f = filtfilt(b, a, np.asarray(q_grid, float), axis=0, padtype="odd", padlen=min(50, len(t_sim) - 1))
+    dd = CubicSpline(t_sim, q_f, axis=0).derivative(2)(t_sim)
+    vd = np.zeros((len(t_sim), fb.plant.num_velocities()))
+    for k, n in enumerate(names):
+        vd[:, fb.index[n][1]] = fb.sign.get(n, 1.0) * dd[:, k]
+    return np.asarray(t_sim, float), vd
+
+
 class MuscleKnee(DetailedKnee):
     """The detailed right knee with its patella driven by the right-leg muscles (module docstring)."""
 
@@ -106,11 +130,17 @@ class MuscleKnee(DetailedKnee):
         kp, kd = cfg.muscle_knee_kp_N_m_per_rad, cfg.muscle_knee_kd_N_m_s_per_rad
         a_min = np.array([paths.params[m].get("minimum_activation", 0.0) for m in paths.names], float)
         ik = names.index("knee_angle_r")
+        model = cfg.muscle_requirement in ("model", "model_swing")
+        feet = [plant.GetBodyByName(n, fb.model).index() for n in ("calcn_r", "toes_r", "calcn_l", "toes_l")]
         ctrl = builder.AddNamedSystem("muscle_controller", MuscleController(
             plant, fb.knee, ms, coords, (t_sim, -q_grid[:, ik], recorded_knee_moment(cfg, t_sim, fb)), kp, kd,
             cfg.muscle_control_period_s, min_activation=a_min, n_servo=len(fb.actuated),
-            takeover_time_s=cfg.muscle_takeover_time_s))
+            takeover_time_s=cfg.muscle_takeover_time_s,
+            model_reference=reference_accelerations(fb, t_sim, q_grid, names) if model else None,
+            foot_bodies=feet if model else (), swing_feet=feet[:2] if cfg.muscle_requirement == "model_swing" else None))
         builder.Connect(plant.get_state_output_port(), ctrl.GetInputPort("state"))
+        if model:
+            builder.Connect(plant.get_contact_results_output_port(), ctrl.GetInputPort("contact_results"))
         builder.Connect(plant.get_net_actuation_output_port(fb.model), ctrl.GetInputPort("servo_torque"))
         builder.Connect(ctrl.GetOutputPort("activation"), ms.GetInputPort("activation"))
         builder.Connect(ctrl.GetOutputPort("tendon_force"), ms.GetInputPort("tendon_force"))
@@ -129,6 +159,7 @@ class MuscleKnee(DetailedKnee):
         self.logs["muscle_force"] = LogVectorOutput(ms.GetOutputPort("force"), builder, period_s)
         self.logs["activation"] = LogVectorOutput(ms.GetOutputPort("activation"), builder, period_s)
         self.logs["control"] = LogVectorOutput(ctrl.GetOutputPort("log"), builder, period_s)
+        self.logs["diagnostics"] = LogVectorOutput(ctrl.GetOutputPort("diagnostics"), builder, period_s)
         self.logs["force"] = LogVectorOutput(fb.knee.ligaments.GetOutputPort("force"), builder, period_s)
         self.logs["contact"] = LogVectorOutput(fb.knee.contact_reporter.get_output_port(), builder, period_s)
         self.logs["tendons"] = LogVectorOutput(fb.knee.tendons.GetOutputPort("force"), builder, period_s)
@@ -144,6 +175,9 @@ class MuscleKnee(DetailedKnee):
         C = self.logs["control"].FindLog(context).data().T
         for j, col in enumerate(ctrl.log_names()):
             table[col] = C[:, j]
+        D = self.logs["diagnostics"].FindLog(context).data().T
+        for j, col in enumerate(ctrl.diagnostic_names()):
+            table[col] = D[:, j]
         k = ctrl._iknee
         m = ctrl.m  # log columns: required (m), reserve (m), muscles' moment (m)
         tk = C[:, 2 * m + k] + C[:, m + k]  # muscles' knee moment + knee reserve

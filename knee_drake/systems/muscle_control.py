@@ -12,6 +12,12 @@ Required moments, per coordinate of ``coords``:
   the reference angle (no knee servo in the plant), so the muscles flex and extend the knee. The
   knee servo's stiff explicit PD (12000 N·m/rad) cannot be used: behind the activation dynamics'
   10-30 ms lag it asked for ±500 N·m within 10 ms in swing (measured);
+  With ``model_reference`` the feed-forward is instead the model's own inverse dynamics (Drake's
+  ``CalcInverseDynamics`` at the current state, the reference accelerations, gravity and force
+  elements, and the feet's simulated point-contact forces), optionally only while the right foot
+  carries no ground reaction (``swing_feet``). Measured (docs/gait.md): with the simulated ground
+  reaction in stance it fails at pre-swing (the right foot, loaded past the recorded toe-off,
+  makes the required extension moment tear the patella out of the groove);
 - every other coordinate (hip, ankle, subtalar, mtp, each with its implicit joint servo): the
   servo's measured torque plus the muscles' own moment there at the previous step, i.e. the total
   moment the joint needed, through a first-order filter (``takeover_time_s``); the muscles take it
@@ -34,11 +40,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.framework import BasicVector, LeafSystem
 from scipy.interpolate import CubicSpline
 
 from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.laws.muscle import active_force_length, force_velocity, passive_force_length, rigid_tendon_state
+from knee_drake.model.kinematics import JCS_AXES
 from knee_drake.model.static_optimization import StaticOptimizer
 from knee_drake.systems.muscles import MuscleSystem
 
@@ -118,12 +127,21 @@ class MuscleController(LeafSystem):
 
     ``coords``: [(name, velocity index, actuator index or None)]; the knee's entry has actuator None
     and gets the PD ``kp (θ_ref − θ) + kd (θ̇_ref − θ̇)`` towards ``flexion_ref`` = (times s, rad[,
-    feed-forward moment N·m]) plus the feed-forward."""
+    feed-forward moment N·m]) plus the feed-forward.
+
+    ``model_reference`` = (times s, reference accelerations (n_times, nv) in the plant's velocity
+    order, rad/s² or m/s²) switches the knee's feed-forward to the model's inverse dynamics (module
+    docstring); it then needs the input ``contact_results`` and ``foot_bodies`` (the body indices
+    whose point contacts are the ground reaction); ``swing_feet`` (body indices): use it only
+    while these carry no ground reaction (the recorded feed-forward otherwise). Output
+    ``diagnostics``: passive forces (n, N), each muscle's pull on the tibia along the tibial long
+    axis (n, N; + compresses the knee), and the patellar tendon's direction cosine with that axis."""
 
     def __init__(self, plant, knee, muscles, coords, flexion_ref, kp, kd, period_s: float,
                  min_activation=0.01, reserve_torque_Nm: float = 1.0, reserve_weight: float = 1.0,
                  n_servo: int | None = None, takeover_time_s: float = 0.05,
-                 activation_time_constants_s=ACTIVATION_TIME_CONSTANTS_S):
+                 activation_time_constants_s=ACTIVATION_TIME_CONSTANTS_S, model_reference=None,
+                 foot_bodies=(), swing_feet=None):
         super().__init__()
         self.plant, self.knee, self.muscles = plant, knee, muscles
         self.coords = list(coords)
@@ -145,6 +163,16 @@ class MuscleController(LeafSystem):
         self._df = self._f.derivative()
         self._t1 = float(t[-1])
         self.kp, self.kd = float(kp), float(kd)
+        self._model = None
+        if model_reference is not None:
+            tm, vd = model_reference
+            self._model = CubicSpline(np.asarray(tm, float), np.asarray(vd, float), axis=0)
+            self._feet = {int(b) for b in foot_bodies}
+            self._mbf = MultibodyForces(plant)
+        # swing_feet given: the model's requirement only while these bodies carry no ground
+        # reaction (the knee's recorded feed-forward otherwise)
+        self._swing_feet = {int(b) for b in swing_feet} if swing_feet is not None else set()
+        self._swing_only = swing_feet is not None
         self.so = StaticOptimizer(self.n, self.m, reserve_torque_Nm=reserve_torque_Nm,
                                   reserve_weight=reserve_weight, min_activation=min_activation)
         self._pc = plant.CreateDefaultContext()
@@ -153,11 +181,16 @@ class MuscleController(LeafSystem):
         self._state = self.DeclareVectorInputPort("state", self._nx)
         self._servo = self.DeclareVectorInputPort("servo_torque", plant.num_actuators() if n_servo is None
                                                   else int(n_servo))
+        self._contact = (self.DeclareAbstractInputPort("contact_results",
+                                                       plant.get_contact_results_output_port().Allocate())
+                         if self._model is not None else None)
         a0 = self.so.a_min.copy()
         # discrete state: activations (n), tendon forces (n, N), then per coordinate required,
-        # reserve and muscles' moment (3 m, N·m)
-        self._xd = self.DeclareDiscreteState(np.concatenate([a0, np.zeros(self.n), np.zeros(3 * self.m)]))
+        # reserve and muscles' moment (3 m, N·m), then the diagnostics (2 n + 1)
+        self._xd = self.DeclareDiscreteState(np.concatenate([a0, np.zeros(self.n), np.zeros(3 * self.m),
+                                                             np.zeros(2 * self.n + 1)]))
         self._o = 2 * self.n  # offset of the log
+        self._od = self._o + 3 * self.m  # offset of the diagnostics
         self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), 0.0, self._update)
         tick = {self.discrete_state_ticket(self._xd)}
         self.DeclareVectorOutputPort("activation", BasicVector(self.n), self._out_activation,
@@ -167,6 +200,8 @@ class MuscleController(LeafSystem):
         self.DeclareVectorOutputPort("generalized_force", BasicVector(plant.num_velocities()), self._out_reserve,
                                      prerequisites_of_calc=tick)
         self.DeclareVectorOutputPort("log", BasicVector(3 * self.m), self._out_log, prerequisites_of_calc=tick)
+        self.DeclareVectorOutputPort("diagnostics", BasicVector(2 * self.n + 1), self._out_diag,
+                                     prerequisites_of_calc=tick)
         # first-order filter on the servo coordinates' needed moment: the joint servos (kp/kd = 0.04 s)
         # take ~10 ms to release a moment the muscles take over; a faster hand-over double counts
         # and runs away (measured: the hip moment doubled within 3 ms without it)
@@ -194,7 +229,50 @@ class MuscleController(LeafSystem):
         out.SetFromVector(tau)
 
     def _out_log(self, context, out):
-        out.SetFromVector(context.get_discrete_state(self._xd).value()[self._o:])
+        out.SetFromVector(context.get_discrete_state(self._xd).value()[self._o:self._od])
+
+    def _out_diag(self, context, out):
+        out.SetFromVector(context.get_discrete_state(self._xd).value()[self._od:])
+
+    def diagnostic_names(self) -> list[str]:
+        names = self.muscles.muscle_names
+        return ([f"passive_{m}_N" for m in names] + [f"tibia_axial_{m}_N" for m in names]
+                + ["patellar_tendon_axial_cos"])
+
+    def _model_requirement(self, context, t):
+        """The generalized forces (nv, N·m or N) the model needs at the current state to move with
+        the reference accelerations under gravity, its force elements and the simulated ground
+        reaction (the feet's point contacts): Drake's inverse dynamics."""
+        plant, pc, f = self.plant, self._pc, self._mbf
+        plant.CalcForceElementsContribution(pc, f)
+        cr = self._contact.Eval(context)
+        load = 0.0  # ground reaction on the swing-test bodies (N)
+        for i in range(cr.num_point_pair_contacts()):
+            info = cr.point_pair_contact_info(i)
+            for b, sgn in ((info.bodyB_index(), 1.0), (info.bodyA_index(), -1.0)):
+                if int(b) in self._feet:
+                    body = plant.get_body(b)
+                    p_BC = body.EvalPoseInWorld(pc).inverse().multiply(info.contact_point())
+                    body.AddInForce(pc, p_BC, SpatialForce(np.zeros(3), sgn * info.contact_force()),
+                                    plant.world_frame(), f)
+                    if int(b) in self._swing_feet:
+                        load += float(np.linalg.norm(info.contact_force()))
+        return plant.CalcInverseDynamics(pc, self._model(t), f), load
+
+    def _tibia_axial(self, R, F):
+        """Each muscle's pull on the tibia along the tibial long axis (N; + compresses the knee)
+        from the knee joint's translational columns of the moment-arm matrix, and the patellar
+        tendon's mean direction cosine with that axis."""
+        pc = self._pc
+        X_FT = self.knee.femur.EvalPoseInWorld(pc).inverse() @ self.knee.tibia.EvalPoseInWorld(pc)
+        y_T = X_FT.rotation().matrix()[:, 1]
+        v0 = self.knee.joint.velocity_start() + 3
+        axial = (R[:, v0:v0 + 3] @ (JCS_AXES.T @ y_T)) * F  # generalized force on the joint translation
+        d = self.knee.patella_handles.data
+        X_FP = self.knee.femur.EvalPoseInWorld(pc).inverse() @ self.knee.patella.EvalPoseInWorld(pc)
+        u = np.array([X_FP.multiply(a) - X_FT.multiply(b) for a, b in zip(d.pt_patella_m, d.pt_tibia_m)])
+        u /= np.linalg.norm(u, axis=1)[:, None]
+        return axial, float(np.mean(u @ y_T))
 
     def _update(self, context, discrete_state):
         plant, pc = self.plant, self._pc
@@ -224,12 +302,19 @@ class MuscleController(LeafSystem):
             raise SimulationFailed(f"muscle-driven walk: non-finite muscle force capacity at t = {context.get_time():.4f} s "
                                    f"({', '.join(bad[:5])}: path far beyond its length range; the patella left the groove?)")
         t = min(context.get_time(), self._t1)
+        tau_model = None
+        if self._model is not None:
+            tau_model, load = self._model_requirement(context, t)
+            if self._swing_only and load > 0.0:
+                tau_model = None
         for k, (_, iv, ia) in enumerate(self.coords):
             if ia is None:
                 A[k] = R @ v_knee
                 tau[k] = (self.kp * (self._f(t) - x[self._iq])
                           + self.kd * (self._df(t) - x[plant.num_positions() + iv]))
-                if self._ff is not None:
+                if tau_model is not None:
+                    tau[k] += tau_model[iv]
+                elif self._ff is not None:
                     tau[k] += float(np.interp(t, *self._ff))
             else:
                 A[k] = R[:, iv]
@@ -245,7 +330,9 @@ class MuscleController(LeafSystem):
         tau_a = np.where(a > a_prev, self.t_act * (0.5 + 1.5 * a_prev), self.t_deact / (0.5 + 1.5 * a_prev))
         a = a + (a_prev - a) * np.exp(-self._h / tau_a)
         F = a * Fa + Fp
-        new = np.concatenate([a, F, tau, res.reserve_torque_Nm if res.success else np.zeros(self.m), A @ F])
+        axial, pt_cos = self._tibia_axial(R, F)
+        new = np.concatenate([a, F, tau, res.reserve_torque_Nm if res.success else np.zeros(self.m), A @ F,
+                              Fp, axial, [pt_cos]])
         discrete_state.get_mutable_vector(self._xd).SetFromVector(new)
 
 
