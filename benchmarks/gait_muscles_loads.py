@@ -3,6 +3,11 @@ knee loads"): required moments against subject01's inverse dynamics, active and 
 force per group, and which muscles' pulls along the tibia make the tibiofemoral compression.
 
     python benchmarks/gait_muscles_loads.py RUN_DIR [RUN_DIR ...] [--condition intact]
+    python benchmarks/gait_muscles_loads.py --swing-id
+
+``--swing-id``: the model's own inverse dynamics in swing (gait2354 body, revolute knee, the
+walk's reference motion low-passed at 6 Hz, no ground reaction) against subject01's recorded
+inverse dynamics (mass-scaled), over the recorded right swing.
 
 RUN_DIR: a `knee-drake run scenarios/gait_muscles.yaml` folder (timeseries.csv + summary.json).
 Phases from the simulated events of the run (right heel strike, left toe-off, left heel strike,
@@ -109,11 +114,79 @@ def table(folder: Path, cond: str, bw_N: float = 785.0) -> str:
     return "\n".join(lines)
 
 
+def swing_inverse_dynamics() -> str:
+    """Model inverse dynamics vs subject01's recorded one in the recorded right swing (module
+    docstring); OpenSim signs (knee_angle_r: + extension), N·m."""
+    from pydrake.multibody.tree import MultibodyForces
+    from pydrake.systems.framework import DiagramBuilder
+    from scipy.interpolate import CubicSpline
+
+    from knee_drake.app.scenarios import load_and_validate
+    from knee_drake.build.fullbody import add_full_body
+    from knee_drake.gait.muscle_walk import reference_accelerations
+    from knee_drake.gait.recording import continuation_for
+    from knee_drake.gait.reference import reference_motion
+    from knee_drake.gait.tracking import plant_config_for
+    from knee_drake.paths import SCENARIOS_DIR
+
+    sc = load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml",
+                           ["gait.right_knee=revolute", "knee.patella=false", "gait.knee_drive=servo"])
+    fb = add_full_body(DiagramBuilder(), plant_config_for(sc))
+    plant = fb.plant
+    ctx = plant.CreateDefaultContext()
+    fb.init_context(ctx)
+    mass = fb.mass_kg(ctx)
+    t, Q, (t0, t1) = reference_motion(fb, sc.gait)
+    names = fb.coordinates
+    tg = np.arange(t0, t1 + 1e-9, 0.005)
+    qg = CubicSpline(t, Q, axis=0)(tg)
+    _, vd_all = reference_accelerations(fb, tg - t0, qg, names)
+    from scipy.signal import butter, filtfilt
+
+    from knee_drake.gait.muscle_walk import REFERENCE_ACCELERATION_CUTOFF_HZ
+    b, a = butter(3, REFERENCE_ACCELERATION_CUTOFF_HZ * 2.0 * 0.005)
+    sp = CubicSpline(tg, filtfilt(b, a, qg, axis=0, padtype="odd", padlen=50), axis=0)
+    q_f, v_f = sp(tg), sp.derivative(1)(tg)
+    ref = read_mot(WALK_DIR / sc.gait.id_file)
+    pc = continuation_for(sc.gait)
+    src = pc.source_time(tg) if pc is not None else tg
+    f = MultibodyForces(plant)
+    coords = ("hip_flexion_r", "knee_angle_r", "ankle_angle_r")
+    out = np.zeros((len(tg), 2 * len(coords)))
+    for k in range(len(tg)):
+        q = plant.GetPositions(ctx).copy()
+        v = np.zeros(plant.num_velocities())
+        for j, n in enumerate(names):
+            iq, iv = fb.index[n]
+            q[iq], v[iv] = fb.sign.get(n, 1.0) * q_f[k, j], fb.sign.get(n, 1.0) * v_f[k, j]
+        plant.SetPositions(ctx, q)
+        plant.SetVelocities(ctx, v)
+        plant.CalcForceElementsContribution(ctx, f)
+        tau = plant.CalcInverseDynamics(ctx, vd_all[k], f)
+        for j, n in enumerate(coords):
+            out[k, 2 * j] = fb.sign.get(n, 1.0) * tau[fb.index[n][1]]
+            out[k, 2 * j + 1] = np.interp(src[k], ref.time, ref[f"{n}_moment"]) * mass / SUBJECT01_MASS_KG
+    ev = {"toe_off": 1.41, "heel_strike": 1.8533}  # subject01's recorded right events (recording.py)
+    sw = ev["toe_off"] + 0.5 * (ev["heel_strike"] - ev["toe_off"])
+    lines = ["| window (recorded) | coordinate | model ID mean [min, max] | subject01 ID mean [min, max] |",
+             "|---|---|---|---|"]
+    for name, (lo, hi) in {"initial/mid swing": (ev["toe_off"], sw), "terminal swing": (sw, ev["heel_strike"])}.items():
+        w = (tg >= lo) & (tg < hi)
+        for j, n in enumerate(coords):
+            m, r = out[w, 2 * j], out[w, 2 * j + 1]
+            lines.append(f"| {name} {lo:.2f}-{hi:.2f} s | {n} | {m.mean():+.1f} [{m.min():+.1f}, {m.max():+.1f}] | "
+                         f"{r.mean():+.1f} [{r.min():+.1f}, {r.max():+.1f}] |")
+    return "\n".join(lines)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("run_dirs", nargs="+")
+    ap.add_argument("run_dirs", nargs="*")
     ap.add_argument("--condition", default="intact")
+    ap.add_argument("--swing-id", action="store_true")
     a = ap.parse_args(argv)
+    if a.swing_id:
+        print(swing_inverse_dynamics())
     for d in a.run_dirs:
         print(table(Path(d), a.condition))
         print()

@@ -136,3 +136,53 @@ def test_muscle_driven_walk_reduced_duration():
     assert set(mw["bands"]) == {"tf_first_peak_BW", "tf_second_peak_BW", "tf_swing_max_BW", "knee_reserve_share",
                                 "pelvis_residual_work_ratio"}
     assert any("tf_swing_max_BW" in line for line in s["summary_lines"])
+
+
+def test_knee_load_diagnostics_of_the_reduced_walk():
+    """The knee-load diagnostics (docs/gait.md "Muscle-driven walk: where the knee load comes
+    from") on the first 20 ms (terminal swing): passive forces are tension and below the total
+    muscle force, a hamstring's pull along the tibial axis compresses the knee (positive) and is at
+    most its tendon force, the patellar tendon runs within 40 deg of the tibial axis near extension;
+    the model inverse-dynamics feed-forward (gait.muscle_requirement: model) runs on the same span."""
+    from knee_drake.gait.experiment import run
+
+    for req in ("recorded", "model"):
+        sc = load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml",
+                               ["gait.duration_s=0.02", "gait.conditions=[intact]", "output.plots=false",
+                                f"gait.muscle_requirement={req}"])
+        r = run(sc)
+        run_ = r.summary["runs"]["intact"]
+        assert run_["completed"], run_.get("failure")
+        assert run_["right_knee"]["static_optimization"]["failures"] == 0
+        T = r.timeseries
+        k = slice(1, None)  # the first sample precedes the first control update
+        for m in ("bflh_r", "semimem_r", "gasmed_r", "vaslat_r"):
+            F, P = T[f"intact_muscle_{m}_N"][k], T[f"intact_passive_{m}_N"][k]
+            assert np.all(P >= 0.0) and np.all(P <= F + 1e-6), m
+        for m in ("bflh_r", "semimem_r"):
+            ax, F = T[f"intact_tibia_axial_{m}_N"][k], T[f"intact_muscle_{m}_N"][k]
+            assert np.all(ax > 0.0) and np.all(ax <= F + 1e-6), m
+        assert np.all(T["intact_tibia_axial_vaslat_r_N"][k] == 0.0)  # on the patella: through the PT
+        cos = T["intact_patellar_tendon_axial_cos"][k]
+        assert np.all((cos > np.cos(np.radians(40.0))) & (cos <= 1.0))
+
+
+def test_reference_accelerations_low_pass():
+    """The model feed-forward's reference accelerations: a 1 Hz motion keeps its second derivative
+    (-w^2 q within 3 % away from the ends), a 40 Hz ripple on it is removed (the 6 Hz low-pass),
+    signs and velocity indices follow the body's maps."""
+    from types import SimpleNamespace
+
+    from knee_drake.gait.muscle_walk import reference_accelerations
+
+    t = np.arange(0.0, 2.0 + 1e-9, 0.005)
+    w = 2 * np.pi * 1.0
+    q = np.column_stack([np.sin(w * t) + 0.01 * np.sin(2 * np.pi * 40.0 * t), np.sin(w * t)])
+    fb = SimpleNamespace(plant=SimpleNamespace(num_velocities=lambda: 3), index={"a": (0, 2), "b": (1, 0)},
+                         sign={"b": -1.0})
+    _, vd = reference_accelerations(fb, t, q, ["a", "b"])
+    mid = (t > 0.4) & (t < 1.6)
+    expect = -w ** 2 * np.sin(w * t)
+    assert np.max(np.abs(vd[mid, 2] - expect[mid])) < 0.03 * w ** 2  # the 40 Hz ripple (630 rad/s^2) is gone
+    np.testing.assert_allclose(vd[mid, 0], -vd[mid, 2], atol=0.03 * w ** 2)
+    assert np.all(vd[:, 1] == 0.0)
