@@ -186,3 +186,12 @@ def test_reference_accelerations_low_pass():
     assert np.max(np.abs(vd[mid, 2] - expect[mid])) < 0.03 * w ** 2  # the 40 Hz ripple (630 rad/s^2) is gone
     np.testing.assert_allclose(vd[mid, 0], -vd[mid, 2], atol=0.03 * w ** 2)
     assert np.all(vd[:, 1] == 0.0)
+
+
+def test_muscle_requirement_is_validated():
+    """gait.muscle_requirement takes recorded / model / model_swing; anything else names the field."""
+    from knee_drake.errors import KneeDrakeError
+
+    load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", ["gait.muscle_requirement=model_swing"])
+    with pytest.raises(KneeDrakeError, match="gait.muscle_requirement"):
+        load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", ["gait.muscle_requirement=computed"])
