@@ -17,7 +17,7 @@ Required moments, per coordinate of ``coords``:
   elements, and the feet's simulated point-contact forces), optionally only while the right foot
   carries no ground reaction (``swing_feet``). Measured (docs/gait.md): with the simulated ground
   reaction in stance it fails at pre-swing (the right foot, loaded past the recorded toe-off,
-  makes the required extension moment tear the patella out of the groove);
+  makes it ask +100…+160 N·m of knee flexion, beyond the flexors; the patella leaves the groove);
 - every other coordinate (hip, ankle, subtalar, mtp, each with its implicit joint servo): the
   servo's measured torque plus the muscles' own moment there at the previous step, i.e. the total
   moment the joint needed, through a first-order filter (``takeover_time_s``); the muscles take it
