@@ -236,3 +236,40 @@ def test_compiled_equals_python_reference_on_random_states():
     print(wrapped, loaded, {k: f"{e:.1e}" for k, e in worst.items()})
     assert wrapped > 50 and loaded > 200, "the random states must wrap and load the muscles"
     assert all(e < 1e-9 for e in worst.values()), worst
+
+
+def test_compiled_moment_arms_equal_the_point_jacobians_on_the_full_body():
+    """The compiled moment arms (one unit-wrench kernel call + one spatial Jacobian per plant body)
+    equal the point-by-point reference (one translational Jacobian per path point) to round-off on
+    random poses of the whole full body with the detailed knee and its patella (all 34 velocities:
+    pelvis, both legs, the knee's secondary coordinates, the patella), and the Python path module's
+    to the wrap solver's tolerance. Both compiled evaluations start from the same wrap hints (the
+    plane-angle search is warm-started: a second call at the same pose may differ by ~1e-8)."""
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.gait.detailed_knee import add_detailed_body
+    from knee_drake.gait.muscle_walk import mapped_muscle_paths, muscle_body_frames
+
+    sc = load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", [])
+    fb = add_detailed_body(DiagramBuilder(), sc, 1.0, 2)
+    plant = fb.plant
+    paths = mapped_muscle_paths()
+    ms = MuscleSystem(plant, paths, muscle_body_frames(fb))
+    ref_py = MuscleSystem(plant, paths, muscle_body_frames(fb), compiled=False)
+    pc = plant.CreateDefaultContext()
+    fb.init_context(pc)
+    q0 = plant.GetPositions(pc).copy()
+    rng = np.random.default_rng(7)
+    worst, worst_py, wrapped = 0.0, 0.0, 0
+    for _ in range(12):
+        plant.SetPositions(pc, q0 + rng.uniform(-0.4, 0.4, q0.size))
+        hints = ms._cp.hints.copy()
+        R = ms.moment_arms(plant, pc)
+        wrapped += int(np.sum(ms._cp.seg_wrap >= 0))
+        ms._cp.hints[:] = hints
+        worst = max(worst, np.abs(R - ms.moment_arms_reference(plant, pc)).max())
+        worst_py = max(worst_py, np.abs(R - ref_py.moment_arms(plant, pc)).max())
+        assert R.shape == (len(paths.names), plant.num_velocities())
+    assert wrapped > 20, "the random poses must wrap muscles"
+    assert np.abs(R).max() > 0.05  # m: real moment arms, not zeros
+    assert worst < 1e-12, worst  # m
+    assert worst_py < 1e-8, worst_py

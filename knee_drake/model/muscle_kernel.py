@@ -306,6 +306,12 @@ class CompiledPaths:
         _step(X34, V6, XBL, slot, gi, gf, self.hints, law, activation, self._world, self.seg_wrap, self.t1w,
               self.t2w, length, speed, force, act_out, body_out, touched)
 
+    def unit_wrenches(self, X34, XBL, slot, length, out):
+        """Per muscle and plant body the spatial force of a unit tension (:func:`_unit_wrenches`);
+        ``length`` (n,) and ``out`` (n, ns, 6) are written."""
+        gi, gf = self.tables()
+        _unit_wrenches(X34, XBL, slot, gi, gf, self.hints, self._world, self.seg_wrap, self.t1w, self.t2w, length, out)
+
     def lengths(self, R, p) -> np.ndarray:
         """Path lengths (m) for body rotations R (nb,3,3) and positions p (nb,3)."""
         out = np.zeros(len(self.m_start) - 1)
@@ -375,3 +381,73 @@ def _step(X34, V6, XBL, slot, geo_i, geo_f, hints, law, activation, world, seg_w
         body_out[s, 3] += F[k, 3]
         body_out[s, 4] += F[k, 4]
         body_out[s, 5] += F[k, 5]
+
+
+@njit(cache=True)
+def _unit_wrenches(X34, XBL, slot, geo_i, geo_f, hints, world, seg_wrap, t1w, t2w, length, out):
+    """The moment-arm kernel: path geometry at plant-body poses X34 (ns, 3, 4) (path body k on plant
+    body ``slot[k]`` at X_BL = XBL[k], as :func:`_step`), then per muscle m and plant body s the
+    spatial force of a unit tension on that body, ``out[m, s] = (moment about the body origin,
+    force)`` (m, dimensionless; world axes): each straight piece pulls its start point along +u and
+    its end point along -u, a wrap's tangent points held on the wrap body. With J_s the spatial
+    velocity Jacobian of plant body s at its origin (rows w, v), Σ_s out[m, s] · J_s is the muscle's
+    moment-arm row -dL/dv (the power of a unit tension). Writes the lengths (m) too."""
+    pt_body, m_start, w_muscle, w_obj, w_first, w_last, o_type, o_body, o_ax, m_wrap = geo_i
+    pt_loc, o_c, o_R, o_dim, o_sign = geo_f
+    nb = XBL.shape[0]
+    R = np.empty((nb, 3, 3))
+    p = np.empty((nb, 3))
+    pB = np.empty((nb, 3))
+    for k in range(nb):
+        s = slot[k]
+        for i in range(3):
+            for j in range(3):
+                R[k, i, j] = X34[s, i, 0] * XBL[k, 0, j] + X34[s, i, 1] * XBL[k, 1, j] + X34[s, i, 2] * XBL[k, 2, j]
+            p[k, i] = (X34[s, i, 0] * XBL[k, 0, 3] + X34[s, i, 1] * XBL[k, 1, 3] + X34[s, i, 2] * XBL[k, 2, 3]
+                       + X34[s, i, 3])
+            pB[k, i] = X34[s, i, 3]
+    _geometry(R, p, pt_body, pt_loc, m_start, w_muscle, w_obj, w_first, w_last, o_type, o_body, o_c, o_R, o_dim,
+              o_ax, o_sign, hints, length, world, seg_wrap, t1w, t2w)
+    out[:] = 0.0
+    nm = m_start.shape[0] - 1
+    xa, xb = np.empty(3), np.empty(3)
+    for m in range(nm):
+        s0, s1 = m_start[m], m_start[m + 1]
+        w = m_wrap[m]
+        iw = seg_wrap[w] if w >= 0 else -1
+        for i in range(s1 - s0 - 1):
+            n_pieces = 2 if i == iw else 1
+            for piece in range(n_pieces):
+                if i == iw:
+                    if piece == 0:
+                        ba, bb = pt_body[s0 + i], o_body[w_obj[w]]
+                        xa[:] = world[s0 + i]
+                        xb[:] = t1w[w]
+                    else:
+                        ba, bb = o_body[w_obj[w]], pt_body[s0 + i + 1]
+                        xa[:] = t2w[w]
+                        xb[:] = world[s0 + i + 1]
+                else:
+                    ba, bb = pt_body[s0 + i], pt_body[s0 + i + 1]
+                    xa[:] = world[s0 + i]
+                    xb[:] = world[s0 + i + 1]
+                d0, d1, d2 = xb[0] - xa[0], xb[1] - xa[1], xb[2] - xa[2]
+                n = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+                if n == 0.0:
+                    continue
+                u0, u1, u2 = d0 / n, d1 / n, d2 / n
+                sa, sb = slot[ba], slot[bb]
+                ra0, ra1, ra2 = xa[0] - pB[ba, 0], xa[1] - pB[ba, 1], xa[2] - pB[ba, 2]
+                rb0, rb1, rb2 = xb[0] - pB[bb, 0], xb[1] - pB[bb, 1], xb[2] - pB[bb, 2]
+                out[m, sa, 0] += ra1 * u2 - ra2 * u1
+                out[m, sa, 1] += ra2 * u0 - ra0 * u2
+                out[m, sa, 2] += ra0 * u1 - ra1 * u0
+                out[m, sa, 3] += u0
+                out[m, sa, 4] += u1
+                out[m, sa, 5] += u2
+                out[m, sb, 0] -= rb1 * u2 - rb2 * u1
+                out[m, sb, 1] -= rb2 * u0 - rb0 * u2
+                out[m, sb, 2] -= rb0 * u1 - rb1 * u0
+                out[m, sb, 3] -= u0
+                out[m, sb, 4] -= u1
+                out[m, sb, 5] -= u2

@@ -125,7 +125,42 @@ class MuscleSystem(LeafSystem):
         Σ over the path's straight pieces of -u·(J(x_end) - J(x_start)), with J the translational
         velocity Jacobian of each piece's end points fixed in their bodies (a shortest path's tangent
         points may be held: their sliding does not change the length to first order). The matrix a
-        static optimization over the plant's coordinates needs (``model.static_optimization``)."""
+        static optimization over the plant's coordinates needs (``model.static_optimization``).
+
+        Compiled (default): one kernel call gives every muscle's unit-tension spatial force on every
+        plant body (``CompiledPaths.unit_wrenches``), then R = Σ_body W_body · J_body with one spatial
+        velocity Jacobian per plant body (at its origin), not one per path point; equal to
+        :meth:`moment_arms_reference` to round-off (tests/test_muscle_system.py)."""
+        if self._cp is None:
+            return self.moment_arms_reference(plant, plant_context)
+        return self._moment_arms_compiled(plant, plant_context)[0]
+
+    def _moment_arms_compiled(self, plant, plant_context):
+        """(R (n, nv), lengths (n,) m) through the compiled unit-wrench kernel."""
+        if getattr(self, "_ma_bodies", None) is None or self._ma_plant is not plant:
+            self._ma_plant = plant
+            self._ma_bodies = [plant.get_body(BodyIndex(bi)) for bi in self._slot_bodies]
+            self._ma_W = np.zeros((self._n, len(self._slot_bodies), 6))
+        bodies, X34 = self._ma_bodies, self._X34
+        for s, body in enumerate(bodies):
+            X34[s] = body.EvalPoseInWorld(plant_context).GetAsMatrix34()
+        L = np.zeros(self._n)
+        W = self._ma_W
+        self._cp.unit_wrenches(X34, self._XBL, self._slot, L, W)
+        R = np.zeros((self._n, plant.num_velocities()))
+        world, origin = plant.world_frame(), np.zeros(3)
+        for s, body in enumerate(bodies):
+            if self._slot_bodies[s] == 0:
+                continue  # the world does not move
+            J = plant.CalcJacobianSpatialVelocity(plant_context, JacobianWrtVariable.kV, body.body_frame(), origin,
+                                                  world, world)
+            R += W[:, s, :] @ J
+        return R, L
+
+    def moment_arms_reference(self, plant, plant_context) -> np.ndarray:
+        """:meth:`moment_arms` point by point: the path pieces' end points from the Python geometry
+        (or the kernel's), one translational Jacobian per path point (the reference the compiled
+        moment arms are tested against; ~5 ms for the 44 Lenhart muscles)."""
         X = {}
         bodies = {}
         for name, (bi, X_BL) in self._frames.items():
