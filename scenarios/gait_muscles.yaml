@@ -14,7 +14,7 @@ plant_config:
   discrete_contact_approximation: lagged
   time_step: 0.0005
 name: gait_muscles
-description: "E6 walking driven by the right-leg muscles (static optimization per control step), detailed knee with patella: intact / no aACL / no ACL"
+description: "E6 walking driven by the right-leg muscles (static optimization per control step), detailed knee with patella: intact / no aACL / no ACL / ACL graft"
 experiment: gait
 knee:
   patella: true
@@ -35,6 +35,12 @@ gait:
   com_height: recorded_grf
   foot_pitch: recorded
   com_forward: recorded_grf
-  conditions: [intact, no_aacl, no_acl]
+  conditions: [intact, no_aacl, no_acl, acl_graft]
+  # The ACL graft of sweeps/acl_graft.yaml (both ACL bundles edited as the graft) at its centre
+  # tunnel (0 mm offset) and its tighter graft length (slack length x 0.95): no new numbers.
+  edited_conditions:
+    - name: acl_graft
+      condition: intact
+      edits: [{bundle: aACL, slack_length_scale: 0.95}, {bundle: pACL, slack_length_scale: 0.95}]
 output:
   sample_period_s: 0.01

@@ -231,6 +231,14 @@ def data_problems(scenario: Scenario) -> Problems:
         except KneeDrakeError as err:
             msg = str(err)
             p.append(f"knee.{msg}" if msg.startswith("ligaments.") else msg)
+        if s.experiment == "gait" and s.gait.edited_conditions and all(
+                validate_ligament_edits(ec.edits, Problems()) and ec.condition in CONDITION_NAMES
+                for ec in s.gait.edited_conditions):
+            from knee_drake.gait.conditions import edited_condition_problems  # the gait package: heavy
+
+            for msg in edited_condition_problems(s, Anatomy(name=k.anatomy, folder=anatomy_folder, contact={},
+                                                            body={}, reference_point_m=None)):
+                p.append(msg)
 
     if s.experiment == "gait":
         recorded = SDF_DIR / "fullbody" / "subject01_walk"

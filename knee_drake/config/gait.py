@@ -5,12 +5,24 @@ the named recorded files exist is a data check (:func:`knee_drake.app.scenarios.
 import dataclasses as dc
 import typing
 
-from knee_drake.config.knee import CONDITION_NAMES
+from knee_drake.config.knee import CONDITION_NAMES, LigamentEdit, validate_ligament_edits
 from knee_drake.config.schema import Problems
 
 GAIT_MODES = ("standing", "tracking", "forward")
 #: The fields naming files under sdf/fullbody/subject01_walk/.
 GAIT_FILE_KEYS = ("ik_file", "grf_file", "trc_file", "id_file")
+
+
+@dc.dataclass
+class EditedCondition:
+    """A named ligament condition of ``gait.conditions`` (e.g. an ACL graft): a base ``condition``
+    (intact / no_acl / ...) plus surgical ``edits`` (:class:`~knee_drake.config.knee.LigamentEdit`,
+    applied after ``knee.ligaments.edits``; the drawer's rule: the base condition wins over an edit
+    of ``knee.ligaments.edits`` whose bundles it removes)."""
+
+    name: str = ""
+    condition: str = "intact"
+    edits: list[LigamentEdit] = dc.field(default_factory=list)
 
 
 @dc.dataclass
@@ -110,6 +122,8 @@ class GaitConfig:
     # the other in forward mode (each: tracking stage, then forward stage); empty = the `knee`
     # section's condition only (the original single run).
     conditions: list[str] = dc.field(default_factory=list)
+    # Named conditions with ligament edits (a graft), usable in ``conditions`` by their name.
+    edited_conditions: list[EditedCondition] = dc.field(default_factory=list)
     # Muscles crossing the knee (gait.detailed_knee.KNEE_MUSCLES: quadriceps via the patellar tendon,
     # hamstrings, gastrocnemius, gracilis, sartorius, TFL) as trained length servos about the
     # intact knee's passive path: co-contraction tone as a fraction of each muscle's Fmax while the
@@ -189,8 +203,23 @@ def validate_gait(g: GaitConfig, problems: Problems, key: str = "gait") -> None:
     number(f"{key}.knee_servo_kd_over_kp_s", g.knee_servo_kd_over_kp_s, ge=0, le=0.1)
     number(f"{key}.forward_gain_fraction", g.forward_gain_fraction, gt=0, le=1)
     number(f"{key}.knee_cocontraction_N", g.knee_cocontraction_N, lo_hi=(0.0, 5000.0))
+    edited = []
+    for i, ec in enumerate(g.edited_conditions):
+        k = f"{key}.edited_conditions[{i}]"
+        if not isinstance(ec.name, str) or not ec.name:
+            bad(f"{k}.name", "a condition name is required")
+        elif ec.name in CONDITION_NAMES:
+            bad(f"{k}.name", f"{ec.name!r} is a plain ligament condition; give the edited one its own name")
+        elif ec.name in edited:
+            bad(f"{k}.name", f"{ec.name!r} is defined twice")
+        else:
+            edited.append(ec.name)
+        enum(f"{k}.condition", ec.condition, CONDITION_NAMES)
+        if not ec.edits:
+            bad(f"{k}.edits", "an edited condition needs at least one edit")
+        validate_ligament_edits(ec.edits, problems, f"{k}.edits")
     for c in g.conditions:
-        enum(f"{key}.conditions", c, CONDITION_NAMES)
+        enum(f"{key}.conditions", c, (*CONDITION_NAMES, *edited))
     number(f"{key}.knee_muscle_tone_stance", g.knee_muscle_tone_stance, lo_hi=(0.0, 1.0))
     number(f"{key}.knee_muscle_tone_swing", g.knee_muscle_tone_swing, lo_hi=(0.0, 1.0))
     number(f"{key}.standing_quadriceps_N", g.standing_quadriceps_N, lo_hi=(0.0, 5000.0))

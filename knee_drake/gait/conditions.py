@@ -7,10 +7,12 @@ docs/gait.md."""
 from __future__ import annotations
 
 import dataclasses
+import re
 import time
 
 import numpy as np
 
+from knee_drake.data.anatomy import load_anatomy
 from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.experiments.result import ExperimentResult
 from knee_drake.gait.analysis import analyse_cycle, condition_comparisons
@@ -20,12 +22,60 @@ from knee_drake.gait.figures import condition_figures
 from knee_drake.gait.recording import recorded_events
 from knee_drake.gait.reference import reference_motion_description
 from knee_drake.gait.tracking import run_forward, run_tracking
+from knee_drake.model.ligament_edits import CONDITIONS, edits_the_condition_overrides
+from knee_drake.model.ligament_set import ligament_set
+
+
+def condition_ligaments(scenario, condition):
+    """``(ligaments config, edits not applied)`` of gait condition ``condition``: a plain ligament
+    condition, or the name of a ``gait.edited_conditions`` entry (its base condition, then
+    ``knee.ligaments.edits`` and its own edits, in that order). The drawer's rule
+    (``experiments.drawer.protocol.scenario_for``, README "Parameter studies"): the condition wins
+    over an edit of ``knee.ligaments.edits`` whose every element it removes; such edits are listed
+    as ``"knee.ligaments.edits[i] (bundle X)"``."""
+    ec = next((e for e in scenario.gait.edited_conditions if e.name == condition), None)
+    base = ec.condition if ec is not None else condition
+    lig = scenario.knee.ligaments
+    edits, not_applied = list(lig.edits), []
+    if edits and CONDITIONS.get(base):
+        elements, groups = ligament_set(load_anatomy(scenario.knee.anatomy), lig.set)
+        kept, dropped = edits_the_condition_overrides([b.name for b in elements], groups, edits, base)
+        not_applied = [f"knee.ligaments.edits[{i}] (bundle {edits[i].bundle})" for i in dropped]
+        edits = kept
+    if ec is not None:
+        edits = edits + list(ec.edits)
+    return dataclasses.replace(lig, condition=base, edits=edits), not_applied
+
+
+def edited_condition_problems(scenario, anatomy) -> list[str]:
+    """Data checks of ``gait.edited_conditions`` (the bundles their edits name, by the one
+    ligament resolve on ``anatomy``), each ``"gait.edited_conditions[k].edits[j]...: ..."``."""
+    from knee_drake.model.ligament_resolve import resolve_ligaments
+
+    problems = []
+    for k, ec in enumerate(scenario.gait.edited_conditions):
+        lig, _ = condition_ligaments(scenario, ec.name)
+        n_knee = len(lig.edits) - len(ec.edits)
+        try:
+            resolve_ligaments(anatomy, lig, scenario.knee)
+        except KneeDrakeError as err:
+            msg = str(err)
+            m = re.match(r"ligaments\.edits\[(\d+)\](.*)", msg, re.S)
+            if m and int(m.group(1)) >= n_knee:
+                msg = f"gait.edited_conditions[{k}].edits[{int(m.group(1)) - n_knee}]{m.group(2)}"
+            elif m:
+                msg = f"knee.{msg} (in gait.edited_conditions[{k}], base condition {ec.condition!r})"
+            else:
+                msg = f"gait.edited_conditions[{k}]: {msg}"
+            problems.append(msg)
+    return problems
 
 
 def _with_condition(scenario, condition):
-    """The scenario with the knee's ligament condition replaced by ``condition``."""
-    lig = dataclasses.replace(scenario.knee.ligaments, condition=condition)
-    return dataclasses.replace(scenario, knee=dataclasses.replace(scenario.knee, ligaments=lig))
+    """The scenario of gait condition ``condition`` (:func:`condition_ligaments`) and the edits
+    not applied there."""
+    lig, not_applied = condition_ligaments(scenario, condition)
+    return dataclasses.replace(scenario, knee=dataclasses.replace(scenario.knee, ligaments=lig)), not_applied
 
 
 def run_conditions(scenario, progress=None):
@@ -46,7 +96,7 @@ def run_conditions(scenario, progress=None):
     runs, tables, walls = {}, {}, {}
     n = len(conditions)
     for k, cond in enumerate(conditions):
-        sc = _with_condition(scenario, cond)
+        sc, not_applied = _with_condition(scenario, cond)
         if cfg.knee_drive == "muscles":  # the Lenhart muscles by static optimization (gait.muscle_walk)
             inst, knee_cls = knee_loads_instrument, MuscleKnee
         else:
@@ -84,6 +134,10 @@ def run_conditions(scenario, progress=None):
             bw_N = s["model"]["body_weight_N"]
             runs[cond]["muscle_walk"] = muscle_walk_summary(T, {**s, **cyc}, bw_N)
             runs[cond]["right_knee"] = s.get("right_knee")
+        if sc.knee.ligaments.edits or not_applied:  # an edited condition (a graft): what was applied
+            runs[cond]["ligaments"] = {"condition": sc.knee.ligaments.condition,
+                                       "edits": [dataclasses.asdict(e) for e in sc.knee.ligaments.edits],
+                                       "edits_not_applied": not_applied}
         tables[cond] = T
     first = next((c for c in conditions if runs[c]["completed"]), None)
     summary = {"experiment": "gait", "mode": f"{cfg.mode} (detailed right knee, conditions)",
