@@ -94,11 +94,20 @@ def run_conditions(scenario, progress=None):
     t0, t1 = cfg.start_s, cfg.start_s + cfg.duration_s
     tone = tone_profile(cfg, t0, t1)
     runs, tables, walls = {}, {}, {}
+    replay_knee, replay_cond = None, [None]
     n = len(conditions)
     for k, cond in enumerate(conditions):
         sc, not_applied = _with_condition(scenario, cond)
         if cfg.knee_drive == "muscles":  # the Lenhart muscles by static optimization (gait.muscle_walk)
             inst, knee_cls = knee_loads_instrument, MuscleKnee
+            if scenario.output.meshcat_html and replay_knee is None:  # the first condition's replay
+                from knee_drake.gait.muscle_replay import RecordingMuscleKnee
+
+                def knee_cls(s, g):
+                    nonlocal replay_knee
+                    replay_knee = RecordingMuscleKnee(s, g)
+                    replay_cond[0] = (cond, s)
+                    return replay_knee
         else:
             inst = KneeGaitInstrument(tone if (cfg.knee_muscle_tone_stance or cfg.knee_muscle_tone_swing) else 0.0,
                                       cfg.knee_muscle_gamma).for_knee(sc.knee)
@@ -172,7 +181,13 @@ def run_conditions(scenario, progress=None):
                 if col in T and len(T[col]) == n_:
                     timeseries[f"{c}_{col}"] = T[col]
         timeseries["measured_grf_right_z_N"] = tables[first]["measured_grf_right_z_N"]
+    replay = None
+    if replay_knee is not None and replay_knee.replay_data is not None:
+        from knee_drake.gait.muscle_replay import muscle_walk_replay
+
+        replay = muscle_walk_replay(replay_cond[0][1], *replay_knee.replay_data)
+        summary["replay"] = {"condition": replay_cond[0][0], "file": "replay.html"}
     figures = condition_figures(tables, runs, cfg, events) if scenario.output.plots and tables else {}
     if cfg.knee_drive == "muscles" and scenario.output.plots and tables:
         figures.update(muscle_walk_figures(tables, bw_N))
-    return ExperimentResult(timeseries=timeseries, summary=summary, figures=figures)
+    return ExperimentResult(timeseries=timeseries, summary=summary, figures=figures, replay_html=replay)

@@ -196,6 +196,32 @@ class MuscleSystem(LeafSystem):
                     R[m] -= (d / n) @ (j1 - j0)
         return R
 
+    def polylines(self, plant, plant_context) -> list[np.ndarray]:
+        """Per muscle the points (k, 3; world, m) of its path at the plant's state: its path points
+        with a wrap's two tangent points inserted (the arc between them drawn as their chord), as
+        the compiled kernel places them. Needs ``compiled=True``. For drawing (the muscle replay)."""
+        if self._cp is None:
+            raise KneeDrakeError("MuscleSystem.polylines: needs the compiled paths (compiled=True)")
+        X34 = self._X34
+        for s, bi in enumerate(self._slot_bodies):
+            X34[s] = plant.get_body(BodyIndex(bi)).EvalPoseInWorld(plant_context).GetAsMatrix34()
+        cp = self._cp
+        cp.unit_wrenches(X34, self._XBL, self._slot, np.zeros(self._n), np.zeros((self._n, len(self._slot_bodies), 6)))
+        out = []
+        for m in range(self._n):
+            pts = cp._world[cp.m_start[m]:cp.m_start[m + 1]].copy()
+            w = cp.m_wrap[m]
+            iw = cp.seg_wrap[w] if w >= 0 else -1
+            if iw >= 0:
+                pts = np.vstack([pts[:iw + 1], cp.t1w[w], cp.t2w[w], pts[iw + 1:]])
+            out.append(pts)
+        return out
+
+    def max_polyline_points(self) -> list[int]:
+        """Per muscle the most points :meth:`polylines` can return (path points + 2 if it may wrap)."""
+        cp = self._cp
+        return [int(cp.m_start[m + 1] - cp.m_start[m]) + (2 if cp.m_wrap[m] >= 0 else 0) for m in range(self._n)]
+
     def state_from_plant(self, plant, plant_context) -> tuple[np.ndarray, np.ndarray]:
         """(lengths m, lengthening speeds m/s) of every muscle at the plant's state (no input ports)."""
         X, W, V = {}, {}, {}
