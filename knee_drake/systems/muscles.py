@@ -160,7 +160,7 @@ class MuscleSystem(LeafSystem):
     def moment_arms_reference(self, plant, plant_context) -> np.ndarray:
         """:meth:`moment_arms` point by point: the path pieces' end points from the Python geometry
         (or the kernel's), one translational Jacobian per path point (the reference the compiled
-        moment arms are tested against; ~5 ms for the 44 Lenhart muscles)."""
+        moment arms are tested against; ~2 ms for the 44 Lenhart muscles on the full body)."""
         X = {}
         bodies = {}
         for name, (bi, X_BL) in self._frames.items():
