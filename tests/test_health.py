@@ -214,3 +214,66 @@ def test_energy_monitor_knows_when_input_power_is_zero(knee_sim):
     sim.knee.set_jcs(sim.knee.plant.GetMyMutableContextFromRoot(ctx), translation_m=(0.0, 0.01, 0.0))
     # 10 mm up: gravity is along the femur's -x (supine), so only ligament energy changes
     assert knee_energy(sim, ctx) != e0 and np.isfinite(e0)
+
+
+def test_compiled_health_check_decides_as_the_python_checks(knee_sim):
+    """The periodic check's compiled common path (systems/health.health_kernel) against the Python
+    checks alone, on perturbed states near contact with limits drawn around the values at each
+    state, in sequences of three calls (the energy monitor keeps its lowest energy between calls):
+    the same verdict and message every time, and every monitor trips in some cases."""
+    from knee_drake.build.simulation import simulate
+
+    s, sim = knee_sim
+    settle = s.passive_flexion.settle_time_s
+    ctx = sim.diagram.CreateDefaultContext()
+    plant = sim.knee.plant
+    sim.knee.set_jcs(plant.GetMyMutableContextFromRoot(ctx))
+    simulate(sim, ctx, 0.3, s.simulator_config)
+    pc = plant.GetMyMutableContextFromRoot(ctx)
+    x0 = pc.get_discrete_state_vector().CopyToVector()
+    nq, q0, v0 = plant.num_positions(), sim.knee.q_start, sim.knee.v_start
+    lig, rep = sim.knee.ligaments, sim.knee.contact_reporter
+    rng = np.random.default_rng(18)
+    seen = {}
+    for trial in range(60):
+        states = []
+        for _ in range(3):
+            x = x0.copy()
+            x[q0:q0 + 3] += rng.normal(0.0, 0.01, 3)
+            x[q0 + 3:q0 + 6] += rng.normal(0.0, 4e-4, 3)
+            x[nq + v0:nq + v0 + 6] += rng.normal(0.0, 0.3, 6)
+            if rng.random() < 0.05:
+                x[rng.integers(len(x))] = rng.choice([np.nan, np.inf])
+            states.append(x)
+        # limits around the values of the first state
+        pc.get_mutable_discrete_state_vector().SetFromVector(np.nan_to_num(states[0]))
+        ctx.SetTime(settle + 0.1 if rng.random() < 0.5 else 0.5 * settle)
+        strain = lig.eval_state(lig.GetMyContextFromRoot(ctx)).strain
+        depth = rep.get_output_port().Eval(rep.GetMyContextFromRoot(ctx)).reshape(3, 5)[:, 1]
+        dist = np.linalg.norm(states[0][q0 + 3:q0 + 6])
+        f = lambda: rng.choice([0.9, 1.0, 1.1, 10.0])  # noqa: E731 - one factor per limit
+        limits = HealthLimits(max_separation_m=dist * f(), max_strain=float(np.max(strain)) * f(),
+                              max_penetration_m=max(float(np.max(depth)), 1e-6) * f(),
+                              energy_growth_J=rng.choice([None, 1e-4, 1e-3, 1.0]))
+        fast = _health_monitor(sim, limits, periodic=True)
+        slow = _health_monitor(sim, limits, periodic=True, compiled=False)
+        assert fast is not slow and hasattr(fast, "python_checks")
+        for x in states:
+            pc.get_mutable_discrete_state_vector().SetFromVector(x)
+            a, b = fast(ctx), slow(ctx)
+            assert (a.severity(), a.message()) == (b.severity(), b.message())
+            if b.severity() == b.Severity.kFailed:
+                kind = re.match(r"monitor '(\w+)'", b.message()).group(1)
+                seen[kind] = seen.get(kind, 0) + 1
+                break
+    assert set(seen) >= {"finite_state", "energy_growth", "separation", "ligament_strain", "penetration"}, seen
+    # far from every limit the compiled test answers alone (the Python checks are not called)
+    limits = HealthLimits(max_separation_m=10 * dist, max_strain=10 * float(np.max(strain)) + 1.0,
+                          max_penetration_m=10 * max(float(np.max(depth)), 1e-3), energy_growth_J=1e3)
+    fast = _health_monitor(sim, limits, periodic=True)
+    for x in states:
+        pc.get_mutable_discrete_state_vector().SetFromVector(np.nan_to_num(x))
+        for t in (0.5 * settle, settle + 0.1):
+            ctx.SetTime(t)
+            assert fast(ctx).severity() == b.Severity.kDidNothing
+    assert fast.python_calls == 0

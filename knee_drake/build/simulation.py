@@ -187,24 +187,31 @@ def check_period(plant, limits: HealthLimits) -> float:
     return check_steps(plant, limits) * plant.time_step()
 
 
-def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0, periodic: bool = False):
+def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0, periodic: bool = False,
+                    compiled: bool | None = None):
     """The health checks as a function of the root context returning an ``EventStatus``. Default:
     the Simulator's monitor (called after every step: the finite-state test each step, the full
     checks every :func:`check_steps`); ``periodic``: every call does all checks (for
-    :class:`knee_drake.systems.health.HealthCheck`, which calls it once per check period)."""
+    :class:`knee_drake.systems.health.HealthCheck`, which calls it once per check period).
+
+    ``compiled`` (default: when ``periodic``, the ligaments are the compiled system and there are no
+    menisci): each call first runs :func:`knee_drake.systems.health.health_kernel` on views of the
+    state, the strains and the contact output, and the Python checks below (which decide and word
+    the message) only when it flags something; the decisions and messages are the Python checks'."""
     plant = sim.knee.plant
     ligaments = sim.knee.ligaments
     reporter = sim.knee.contact_reporter
     names = ligaments.bundle_names
     counter = {"n": 0}
     every = 1 if periodic else check_steps(plant, limits)
-    energy_state = {"min": None}  # lowest energy since the input power became zero
+    # lowest energy since the input power became zero (NaN: none); shared with the compiled test
+    energy_min = np.full(1, np.nan)
     menisci = getattr(sim.knee, "menisci", None)
     # The meniscal ligaments (appended last) are left out of the rupture check: at 25-40 N per
     # unit strain a strain of 0.25 is a 6-10 N pull; a meniscus torn loose shows in 'meniscus'.
     n_rupture = len(names) - (len(menisci.bundles) if menisci is not None else 0)
 
-    def monitor(root_context):
+    def checks(root_context):
         # Called after every step: the common path (no periodic check due) is kept minimal.
         counter["n"] += 1
         pc = plant.GetMyContextFromRoot(root_context)
@@ -222,15 +229,15 @@ def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0, p
         if limits.energy_growth_J is not None:
             if input_power_is_zero(sim, root_context.get_time()):
                 energy = knee_energy(sim, root_context)
-                low = energy_state["min"]
-                if low is None or energy < low:
-                    energy_state["min"] = energy
+                low = energy_min[0]
+                if math.isnan(low) or energy < low:
+                    energy_min[0] = energy
                 elif not energy - low <= limits.energy_growth_J:
                     return EventStatus.Failed(sim.diagram, f"monitor 'energy_growth': knee energy rose {energy - low:.4g} J "
                                                            f"(from {low:.4g} J to {energy:.4g} J) without external work at "
                                                            f"t = {t:.4f} s (limit {limits.energy_growth_J:g} J)")
             else:
-                energy_state["min"] = None
+                energy_min[0] = np.nan
         p = plant.GetPositions(pc)[sim.knee.q_start + 3: sim.knee.q_start + 6]
         dist = float(np.sqrt(np.sum(np.square(np.clip(p, -1e9, 1e9)))))
         if dist > limits.max_separation_m:
@@ -255,6 +262,43 @@ def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0, p
                                             f"{1e3 * depth[i]:.2f} mm at t = {t:.4f} s (limit {1e3 * limits.max_penetration_m:.1f} mm)")
         return EventStatus.DidNothing()
 
+    if compiled is None:
+        compiled = periodic and menisci is None and hasattr(ligaments, "eval_state")
+    if not compiled:
+        return checks
+    from knee_drake.systems.health import health_kernel, health_limits_array
+
+    lim = health_limits_array(limits.max_separation_m, limits.max_strain, limits.max_penetration_m,
+                              limits.energy_growth_J)
+    use_energy_limit = limits.energy_growth_J is not None
+    q_sep = sim.knee.q_start + 3
+    state_port = plant.get_state_output_port()
+    contact_port = reporter.get_output_port()
+    ok = EventStatus.DidNothing()
+    bound = [None, None, None, None]  # root context, then the plant's, ligaments' and reporter's
+
+    def monitor(root_context):
+        if bound[0] is not root_context:  # the subcontexts of one root context do not change
+            bound[:] = [root_context, plant.GetMyContextFromRoot(root_context),
+                        ligaments.GetMyContextFromRoot(root_context), reporter.GetMyContextFromRoot(root_context)]
+        _, pc, lc, rc = bound
+        x = state_port.EvalBasicVector(pc).get_value()
+        if not math.isfinite(x.sum()):  # before anything evaluates contact or energy at this state
+            monitor.python_calls += 1
+            return checks(root_context)
+        use_energy = use_energy_limit and input_power_is_zero(sim, root_context.get_time())
+        energy = knee_energy(sim, root_context) if use_energy else 0.0
+        strain = ligaments.eval_state(lc).strain
+        code = health_kernel(x, q_sep, strain, min(n_rupture, len(strain)),
+                             contact_port.EvalBasicVector(rc).get_value(), PER_COMPARTMENT, lim, energy,
+                             use_energy, energy_min)
+        if code == 0:
+            return ok
+        monitor.python_calls += 1
+        return checks(root_context)  # near or past a limit: the Python checks decide and word it
+
+    monitor.python_checks = checks
+    monitor.python_calls = 0  # how often the compiled test handed over to the Python checks
     return monitor
 
 
