@@ -14,12 +14,19 @@ pose:
   default, :mod:`knee_drake.systems.ligament_kernel`);
 - ``full``: the experiment's diagram (``build_knee_sim``: ligaments, flexion driver, contact
   reporter, loggers) advanced with ``simulate()`` (health monitor, 50 ms chunks);
-- ``full_no_monitor``: the same with a trivial monitor (the marginal cost of the health checks).
+- ``full_no_monitor``: the same with a trivial monitor (the marginal cost of the health checks);
+- ``contact_replay``: the second baseline, "the plant with its contact work": the bare plant from the
+  full run's start state driven by the full run's applied generalized force (ligaments + flexion
+  rig, logged at every step) replayed by a Drake ``TrajectorySource`` (zero-order hold; no Python
+  per step, no force system), so it does the full run's contact work along (nearly) the same
+  trajectory; its final knee pose is reported against the full run's.
 
 Each is repeated ``--repeat`` times; the minimum wall time and the minimum process CPU time
 (``time.process_time``; the machine is shared, so wall time includes other jobs) are reported, as
 µs per step. Without ligaments the tibia falls off the femur and the plant does less contact work,
-so ``bare`` is a lower bound.
+so ``bare`` is a lower bound; ``contact_replay`` is the plant step with the contact work of the
+full run (the ratio full / contact_replay is the force systems', reporter's, loggers' and monitor's
+share; the issue's target stays full / bare ≤ 6×).
 
     python benchmarks/profile_force_systems.py [scenario.yaml] [--repeat 5] [--json out.json]
     python benchmarks/profile_force_systems.py --cprofile   # cProfile of the full diagram
@@ -135,16 +142,94 @@ def time_full(scenario, sim_time_s: float, monitor: bool = True) -> dict:
             "steps": simulator.get_num_steps_taken(), "sim_s": context.get_time()}
 
 
-KINDS = ("bare", "empty_leaf", "ligaments_empty", "ligaments_numpy", "ligaments", "full_no_monitor", "full")
+def record_full(scenario, sim_time_s: float) -> dict:
+    """One untimed full run with the plant's applied generalized force logged at every step: the
+    start state, the samples (times, (n, nv) N·m / N) and the final state, for ``contact_replay``."""
+    import numpy as np
+    from pydrake.systems.primitives import LogVectorOutput
+
+    import knee_drake.build.simulation as simulation
+    from knee_drake.experiments.passive_flexion import schedule_for
+
+    schedule, _ = schedule_for(scenario.passive_flexion)
+    dt = scenario.plant_config.time_step
+    tau_log = {}
+
+    def add_logger(builder, knee):  # after the flexion rig is connected: the plant's whole input
+        tau_log["logger"] = LogVectorOutput(knee.generalized_force_source, builder, dt)
+        return {}
+
+    sim = simulation.build_knee_sim(scenario, schedule=schedule, extra_systems=add_logger)
+    assert sim.knee.force_mux is None, "contact_replay needs every force on the generalized-force input"
+    context = sim.diagram.CreateDefaultContext()
+    plant = sim.knee.plant
+    sim.knee.set_jcs(plant.GetMyMutableContextFromRoot(context))
+    x0 = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context)).copy()
+    simulation.simulate(sim, context, sim_time_s, scenario.simulator_config)
+    log = tau_log["logger"].FindLog(context)
+    return {"x0": x0, "times": log.sample_times().copy(), "tau": log.data().T.copy(),
+            "xT": plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context)).copy(),
+            "q_start": sim.knee.q_start}
+
+
+def time_replay(scenario, sim_time_s: float, rec: dict) -> dict:
+    """``contact_replay``: the bare plant driven by the recorded generalized force (see
+    :func:`record_full`)."""
+    import numpy as np
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from run_benchmarks import build_plain_diagram
+
+    original = DiagramBuilder.Build
+
+    def build_with_source(builder):
+        plant = builder.GetSubsystemByName("plant")
+        # one more sample so that the hold covers the last step
+        times = np.append(rec["times"], rec["times"][-1] + scenario.plant_config.time_step)
+        tau = np.vstack([rec["tau"], rec["tau"][-1:]])
+        src = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, tau.T)))
+        builder.Connect(src.get_output_port(), plant.get_applied_generalized_force_input_port())
+        return original(builder)
+
+    DiagramBuilder.Build = build_with_source
+    try:
+        diagram = build_plain_diagram(scenario, False)
+    finally:
+        DiagramBuilder.Build = original
+    context = diagram.CreateDefaultContext()
+    plant = diagram.GetSubsystemByName("plant")
+    pc = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositionsAndVelocities(pc, rec["x0"])
+    simulator = Simulator(diagram, context)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    simulator.Initialize()
+    w, c = time.perf_counter(), time.process_time()
+    simulator.AdvanceTo(sim_time_s)
+    wall, cpu = time.perf_counter() - w, time.process_time() - c
+    q0 = rec["q_start"]
+    dq = plant.GetPositions(pc)[q0:q0 + 6] - rec["xT"][q0:q0 + 6]
+    return {"wall_s": wall, "cpu_s": cpu, "steps": simulator.get_num_steps_taken(), "sim_s": context.get_time(),
+            "final_rotation_diff_deg": float(np.degrees(np.max(np.abs(dq[:3])))),
+            "final_translation_diff_mm": float(1e3 * np.max(np.abs(dq[3:])))}
+
+
+KINDS = ("bare", "contact_replay", "empty_leaf", "ligaments_empty", "ligaments_numpy", "ligaments", "full_no_monitor",
+         "full")
 
 
 def measure(scenario, sim_time_s: float, repeat: int) -> dict:
     results = {}
     # Interleave the kinds so that a burst of load from other jobs hits them all alike.
     runs = {k: [] for k in KINDS}
+    rec = record_full(scenario, sim_time_s)
     for _ in range(repeat):
         for kind in KINDS:
-            if kind.startswith("full"):
+            if kind == "contact_replay":
+                r = time_replay(scenario, sim_time_s, rec)
+            elif kind.startswith("full"):
                 r = time_full(scenario, sim_time_s, monitor=(kind == "full"))
             else:
                 r = time_plain(scenario, kind, sim_time_s)
@@ -156,11 +241,16 @@ def measure(scenario, sim_time_s: float, repeat: int) -> dict:
         results[kind] = {"steps": steps, "sim_s": rs[0]["sim_s"], "wall_s": wall, "cpu_s": cpu,
                          "us_per_step_wall": 1e6 * wall / max(steps, 1),
                          "us_per_step_cpu": 1e6 * cpu / max(steps, 1),
-                         "runs_wall_s": [r["wall_s"] for r in rs]}
-    bare = results["bare"]
+                         "runs_wall_s": [r["wall_s"] for r in rs], "runs_cpu_s": [r["cpu_s"] for r in rs]}
+        for key in ("final_rotation_diff_deg", "final_translation_diff_mm"):
+            if key in rs[0]:
+                results[kind][key] = rs[0][key]
+    bare, replay = results["bare"], results["contact_replay"]
     for kind, r in results.items():
         r["wall_over_bare"] = r["wall_s"] / bare["wall_s"]
         r["cpu_over_bare"] = r["cpu_s"] / bare["cpu_s"] if bare["cpu_s"] > 0 else None
+        # per step: the replay takes the full run's steps (the plain runs take slightly fewer)
+        r["cpu_over_contact_replay"] = r["us_per_step_cpu"] / replay["us_per_step_cpu"]
     return results
 
 
@@ -258,10 +348,14 @@ def main(argv=None) -> int:
           f"{scenario.plant_config.time_step:g} s, best of {args.repeat}; "
           f"load average {load0[0]:.2f} -> {load1[0]:.2f} on {os.cpu_count()} CPUs")
     print(f"{'system':<16} {'steps':>6} {'wall s':>7} {'cpu s':>7} {'µs/step wall':>13} "
-          f"{'µs/step cpu':>12} {'wall/bare':>9} {'cpu/bare':>9}")
+          f"{'µs/step cpu':>12} {'wall/bare':>9} {'cpu/bare':>9} {'cpu/replay':>10}")
     for kind, r in res.items():
         print(f"{kind:<16} {r['steps']:>6} {r['wall_s']:>7.3f} {r['cpu_s']:>7.3f} {r['us_per_step_wall']:>13.1f} "
-              f"{r['us_per_step_cpu']:>12.1f} {r['wall_over_bare']:>9.2f} {r['cpu_over_bare']:>9.2f}")
+              f"{r['us_per_step_cpu']:>12.1f} {r['wall_over_bare']:>9.2f} {r['cpu_over_bare']:>9.2f} "
+              f"{r['cpu_over_contact_replay']:>10.2f}")
+    rp = res["contact_replay"]
+    print(f"contact_replay's final knee pose against the full run's: {rp['final_rotation_diff_deg']:.2g} deg, "
+          f"{rp['final_translation_diff_mm']:.2g} mm")
     cb = callback_times(scenario, sim_time)
     print("CPU time inside the Python callbacks (µs per step, best of 3 timed runs):")
     for kind, r in cb.items():
