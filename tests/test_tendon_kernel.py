@@ -87,3 +87,114 @@ def test_extension_runs_the_same_with_either_tendon_backend():
     got = regression.flatten(regression.run_summary(path, short + ["knee.force_backend=compiled"]))
     bad = regression.compare(ref, got, rtol=1e-7, atol=1e-8)  # compiled vs the numpy reference
     assert not bad, "\n".join(bad[:20])
+
+
+def test_tendon_kernel_equals_numpy_reference_in_the_full_body():
+    """knee.patella in the full body (the femur moves with the skeleton): the compiled tendons'
+    generalized force equals J^T F of the numpy TendonSystem's spatial forces (patella, tibia and
+    the QT's reaction on the femur) on every coordinate of random whole-body states with random
+    quadriceps forces; it is zero above the femur (the tendons are internal to the knee). A wrong
+    sign, frame, point or a missing reaction fails this."""
+    from knee_drake.build.fullbody import add_full_body
+    from knee_drake.build.knee import knee_plant_config
+
+    s = load_scenario("scenarios/gait_muscles.yaml", ["knee.force_backend=numpy"])
+    builder = DiagramBuilder()
+    fb = add_full_body(builder, knee_plant_config(s.plant_config, s.knee.articular), right_knee=s.knee)
+    knee, plant = fb.knee, fb.plant
+    assert isinstance(knee.tendons, TendonSystem)
+    data = knee.patella_handles.data
+    comp = builder.AddSystem(CompiledTendonSystem(plant, knee.femur, knee.tibia, knee.patella, knee.joint,
+                                                  knee.patella_joint, data, pt_slack_scale(s.knee, data)))
+    builder.Connect(plant.get_state_output_port(), comp.GetInputPort("state"))
+    builder.Connect(plant.get_body_poses_output_port(), comp.GetInputPort("body_poses"))
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    pc = plant.GetMyContextFromRoot(ctx)
+    rc, cc = knee.tendons.GetMyContextFromRoot(ctx), comp.GetMyContextFromRoot(ctx)
+    x0 = plant.GetPositionsAndVelocities(pc)
+    nq = plant.num_positions()
+    qs, vs = random_knee_states(80, seed=zlib.crc32(b"tendons in the full body"))
+    rng = np.random.default_rng(81)
+    pj = knee.patella_joint
+    inside = np.zeros(plant.num_velocities(), bool)
+    inside[knee.v_start:knee.v_start + 6] = inside[pj.velocity_start():pj.velocity_start() + 6] = True
+    worst, loaded, n_wrap, above = 0.0, 0, 0, 0.0
+    for q, v in zip(qs, vs):
+        x = x0 + rng.normal(0.0, 0.2, len(x0))  # the pelvis, hips and every other joint move too
+        x[knee.q_start:knee.q_start + 6] = q
+        x[nq + knee.v_start:nq + knee.v_start + 6] = v
+        x[pj.position_start():pj.position_start() + 6] = x0[pj.position_start():pj.position_start() + 6]
+        x[pj.position_start():pj.position_start() + 3] += rng.uniform(-0.3, 0.3, 3)
+        x[pj.position_start() + 3:pj.position_start() + 6] += rng.uniform(-0.04, 0.04, 3)
+        x[nq + pj.velocity_start():nq + pj.velocity_start() + 6] = np.r_[rng.uniform(-4, 4, 3), rng.uniform(-0.2, 0.2, 3)]
+        plant.SetPositionsAndVelocities(pc, x)
+        F = rng.uniform(0.0, 800.0)
+        knee.tendons.GetInputPort("quadriceps_force").FixValue(rc, [F])
+        comp.GetInputPort("quadriceps_force").FixValue(cc, [F])
+        ref_forces = knee.tendons.GetOutputPort("spatial_forces").Eval(rc)
+        assert len(ref_forces) == 3  # patella, tibia, femur (the QT's reaction)
+        tau_ref = _reference_generalized_force(plant, pc, ref_forces)
+        tau = comp.GetOutputPort("generalized_force").Eval(cc)
+        assert np.all(tau[~inside] == 0.0)
+        above = max(above, float(np.max(np.abs(tau_ref[~inside]))) / (1.0 + np.max(np.abs(tau_ref))))
+        loaded += int(np.max(np.abs(tau_ref)) > 10.0)
+        n_wrap += int(np.sum(knee.tendons.eval_state(rc).wrapped))
+        worst = max(worst, np.max(np.abs(tau - tau_ref)) / (1.0 + np.max(np.abs(tau_ref))))
+        got, ref = comp.eval_state(cc), knee.tendons.eval_state(rc)
+        assert np.allclose(got.force, ref.force, rtol=1e-12, atol=1e-9) and np.allclose(got.length, ref.length, atol=1e-15)
+    print("full body tendons", loaded, n_wrap, f"{worst:.1e}", f"{above:.1e}")
+    assert loaded > 40 and n_wrap > 10, "the random states must load the tendons and wrap the QT"
+    assert above < 1e-9 and worst < 1e-9, (above, worst)
+
+
+def test_compiled_quadriceps_equals_the_python_force_source():
+    """CompiledQuadricepsForce against the Python QuadricepsForce in one diagram on the same plant
+    state: every interpolation in time and flexion mode, a scaled table and no profile, at random
+    times (before and after the start time) and random knee flexion (the state's flexion entry,
+    degrees): equal to 1e-12 N. A wrong sign of t - t_start, a missing degree conversion or the wrong
+    state entry fails this."""
+    from knee_drake.model.patellofemoral import QuadricepsProfile
+    from knee_drake.systems.tendon_kernel import CompiledQuadricepsForce
+    from knee_drake.systems.tendons import QuadricepsForce
+
+    s = load_scenario("scenarios/extension.yaml", [])
+    builder = DiagramBuilder()
+    knee = add_knee(builder, s.knee, s.plant_config)
+    assert isinstance(knee.quadriceps, CompiledQuadricepsForce)
+    plant = knee.plant
+    iq = knee.q_start + 2  # flexion
+    ref = builder.AddSystem(QuadricepsForce(plant, iq))
+    builder.Connect(plant.get_state_output_port(), ref.GetInputPort("state"))
+    diagram = builder.Build()
+    rng = np.random.default_rng(17)
+    x_t = [0.0, 0.4, 1.1, 1.5, 2.6, 3.0, 3.4]
+    f_t = [20.0, 180.0, 420.0, 610.0, 300.0, 90.0, 40.0]
+    x_f = [0.0, 15.0, 30.0, 45.0, 60.0, 90.0]
+    f_f = [500.0, 420.0, 300.0, 260.0, 150.0, 100.0]
+    profiles = [None]
+    for interp in ("polynomial", "linear", "pchip"):
+        profiles += [QuadricepsProfile(x_t, f_t, interpolation=interp, mode="time"),
+                     QuadricepsProfile(x_f, f_f, interpolation=interp, mode="flexion"),
+                     QuadricepsProfile(x_t, f_t, interpolation=interp, mode="time", scale_to_mean_N=250.0)]
+    ctx = diagram.CreateDefaultContext()
+    pc = plant.GetMyMutableContextFromRoot(ctx)
+    qc, rc = knee.quadriceps.GetMyContextFromRoot(ctx), ref.GetMyContextFromRoot(ctx)
+    worst, nonzero = 0.0, 0
+    for profile in profiles:
+        t_start = float(rng.uniform(0.0, 0.5))
+        knee.quadriceps.set_profile(profile, t_start_s=t_start)
+        ref.set_profile(profile, t_start_s=t_start)
+        ts = np.r_[rng.uniform(-0.5, 4.5, 40), x_t, np.add(x_t, t_start)]
+        for t in ts:
+            q = plant.GetPositions(pc)
+            q[iq] = rng.choice([rng.uniform(-0.3, 2.0), np.radians(rng.choice(x_f))])
+            plant.SetPositions(pc, q)
+            ctx.SetTime(float(t))
+            a = knee.quadriceps.GetOutputPort("force").Eval(qc)[0]
+            b = ref.GetOutputPort("force").Eval(rc)[0]
+            assert b == ref.force_at(float(t), q[iq])
+            worst = max(worst, abs(a - b))
+            nonzero += b > 0
+    assert nonzero > 300
+    assert worst < 1e-12, worst

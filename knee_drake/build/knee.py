@@ -39,7 +39,7 @@ from knee_drake.systems.contact import ContactReporter
 from knee_drake.systems.menisci import MeniscusContactReporter
 from knee_drake.systems.ligament_kernel import CompiledLigamentSystem
 from knee_drake.systems.ligaments import LigamentSystem
-from knee_drake.systems.tendon_kernel import CompiledTendonSystem
+from knee_drake.systems.tendon_kernel import CompiledQuadricepsForce, CompiledTendonSystem
 from knee_drake.systems.tendons import QuadricepsForce, TendonSystem
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.kinematics import IDX_FLEXION, JCS_FRAME_ROTATION
@@ -334,10 +334,10 @@ def patella_forces(builder, model: KneeModel, knee_config) -> list:
     pf.filter_patella_collisions(plant, model.scene_graph, handles, femur, tibia)
     pf.set_default_patella_pose(handles, scale)
     pt_constraints = model.bodies.parts.get("patellar_tendon_constraints")
-    # the compiled tendons need the femur welded to the world (the quadriceps pull is external) and
-    # the explicit patellar tendon (the implicit one is a set of plant constraints)
-    compiled = (knee_config.force_backend == "compiled" and pt_constraints is None
-                and femur.index() in {b.index() for b in plant.GetBodiesWeldedTo(plant.world_body())})
+    # the compiled tendons need the explicit patellar tendon (the implicit one is a set of plant
+    # constraints); the femur may move (full body): the QT's reaction is on the femur, so the
+    # tendons are internal to the femur-tibia-patella subtree (systems/tendon_kernel)
+    compiled = knee_config.force_backend == "compiled" and pt_constraints is None
     if compiled:
         tendons = builder.AddNamedSystem("tendons", CompiledTendonSystem(plant, femur, tibia, handles.patella,
                                                                          model.joint, handles.joint, data, scale))
@@ -349,7 +349,8 @@ def patella_forces(builder, model: KneeModel, knee_config) -> list:
         builder.Connect(plant.get_body_poses_output_port(), tendons.GetInputPort("body_poses"))
         builder.Connect(plant.get_body_spatial_velocities_output_port(),
                         tendons.GetInputPort("body_spatial_velocities"))
-    quadriceps = builder.AddNamedSystem("quadriceps", QuadricepsForce(plant, model.joint.position_start() + IDX_FLEXION))
+    quad_class = CompiledQuadricepsForce if knee_config.force_backend == "compiled" else QuadricepsForce
+    quadriceps = builder.AddNamedSystem("quadriceps", quad_class(plant, model.joint.position_start() + IDX_FLEXION))
     builder.Connect(plant.get_state_output_port(), quadriceps.GetInputPort("state"))
     builder.Connect(quadriceps.GetOutputPort("force"), tendons.GetInputPort("quadriceps_force"))
     model.patella, model.patella_joint, model.patella_handles = handles.patella, handles.joint, handles

@@ -7,10 +7,12 @@ Why this is exact: the tibia hangs on the knee joint and the patella on its RpyF
 from the femur; every pose and velocity is taken relative to the femur, and a force f at a point x
 of the tibia (patella) has the generalized force [(x - o) x f, f] on that body's joint, expressed in
 the joint's femur-side frame (o the body's origin; the joints' child frames are rotated from the
-bodies, not offset). The patellar tendon's pair of forces does no work through the femur's own
-motion. The quadriceps force on the patella is external (its reaction is outside the knee): it
-would also act on the femur's joints, so the kernel requires the femur welded to the world (the
-knee alone; the builder keeps the numpy system otherwise).
+bodies, not offset). The patellar tendon's pair of forces (tibia, patella) does no work through the
+femur's own motion, and neither does the quadriceps tendon's: the reference ``TendonSystem`` puts the
+opposite of the QT force on the patella on the femur at the same point (the muscles' origin and the
+groove are on the femur), a balanced pair. So the generalized force is zero on every coordinate
+above the femur and the kernel is exact with the femur welded (the knee alone) or moving (the full
+body; tests/test_tendon_kernel.py checks both against J^T F of the reference's spatial forces).
 
 The law and the path geometry are those of :mod:`knee_drake.model.patellofemoral` (``qt_paths``,
 ``solve_bar``), ported; the numpy ``TendonSystem`` is the reference (tests/test_tendon_kernel.py).
@@ -31,10 +33,10 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.patellofemoral import TENDON_NAMES, PatellofemoralData, qt_slack_lengths
-from knee_drake.systems.tendons import PatellarTendonSlack
+from knee_drake.systems.tendons import PatellarTendonSlack, QuadricepsForce
 from knee_drake.model.joint_kernels import cross3 as _cross, mm as _mm, mtv as _mtv, mv as _mv, rpy_matrix as _rpy
 
-__all__ = ["CompiledTendonSystem", "tendon_kernel"]
+__all__ = ["CompiledTendonSystem", "CompiledQuadricepsForce", "tendon_kernel", "quadriceps_kernel"]
 
 
 @numba.njit(cache=True)
@@ -164,8 +166,8 @@ class _State:
 
 
 class CompiledTendonSystem(PatellarTendonSlack, LeafSystem):
-    """Drop-in for :class:`knee_drake.systems.tendons.TendonSystem` on a knee whose femur is welded
-    to the world. Inputs: ``state`` (the plant's [q; v]), ``quadriceps_force`` (N, 1-vector),
+    """Drop-in for :class:`knee_drake.systems.tendons.TendonSystem` (the femur welded or moving).
+    Inputs: ``state`` (the plant's [q; v]), ``quadriceps_force`` (N, 1-vector),
     ``body_poses`` (for the analysis outputs only). Numeric parameter 0: the PT slack scale.
     Outputs: ``generalized_force`` (plant.num_velocities(); nonzero on the knee and patellofemoral
     joints; to the plant's applied generalized force), ``length`` (m, 6), ``force`` (N, 6),
@@ -274,3 +276,90 @@ class CompiledTendonSystem(PatellarTendonSlack, LeafSystem):
             ext.F_Bq_W = SpatialForce(R_WF @ st.out_body[row, :3], R_WF @ st.out_body[row, 3:])
             out.append(ext)
         output.set_value(out)
+
+
+# ------------------------------------------------------------------------------------------------
+# the quadriceps forcing function, compiled
+# ------------------------------------------------------------------------------------------------
+_Q_NONE, _Q_POLY, _Q_LINEAR, _Q_PCHIP = 0, 1, 2, 3
+
+
+@numba.njit(cache=True)
+def quadriceps_kernel(t, flexion_rad, fpar, x, f, coef):
+    """The quadriceps force (N) of :class:`knee_drake.model.patellofemoral.QuadricepsProfile` at time
+    ``t`` (s) and knee flexion ``flexion_rad``: ``fpar`` = [kind (0 none, 1 polynomial, 2 linear, 3
+    pchip), mode (0 time, 1 flexion), t_start (s), u0, u scale (polynomial)], ``x`` the table's
+    abscissae (s or deg), ``f`` its forces (N), ``coef`` the polynomial's coefficients (highest power
+    first, as np.polyfit) or the pchip pieces (4, n - 1; scipy's PPoly ``c``). The same arithmetic
+    as the profile (np.polyval's Horner scheme, np.interp's slope form, PPoly's power sum); end values
+    hold outside."""
+    kind = int(fpar[0])
+    if kind == _Q_NONE:
+        return 0.0
+    if fpar[1] == 1.0:
+        u = math.degrees(flexion_rad)
+    else:
+        u = max(t - fpar[2], 0.0)
+    n = x.shape[0]
+    xc = min(max(u, x[0]), x[n - 1])
+    if kind == _Q_POLY:
+        y = (xc - fpar[3]) / fpar[4]
+        val = 0.0
+        for k in range(coef.shape[1]):
+            val = val * y + coef[0, k]
+    else:
+        j = 0  # the piece: x[j] <= xc < x[j + 1] (the last piece at the right end)
+        while j < n - 2 and xc >= x[j + 1]:
+            j += 1
+        if kind == _Q_LINEAR:
+            if xc == x[n - 1]:
+                val = f[n - 1]
+            else:
+                val = (f[j + 1] - f[j]) / (x[j + 1] - x[j]) * (xc - x[j]) + f[j]
+        else:
+            dx = xc - x[j]  # scipy PPoly's sum from the lowest power up
+            val, z = 0.0, 1.0
+            for k in range(coef.shape[0] - 1, -1, -1):
+                val += coef[k, j] * z
+                z *= dx
+    return max(val, 0.0)
+
+
+def quadriceps_tables(profile, t_start_s: float):
+    """(fpar, x, f, coef) of ``profile`` (a QuadricepsProfile or None) for :func:`quadriceps_kernel`."""
+    if profile is None:
+        return np.zeros(5), np.zeros(2), np.zeros(2), np.zeros((1, 1))
+    kind = {"polynomial": _Q_POLY, "linear": _Q_LINEAR, "pchip": _Q_PCHIP}[profile.interpolation]
+    u0 = us = 0.0
+    if kind == _Q_POLY:
+        u0, us = profile._u0, profile._us
+        coef = np.asarray(profile._poly, float).reshape(1, -1)
+    elif kind == _Q_PCHIP:
+        pp = profile._pchip
+        if not np.array_equal(pp.x, profile.x):
+            raise KneeDrakeError("quadriceps table: the pchip pieces do not match the table")
+        coef = np.asarray(pp.c, float)
+    else:
+        coef = np.zeros((1, 1))
+    fpar = np.array([kind, 1.0 if profile.mode == "flexion" else 0.0, float(t_start_s), u0, us])
+    return (fpar, np.ascontiguousarray(profile.x, float), np.ascontiguousarray(profile.force, float),
+            np.ascontiguousarray(coef))
+
+
+class CompiledQuadricepsForce(QuadricepsForce):
+    """:class:`knee_drake.systems.tendons.QuadricepsForce` (same ports and methods) whose output is
+    one compiled call (:func:`quadriceps_kernel`) on tables packed at :meth:`set_profile`; the
+    Python ``force_at`` stays the reference (tests/test_tendon_kernel.py)."""
+
+    def __init__(self, plant, flexion_q_index: int, profile=None, t_start_s: float = 0.0):
+        super().__init__(plant, flexion_q_index, profile, t_start_s)
+        self._tables = quadriceps_tables(profile, t_start_s)
+
+    def set_profile(self, profile, t_start_s: float = 0.0):
+        super().set_profile(profile, t_start_s)
+        self._tables = quadriceps_tables(profile, t_start_s)
+
+    def _calc(self, context, output):
+        fpar, x, f, coef = self._tables
+        flex = self._state.EvalBasicVector(context).get_value()[self._iq] if fpar[1] == 1.0 else 0.0
+        output.get_mutable_value()[0] = quadriceps_kernel(context.get_time(), flex, fpar, x, f, coef)
