@@ -254,12 +254,16 @@ def measure(scenario, sim_time_s: float, repeat: int) -> dict:
     return results
 
 
-def callback_times(scenario, sim_time_s: float, repeat: int = 3) -> dict:
+def callback_times(scenario, sim_time_s: float, repeat: int = 3, own: bool = False) -> dict:
     """Extra runs (best of ``repeat``) of ``ligaments`` and ``full`` with the Python callbacks
     wrapped in a timer: µs per step spent inside each callback (the rest of a step is Drake: the
     plant, SAP, contact, loggers). Separate from the timed runs so that the timer does not bias
-    them. The health monitor's time includes the evaluations it triggers (contact reporter,
-    ligament outputs, plant contact results), so the entries overlap."""
+    them. Default (inclusive): the health monitor's time includes the evaluations it triggers
+    (contact reporter, ligament outputs, plant contact results), so the entries overlap, and the
+    contact reporter's includes the plant's contact results (the SAP solve of the next step, which
+    the step then reuses). ``own``: each callback's inputs (the plant state, the contact results;
+    for the monitor the reporter's output and the ligaments' per-element results) are evaluated
+    before its timer starts: the time of the callback's own Python and compiled code."""
     import knee_drake.build.simulation as simulation
     from knee_drake.systems.contact import ContactReporter
     from knee_drake.systems.ligaments import LigamentSystem
@@ -267,8 +271,10 @@ def callback_times(scenario, sim_time_s: float, repeat: int = 3) -> dict:
 
     spent = {}
 
-    def timed(name, fn):
+    def timed(name, fn, pre=None):
         def wrapper(*args):  # CPU time of this thread: robust to other jobs on the machine
+            if own and pre is not None:
+                pre(*args)
             t = time.thread_time()
             try:
                 return fn(*args)
@@ -284,11 +290,26 @@ def callback_times(scenario, sim_time_s: float, repeat: int = 3) -> dict:
                (FlexionDriver, "_calc_torque"), (ContactReporter, "_calc")]
     originals = [(cls, name, getattr(cls, name)) for cls, name in patches]
     original_monitor = simulation._health_monitor
+    pre = {"ContactReporter._calc": lambda self, context, output: self._contact.Eval(context),
+           "CompiledLigamentSystem._calc_generalized_force":
+               lambda self, context, output: self._state_port.EvalBasicVector(context),
+           "CompiledLigamentSystem._calc_state": lambda self, context, output: self._state_port.EvalBasicVector(context)}
+
+    def monitor_inputs(sim):
+        rep, lig = sim.knee.contact_reporter, sim.knee.ligaments
+
+        def evaluate(root_context):
+            rep.get_output_port().Eval(rep.GetMyContextFromRoot(root_context))
+            lig.GetOutputPort("strain").Eval(lig.GetMyContextFromRoot(root_context))
+        return evaluate
+
     out = {}
     try:
         for cls, name, fn in originals:
-            setattr(cls, name, timed(f"{cls.__name__}.{name}", fn))
-        simulation._health_monitor = lambda *a, **k: timed("health monitor", original_monitor(*a, **k))
+            key = f"{cls.__name__}.{name}"
+            setattr(cls, name, timed(key, fn, pre.get(key)))
+        simulation._health_monitor = lambda *a, **k: timed("health monitor", original_monitor(*a, **k),
+                                                           monitor_inputs(a[0]))
         for kind in ("ligaments", "full"):
             best, walls = {}, []
             for _ in range(repeat):
@@ -338,8 +359,9 @@ def main(argv=None) -> int:
         cprofile_full(scenario, sim_time)
         return 0
     if args.callbacks_only:
-        for kind, r in callback_times(scenario, sim_time, args.repeat).items():
-            print(kind, {k: round(v, 1) for k, v in r["us_per_step"].items()})
+        for own in (False, True):
+            for kind, r in callback_times(scenario, sim_time, args.repeat, own=own).items():
+                print("own" if own else "inclusive", kind, {k: round(v, 1) for k, v in r["us_per_step"].items()})
         return 0
     load0 = os.getloadavg()
     res = measure(scenario, sim_time, args.repeat)
@@ -356,12 +378,16 @@ def main(argv=None) -> int:
     rp = res["contact_replay"]
     print(f"contact_replay's final knee pose against the full run's: {rp['final_rotation_diff_deg']:.2g} deg, "
           f"{rp['final_translation_diff_mm']:.2g} mm")
-    cb = callback_times(scenario, sim_time)
-    print("CPU time inside the Python callbacks (µs per step, best of 3 timed runs):")
-    for kind, r in cb.items():
-        total = sum(r["us_per_step"].values())
-        parts = ", ".join(f"{k} {v:.1f}" for k, v in r["us_per_step"].items())
-        print(f"  {kind}: {total:.1f} in Python ({parts}); whole step {1e6 * r['wall_s'] / r['steps']:.1f}")
+    cb = {}
+    for own in (False, True):
+        label = "own" if own else "inclusive"
+        cb[label] = callback_times(scenario, sim_time, own=own)
+        print(f"CPU time inside the Python callbacks, {label} (µs per step, best of 3 timed runs):")
+        for kind, r in cb[label].items():
+            total = sum(r["us_per_step"].values())
+            parts = ", ".join(f"{k} {v:.1f}" for k, v in r["us_per_step"].items())
+            print(f"  {kind}: {total:.1f} in Python ({parts}); share of the untimed run's CPU per step "
+                  f"{100 * total / res[kind]['us_per_step_cpu']:.0f} %")
     if args.json:
         Path(args.json).write_text(json.dumps({"scenario": args.scenario, "sim_time_s": sim_time,
                                                "load_before": load0, "load_after": load1,

@@ -53,32 +53,42 @@ class ContactReporter(LeafSystem):
         return c if c is not None else self._compartment_of.get(id_b)
 
     def _calc(self, context, output):
-        # Evaluated at the log rate and by the health monitor. Per compartment plain Python
-        # floats and one output array filled row by row (no np.linalg.norm, np.errstate,
-        # np.where, np.column_stack: ~35 % faster); the arithmetic is unchanged, so the output
-        # is bitwise the same (|f| = sqrt(f.f) is what np.linalg.norm computes for a vector).
+        # Evaluated at the log rate and by the health checks (not per step). Plain Python floats
+        # throughout (``tolist()`` of each pydrake vector; no small numpy temporaries: each costs
+        # ~1-2 us on the loaded machine) and the output written in place. The arithmetic is the
+        # same as the numpy version's, element by element (|f| = sqrt(f.f) as np.linalg.norm
+        # computes it, f * p and the sums per component, the division by the force), so the output
+        # is bitwise the same.
         results: ContactResults = self._contact.Eval(context)
         n = len(COMPARTMENTS)
         force = [0.0] * n
         depth = [0.0] * n
-        cop = np.zeros((n, 3))  # force-weighted sum of the contact points
+        cop = [[0.0, 0.0, 0.0] for _ in range(n)]  # force-weighted sum of the contact points
         compartment_of = self._compartment_of.get
         skip = self._skip
+        sqrt = math.sqrt
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
             pair = info.point_pair()
-            if skip and (pair.id_A in skip or pair.id_B in skip):
+            id_a = pair.id_A
+            if skip and (id_a in skip or pair.id_B in skip):
                 continue
-            c = compartment_of(pair.id_A)
+            c = compartment_of(id_a)
             if c is None:
                 c = compartment_of(pair.id_B)
                 if c is None:
                     continue
             fc = info.contact_force()
-            f = math.sqrt(fc.dot(fc))
+            f = sqrt(fc.dot(fc))
             force[c] += f
-            depth[c] = max(depth[c], pair.depth)
-            cop[c] += f * info.contact_point()
+            d = pair.depth
+            if d > depth[c]:
+                depth[c] = d
+            px, py, pz = info.contact_point().tolist()
+            s = cop[c]
+            s[0] += f * px
+            s[1] += f * py
+            s[2] += f * pz
         for i in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(i)
             surface = info.contact_surface()
@@ -90,16 +100,28 @@ class ContactReporter(LeafSystem):
                 if c is None:
                     continue
             ft = info.F_Ac_W().translational()
-            f = math.sqrt(ft.dot(ft))
+            f = sqrt(ft.dot(ft))
             force[c] += f
-            cop[c] += f * surface.centroid()
-        out = np.empty((n, PER_COMPARTMENT))
+            px, py, pz = surface.centroid().tolist()
+            s = cop[c]
+            s[0] += f * px
+            s[1] += f * py
+            s[2] += f * pz
+        out = output.get_mutable_value()
+        nan = math.nan
         for c in range(n):
-            out[c, 0] = force[c]
-            out[c, 1] = depth[c]
+            k = c * PER_COMPARTMENT
+            f = force[c]
+            out[k] = f
+            out[k + 1] = depth[c]
             # Centre of pressure: NaN without (meaningful) contact.
-            out[c, 2:] = cop[c] / force[c] if force[c] > 1e-9 else np.nan
-        output.SetFromVector(out.reshape(-1))
+            if f > 1e-9:
+                s = cop[c]
+                out[k + 2] = s[0] / f
+                out[k + 3] = s[1] / f
+                out[k + 4] = s[2] / f
+            else:
+                out[k + 2] = out[k + 3] = out[k + 4] = nan
 
 
 def contact_columns() -> list[str]:
