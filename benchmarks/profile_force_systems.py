@@ -14,12 +14,19 @@ pose:
   default, :mod:`knee_drake.systems.ligament_kernel`);
 - ``full``: the experiment's diagram (``build_knee_sim``: ligaments, flexion driver, contact
   reporter, loggers) advanced with ``simulate()`` (health monitor, 50 ms chunks);
-- ``full_no_monitor``: the same with a trivial monitor (the marginal cost of the health checks).
+- ``full_no_monitor``: the same with a trivial monitor (the marginal cost of the health checks);
+- ``contact_replay``: the second baseline, "the plant with its contact work": the bare plant from the
+  full run's start state driven by the full run's applied generalized force (ligaments + flexion
+  rig, logged at every step) replayed by a Drake ``TrajectorySource`` (zero-order hold; no Python
+  per step, no force system), so it does the full run's contact work along (nearly) the same
+  trajectory; its final knee pose is reported against the full run's.
 
 Each is repeated ``--repeat`` times; the minimum wall time and the minimum process CPU time
 (``time.process_time``; the machine is shared, so wall time includes other jobs) are reported, as
 µs per step. Without ligaments the tibia falls off the femur and the plant does less contact work,
-so ``bare`` is a lower bound.
+so ``bare`` is a lower bound; ``contact_replay`` is the plant step with the contact work of the
+full run (the ratio full / contact_replay is the force systems', reporter's, loggers' and monitor's
+share; the issue's target stays full / bare ≤ 6×).
 
     python benchmarks/profile_force_systems.py [scenario.yaml] [--repeat 5] [--json out.json]
     python benchmarks/profile_force_systems.py --cprofile   # cProfile of the full diagram
@@ -135,16 +142,94 @@ def time_full(scenario, sim_time_s: float, monitor: bool = True) -> dict:
             "steps": simulator.get_num_steps_taken(), "sim_s": context.get_time()}
 
 
-KINDS = ("bare", "empty_leaf", "ligaments_empty", "ligaments_numpy", "ligaments", "full_no_monitor", "full")
+def record_full(scenario, sim_time_s: float) -> dict:
+    """One untimed full run with the plant's applied generalized force logged at every step: the
+    start state, the samples (times, (n, nv) N·m / N) and the final state, for ``contact_replay``."""
+    import numpy as np
+    from pydrake.systems.primitives import LogVectorOutput
+
+    import knee_drake.build.simulation as simulation
+    from knee_drake.experiments.passive_flexion import schedule_for
+
+    schedule, _ = schedule_for(scenario.passive_flexion)
+    dt = scenario.plant_config.time_step
+    tau_log = {}
+
+    def add_logger(builder, knee):  # after the flexion rig is connected: the plant's whole input
+        tau_log["logger"] = LogVectorOutput(knee.generalized_force_source, builder, dt)
+        return {}
+
+    sim = simulation.build_knee_sim(scenario, schedule=schedule, extra_systems=add_logger)
+    assert sim.knee.force_mux is None, "contact_replay needs every force on the generalized-force input"
+    context = sim.diagram.CreateDefaultContext()
+    plant = sim.knee.plant
+    sim.knee.set_jcs(plant.GetMyMutableContextFromRoot(context))
+    x0 = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context)).copy()
+    simulation.simulate(sim, context, sim_time_s, scenario.simulator_config)
+    log = tau_log["logger"].FindLog(context)
+    return {"x0": x0, "times": log.sample_times().copy(), "tau": log.data().T.copy(),
+            "xT": plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context)).copy(),
+            "q_start": sim.knee.q_start}
+
+
+def time_replay(scenario, sim_time_s: float, rec: dict) -> dict:
+    """``contact_replay``: the bare plant driven by the recorded generalized force (see
+    :func:`record_full`)."""
+    import numpy as np
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from run_benchmarks import build_plain_diagram
+
+    original = DiagramBuilder.Build
+
+    def build_with_source(builder):
+        plant = builder.GetSubsystemByName("plant")
+        # one more sample so that the hold covers the last step
+        times = np.append(rec["times"], rec["times"][-1] + scenario.plant_config.time_step)
+        tau = np.vstack([rec["tau"], rec["tau"][-1:]])
+        src = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, tau.T)))
+        builder.Connect(src.get_output_port(), plant.get_applied_generalized_force_input_port())
+        return original(builder)
+
+    DiagramBuilder.Build = build_with_source
+    try:
+        diagram = build_plain_diagram(scenario, False)
+    finally:
+        DiagramBuilder.Build = original
+    context = diagram.CreateDefaultContext()
+    plant = diagram.GetSubsystemByName("plant")
+    pc = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositionsAndVelocities(pc, rec["x0"])
+    simulator = Simulator(diagram, context)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    simulator.Initialize()
+    w, c = time.perf_counter(), time.process_time()
+    simulator.AdvanceTo(sim_time_s)
+    wall, cpu = time.perf_counter() - w, time.process_time() - c
+    q0 = rec["q_start"]
+    dq = plant.GetPositions(pc)[q0:q0 + 6] - rec["xT"][q0:q0 + 6]
+    return {"wall_s": wall, "cpu_s": cpu, "steps": simulator.get_num_steps_taken(), "sim_s": context.get_time(),
+            "final_rotation_diff_deg": float(np.degrees(np.max(np.abs(dq[:3])))),
+            "final_translation_diff_mm": float(1e3 * np.max(np.abs(dq[3:])))}
+
+
+KINDS = ("bare", "contact_replay", "empty_leaf", "ligaments_empty", "ligaments_numpy", "ligaments", "full_no_monitor",
+         "full")
 
 
 def measure(scenario, sim_time_s: float, repeat: int) -> dict:
     results = {}
     # Interleave the kinds so that a burst of load from other jobs hits them all alike.
     runs = {k: [] for k in KINDS}
+    rec = record_full(scenario, sim_time_s)
     for _ in range(repeat):
         for kind in KINDS:
-            if kind.startswith("full"):
+            if kind == "contact_replay":
+                r = time_replay(scenario, sim_time_s, rec)
+            elif kind.startswith("full"):
                 r = time_full(scenario, sim_time_s, monitor=(kind == "full"))
             else:
                 r = time_plain(scenario, kind, sim_time_s)
@@ -156,20 +241,29 @@ def measure(scenario, sim_time_s: float, repeat: int) -> dict:
         results[kind] = {"steps": steps, "sim_s": rs[0]["sim_s"], "wall_s": wall, "cpu_s": cpu,
                          "us_per_step_wall": 1e6 * wall / max(steps, 1),
                          "us_per_step_cpu": 1e6 * cpu / max(steps, 1),
-                         "runs_wall_s": [r["wall_s"] for r in rs]}
-    bare = results["bare"]
+                         "runs_wall_s": [r["wall_s"] for r in rs], "runs_cpu_s": [r["cpu_s"] for r in rs]}
+        for key in ("final_rotation_diff_deg", "final_translation_diff_mm"):
+            if key in rs[0]:
+                results[kind][key] = rs[0][key]
+    bare, replay = results["bare"], results["contact_replay"]
     for kind, r in results.items():
         r["wall_over_bare"] = r["wall_s"] / bare["wall_s"]
         r["cpu_over_bare"] = r["cpu_s"] / bare["cpu_s"] if bare["cpu_s"] > 0 else None
+        # per step: the replay takes the full run's steps (the plain runs take slightly fewer)
+        r["cpu_over_contact_replay"] = r["us_per_step_cpu"] / replay["us_per_step_cpu"]
     return results
 
 
-def callback_times(scenario, sim_time_s: float, repeat: int = 3) -> dict:
+def callback_times(scenario, sim_time_s: float, repeat: int = 3, own: bool = False) -> dict:
     """Extra runs (best of ``repeat``) of ``ligaments`` and ``full`` with the Python callbacks
     wrapped in a timer: µs per step spent inside each callback (the rest of a step is Drake: the
     plant, SAP, contact, loggers). Separate from the timed runs so that the timer does not bias
-    them. The health monitor's time includes the evaluations it triggers (contact reporter,
-    ligament outputs, plant contact results), so the entries overlap."""
+    them. Default (inclusive): the health monitor's time includes the evaluations it triggers
+    (contact reporter, ligament outputs, plant contact results), so the entries overlap, and the
+    contact reporter's includes the plant's contact results (the SAP solve of the next step, which
+    the step then reuses). ``own``: each callback's inputs (the plant state, the contact results;
+    for the monitor the reporter's output and the ligaments' per-element results) are evaluated
+    before its timer starts: the time of the callback's own Python and compiled code."""
     import knee_drake.build.simulation as simulation
     from knee_drake.systems.contact import ContactReporter
     from knee_drake.systems.ligaments import LigamentSystem
@@ -177,8 +271,10 @@ def callback_times(scenario, sim_time_s: float, repeat: int = 3) -> dict:
 
     spent = {}
 
-    def timed(name, fn):
+    def timed(name, fn, pre=None):
         def wrapper(*args):  # CPU time of this thread: robust to other jobs on the machine
+            if own and pre is not None:
+                pre(*args)
             t = time.thread_time()
             try:
                 return fn(*args)
@@ -194,11 +290,26 @@ def callback_times(scenario, sim_time_s: float, repeat: int = 3) -> dict:
                (FlexionDriver, "_calc_torque"), (ContactReporter, "_calc")]
     originals = [(cls, name, getattr(cls, name)) for cls, name in patches]
     original_monitor = simulation._health_monitor
+    pre = {"ContactReporter._calc": lambda self, context, output: self._contact.Eval(context),
+           "CompiledLigamentSystem._calc_generalized_force":
+               lambda self, context, output: self._state_port.EvalBasicVector(context),
+           "CompiledLigamentSystem._calc_state": lambda self, context, output: self._state_port.EvalBasicVector(context)}
+
+    def monitor_inputs(sim):
+        rep, lig = sim.knee.contact_reporter, sim.knee.ligaments
+
+        def evaluate(root_context):
+            rep.get_output_port().Eval(rep.GetMyContextFromRoot(root_context))
+            lig.GetOutputPort("strain").Eval(lig.GetMyContextFromRoot(root_context))
+        return evaluate
+
     out = {}
     try:
         for cls, name, fn in originals:
-            setattr(cls, name, timed(f"{cls.__name__}.{name}", fn))
-        simulation._health_monitor = lambda *a, **k: timed("health monitor", original_monitor(*a, **k))
+            key = f"{cls.__name__}.{name}"
+            setattr(cls, name, timed(key, fn, pre.get(key)))
+        simulation._health_monitor = lambda *a, **k: timed("health monitor", original_monitor(*a, **k),
+                                                           monitor_inputs(a[0]))
         for kind in ("ligaments", "full"):
             best, walls = {}, []
             for _ in range(repeat):
@@ -248,8 +359,9 @@ def main(argv=None) -> int:
         cprofile_full(scenario, sim_time)
         return 0
     if args.callbacks_only:
-        for kind, r in callback_times(scenario, sim_time, args.repeat).items():
-            print(kind, {k: round(v, 1) for k, v in r["us_per_step"].items()})
+        for own in (False, True):
+            for kind, r in callback_times(scenario, sim_time, args.repeat, own=own).items():
+                print("own" if own else "inclusive", kind, {k: round(v, 1) for k, v in r["us_per_step"].items()})
         return 0
     load0 = os.getloadavg()
     res = measure(scenario, sim_time, args.repeat)
@@ -258,16 +370,24 @@ def main(argv=None) -> int:
           f"{scenario.plant_config.time_step:g} s, best of {args.repeat}; "
           f"load average {load0[0]:.2f} -> {load1[0]:.2f} on {os.cpu_count()} CPUs")
     print(f"{'system':<16} {'steps':>6} {'wall s':>7} {'cpu s':>7} {'µs/step wall':>13} "
-          f"{'µs/step cpu':>12} {'wall/bare':>9} {'cpu/bare':>9}")
+          f"{'µs/step cpu':>12} {'wall/bare':>9} {'cpu/bare':>9} {'cpu/replay':>10}")
     for kind, r in res.items():
         print(f"{kind:<16} {r['steps']:>6} {r['wall_s']:>7.3f} {r['cpu_s']:>7.3f} {r['us_per_step_wall']:>13.1f} "
-              f"{r['us_per_step_cpu']:>12.1f} {r['wall_over_bare']:>9.2f} {r['cpu_over_bare']:>9.2f}")
-    cb = callback_times(scenario, sim_time)
-    print("CPU time inside the Python callbacks (µs per step, best of 3 timed runs):")
-    for kind, r in cb.items():
-        total = sum(r["us_per_step"].values())
-        parts = ", ".join(f"{k} {v:.1f}" for k, v in r["us_per_step"].items())
-        print(f"  {kind}: {total:.1f} in Python ({parts}); whole step {1e6 * r['wall_s'] / r['steps']:.1f}")
+              f"{r['us_per_step_cpu']:>12.1f} {r['wall_over_bare']:>9.2f} {r['cpu_over_bare']:>9.2f} "
+              f"{r['cpu_over_contact_replay']:>10.2f}")
+    rp = res["contact_replay"]
+    print(f"contact_replay's final knee pose against the full run's: {rp['final_rotation_diff_deg']:.2g} deg, "
+          f"{rp['final_translation_diff_mm']:.2g} mm")
+    cb = {}
+    for own in (False, True):
+        label = "own" if own else "inclusive"
+        cb[label] = callback_times(scenario, sim_time, own=own)
+        print(f"CPU time inside the Python callbacks, {label} (µs per step, best of 3 timed runs):")
+        for kind, r in cb[label].items():
+            total = sum(r["us_per_step"].values())
+            parts = ", ".join(f"{k} {v:.1f}" for k, v in r["us_per_step"].items())
+            print(f"  {kind}: {total:.1f} in Python ({parts}); share of the untimed run's CPU per step "
+                  f"{100 * total / res[kind]['us_per_step_cpu']:.0f} %")
     if args.json:
         Path(args.json).write_text(json.dumps({"scenario": args.scenario, "sim_time_s": sim_time,
                                                "load_before": load0, "load_after": load1,
