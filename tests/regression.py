@@ -20,7 +20,8 @@ IGNORED_PREFIXES = ("versions", "knee.bundles", "comparisons.", "wall_time")
 
 def flatten(summary, prefix="") -> dict:
     """Numeric and boolean leaves of a nested summary as {"a.b[2].c": value}. Comparison rows are
-    keyed by their ``key`` field so their order does not matter."""
+    keyed by their ``key`` field (and ``condition`` where a summary has one row per condition) so their
+    order does not matter."""
     out = {}
     if isinstance(summary, dict):
         for k, v in summary.items():
@@ -28,8 +29,10 @@ def flatten(summary, prefix="") -> dict:
     elif isinstance(summary, list):
         for i, v in enumerate(summary):
             if isinstance(v, dict) and "key" in v and prefix.endswith("comparisons."):
+                # A multi-condition summary (gait) has one row per key and condition.
+                key = f"{v['key']}@{v['condition']}" if v.get("condition") else v["key"]
                 for field in ("value", "inside"):
-                    out[f"cmp[{v['key']}].{field}"] = v.get(field)
+                    out[f"cmp[{key}].{field}"] = v.get(field)
             else:
                 out.update(flatten(v, f"{prefix}[{i}]."))
     elif isinstance(summary, bool) or summary is None:
