@@ -12,6 +12,11 @@ knee:
   articular: spherical
   patella: true
   joint_angular_damping_N_m_s: 2.0
+  # The PT as three compliant distance constraints that SAP solves implicitly, so the patella no
+  # longer needs a 0.5 ms step (the explicit tendon: 600 N/mm on 0.1 kg, stable below ~0.8 ms).
+  # Bilateral: the medial element, slack for the first ~35 ms after the release in the explicit
+  # model, pushes <= 5.5 N there. Measured against explicit at 0.5 ms: docs/battery_speed.md.
+  patellar_tendon: implicit
   ligaments:
     condition: intact
 extension:
@@ -26,8 +31,9 @@ extension:
   quadriceps_interpolation: polynomial
   quadriceps_mean_N: 400.0
   stop_flexion_deg: 2.0
-# The patellar tendon (600 N/mm over 0.1 kg of patella) is an explicit force: 0.5 ms keeps it stable.
+# 2 ms: the largest stable step (3 ms: the explicit ligaments diverge in the approach, oMCL strain
+# 0.26 at t = 0.018 s); against 0.5 ms the extension lags by <= 0.9 ms (docs/battery_speed.md).
 plant_config:
-  time_step: 0.0005
+  time_step: 0.002
 output:
   sample_period_s: 0.005

@@ -13,6 +13,10 @@ REPO = Path(__file__).resolve().parents[1]
 MESHES = REPO / "sdf" / "lenhart2015" / "meshes"
 
 
+#: The explicit (tension-only) PT at the 0.5 ms step it needs (the extension scenario ships implicit at 2 ms).
+EXPLICIT = ["knee.patellar_tendon=explicit", "plant_config.time_step=0.0005"]
+
+
 def _settled(overrides):
     """The extension scenario's knee held at its initial flexion for its settle time (as
     tests/test_patellofemoral.py's fixture), with ``overrides``."""
@@ -33,7 +37,7 @@ def _settled(overrides):
 @pytest.fixture(scope="module")
 def explicit_and_implicit():
     """(explicit PT at the shipped 0.5 ms, implicit PT at 0.5 ms, implicit PT at 2 ms)."""
-    return (_settled([]), _settled(["knee.patellar_tendon=implicit"]),
+    return (_settled(EXPLICIT), _settled(["knee.patellar_tendon=implicit", "plant_config.time_step=0.0005"]),
             _settled(["knee.patellar_tendon=implicit", "plant_config.time_step=0.002"]))
 
 

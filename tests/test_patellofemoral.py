@@ -115,14 +115,19 @@ def test_patella_inertia_is_physically_valid():
 # ------------------------------------------------------------------------------------------------
 # the built knee
 # ------------------------------------------------------------------------------------------------
+#: The explicit PT (the extension scenario ships knee.patellar_tendon: implicit at 2 ms).
+EXPLICIT_PT = ["knee.patellar_tendon=explicit", "plant_config.time_step=0.0005"]
+
+
 @pytest.fixture(scope="module")
 def settled():
-    """The extension scenario's knee settled at the initial flexion (rig holding), default PT slack."""
+    """The extension scenario's knee settled at the initial flexion (rig holding), default PT slack,
+    with the explicit (tension-only) PT whose slack scale these tests set (at its 0.5 ms step)."""
     from knee_drake.experiments import extension as ext
     from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
     from knee_drake.build.simulation import simulate
 
-    sc = load_and_validate(SCENARIOS_DIR / "extension.yaml")
+    sc = load_and_validate(SCENARIOS_DIR / "extension.yaml", EXPLICIT_PT)
     pose = ext.approach_pose(sc)
     prof = ext.quadriceps_profile(sc.extension)
     sim = ext.build_extension_sim(sc, prof, t_release=sc.extension.settle_s)

@@ -17,7 +17,7 @@ from test_ligament_kernel import _reference_generalized_force, random_knee_state
 def test_tendon_kernel_equals_numpy_reference_on_random_states():
     """Lengths, forces, wrap flags, the PT resultant, the QT force and the generalized force on every
     coordinate (J^T F of the reference's spatial forces: a wrong sign, frame or point fails this)."""
-    s = load_scenario("scenarios/extension.yaml", ["knee.force_backend=numpy"])
+    s = load_scenario("scenarios/extension.yaml", ["knee.force_backend=numpy", "knee.patellar_tendon=explicit"])
     builder = DiagramBuilder()
     knee = add_knee(builder, s.knee, s.plant_config)
     assert isinstance(knee.tendons, TendonSystem)
@@ -82,7 +82,8 @@ def test_extension_runs_the_same_with_either_tendon_backend():
     import regression
 
     path = regression.REPO / "scenarios" / "extension.yaml"
-    short = ["extension.duration_s=0.3"]
+    # the explicit PT (its kernel part; the scenario ships the implicit PT at 2 ms)
+    short = ["extension.duration_s=0.3", "knee.patellar_tendon=explicit", "plant_config.time_step=0.0005"]
     ref = regression.flatten(regression.run_summary(path, short + ["knee.force_backend=numpy"]))
     got = regression.flatten(regression.run_summary(path, short + ["knee.force_backend=compiled"]))
     bad = regression.compare(ref, got, rtol=1e-7, atol=1e-8)  # compiled vs the numpy reference

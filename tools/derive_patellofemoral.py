@@ -439,6 +439,11 @@ def geometry_stage():
     print("wrap", wrap, "tet", tet)
 
 
+#: The slack scale is solved on the explicit (tension-only) PT at its 0.5 ms step (the implicit PT's
+#: slack lengths are fixed when the knee is built; the extension scenario ships implicit at 2 ms).
+EXPLICIT_PT = ["knee.patellar_tendon=explicit", "plant_config.time_step=0.0005"]
+
+
 def solve_slack_stage():
     """L0p such that PT force / quadriceps force = 0.6 at the exercise's initial flexion (scipy brentq
     over a settled patella at 89.8° held flexion)."""
@@ -446,7 +451,7 @@ def solve_slack_stage():
     from knee_drake.experiments.extension import solve_pt_slack
 
     doc = yaml.safe_load((DATA / "patellofemoral.yaml").read_text())
-    res = solve_pt_slack(load_scenario(SCENARIOS_DIR / "extension.yaml"), progress=lambda n, r: print(f"  eval {n}: scale {r['scale']:.5f} ratio {r['ratio']:.5f}"))
+    res = solve_pt_slack(load_scenario(SCENARIOS_DIR / "extension.yaml", EXPLICIT_PT), progress=lambda n, r: print(f"  eval {n}: scale {r['scale']:.5f} ratio {r['ratio']:.5f}"))
     settled = res.pop("settled_patella")
     doc["patellar_tendon"]["slack"] = res
     doc["initial_guess"] = {**settled, "note": "settled patella at the exercise's initial flexion with the solved PT "

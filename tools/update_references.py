@@ -22,7 +22,7 @@ import regression  # noqa: E402
 SHORT_OVERRIDES: dict[str, list[str]] = {
     # M2 mechanism trace (SLSQP minimum energy per step): 3° steps instead of 1° in the default test.
     "constraint_trace": ["constraint.step_deg=3"],
-    # E3 with the patella: hydroelastic PF contact at a 0.5 ms step costs ~8-15 ms a step; the default
+    # E3 with the patella (implicit PT, 2 ms step; docs/battery_speed.md): the default
     # test settles 0.1 s and runs the first 0.15 s of the exercise (~90 -> ~80°).
     "extension": ["extension.settle_s=0.1", "extension.duration_s=0.15", "extension.approach_rate_deg_per_s=180"],
     # E6 with the detailed knee, three conditions x (tracking + forward stage): 0.4-1.0 s of the
