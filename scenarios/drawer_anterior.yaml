@@ -5,7 +5,7 @@
 # from 0° (60°/s) by the flexion rig and settled (1 s); then the ankle (on the tibial long axis
 # 399 mm below the knee) is tied to the ground at its settled pose by a bushing - 1e5 N/m in
 # translation, 1440 N·m/rad about the tibial long axis, free in flexion and ab/adduction - the
-# flexion rig is released, the knee settles 1 s, and the load is applied (ramp 0.5 s, hold 1 s).
+# flexion rig is released, the knee settles 0.5 s, and the load is applied (ramp 0.5 s, hold 0.5 s).
 # See docs/drawer_findings.md ("The foot hold"). Why the foot hold is the default (and
 # the flexion-only rig, drawer_anterior_flexion.yaml, the alternative): benchmarks/drawer_battery.md.
 # Sequential sectioning (Butler et al. 1980): the no-ACL knee is then driven (displacement
@@ -23,10 +23,18 @@ drawer:
   direction: anterior
   conditions: [intact, no_acl]
   ramp_s: 0.5
-  hold_s: 1.0
+  # 0.5 s (was 1 s): in every sub-test the knee moved < 0.0005 mm / 0.0005 deg over the last 0.5 s
+  # of the 1 s foot-held settle and of the 1 s loaded hold; the results moved <= 0.003 mm
+  # (docs/battery_speed.md). The settled flag checks both windows on every run.
+  hold_s: 0.5
   settle_s: 1.0
   restraint: foot
-  foot_settle_s: 1.0
+  foot_settle_s: 0.5
   sectioning: [no_acl]
 output:
   sample_period_s: 0.01
+# 2 ms (the plant default 1 ms): the foot hold's dampings scale with the step (explicit bushing,
+# knee_drake.systems.drawer_rig.foot_damping); against 1 ms every translation within 0.01 mm,
+# bundle force 0.25 N (docs/battery_speed.md).
+plant_config:
+  time_step: 0.002

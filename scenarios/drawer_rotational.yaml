@@ -21,3 +21,9 @@ drawer:
   settle_s: 1.0
 output:
   sample_period_s: 0.01
+# 2 ms (the plant default 1 ms): no foot hold here (its explicit axial bushing, 1440 N·m/rad on
+# the tibia's small axial inertia, is what keeps drawer_anterior at 1 ms: it diverges at 2 ms);
+# against 1 ms every translation within 0.007 mm, rotation 0.005 deg, hold force 0.005 N
+# (docs/battery_speed.md).
+plant_config:
+  time_step: 0.002

@@ -408,6 +408,34 @@ def test_thesis_table_matches_reference():
     assert not problems, "\n".join(problems[:40])
 
 
+def _rot(axis: int, deg: float) -> np.ndarray:
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    i, j = [k for k in range(3) if k != axis]
+    R = np.eye(3)
+    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
+    return R
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_a_rotation_drifting_window_is_not_settled(axis):
+    """The settled flag checks rotation about every axis in both windows, not only translation:
+    a tibia whose reference point stands still while it turns 1° in the window is not settled;
+    the same window turning 0.2° is."""
+    from knee_drake.experiments.drawer.protocol import SETTLED_DEG, is_settled, window_drift
+
+    still = np.zeros(11)
+    turning = np.array([_rot(axis, a) for a in np.linspace(0.0, 1.0, 11)])
+    d_mm, d_deg = window_drift(still, turning)
+    assert d_mm == 0.0 and d_deg == pytest.approx(1.0, abs=1e-9) and d_deg > SETTLED_DEG
+    static = window_drift(still, np.array([_rot(axis, 0.2 * a) for a in np.linspace(0.0, 1.0, 11)]))
+    assert static[1] == pytest.approx(0.2, abs=1e-9)
+    assert is_settled([static, static])
+    assert not is_settled([(d_mm, d_deg), static])  # drifting in the unloaded window
+    assert not is_settled([static, (d_mm, d_deg)])  # drifting in the loaded window
+    assert not is_settled([(0.15, 0.0), static])  # translating
+    assert not is_settled([window_drift(np.zeros(0), np.zeros((0, 3, 3))), static])  # empty window
+
+
 if __name__ == "__main__":  # python tests/test_drawer.py --update: rewrite the reference
     import sys
 

@@ -27,6 +27,20 @@ FOOT_TORQUE_DAMPING_N_M_S_PER_RAD = 4.0
 #: knee's rotation about the held ankle is otherwise damped only by the joint and the ligaments and
 #: settles slowly. It exerts no moment at rest, so it does not change the static results.
 FOOT_FREE_ROTATION_DAMPING_N_M_S_PER_RAD = 40.0
+#: The step those dampings were chosen at. The bushing is an explicit force, so its damping's
+#: stability margin is h·c/m: at a longer step h the three dampings scale by this / h (the same
+#: margin). Measured: at 2 ms with the 1 ms values the foot-held battery diverges 0.08 s after
+#: the hold engages; scaled, it runs within 0.01 mm of the 1 ms results (docs/battery_speed.md).
+FOOT_DAMPING_DESIGN_STEP_S = 1e-3
+
+
+def foot_damping(time_step_s: float) -> dict:
+    """The foot hold's dampings at plant step ``time_step_s`` (s): translation N·s/m, axial and
+    free-rotation N·m·s/rad (the 1 ms values, scaled by 1 ms / step above 1 ms)."""
+    scale = min(1.0, FOOT_DAMPING_DESIGN_STEP_S / time_step_s) if time_step_s > 0 else 1.0
+    return {"force_N_s_per_m": FOOT_FORCE_DAMPING_N_S_PER_M * scale,
+            "axial_N_m_s_per_rad": FOOT_TORQUE_DAMPING_N_M_S_PER_RAD * scale,
+            "free_rotation_N_m_s_per_rad": FOOT_FREE_ROTATION_DAMPING_N_M_S_PER_RAD * scale}
 #: Rotation of the bushing frame C in the tibia frame: C x = tibia z (lateral; roll ≈ flexion),
 #: C y = tibia x (anterior; pitch ≈ ab/adduction), C z = tibia y (long axis; yaw = axial rotation).
 R_TIBIA_FOOT = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
@@ -70,11 +84,11 @@ class FootHold:
         self.frame_ground.SetPoseInParentFrame(plant_context, X_WC)
         axes = np.array([1.0, 1.0, 1.0 if self.hold_long_axis else 0.0])  # C z = the tibial long axis
         self.bushing.SetForceStiffnessConstants(plant_context, self.k_force * axes)
-        self.bushing.SetForceDampingConstants(plant_context, FOOT_FORCE_DAMPING_N_S_PER_M * axes)
+        c = foot_damping(plant.time_step())
+        self.bushing.SetForceDampingConstants(plant_context, c["force_N_s_per_m"] * axes)
         self.bushing.SetTorqueStiffnessConstants(plant_context, np.array([0.0, 0.0, self.k_axial]))
         self.bushing.SetTorqueDampingConstants(plant_context, np.array(
-            [FOOT_FREE_ROTATION_DAMPING_N_M_S_PER_RAD, FOOT_FREE_ROTATION_DAMPING_N_M_S_PER_RAD,
-             FOOT_TORQUE_DAMPING_N_M_S_PER_RAD]))
+            [c["free_rotation_N_m_s_per_rad"], c["free_rotation_N_m_s_per_rad"], c["axial_N_m_s_per_rad"]]))
         self.engaged_at_s = float(plant_context.get_time())
         return X_WC
 

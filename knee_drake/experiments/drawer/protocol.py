@@ -22,13 +22,34 @@ TUBEROSITY_FIBRES = ("PT1", "PT2", "PT3", "PT4", "PT5", "PT6")
 #: Averaging window of the unloaded and loaded states (s).
 AVERAGE_WINDOW_S = 0.1
 #: A state counts as settled when the reference point moves less than this (mm) and the tibia
-#: rotates less than this (deg) within the averaging window.
+#: rotates less than this (deg, any axis: the largest relative rotation between two of the
+#: window's tibial orientations) within the averaging window, unloaded and loaded alike.
 SETTLED_MM = 0.1
 SETTLED_DEG = 0.5
 #: Thesis values (MISSION.md §6) for the comparisons of the anterior-drawer battery.
 THESIS_ANGLES = (0.0, 30.0, 60.0, 90.0)
 THESIS_TRANSLATION_MM = {"intact": (0.9, 3.2, 2.9, 2.1), "no_acl": (5.1, 9.0, 7.3, 8.1)}
 CONDITION_CODES = {name: i for i, name in enumerate(CONDITIONS)}
+
+
+def window_drift(translation_mm, R_FT) -> tuple[float, float]:
+    """Drift inside one averaging window: the peak-to-peak of ``translation_mm`` (n samples, mm)
+    and the largest rotation (deg) between any two of the window's tibial orientations ``R_FT``
+    (n × 3 × 3, tibia in the femur frame) — all three axes, not only the axial one."""
+    tr = np.asarray(translation_mm, dtype=float)
+    R = np.asarray(R_FT, dtype=float)
+    if len(tr) == 0:
+        return float("nan"), float("nan")
+    # cos of the angle of R_i^T R_j = (trace - 1) / 2, for every pair at once
+    tr_pairs = np.einsum("ikl,jkl->ij", R, R)
+    cos = np.clip((tr_pairs - 1.0) / 2.0, -1.0, 1.0)
+    return float(np.ptp(tr)), float(np.degrees(np.arccos(np.min(cos))))
+
+
+def is_settled(drifts) -> bool:
+    """True when every window's ``(translation mm, rotation deg)`` drift (:func:`window_drift`) is
+    below :data:`SETTLED_MM` / :data:`SETTLED_DEG` (NaN = an empty window: not settled)."""
+    return bool(all(d_mm < SETTLED_MM and d_deg < SETTLED_DEG for d_mm, d_deg in drifts))
 
 
 def tuberosity_point_m(anatomy) -> np.ndarray:

@@ -16,8 +16,8 @@ from pydrake.systems.primitives import LogVectorOutput
 from knee_drake.build.equilibrium import balance_of, tibia_wrenches
 from knee_drake.build.simulation import build_knee_sim, knee_kinematics, logged, simulate, timeseries_table
 from knee_drake.errors import SimulationFailed
-from knee_drake.experiments.drawer.protocol import (AVERAGE_WINDOW_S, CONDITION_CODES, SETTLED_DEG, SETTLED_MM, protocol,
-                                                    scenario_for, tuberosity_point_m)
+from knee_drake.experiments.drawer.protocol import (AVERAGE_WINDOW_S, CONDITION_CODES, is_settled, protocol, scenario_for,
+                                                    tuberosity_point_m, window_drift)
 from knee_drake.model.ligament_set import lenhart_group
 from knee_drake.systems.drawer_rig import DisplacementDrawer, FootHold
 from knee_drake.systems.loading import TibialLoad
@@ -247,6 +247,8 @@ def measure(run: SubtestRun, phases: dict, table: dict, logs: dict) -> dict:
     # bundles12 names, or the Lenhart fibres of the lenhart_fibres set (ACLam1.., PCLpm1..)
     acl = [n for n in names if n in ("aACL", "pACL") or lenhart_group(n) in ("ACLam", "ACLpl")]
     pcl = [n for n in names if n in ("aPCL", "pPCL") or lenhart_group(n) in ("PCLal", "PCLpm")]
+    drift_ref = window_drift(table["translation_mm"][w_ref], R[w_ref])
+    drift_load = window_drift(table["translation_mm"][w_load], R[w_load])
     ramp = (t >= pr["t_ref"] - 1e-9) & (t <= pr["t_loaded"] + 1e-9)
     curve_idx = np.nonzero((t >= pr["t_ref"] - 1e-9) & (t <= pr["t_end"] + 1e-9))[0]
     step = max(1, len(curve_idx) // 40)
@@ -292,9 +294,9 @@ def measure(run: SubtestRun, phases: dict, table: dict, logs: dict) -> dict:
         "drift_unloaded_mm": float(np.ptp(table["translation_mm"][w_ref])),
         "drift_loaded_mm": float(np.ptp(table["translation_mm"][w_load])),
         "drift_loaded_internal_rotation_deg": float(np.ptp(table["internal_rotation_deg"][w_load])),
-        "settled": bool(np.ptp(table["translation_mm"][w_load]) < SETTLED_MM
-                        and np.ptp(table["translation_mm"][w_ref]) < SETTLED_MM
-                        and np.ptp(table["internal_rotation_deg"][w_load]) < SETTLED_DEG),
+        "drift_unloaded_rotation_deg": drift_ref[1],
+        "drift_loaded_rotation_deg": drift_load[1],
+        "settled": is_settled((drift_ref, drift_load)),
         "equilibrium_unloaded": unloaded_eq,
         "equilibrium_loaded": loaded_eq,
         "load_displacement": {"load_N": table["load_N"][curve_idx].tolist(),

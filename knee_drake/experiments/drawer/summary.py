@@ -9,8 +9,7 @@ import numpy as np
 from knee_drake.data import targets
 from knee_drake.experiments.drawer.protocol import CONDITION_CODES, THESIS_ANGLES, find_row, torques_of
 from knee_drake.experiments.drawer.sectioning import share_summary
-from knee_drake.systems.drawer_rig import (FOOT_FORCE_DAMPING_N_S_PER_M, FOOT_FREE_ROTATION_DAMPING_N_M_S_PER_RAD,
-                                           FOOT_TORQUE_DAMPING_N_M_S_PER_RAD)
+from knee_drake.systems.drawer_rig import foot_damping
 
 
 def summarise(scenario, rows, wall_s, per_test_wall_s=(), sectioning_rows=()) -> dict:
@@ -126,6 +125,7 @@ def summarise(scenario, rows, wall_s, per_test_wall_s=(), sectioning_rows=()) ->
                                                                  for a, e in sectioning.items()}
     worst_eq = max(r["equilibrium_loaded"]["relative_force"] for r in list(rows) + list(sectioning_rows))
     findings["all_tests_settled"] = bool(all(r["settled"] for r in rows))
+    damping = foot_damping(scenario.plant_config.time_step)
     return {
         "experiment": "drawer",
         "knee": {"anatomy": scenario.knee.anatomy, "articular": scenario.knee.articular,
@@ -137,9 +137,9 @@ def summarise(scenario, rows, wall_s, per_test_wall_s=(), sectioning_rows=()) ->
                 "foot_hold": ({"ankle_point_T_mm": rows[0]["foot_hold"]["ankle_point_T_mm"] if rows and rows[0].get("foot_hold") else None,
                                "stiffness_N_per_m": float(cfg.foot_stiffness_N_per_m),
                                "axial_stiffness_N_m_per_rad": float(cfg.foot_axial_stiffness_N_m_per_rad),
-                               "damping_N_s_per_m": FOOT_FORCE_DAMPING_N_S_PER_M,
-                               "axial_damping_N_m_s_per_rad": FOOT_TORQUE_DAMPING_N_M_S_PER_RAD,
-                               "free_rotation_damping_N_m_s_per_rad": FOOT_FREE_ROTATION_DAMPING_N_M_S_PER_RAD,
+                               "damping_N_s_per_m": damping["force_N_s_per_m"],
+                               "axial_damping_N_m_s_per_rad": damping["axial_N_m_s_per_rad"],
+                               "free_rotation_damping_N_m_s_per_rad": damping["free_rotation_N_m_s_per_rad"],
                                "holds_long_axis": bool(cfg.foot_hold_long_axis),
                                "free_rotations": "flexion (roll), ab/adduction (pitch)"}
                               if getattr(cfg, "restraint", "flexion") == "foot" else None),
