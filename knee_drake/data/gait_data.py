@@ -122,9 +122,28 @@ def _numbers(fields: list[str], source: str, lineno: int) -> list[float]:
     return out
 
 
+#: Parsed tables by (path, text): one gait run reads the same few files ~100 times (events, foot
+#: loads, continuation, COM rules: ~5 s of float parsing on gait_acl); reading the text is cheap.
+_MOT_CACHE: dict[tuple, Table] = {}
+_MOT_CACHE_MAX = 16
+
+
 def read_mot(path) -> Table:
-    """Read an OpenSim ``.mot`` or ``.sto`` file (see the module docstring)."""
+    """Read an OpenSim ``.mot`` or ``.sto`` file (see the module docstring). The same text at the
+    same path is parsed once; every call returns its own copy."""
     source, lines = _read_lines(path)
+    key = (source, hash(tuple(lines)))
+    cached = _MOT_CACHE.get(key)
+    if cached is None:
+        cached = _parse_mot(source, lines)
+        if len(_MOT_CACHE) >= _MOT_CACHE_MAX:
+            _MOT_CACHE.pop(next(iter(_MOT_CACHE)))
+        _MOT_CACHE[key] = cached
+    return Table(path=cached.path, columns=list(cached.columns), data=cached.data.copy(), header=dict(cached.header),
+                 title=cached.title, in_degrees=cached.in_degrees)
+
+
+def _parse_mot(source: str, lines: list[str]) -> Table:
     end = next((i for i, ln in enumerate(lines) if ln.strip().lower() == "endheader"), None)
     if end is None:
         raise KneeDrakeError(f"{source}: no 'endheader' line: not an OpenSim .mot/.sto file")

@@ -26,10 +26,42 @@ def plant_config_for(scenario) -> MultibodyPlantConfig:
     return cfg
 
 
+#: reference_motion results by (gait config, model fingerprint): the tracking and forward stages
+#: of every ligament condition compute the same reference (~3 s CPU each on gait_acl).
+_REFERENCE_CACHE: dict = {}
+_REPORTS = ("last_com_forward", "last_double_support", "last_toes", "last_subtalar")
+
+
+def _model_key(fb) -> tuple:
+    """What the reference depends on in the model: its coordinates, default pose, foot spheres'
+    lowest points and centre of mass there, and mass (a ligament condition changes none of them)."""
+    plant = fb.plant
+    ctx = plant.CreateDefaultContext()
+    bottoms = fb.sphere_bottoms_world(ctx)
+    return (tuple(fb.coordinates), plant.GetPositions(ctx).tobytes(),
+            tuple((k, np.asarray(v, dtype=float).tobytes()) for k, v in sorted(bottoms.items())),
+            np.asarray(plant.CalcCenterOfMassPositionInWorld(ctx, [fb.model])).tobytes(), fb.mass_kg(ctx))
+
+
 def reference_motion(fb, cfg):
     """Desired coordinates on this model on the IK time grid: (t (n,), Q (n, n_coords)) in the
     model's coordinate order (``fb.coordinates``), rad and m; the pelvis translations relative to
-    the model's standing position, the vertical one from the ground projection."""
+    the model's standing position, the vertical one from the ground projection. Computed once per
+    (gait config, model fingerprint); every call returns its own arrays."""
+    key = (repr(cfg), _model_key(fb))
+    hit = _REFERENCE_CACHE.get(key)
+    if hit is None:
+        t, Q, span = _reference_motion(fb, cfg)
+        hit = (t, Q, span, {r: copy.deepcopy(getattr(reference_motion, r, None)) for r in _REPORTS})
+        _REFERENCE_CACHE.clear()  # one entry: a run's conditions share it
+        _REFERENCE_CACHE[key] = hit
+    t, Q, span, reports = hit
+    for r, v in reports.items():
+        setattr(reference_motion, r, copy.deepcopy(v))
+    return t.copy(), Q.copy(), span
+
+
+def _reference_motion(fb, cfg):
     t0 = cfg.start_s if cfg.start_s is not None and cfg.start_s >= 0 else None
     table = load_ik(cfg, t_end=(t0 if t0 is not None else 0.0) + cfg.duration_s + 0.05)
     t = table.time

@@ -67,9 +67,9 @@ class PelvisMarker(LeafSystem):
         p_com = X.multiply(self._com)
         w = V.rotational()
         v_com = V.translational() + np.cross(w, X.rotation().multiply(self._com))
-        Xd = pelvis_pose(self._p0, self._coords(t))
         dt = 1e-3
-        Xd2 = pelvis_pose(self._p0, self._coords(min(t + dt, self._t1 + dt)))
+        c12 = self._coords([t, min(t + dt, self._t1 + dt)])  # one spline call for both times
+        Xd, Xd2 = pelvis_pose(self._p0, c12[0]), pelvis_pose(self._p0, c12[1])
         w_des = (Xd2.rotation() @ Xd.rotation().inverse()).ToAngleAxis()
         w_des = w_des.axis() * w_des.angle() / dt
         F = -self._k * (p_com - self._p(t)) - self._d * (v_com - self._v(t))
