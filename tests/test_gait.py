@@ -90,6 +90,18 @@ def test_mot_good_minimal(tmp_path):
     assert t.data.shape == (2, 3) and t.title == "Coordinates"
 
 
+def test_mot_parsed_once_but_a_rewritten_file_is_read_again(tmp_path):
+    """read_mot parses a file's text once: a second read returns an equal, separate copy; the same
+    path rewritten (same size, a changed value) returns the new values."""
+    p = _write(tmp_path, "c.mot", MOT)
+    a = read_mot(p)
+    a.data[0, 1] = -99.0  # the caller's copy only
+    b = read_mot(p)
+    assert b.data[0, 1] == 1.0 and b.data is not a.data
+    p.write_text(MOT.replace("1.5\t2.5", "1.7\t2.5"))
+    assert read_mot(p).data[1, 1] == 1.7
+
+
 @pytest.mark.parametrize("label, text, message", [
     ("no endheader", MOT.replace("endheader\n", ""), "no 'endheader'"),
     ("truncated row", MOT.replace("0.1\t1.5\t2.5\n", "0.1\t1.5\n"), "line 9: 2 values, expected 3"),

@@ -11,10 +11,11 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from knee_drake.build.fullbody import PELVIS_COORDS
+from knee_drake.config.gait import GAIT_FILE_KEYS
 from knee_drake.errors import KneeDrakeError
 from knee_drake.gait.ground import (com_forward_rule, com_path_m, ground_rules, metatarsal_head_fraction,
                                     subtalar_level_in_stance, toes_flat_in_stance)
-from knee_drake.gait.recording import (belt_speed, continuation_for, foot_load_weights, load_ik, recorded_com_forward_m,
+from knee_drake.gait.recording import (WALK_DIR, belt_speed, continuation_for, foot_load_weights, load_ik, recorded_com_forward_m,
                                        recorded_com_height_m, recorded_foot_pitch_deg, recorded_heel_down, recorded_heel_off_s,
                                        recorded_toe_clearance_mm)
 
@@ -43,12 +44,25 @@ def _model_key(fb) -> tuple:
             np.asarray(plant.CalcCenterOfMassPositionInWorld(ctx, [fb.model])).tobytes(), fb.mass_kg(ctx))
 
 
+def _files_key(cfg) -> tuple:
+    """The trial files' (name, modification time, size): a rewritten file is a new reference."""
+    out = []
+    for k in GAIT_FILE_KEYS:
+        path = WALK_DIR / getattr(cfg, k)
+        try:
+            st = path.stat()
+            out.append((str(path), st.st_mtime_ns, st.st_size))
+        except OSError:
+            out.append((str(path), None, None))
+    return tuple(out)
+
+
 def reference_motion(fb, cfg):
     """Desired coordinates on this model on the IK time grid: (t (n,), Q (n, n_coords)) in the
     model's coordinate order (``fb.coordinates``), rad and m; the pelvis translations relative to
     the model's standing position, the vertical one from the ground projection. Computed once per
     (gait config, model fingerprint); every call returns its own arrays."""
-    key = (repr(cfg), _model_key(fb))
+    key = (repr(cfg), _model_key(fb), _files_key(cfg))
     hit = _REFERENCE_CACHE.get(key)
     if hit is None:
         t, Q, span = _reference_motion(fb, cfg)
