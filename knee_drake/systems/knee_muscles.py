@@ -12,7 +12,27 @@ from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
-from knee_drake.model.kinematics import R_from_jcs, jcs_angles
+from knee_drake.model.kinematics import JCS_AXES
+
+
+def _jcs_flexion(R_FT) -> float:
+    """JCS flexion (rad) of one tibia-in-femur rotation (3, 3): jcs_angles(R_FT)[0], without its
+    batch handling (called twice per step; the same operations, so the same bits)."""
+    M = JCS_AXES.T @ np.asarray(R_FT, dtype=float)[None] @ JCS_AXES
+    return float(np.arctan2(M[:, 1, 0], M[:, 0, 0])[0])
+
+
+def _R_from_jcs_one(flexion: float, adduction: float, internal: float) -> np.ndarray:
+    """R_from_jcs for one pose (3, 3) with the matrices written out instead of stacked (the same
+    elements and products, so the same bits; its np.stack calls were the largest part of this
+    system's step in a profile of gait_acl: 0.13 -> 0.03 ms a call, two calls a step)."""
+    cf, sf = np.cos(np.asarray(flexion, dtype=float)), np.sin(np.asarray(flexion, dtype=float))
+    ca, sa = np.cos(np.asarray(adduction, dtype=float)), np.sin(np.asarray(adduction, dtype=float))
+    ci, si = np.cos(np.asarray(internal, dtype=float)), np.sin(np.asarray(internal, dtype=float))
+    rz = np.array([[cf, -sf, 0.0], [sf, cf, 0.0], [0.0, 0.0, 1.0]])
+    ry = np.array([[ca, 0.0, sa], [0.0, 1.0, 0.0], [-sa, 0.0, ca]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, ci, -si], [0.0, si, ci]])
+    return JCS_AXES @ (rz @ ry @ rx) @ JCS_AXES.T
 
 
 #: Short-range stiffness of active muscle, k = gamma * F / l_opt (Rack & Westbury 1974; Cui et
@@ -56,9 +76,9 @@ class KneeMuscles(LeafSystem):
         self.DeclareVectorOutputPort("forces", len(self._fmax), self._calc_forces)
 
     def _ref_R(self, R_FT):
-        fl = float(jcs_angles(R_FT)[0])
+        fl = _jcs_flexion(R_FT)
         f, a, i = self._path
-        return R_from_jcs(fl, np.interp(fl, f, a), np.interp(fl, f, i))
+        return _R_from_jcs_one(fl, np.interp(fl, f, a), np.interp(fl, f, i))
 
     def _state(self, context):
         poses = self.get_input_port(0).Eval(context)
