@@ -11,10 +11,11 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from knee_drake.build.fullbody import PELVIS_COORDS
+from knee_drake.config.gait import GAIT_FILE_KEYS
 from knee_drake.errors import KneeDrakeError
 from knee_drake.gait.ground import (com_forward_rule, com_path_m, ground_rules, metatarsal_head_fraction,
                                     subtalar_level_in_stance, toes_flat_in_stance)
-from knee_drake.gait.recording import (belt_speed, continuation_for, foot_load_weights, load_ik, recorded_com_forward_m,
+from knee_drake.gait.recording import (WALK_DIR, belt_speed, continuation_for, foot_load_weights, load_ik, recorded_com_forward_m,
                                        recorded_com_height_m, recorded_foot_pitch_deg, recorded_heel_down, recorded_heel_off_s,
                                        recorded_toe_clearance_mm)
 
@@ -26,10 +27,55 @@ def plant_config_for(scenario) -> MultibodyPlantConfig:
     return cfg
 
 
+#: reference_motion results by (gait config, model fingerprint): the tracking and forward stages
+#: of every ligament condition compute the same reference (~3 s CPU each on gait_acl).
+_REFERENCE_CACHE: dict = {}
+_REPORTS = ("last_com_forward", "last_double_support", "last_toes", "last_subtalar")
+
+
+def _model_key(fb) -> tuple:
+    """What the reference depends on in the model: its coordinates, default pose, foot spheres'
+    lowest points and centre of mass there, and mass (a ligament condition changes none of them)."""
+    plant = fb.plant
+    ctx = plant.CreateDefaultContext()
+    bottoms = fb.sphere_bottoms_world(ctx)
+    return (tuple(fb.coordinates), plant.GetPositions(ctx).tobytes(),
+            tuple((k, np.asarray(v, dtype=float).tobytes()) for k, v in sorted(bottoms.items())),
+            np.asarray(plant.CalcCenterOfMassPositionInWorld(ctx, [fb.model])).tobytes(), fb.mass_kg(ctx))
+
+
+def _files_key(cfg) -> tuple:
+    """The trial files' (name, modification time, size): a rewritten file is a new reference."""
+    out = []
+    for k in GAIT_FILE_KEYS:
+        path = WALK_DIR / getattr(cfg, k)
+        try:
+            st = path.stat()
+            out.append((str(path), st.st_mtime_ns, st.st_size))
+        except OSError:
+            out.append((str(path), None, None))
+    return tuple(out)
+
+
 def reference_motion(fb, cfg):
     """Desired coordinates on this model on the IK time grid: (t (n,), Q (n, n_coords)) in the
     model's coordinate order (``fb.coordinates``), rad and m; the pelvis translations relative to
-    the model's standing position, the vertical one from the ground projection."""
+    the model's standing position, the vertical one from the ground projection. Computed once per
+    (gait config, model fingerprint); every call returns its own arrays."""
+    key = (repr(cfg), _model_key(fb), _files_key(cfg))
+    hit = _REFERENCE_CACHE.get(key)
+    if hit is None:
+        t, Q, span = _reference_motion(fb, cfg)
+        hit = (t, Q, span, {r: copy.deepcopy(getattr(reference_motion, r, None)) for r in _REPORTS})
+        _REFERENCE_CACHE.clear()  # one entry: a run's conditions share it
+        _REFERENCE_CACHE[key] = hit
+    t, Q, span, reports = hit
+    for r, v in reports.items():
+        setattr(reference_motion, r, copy.deepcopy(v))
+    return t.copy(), Q.copy(), span
+
+
+def _reference_motion(fb, cfg):
     t0 = cfg.start_s if cfg.start_s is not None and cfg.start_s >= 0 else None
     table = load_ik(cfg, t_end=(t0 if t0 is not None else 0.0) + cfg.duration_s + 0.05)
     t = table.time
