@@ -12,6 +12,8 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 from scipy.interpolate import CubicSpline
 
+from knee_drake.systems.gait_kernel import pelvis_marker_kernel
+
 
 #: OpenSim ground -> Drake world (see tools/make_full_body.py).
 R_DO = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
@@ -44,7 +46,7 @@ class PelvisMarker(LeafSystem):
         super().__init__()
         self._body = pelvis_body
         self._i = int(pelvis_body.index())
-        self._com = pelvis_body.default_com()
+        self._com = np.asarray(pelvis_body.default_com(), dtype=float)
         self._k, self._d, self._kr, self._dr = k_lin, d_lin, k_rot, d_rot
         # Desired COM position and rotation on a fine grid, interpolated with cubic splines.
         X = [pelvis_pose(p0_world, c) for c in coords_grid]
@@ -54,6 +56,10 @@ class PelvisMarker(LeafSystem):
         self._p0 = np.asarray(p0_world)
         self._t0 = float(t_grid[0])
         self._t1 = float(t_grid[-1])
+        # the splines' breakpoints and PPoly coefficients for the compiled law
+        self._x = np.ascontiguousarray(self._p.x, dtype=float)
+        self._cp, self._cv, self._cq = (np.ascontiguousarray(sp.c, dtype=float) for sp in (self._p, self._v, self._coords))
+        assert np.array_equal(self._v.x, self._x) and np.array_equal(self._coords.x, self._x)
         self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self._vels = self.DeclareAbstractInputPort("body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
         self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
@@ -61,6 +67,17 @@ class PelvisMarker(LeafSystem):
         self.DeclareVectorOutputPort("wrench", 7, self._calc_wrench)
 
     def _wrench(self, context):
+        """(F (3, N, world), tau (3, N·m, world), power (W)) at the pelvis COM: the compiled law."""
+        X = self.get_input_port(0).Eval(context)[self._i]
+        V = self.get_input_port(1).Eval(context)[self._i]
+        F, tau, power = pelvis_marker_kernel(context.get_time(), self._t0, self._t1, X.rotation().matrix(),
+                                             X.translation(), V.rotational(), V.translational(), self._com, R_DO,
+                                             self._x, self._cp, self._cv, self._cq, self._k, self._d, self._kr,
+                                             self._dr)
+        return F, tau, float(power)
+
+    def wrench_reference(self, context):
+        """The numpy law (reference of the compiled kernel), same return as ``_wrench``."""
         t = min(max(context.get_time(), self._t0), self._t1)
         X = self.get_input_port(0).Eval(context)[self._i]
         V = self.get_input_port(1).Eval(context)[self._i]

@@ -13,6 +13,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
 from knee_drake.model.kinematics import JCS_AXES
+from knee_drake.systems.gait_kernel import knee_muscle_kernel
 
 
 def _jcs_flexion(R_FT) -> float:
@@ -99,7 +100,31 @@ class KneeMuscles(LeafSystem):
         d = self._pF - (self._pT @ R.T + p)
         return d, np.linalg.norm(d, axis=1)
 
+    def _tone_at(self, context) -> float:
+        a = self._tone
+        if not np.isscalar(a):
+            a = float(np.interp(context.get_time(), a[0], a[1]))
+        return a
+
+    def kernel(self, context):
+        """The compiled law: (F (N, per line), f_T, m_T, f_F, m_F): the lines' resultant force (N)
+        and moment (N·m) about the tibia's and the femur's origin, world axes."""
+        poses = self.get_input_port(0).Eval(context)
+        vels = self.get_input_port(1).Eval(context)
+        X_WF, X_WT = poses[self._if], poses[self._it]
+        V_F, V_T = vels[self._if], vels[self._it]
+        f, pa, pi = self._path
+        return knee_muscle_kernel(X_WF.rotation().matrix(), X_WF.translation(), X_WT.rotation().matrix(),
+                                  X_WT.translation(), V_F.rotational(), V_F.translational(), V_T.rotational(),
+                                  V_T.translational(), self._pF, self._pT, self._fmax, self._k1, self._tau,
+                                  self._tone_at(context), JCS_AXES, f, pa, pi)
+
     def forces(self, context):
+        """Line forces (N), compiled."""
+        return self.kernel(context)[0]
+
+    def forces_reference(self, context):
+        """The numpy law (reference of the compiled kernel): (F, d, L, X_WF)."""
         X_WF, R, p, w_rel, v_org = self._state(context)
         # (tension only; see the class docstring)
         d, L = self._lengths(R, p)
@@ -115,18 +140,14 @@ class KneeMuscles(LeafSystem):
         _, L2 = self._lengths(R2, p2)
         _, Lr2 = self._lengths(self._ref_R(R2), p2)
         e, de = L - Lr, ((L2 - L) - (Lr2 - Lr)) / h
-        a = self._tone
-        if not np.isscalar(a):
-            a = float(np.interp(context.get_time(), a[0], a[1]))
+        a = self._tone_at(context)
         k = a * self._k1
         F = np.maximum(0.0, a * self._fmax + k * e + self._tau * k * de)
         return F, d, L, X_WF
 
-    def _calc_forces(self, context, output):
-        output.SetFromVector(self.forces(context)[0])
-
-    def _calc_spatial(self, context, output):
-        F, d, L, X_WF = self.forces(context)
+    def spatial_forces_reference(self, context):
+        """The numpy law's spatial forces: each line at its two points (reference for the tests)."""
+        F, d, L, X_WF = self.forces_reference(context)
         u = d / np.maximum(L, 1e-9)[:, None]  # tibia point -> femur point, femur axes
         f_W = (F[:, None] * u) @ X_WF.rotation().matrix().T
         out = []
@@ -137,6 +158,22 @@ class KneeMuscles(LeafSystem):
                 s.p_BoBq_B = pt
                 s.F_Bq_W = SpatialForce(np.zeros(3), sign * f_W[j])
                 out.append(s)
+        return out
+
+    def _calc_forces(self, context, output):
+        output.SetFromVector(self.forces(context))
+
+    def _calc_spatial(self, context, output):
+        # one resultant per body at its origin (2 objects instead of 2 per line: the list's
+        # construction was a large part of this system's step)
+        F, f_T, m_T, f_F, m_F = self.kernel(context)
+        out = []
+        for body, m, fo in ((self._t, m_T, f_T), (self._f, m_F, f_F)):
+            s = ExternallyAppliedSpatialForce()
+            s.body_index = body.index()
+            s.p_BoBq_B = np.zeros(3)
+            s.F_Bq_W = SpatialForce(m, fo)
+            out.append(s)
         output.set_value(out)
 
 
