@@ -111,3 +111,45 @@ def test_pelvis_marker_kernel_equals_numpy():
         np.testing.assert_array_equal(s.p_BoBq_B, com)
         np.testing.assert_array_equal(s.F_Bq_W.translational(), F)
         np.testing.assert_array_equal(s.F_Bq_W.rotational(), tau)
+
+
+@pytest.mark.quick
+def test_gait_monitor_periodic_stop_guarantee():
+    """The fall / finite-state monitor checks at the first step and at the first step at or after
+    each 5 ms mark: a fall (or NaN) is reported at the latest at that step, check_now at any time."""
+    from types import SimpleNamespace
+
+    from pydrake.systems.framework import EventStatus
+
+    from knee_drake.systems.gait_sensors import GAIT_CHECK_PERIOD_S, gait_monitor
+
+    plant = MultibodyPlant(0.0)
+    model = plant.AddModelInstance("body")
+    pelvis = plant.AddRigidBody("pelvis", model, SpatialInertia.SolidSphereWithMass(10.0, 0.1))
+    plant.Finalize()
+    ctx = plant.CreateDefaultContext()
+    failed = EventStatus.Severity.kFailed
+    P = GAIT_CHECK_PERIOD_S
+    for kind in ("fall", "nan"):
+        mon = gait_monitor(SimpleNamespace(plant=plant, model=model), 0.5)
+        plant.SetFreeBodyPose(ctx, pelvis, RigidTransform([0.0, 0.0, 0.9]))
+        statuses = []
+        for k in range(1, 40):  # 1 ms steps; the model fails at the end of step 7 (t = 7 ms)
+            ctx.SetTime(k * 1e-3)
+            if k == 7:
+                if kind == "fall":
+                    plant.SetFreeBodyPose(ctx, pelvis, RigidTransform([0.0, 0.0, 0.3]))
+                else:
+                    x = ctx.get_continuous_state_vector().CopyToVector()
+                    x[-1] = np.nan  # (SetPositions refuses a NaN)
+                    ctx.get_mutable_continuous_state_vector().SetFromVector(x)
+            if k in (7, 8):
+                assert mon.check_now(ctx).severity() == failed  # checked now: fails now
+            s = mon(ctx)
+            statuses.append(s.severity())
+            if s.severity() == failed:
+                assert ("'fall'" if kind == "fall" else "'finite_state'") in s.message()
+                break
+        # first failure at the first step at or after the next 5 ms mark after 7 ms: 10 ms
+        assert statuses.index(failed) + 1 == 10
+        assert (statuses.index(failed) + 1) * 1e-3 - 7e-3 <= P + 1e-3

@@ -34,7 +34,8 @@ def simulate(diagram, context, fb, t_end, scenario, progress, label, min_pelvis_
     monitor, reporting progress every 0.1 s; a diverging or falling run raises SimulationFailed."""
     simulator = Simulator(diagram, context)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
-    simulator.set_monitor(gait_monitor(fb, min_pelvis_height_m))
+    monitor = gait_monitor(fb, min_pelvis_height_m)
+    simulator.set_monitor(monitor)
     simulator.Initialize()
     n = max(1, int(np.ceil(t_end / 0.1)))
     try:
@@ -44,6 +45,10 @@ def simulate(diagram, context, fb, t_end, scenario, progress, label, min_pelvis_
                 progress(k / n, label)
     except RuntimeError as e:
         raise SimulationFailed(f"gait ({label}): {e}") from None
+    # the monitor checks every few ms (gait_monitor): check the final state too
+    status = monitor.check_now(simulator.get_context())
+    if status.severity() == status.Severity.kFailed:
+        raise SimulationFailed(f"gait ({label}): {status.message()}")
     return simulator
 
 

@@ -4,6 +4,8 @@ simulator monitor that stops a run when the model falls (``gait_monitor``). SI u
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
@@ -83,16 +85,31 @@ class KneeLoads(LeafSystem):
         output.SetFromVector(out)
 
 
-def gait_monitor(fb, min_pelvis_height_m):
+#: Period (s, simulated time) of the gait's fall / finite-state check (see :func:`gait_monitor`).
+GAIT_CHECK_PERIOD_S = 0.005
+
+
+def gait_monitor(fb, min_pelvis_height_m, period_s: float = GAIT_CHECK_PERIOD_S):
     """A ``Simulator`` monitor for a full-body run: fails on a NaN/Inf state or when the pelvis drops
-    below ``min_pelvis_height_m`` (m) above the ground (the model fell)."""
+    below ``min_pelvis_height_m`` (m) above the ground (the model fell).
+
+    The checks run at the first step and then at the first step ending at or after each multiple
+    of ``period_s`` (s) of simulated time; the other steps only read the time (the checks were a
+    per-step Python cost). Stop guarantee: a state that fails either check at the end of a step is
+    reported no later than the first step ending at or after the next multiple of ``period_s``,
+    i.e. at most ``period_s`` + one step of simulated time after it arose (if it still fails then:
+    a pelvis that dips below the limit and recovers within that window is not reported). The
+    returned function's ``check_now(root_context)`` runs the checks regardless of the time: the
+    caller checks the final state with it, so a failure in the last period is reported too."""
     plant = fb.plant
     body = plant.GetBodyByName("pelvis", fb.model)
+    period = float(period_s)
+    next_check = [-math.inf]
 
-    def monitor(root_context):
+    def check_now(root_context):
+        t = root_context.get_time()
         pc = plant.GetMyContextFromRoot(root_context)
         x = plant.GetPositionsAndVelocities(pc)
-        t = root_context.get_time()
         if not np.all(np.isfinite(x)):
             return EventStatus.Failed(plant, f"monitor 'finite_state': NaN/Inf in the state at t = {t:.3f} s")
         z = body.EvalPoseInWorld(pc).translation()[2]
@@ -101,4 +118,12 @@ def gait_monitor(fb, min_pelvis_height_m):
                                             f"(limit {min_pelvis_height_m:.2f} m): the model fell")
         return EventStatus.DidNothing()
 
+    def monitor(root_context):
+        t = root_context.get_time()
+        if t < next_check[0]:
+            return EventStatus.DidNothing()
+        next_check[0] = (math.floor(t / period + 1e-9) + 1.0) * period
+        return check_now(root_context)
+
+    monitor.check_now = check_now  # the checks now, whatever the time (the caller's final state)
     return monitor
