@@ -1,6 +1,6 @@
 """Drake systems that measure the full body in gait: the ground reaction force per foot
 (``FootForces``), the external knee moments from the right foot's GRF (``KneeLoads``), and the
-simulator monitor that stops a run when the model falls (``gait_monitor``). SI units (N, N·m, m)."""
+simulator monitor that stops a run when the model falls or diverges (``gait_monitor``). SI units (N, N·m, m)."""
 
 from __future__ import annotations
 
@@ -83,18 +83,45 @@ class KneeLoads(LeafSystem):
         output.SetFromVector(out)
 
 
-def gait_monitor(fb, min_pelvis_height_m):
-    """A ``Simulator`` monitor for a full-body run: fails on a NaN/Inf state or when the pelvis drops
-    below ``min_pelvis_height_m`` (m) above the ground (the model fell)."""
+#: Generalized speed (m/s or rad/s) above which a full-body run has diverged numerically: no
+#: coordinate of a walk moves at 1 km/s. The fastest physical motion measured is the patella's
+#: initial snap in the muscle walk (up to 230 rad/s in the first 5 ms, docs/muscle_walk_speed.md).
+DIVERGED_SPEED = 1.0e3
+
+
+def velocity_names(plant) -> list[str]:
+    """The name of each generalized velocity of ``plant``: its joint's name, with ``[k]`` for a
+    joint of more than one velocity."""
+    names = [""] * plant.num_velocities()
+    for ji in plant.GetJointIndices():
+        j = plant.get_joint(ji)
+        for k in range(j.num_velocities()):
+            names[j.velocity_start() + k] = j.name() if j.num_velocities() == 1 else f"{j.name()}[{k}]"
+    return names
+
+
+def gait_monitor(fb, min_pelvis_height_m, max_speed=DIVERGED_SPEED):
+    """A ``Simulator`` monitor for a full-body run: fails on a NaN/Inf state ('finite_state'), on a
+    generalized speed above ``max_speed`` (m/s or rad/s; 'divergence', naming the coordinate: a
+    numerical blow-up, caught before its positions run off), or when the pelvis drops below
+    ``min_pelvis_height_m`` (m) above the ground ('fall': the model fell)."""
     plant = fb.plant
     body = plant.GetBodyByName("pelvis", fb.model)
+    names = velocity_names(plant)
+    nq = plant.num_positions()
 
     def monitor(root_context):
         pc = plant.GetMyContextFromRoot(root_context)
         x = plant.GetPositionsAndVelocities(pc)
         t = root_context.get_time()
         if not np.all(np.isfinite(x)):
-            return EventStatus.Failed(plant, f"monitor 'finite_state': NaN/Inf in the state at t = {t:.3f} s")
+            return EventStatus.Failed(plant, f"monitor 'finite_state': NaN/Inf in the state at t = {t:.4f} s")
+        v = np.abs(x[nq:])
+        i = int(np.argmax(v)) if len(v) else 0
+        if len(v) and v[i] > max_speed:
+            return EventStatus.Failed(plant, f"monitor 'divergence': speed of {names[i]} = {v[i]:.3g} (m/s or rad/s) "
+                                            f"at t = {t:.4f} s (limit {max_speed:.3g}): the simulation diverged "
+                                            f"numerically (not a fall)")
         z = body.EvalPoseInWorld(pc).translation()[2]
         if z < min_pelvis_height_m:
             return EventStatus.Failed(plant, f"monitor 'fall': pelvis {z:.3f} m above the ground at t = {t:.3f} s "
