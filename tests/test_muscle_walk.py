@@ -195,3 +195,22 @@ def test_muscle_requirement_is_validated():
     load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", ["gait.muscle_requirement=model_swing"])
     with pytest.raises(KneeDrakeError, match="gait.muscle_requirement"):
         load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", ["gait.muscle_requirement=computed"])
+
+
+def test_walk_logs_at_the_scenario_sample_period_with_plots():
+    """Every gait log (the knee loads and knee-muscle instruments included) samples at
+    ``output.sample_period_s``, and a window too short for GRF peaks still draws its figures
+    (found: both loggers were fixed at 10 ms, which broke the cycle analysis at any other period,
+    and the GRF figure read the subject's mass from the peaks' entry, None in a short window)."""
+    from knee_drake.gait.experiment import run
+
+    sc = load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml",
+                           ["gait.duration_s=0.02", "gait.conditions=[intact]", "output.sample_period_s=0.005"])
+    r = run(sc)
+    assert r.summary["runs"]["intact"]["completed"]
+    T = r.timeseries
+    n = len(T["time_s"])
+    assert n == pytest.approx(0.02 / 0.005 + 1, abs=1)
+    assert np.allclose(np.diff(T["time_s"]), 0.005)
+    assert len(T["intact_knee_ext_adduction_moment_N_m"]) == n
+    assert r.figures, "no figures drawn"

@@ -183,7 +183,7 @@ def knee_loads_instrument(builder, fb, info):
     builder.Connect(plant.get_body_poses_output_port(), sys_.get_input_port(1))
     if joint is not None:
         builder.Connect(plant.get_reaction_forces_output_port(), sys_.get_input_port(2))
-    log = LogVectorOutput(sys_.get_output_port(0), builder, 0.01)
+    log = LogVectorOutput(sys_.get_output_port(0), builder, info.get("sample_period_s", 0.01))
     cols = ["knee_ext_adduction_moment_N_m", "knee_ext_internal_moment_N_m", "knee_ext_z_moment_N_m",
             "knee_reaction_adduction_N_m", "knee_reaction_internal_N_m", "knee_reaction_z_N_m"]
     return {"knee_loads": (log, cols)}
@@ -306,7 +306,7 @@ class KneeGaitInstrument:
         builder.Connect(plant.get_body_poses_output_port(), m.get_input_port(0))
         builder.Connect(plant.get_body_spatial_velocities_output_port(), m.get_input_port(1))
         builder.Connect(m.get_output_port(0), info["spare_force_inputs"][0])
-        logs["knee_muscles"] = (LogVectorOutput(m.get_output_port(1), builder, 0.01),
+        logs["knee_muscles"] = (LogVectorOutput(m.get_output_port(1), builder, info.get("sample_period_s", 0.01)),
                                 [f"muscle_{n}_N" for n in geom["names"]])
         self.geometry = geom
         return logs

@@ -56,8 +56,9 @@ def tracking_figures(table, summary, joints):
     bw = summary["model"]["body_weight_N"]
     ax.plot(t, table["grf_right_z_N"] / bw, "C0", label="model right")
     ax.plot(t, table["grf_left_z_N"] / bw, "C1", label="model left")
-    if "measured_grf_right_z_N" in table:
-        bw_s = summary["grf_right_vertical"]["measured_subject01"]["subject_mass_kg"] * G
+    measured = summary["grf_right_vertical"]["measured_subject01"]  # None when the window has no GRF peaks
+    if "measured_grf_right_z_N" in table and measured is not None:
+        bw_s = measured["subject_mass_kg"] * G
         ax.plot(t, table["measured_grf_right_z_N"] / bw_s, "C0--", label="subject01 right (measured)")
         ax.plot(t, table["measured_grf_left_z_N"] / bw_s, "C1--", label="subject01 left (measured)")
     ax.axhspan(1.1, 1.3, color="g", alpha=0.1, label="normal-gait peak band")

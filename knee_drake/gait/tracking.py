@@ -150,7 +150,7 @@ def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None, ins
     log_f = log_foot_forces(builder, fb, period)
     extra_logs = instrument(builder, fb, {
         "t0": t0, "t1": t1, "spline": spline, "names": names, "feedforward": feedforward,
-        "spare_force_inputs": knee.spare_force_inputs(fb)}) if instrument is not None else {}
+        "sample_period_s": period, "spare_force_inputs": knee.spare_force_inputs(fb)}) if instrument is not None else {}
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     pc = plant.GetMyMutableContextFromRoot(context)
