@@ -31,6 +31,18 @@ def tibia_wrenches(sim, context) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         m += sf.F_Bq_W.rotational() + np.cross(p - o, sf.F_Bq_W.translational())
     out["ligaments"] = (f, m)
 
+    ms = sim.extra.get("rig_muscles")  # passive_flexion.muscle_activation (build.rig_muscles)
+    if ms is not None:
+        f = np.zeros(3)
+        m = np.zeros(3)
+        for sf in ms.GetOutputPort("spatial_forces").Eval(ms.GetMyContextFromRoot(context)):
+            if sf.body_index != tibia_index:
+                continue
+            p = X_WT.multiply(sf.p_BoBq_B)
+            f += sf.F_Bq_W.translational()
+            m += sf.F_Bq_W.rotational() + np.cross(p - o, sf.F_Bq_W.translational())
+        out["muscles"] = (f, m)
+
     f = np.zeros(3)
     m = np.zeros(3)
     results = plant.get_contact_results_output_port().Eval(pc)

@@ -22,13 +22,20 @@ class PassiveFlexionConfig:
     settle_time_s: float = 0.5
     # Flexion rate of the quasi-static sweep.
     sweep_rate_deg_per_s: float = 30.0
+    # OpenSim-JAM's passive muscle tone: the Lenhart muscles that cross the knee (the quadriceps
+    # only with knee.patella) at this constant activation (0-1; JAM's protocol: 0.02), rigid
+    # tendons, hip and ankle locked at JAM's pose (knee_drake.model.rig_muscles). None = no muscles.
+    muscle_activation: float | None = None
 
 
 def validate_passive_flexion(pf: PassiveFlexionConfig, problems: Problems, key: str = "passive_flexion") -> None:
     """Schema checks of ``passive_flexion`` (mode; durations s > 0 or >= 0; target within
-    :data:`FLEXION_RANGE_DEG`; sweep rate deg/s > 0)."""
+    :data:`FLEXION_RANGE_DEG`; sweep rate deg/s > 0; muscle activation None or
+    within 0-1)."""
     problems.enum(f"{key}.mode", pf.mode, PASSIVE_FLEXION_MODES)
     problems.number(f"{key}.duration_s", pf.duration_s, gt=0)
     problems.number(f"{key}.target_flexion_deg", pf.target_flexion_deg, lo_hi=FLEXION_RANGE_DEG)
     problems.number(f"{key}.settle_time_s", pf.settle_time_s, ge=0)
     problems.number(f"{key}.sweep_rate_deg_per_s", pf.sweep_rate_deg_per_s, gt=0)
+    if pf.muscle_activation is not None:
+        problems.number(f"{key}.muscle_activation", pf.muscle_activation, lo_hi=(0.0, 1.0))

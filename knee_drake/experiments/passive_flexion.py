@@ -26,6 +26,7 @@ from knee_drake.experiments.result import ExperimentResult
 from knee_drake.build.simulation import build_knee_sim, logged, simulate, timeseries_table
 from knee_drake.build.visualization import finish_replay
 from knee_drake.build.visualization import make_meshcat
+from knee_drake.build.rig_muscles import add_rig_muscles, muscle_columns, muscle_summary
 from knee_drake.experiments import plotting
 
 
@@ -63,8 +64,21 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
         recorders["pressure"] = rec
         return {}
 
-    sim = build_knee_sim(scenario, schedule=schedule, meshcat=meshcat, extra_systems=add_pressure_recorder,
-                         extra_systems_do_work=False)
+    tone = cfg.muscle_activation is not None
+
+    def add_extra(builder, knee):
+        loggers = add_pressure_recorder(builder, knee)
+        if tone:  # JAM's passive muscle tone (knee_drake.build.rig_muscles)
+            ms, muscle_logs = add_rig_muscles(builder, knee, cfg.muscle_activation, knee.spare_force_inputs[0],
+                                              scenario.output.sample_period_s)
+            recorders["muscles"] = ms
+            loggers.update(muscle_logs)
+        return loggers
+
+    sim = build_knee_sim(scenario, schedule=schedule, meshcat=meshcat, extra_systems=add_extra,
+                         num_extra_force_inputs=1 if tone else 0, extra_systems_do_work=tone)
+    if tone:
+        sim.extra["rig_muscles"] = recorders["muscles"]
     context = sim.diagram.CreateDefaultContext()
     sim.knee.set_jcs(sim.knee.plant.GetMyMutableContextFromRoot(context))
     if meshcat is not None:
@@ -85,6 +99,8 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
              progress=lambda f, _: report(0.1 + 0.85 * f, cfg.mode))
     times, logs = logged(sim, context)
     table = timeseries_table(sim, times, logs, t_offset=cfg.settle_time_s)
+    if tone:
+        table.update(muscle_columns(sim, logs))
     keep = table["time_s"] >= -1e-9
     table = {k: v[keep] for k, v in table.items()}
     pressure = recorders.get("pressure")
@@ -96,6 +112,8 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     replay = finish_replay(meshcat)
 
     summary = summarise(scenario, sim, table, balance, v0)
+    if tone:
+        summary["muscles"] = muscle_summary(sim, context, times, logs, cfg)
     if pressure is not None:
         summary["peak_pressure_MPa"] = {comp: float(np.max(table[f"peak_pressure_{comp}_MPa"]))
                                         for comp in COMPARTMENTS[:2]}
