@@ -101,6 +101,10 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     table = timeseries_table(sim, times, logs, t_offset=cfg.settle_time_s)
     if tone:
         table.update(muscle_columns(sim, logs))
+    settle_patella = None
+    if sim.knee.patella is not None:
+        table.update(patella_columns(sim, logs))
+        settle_patella = float(np.max(table["patellar_angular_speed_rad_s"][table["time_s"] < 0.0], initial=0.0))
     keep = table["time_s"] >= -1e-9
     table = {k: v[keep] for k, v in table.items()}
     pressure = recorders.get("pressure")
@@ -114,6 +118,8 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     summary = summarise(scenario, sim, table, balance, v0)
     if tone:
         summary["muscles"] = muscle_summary(sim, context, times, logs, cfg)
+    if settle_patella is not None:
+        summary["patella"]["max_angular_speed_settle_rad_s"] = settle_patella
     if pressure is not None:
         summary["peak_pressure_MPa"] = {comp: float(np.max(table[f"peak_pressure_{comp}_MPa"]))
                                         for comp in COMPARTMENTS[:2]}
@@ -129,6 +135,44 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
         figures["pressure_maps"] = plotting.pressure_map_figure(pressure.snapshots)
     report(1.0, "done")
     return ExperimentResult(timeseries=table, summary=summary, figures=figures, replay_html=replay)
+
+
+def patella_columns(sim, logs) -> dict:
+    """knee.patella runs: the patella's flexion / medial rotation / medial tilt from the MRI pose
+    (deg, ``model.patellofemoral.patella_coordinates``) and its angular speed relative to the
+    femur (rad/s, a tumbling patella shows here)."""
+    from knee_drake.model import patellofemoral as pf
+
+    knee = sim.knee
+    plant = knee.plant
+    pc = plant.CreateDefaultContext()
+    joint = knee.patella_joint
+    iv = joint.velocity_start()
+    out = {k: np.zeros(len(logs["state"])) for k in ("patellar_flexion_deg", "patellar_rotation_deg",
+                                                      "patellar_tilt_deg", "patellar_angular_speed_rad_s")}
+    for i, x in enumerate(logs["state"]):
+        plant.SetPositionsAndVelocities(pc, x)
+        a, _ = pf.patella_coordinates(joint, pc)
+        out["patellar_flexion_deg"][i], out["patellar_rotation_deg"][i], out["patellar_tilt_deg"][i] = np.degrees(a)
+        v = plant.GetVelocities(pc)
+        out["patellar_angular_speed_rad_s"][i] = float(np.linalg.norm(v[iv:iv + 3]))
+    return out
+
+
+def patella_summary(table, window) -> dict:
+    """The patella in passive flexion: its largest angular speed over the sweep (``run`` adds the
+    settle's: a patella not held in the groove tumbles at 10-20 rad/s there, docs/contact_speed.md),
+    its flexion at 0/30/60/90° of knee flexion (deg; OpenSim-JAM's Lenhart model: ~65° at
+    90°, docs/subject_validation.md) and the peak patellofemoral contact force (N)."""
+    flex = table["flexion_deg"][window]
+    pflex = table["patellar_flexion_deg"][window]
+    out = {"max_angular_speed_sweep_rad_s": float(np.max(table["patellar_angular_speed_rad_s"][window])),
+           "flexion_at_deg": {f"{a:g}": float(np.interp(a, flex, pflex)) for a in (0.0, 30.0, 60.0, 90.0)
+                              if flex.max() >= a - 0.5},
+           "jam_patellar_flexion_at_90_deg": 65.0}
+    if "contact_patellofemoral_N" in table:
+        out["max_patellofemoral_contact_N"] = float(np.max(table["contact_patellofemoral_N"][window]))
+    return out
 
 
 def analysis_window(table, mode: str) -> np.ndarray:
@@ -229,6 +273,8 @@ def summarise(scenario, sim, table, balance, v0) -> dict:
     }
     if getattr(knee, "menisci", None) is not None:
         summary["menisci"] = meniscus_summary(grid, table, window)
+    if "patellar_flexion_deg" in table:
+        summary["patella"] = patella_summary(table, window)
     return summary
 
 
