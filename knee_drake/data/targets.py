@@ -119,6 +119,10 @@ TARGETS: dict[str, Target] = {
     "jam_pf_medial_shift_90": _t(
         "Passive flexion: reference point medial shift at 90° vs OpenSim-JAM", "mm", 3.0, (1.5, 4.5),
         "as above; band ±1.5 mm"),
+    "jam_pf_patellar_flexion_90": _t(
+        "Passive flexion: patellar flexion at 90° vs OpenSim-JAM (Lenhart model; runs with the patella)", "deg",
+        65.0, None, "JAM reading (plot): ~65° at 90° (docs/subject_validation.md); pf_flex_r is JAM's "
+        "CustomJoint coordinate, ours the patellofemoral joint's flexion from the MRI pose: listed, no band"),
     # OpenSim-JAM's anterior-laxity example on the same knee (jam-resources
     # matlab/example/PassiveKneeLaxity/AnteriorLaxity/healthy, lenhart2015.osim: supine, 25° flexion,
     # 100 N anterior ramped over 0.9-1.4 s and held to 1.9 s, 10 cm below the tibia_proximal_r

@@ -275,6 +275,8 @@ def summarise(scenario, sim, table, balance, v0) -> dict:
         summary["menisci"] = meniscus_summary(grid, table, window)
     if "patellar_flexion_deg" in table:
         summary["patella"] = patella_summary(table, window)
+        if jam is not None and "90" in summary["patella"]["flexion_at_deg"]:
+            comparisons.append(targets.compare("jam_pf_patellar_flexion_90", summary["patella"]["flexion_at_deg"]["90"]))
     return summary
 
 

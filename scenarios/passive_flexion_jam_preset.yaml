@@ -1,0 +1,27 @@
+# Passive flexion with OpenSim-JAM's protocol (jam-resources matlab/example/PassiveFlexion:
+# supine, knee_flex_r prescribed 0->90°, the knee's five other coordinates and the patella's six
+# free, every muscle at 2 % activation with rigid tendons) on the whole authors' knee
+# (knee.preset: lenhart_jam: Lenhart femoral cartilage, both Smith 2019 menisci, the Lenhart fibres
+# with all their wraps, the patella). The 2 % tone is JAM's: the 13 Lenhart muscles that cross the
+# knee (quadriceps on the patella), hip and ankle locked at JAM's pose (knee_drake.model.rig_muscles);
+# it is what holds the patella in the groove (docs/jam_protocols.md). PT: Lenhart's own length
+# (pt_slack_scale 1.0, its fibres carry 0-2 % reference strain), as implicit distance constraints so
+# the 0.1 kg patella needs no 0.5 ms step (docs/contact_speed.md). Compared in the summary with
+# JAM's readings (targets jam_pf_*) and the subject's dynamic MRI.
+name: passive_flexion_jam_preset
+description: "Passive flexion 0->90° with OpenSim-JAM's protocol (2 % muscle tone) on the full authors' knee (cartilage, menisci, 55+15 wrapped fibres, patella)"
+experiment: passive_flexion
+knee:
+  preset: lenhart_jam
+  patellar_tendon: implicit
+  pt_slack_scale: 1.0
+passive_flexion:
+  mode: quasi_static
+  target_flexion_deg: 90.0
+  sweep_rate_deg_per_s: 15.0
+  settle_time_s: 0.5
+  muscle_activation: 0.02
+output:
+  sample_period_s: 0.01
+plant_config:
+  time_step: 2.0e-3
