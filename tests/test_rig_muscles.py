@@ -143,3 +143,20 @@ def test_muscle_activation_schema_names_the_field(value, message):
 def test_muscle_activation_wrong_type_names_the_field():
     with pytest.raises(KneeDrakeError, match=r"passive_flexion\.muscle_activation"):
         validate_scenario(load_scenario(SCENARIO, ["passive_flexion.muscle_activation=lots"]))
+
+
+def test_the_tone_holds_the_patella_in_the_groove():
+    """Without a quadriceps force the patella floats off the trochlea (patellofemoral contact ~1 N,
+    docs/contact_speed.md); JAM's 2 % tone (the quadriceps' active and passive force on the patella)
+    seats it: tens of N of patellofemoral contact and no tumbling during the sweep."""
+    from knee_drake.experiments import passive_flexion
+
+    base = ["knee.articular=spherical", "knee.patella=true", "knee.patellar_tendon=implicit",
+            "knee.pt_slack_scale=1.0", "passive_flexion.target_flexion_deg=5", "passive_flexion.settle_time_s=0.3",
+            "output.plots=false"]
+    off = passive_flexion.run(load_scenario(SCENARIO, base)).summary
+    on = passive_flexion.run(load_scenario(SCENARIO, base + ["passive_flexion.muscle_activation=0.02"])).summary
+    assert off["patella"]["max_patellofemoral_contact_N"] < 5.0
+    assert on["patella"]["max_patellofemoral_contact_N"] > 20.0
+    assert on["muscles"]["at_deg"]["0"]["patella_muscles_force_N"] > 20.0
+    assert on["patella"]["max_angular_speed_sweep_rad_s"] < 1.0
