@@ -160,3 +160,7 @@ def test_the_tone_holds_the_patella_in_the_groove():
     assert on["patella"]["max_patellofemoral_contact_N"] > 20.0
     assert on["muscles"]["at_deg"]["0"]["patella_muscles_force_N"] > 20.0
     assert on["patella"]["max_angular_speed_sweep_rad_s"] < 1.0
+    # the tibia balance counts the implicit PT (the quadriceps' pull reaches the tibia through it)
+    eq = on["equilibrium_0deg"]
+    assert "patellar_tendon" in eq["groups"] and eq["relative_force"] < 1e-3
+    assert abs(eq["groups"]["patellar_tendon"]["force_N"][0]) > 20.0

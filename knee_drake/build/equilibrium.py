@@ -69,6 +69,10 @@ def tibia_wrenches(sim, context) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         m += sign * F.rotational() + np.cross(surface.centroid() - o, fc)
     out["contact"] = (f, m)
 
+    pt = knee.bodies.parts.get("patellar_tendon_constraints") if getattr(knee, "bodies", None) else None
+    if pt is not None and knee.patella is not None:
+        out["patellar_tendon"] = _implicit_pt_wrench(knee, pc, X_WT, o, pt)
+
     mass = knee.tibia.get_mass(pc)
     com = X_WT.multiply(knee.tibia.CalcCenterOfMassInBodyFrame(pc))
     g = plant.gravity_field().gravity_vector()
@@ -83,6 +87,35 @@ def tibia_wrenches(sim, context) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         m = tau * axis
     out["rig"] = (f, m)
     return out
+
+
+def _implicit_pt_wrench(knee, pc, X_WT, o, constraints):
+    """The implicit patellar tendon (``knee.patellar_tendon: implicit``: compliant distance
+    constraints) on the tibia: per element k (L - L0) + c dL/dt along it (bilateral, as the
+    constraint; parameters read back from the plant), from the tibial towards the patellar
+    attachment (force N, moment N·m about the tibia origin, world)."""
+    plant = knee.plant
+    f = np.zeros(3)
+    m = np.zeros(3)
+    for cid in constraints:
+        prm = plant.GetDistanceConstraintParams(pc, cid)
+        A, B = plant.get_body(prm.bodyA()), plant.get_body(prm.bodyB())
+        X_WA, X_WB = A.EvalPoseInWorld(pc), B.EvalPoseInWorld(pc)
+        a, b = X_WA.multiply(prm.p_AP()), X_WB.multiply(prm.p_BQ())
+        V_A, V_B = A.EvalSpatialVelocityInWorld(pc), B.EvalSpatialVelocityInWorld(pc)
+        va = V_A.translational() + np.cross(V_A.rotational(), a - X_WA.translation())
+        vb = V_B.translational() + np.cross(V_B.rotational(), b - X_WB.translation())
+        d = b - a
+        u = d / float(np.linalg.norm(d))
+        F = prm.stiffness() * (float(np.linalg.norm(d)) - prm.distance()) + prm.damping() * float(u @ (vb - va))
+        # the force on A pulls it towards B (F > 0: stretched); the tibia is A or B
+        if A.index() == knee.tibia.index():
+            f += F * u
+            m += np.cross(a - o, F * u)
+        elif B.index() == knee.tibia.index():
+            f -= F * u
+            m += np.cross(b - o, -F * u)
+    return f, m
 
 
 def balance_of(wrenches: dict[str, tuple[np.ndarray, np.ndarray]]) -> dict:
