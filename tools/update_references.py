@@ -49,6 +49,10 @@ SHORT_OVERRIDES: dict[str, list[str]] = {
     # The cartilage knee (hydroelastic, 55 wrapped fibres): sweep 0->20° only in the default test.
     "passive_flexion_jam_protocol": ["passive_flexion.target_flexion_deg=20", "passive_flexion.sweep_rate_deg_per_s=40",
                                      "passive_flexion.settle_time_s=0.3"],
+    # The whole authors' knee with JAM's tone (~0.1 s of CPU a step: menisci, patella, 70 fibres):
+    # settle 0.2 s (the patella seats in the first 0.1 s), 40°/s to 5° in the default test.
+    "passive_flexion_jam_preset": ["passive_flexion.target_flexion_deg=5", "passive_flexion.sweep_rate_deg_per_s=40",
+                                   "passive_flexion.settle_time_s=0.2"],
     # JAM's anterior-laxity protocol on the cartilage knee (2 ms steps, 55 wrapped fibres): settle
     # 0.2 s, 120°/s to 25°, ramp 0.2 s, hold 0.2 s in the default test.
     "drawer_jam_protocol_cartilage": ["drawer.settle_s=0.2", "drawer.flexion_rate_deg_per_s=120",
