@@ -46,10 +46,10 @@ CONFIGS = {
     # the full authors' knee (knee.preset: lenhart_jam) on JAM's passive protocol, 2 ms, implicit PT
     "preset_2ms": (JAM, ["knee.preset=lenhart_jam", "knee.patellar_tendon=implicit"], None, "preset_2ms"),
     # the shipped passive_flexion_jam_preset (JAM's 2 % muscle tone holding the patella; PT 1.0)
-    # at 2 and 3 ms, against 1 ms (docs/jam_protocols.md 2c)
+    # at 2 and 3 ms (shipped), against 1 ms (docs/jam_protocols.md 2c)
     "jam_preset_1ms": (PRESET, ["plant_config.time_step=0.001"], None, "jam_preset_1ms"),
-    "jam_preset_2ms": (PRESET, [], None, "jam_preset_1ms"),
-    "jam_preset_3ms": (PRESET, ["plant_config.time_step=0.003"], None, "jam_preset_1ms"),
+    "jam_preset_2ms": (PRESET, ["plant_config.time_step=0.002"], None, "jam_preset_1ms"),
+    "jam_preset_3ms": (PRESET, [], None, "jam_preset_1ms"),  # the shipped step
 }
 COLUMNS = ("internal_rotation_deg", "adduction_deg", "ref_anterior_mm", "ref_proximal_mm", "ref_medial_mm",
            "contact_medial_N", "contact_lateral_N")

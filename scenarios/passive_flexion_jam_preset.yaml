@@ -23,5 +23,7 @@ passive_flexion:
   muscle_activation: 0.02
 output:
   sample_period_s: 0.01
+# 3 ms SAP steps, by measurement against 1 ms on 0-30° (docs/jam_protocols.md 2c: IR within 0.007°,
+# translations 0.014 mm, patellar flexion 0.05°, contact 0.6 N) and 2 ms over 0-89.4° (0.01°).
 plant_config:
-  time_step: 2.0e-3
+  time_step: 3.0e-3
