@@ -14,14 +14,11 @@ from knee_drake.systems.tendons import TendonSystem
 from test_ligament_kernel import _reference_generalized_force, random_knee_states
 
 
-def test_tendon_kernel_equals_numpy_reference_on_random_states():
-    """Lengths, forces, wrap flags, the PT resultant, the QT force and the generalized force on every
-    coordinate (J^T F of the reference's spatial forces: a wrong sign, frame or point fails this)."""
-    s = load_scenario("scenarios/extension.yaml", ["knee.force_backend=numpy", "knee.patellar_tendon=explicit"])
-    builder = DiagramBuilder()
-    knee = add_knee(builder, s.knee, s.plant_config)
+def _numpy_and_compiled_tendons(builder, s, knee, plant):
+    """Beside ``knee``'s numpy TendonSystem, a CompiledTendonSystem on the same plant; the diagram
+    built. Returns (compiled system, root context, plant context, numpy and compiled contexts, the
+    default state, nq)."""
     assert isinstance(knee.tendons, TendonSystem)
-    plant = knee.plant
     data = knee.patella_handles.data
     comp = builder.AddSystem(CompiledTendonSystem(plant, knee.femur, knee.tibia, knee.patella, knee.joint,
                                                   knee.patella_joint, data, pt_slack_scale(s.knee, data)))
@@ -33,6 +30,17 @@ def test_tendon_kernel_equals_numpy_reference_on_random_states():
     rc, cc = knee.tendons.GetMyContextFromRoot(ctx), comp.GetMyContextFromRoot(ctx)
     x0 = plant.GetPositionsAndVelocities(pc)
     nq = plant.num_positions()
+    return comp, ctx, pc, rc, cc, x0, nq
+
+
+def test_tendon_kernel_equals_numpy_reference_on_random_states():
+    """Lengths, forces, wrap flags, the PT resultant, the QT force and the generalized force on every
+    coordinate (J^T F of the reference's spatial forces: a wrong sign, frame or point fails this)."""
+    s = load_scenario("scenarios/extension.yaml", ["knee.force_backend=numpy", "knee.patellar_tendon=explicit"])
+    builder = DiagramBuilder()
+    knee = add_knee(builder, s.knee, s.plant_config)
+    plant = knee.plant
+    comp, ctx, pc, rc, cc, x0, nq = _numpy_and_compiled_tendons(builder, s, knee, plant)
     qs, vs = random_knee_states(200, seed=zlib.crc32(b"tendons"))
     rng = np.random.default_rng(8)
     pj = knee.patella_joint
@@ -103,18 +111,7 @@ def test_tendon_kernel_equals_numpy_reference_in_the_full_body():
     builder = DiagramBuilder()
     fb = add_full_body(builder, knee_plant_config(s.plant_config, s.knee.articular), right_knee=s.knee)
     knee, plant = fb.knee, fb.plant
-    assert isinstance(knee.tendons, TendonSystem)
-    data = knee.patella_handles.data
-    comp = builder.AddSystem(CompiledTendonSystem(plant, knee.femur, knee.tibia, knee.patella, knee.joint,
-                                                  knee.patella_joint, data, pt_slack_scale(s.knee, data)))
-    builder.Connect(plant.get_state_output_port(), comp.GetInputPort("state"))
-    builder.Connect(plant.get_body_poses_output_port(), comp.GetInputPort("body_poses"))
-    diagram = builder.Build()
-    ctx = diagram.CreateDefaultContext()
-    pc = plant.GetMyContextFromRoot(ctx)
-    rc, cc = knee.tendons.GetMyContextFromRoot(ctx), comp.GetMyContextFromRoot(ctx)
-    x0 = plant.GetPositionsAndVelocities(pc)
-    nq = plant.num_positions()
+    comp, ctx, pc, rc, cc, x0, nq = _numpy_and_compiled_tendons(builder, s, knee, plant)
     qs, vs = random_knee_states(80, seed=zlib.crc32(b"tendons in the full body"))
     rng = np.random.default_rng(81)
     pj = knee.patella_joint

@@ -167,6 +167,24 @@ def _geometry(Rb, pb, pt_body, pt_loc, m_start, w_muscle, w_obj, w_first, w_last
 
 
 @njit(cache=True)
+def _piece_ends(k, piece, wrapped, w, pt_body, o_body, w_obj, world, t1w, t2w, xa, xb):
+    """The straight piece ``piece`` of path segment ``k`` (points k -> k+1; a wrapped segment has two:
+    point k -> tangent point 1, tangent point 2 -> point k+1): its end points written into ``xa``, ``xb``
+    (world, m); returns the plant-body slots (ba, bb) the two ends are fixed in."""
+    if wrapped:
+        if piece == 0:
+            xa[:] = world[k]
+            xb[:] = t1w[w]
+            return pt_body[k], o_body[w_obj[w]]
+        xa[:] = t2w[w]
+        xb[:] = world[k + 1]
+        return o_body[w_obj[w]], pt_body[k + 1]
+    xa[:] = world[k]
+    xb[:] = world[k + 1]
+    return pt_body[k], pt_body[k + 1]
+
+
+@njit(cache=True)
 def _segments_apply(pb, Wb, Vb, world, pt_body, m_start, m_wrap, o_body, w_obj, seg_wrap, t1w, t2w, tension,
                     speed, F):
     """Lengthening speed of every path (point velocities v + w x r, tangent points moving with the
@@ -182,19 +200,7 @@ def _segments_apply(pb, Wb, Vb, world, pt_body, m_start, m_wrap, o_body, w_obj, 
         for i in range(s1 - s0 - 1):
             n_pieces = 2 if i == iw else 1
             for piece in range(n_pieces):
-                if i == iw:
-                    if piece == 0:
-                        ba, bb = pt_body[s0 + i], o_body[w_obj[w]]
-                        xa[:] = world[s0 + i]
-                        xb[:] = t1w[w]
-                    else:
-                        ba, bb = o_body[w_obj[w]], pt_body[s0 + i + 1]
-                        xa[:] = t2w[w]
-                        xb[:] = world[s0 + i + 1]
-                else:
-                    ba, bb = pt_body[s0 + i], pt_body[s0 + i + 1]
-                    xa[:] = world[s0 + i]
-                    xb[:] = world[s0 + i + 1]
+                ba, bb = _piece_ends(s0 + i, piece, i == iw, w, pt_body, o_body, w_obj, world, t1w, t2w, xa, xb)
                 d0, d1, d2 = xb[0] - xa[0], xb[1] - xa[1], xb[2] - xa[2]
                 n = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
                 if n == 0.0:
@@ -418,19 +424,7 @@ def _unit_wrenches(X34, XBL, slot, geo_i, geo_f, hints, world, seg_wrap, t1w, t2
         for i in range(s1 - s0 - 1):
             n_pieces = 2 if i == iw else 1
             for piece in range(n_pieces):
-                if i == iw:
-                    if piece == 0:
-                        ba, bb = pt_body[s0 + i], o_body[w_obj[w]]
-                        xa[:] = world[s0 + i]
-                        xb[:] = t1w[w]
-                    else:
-                        ba, bb = o_body[w_obj[w]], pt_body[s0 + i + 1]
-                        xa[:] = t2w[w]
-                        xb[:] = world[s0 + i + 1]
-                else:
-                    ba, bb = pt_body[s0 + i], pt_body[s0 + i + 1]
-                    xa[:] = world[s0 + i]
-                    xb[:] = world[s0 + i + 1]
+                ba, bb = _piece_ends(s0 + i, piece, i == iw, w, pt_body, o_body, w_obj, world, t1w, t2w, xa, xb)
                 d0, d1, d2 = xb[0] - xa[0], xb[1] - xa[1], xb[2] - xa[2]
                 n = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
                 if n == 0.0:
