@@ -8,36 +8,23 @@ import numpy as np
 import pytest
 
 from knee_drake.errors import KneeDrakeError
+from test_patellofemoral import EXPLICIT_PT, settled_extension
 
 REPO = Path(__file__).resolve().parents[1]
 MESHES = REPO / "sdf" / "lenhart2015" / "meshes"
 
 
-#: The explicit (tension-only) PT at the 0.5 ms step it needs (the extension scenario ships implicit at 2 ms).
-EXPLICIT = ["knee.patellar_tendon=explicit", "plant_config.time_step=0.0005"]
-
-
 def _settled(overrides):
-    """The extension scenario's knee held at its initial flexion for its settle time (as
-    tests/test_patellofemoral.py's fixture), with ``overrides``."""
-    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
-    from knee_drake.build.simulation import simulate
-    from knee_drake.experiments import extension as ext
-
-    sc = load_and_validate(SCENARIOS_DIR / "extension.yaml", overrides)
-    pose = ext.approach_pose(sc)
-    prof = ext.quadriceps_profile(sc.extension)
-    sim = ext.build_extension_sim(sc, prof, t_release=sc.extension.settle_s)
-    ctx = sim.diagram.CreateDefaultContext()
-    ext.set_initial_state(sim, ctx, sc, pose, profile=prof)
-    simulate(sim, ctx, sc.extension.settle_s, sc.simulator_config)
+    """The extension scenario's knee held at its initial flexion for its settle time, with
+    ``overrides``: (sim, context)."""
+    _, sim, ctx, _, _ = settled_extension(overrides)
     return sim, ctx
 
 
 @pytest.fixture(scope="module")
 def explicit_and_implicit():
     """(explicit PT at the shipped 0.5 ms, implicit PT at 0.5 ms, implicit PT at 2 ms)."""
-    return (_settled(EXPLICIT), _settled(["knee.patellar_tendon=implicit", "plant_config.time_step=0.0005"]),
+    return (_settled(EXPLICIT_PT), _settled(["knee.patellar_tendon=implicit", "plant_config.time_step=0.0005"]),
             _settled(["knee.patellar_tendon=implicit", "plant_config.time_step=0.002"]))
 
 

@@ -119,15 +119,14 @@ def test_patella_inertia_is_physically_valid():
 EXPLICIT_PT = ["knee.patellar_tendon=explicit", "plant_config.time_step=0.0005"]
 
 
-@pytest.fixture(scope="module")
-def settled():
-    """The extension scenario's knee settled at the initial flexion (rig holding), default PT slack,
-    with the explicit (tension-only) PT whose slack scale these tests set (at its 0.5 ms step)."""
+def settled_extension(overrides):
+    """The extension scenario (with ``overrides``) settled at its initial flexion for its settle time
+    (rig holding): (scenario, sim, context, approach pose, quadriceps profile)."""
     from knee_drake.experiments import extension as ext
     from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
     from knee_drake.build.simulation import simulate
 
-    sc = load_and_validate(SCENARIOS_DIR / "extension.yaml", EXPLICIT_PT)
+    sc = load_and_validate(SCENARIOS_DIR / "extension.yaml", overrides)
     pose = ext.approach_pose(sc)
     prof = ext.quadriceps_profile(sc.extension)
     sim = ext.build_extension_sim(sc, prof, t_release=sc.extension.settle_s)
@@ -135,6 +134,13 @@ def settled():
     ext.set_initial_state(sim, ctx, sc, pose, profile=prof)
     simulate(sim, ctx, sc.extension.settle_s, sc.simulator_config)
     return sc, sim, ctx, pose, prof
+
+
+@pytest.fixture(scope="module")
+def settled():
+    """The extension scenario's knee settled at the initial flexion (rig holding), default PT slack,
+    with the explicit (tension-only) PT whose slack scale these tests set (at its 0.5 ms step)."""
+    return settled_extension(EXPLICIT_PT)
 
 
 def test_knee_with_patella_has_the_pieces(settled):

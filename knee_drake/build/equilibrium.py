@@ -20,28 +20,22 @@ def tibia_wrenches(sim, context) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     tibia_index = knee.tibia.index()
     out = {}
 
-    f = np.zeros(3)
-    m = np.zeros(3)
-    lig_ctx = knee.ligaments.GetMyContextFromRoot(context)
-    for sf in knee.ligaments.GetOutputPort("spatial_forces").Eval(lig_ctx):
-        if sf.body_index != tibia_index:
-            continue
-        p = X_WT.multiply(sf.p_BoBq_B)
-        f += sf.F_Bq_W.translational()
-        m += sf.F_Bq_W.rotational() + np.cross(p - o, sf.F_Bq_W.translational())
-    out["ligaments"] = (f, m)
-
-    ms = sim.extra.get("rig_muscles")  # passive_flexion.muscle_activation (build.rig_muscles)
-    if ms is not None:
+    def on_tibia(system):
+        """The sum of ``system``'s "spatial_forces" output on the tibia."""
         f = np.zeros(3)
         m = np.zeros(3)
-        for sf in ms.GetOutputPort("spatial_forces").Eval(ms.GetMyContextFromRoot(context)):
+        for sf in system.GetOutputPort("spatial_forces").Eval(system.GetMyContextFromRoot(context)):
             if sf.body_index != tibia_index:
                 continue
             p = X_WT.multiply(sf.p_BoBq_B)
             f += sf.F_Bq_W.translational()
             m += sf.F_Bq_W.rotational() + np.cross(p - o, sf.F_Bq_W.translational())
-        out["muscles"] = (f, m)
+        return f, m
+
+    out["ligaments"] = on_tibia(knee.ligaments)
+    ms = sim.extra.get("rig_muscles")  # passive_flexion.muscle_activation (build.rig_muscles)
+    if ms is not None:
+        out["muscles"] = on_tibia(ms)
 
     f = np.zeros(3)
     m = np.zeros(3)

@@ -329,6 +329,26 @@ class CompiledPaths:
 
 
 @njit(cache=True)
+def _path_frames(X34, XBL, slot):
+    """World poses of the path bodies: path body k fixed in plant body ``slot[k]`` (pose X34[slot[k]],
+    3x4) at X_BL = XBL[k] (4x4). Returns (R (nb, 3, 3), p (nb, 3) m, pB (nb, 3) m: the plant body's
+    origin)."""
+    nb = XBL.shape[0]
+    R = np.empty((nb, 3, 3))
+    p = np.empty((nb, 3))
+    pB = np.empty((nb, 3))
+    for k in range(nb):
+        s = slot[k]
+        for i in range(3):
+            for j in range(3):
+                R[k, i, j] = X34[s, i, 0] * XBL[k, 0, j] + X34[s, i, 1] * XBL[k, 1, j] + X34[s, i, 2] * XBL[k, 2, j]
+            p[k, i] = (X34[s, i, 0] * XBL[k, 0, 3] + X34[s, i, 1] * XBL[k, 1, 3] + X34[s, i, 2] * XBL[k, 2, 3]
+                       + X34[s, i, 3])
+            pB[k, i] = X34[s, i, 3]
+    return R, p, pB
+
+
+@njit(cache=True)
 def _step(X34, V6, XBL, slot, geo_i, geo_f, hints, law, activation, world, seg_wrap, t1w, t2w,
           length, speed, force, act_out, body_out, touched):
     """One MuscleSystem evaluation: plant-body poses X34 (ns, 3, 4) and spatial velocities V6 (ns, 6:
@@ -341,19 +361,12 @@ def _step(X34, V6, XBL, slot, geo_i, geo_f, hints, law, activation, world, seg_w
     pt_body, m_start, w_muscle, w_obj, w_first, w_last, o_type, o_body, o_ax, m_wrap = geo_i
     pt_loc, o_c, o_R, o_dim, o_sign = geo_f
     nb = XBL.shape[0]
-    R = np.empty((nb, 3, 3))
-    p = np.empty((nb, 3))
-    pB = np.empty((nb, 3))
+    R, p, pB = _path_frames(X34, XBL, slot)
     W = np.empty((nb, 3))
     V = np.empty((nb, 3))
     for k in range(nb):
         s = slot[k]
         for i in range(3):
-            for j in range(3):
-                R[k, i, j] = X34[s, i, 0] * XBL[k, 0, j] + X34[s, i, 1] * XBL[k, 1, j] + X34[s, i, 2] * XBL[k, 2, j]
-            p[k, i] = (X34[s, i, 0] * XBL[k, 0, 3] + X34[s, i, 1] * XBL[k, 1, 3] + X34[s, i, 2] * XBL[k, 2, 3]
-                       + X34[s, i, 3])
-            pB[k, i] = X34[s, i, 3]
             W[k, i] = V6[s, i]
         r0, r1, r2 = p[k, 0] - pB[k, 0], p[k, 1] - pB[k, 1], p[k, 2] - pB[k, 2]
         V[k, 0] = V6[s, 3] + (W[k, 1] * r2 - W[k, 2] * r1)  # velocity of the path frame's origin
@@ -400,18 +413,7 @@ def _unit_wrenches(X34, XBL, slot, geo_i, geo_f, hints, world, seg_wrap, t1w, t2
     moment-arm row -dL/dv (the power of a unit tension). Writes the lengths (m) too."""
     pt_body, m_start, w_muscle, w_obj, w_first, w_last, o_type, o_body, o_ax, m_wrap = geo_i
     pt_loc, o_c, o_R, o_dim, o_sign = geo_f
-    nb = XBL.shape[0]
-    R = np.empty((nb, 3, 3))
-    p = np.empty((nb, 3))
-    pB = np.empty((nb, 3))
-    for k in range(nb):
-        s = slot[k]
-        for i in range(3):
-            for j in range(3):
-                R[k, i, j] = X34[s, i, 0] * XBL[k, 0, j] + X34[s, i, 1] * XBL[k, 1, j] + X34[s, i, 2] * XBL[k, 2, j]
-            p[k, i] = (X34[s, i, 0] * XBL[k, 0, 3] + X34[s, i, 1] * XBL[k, 1, 3] + X34[s, i, 2] * XBL[k, 2, 3]
-                       + X34[s, i, 3])
-            pB[k, i] = X34[s, i, 3]
+    R, p, pB = _path_frames(X34, XBL, slot)
     _geometry(R, p, pt_body, pt_loc, m_start, w_muscle, w_obj, w_first, w_last, o_type, o_body, o_c, o_R, o_dim,
               o_ax, o_sign, hints, length, world, seg_wrap, t1w, t2w)
     out[:] = 0.0
