@@ -66,12 +66,16 @@ def osim_child(job_path: str) -> dict:
         checks.append({"rotation_err": float(np.max(np.abs(R - np.array(X["R"])))),
                        "translation_err_m": float(np.max(np.abs(p - np.array(X["p"]))))})
 
-    # 2. The fall.
+    # 2. The fall. release "locked": from q0 at rest, flexion locked for the settle time, then free;
+    # "state": free from Drake's release state (q0, qdot0) at t = settle (no OpenSim settle phase).
+    settle, duration = job["settle_time_s"], job["duration_s"]
+    from_state = job.get("release", "locked") == "state"
     state = model.initSystem()
-    for c, v in zip(coords, job["q0"]):
+    for c, v, w in zip(coords, job["q0"], job.get("qdot0", [0.0] * 6) if from_state else [0.0] * 6):
         c.setValue(state, float(v), False)
-        c.setSpeedValue(state, 0.0)
-    coords[0].setLocked(state, True)
+        c.setSpeedValue(state, float(w))
+    if from_state:
+        state.setTime(settle)
     model.realizeVelocity(state)
 
     def record(s, rows):
@@ -81,10 +85,10 @@ def osim_child(job_path: str) -> dict:
         rows.append([s.getTime()] + q + [pr.get(0), pr.get(1), pr.get(2)])
 
     rows = []
-    wall = cpu = 0.0
+    phase_wall, phase_cpu = [], []
     steps = 0
-    settle, duration = job["settle_time_s"], job["duration_s"]
-    for phase, (t_end, locked) in enumerate(((settle, True), (settle + duration, False))):
+    phases = ((settle + duration, False),) if from_state else ((settle, True), (settle + duration, False))
+    for phase, (t_end, locked) in enumerate(phases):
         coords[0].setLocked(state, locked)
         manager = osim.Manager(model)
         manager.setIntegratorMethod(getattr(osim.Manager, "IntegratorMethod_" + job["integrator"]))
@@ -96,18 +100,22 @@ def osim_child(job_path: str) -> dict:
         if phase == 0:
             record(state, rows)
         n = int(round((t_end - t) / SAMPLE_S))
+        wall = cpu = 0.0
         for k in range(1, n + 1):
             w, c = time.perf_counter(), time.process_time()
             state = manager.integrate(t + k * SAMPLE_S)
             wall += time.perf_counter() - w
             cpu += time.process_time() - c
             record(state, rows)
+        phase_wall.append(wall)
+        phase_cpu.append(cpu)
         try:
             steps += int(manager.getIntegrator().getNumStepsTaken())
         except Exception:
             pass
         state = osim.State(state)
-    return {"wall_s": wall, "cpu_s": cpu, "rows": rows, "checks": checks, "opensim_version": osim.__version__, "steps": steps}
+    # The fall (the last, free phase) is what both programs integrate from the same state.
+    return {"wall_s": phase_wall[-1], "cpu_s": phase_cpu[-1], "phase_wall_s": phase_wall, "phase_cpu_s": phase_cpu, "rows": rows, "checks": checks, "opensim_version": osim.__version__, "steps": steps}
 
 
 # ---------------------------------------------------------------------------
@@ -115,7 +123,7 @@ def osim_child(job_path: str) -> dict:
 # ---------------------------------------------------------------------------
 
 
-def drake_run(scenario_path: Path) -> dict:
+def drake_run(scenario_path: Path, overrides=(), repeats: int = 3) -> dict:
     import warnings
 
     warnings.filterwarnings("ignore")
@@ -127,33 +135,35 @@ def drake_run(scenario_path: Path) -> dict:
     from knee_drake.experiments.passive_flexion import schedule_for
     from knee_drake.app.scenarios import load_scenario
 
-    scenario = load_scenario(scenario_path)
+    scenario = load_scenario(scenario_path, overrides)
     scenario.output.plots = False
     if scenario.passive_flexion.mode != "gravity":
         raise SystemExit("opensim_comparison: needs a gravity-mode passive_flexion scenario")
     # Wall time of the stepping itself (the two simulate phases), best of 3.
-    timing = {"simulate_wall_s": 0.0, "simulate_cpu_s": 0.0}
+    calls = []  # (wall s, CPU s) of each simulate call: the settle, then the fall
     original = simulation.simulate
 
     def timed(*a, **k):
         t, c = time.perf_counter(), time.process_time()
         out = original(*a, **k)
-        timing["simulate_wall_s"] += time.perf_counter() - t
-        timing["simulate_cpu_s"] += time.process_time() - c
+        calls.append((time.perf_counter() - t, time.process_time() - c))
         return out
 
     import knee_drake.experiments.passive_flexion as pf
 
     pf.simulate = timed
-    best, result, best_cpu = None, None, float("inf")
-    for _ in range(3):
-        timing["simulate_wall_s"] = timing["simulate_cpu_s"] = 0.0
+    best, result = None, None
+    fall_wall = fall_cpu = best_cpu = float("inf")
+    for _ in range(repeats):
+        calls.clear()
         t = time.perf_counter()
         result = get_experiment(scenario.experiment)(scenario)
         total = time.perf_counter() - t
-        if best is None or timing["simulate_wall_s"] < best[0]:
-            best = (timing["simulate_wall_s"], total)
-        best_cpu = min(best_cpu, timing["simulate_cpu_s"])
+        wall_sum = sum(c[0] for c in calls)
+        if best is None or wall_sum < best[0]:
+            best = (wall_sum, total)
+        best_cpu = min(best_cpu, sum(c[1] for c in calls))
+        fall_wall, fall_cpu = min(fall_wall, calls[-1][0]), min(fall_cpu, calls[-1][1])
     pf.simulate = original
     # The 0° equilibrium pose (phase 1 alone).
     schedule, _ = schedule_for(scenario.passive_flexion)
@@ -162,9 +172,18 @@ def drake_run(scenario_path: Path) -> dict:
     pc = sim.knee.plant.GetMyMutableContextFromRoot(context)
     sim.knee.set_jcs(pc)
     simulation.simulate(sim, context, scenario.passive_flexion.settle_time_s, scenario.simulator_config)
-    flex, add, internal = sim.knee.jcs(pc)
-    X = sim.knee.X_FT(pc)
-    q0 = [flex, add, internal, *X.translation()]
+    q0 = _osim_coordinates(sim.knee, pc)
+    # The release velocity in OpenSim's coordinate rates (Drake's generalized velocities are the
+    # joint's angular and translational velocity, not coordinate rates): central difference of the
+    # coordinates along qdot = N(q) v.
+    plant = sim.knee.plant
+    q, qdot = plant.GetPositions(pc), plant.MapVelocityToQDot(pc, plant.GetVelocities(pc))
+    scratch, h = plant.CreateDefaultContext(), 1e-6
+    ends = []
+    for sign in (1.0, -1.0):
+        plant.SetPositions(scratch, q + sign * h * qdot)
+        ends.append(_osim_coordinates(sim.knee, scratch))
+    qdot0 = (ends[0] - ends[1]) / (2.0 * h)
     # Convention-check poses: a few JCS states with translations.
     rng = np.random.default_rng(0)
     check_q, check_X = [], []
@@ -175,10 +194,17 @@ def drake_run(scenario_path: Path) -> dict:
         Xc = sim.knee.X_FT(ctx)
         check_q.append(q.tolist())
         check_X.append({"R": Xc.rotation().matrix().tolist(), "p": Xc.translation().tolist()})
-    return {"scenario": scenario, "table": result.timeseries, "simulate_wall_s": best[0], "simulate_cpu_s": best_cpu, "experiment_wall_s": best[1],
-            "q0": [float(v) for v in q0], "check_q": check_q, "check_X_FT": check_X,
+    return {"scenario": scenario, "table": result.timeseries, "simulate_wall_s": best[0], "simulate_cpu_s": best_cpu,
+            "fall_wall_s": fall_wall, "fall_cpu_s": fall_cpu, "experiment_wall_s": best[1],
+            "q0": [float(v) for v in q0], "qdot0": [float(v) for v in qdot0], "check_q": check_q, "check_X_FT": check_X,
             "reference_point_m": sim.knee.anatomy.reference_point_m.tolist(),
             "time_step_s": scenario.plant_config.time_step}
+
+
+def _osim_coordinates(knee, plant_context) -> np.ndarray:
+    """OpenSim's six knee coordinates (flexion, adduction, internal rad; tibia origin in the femur
+    frame, m) of a Drake plant context."""
+    return np.concatenate([knee.jcs(plant_context), knee.X_FT(plant_context).translation()])
 
 
 def _grid_compare(flex_a, cols_a, flex_b, cols_b, top):
@@ -193,25 +219,81 @@ def _grid_compare(flex_a, cols_a, flex_b, cols_b, top):
     return grid, {k: on(flex_a, cols_a[k]) - on(flex_b, cols_b[k]) for k in cols_a}
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", default="passive_flexion")
-    ap.add_argument("--osim-python", default=None)
-    ap.add_argument("--integrator", default="RungeKuttaMerson",
-                    help="OpenSim Manager integrator (RungeKuttaMerson, CPodes, SemiExplicitEuler2, ...)")
-    ap.add_argument("--accuracy", type=float, default=1e-4)
-    ap.add_argument("--out", default=str(HERE))
-    ap.add_argument("--osim-child", help=argparse.SUPPRESS)
-    args = ap.parse_args(argv)
-    if args.osim_child:
-        print("@@RESULT@@" + json.dumps(osim_child(args.osim_child)))
-        return 0
+def run_osim(job: dict, osim_python: str, scratch_dir: Path) -> tuple[dict, float]:
+    """Run :func:`osim_child` on ``job`` in ``osim_python``; its result and the process wall time (s)."""
+    import tempfile
 
-    path = Path(args.scenario)
-    if not path.is_file():
-        path = REPO / "scenarios" / f"{args.scenario}.yaml"
-    out = Path(args.out)
-    osim_python = args.osim_python or os.environ.get("KNEE_DRAKE_OSIM_PYTHON")
+    job_path = scratch_dir / ".opensim_job.json"
+    job_path.write_text(json.dumps(job))
+    t = time.perf_counter()
+    with tempfile.TemporaryDirectory() as scratch:  # OpenSim writes opensim.log into its working directory
+        proc = subprocess.run([osim_python, str(Path(__file__).resolve()), "--osim-child", str(job_path.resolve())],
+                              capture_output=True, text=True, timeout=1800, cwd=scratch)
+    child_total = time.perf_counter() - t
+    job_path.unlink(missing_ok=True)
+    marker = [ln for ln in proc.stdout.splitlines() if ln.startswith("@@RESULT@@")]
+    if not marker:
+        raise SystemExit(f"OpenSim run failed:\n{proc.stderr[-3000:]}")
+    return json.loads(marker[-1][len("@@RESULT@@"):]), child_total
+
+
+def osim_table(o: dict, settle: float, reference_point_m, origin: str = "release") -> dict:
+    """OpenSim's rows as a table in the Drake table's columns (time from the release, deg, mm).
+    ``origin`` of the reference-point displacement: "release" = its position at the release, as
+    the Drake table measures it; "reference" = the MRI reference pose (the measure before 2026-12)."""
+    rows = np.array(o["rows"])
+    ref = np.asarray(reference_point_m)
+    o_t = rows[:, 0] - settle
+    tab = {"time_s": o_t, "flexion_deg": np.degrees(rows[:, 1]), "adduction_deg": np.degrees(rows[:, 2]),
+           "internal_rotation_deg": np.degrees(rows[:, 3])}
+    # Reference-point displacement from its position at the release (OpenSim's own 0° pose), in
+    # the femur frame with +z medial as the Drake table.
+    disp = rows[:, 7:10]
+    keep = o_t >= -1e-9
+    disp = (disp - (disp[np.argmax(keep)] if origin == "release" else ref)) * np.array([1.0, 1.0, -1.0]) * 1e3
+    tab.update({"ref_anterior_mm": disp[:, 0], "ref_proximal_mm": disp[:, 1], "ref_medial_mm": disp[:, 2]})
+    return {k: v[keep] for k, v in tab.items()}
+
+
+def agreement(dt: dict, o_tab: dict) -> dict:
+    """Maximum |OpenSim − Drake| differences: flexion vs time over the whole run and over the first
+    fall (release → Drake's first peak), and internal rotation, adduction and reference-point
+    translation vs flexion over the first fall 0→peak (1°…min(90°, both peaks))."""
+    cols = ("internal_rotation_deg", "adduction_deg", "ref_anterior_mm", "ref_proximal_mm", "ref_medial_mm")
+    top = min(90.0, float(np.max(dt["flexion_deg"])), float(np.max(o_tab["flexion_deg"])))
+    grid, diff = _grid_compare(np.asarray(o_tab["flexion_deg"]), {c: o_tab[c] for c in cols},
+                               np.asarray(dt["flexion_deg"]), {c: dt[c] for c in cols}, top)
+    dtrans = np.sqrt(diff["ref_anterior_mm"] ** 2 + diff["ref_proximal_mm"] ** 2 + diff["ref_medial_mm"] ** 2)
+    f_o = np.interp(dt["time_s"], o_tab["time_s"], o_tab["flexion_deg"])
+    both = (dt["time_s"] >= 0.0) & (dt["time_s"] <= o_tab["time_s"][-1])
+    err = np.abs(f_o - dt["flexion_deg"])
+    err[~both] = 0.0
+    i_peak = int(np.argmax(dt["flexion_deg"]))
+    fall = both & (np.arange(len(err)) <= i_peak)
+    return {"flexion_vs_time_deg": float(np.max(err)), "flexion_vs_time_at_s": float(dt["time_s"][int(np.argmax(err))]),
+            "flexion_vs_time_first_fall_deg": float(np.max(err[fall])),
+            "internal_rotation_deg": float(np.nanmax(np.abs(diff["internal_rotation_deg"]))),
+            "adduction_deg": float(np.nanmax(np.abs(diff["adduction_deg"]))),
+            "translation_mm": float(np.nanmax(dtrans)), "grid_top_deg": top}
+
+
+def _peak(tab, col):
+    i = int(np.argmax(tab["flexion_deg"]))
+    return float(np.max(np.abs(np.asarray(tab[col])[: i + 1])))
+
+
+def osim_job(scenario, d: dict, osim_file: Path, integrator: str, accuracy: float, release: str = "locked") -> dict:
+    """The OpenSim child's job (JSON-able) for Drake run ``d``; ``release`` as :func:`osim_child`."""
+    from knee_drake.app.opensim_export import COORDINATES
+
+    return {"osim": str(osim_file), "coordinates": list(COORDINATES), "q0": d["q0"], "qdot0": d["qdot0"],
+            "settle_time_s": scenario.passive_flexion.settle_time_s, "duration_s": scenario.passive_flexion.duration_s,
+            "reference_point_m": d["reference_point_m"], "check_q": d["check_q"], "check_X_FT": d["check_X_FT"],
+            "integrator": integrator, "accuracy": accuracy, "release": release}
+
+
+def _find_osim_python(arg, out: Path):
+    osim_python = arg or os.environ.get("KNEE_DRAKE_OSIM_PYTHON")
     if osim_python is None:
         try:
             import opensim  # noqa: F401
@@ -224,123 +306,272 @@ def main(argv=None) -> int:
                f"`python3.12 -m venv /tmp/venv_osim && /tmp/venv_osim/bin/pip install opensim numpy`.")
         (out / "opensim_comparison.md").write_text(f"# Drake vs OpenSim\n\n{msg}\n")
         print(msg, file=sys.stderr)
+        return None
+    return osim_python
+
+
+#: The cause study (``--levers``): each lever changes one thing of the published comparison (the
+#: fixed export, Drake's release state, 2 ms SAP, RKM 1e-4) and is run as one Drake + one OpenSim
+#: run. ``osim_edit`` names an edit of the exported .osim (:data:`OSIM_EDITS`); ``overrides`` are
+#: scenario ``--set`` items for both programs (the export follows the scenario).
+LEVERS = [
+    {"label": "as published before (ae67aa6): tibia inertia axes swapped, contact matched to one geometry's "
+              "stiffness, OpenSim's own locked settle, translation from the MRI pose",
+     "osim_edit": ["thesis_axes_inertia", "geometry_stiffness"], "release": "locked", "origin": "reference"},
+    {"label": "tibia inertia in the thesis's long-axis-z order (Izz = 0.005334 about the flexion axis)",
+     "osim_edit": ["thesis_axes_inertia"]},
+    {"label": "Hertz matched to one geometry's k = 1e7 N/m instead of the pair's 5e6 N/m",
+     "osim_edit": ["geometry_stiffness"]},
+    {"label": "release: OpenSim's own 0° equilibrium (flexion locked for the settle) instead of Drake's release state",
+     "release": "locked"},
+    {"label": "translation measured from the MRI reference pose instead of the release pose", "origin": "reference"},
+    {"label": "Drake time step 0.5 ms (2 ms)", "overrides": ["plant_config.time_step=0.0005"]},
+    {"label": "OpenSim accuracy 1e-6 (1e-4)", "accuracy": 1e-6},
+    {"label": "Hertz matched to the linear law at 50 N per condyle (100 N)", "reference_force_N": 50.0},
+    {"label": "Hertz matched to the linear law at 150 N per condyle (100 N)", "reference_force_N": 150.0},
+    {"label": "joint damping off on both sides (2 N·m·s)",
+     "overrides": ["knee.joint_angular_damping_N_m_s=0", "health.max_strain=10", "health.energy_growth_J=null"]},
+]
+
+
+def _edit_thesis_axes_inertia(text: str, data: dict) -> str:
+    i = data["tibia"]["inertia"]
+    swapped = [i[0], i[2], i[1], 0.0, 0.0, 0.0]  # the thesis's order: z = long axis
+    from knee_drake.app.opensim_export import _v
+
+    return text.replace(f"<inertia>{_v(i)}</inertia>", f"<inertia>{_v(swapped)}</inertia>", 1)
+
+
+def _edit_geometry_stiffness(text: str, data: dict) -> str:
+    from knee_drake.app.opensim_export import hunt_crossley_parameters
+
+    lc = data["linear_contact"]
+    for side in ("medial", "lateral"):
+        p = data["contact_params"][side]
+        old = hunt_crossley_parameters(lc["geometry_stiffness_N_per_m"], lc["damping_N_s_per_m"],
+                                       data["spheres"][side]["radius_m"], p["reference_force_N"])
+        for key in ("stiffness", "dissipation"):
+            text = text.replace(f"<{key}>{float(p[key])!r}</{key}>", f"<{key}>{float(old[key])!r}</{key}>", 1)
+    return text
+
+
+OSIM_EDITS = {"thesis_axes_inertia": _edit_thesis_axes_inertia, "geometry_stiffness": _edit_geometry_stiffness}
+
+
+def plateau_use(scenario, dt: dict) -> dict:
+    """Largest |in-plane coordinate| of Drake's centres of pressure over the plateau box's
+    half-extents, per compartment, while it carries > 0.5 N: < 1 means the contact never reaches
+    the box's edge, where the bounded box and OpenSim's unbounded half-space would differ."""
+    from knee_drake.data.anatomy import load_anatomy
+
+    plates = load_anatomy(scenario.knee.anatomy).contact["plateaus"]
+    use = {}
+    for side in ("medial", "lateral"):
+        pl = plates[side]
+        on = np.asarray(dt[f"contact_{side}_N"]) > 0.5
+        x, z = np.asarray(dt[f"cop_{side}_anterior_mm"])[on], np.asarray(dt[f"cop_{side}_lateral_mm"])[on]
+        n, p0, c = (np.asarray(pl[k], float) for k in ("normal", "point_mm", "box_centre_mm"))
+        y = p0[1] - (n[0] * (x - p0[0]) + n[2] * (z - p0[2])) / n[1]  # the point in the plateau plane
+        d = np.column_stack([x, y, z]) - c
+        h = pl["half_extents_mm"]
+        use[side] = float(max(np.max(np.abs(d @ np.asarray(pl["axis1"]))) / h[0],
+                              np.max(np.abs(d @ np.asarray(pl["axis2"]))) / h[1])) if on.any() else 0.0
+    return use
+
+
+def run_pair(path: Path, osim_python: str, out: Path, integrator: str, accuracy: float, release: str = "state",
+             overrides=(), osim_edit=(), reference_force_N: float | None = None, origin: str = "release",
+             repeats: int = 3) -> dict:
+    """One Drake run and one OpenSim run of the same fall; the OpenSim result, both tables, the
+    agreement and the Drake run."""
+    from knee_drake.app.opensim_export import DEFAULT_REFERENCE_FORCE_N, export_osim, knee_model_data
+
+    F_ref = DEFAULT_REFERENCE_FORCE_N if reference_force_N is None else reference_force_N
+    d = drake_run(path, overrides, repeats=repeats)
+    scenario = d["scenario"]
+    source = str(path.relative_to(REPO) if path.is_relative_to(REPO) else path)
+    osim_file = out / "opensim_comparison_knee.osim"
+    export_osim(scenario, osim_file, source=source, reference_force_N=F_ref)
+    if osim_edit:
+        osim_file = out / ".opensim_lever.osim"
+        data = knee_model_data(scenario, F_ref)
+        text = (out / "opensim_comparison_knee.osim").read_text(encoding="utf-8")
+        for name in osim_edit:
+            edited = OSIM_EDITS[name](text, data)
+            if edited == text:
+                raise SystemExit(f"opensim_comparison: lever edit {name!r} changed nothing")
+            text = edited
+        osim_file.write_text(text, encoding="utf-8")
+    o, child_total = run_osim(osim_job(scenario, d, osim_file, integrator, accuracy, release), osim_python, out)
+    if osim_edit:
+        osim_file.unlink(missing_ok=True)
+    o_tab = osim_table(o, scenario.passive_flexion.settle_time_s, d["reference_point_m"], origin)
+    return {"d": d, "o": o, "o_tab": o_tab, "child_total": child_total, "source": source,
+            "max_diff": agreement(d["table"], o_tab)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="passive_flexion")
+    ap.add_argument("--osim-python", default=None)
+    ap.add_argument("--integrator", default="RungeKuttaMerson",
+                    help="OpenSim Manager integrator (RungeKuttaMerson, CPodes, SemiExplicitEuler2, ...)")
+    ap.add_argument("--accuracy", type=float, default=1e-4)
+    ap.add_argument("--release", choices=("state", "locked"), default="state",
+                    help="state: OpenSim starts the fall from Drake's release state (default); locked: from "
+                         "Drake's 0° pose at rest with flexion locked for the settle time (its own equilibrium)")
+    ap.add_argument("--levers", action="store_true",
+                    help="also run the cause study (LEVERS: one Drake + one OpenSim run each) into the report")
+    ap.add_argument("--out", default=str(HERE))
+    ap.add_argument("--osim-child", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.osim_child:
+        print("@@RESULT@@" + json.dumps(osim_child(args.osim_child)))
         return 0
 
-    from knee_drake.app.opensim_export import COORDINATES, export_osim
+    path = Path(args.scenario)
+    if not path.is_file():
+        path = REPO / "scenarios" / f"{args.scenario}.yaml"
+    out = Path(args.out)
+    osim_python = _find_osim_python(args.osim_python, out)
+    if osim_python is None:
+        return 0
 
-    print("[opensim] Drake run ...", file=sys.stderr, flush=True)
-    d = drake_run(path)
+    print("[opensim] Drake + OpenSim run ...", file=sys.stderr, flush=True)
+    run = run_pair(path, osim_python, out, args.integrator, args.accuracy, args.release)
+    d, o, o_tab, m = run["d"], run["o"], run["o_tab"], run["max_diff"]
     scenario = d["scenario"]
-    osim_file = out / "opensim_comparison_knee.osim"
-    export_osim(scenario, osim_file, source=str(path.relative_to(REPO) if path.is_relative_to(REPO) else path))
-    job = {"osim": str(osim_file), "coordinates": list(COORDINATES), "q0": d["q0"],
-           "settle_time_s": scenario.passive_flexion.settle_time_s, "duration_s": scenario.passive_flexion.duration_s,
-           "reference_point_m": d["reference_point_m"], "check_q": d["check_q"], "check_X_FT": d["check_X_FT"],
-           "integrator": args.integrator, "accuracy": args.accuracy}
-    job_path = out / ".opensim_job.json"
-    job_path.write_text(json.dumps(job))
-    print(f"[opensim] OpenSim run ({osim_python}) ...", file=sys.stderr, flush=True)
-    t = time.perf_counter()
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as scratch:  # OpenSim writes opensim.log into its working directory
-        proc = subprocess.run([osim_python, str(Path(__file__).resolve()), "--osim-child", str(job_path.resolve())],
-                              capture_output=True, text=True, timeout=900, cwd=scratch)
-    child_total = time.perf_counter() - t
-    job_path.unlink(missing_ok=True)
-    marker = [ln for ln in proc.stdout.splitlines() if ln.startswith("@@RESULT@@")]
-    if not marker:
-        raise SystemExit(f"OpenSim run failed:\n{proc.stderr[-3000:]}")
-    o = json.loads(marker[-1][len("@@RESULT@@"):])
-    rows = np.array(o["rows"])
-    settle = scenario.passive_flexion.settle_time_s
-    ref = np.array(d["reference_point_m"])
-    o_t = rows[:, 0] - settle
-    o_tab = {"time_s": o_t, "flexion_deg": np.degrees(rows[:, 1]), "adduction_deg": np.degrees(rows[:, 2]),
-             "internal_rotation_deg": np.degrees(rows[:, 3])}
-    disp = (rows[:, 7:10] - ref) * np.array([1.0, 1.0, -1.0]) * 1e3
-    o_tab.update({"ref_anterior_mm": disp[:, 0], "ref_proximal_mm": disp[:, 1], "ref_medial_mm": disp[:, 2]})
-    keep = o_t >= -1e-9
-    o_tab = {k: v[keep] for k, v in o_tab.items()}
     dt = d["table"]
-    cols = ("internal_rotation_deg", "adduction_deg", "ref_anterior_mm", "ref_proximal_mm", "ref_medial_mm")
-    top = min(90.0, float(np.max(dt["flexion_deg"])), float(np.max(o_tab["flexion_deg"])))
-    grid, diff = _grid_compare(np.asarray(o_tab["flexion_deg"]), {c: o_tab[c] for c in cols},
-                               np.asarray(dt["flexion_deg"]), {c: dt[c] for c in cols}, top)
-    dtrans = np.sqrt(diff["ref_anterior_mm"] ** 2 + diff["ref_proximal_mm"] ** 2 + diff["ref_medial_mm"] ** 2)
-    f_o = np.interp(dt["time_s"], o_tab["time_s"], o_tab["flexion_deg"])
-    both = dt["time_s"] <= o_tab["time_s"][-1]
-    sim_time = settle + scenario.passive_flexion.duration_s
-
-    def peak(tab, col):
-        i = int(np.argmax(tab["flexion_deg"]))
-        return float(np.max(np.abs(np.asarray(tab[col])[: i + 1])))
-
+    top = m["grid_top_deg"]
+    fall = scenario.passive_flexion.duration_s
     res = {
-        "scenario": str(path.relative_to(REPO) if path.is_relative_to(REPO) else path),
+        "scenario": run["source"], "release": args.release,
         "opensim_version": o["opensim_version"], "opensim_integrator": f"{args.integrator}, accuracy {args.accuracy:g}",
-        "drake_time_step_s": d["time_step_s"], "simulated_s": sim_time,
+        "drake_time_step_s": d["time_step_s"], "simulated_fall_s": fall,
+        "drake_fall_wall_s": d["fall_wall_s"], "drake_fall_cpu_s": d["fall_cpu_s"],
         "drake_simulate_wall_s": d["simulate_wall_s"], "drake_experiment_wall_s": d["experiment_wall_s"],
-        "opensim_integrate_wall_s": o["wall_s"], "opensim_process_wall_s": child_total,
-        "wall_ratio_opensim_over_drake": o["wall_s"] / d["simulate_wall_s"],
-        "drake_simulate_cpu_s": d["simulate_cpu_s"], "opensim_integrate_cpu_s": o.get("cpu_s"),
-        "cpu_ratio_opensim_over_drake": o["cpu_s"] / d["simulate_cpu_s"] if o.get("cpu_s") else None,
-        "drake_rtf": sim_time / d["simulate_wall_s"], "opensim_rtf": sim_time / o["wall_s"],
+        "opensim_fall_wall_s": o["wall_s"], "opensim_fall_cpu_s": o["cpu_s"], "opensim_process_wall_s": run["child_total"],
+        "wall_ratio_opensim_over_drake": o["wall_s"] / d["fall_wall_s"],
+        "cpu_ratio_opensim_over_drake": o["cpu_s"] / d["fall_cpu_s"],
+        "drake_rtf": fall / d["fall_wall_s"], "opensim_rtf": fall / o["wall_s"],
         "convention_check": o["checks"],
-        "max_diff": {"flexion_vs_time_deg": float(np.max(np.abs(f_o - dt["flexion_deg"])[both])),
-                     "internal_rotation_deg": float(np.nanmax(np.abs(diff["internal_rotation_deg"]))),
-                     "adduction_deg": float(np.nanmax(np.abs(diff["adduction_deg"]))),
-                     "translation_mm": float(np.nanmax(dtrans)), "grid_top_deg": top},
+        "max_diff": m,
         "reached_flexion_deg": {"drake": float(np.max(dt["flexion_deg"])), "opensim": float(np.max(o_tab["flexion_deg"]))},
         "final_flexion_deg": {"drake": float(dt["flexion_deg"][-1]), "opensim": float(o_tab["flexion_deg"][-1])},
-        "peak_abs_internal_rotation_deg": {"drake": peak(dt, "internal_rotation_deg"), "opensim": peak(o_tab, "internal_rotation_deg")},
+        "peak_abs_internal_rotation_deg": {"drake": _peak(dt, "internal_rotation_deg"), "opensim": _peak(o_tab, "internal_rotation_deg")},
         "posterior_shift_at_top_mm": {"drake": float(-np.interp(top, np.maximum.accumulate(dt["flexion_deg"]), dt["ref_anterior_mm"])),
                                       "opensim": float(-np.interp(top, np.maximum.accumulate(o_tab["flexion_deg"]), o_tab["ref_anterior_mm"]))},
-        "q0": d["q0"],
+        "plateau_use": plateau_use(scenario, dt),
+        "damping_form_N_m": damping_form_torque(dt, scenario.knee.joint_angular_damping_N_m_s),
+        "q0": d["q0"], "qdot0": d["qdot0"],
     }
+    if args.levers:
+        res["levers"] = []
+        for lever in LEVERS:
+            print(f"[opensim] lever: {lever['label']} ...", file=sys.stderr, flush=True)
+            r = run_pair(path, osim_python, out, args.integrator, lever.get("accuracy", args.accuracy),
+                         lever.get("release", args.release), lever.get("overrides", ()), lever.get("osim_edit", ()),
+                         lever.get("reference_force_N"), lever.get("origin", "release"), repeats=1)
+            res["levers"].append({**lever, "max_diff": r["max_diff"]})
     (out / "opensim_comparison.json").write_text(json.dumps(res, indent=2))
     write_markdown(res, out / "opensim_comparison.md")
     print(json.dumps({k: res[k] for k in ("wall_ratio_opensim_over_drake", "cpu_ratio_opensim_over_drake", "max_diff")}, indent=1), file=sys.stderr)
     return 0
 
 
+def damping_form_torque(r_table: dict, d_N_m_s: float) -> dict:
+    """What Drake's damping on the angular-velocity vector adds to OpenSim's per-coordinate
+    -d·qdot (N·m) along Drake's fall: with w = e1 q1' + e2 q2' + e3 q3' (e1 ⟂ e2 ⟂ e3 but e1·e3 =
+    −sin(adduction)), J^T J differs from I only in the flexion–internal entry, so the extra
+    generalized forces are d·sin(adduction)·q3' on flexion and d·sin(adduction)·q1' on internal rotation."""
+    t = np.asarray(r_table["time_s"])
+    on = np.concatenate([[True], np.diff(t) > 0]) & (t >= 0.0)  # the logger repeats the release sample
+    t = t[on]
+    q1, q2, q3 = (np.radians(np.asarray(r_table[c])[on]) for c in ("flexion_deg", "adduction_deg", "internal_rotation_deg"))
+    s = np.sin(q2)
+    return {"flexion_N_m": float(np.max(np.abs(d_N_m_s * s * np.gradient(q3, t)))),
+            "internal_rotation_N_m": float(np.max(np.abs(d_N_m_s * s * np.gradient(q1, t))))}
+
+
 def write_markdown(r: dict, path: Path) -> None:
     m = r["max_diff"]
     cc = r["convention_check"]
+    rel = ("OpenSim starts the fall from Drake's release state (all six coordinates and their rates at the end of "
+           "Drake's 0° settle, a PD hold of flexion)" if r["release"] == "state" else
+           "OpenSim starts from Drake's 0° pose at rest with flexion locked for the settle time, then releases")
     lines = [
         "# Drake vs OpenSim: the same spherical knee, passive flexion under gravity", "",
-        f"Generated by `python benchmarks/opensim_comparison.py` (scenario `{r['scenario']}`). The OpenSim model is "
-        "the one `knee-drake export-osim` writes (mapping: `knee_drake/app/opensim_export.py` docstring): same bodies, "
-        "12 `Blankevoort1991Ligament`s, the same 6-DOF Grood–Suntay joint (`CustomJoint`), sphere/half-space "
-        "`HuntCrossleyForce` contact matched to our linear contact at 100 N per condyle, joint damping as "
-        "`ExpressionBasedCoordinateForce`s. Both start from Drake's 0° equilibrium pose, hold flexion for the settle "
-        "time (Drake: PD hold; OpenSim: locked coordinate), then release the tibia.", "",
+        f"Generated by `python benchmarks/opensim_comparison.py{' --levers' if r.get('levers') else ''}` (scenario "
+        f"`{r['scenario']}`). The OpenSim model is the one `knee-drake export-osim` writes (mapping: "
+        "`knee_drake/app/opensim_export.py` docstring): same bodies and inertias, 12 `Blankevoort1991Ligament`s, the "
+        "same 6-DOF Grood–Suntay joint (`CustomJoint`), sphere/half-space `HuntCrossleyForce` contact matched to "
+        "Drake's linear contact of the sphere–box pair at 100 N per condyle, joint damping as "
+        f"`ExpressionBasedCoordinateForce`s. {rel}; both then integrate the fall.", "",
         f"- OpenSim {r['opensim_version']} ({r['opensim_integrator']}); Drake SAP, time step {1e3 * r['drake_time_step_s']:g} ms.",
         f"- Joint-convention check (5 random JCS poses, tibia pose in the femur frame, OpenSim vs Drake): max rotation-matrix "
         f"error {max(c['rotation_err'] for c in cc):.1e}, translation error {max(c['translation_err_m'] for c in cc):.1e} m.", "",
-        "## Speed", "",
-        "| | simulated (s) | wall (s) | real-time factor |", "|---|---:|---:|---:|",
-        f"| Drake (knee_drake, the experiment's two simulate phases, best of 3) | {r['simulated_s']:.2f} | {r['drake_simulate_wall_s']:.2f} | {r['drake_rtf']:.2f} |",
-        f"| OpenSim (Manager.integrate, one run) | {r['simulated_s']:.2f} | {r['opensim_integrate_wall_s']:.2f} | {r['opensim_rtf']:.2f} |",
-        "", f"OpenSim / Drake wall-time ratio: **{r['wall_ratio_opensim_over_drake']:.2f}**"
-        + (f"; process CPU time ratio (the machine is shared: the stable one): **{r['cpu_ratio_opensim_over_drake']:.2f}** "
-           f"(OpenSim {r['opensim_integrate_cpu_s']:.2f} s, Drake best of 3 {r['drake_simulate_cpu_s']:.2f} s)"
-           if r.get("cpu_ratio_opensim_over_drake") else "") + ".", "",
-        "## Agreement (first fall 0→peak)", "",
+        "## Speed (the fall, both from the same state)", "",
+        "| | simulated (s) | wall (s) | CPU (s) | real-time factor |", "|---|---:|---:|---:|---:|",
+        f"| Drake (knee_drake, the experiment's fall phase, best of 3) | {r['simulated_fall_s']:.2f} | {r['drake_fall_wall_s']:.3f} | {r['drake_fall_cpu_s']:.3f} | {r['drake_rtf']:.2f} |",
+        f"| OpenSim (Manager.integrate, one run) | {r['simulated_fall_s']:.2f} | {r['opensim_fall_wall_s']:.2f} | {r['opensim_fall_cpu_s']:.2f} | {r['opensim_rtf']:.2f} |",
+        "", f"OpenSim / Drake wall-time ratio **{r['wall_ratio_opensim_over_drake']:.1f}**; process CPU time ratio "
+        f"(the machine is shared: the stable one) **{r['cpu_ratio_opensim_over_drake']:.1f}**.", "",
+        "## Agreement", "",
         "| quantity | max |OpenSim − Drake| |", "|---|---:|",
-        f"| flexion vs time (deg) | {m['flexion_vs_time_deg']:.2f} |",
-        f"| internal rotation vs flexion (deg, 1°…{m['grid_top_deg']:.0f}°) | {m['internal_rotation_deg']:.2f} |",
+        f"| flexion vs time, whole run (deg) | {m['flexion_vs_time_deg']:.2f} (at {m['flexion_vs_time_at_s']:.2f} s) |",
+        f"| internal rotation vs flexion (deg, first fall, 1°…{m['grid_top_deg']:.0f}°) | {m['internal_rotation_deg']:.2f} |",
         f"| adduction vs flexion (deg) | {m['adduction_deg']:.2f} |",
-        f"| reference-point translation vs flexion (mm, 3D) | {m['translation_mm']:.2f} |", "",
+        f"| reference-point translation vs flexion (mm, 3D, from the release pose) | {m['translation_mm']:.2f} |", "",
         "| | Drake | OpenSim |", "|---|---:|---:|",
         f"| reached flexion (deg) | {r['reached_flexion_deg']['drake']:.2f} | {r['reached_flexion_deg']['opensim']:.2f} |",
         f"| final flexion (deg) | {r['final_flexion_deg']['drake']:.2f} | {r['final_flexion_deg']['opensim']:.2f} |",
         f"| peak |internal rotation| in the fall (deg) | {r['peak_abs_internal_rotation_deg']['drake']:.2f} | {r['peak_abs_internal_rotation_deg']['opensim']:.2f} |",
         f"| posterior shift of the reference point at {m['grid_top_deg']:.0f}° (mm) | {r['posterior_shift_at_top_mm']['drake']:.2f} | {r['posterior_shift_at_top_mm']['opensim']:.2f} |",
-        "", "Known modelling differences: Hertzian (OpenSim) vs linear (Drake) contact law, matched at 100 N; the "
-        "plateaus are unbounded half-spaces in OpenSim and bounded boxes in Drake; joint damping acts on coordinate "
-        "rates in OpenSim and on the angular-velocity vector in Drake; the 0° hold is a locked coordinate in "
-        "OpenSim and a stiff PD hold in Drake.", ""]
+        ""]
+    if r.get("levers"):
+        lines += [
+            "## Why flexion vs time differed by 4.4° (cause study, `--levers`)", "",
+            "Each row changes one thing of the comparison above (first row: all four mismatches of the comparison as "
+            "published at ae67aa6 together) and is one Drake + one OpenSim run; Δ = row − the comparison above.", "",
+            "| lever | flexion vs time (deg) | Δ | IR vs flexion (deg) | adduction (deg) | translation (mm) |",
+            "|---|---:|---:|---:|---:|---:|",
+            f"| **the comparison above** | {m['flexion_vs_time_deg']:.2f} | — | {m['internal_rotation_deg']:.2f} | "
+            f"{m['adduction_deg']:.2f} | {m['translation_mm']:.2f} |"]
+        for lv in r["levers"]:
+            x = lv["max_diff"]
+            lines.append(f"| {lv['label']} | {x['flexion_vs_time_deg']:.2f} | {x['flexion_vs_time_deg'] - m['flexion_vs_time_deg']:+.2f} | "
+                         f"{x['internal_rotation_deg']:.2f} | {x['adduction_deg']:.2f} | {x['translation_mm']:.2f} |")
+        lines.append("")
+    pu = r.get("plateau_use", {})
+    df = r.get("damping_form_N_m")
+    lines += [
+        "## Findings", "",
+        "- **The cause was the export's tibia inertia.** `sdf/lenhart2015/body.yaml` listed the thesis's tibia inertia in the "
+        "thesis's axis order (z = long axis: Ixx = Iyy = 0.0672, Izz = 0.005334 kg·m²) although the frame's long axis is +y; "
+        "the SDF Drake simulates had it right (Iyy = 0.005334). The exporter read body.yaml, so OpenSim's tibia had "
+        "0.005334 instead of 0.0672 kg·m² about the flexion axis (0.125 instead of 0.187 kg·m² about the knee) and fell "
+        "faster. body.yaml (and tools/derive_lenhart2015.py, which writes it) now list the SDF's axes; a test checks the "
+        "exported inertia against the Drake plant's.",
+        "- **Drake's contact pair law is k = 5e6 N/m, c = 1e5 N·s/m**: each geometry carries k = 1e7 N/m and τ = 0.01 s, "
+        "and Drake combines a pair's stiffnesses in series and sums the relaxation times (measured: the settled force over "
+        "penetration is 5.0e6 N/m, tests/test_opensim_export.py). The export now matches Hertz to the pair's law; "
+        "before, to one geometry's k. (Model note, not changed here: the thesis's ADAMS contact is k = 1e4 N/mm for the "
+        "pair, so M1's effective contact is half the thesis's stiffness; its damping equals the thesis's cmax.)",
+        "- **Hertz (OpenSim) vs linear (Drake) is a genuine law difference** (OpenSim has no linear compliant contact): its "
+        "size is the 50 N / 150 N rows and the locked-release row (OpenSim's own 0° equilibrium, where Hertz sits at other "
+        "penetrations).",
+        f"- **Bounded boxes vs unbounded half-spaces: no share in this fall.** Drake's centres of pressure stay within "
+        f"{100 * pu.get('medial', float('nan')):.0f} % (medial) and {100 * pu.get('lateral', float('nan')):.0f} % (lateral) of "
+        "the plateau boxes' half-extents while loaded, so the box edge is never reached and the top face and the "
+        "half-space coincide where contact happens.",
+        (f"- **Joint damping on coordinate rates (OpenSim) vs the angular-velocity vector (Drake)**: the two differ only by "
+         f"d·sin(adduction) times the other rotation's rate; along Drake's fall that is at most {df['flexion_N_m']:.3f} N·m on "
+         f"flexion and {df['internal_rotation_N_m']:.3f} N·m on internal rotation (OpenSim's ExpressionBasedCoordinateForce "
+         "sees one coordinate only, so it cannot carry the cross term). The damping-off row shows how much the damping "
+         "itself (not its form) steadies the comparison." if df else ""),
+        "- **0° hold, locked vs PD**: gone from the comparison — OpenSim now starts the fall from Drake's release state "
+        "(`--release locked` restores the old protocol; its row above).",
+        "- **Integrators**: the Drake 0.5 ms and OpenSim 1e-6 rows.", ""]
     path.write_text("\n".join(lines), encoding="utf-8")
 
 

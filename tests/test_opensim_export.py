@@ -17,7 +17,8 @@ import pytest
 
 from knee_drake.data.anatomy import load_anatomy
 from knee_drake.app.cli import main
-from knee_drake.app.opensim_export import (COORDINATES, export_osim, hunt_crossley_force, hunt_crossley_parameters)
+from knee_drake.app.opensim_export import (COORDINATES, drake_point_contact_pair, export_osim, hunt_crossley_force,
+                                           hunt_crossley_parameters, knee_model_data)
 from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario
 from knee_drake.model.ligament_set import anatomy_bundles
 
@@ -104,6 +105,59 @@ def test_hunt_crossley_mapping_matches_linear_contact_at_reference_load():
     # Stiffer above, softer below the reference load.
     assert hunt_crossley_force(2 * g, 0, p["stiffness"], 0, R) > 2 * F
     assert hunt_crossley_force(0.5 * g, 0, p["stiffness"], 0, R) < 0.5 * F
+
+
+def test_tibia_inertia_is_the_drake_plants(exported):
+    """The exported tibia (mass, COM, inertia about the COM on body axes) is the body Drake simulates.
+    (body.yaml once listed the inertia in the thesis's z-long-axis order: OpenSim's tibia had 0.005334
+    instead of 0.0672 kg m^2 about the flexion axis and fell 4.4 deg ahead.)"""
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from knee_drake.build.knee import knee_sdf
+
+    scenario = load_scenario(SCENARIOS_DIR / "passive_flexion.yaml")
+    anatomy = load_anatomy(scenario.knee.anatomy)
+    plant = MultibodyPlant(0.0)
+    parser = Parser(plant)
+    parser.package_map().PopulateFromFolder(str(anatomy.folder))
+    parser.AddModels(str(knee_sdf(anatomy, scenario.knee)))
+    plant.Finalize()
+    M = plant.GetBodyByName("tibia").default_spatial_inertia()
+    com = M.get_com()
+    I_cm = M.Shift(com).CalcRotationalInertia().CopyToFullMatrix3()
+    (tibia,) = [b for b in _parse(exported).getroot().iter("Body") if b.get("name") == "tibia"]
+    assert float(tibia.find("mass").text) == pytest.approx(M.get_mass(), rel=1e-12)
+    np.testing.assert_allclose([float(v) for v in tibia.find("mass_center").text.split()], com, atol=1e-12)
+    ixx, iyy, izz, ixy, ixz, iyz = (float(v) for v in tibia.find("inertia").text.split())
+    np.testing.assert_allclose([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], I_cm, rtol=1e-9, atol=1e-12)
+    assert izz > 10 * iyy  # the long axis (+y) carries the small moment, not the flexion axis (z)
+
+
+def test_contact_law_is_the_pair_law_drake_applies():
+    """The linear law the Hunt-Crossley contact is matched to is the one Drake applies to the
+    condyle-plateau pair: the settled 0 deg contact force over its penetration (SAP, damping idle
+    at rest) is the exporter's pair stiffness, half of one geometry's 1e7 N/m (stiffnesses in series)."""
+    from knee_drake.build.simulation import build_knee_sim, simulate
+    from knee_drake.experiments.passive_flexion import schedule_for
+
+    assert drake_point_contact_pair(1e7, 1e7, 0.01, 0.01) == pytest.approx((5e6, 1e5))
+    assert drake_point_contact_pair(1e7, 3e7, 0.01, 0.02) == pytest.approx((7.5e6, 2.25e5))
+    scenario = load_scenario(SCENARIOS_DIR / "passive_flexion.yaml")
+    k = knee_model_data(scenario)["linear_contact"]["stiffness_N_per_m"]
+    schedule, _ = schedule_for(scenario.passive_flexion)
+    sim = build_knee_sim(scenario, schedule=schedule)
+    context = sim.diagram.CreateDefaultContext()
+    pc = sim.knee.plant.GetMyMutableContextFromRoot(context)
+    sim.knee.set_jcs(pc)
+    simulate(sim, context, scenario.passive_flexion.settle_time_s, scenario.simulator_config)
+    results = sim.knee.plant.get_contact_results_output_port().Eval(pc)
+    ratios = [np.linalg.norm(results.point_pair_contact_info(i).contact_force())
+              / results.point_pair_contact_info(i).point_pair().depth
+              for i in range(results.num_point_pair_contacts())]
+    assert len(ratios) == 2 and min(abs(np.linalg.norm(results.point_pair_contact_info(i).contact_force()))
+                                    for i in range(2)) > 10.0
+    np.testing.assert_allclose(ratios, k, rtol=0.02)
 
 
 def test_scenario_edits_are_exported(tmp_path):

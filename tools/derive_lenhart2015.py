@@ -479,7 +479,7 @@ def write_body_yaml(path: Path, osim: dict) -> dict:
         "  frame: tibia_proximal_r",
         f"  mass_kg: {THESIS_TIBIA_MASS_KG}",
         "  mass_source: thesis (Akalan) section 3.1, shank mass 4 kg (MISSION.md s. 3)",
-        f"  inertia_kg_m2: {{ixx: {ixx}, iyy: {iyy}, izz: {izz}, ixy: 0.0, ixz: 0.0, iyz: 0.0}}",
+        f"  inertia_kg_m2: {{ixx: {ixx}, iyy: {izz}, izz: {ixx}, ixy: 0.0, ixz: 0.0, iyz: 0.0}}",
         f"  inertia_source: thesis Ixx = Iyy = {ixx}, Izz = {izz} kg m^2 with z along the tibial long axis;",
         f"    the long axis is +y in tibia_proximal_r, so here Ixx = {ixx}, Iyy = {izz}, Izz = {ixx}",
         f"  com_m: {vec(com, 6)}",

@@ -89,6 +89,19 @@ def _sub(parent, tag, text=None, **attrib):
     return e
 
 
+def drake_point_contact_pair(k_a: float, k_b: float, tau_a: float, tau_b: float) -> tuple[float, float]:
+    """The linear Kelvin–Voigt law Drake's SAP applies to a point-contact pair of two geometries
+    with ``point_contact_stiffness`` k_a, k_b (N/m) and ``relaxation_time`` tau_a, tau_b (s): the
+    stiffnesses in series, k = k_a k_b / (k_a + k_b), and the relaxation times summed, tau = tau_a +
+    tau_b, so F = k g + c dg/dt with c = tau k (N·s/m). Returns (k, c). Measured on the spherical
+    knee (tests/test_opensim_export.py): its settled contact force over penetration is this k."""
+    k_a, k_b, tau_a, tau_b = (float(v) for v in (k_a, k_b, tau_a, tau_b))
+    if min(k_a, k_b) <= 0 or min(tau_a, tau_b) < 0:
+        raise KneeDrakeError("drake_point_contact_pair: stiffnesses must be > 0 and relaxation times >= 0")
+    k = k_a * k_b / (k_a + k_b)
+    return k, (tau_a + tau_b) * k
+
+
 def hunt_crossley_parameters(stiffness_N_per_m: float, damping_N_s_per_m: float, radius_m: float,
                              reference_force_N: float = DEFAULT_REFERENCE_FORCE_N) -> dict:
     """OpenSim ``HuntCrossleyForce`` stiffness (Pa-like, per geometry) and dissipation (s/m) that
@@ -146,8 +159,11 @@ def knee_model_data(scenario, reference_force_N: float = DEFAULT_REFERENCE_FORCE
     body = anatomy.body
     contact = anatomy.contact
     law = contact.get("contact_law", {})
-    k = float(law.get("stiffness_N_per_m", 1e7))
-    tau = float(law.get("relaxation_time_s", 0.01))
+    # Both geometries of a pair carry the same point_contact_stiffness / relaxation_time (the SDF is
+    # written from contact.yaml); what Drake applies to the pair is their combination.
+    k_geom = float(law.get("stiffness_N_per_m", 1e7))
+    tau_geom = float(law.get("relaxation_time_s", 0.01))
+    k, c = drake_point_contact_pair(k_geom, k_geom, tau_geom, tau_geom)
     spheres, planes, params = {}, {}, {}
     for side in ("medial", "lateral"):
         cd = contact["condyles"][side]
@@ -157,7 +173,7 @@ def knee_model_data(scenario, reference_force_N: float = DEFAULT_REFERENCE_FORCE
         centre = pl.get("box_centre_mm", pl["point_mm"])
         planes[side] = {"point_m": 1e-3 * np.asarray(centre, float), "normal": np.asarray(pl["normal"], float),
                         "R_TH": _plateau_frame(pl["normal"], pl.get("axis1", [1.0, 0.0, 0.0]))}
-        params[side] = hunt_crossley_parameters(k, tau * k, radius, reference_force_N)
+        params[side] = hunt_crossley_parameters(k, c, radius, reference_force_N)
     tib = body["tibia"]
     fem = body["femur"]
 
@@ -173,7 +189,8 @@ def knee_model_data(scenario, reference_force_N: float = DEFAULT_REFERENCE_FORCE
                       "inertia": inertia(tib)},
             "joint_damping_N_m_s": float(kc.joint_angular_damping_N_m_s),
             "bundles": bundles, "spheres": spheres, "planes": planes, "contact_params": params,
-            "linear_contact": {"stiffness_N_per_m": k, "damping_N_s_per_m": tau * k},
+            "linear_contact": {"stiffness_N_per_m": k, "damping_N_s_per_m": c,
+                               "geometry_stiffness_N_per_m": k_geom, "geometry_relaxation_time_s": tau_geom},
             "reference_point_m": anatomy.reference_point_m}
 
 

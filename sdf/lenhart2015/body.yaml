@@ -6,7 +6,7 @@ tibia:
   frame: tibia_proximal_r
   mass_kg: 4.0
   mass_source: thesis (Akalan) section 3.1, shank mass 4 kg (MISSION.md s. 3)
-  inertia_kg_m2: {ixx: 0.0672, iyy: 0.0672, izz: 0.005334, ixy: 0.0, ixz: 0.0, iyz: 0.0}
+  inertia_kg_m2: {ixx: 0.0672, iyy: 0.005334, izz: 0.0672, ixy: 0.0, ixz: 0.0, iyz: 0.0}
   inertia_source: thesis Ixx = Iyy = 0.0672, Izz = 0.005334 kg m^2 with z along the tibial long axis;
     the long axis is +y in tibia_proximal_r, so here Ixx = 0.0672, Iyy = 0.005334, Izz = 0.0672
   com_m: [0.006000, -0.173133, 0.000000]
