@@ -1,7 +1,7 @@
 """Side-by-side: the same passive-flexion fall in Drake (knee_drake) and in OpenSim 4.x (the model
 written by ``knee-drake export-osim``).
 
-    python benchmarks/opensim_comparison.py [--osim-python /tmp/venv_osim/bin/python] [--scenario passive_flexion]
+    python benchmarks/opensim_comparison.py [--osim-python /tmp/venv_osim/bin/python] [--scenario passive_flexion] [--levers]
 
 OpenSim lives in its own environment (``pip install opensim`` into a separate venv keeps the Drake
 environment clean; the ``knee-drake[opensim]`` extra installs it into the same one). This script runs
@@ -9,13 +9,17 @@ in the Drake environment; the OpenSim half runs in ``--osim-python`` (default: t
 can ``import opensim``, else ``$KNEE_DRAKE_OSIM_PYTHON`` or ``/tmp/venv_osim/bin/python``) as
 ``opensim_comparison.py --osim-child JOB.json``; that half imports only numpy and opensim.
 
-Protocol (both programs): the 0° equilibrium pose is Drake's (phase 1 of the experiment: flexion held
-at 0° for ``settle_time_s``, the other five coordinates free); OpenSim starts from that pose with
-flexion locked for the same settle time, then both release the tibia and integrate the fall for
-``duration_s``. Compared: wall time of the two simulations (Drake: the experiment's two simulate
-phases; OpenSim: Manager.integrate), and the maximum differences of flexion vs time, and of internal
-rotation, adduction and reference-point translation vs flexion over the first fall 0→peak.
-Writes ``benchmarks/opensim_comparison.md`` and ``.json``.
+Protocol: Drake runs the experiment (phase 1: flexion held at 0° by the PD rig for ``settle_time_s``,
+the other five coordinates free; phase 2: the release and the fall for ``duration_s``). OpenSim starts
+the fall from Drake's release state: the six coordinates and their rates (Drake's generalized
+velocities are the joint's angular/translational velocity; converted to coordinate rates) at the end
+of Drake's phase 1 (``--release locked``: the earlier protocol, Drake's pose at rest with flexion
+locked for the settle time in OpenSim, i.e. OpenSim's own 0° equilibrium). Compared: CPU and wall
+time of the fall in both programs (Drake: the experiment's fall phase, best of 3; OpenSim:
+Manager.integrate), and the maximum differences of flexion vs time (whole run and first fall), and of
+internal rotation, adduction and reference-point translation (from the release pose) vs flexion over
+the first fall 0→peak. ``--levers`` adds the cause study (:data:`LEVERS`). Writes
+``benchmarks/opensim_comparison.md`` and ``.json``.
 """
 
 from __future__ import annotations
@@ -123,7 +127,45 @@ def osim_child(job_path: str) -> dict:
 # ---------------------------------------------------------------------------
 
 
-def drake_run(scenario_path: Path, overrides=(), repeats: int = 3) -> dict:
+def _coordinate_rate_damper(d_N_m_s: float):
+    """For the cause study only: ``extra_systems`` hook adding OpenSim's form of the joint damping to
+    Drake (−d·q̇ on each of the three JCS angles, applied as the power-equivalent generalized force
+    τ = −d Nᵀ N w on the joint's angular velocity w, N = ∂(angle rates)/∂w), so that Drake with
+    its own angular damping off runs the exported model's damping. A Python callback per step."""
+    from pydrake.systems.framework import BasicVector, LeafSystem
+
+    def hook(builder, knee):
+        plant = knee.plant
+        nq, nv, v0 = plant.num_positions(), plant.num_velocities(), knee.v_start
+        scratch = plant.CreateDefaultContext()
+
+        class Damper(LeafSystem):
+            def __init__(self):
+                super().__init__()
+                self.DeclareVectorInputPort("state", nq + nv)
+                self.DeclareVectorOutputPort("generalized_force", nv, self._calc)
+
+            def _calc(self, context, output):
+                x = self.get_input_port().Eval(context)
+                plant.SetPositions(scratch, x[:nq])
+                N = np.column_stack([plant.MapVelocityToQDot(scratch, np.eye(nv)[:, v0 + i])[knee.q_start:knee.q_start + 3]
+                                     for i in range(3)])  # angle rates per unit angular velocity
+                tau = np.zeros(nv)
+                tau[v0:v0 + 3] = -d_N_m_s * N.T @ (N @ x[nq + v0:nq + v0 + 3])
+                output.SetFromVector(tau)
+
+        damper = builder.AddSystem(Damper())
+        builder.Connect(plant.get_state_output_port(), damper.get_input_port())
+        knee.connect_generalized_force(builder, damper.get_output_port())
+        return {}
+
+    return hook
+
+
+def drake_run(scenario_path: Path, overrides=(), repeats: int = 3, coordinate_damping_N_m_s: float | None = None) -> dict:
+    """The Drake half: the experiment ``repeats`` times (timing), then phase 1 alone for the release
+    state. ``coordinate_damping_N_m_s`` (cause study): the joint damping in OpenSim's form instead
+    of Drake's (:func:`_coordinate_rate_damper`; Drake's own angular damping is set to 0)."""
     import warnings
 
     warnings.filterwarnings("ignore")
@@ -137,6 +179,23 @@ def drake_run(scenario_path: Path, overrides=(), repeats: int = 3) -> dict:
 
     scenario = load_scenario(scenario_path, overrides)
     scenario.output.plots = False
+    import knee_drake.experiments.passive_flexion as pf
+
+    original_build = simulation.build_knee_sim
+    build = original_build
+    if coordinate_damping_N_m_s is not None:
+        scenario.knee.joint_angular_damping_N_m_s = 0.0
+        hook = _coordinate_rate_damper(coordinate_damping_N_m_s)
+
+        def build(*a, extra_systems=None, **k):
+            def both(builder, knee):
+                logs = extra_systems(builder, knee) if extra_systems is not None else {}
+                hook(builder, knee)
+                return logs
+
+            return original_build(*a, extra_systems=both, **k)
+
+        pf.build_knee_sim = build
     if scenario.passive_flexion.mode != "gravity":
         raise SystemExit("opensim_comparison: needs a gravity-mode passive_flexion scenario")
     # Wall time of the stepping itself (the two simulate phases), best of 3.
@@ -148,8 +207,6 @@ def drake_run(scenario_path: Path, overrides=(), repeats: int = 3) -> dict:
         out = original(*a, **k)
         calls.append((time.perf_counter() - t, time.process_time() - c))
         return out
-
-    import knee_drake.experiments.passive_flexion as pf
 
     pf.simulate = timed
     best, result = None, None
@@ -165,9 +222,10 @@ def drake_run(scenario_path: Path, overrides=(), repeats: int = 3) -> dict:
         best_cpu = min(best_cpu, sum(c[1] for c in calls))
         fall_wall, fall_cpu = min(fall_wall, calls[-1][0]), min(fall_cpu, calls[-1][1])
     pf.simulate = original
+    pf.build_knee_sim = original_build
     # The 0° equilibrium pose (phase 1 alone).
     schedule, _ = schedule_for(scenario.passive_flexion)
-    sim = simulation.build_knee_sim(scenario, schedule=schedule)
+    sim = build(scenario, schedule=schedule)
     context = sim.diagram.CreateDefaultContext()
     pc = sim.knee.plant.GetMyMutableContextFromRoot(context)
     sim.knee.set_jcs(pc)
@@ -329,6 +387,8 @@ LEVERS = [
     {"label": "OpenSim accuracy 1e-6 (1e-4)", "accuracy": 1e-6},
     {"label": "Hertz matched to the linear law at 50 N per condyle (100 N)", "reference_force_N": 50.0},
     {"label": "Hertz matched to the linear law at 150 N per condyle (100 N)", "reference_force_N": 150.0},
+    {"label": "Drake's joint damping in OpenSim's form (−d·q̇ per angle, a Python damper; its angular damping off)",
+     "drake_damping": "coordinate_rates"},
     {"label": "joint damping off on both sides (2 N·m·s)",
      "overrides": ["knee.joint_angular_damping_N_m_s=0", "health.max_strain=10", "health.energy_growth_J=null"]},
 ]
@@ -381,14 +441,17 @@ def plateau_use(scenario, dt: dict) -> dict:
 
 def run_pair(path: Path, osim_python: str, out: Path, integrator: str, accuracy: float, release: str = "state",
              overrides=(), osim_edit=(), reference_force_N: float | None = None, origin: str = "release",
-             repeats: int = 3) -> dict:
+             repeats: int = 3, drake_damping: str = "angular_velocity") -> dict:
     """One Drake run and one OpenSim run of the same fall; the OpenSim result, both tables, the
     agreement and the Drake run."""
     from knee_drake.app.opensim_export import DEFAULT_REFERENCE_FORCE_N, export_osim, knee_model_data
 
     F_ref = DEFAULT_REFERENCE_FORCE_N if reference_force_N is None else reference_force_N
-    d = drake_run(path, overrides, repeats=repeats)
-    scenario = d["scenario"]
+    from knee_drake.app.scenarios import load_scenario
+
+    scenario = load_scenario(path, overrides)  # the exported model (the Drake run may change its damping)
+    d = drake_run(path, overrides, repeats=repeats,
+                  coordinate_damping_N_m_s=scenario.knee.joint_angular_damping_N_m_s if drake_damping == "coordinate_rates" else None)
     source = str(path.relative_to(REPO) if path.is_relative_to(REPO) else path)
     osim_file = out / "opensim_comparison_knee.osim"
     export_osim(scenario, osim_file, source=source, reference_force_N=F_ref)
@@ -471,8 +534,10 @@ def main(argv=None) -> int:
             print(f"[opensim] lever: {lever['label']} ...", file=sys.stderr, flush=True)
             r = run_pair(path, osim_python, out, args.integrator, lever.get("accuracy", args.accuracy),
                          lever.get("release", args.release), lever.get("overrides", ()), lever.get("osim_edit", ()),
-                         lever.get("reference_force_N"), lever.get("origin", "release"), repeats=1)
-            res["levers"].append({**lever, "max_diff": r["max_diff"]})
+                         lever.get("reference_force_N"), lever.get("origin", "release"), repeats=1,
+                         drake_damping=lever.get("drake_damping", "angular_velocity"))
+            res["levers"].append({**lever, "max_diff": r["max_diff"], "opensim_fall_cpu_s": r["o"]["cpu_s"],
+                                  "drake_fall_cpu_s": r["d"]["fall_cpu_s"]})
     (out / "opensim_comparison.json").write_text(json.dumps(res, indent=2))
     write_markdown(res, out / "opensim_comparison.md")
     print(json.dumps({k: res[k] for k in ("wall_ratio_opensim_over_drake", "cpu_ratio_opensim_over_drake", "max_diff")}, indent=1), file=sys.stderr)
@@ -532,18 +597,26 @@ def write_markdown(r: dict, path: Path) -> None:
         lines += [
             "## Why flexion vs time differed by 4.4° (cause study, `--levers`)", "",
             "Each row changes one thing of the comparison above (first row: all four mismatches of the comparison as "
-            "published at ae67aa6 together) and is one Drake + one OpenSim run; Δ = row − the comparison above.", "",
-            "| lever | flexion vs time (deg) | Δ | IR vs flexion (deg) | adduction (deg) | translation (mm) |",
-            "|---|---:|---:|---:|---:|---:|",
-            f"| **the comparison above** | {m['flexion_vs_time_deg']:.2f} | — | {m['internal_rotation_deg']:.2f} | "
-            f"{m['adduction_deg']:.2f} | {m['translation_mm']:.2f} |"]
+            "published at ae67aa6 together) and is one Drake + one OpenSim run; Δ = the row's flexion-vs-time "
+            "difference − the comparison's. Flexion vs time over the whole run and over the first fall (release → "
+            "Drake's first peak); the other three over the first fall vs flexion. CPU: the fall, one run each "
+            "(machine shared, see the speed section).", "",
+            "| lever | flexion vs time (deg) | Δ | first fall (deg) | IR vs flexion (deg) | adduction (deg) | "
+            "translation (mm) | OpenSim / Drake CPU (s) |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|",
+            f"| **the comparison above** | {m['flexion_vs_time_deg']:.2f} | — | {m['flexion_vs_time_first_fall_deg']:.2f} | "
+            f"{m['internal_rotation_deg']:.2f} | {m['adduction_deg']:.2f} | {m['translation_mm']:.2f} | "
+            f"{r['opensim_fall_cpu_s']:.2f} / {r['drake_fall_cpu_s']:.2f} |"]
         for lv in r["levers"]:
             x = lv["max_diff"]
             lines.append(f"| {lv['label']} | {x['flexion_vs_time_deg']:.2f} | {x['flexion_vs_time_deg'] - m['flexion_vs_time_deg']:+.2f} | "
-                         f"{x['internal_rotation_deg']:.2f} | {x['adduction_deg']:.2f} | {x['translation_mm']:.2f} |")
+                         f"{x['flexion_vs_time_first_fall_deg']:.2f} | {x['internal_rotation_deg']:.2f} | {x['adduction_deg']:.2f} | "
+                         f"{x['translation_mm']:.2f} | {lv.get('opensim_fall_cpu_s', float('nan')):.2f} / "
+                         f"{lv.get('drake_fall_cpu_s', float('nan')):.2f} |")
         lines.append("")
     pu = r.get("plateau_use", {})
     df = r.get("damping_form_N_m")
+    form = next((lv["max_diff"] for lv in r.get("levers", []) if lv.get("drake_damping") == "coordinate_rates"), None)
     lines += [
         "## Findings", "",
         "- **The cause was the export's tibia inertia.** `sdf/lenhart2015/body.yaml` listed the thesis's tibia inertia in the "
@@ -557,18 +630,24 @@ def write_markdown(r: dict, path: Path) -> None:
         "penetration is 5.0e6 N/m, tests/test_opensim_export.py). The export now matches Hertz to the pair's law; "
         "before, to one geometry's k. (Model note, not changed here: the thesis's ADAMS contact is k = 1e4 N/mm for the "
         "pair, so M1's effective contact is half the thesis's stiffness; its damping equals the thesis's cmax.)",
-        "- **Hertz (OpenSim) vs linear (Drake) is a genuine law difference** (OpenSim has no linear compliant contact): its "
-        "size is the 50 N / 150 N rows and the locked-release row (OpenSim's own 0° equilibrium, where Hertz sits at other "
-        "penetrations).",
+        "- **Hertz (OpenSim) vs linear (Drake) is a genuine law difference** (OpenSim has no linear compliant contact; "
+        "sphere–plane Hunt–Crossley is the nearest): matched at 50, 100 or 150 N per condyle it moves the agreement by "
+        "hundredths of a degree (rows above); its visible share is the locked-release row, where OpenSim settles to its "
+        "own 0° equilibrium (Hertz at other penetrations, the tibia a few tenths of a degree elsewhere in rotation).",
         f"- **Bounded boxes vs unbounded half-spaces: no share in this fall.** Drake's centres of pressure stay within "
         f"{100 * pu.get('medial', float('nan')):.0f} % (medial) and {100 * pu.get('lateral', float('nan')):.0f} % (lateral) of "
         "the plateau boxes' half-extents while loaded, so the box edge is never reached and the top face and the "
         "half-space coincide where contact happens.",
-        (f"- **Joint damping on coordinate rates (OpenSim) vs the angular-velocity vector (Drake)**: the two differ only by "
-         f"d·sin(adduction) times the other rotation's rate; along Drake's fall that is at most {df['flexion_N_m']:.3f} N·m on "
-         f"flexion and {df['internal_rotation_N_m']:.3f} N·m on internal rotation (OpenSim's ExpressionBasedCoordinateForce "
-         "sees one coordinate only, so it cannot carry the cross term). The damping-off row shows how much the damping "
-         "itself (not its form) steadies the comparison." if df else ""),
+        (f"- **Joint damping on coordinate rates (OpenSim) vs the angular-velocity vector (Drake): the residual.** The "
+         f"two differ only by d·sin(adduction) times the other rotation's rate; along Drake's fall that is at most "
+         f"{df['flexion_N_m']:.3f} N·m on flexion and {df['internal_rotation_N_m']:.3f} N·m on internal rotation (at the "
+         "knee's ~0.12 N·m/° rotational stiffness, about a degree). OpenSim cannot carry the cross term: an "
+         "`ExpressionBasedCoordinateForce` sees one coordinate, and a `BushingForce`'s damping acts on its own X–Y–Z "
+         "angle rates (checked: neither gives −d·ω). Run the other way round — Drake with OpenSim's form (a Python "
+         "damper, cause study only) — the two programs agree to "
+         + (f"{form['flexion_vs_time_deg']:.2f}° flexion vs time, {form['internal_rotation_deg']:.2f}° internal "
+            f"rotation, {form['adduction_deg']:.2f}° adduction and {form['translation_mm']:.2f} mm" if form else "(run --levers)")
+         + ": what is left then is the Hertz-vs-linear law and the time steps." if df else ""),
         "- **0° hold, locked vs PD**: gone from the comparison — OpenSim now starts the fall from Drake's release state "
         "(`--release locked` restores the old protocol; its row above).",
         "- **Integrators**: the Drake 0.5 ms and OpenSim 1e-6 rows.", ""]

@@ -8,7 +8,7 @@ What maps to what (SI throughout, both programs):
 
 - **Bodies.** ``femur`` (frame = Lenhart ``femur_distal_r``) welded to ground in the supine pose;
   ``tibia`` (frame = ``tibia_proximal_r``), mass, COM and inertia (about the COM, body axes) from
-  ``sdf/<anatomy>/body.yaml``. +x anterior, +y superior, +z lateral in both.
+  ``sdf/<anatomy>/body.yaml``, which lists the SDF's values (tested against the Drake plant). +x anterior, +y superior, +z lateral in both.
 - **Gravity.** OpenSim's ground is y-up (gravity (0, −g, 0)). The weld rotates the femur by +90°
   about ground z (femur +x anterior → ground +y up, femur +y superior → ground −x, femur +z lateral
   → ground +z), so gravity points along the femur's posterior axis, as in Drake (where femur +x →
@@ -24,9 +24,12 @@ What maps to what (SI throughout, both programs):
   superior, lateral, m); Drake's joint stores the same vector in its joint frame
   (``KneeModel.set_jcs`` converts).
 - **Joint damping.** Drake's ``joint_angular_damping_N_m_s`` damps the joint's angular velocity
-  vector; here an ``ExpressionBasedCoordinateForce`` ``-d*qdot`` on each rotational coordinate
-  (the same for flexion; for the other two angles the coordinate rates differ from the
-  angular-velocity components by O(angle)).
+  vector (−d·ω, i.e. −d JᵀJ q̇ on the angles); here an ``ExpressionBasedCoordinateForce``
+  ``-d*qdot`` on each rotational coordinate. JᵀJ − I has only the flexion–internal entry
+  −sin(adduction), so the two differ by d·sin(adduction)·(the other angle's rate): ~0.2 N·m on
+  internal rotation in the passive-flexion fall, about 1° of internal rotation. OpenSim's coordinate
+  forces see one coordinate and a ``BushingForce`` damps its own X–Y–Z angle rates, so the cross
+  term is not exported (benchmarks/opensim_comparison.md measures its share).
 - **Ligaments.** Every bundle of the scenario (after its condition and surgical edits) as a
   ``Blankevoort1991Ligament``: ``slack_length`` = L0, ``linear_stiffness`` = K2·L0 (N per unit
   strain), ``transition_strain`` = 2ε1 (0.06). OpenSim's toe region is k ε²/(2 ε_t) = K1 (L−L0)²
@@ -42,8 +45,11 @@ What maps to what (SI throughout, both programs):
   touching both condyles) is avoided by one ``HuntCrossleyForce`` per compartment listing only
   that compartment's sphere and half-space: Simbody computes a force only for pairs whose two
   geometries both have parameters in that force.
-- **Contact law.** Ours (thesis ADAMS IMPACT, Drake point contact) is linear: F = k g + c ġ with
-  k = 1e7 N/m and c = τ k (τ = SAP relaxation time 0.01 s). OpenSim/Simbody Hunt–Crossley is
+- **Contact law.** Ours (thesis ADAMS IMPACT, Drake point contact) is linear: F = k g + c ġ. Each
+  geometry carries k = 1e7 N/m and τ = 0.01 s (contact.yaml); Drake applies to the pair the two
+  stiffnesses in series and the summed relaxation times (:func:`drake_point_contact_pair`), so the
+  law matched here is k = 5e6 N/m, c = τ k = 0.02 s · 5e6 N/m = 1e5 N·s/m (measured: the settled
+  contact force over penetration, tests/test_opensim_export.py). OpenSim/Simbody Hunt–Crossley is
   Hertzian: with the same ``stiffness`` E on both geometries Simbody combines them to
   E_c = E/2^(3/2) and F = (4/3) E_c √R g^1.5 (1 + 1.5 c_HC ġ) (R = sphere radius against a plane).
   The two laws cannot match at every load; we match force and stiffness magnitude at a reference

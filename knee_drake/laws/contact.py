@@ -7,6 +7,11 @@ tau_d). Beyond dmax the ADAMS damping is the constant cmax, so the equivalent is
 ``tau_d = cmax / k = 1e5 N·s/m / 1e7 N/m = 0.01 s``. (Below 1 mm of penetration ADAMS ramps the
 damping up from zero; SAP's is constant. At the ~0.01–0.03 mm penetrations of these loads the
 damping force is negligible either way.)
+
+Measured (tests/test_opensim_export.py): both geometries of a pair carry these k and tau_d, and Drake
+combines a pair's stiffnesses in series and sums its relaxation times, so the condyle–plateau pair of
+the spherical knee acts with k/2 = 5e6 N/m and c = (2 tau_d)(k/2) = 1e5 N·s/m: the thesis's damping,
+half its stiffness (not changed here; benchmarks/opensim_comparison.md).
 """
 
 from __future__ import annotations
