@@ -441,9 +441,10 @@ def plateau_use(scenario, dt: dict) -> dict:
 
 def run_pair(path: Path, osim_python: str, out: Path, integrator: str, accuracy: float, release: str = "state",
              overrides=(), osim_edit=(), reference_force_N: float | None = None, origin: str = "release",
-             repeats: int = 3, drake_damping: str = "angular_velocity") -> dict:
+             repeats: int = 3, drake_damping: str = "angular_velocity", lever: bool = False) -> dict:
     """One Drake run and one OpenSim run of the same fall; the OpenSim result, both tables, the
-    agreement and the Drake run."""
+    agreement and the Drake run. The model is exported to ``out/opensim_comparison_knee.osim``, or
+    for a ``lever`` run (cause study) to a scratch file removed afterwards."""
     from knee_drake.app.opensim_export import DEFAULT_REFERENCE_FORCE_N, export_osim, knee_model_data
 
     F_ref = DEFAULT_REFERENCE_FORCE_N if reference_force_N is None else reference_force_N
@@ -453,12 +454,11 @@ def run_pair(path: Path, osim_python: str, out: Path, integrator: str, accuracy:
     d = drake_run(path, overrides, repeats=repeats,
                   coordinate_damping_N_m_s=scenario.knee.joint_angular_damping_N_m_s if drake_damping == "coordinate_rates" else None)
     source = str(path.relative_to(REPO) if path.is_relative_to(REPO) else path)
-    osim_file = out / "opensim_comparison_knee.osim"
+    osim_file = out / (".opensim_lever.osim" if lever else "opensim_comparison_knee.osim")
     export_osim(scenario, osim_file, source=source, reference_force_N=F_ref)
     if osim_edit:
-        osim_file = out / ".opensim_lever.osim"
         data = knee_model_data(scenario, F_ref)
-        text = (out / "opensim_comparison_knee.osim").read_text(encoding="utf-8")
+        text = osim_file.read_text(encoding="utf-8")
         for name in osim_edit:
             edited = OSIM_EDITS[name](text, data)
             if edited == text:
@@ -466,7 +466,7 @@ def run_pair(path: Path, osim_python: str, out: Path, integrator: str, accuracy:
             text = edited
         osim_file.write_text(text, encoding="utf-8")
     o, child_total = run_osim(osim_job(scenario, d, osim_file, integrator, accuracy, release), osim_python, out)
-    if osim_edit:
+    if lever:
         osim_file.unlink(missing_ok=True)
     o_tab = osim_table(o, scenario.passive_flexion.settle_time_s, d["reference_point_m"], origin)
     return {"d": d, "o": o, "o_tab": o_tab, "child_total": child_total, "source": source,
@@ -535,7 +535,7 @@ def main(argv=None) -> int:
             r = run_pair(path, osim_python, out, args.integrator, lever.get("accuracy", args.accuracy),
                          lever.get("release", args.release), lever.get("overrides", ()), lever.get("osim_edit", ()),
                          lever.get("reference_force_N"), lever.get("origin", "release"), repeats=1,
-                         drake_damping=lever.get("drake_damping", "angular_velocity"))
+                         drake_damping=lever.get("drake_damping", "angular_velocity"), lever=True)
             res["levers"].append({**lever, "max_diff": r["max_diff"], "opensim_fall_cpu_s": r["o"]["cpu_s"],
                                   "drake_fall_cpu_s": r["d"]["fall_cpu_s"]})
     (out / "opensim_comparison.json").write_text(json.dumps(res, indent=2))
