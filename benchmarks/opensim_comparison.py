@@ -512,7 +512,8 @@ def main(argv=None) -> int:
         "opensim_version": o["opensim_version"], "opensim_integrator": f"{args.integrator}, accuracy {args.accuracy:g}",
         "drake_time_step_s": d["time_step_s"], "simulated_fall_s": fall,
         "drake_fall_wall_s": d["fall_wall_s"], "drake_fall_cpu_s": d["fall_cpu_s"],
-        "drake_simulate_wall_s": d["simulate_wall_s"], "drake_experiment_wall_s": d["experiment_wall_s"],
+        "drake_simulate_wall_s": d["simulate_wall_s"], "drake_simulate_cpu_s": d["simulate_cpu_s"],
+        "drake_experiment_wall_s": d["experiment_wall_s"], "load_average_1min": os.getloadavg()[0],
         "opensim_fall_wall_s": o["wall_s"], "opensim_fall_cpu_s": o["cpu_s"], "opensim_process_wall_s": run["child_total"],
         "wall_ratio_opensim_over_drake": o["wall_s"] / d["fall_wall_s"],
         "cpu_ratio_opensim_over_drake": o["cpu_s"] / d["fall_cpu_s"],
@@ -580,7 +581,9 @@ def write_markdown(r: dict, path: Path) -> None:
         f"| Drake (knee_drake, the experiment's fall phase, best of 3) | {r['simulated_fall_s']:.2f} | {r['drake_fall_wall_s']:.3f} | {r['drake_fall_cpu_s']:.3f} | {r['drake_rtf']:.2f} |",
         f"| OpenSim (Manager.integrate, one run) | {r['simulated_fall_s']:.2f} | {r['opensim_fall_wall_s']:.2f} | {r['opensim_fall_cpu_s']:.2f} | {r['opensim_rtf']:.2f} |",
         "", f"OpenSim / Drake wall-time ratio **{r['wall_ratio_opensim_over_drake']:.1f}**; process CPU time ratio "
-        f"(the machine is shared: the stable one) **{r['cpu_ratio_opensim_over_drake']:.1f}**.", "",
+        f"(the machine is shared: the stable one) **{r['cpu_ratio_opensim_over_drake']:.1f}**"
+        + (f", measured at a 1-minute load average of {r['load_average_1min']:.1f} on this machine's cores"
+           if "load_average_1min" in r else "") + ".", "",
         "## Agreement", "",
         "| quantity | max |OpenSim − Drake| |", "|---|---:|",
         f"| flexion vs time, whole run (deg) | {m['flexion_vs_time_deg']:.2f} (at {m['flexion_vs_time_at_s']:.2f} s) |",
