@@ -132,7 +132,7 @@ def _coordinate_rate_damper(d_N_m_s: float):
     Drake (−d·q̇ on each of the three JCS angles, applied as the power-equivalent generalized force
     τ = −d Nᵀ N w on the joint's angular velocity w, N = ∂(angle rates)/∂w), so that Drake with
     its own angular damping off runs the exported model's damping. A Python callback per step."""
-    from pydrake.systems.framework import BasicVector, LeafSystem
+    from pydrake.systems.framework import LeafSystem
 
     def hook(builder, knee):
         plant = knee.plant
