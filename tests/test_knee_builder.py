@@ -175,7 +175,7 @@ def test_body_and_force_parts_are_hooks(monkeypatch):
     assert knee.spare_force_inputs[0].get_index() == n_own  # the spare inputs follow the parts' ports
 
 
-def test_validation_accepts_the_patella_rejects_menisci_in_the_gait_detailed_knee():
+def test_validation_accepts_the_patella_and_menisci_in_the_gait_detailed_knee():
     s = load_scenario(SCENARIOS_DIR / "gait_acl.yaml", ["gait.right_knee=detailed", "knee.patella=true"])
     validate_scenario(s)  # the patella is carried by the full body now
     s = load_scenario(SCENARIOS_DIR / "gait_muscles.yaml", ["knee.patella=false"])
@@ -186,5 +186,7 @@ def test_validation_accepts_the_patella_rejects_menisci_in_the_gait_detailed_kne
         validate_scenario(s)
     s = load_scenario(SCENARIOS_DIR / "gait_acl.yaml", ["gait.right_knee=detailed", "knee.articular=mesh",
                                                         "knee.menisci=true"])
-    with pytest.raises(KneeDrakeError, match="knee.menisci: the menisci are not supported in the full body"):
+    validate_scenario(s)  # the full body carries the menisci (tests/test_fullbody_menisci.py)
+    s = load_scenario(SCENARIOS_DIR / "gait_muscles.yaml", ["knee.menisci=true"])  # the spherical knee
+    with pytest.raises(KneeDrakeError, match="knee.menisci: the menisci need a hydroelastic knee"):
         validate_scenario(s)

@@ -153,9 +153,6 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     if right_knee is not None:
         from pydrake.math import RigidTransform
 
-        if right_knee.menisci:
-            raise KneeDrakeError("knee.menisci: the menisci are not supported in the full body yet (untested "
-                                 "there; the meniscus monitor is the knee-alone simulation's); set knee.menisci: false")
         joint = plant.GetJointByName("knee_angle_r", model)
         for i in range(plant.num_actuators()):
             act = plant.get_joint_actuator(JointActuatorIndex(i))

@@ -13,6 +13,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
 from knee_drake.systems.contact import COMPARTMENTS, PER_COMPARTMENT
+from knee_drake.systems.menisci import meniscus_failure
 from knee_drake.errors import SimulationFailed
 from knee_drake.model.kinematics import IDX_FLEXION, reference_point_translation
 from knee_drake.build.knee import KneeModel, add_knee
@@ -303,30 +304,9 @@ def _health_monitor(sim: KneeSim, limits: HealthLimits, t_offset: float = 0.0, p
 
 
 def meniscus_check(menisci, q, v, limits: HealthLimits, t: float) -> str | None:
-    """Monitor 'meniscus': the message when a meniscus has left its compartment (centre more than
-    ``limits.max_meniscus_displacement_m`` from its settled position on the tibia) or flies off
-    (centre speed relative to the tibia above ``limits.max_meniscus_speed_m_per_s``), else None.
-    ``q``, ``v``: the plant's positions and velocities (SI)."""
-    from pydrake.math import RollPitchYaw
-
-    for side, joint in menisci.joints.items():
-        qs = q[joint.position_start():joint.position_start() + 6]  # rpy, translation (tibia frame)
-        vs = v[joint.velocity_start():joint.velocity_start() + 6]  # w, v of the frame origin (tibia frame)
-        com = menisci.data.menisci[side].com_m
-        if not np.all(np.isfinite(qs)) or not np.all(np.isfinite(vs)):
-            return f"monitor 'meniscus': {side} meniscus state is not finite at t = {t:.4f} s"
-        c = RollPitchYaw(qs[:3]).ToRotationMatrix().matrix() @ com + qs[3:]
-        ini = menisci.initial[side]
-        d = float(np.linalg.norm(c - menisci.centre_in_tibia(side, ini["rpy_rad"], ini["translation_m"])))
-        if d > limits.max_meniscus_displacement_m:
-            return (f"monitor 'meniscus': {side} meniscus squeezed out of its compartment: its centre moved "
-                    f"{1e3 * d:.3g} mm from its settled position on the tibia at t = {t:.4f} s "
-                    f"(limit {1e3 * limits.max_meniscus_displacement_m:.3g} mm)")
-        speed = float(np.linalg.norm(vs[3:] + np.cross(vs[:3], c - qs[3:])))
-        if speed > limits.max_meniscus_speed_m_per_s:
-            return (f"monitor 'meniscus': {side} meniscus flying off: its centre moves at {speed:.3g} m/s "
-                    f"relative to the tibia at t = {t:.4f} s (limit {limits.max_meniscus_speed_m_per_s:.3g} m/s)")
-    return None
+    """Monitor 'meniscus' with the scenario's limits
+    (:func:`knee_drake.systems.menisci.meniscus_failure`, shared with the full body's gait monitor)."""
+    return meniscus_failure(menisci, q, v, limits.max_meniscus_displacement_m, limits.max_meniscus_speed_m_per_s, t)
 
 
 def simulate(sim: KneeSim, context, duration_s: float, simulator_config, progress=None,

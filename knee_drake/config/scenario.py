@@ -143,9 +143,6 @@ def schema_problems(scenario: Scenario) -> Problems:
     if s.experiment == "gait" and s.gait.knee_drive == "muscles" and not s.knee.patella:
         p.bad("knee.patella", "gait.knee_drive: muscles needs the patella (the quadriceps end on it); "
                               "set knee.patella: true")
-    if s.experiment == "gait" and s.gait.right_knee == "detailed" and s.knee.menisci is True:
-        p.bad("knee.menisci", "the menisci are not supported in the full body yet (gait.right_knee: detailed); "
-                              "set knee.menisci: false")
     validate_constraint(s.constraint, p)
     validate_comparison(s.comparison, p)
     validate_output(s.output, p)

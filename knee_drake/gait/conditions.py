@@ -179,7 +179,8 @@ def run_conditions(scenario, progress=None):
             leg = ("hip_flexion_r", "hip_adduction_r", "hip_rotation_r", "knee_flexion_r", "ankle_angle_r",
                    "subtalar_angle_r", "mtp_angle_r")
             keep = keep + tuple(k for k in tables[first]
-                                if k.startswith(("muscle_", "activation_", "passive_", "tibia_axial_", "pelvis_marker_", "force_")
+                                if k.startswith(("muscle_", "activation_", "passive_", "tibia_axial_", "pelvis_marker_", "force_",
+                                                   "meniscus_", "contact_meniscus_", "meniscal_share_")
                                                 + leg)
                                 or k in ("patellar_tendon_N", "contact_patellofemoral_N", "patellar_tendon_axial_cos",
                                          "knee_angle_r_torque_N_m", "knee_angle_r_deg", "knee_angle_r_ref_deg"))

@@ -85,6 +85,7 @@ class DetailedKnee:
         self.logs["torque"] = LogVectorOutput(self.servo.get_output_port(1), builder, period_s)
         self.logs["force"] = LogVectorOutput(fb.knee.ligaments.GetOutputPort("force"), builder, period_s)
         self.logs["contact"] = LogVectorOutput(fb.knee.contact_reporter.get_output_port(), builder, period_s)
+        log_menisci(builder, fb, self.logs, period_s)
 
     def spare_force_inputs(self, fb):
         """The knee's force inputs left for an instrument."""
@@ -104,6 +105,34 @@ class DetailedKnee:
 
     def target_model(self):
         return target_model(self.scenario)
+
+
+def log_menisci(builder, fb, logs: dict, period_s: float) -> None:
+    """``knee.menisci``: a logger of the meniscus contact reporter (``logs["meniscus_contact"]``)."""
+    if getattr(fb.knee, "meniscus_reporter", None) is not None:
+        logs["meniscus_contact"] = LogVectorOutput(fb.knee.meniscus_reporter.get_output_port(), builder, period_s)
+
+
+def meniscus_results(fb, X, table, knee_logs, context) -> dict | None:
+    """``knee.menisci``: the meniscus columns of the knee alone
+    (:func:`knee_drake.build.simulation.meniscus_columns`: contact N, share, centre displacement
+    from the settled pose in the tibia frame mm) into ``table``; summary of their extremes."""
+    if "meniscus_contact" not in knee_logs:
+        return None
+    from knee_drake.build.simulation import meniscus_columns
+    from knee_drake.model.menisci import MENISCI
+
+    logs = {"meniscus_contact": knee_logs["meniscus_contact"].FindLog(context).data().T,
+            "contact": knee_logs["contact"].FindLog(context).data().T, "state": X}
+    cols = meniscus_columns(fb.knee, logs)
+    table.update(cols)
+    out = {}
+    for side in MENISCI:
+        d = np.sqrt(sum(cols[f"meniscus_{side}_{ax}_mm"] ** 2 for ax in ("anterior", "proximal", "lateral")))
+        out[side] = {"max_displacement_mm": float(np.max(d)),
+                     "max_femur_meniscus_N": float(np.max(cols[f"contact_meniscus_{side}_femur_N"])),
+                     "max_meniscus_tibia_N": float(np.max(cols[f"contact_meniscus_{side}_tibia_N"]))}
+    return out
 
 
 def knee_results(fb, X, times, table, knee_logs, context, ligament_set: str = "bundles12"):
@@ -161,7 +190,8 @@ def knee_results(fb, X, times, table, knee_logs, context, ligament_set: str = "b
               "ant_translation_mm": float(np.mean(1e3 * trans[sl, 0])),
               "internal_rotation_deg": float(np.mean(np.degrees(ang[sl, 2]))),
               "flexion_deg": float(np.mean(np.degrees(ang[sl, 0])))}
-    return {"terminal_swing": ts,
+    menisci = meniscus_results(fb, X, table, knee_logs, context)
+    return {"terminal_swing": ts, **({"menisci": menisci} if menisci else {}),
             "internal_rotation_range_deg": [float(np.degrees(ang[:, 2].min())), float(np.degrees(ang[:, 2].max()))],
             "adduction_range_deg": [float(np.degrees(ang[:, 1].min())), float(np.degrees(ang[:, 1].max()))],
             "ref_anterior_range_mm": [float(1e3 * trans[:, 0].min()), float(1e3 * trans[:, 0].max())],

@@ -28,7 +28,7 @@ from knee_drake.gait.recording import continuation_for
 from knee_drake.build.knee import pt_slack_scale
 from knee_drake.model.patellofemoral import place_patella_for_knee
 from knee_drake.errors import KneeDrakeError
-from knee_drake.gait.detailed_knee import DetailedKnee, add_detailed_body, knee_results
+from knee_drake.gait.detailed_knee import DetailedKnee, add_detailed_body, knee_results, log_menisci
 from knee_drake.model.lenhart_leg import LenhartLeg
 from knee_drake.model.muscle_mapping import mapped_leg_data
 from knee_drake.model.muscle_paths import MusclePathSet
@@ -163,6 +163,7 @@ class MuscleKnee(DetailedKnee):
         self.logs["force"] = LogVectorOutput(fb.knee.ligaments.GetOutputPort("force"), builder, period_s)
         self.logs["contact"] = LogVectorOutput(fb.knee.contact_reporter.get_output_port(), builder, period_s)
         self.logs["tendons"] = LogVectorOutput(fb.knee.tendons.GetOutputPort("force"), builder, period_s)
+        log_menisci(builder, fb, self.logs, period_s)
 
     def spare_force_inputs(self, fb):
         return fb.knee.spare_force_inputs[MUSCLE_FORCE_INPUTS:]

@@ -11,7 +11,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from knee_drake.build.fullbody import add_full_body
 from knee_drake.experiments.result import ExperimentResult
-from knee_drake.gait.detailed_knee import add_detailed_body, add_standing_knee_systems
+from knee_drake.gait.detailed_knee import add_detailed_body, add_standing_knee_systems, log_menisci, meniscus_results
 from knee_drake.gait.figures import standing_detailed_figure, standing_figures
 from knee_drake.gait.recording import G
 from knee_drake.gait.reference import plant_config_for
@@ -140,6 +140,8 @@ def run_standing_detailed(scenario, progress=None) -> ExperimentResult:
     log_x = LogVectorOutput(plant.get_state_output_port(), builder, period)
     log_f = log_foot_forces(builder, fb, period)
     log_c = LogVectorOutput(fb.knee.contact_reporter.get_output_port(), builder, period)
+    knee_logs = {"contact": log_c}
+    log_menisci(builder, fb, knee_logs, period)
     log_t = None
     if fb.knee.patella is not None:
         log_t = LogVectorOutput(fb.knee.tendons.GetOutputPort("force"), builder, period)
@@ -189,6 +191,12 @@ def run_standing_detailed(scenario, progress=None) -> ExperimentResult:
                "comparisons": []}
     if log_t is not None:
         summary["patella"] = patella_summary(fb, X, times, log_t.FindLog(context).data().T, C)
+    menisci = meniscus_results(fb, X, table, knee_logs, context)
+    if menisci:
+        for side, m in menisci.items():  # the centre's end position from the settled one (tibia frame)
+            m["end_displacement_mm"] = [float(table[f"meniscus_{side}_{ax}_mm"][-1])
+                                        for ax in ("anterior", "proximal", "lateral")]
+        summary["menisci"] = menisci
     figures = {}
     if scenario.output.plots:
         figures["standing_detailed_knee"] = standing_detailed_figure(times, zp, ang, table)

@@ -34,7 +34,9 @@ def simulate(diagram, context, fb, t_end, scenario, progress, label, min_pelvis_
     monitor, reporting progress every 0.1 s; a diverging or falling run raises SimulationFailed."""
     simulator = Simulator(diagram, context)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
-    monitor = gait_monitor(fb, min_pelvis_height_m)
+    h = scenario.health
+    monitor = gait_monitor(fb, min_pelvis_height_m, meniscus_limits=(1e-3 * h.max_meniscus_displacement_mm,
+                                                                     h.max_meniscus_speed_m_per_s))
     simulator.set_monitor(monitor)
     simulator.Initialize()
     n = max(1, int(np.ceil(t_end / 0.1)))

@@ -11,6 +11,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from knee_drake.systems.menisci import meniscus_failure
+
 
 class FootForces(LeafSystem):
     """Ground reaction force on each foot (world, N): [right (3), left (3)] summed over the contact
@@ -105,11 +107,15 @@ def velocity_names(plant) -> list[str]:
     return names
 
 
-def gait_monitor(fb, min_pelvis_height_m, period_s: float = GAIT_CHECK_PERIOD_S, max_speed=DIVERGED_SPEED):
+def gait_monitor(fb, min_pelvis_height_m, period_s: float = GAIT_CHECK_PERIOD_S, max_speed=DIVERGED_SPEED,
+                 meniscus_limits: tuple[float, float] = (0.015, 1.0)):
     """A ``Simulator`` monitor for a full-body run: fails on a NaN/Inf state ('finite_state'), on a
     generalized speed above ``max_speed`` (m/s or rad/s; 'divergence', naming the coordinate: a
     numerical blow-up, caught before its positions run off), or when the pelvis drops below
-    ``min_pelvis_height_m`` (m) above the ground ('fall': the model fell).
+    ``min_pelvis_height_m`` (m) above the ground ('fall': the model fell). With the menisci in the
+    detailed knee (``knee.menisci``) also monitor 'meniscus'
+    (:func:`knee_drake.systems.menisci.meniscus_failure`; ``meniscus_limits`` = (largest centre
+    displacement from the settled position m, largest centre speed relative to the tibia m/s)).
 
     The checks run at the first step and then at the first step ending at or after each multiple
     of ``period_s`` (s) of simulated time; the other steps only read the time (the checks were a
@@ -126,6 +132,7 @@ def gait_monitor(fb, min_pelvis_height_m, period_s: float = GAIT_CHECK_PERIOD_S,
     nq = plant.num_positions()
     period = float(period_s)
     next_check = [-math.inf]
+    menisci = getattr(fb.knee, "menisci", None) if fb.knee is not None else None
 
     def check_now(root_context):
         t = root_context.get_time()
@@ -143,6 +150,10 @@ def gait_monitor(fb, min_pelvis_height_m, period_s: float = GAIT_CHECK_PERIOD_S,
         if z < min_pelvis_height_m:
             return EventStatus.Failed(plant, f"monitor 'fall': pelvis {z:.3f} m above the ground at t = {t:.3f} s "
                                             f"(limit {min_pelvis_height_m:.2f} m): the model fell")
+        if menisci is not None:
+            failed = meniscus_failure(menisci, x[:nq], x[nq:], meniscus_limits[0], meniscus_limits[1], t)
+            if failed:
+                return EventStatus.Failed(plant, failed)
         return EventStatus.DidNothing()
 
     def monitor(root_context):

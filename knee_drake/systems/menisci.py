@@ -57,3 +57,31 @@ class MeniscusContactReporter(LeafSystem):
 def meniscus_contact_columns() -> list[str]:
     """Column names matching :class:`MeniscusContactReporter`'s output."""
     return [c for side in MENISCI for c in (f"contact_meniscus_{side}_femur_N", f"contact_meniscus_{side}_tibia_N")]
+
+
+def meniscus_failure(menisci, q, v, max_displacement_m: float, max_speed_m_per_s: float, t: float) -> str | None:
+    """Monitor 'meniscus' (knee alone and full body): the message when a meniscus has left its
+    compartment (centre more than ``max_displacement_m`` (m) from its settled position on the tibia)
+    or flies off (centre speed relative to the tibia above ``max_speed_m_per_s``), else None.
+    ``menisci``: :class:`knee_drake.build.menisci.MenisciHandles`; ``q``, ``v``: the plant's
+    positions and velocities (SI); ``t``: the time (s) the message names."""
+    from pydrake.math import RollPitchYaw
+
+    for side, joint in menisci.joints.items():
+        qs = q[joint.position_start():joint.position_start() + 6]  # rpy, translation (tibia frame)
+        vs = v[joint.velocity_start():joint.velocity_start() + 6]  # w, v of the frame origin (tibia frame)
+        com = menisci.data.menisci[side].com_m
+        if not np.all(np.isfinite(qs)) or not np.all(np.isfinite(vs)):
+            return f"monitor 'meniscus': {side} meniscus state is not finite at t = {t:.4f} s"
+        c = RollPitchYaw(qs[:3]).ToRotationMatrix().matrix() @ com + qs[3:]
+        ini = menisci.initial[side]
+        d = float(np.linalg.norm(c - menisci.centre_in_tibia(side, ini["rpy_rad"], ini["translation_m"])))
+        if d > max_displacement_m:
+            return (f"monitor 'meniscus': {side} meniscus squeezed out of its compartment: its centre moved "
+                    f"{1e3 * d:.3g} mm from its settled position on the tibia at t = {t:.4f} s "
+                    f"(limit {1e3 * max_displacement_m:.3g} mm)")
+        speed = float(np.linalg.norm(vs[3:] + np.cross(vs[:3], c - qs[3:])))
+        if speed > max_speed_m_per_s:
+            return (f"monitor 'meniscus': {side} meniscus flying off: its centre moves at {speed:.3g} m/s "
+                    f"relative to the tibia at t = {t:.4f} s (limit {max_speed_m_per_s:.3g} m/s)")
+    return None
