@@ -157,3 +157,19 @@ def test_standing_full_body_keeps_the_menisci_at_their_settled_pose():
         assert m[side]["max_displacement_mm"] < 1.0, m
         assert m[side]["max_femur_meniscus_N"] > 5.0, m  # loaded by the femur
     assert s["contact_end_N"]["medial"] > 50.0 and s["contact_end_N"]["lateral"] > 50.0
+
+
+@pytest.mark.slow  # ~1-5 min on the loaded machine (the full body with four meniscus contacts)
+def test_meniscus_monitor_stops_a_full_body_run_with_its_message():
+    """The monitor is in the gait diagram: standing with a 0.1 mm displacement limit (the lateral
+    meniscus moves ~0.5 mm within the first 10 ms under the body's weight) stops the run with
+    SimulationFailed naming monitor 'meniscus' and the meniscus."""
+    from knee_drake.errors import SimulationFailed
+    from knee_drake.gait.experiment import run
+
+    sc = load_and_validate(SCENARIOS_DIR / "standing.yaml", [
+        "gait.right_knee=detailed", "knee.articular=mesh", "knee.menisci=true", "gait.standing_duration_s=0.03",
+        "health.max_meniscus_displacement_mm=0.1", "output.plots=false"])
+    with pytest.raises(SimulationFailed, match=r"monitor 'meniscus': (medial|lateral) meniscus squeezed out of its "
+                                               r"compartment: .* \(limit 0\.1 mm\)"):
+        run(sc)

@@ -132,7 +132,7 @@ def gait_monitor(fb, min_pelvis_height_m, period_s: float = GAIT_CHECK_PERIOD_S,
     nq = plant.num_positions()
     period = float(period_s)
     next_check = [-math.inf]
-    menisci = getattr(fb.knee, "menisci", None) if fb.knee is not None else None
+    menisci = getattr(getattr(fb, "knee", None), "menisci", None)
 
     def check_now(root_context):
         t = root_context.get_time()
