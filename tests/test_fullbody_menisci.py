@@ -5,7 +5,8 @@ Checks (physics): at the same knee and meniscus poses the meniscal ligaments of 
 as hard as the knee alone's, and their generalized forces on the meniscus joints are the same,
 although the full body's femur is not at the world origin (the compiled tree kernel works relative
 to the femur); the full body starts the menisci at the knee alone's settled pose; a meniscus pushed
-out of its compartment or flying off trips the gait monitor with the knee alone's message; on a
+out of its compartment or flying off trips the gait monitor with the knee alone's message (and
+stops a full-body run); the menisci have the knee alone's contact pairs and no others; on a
 standing full body the menisci stay within 1 mm of that pose (measured 0.56 mm in 0.1 s) while
 they carry load; a spherical knee with menisci is a KneeDrakeError naming knee.menisci.
 """
@@ -173,3 +174,21 @@ def test_meniscus_monitor_stops_a_full_body_run_with_its_message():
     with pytest.raises(SimulationFailed, match=r"monitor 'meniscus': (medial|lateral) meniscus squeezed out of its "
                                                r"compartment: .* \(limit 0\.1 mm\)"):
         run(sc)
+
+
+def test_meniscus_contact_pairs_in_the_full_body_are_the_knee_alone(bodies):
+    """The menisci touch only what they touch in the knee alone (superior surface - femoral
+    surface, inferior surface - tibial cartilage): no pair with the body segments, the feet or the ground."""
+    d1, knee, d2, fb = bodies
+
+    def pairs(scene_graph):
+        insp = scene_graph.model_inspector()
+        out = set()
+        for a, b in insp.GetCollisionCandidates():
+            na, nb = (insp.GetName(g).split("::")[-1] for g in (a, b))
+            if "meniscus" in na or "meniscus" in nb:
+                out.add(frozenset((na, nb)))
+        return out
+
+    alone, full = pairs(knee.scene_graph), pairs(fb.scene_graph)
+    assert alone and full == alone

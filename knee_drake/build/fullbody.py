@@ -195,5 +195,15 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     knee = None
     if attached is not None:
         knee = add_knee_forces(builder, plant, scene_graph, attached, right_knee, num_extra_force_inputs)
+        if knee.menisci is not None:
+            # the menisci touch only the femur and the tibial cartilage (build.menisci), not the
+            # body segments' or the feet's geometries or the ground
+            men = GeometrySet([g for side in knee.menisci.superior for g in (knee.menisci.superior[side],
+                                                                             knee.menisci.inferior[side])])
+            others = GeometrySet()
+            for b in list(plant.GetBodyIndices(model)) + list(plant.GetBodyIndices(ground)):
+                others.Add(plant.GetCollisionGeometriesForBody(plant.get_body(b)))
+            others.Add(plant.GetCollisionGeometriesForBody(plant.world_body()))
+            scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeBetween(men, others))
     return FullBody(plant=plant, scene_graph=scene_graph, model=model, ground=ground, data=data, index=index,
                     actuated=actuated, gains=chosen, knee=knee, sign=sign)
