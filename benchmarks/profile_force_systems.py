@@ -7,6 +7,12 @@ pose:
 - ``bare``: the MultibodyPlant alone (same SDF, contact, joint damping, gravity);
 - ``empty_leaf``: + a trivial Python ``LeafSystem`` whose ``spatial_forces`` output is an empty
   list (the price of one Python callback per step and nothing else);
+- ``vector_leaf``: + a trivial Python ``LeafSystem`` with the plant state as its vector input and a
+  vector output of nv into the plant's applied-generalized-force input, whose callback does nothing
+  (the output stays zero): the floor of any per-step callback on the generalized-force path;
+- ``vector_leaf_io``: the same callback reading the state (``EvalBasicVector().get_value()``), the
+  output's view (``get_mutable_value()``) and calling a compiled no-op with the ligament step's
+  seven arguments: the floor of the compiled ligament callback (everything but its kernel);
 - ``ligaments_empty``: + a ``LigamentSystem`` with no bundles (that plus its cache entry and
   input-port evaluations);
 - ``ligaments_numpy``: + the numpy reference ``LigamentSystem`` with the scenario's bundles;
@@ -19,7 +25,13 @@ pose:
   full run's start state driven by the full run's applied generalized force (ligaments + flexion
   rig, logged at every step) replayed by a Drake ``TrajectorySource`` (zero-order hold; no Python
   per step, no force system), so it does the full run's contact work along (nearly) the same
-  trajectory; its final knee pose is reported against the full run's.
+  trajectory; its final knee pose is reported against the full run's;
+- ``replay_observed``: the full diagram (``build_knee_sim``: ligaments, flexion rig, contact
+  reporter, loggers, health checks through ``simulate()``) with the plant's generalized-force input
+  fed by the same replay instead of the ligaments + rig: the observers (loggers, per-element
+  outputs, contact reporter, health checks) without the force systems on the stepping path. So
+  ``full - replay_observed`` is the force systems' cost per step, ``replay_observed -
+  contact_replay`` the observers'.
 
 Each is repeated ``--repeat`` times; the minimum wall time and the minimum process CPU time
 (``time.process_time``; the machine is shared, so wall time includes other jobs) are reported, as
@@ -67,6 +79,36 @@ def _empty_leaf_system():
     return EmptyForces()
 
 
+def _vector_leaf_system(plant, io: bool):
+    import numba
+    import numpy as np
+    from pydrake.systems.framework import BasicVector, LeafSystem
+
+    nx, nv = plant.num_positions() + plant.num_velocities(), plant.num_velocities()
+
+    @numba.njit(cache=True)
+    def nop7(a, b, c, d, e, f, g):
+        return None
+
+    class VectorLeaf(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self._state = self.DeclareVectorInputPort("state", nx)
+            self._args = (np.zeros(9), np.zeros(4, dtype=np.int64), np.zeros(12), np.zeros((4, 12)), np.zeros(24))
+            self.DeclareVectorOutputPort("generalized_force", BasicVector(np.zeros(nv)), self._calc_io if io else self._calc,
+                                         prerequisites_of_calc={self._state.ticket()})
+
+        def _calc(self, context, output):
+            pass
+
+        def _calc_io(self, context, output):
+            a = self._args
+            nop7(self._state.EvalBasicVector(context).get_value(), a[0], a[1], a[2], a[3], a[4],
+                 output.get_mutable_value())
+
+    return VectorLeaf()
+
+
 def build_plain(scenario, kind: str):
     """Plant only, plus the force system ``kind`` (see the module docstring)."""
     from run_benchmarks import build_plain_diagram
@@ -98,6 +140,23 @@ def build_plain(scenario, kind: str):
             return original(builder)
 
         DiagramBuilder.Build = build_with_leaf
+        try:
+            return build_plain_diagram(scenario, False)
+        finally:
+            DiagramBuilder.Build = original
+    if kind in ("vector_leaf", "vector_leaf_io"):
+        from pydrake.systems.framework import DiagramBuilder
+
+        original = DiagramBuilder.Build
+
+        def build_with_vector_leaf(builder):
+            plant = builder.GetSubsystemByName("plant")
+            leaf = builder.AddSystem(_vector_leaf_system(plant, kind == "vector_leaf_io"))
+            builder.Connect(plant.get_state_output_port(), leaf.get_input_port(0))
+            builder.Connect(leaf.get_output_port(0), plant.get_applied_generalized_force_input_port())
+            return original(builder)
+
+        DiagramBuilder.Build = build_with_vector_leaf
         try:
             return build_plain_diagram(scenario, False)
         finally:
@@ -216,19 +275,56 @@ def time_replay(scenario, sim_time_s: float, rec: dict) -> dict:
             "final_translation_diff_mm": float(1e3 * np.max(np.abs(dq[3:])))}
 
 
-KINDS = ("bare", "contact_replay", "empty_leaf", "ligaments_empty", "ligaments_numpy", "ligaments", "full_no_monitor",
-         "full")
+def time_replay_observed(scenario, sim_time_s: float, rec: dict) -> dict:
+    """``replay_observed``: the full diagram with the plant's generalized force replayed (see the
+    module docstring)."""
+    import numpy as np
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    import knee_drake.build.simulation as simulation
+    from knee_drake.experiments.passive_flexion import schedule_for
+
+    schedule, _ = schedule_for(scenario.passive_flexion)
+
+    def replay(builder, knee):  # after the rig: knee.generalized_force_source is the plant's whole input
+        builder.Disconnect(knee.generalized_force_source, knee.plant.get_applied_generalized_force_input_port())
+        times = np.append(rec["times"], rec["times"][-1] + scenario.plant_config.time_step)
+        tau = np.vstack([rec["tau"], rec["tau"][-1:]])
+        src = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, tau.T)))
+        builder.Connect(src.get_output_port(), knee.plant.get_applied_generalized_force_input_port())
+        return {}
+
+    sim = simulation.build_knee_sim(scenario, schedule=schedule, extra_systems=replay, extra_systems_do_work=False)
+    context = sim.diagram.CreateDefaultContext()
+    plant = sim.knee.plant
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), rec["x0"])
+    w, c = time.perf_counter(), time.process_time()
+    simulator = simulation.simulate(sim, context, sim_time_s, scenario.simulator_config)
+    wall, cpu = time.perf_counter() - w, time.process_time() - c
+    q0 = rec["q_start"]
+    dq = plant.GetPositions(plant.GetMyContextFromRoot(context))[q0:q0 + 6] - rec["xT"][q0:q0 + 6]
+    return {"wall_s": wall, "cpu_s": cpu, "steps": simulator.get_num_steps_taken(), "sim_s": context.get_time(),
+            "final_rotation_diff_deg": float(np.degrees(np.max(np.abs(dq[:3])))),
+            "final_translation_diff_mm": float(1e3 * np.max(np.abs(dq[3:])))}
 
 
-def measure(scenario, sim_time_s: float, repeat: int) -> dict:
+KINDS = ("bare", "vector_leaf", "vector_leaf_io", "contact_replay", "replay_observed", "empty_leaf", "ligaments_empty",
+         "ligaments_numpy", "ligaments", "full_no_monitor", "full")
+
+
+def measure(scenario, sim_time_s: float, repeat: int, kinds=KINDS) -> dict:
     results = {}
     # Interleave the kinds so that a burst of load from other jobs hits them all alike.
-    runs = {k: [] for k in KINDS}
+    kinds = tuple(dict.fromkeys(("bare", "contact_replay") + tuple(kinds)))  # the two baselines always
+    runs = {k: [] for k in kinds}
     rec = record_full(scenario, sim_time_s)
     for _ in range(repeat):
-        for kind in KINDS:
+        for kind in kinds:
             if kind == "contact_replay":
                 r = time_replay(scenario, sim_time_s, rec)
+            elif kind == "replay_observed":
+                r = time_replay_observed(scenario, sim_time_s, rec)
             elif kind.startswith("full"):
                 r = time_full(scenario, sim_time_s, monitor=(kind == "full"))
             else:
@@ -348,6 +444,8 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default=None)
     ap.add_argument("--cprofile", action="store_true")
     ap.add_argument("--callbacks-only", action="store_true", help="only the callback timing")
+    ap.add_argument("--kinds", default=",".join(KINDS), help="comma-separated configurations (default: all)")
+    ap.add_argument("--no-callbacks", action="store_true", help="skip the callback timing runs")
     args = ap.parse_args(argv)
 
     from knee_drake.experiments.passive_flexion import schedule_for
@@ -364,7 +462,7 @@ def main(argv=None) -> int:
                 print("own" if own else "inclusive", kind, {k: round(v, 1) for k, v in r["us_per_step"].items()})
         return 0
     load0 = os.getloadavg()
-    res = measure(scenario, sim_time, args.repeat)
+    res = measure(scenario, sim_time, args.repeat, tuple(k for k in args.kinds.split(",") if k))
     load1 = os.getloadavg()
     print(f"scenario {Path(args.scenario).name}: {sim_time:g} s simulated, time step "
           f"{scenario.plant_config.time_step:g} s, best of {args.repeat}; "
@@ -375,19 +473,22 @@ def main(argv=None) -> int:
         print(f"{kind:<16} {r['steps']:>6} {r['wall_s']:>7.3f} {r['cpu_s']:>7.3f} {r['us_per_step_wall']:>13.1f} "
               f"{r['us_per_step_cpu']:>12.1f} {r['wall_over_bare']:>9.2f} {r['cpu_over_bare']:>9.2f} "
               f"{r['cpu_over_contact_replay']:>10.2f}")
-    rp = res["contact_replay"]
-    print(f"contact_replay's final knee pose against the full run's: {rp['final_rotation_diff_deg']:.2g} deg, "
-          f"{rp['final_translation_diff_mm']:.2g} mm")
+    for kind in ("contact_replay", "replay_observed"):
+        if kind not in res:
+            continue
+        rp = res[kind]
+        print(f"{kind}'s final knee pose against the full run's: {rp['final_rotation_diff_deg']:.2g} deg, "
+              f"{rp['final_translation_diff_mm']:.2g} mm")
     cb = {}
-    for own in (False, True):
+    for own in (() if args.no_callbacks else (False, True)):
         label = "own" if own else "inclusive"
         cb[label] = callback_times(scenario, sim_time, own=own)
         print(f"CPU time inside the Python callbacks, {label} (µs per step, best of 3 timed runs):")
         for kind, r in cb[label].items():
             total = sum(r["us_per_step"].values())
             parts = ", ".join(f"{k} {v:.1f}" for k, v in r["us_per_step"].items())
-            print(f"  {kind}: {total:.1f} in Python ({parts}); share of the untimed run's CPU per step "
-                  f"{100 * total / res[kind]['us_per_step_cpu']:.0f} %")
+            share = f"{100 * total / res[kind]['us_per_step_cpu']:.0f} %" if kind in res else "-"
+            print(f"  {kind}: {total:.1f} in Python ({parts}); share of the untimed run's CPU per step {share}")
     if args.json:
         Path(args.json).write_text(json.dumps({"scenario": args.scenario, "sim_time_s": sim_time,
                                                "load_before": load0, "load_after": load1,

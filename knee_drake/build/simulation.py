@@ -22,6 +22,10 @@ from knee_drake.build.visualization import add_visualization
 from knee_drake.model.ligaments import blankevoort_energy
 
 
+#: The logger of the ligaments' ``elements`` output (length, strain, force); :func:`logged` splits it.
+_ELEMENTS = "ligament_elements"
+
+
 @dataclass
 class HealthLimits:
     """Limits of the run-time health monitors (SI). A scenario sets them in its ``health:``
@@ -110,8 +114,11 @@ def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_
         knee.connect_generalized_force(builder, driver.get_output_port(0))
         loggers["drive_torque"] = LogVectorOutput(driver.get_output_port(1), builder, period)
     loggers["state"] = LogVectorOutput(plant.get_state_output_port(), builder, period)
-    for name in ("length", "strain", "force"):
-        loggers[name] = LogVectorOutput(knee.ligaments.GetOutputPort(name), builder, period)
+    if knee.ligaments.HasOutputPort("elements"):  # one logger (and one callback per sample) for all three
+        loggers[_ELEMENTS] = LogVectorOutput(knee.ligaments.GetOutputPort("elements"), builder, period)
+    else:
+        for name in ("length", "strain", "force"):
+            loggers[name] = LogVectorOutput(knee.ligaments.GetOutputPort(name), builder, period)
     loggers["contact"] = LogVectorOutput(knee.contact_reporter.get_output_port(), builder, period)
     if knee.meniscus_reporter is not None:
         loggers["meniscus_contact"] = LogVectorOutput(knee.meniscus_reporter.get_output_port(), builder, period)
@@ -399,6 +406,12 @@ def logged(sim: KneeSim, context):
         log = logger.FindLog(context)
         if times is None:
             times = log.sample_times().copy()
+        if name == _ELEMENTS:  # the ligaments' length, strain, force in one log: split
+            data = log.data()
+            n = data.shape[0] // 3
+            for k, key in enumerate(("length", "strain", "force")):
+                out[key] = data[k * n:(k + 1) * n].T.copy()
+            continue
         out[name] = log.data().T.copy()
     return times, out
 

@@ -469,7 +469,7 @@ class CompiledLigamentSystem(LeafSystem):
     Outputs: ``generalized_force`` (plant.num_velocities(); nonzero on the knee joint only; to
              the plant's applied-generalized-force input, summed with other sources by an
              ``Adder``), ``length`` (m), ``strain`` (-), ``force`` (N), ``lengthening_rate`` (m/s),
-             ordered as ``bundle_names``, and ``spatial_forces`` (the same forces as
+             ordered as ``bundle_names``, ``elements`` (length, strain, force concatenated, 3n), and ``spatial_forces`` (the same forces as
              ``ExternallyAppliedSpatialForce`` on femur and tibia, world frame; not for the plant).
     One kernel call per context and step (a cache entry on the state)."""
 
@@ -598,6 +598,8 @@ class CompiledLigamentSystem(LeafSystem):
                                 ("force", "force"), ("lengthening_rate", "rate")):
             self.DeclareVectorOutputPort(port_name, BasicVector(n), self._make_vector_calc(attr),
                                          prerequisites_of_calc=prereq)
+        # length (m), strain, force (N) in one vector (3n): one logger and one callback per sample
+        self.DeclareVectorOutputPort("elements", BasicVector(3 * n), self._calc_elements, prerequisites_of_calc=prereq)
         self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
                                        self._calc_spatial_forces,
                                        prerequisites_of_calc={self._cache.ticket(), self._poses_port.ticket()})
@@ -671,6 +673,10 @@ class CompiledLigamentSystem(LeafSystem):
         def calc(context, output):
             output.SetFromVector(getattr(self._cache.Eval(context), attr))
         return calc
+
+    def _calc_elements(self, context, output):
+        # rows 0-2 of the (4, n) C-ordered table: length, strain, force, one contiguous block
+        output.SetFromVector(self._cache.Eval(context).out_el[:3].reshape(-1))
 
     def _calc_spatial_forces(self, context, output):
         st = self._cache.Eval(context)

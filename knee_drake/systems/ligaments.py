@@ -47,7 +47,8 @@ class LigamentSystem(LeafSystem):
     Outputs: ``spatial_forces`` (list[ExternallyAppliedSpatialForce], to
              ``plant.get_applied_spatial_force_input_port()``), ``length`` (m),
              ``strain`` (-), ``force`` (N, total tension incl. damping),
-             ``lengthening_rate`` (m/s); vectors ordered as ``bundle_names``.
+             ``lengthening_rate`` (m/s); vectors ordered as ``bundle_names``; ``elements``
+             (length, strain, force concatenated, 3n).
 
     The tension pulls body_b towards body_a along the line between the attachment
     points and body_a the opposite way. The forces of all bundles on one body are
@@ -149,6 +150,8 @@ class LigamentSystem(LeafSystem):
             self.DeclareVectorOutputPort(
                 port_name, BasicVector(n), self._make_vector_calc(attr),
                 prerequisites_of_calc=prereq)
+        # length (m), strain, force (N) in one vector (3n): one logger and one callback per sample
+        self.DeclareVectorOutputPort("elements", BasicVector(3 * n), self._calc_elements, prerequisites_of_calc=prereq)
 
     # -- public helpers -------------------------------------------------
     def index(self, name: str) -> int:
@@ -253,6 +256,10 @@ class LigamentSystem(LeafSystem):
 
     def _calc_spatial_forces(self, context, output):
         output.set_value(self._cache.Eval(context).spatial_forces)
+
+    def _calc_elements(self, context, output):
+        st = self._cache.Eval(context)
+        output.SetFromVector(np.concatenate([st.length, st.strain, st.force]))
 
     def _make_vector_calc(self, attr):
         def calc(context, output):
