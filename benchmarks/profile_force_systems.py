@@ -383,13 +383,15 @@ def callback_times(scenario, sim_time_s: float, repeat: int = 3, own: bool = Fal
 
     patches = [(LigamentSystem, "_calc_state"), (CompiledLigamentSystem, "_calc_state"),
                (CompiledLigamentSystem, "_calc_generalized_force"), (FlexionDriver, "_calc_tau"),
+               (LigamentSystem, "_calc_elements"), (CompiledLigamentSystem, "_calc_elements"),
                (FlexionDriver, "_calc_torque"), (ContactReporter, "_calc")]
     originals = [(cls, name, getattr(cls, name)) for cls, name in patches]
     original_monitor = simulation._health_monitor
     pre = {"ContactReporter._calc": lambda self, context, output: self._contact.Eval(context),
            "CompiledLigamentSystem._calc_generalized_force":
                lambda self, context, output: self._state_port.EvalBasicVector(context),
-           "CompiledLigamentSystem._calc_state": lambda self, context, output: self._state_port.EvalBasicVector(context)}
+           "CompiledLigamentSystem._calc_state": lambda self, context, output: self._state_port.EvalBasicVector(context),
+           "CompiledLigamentSystem._calc_elements": lambda self, context, output: self._cache.Eval(context)}
 
     def monitor_inputs(sim):
         rep, lig = sim.knee.contact_reporter, sim.knee.ligaments
