@@ -385,6 +385,8 @@ def callback_times(scenario, sim_time_s: float, repeat: int = 3, own: bool = Fal
                (CompiledLigamentSystem, "_calc_generalized_force"), (FlexionDriver, "_calc_tau"),
                (LigamentSystem, "_calc_elements"), (CompiledLigamentSystem, "_calc_elements"),
                (FlexionDriver, "_calc_torque"), (ContactReporter, "_calc")]
+    if not own:  # inclusive: the elements callback's time would include the (timed) cache calculation again
+        patches = [(cls, name) for cls, name in patches if name != "_calc_elements"]
     originals = [(cls, name, getattr(cls, name)) for cls, name in patches]
     original_monitor = simulation._health_monitor
     pre = {"ContactReporter._calc": lambda self, context, output: self._contact.Eval(context),
