@@ -387,7 +387,12 @@ def callback_times(scenario, sim_time_s: float, repeat: int = 3, own: bool = Fal
                (FlexionDriver, "_calc_torque"), (ContactReporter, "_calc")]
     if not own:  # inclusive: the elements callback's time would include the (timed) cache calculation again
         patches = [(cls, name) for cls, name in patches if name != "_calc_elements"]
+    patches = [(cls, name) for cls, name in patches if hasattr(cls, name)]  # an older tree has fewer
     originals = [(cls, name, getattr(cls, name)) for cls, name in patches]
+    if own:  # the per-element vector outputs (closures made in __init__): time them through their maker
+        for cls in (LigamentSystem, CompiledLigamentSystem):
+            if "_make_vector_calc" in cls.__dict__:
+                originals.append((cls, "_make_vector_calc", cls.__dict__["_make_vector_calc"]))
     original_monitor = simulation._health_monitor
     pre = {"ContactReporter._calc": lambda self, context, output: self._contact.Eval(context),
            "CompiledLigamentSystem._calc_generalized_force":
@@ -407,6 +412,11 @@ def callback_times(scenario, sim_time_s: float, repeat: int = 3, own: bool = Fal
     try:
         for cls, name, fn in originals:
             key = f"{cls.__name__}.{name}"
+            if name == "_make_vector_calc":
+                def maker(self, attr, _fn=fn, _key=f"{cls.__name__} vector outputs"):
+                    return timed(_key, _fn(self, attr), lambda context, output: self._cache.Eval(context))
+                setattr(cls, name, maker)
+                continue
             setattr(cls, name, timed(key, fn, pre.get(key)))
         simulation._health_monitor = lambda *a, **k: timed("health monitor", original_monitor(*a, **k),
                                                            monitor_inputs(a[0]))
