@@ -405,7 +405,9 @@ def callback_times(scenario, sim_time_s: float, repeat: int = 3, own: bool = Fal
 
         def evaluate(root_context):
             rep.get_output_port().Eval(rep.GetMyContextFromRoot(root_context))
-            lig.GetOutputPort("strain").Eval(lig.GetMyContextFromRoot(root_context))
+            lc = lig.GetMyContextFromRoot(root_context)
+            # what the checks read: the per-element cache (compiled path), else the strain output
+            lig.eval_state(lc) if hasattr(lig, "eval_state") else lig.GetOutputPort("strain").Eval(lc)
         return evaluate
 
     out = {}
