@@ -469,7 +469,8 @@ class CompiledLigamentSystem(LeafSystem):
     Outputs: ``generalized_force`` (plant.num_velocities(); nonzero on the knee joint only; to
              the plant's applied-generalized-force input, summed with other sources by an
              ``Adder``), ``length`` (m), ``strain`` (-), ``force`` (N), ``lengthening_rate`` (m/s),
-             ordered as ``bundle_names``, ``elements`` (length, strain, force concatenated, 3n), and ``spatial_forces`` (the same forces as
+             ordered as ``bundle_names``, ``elements`` (length, strain, force concatenated, 3n),
+             and ``spatial_forces`` (the same forces as
              ``ExternallyAppliedSpatialForce`` on femur and tibia, world frame; not for the plant).
     One kernel call per context and step (a cache entry on the state)."""
 
