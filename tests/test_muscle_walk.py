@@ -119,7 +119,8 @@ def test_muscle_driven_walk_reduced_duration():
     from knee_drake.gait.experiment import run
 
     sc = load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml",
-                           ["gait.duration_s=0.03", "gait.conditions=[intact]", "output.plots=false"])
+                           ["gait.duration_s=0.03", "gait.conditions=[intact]", "output.plots=false",
+                            "output.sample_period_s=0.0005"])
     r = run(sc)
     s = r.summary
     run_ = s["runs"]["intact"]
@@ -136,6 +137,19 @@ def test_muscle_driven_walk_reduced_duration():
     assert set(mw["bands"]) == {"tf_first_peak_BW", "tf_second_peak_BW", "tf_swing_max_BW", "knee_reserve_share",
                                 "pelvis_residual_work_ratio"}
     assert any("tf_swing_max_BW" in line for line in s["summary_lines"])
+    # The patella starts at its static equilibrium (gait.muscle_walk.settle_patella), not snapping
+    # into the groove: over the first 10 ms its angular speed relative to the femur stays below
+    # 50 rad/s (the old start, rolled only until the tendon was taut at 70.7 deg of patellar flexion
+    # and off the trochlea, snapped to ~44 deg in 5 ms at 112-146 rad/s; measured after the settle:
+    # <= 32 rad/s, from the quadriceps rising ~80 -> ~660 N behind the activation dynamics), and it
+    # is on the groove from the first millisecond.
+    start = run_["right_knee"]["patella_start"]
+    assert start["max_rate"] < 1e-3 and start["pf_contact_N"] > 50.0, start
+    t = T["time_s"]
+    first = t <= 0.010 + 1e-9
+    assert np.max(T["intact_patella_angular_speed_rad_s"][first]) < 50.0
+    assert np.all(T["intact_contact_patellofemoral_N"][(t >= 0.001 - 1e-9) & first] > 50.0)
+    assert 40.0 < start["patellar_flexion_deg"] < 65.0, start  # knee at 55 deg: patellar flexion ~0.5-1.2x
 
 
 def test_knee_load_diagnostics_of_the_reduced_walk():

@@ -182,7 +182,8 @@ def run_conditions(scenario, progress=None):
                                 if k.startswith(("muscle_", "activation_", "passive_", "tibia_axial_", "pelvis_marker_", "force_")
                                                 + leg)
                                 or k in ("patellar_tendon_N", "contact_patellofemoral_N", "patellar_tendon_axial_cos",
-                                         "knee_angle_r_torque_N_m", "knee_angle_r_deg", "knee_angle_r_ref_deg"))
+                                         "knee_angle_r_torque_N_m", "knee_angle_r_deg", "knee_angle_r_ref_deg",
+                                         "patellar_flexion_deg", "patella_angular_speed_rad_s"))
         for c, T in tables.items():
             for col in keep:
                 if col in T and len(T[col]) == n_:

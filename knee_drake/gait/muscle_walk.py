@@ -26,13 +26,14 @@ from knee_drake.build.fullbody import WALK_DIR
 from knee_drake.data.gait_data import SUBJECT01_MASS_KG, read_mot
 from knee_drake.gait.recording import continuation_for
 from knee_drake.build.knee import pt_slack_scale
-from knee_drake.model.patellofemoral import place_patella_for_knee
-from knee_drake.errors import KneeDrakeError
+from knee_drake.model.patellofemoral import patella_coordinates, place_patella_for_knee
+from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.gait.detailed_knee import DetailedKnee, add_detailed_body, knee_results
 from knee_drake.model.lenhart_leg import LenhartLeg
 from knee_drake.model.muscle_mapping import mapped_leg_data
 from knee_drake.model.muscle_paths import MusclePathSet
-from knee_drake.systems.muscle_control import HeldForceMuscles, MuscleController
+from knee_drake.systems.contact import PER_COMPARTMENT
+from knee_drake.systems.muscle_control import HeldForceMuscles, MuscleController, patella_roll_velocity
 
 #: Force inputs this knee uses before an instrument's: the pelvis marker and the muscles.
 MUSCLE_FORCE_INPUTS = 2
@@ -99,6 +100,68 @@ def reference_accelerations(fb, t_sim, q_grid, names) -> tuple[np.ndarray, np.nd
     return np.asarray(t_sim, float), vd
 
 
+#: The patella's settle before the walk (:func:`settle_patella`): joint damping on the patella
+#: only (N·m·s/rad on its three rotations, N·s/m on its translations; implicit in SAP, so it only
+#: speeds the approach to rest and is zero at the equilibrium), the settle's step check, its
+#: limit, and the rest criterion (max patella rate, rad/s and m/s).
+PATELLA_SETTLE_DAMPING = (0.05, 20.0)
+PATELLA_SETTLE_CHECK_S = 0.005
+PATELLA_SETTLE_MAX_S = 0.2
+PATELLA_SETTLE_REST = 1e-3
+
+
+def settle_patella(scenario, gain_scale, paths, q, forces_N, activation) -> tuple[np.ndarray, dict]:
+    """The patella's static equilibrium at the body pose ``q`` (plant positions; the patella's
+    own six are the start): a second copy of the full body (same knee, ligaments, tendons and
+    patellofemoral contact) with every joint but the patella's locked, the muscles ``paths``
+    pulling with the held ``forces_N`` (N, per muscle; ``activation`` for their outputs), gravity,
+    and damping on the patella joint (``PATELLA_SETTLE_DAMPING``), simulated until the patella
+    rests (``PATELLA_SETTLE_REST``) or ``PATELLA_SETTLE_MAX_S``. Returns (the patella joint's
+    positions (6,), {settle time s, final max rate, PF contact N, PT N})."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+
+    builder = DiagramBuilder()
+    fb = add_detailed_body(builder, scenario, gain_scale, 1)
+    plant = fb.plant
+    ms = builder.AddNamedSystem("muscles", HeldForceMuscles(plant, paths, muscle_body_frames(fb)))
+    builder.Connect(plant.get_body_poses_output_port(), ms.GetInputPort("body_poses"))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), ms.GetInputPort("body_spatial_velocities"))
+    builder.Connect(ms.GetOutputPort("spatial_forces"), fb.knee.spare_force_inputs[0])
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    pc = plant.GetMyMutableContextFromRoot(ctx)
+    fb.init_context(pc)
+    plant.SetPositions(pc, np.asarray(q, float))
+    plant.SetVelocities(pc, np.zeros(plant.num_velocities()))
+    pj = fb.knee.patella_handles.joint
+    for i in plant.GetJointIndices():
+        j = plant.get_joint(i)
+        if j.index() != pj.index() and j.num_velocities() > 0:
+            j.Lock(pc)
+    ca, ct = PATELLA_SETTLE_DAMPING
+    pj.SetDampingVector(pc, np.array([ca] * 3 + [ct] * 3))
+    mc = ms.GetMyMutableContextFromRoot(ctx)
+    ms.GetInputPort("tendon_force").FixValue(mc, np.asarray(forces_N, float))
+    ms.GetInputPort("activation").FixValue(mc, np.asarray(activation, float))
+    sim = Simulator(diagram, ctx)
+    sim.Initialize()
+    pv = slice(pj.velocity_start(), pj.velocity_start() + 6)
+    rate = np.inf
+    while ctx.get_time() < PATELLA_SETTLE_MAX_S - 1e-12:
+        sim.AdvanceTo(ctx.get_time() + PATELLA_SETTLE_CHECK_S)
+        rate = float(np.max(np.abs(plant.GetVelocities(pc)[pv])))
+        if not np.isfinite(rate):
+            raise SimulationFailed("muscle-driven walk: the patella's initial settle diverged")
+        if rate < PATELLA_SETTLE_REST:
+            break
+    c = fb.knee.contact_reporter.get_output_port().Eval(fb.knee.contact_reporter.GetMyContextFromRoot(ctx))
+    tf = fb.knee.tendons.GetOutputPort("force").Eval(fb.knee.tendons.GetMyContextFromRoot(ctx))
+    qp = plant.GetPositions(pc)[pj.position_start():pj.position_start() + 6]
+    return np.array(qp), {"settle_s": float(ctx.get_time()), "max_rate": rate,
+                          "pf_contact_N": float(c[2 * PER_COMPARTMENT]), "patellar_tendon_N": float(np.sum(tf[:3]))}
+
+
 class MuscleKnee(DetailedKnee):
     """The detailed right knee with its patella driven by the right-leg muscles (module docstring)."""
 
@@ -119,7 +182,7 @@ class MuscleKnee(DetailedKnee):
         cfg = self.scenario.gait
         plant = fb.plant
         builder.Connect(marker.get_output_port(0), fb.knee.spare_force_inputs[0])
-        paths = mapped_muscle_paths()
+        paths = self._paths = mapped_muscle_paths()
         ms = builder.AddNamedSystem("muscles", HeldForceMuscles(plant, paths, muscle_body_frames(fb)))
         builder.Connect(plant.get_body_poses_output_port(), ms.GetInputPort("body_poses"))
         builder.Connect(plant.get_body_spatial_velocities_output_port(), ms.GetInputPort("body_spatial_velocities"))
@@ -148,10 +211,29 @@ class MuscleKnee(DetailedKnee):
         self.muscles, self.controller = ms, ctrl
 
     def init_state(self, fb, plant_context):
-        """The MRI patella rolled along the groove until the patellar tendon is just taut at the
-        initial knee pose."""
-        scale = pt_slack_scale(self.scenario.knee, fb.knee.patella_handles.data)
-        place_patella_for_knee(fb.knee, plant_context, scale, guess=(0.0, 0.0, 0.0, np.zeros(3)))
+        """The patella at its static equilibrium for the initial pose (:func:`settle_patella`):
+        first the MRI patella rolled along the groove until the patellar tendon is just taut, then
+        settled under the muscles' initial forces (the controller's initial optimum there) with
+        every other coordinate held; its rates are then the groove roll of the knee's initial
+        flexion rate (:func:`patella_roll_velocity`)."""
+        knee, plant = fb.knee, fb.plant
+        scale = pt_slack_scale(self.scenario.knee, knee.patella_handles.data)
+        place_patella_for_knee(knee, plant_context, scale, guess=(0.0, 0.0, 0.0, np.zeros(3)))
+        x = plant.GetPositionsAndVelocities(plant_context)
+        xd = self.controller.initial_state(x)
+        n = self.controller.n
+        q, info = settle_patella(self.scenario, self.gain_scale, self._paths, plant.GetPositions(plant_context),
+                                 xd[n:2 * n], xd[:n])
+        h = knee.patella_handles.joint
+        q_all = plant.GetPositions(plant_context)
+        q_all[h.position_start():h.position_start() + 6] = q
+        plant.SetPositions(plant_context, q_all)
+        v = plant.GetVelocities(plant_context)
+        v_roll = patella_roll_velocity(knee, plant, plant_context, plant.CreateDefaultContext())
+        pv = slice(h.velocity_start(), h.velocity_start() + 6)
+        v[pv] = v_roll[pv] * v[self.controller._viq]
+        plant.SetVelocities(plant_context, v)
+        self.patella_settle = info
 
     def add_logs(self, builder, fb, period_s):
         """Loggers: muscle forces and activations, the controller's moments, ligaments, contact, tendons."""
@@ -190,13 +272,23 @@ class MuscleKnee(DetailedKnee):
             table[f"activation_{name}"] = A[:, j]
         T = self.logs["tendons"].FindLog(context).data().T
         table["patellar_tendon_N"] = T[:, :3].sum(axis=1)
+        h = fb.knee.patella_handles.joint
+        pc = fb.plant.CreateDefaultContext()
+        flex = []
+        for x in X:
+            fb.plant.SetPositions(pc, x[:nq_all])
+            flex.append(patella_coordinates(h, pc)[0][0])
+        table["patellar_flexion_deg"] = np.degrees(flex)
+        pv = nq_all + h.velocity_start()
+        table["patella_angular_speed_rad_s"] = np.linalg.norm(X[:, pv:pv + 3], axis=1)  # relative to the femur
         summary = knee_results(fb, X, times, table, self.logs, context, self.scenario.knee.ligaments.set)
-        pf = self.logs["contact"].FindLog(context).data().T[:, 2 * 5]
+        pf = self.logs["contact"].FindLog(context).data().T[:, 2 * PER_COMPARTMENT]
         table["contact_patellofemoral_N"] = pf
         # (solve times are wall-clock, not results: ctrl.solve_times_s, kept out of the summary)
         summary["static_optimization"] = {
             "updates": int(len(ctrl.solve_times_s)), "failures": int(ctrl.failures),
             "period_s": float(self.scenario.gait.muscle_control_period_s)}
+        summary["patella_start"] = dict(self.patella_settle, patellar_flexion_deg=float(table["patellar_flexion_deg"][0]))
         return joint_power, summary
 
     def description(self) -> str:

@@ -135,13 +135,17 @@ class MuscleController(LeafSystem):
     whose point contacts are the ground reaction); ``swing_feet`` (body indices): use it only
     while these carry no ground reaction (the recorded feed-forward otherwise). Output
     ``diagnostics``: passive forces (n, N), each muscle's pull on the tibia along the tibial long
-    axis (n, N; + compresses the knee), and the patellar tendon's direction cosine with that axis."""
+    axis (n, N; + compresses the knee), and the patellar tendon's direction cosine with that axis.
+
+    ``initial_optimum`` (default): an initialization event starts the activations at the static
+    optimization's optimum for the initial state instead of the minimum activation (the walk starts
+    mid-motion; from the minimum the quadriceps rose behind the activation lag while the knee moved)."""
 
     def __init__(self, plant, knee, muscles, coords, flexion_ref, kp, kd, period_s: float,
                  min_activation=0.01, reserve_torque_Nm: float = 1.0, reserve_weight: float = 1.0,
                  n_servo: int | None = None, takeover_time_s: float = 0.05,
                  activation_time_constants_s=ACTIVATION_TIME_CONSTANTS_S, model_reference=None,
-                 foot_bodies=(), swing_feet=None):
+                 foot_bodies=(), swing_feet=None, initial_optimum: bool = True):
         super().__init__()
         self.plant, self.knee, self.muscles = plant, knee, muscles
         self.coords = list(coords)
@@ -192,6 +196,8 @@ class MuscleController(LeafSystem):
         self._o = 2 * self.n  # offset of the log
         self._od = self._o + 3 * self.m  # offset of the diagnostics
         self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), 0.0, self._update)
+        if initial_optimum:
+            self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         tick = {self.discrete_state_ticket(self._xd)}
         self.DeclareVectorOutputPort("activation", BasicVector(self.n), self._out_activation,
                                      prerequisites_of_calc=tick)
@@ -275,11 +281,37 @@ class MuscleController(LeafSystem):
         return axial, float(np.mean(u @ y_T))
 
     def _update(self, context, discrete_state):
-        plant, pc = self.plant, self._pc
-        xd = context.get_discrete_state(self._xd).value()
-        a_prev = xd[:self.n]
         x = self._state.Eval(context)
         u = self._servo.Eval(context)
+        xd = context.get_discrete_state(self._xd).value()
+        new = self.solve(context, x, u, xd)
+        discrete_state.get_mutable_vector(self._xd).SetFromVector(new)
+
+    def _initialize(self, context, discrete_state):
+        """Initialization event: the activations start at the static optimization's optimum for the
+        initial state (muscles already carrying the moments the motion needs at t = 0), not at the
+        minimum activation; the servo coordinates' take-over filter starts at 0 as before."""
+        x = self._state.Eval(context)
+        xd = context.get_discrete_state(self._xd).value()
+        new = self.solve(context, x, np.zeros(self._servo.size()), xd, initial=True)
+        discrete_state.get_mutable_vector(self._xd).SetFromVector(new)
+
+    def initial_state(self, x) -> np.ndarray:
+        """The discrete state (activations n, tendon forces n N, ...) the initialization event
+        gives at plant state ``x`` at t = 0, in a context of its own (with ``model_reference``
+        the knee's recorded feed-forward stands in for the model's inverse dynamics, which needs
+        the diagram's contact results)."""
+        context = self.CreateDefaultContext()
+        xd = context.get_discrete_state(self._xd).value().copy()
+        return self.solve(context, np.asarray(x, float), np.zeros(self._servo.size()), xd, initial=True,
+                          use_model=False)
+
+    def solve(self, context, x, u, xd, initial: bool = False, use_model: bool = True) -> np.ndarray:
+        """One control step at plant state ``x`` with servo torques ``u`` from discrete state
+        ``xd``: the new discrete state. ``initial``: activation = the optimum (no activation
+        dynamics) and the servo filter not advanced (the initialization event)."""
+        plant, pc = self.plant, self._pc
+        a_prev = xd[:self.n]
         plant.SetPositionsAndVelocities(pc, x)
         ms = self.muscles
         R = ms.moment_arms(plant, pc)  # (n, nv)
@@ -303,10 +335,11 @@ class MuscleController(LeafSystem):
                                    f"({', '.join(bad[:5])}: path far beyond its length range; the patella left the groove?)")
         t = min(context.get_time(), self._t1)
         tau_model = None
-        if self._model is not None:
+        if self._model is not None and use_model:
             tau_model, load = self._model_requirement(context, t)
             if self._swing_only and load > 0.0:
                 tau_model = None
+        alpha = 0.0 if initial else self._alpha
         for k, (_, iv, ia) in enumerate(self.coords):
             if ia is None:
                 A[k] = R @ v_knee
@@ -319,21 +352,22 @@ class MuscleController(LeafSystem):
             else:
                 A[k] = R[:, iv]
                 prev = xd[self._o + k]
-                tau[k] = prev + self._alpha * (u[ia] + A[k] @ F_prev - prev)
+                tau[k] = prev + alpha * (u[ia] + A[k] @ F_prev - prev)
         res = self.so.solve(A, Fa, Fp, tau)
-        self.solve_times_s.append(res.solve_time_s)
+        if not initial:
+            self.solve_times_s.append(res.solve_time_s)
         a = res.activation
         if not res.success or not np.all(np.isfinite(a)):
             self.failures += 1
             a = a_prev
-        # the optimum is the excitation; activation follows it (first-order, exact over the period)
-        tau_a = np.where(a > a_prev, self.t_act * (0.5 + 1.5 * a_prev), self.t_deact / (0.5 + 1.5 * a_prev))
-        a = a + (a_prev - a) * np.exp(-self._h / tau_a)
+        if not initial:
+            # the optimum is the excitation; activation follows it (first-order, exact over the period)
+            tau_a = np.where(a > a_prev, self.t_act * (0.5 + 1.5 * a_prev), self.t_deact / (0.5 + 1.5 * a_prev))
+            a = a + (a_prev - a) * np.exp(-self._h / tau_a)
         F = a * Fa + Fp
         axial, pt_cos = self._tibia_axial(R, F)
-        new = np.concatenate([a, F, tau, res.reserve_torque_Nm if res.success else np.zeros(self.m), A @ F,
-                              Fp, axial, [pt_cos]])
-        discrete_state.get_mutable_vector(self._xd).SetFromVector(new)
+        return np.concatenate([a, F, tau, res.reserve_torque_Nm if res.success else np.zeros(self.m), A @ F,
+                               Fp, axial, [pt_cos]])
 
 
 class HeldForceMuscles(MuscleSystem):
