@@ -9,9 +9,8 @@
 # co-contraction tone (knee_muscle_tone_* = 0). The left leg and trunk keep their servos (no left-leg
 # muscle set here). Same reference motion and floor corrections as gait_acl.yaml; tracking stage only
 # (the static optimization is the controller). Time step 0.5 ms: at 1 and 2 ms (implicit PT) the walk
-# diverges at ~1.0 s in pre-swing, where vaslat wraps KnExt_at_fem_r with a 4-14 mm last piece to the
-# patella: its explicit transverse stiffness F/l puts patella modes at up to ~3000 rad/s (omega*h 1.5 at
-# 0.5 ms, 3 at 1 ms; measured, docs/muscle_walk_speed.md "Session 4").
+# diverges at ~1.0 s in pre-swing (measured; the held quadriceps lines' explicit stiffness on the
+# patella is the leading candidate, not proven: docs/muscle_walk_speed.md "Session 4").
 plant_config:
   discrete_contact_approximation: lagged
   time_step: 0.0005
