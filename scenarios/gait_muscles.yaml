@@ -8,8 +8,9 @@
 # subtalar and mtp, the moment each joint's servo needed (the servo keeps the residual). No
 # co-contraction tone (knee_muscle_tone_* = 0). The left leg and trunk keep their servos (no left-leg
 # muscle set here). Same reference motion and floor corrections as gait_acl.yaml; tracking stage only
-# (the static optimization is the controller). Time step 0.5 ms: at 1 ms the patella (0.1 kg on the
-# 3 x 200 N/mm patellar tendon, an explicit force, omega*h = 2.4 > 2) diverges within 13 ms (measured).
+# (the static optimization is the controller). Time step 0.5 ms: at 1 and 2 ms (implicit PT) the walk
+# diverges at ~1.0 s in pre-swing (measured; the held quadriceps lines' explicit stiffness on the
+# patella is the leading candidate, not proven: docs/muscle_walk_speed.md "Session 4").
 plant_config:
   discrete_contact_approximation: lagged
   time_step: 0.0005
