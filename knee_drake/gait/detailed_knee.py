@@ -34,6 +34,13 @@ from knee_drake.systems.knee_muscles import SHORT_RANGE_GAMMA, KneeCocontraction
 TRACKING_FORCE_INPUTS = 2
 
 
+def tracking_force_inputs(scenario) -> int:
+    """The spare force inputs the tracking run's knee uses: the pelvis marker, and the
+    co-contraction only if ``gait.knee_cocontraction_N`` > 0 (at 0 it applies exactly zero forces
+    and would cost a Python callback every step)."""
+    return TRACKING_FORCE_INPUTS - (scenario.gait.knee_cocontraction_N <= 0.0)
+
+
 def add_detailed_body(builder, scenario, gain_scale: float, num_extra_force_inputs: int):
     """The full body with the ``knee`` section's model as its right knee (plant config for the
     knee's articular model) and ``num_extra_force_inputs`` spare spatial-force inputs."""
@@ -56,7 +63,7 @@ class DetailedKnee:
 
     def add_body(self, builder, instrument):
         """The full body with the detailed knee and spare force inputs for this run and ``instrument``."""
-        n_extra = TRACKING_FORCE_INPUTS + int(getattr(instrument, "num_force_inputs", 0))
+        n_extra = tracking_force_inputs(self.scenario) + int(getattr(instrument, "num_force_inputs", 0))
         return add_detailed_body(builder, self.scenario, self.gain_scale, n_extra)
 
     def connect_forces(self, builder, fb, marker, reference):
@@ -67,10 +74,11 @@ class DetailedKnee:
         cfg = self.scenario.gait
         plant = fb.plant
         builder.Connect(marker.get_output_port(0), fb.knee.spare_force_inputs[0])
-        cc = builder.AddNamedSystem("knee_cocontraction", KneeCocontraction(
-            fb.knee.femur, fb.knee.tibia, [0.0, 0.20, 0.0], [0.0, -0.10, 0.0], cfg.knee_cocontraction_N))
-        builder.Connect(plant.get_body_poses_output_port(), cc.get_input_port(0))
-        builder.Connect(cc.get_output_port(0), fb.knee.spare_force_inputs[1])
+        if tracking_force_inputs(self.scenario) > 1:
+            cc = builder.AddNamedSystem("knee_cocontraction", KneeCocontraction(
+                fb.knee.femur, fb.knee.tibia, [0.0, 0.20, 0.0], [0.0, -0.10, 0.0], cfg.knee_cocontraction_N))
+            builder.Connect(plant.get_body_poses_output_port(), cc.get_input_port(0))
+            builder.Connect(cc.get_output_port(0), fb.knee.spare_force_inputs[1])
         ik = names.index("knee_angle_r")
         kp = self.gain_scale * DEFAULT_GAINS["knee"][0]
         ff = (feedforward[0], feedforward[2]) if feedforward is not None and feedforward[2] is not None else None
@@ -88,7 +96,7 @@ class DetailedKnee:
 
     def spare_force_inputs(self, fb):
         """The knee's force inputs left for an instrument."""
-        return fb.knee.spare_force_inputs[TRACKING_FORCE_INPUTS:]
+        return fb.knee.spare_force_inputs[tracking_force_inputs(self.scenario):]
 
     def results(self, fb, X, times, table, context, joint_power):
         """(joint power with the knee servo's, knee summary); adds the knee columns to ``table``."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 import re
 
 import numpy as np
+from pydrake.math import RigidTransform
 from scipy.ndimage import gaussian_filter1d
 from scipy.optimize import brentq, least_squares, minimize_scalar
 
@@ -51,12 +52,62 @@ def foot_contact_stiffness_N_per_m(fb) -> float:
     return k1 * k2 / (k1 + k2)
 
 
+class FootKinematics:
+    """``fb.set_coordinates`` + ``fb.sphere_bottoms_world`` + :func:`calcn_pitch_deg` for the floor
+    rules' inner loops (~30 000 calls per reference): body handles, index and sign arrays and
+    sphere centres looked up once, the same floating-point operations (one product per
+    coordinate, the same RigidTransform multiply per sphere), so the same bits (tested) at ~1/4
+    of the Python cost. Spheres in ``sphere_bottoms_world``'s order (``keys``)."""
+
+    def __init__(self, fb):
+        self.plant, self.model = fb.plant, fb.model
+        names = fb.coordinates
+        self.qi = np.array([fb.index[n][0] for n in names], dtype=int)
+        self.sign = np.array([fb.sign.get(n, 1.0) for n in names], dtype=float)
+        self.drop = np.array([0.0, 0.0, fb.data["contact_sphere_radius_m"]])
+        self.bodies, self.keys = [], []
+        for body, spheres in fb.data["contact_spheres"].items():
+            centres = np.column_stack([np.asarray(c, dtype=float) for c in spheres.values()])
+            self.bodies.append((fb.plant.GetBodyByName(body, fb.model), centres))
+            self.keys += [f"{body}_{name}" for name in spheres]
+        self.calcn = {s_: fb.plant.GetBodyByName(f"calcn_{s_}", fb.model) for s_ in ("r", "l")}
+        # without pydrake's output-shape wrapper (the same C++ product)
+        self._mul = getattr(RigidTransform.multiply, "__wrapped__", RigidTransform.multiply)
+
+    def side(self, side: str) -> list:
+        """Indices (into ``keys``) of the spheres of foot ``side`` (r / l)."""
+        return [i for i, n in enumerate(self.keys) if f"_{side}_" in n]
+
+    def set(self, ctx, q):
+        """The model coordinates ``q`` (``fb.coordinates`` order) into the plant context."""
+        x = self.plant.GetPositions(ctx).copy()
+        x[self.qi] = self.sign * q
+        self.plant.SetPositions(ctx, x)
+
+    def bottoms(self, ctx) -> np.ndarray:
+        """Lowest point (world, m) of each sphere (rows, in ``keys`` order). One multiply per body
+        (3 x n: Eigen's coefficient-wise small product, the same bits as one point at a time)."""
+        return np.vstack([(self._mul(body.EvalPoseInWorld(ctx), c).T - self.drop) for body, c in self.bodies])
+
+    def bottoms_dict(self, ctx) -> dict:
+        return dict(zip(self.keys, self.bottoms(ctx)))
+
+    def pitch_deg(self, ctx, side: str) -> float:
+        """:func:`calcn_pitch_deg`."""
+        s_ = float(self.calcn[side].EvalPoseInWorld(ctx).rotation().matrix()[2, 0])
+        return float(np.degrees(np.arcsin(min(max(s_, -1.0), 1.0))))  # (np.clip on a scalar: slow)
+
+
 def com_path_m(fb, ctx, names, Q) -> np.ndarray:
     """World position (m) of the full body's centre of mass at each pose row of ``Q`` (coordinates
     in the order of ``names``); the context is left at the last pose."""
     out = np.empty((len(Q), 3))
+    kin = FootKinematics(fb) if list(names) == fb.coordinates else None
     for k in range(len(Q)):
-        fb.set_coordinates(ctx, dict(zip(names, Q[k])))
+        if kin is not None:
+            kin.set(ctx, Q[k])
+        else:
+            fb.set_coordinates(ctx, dict(zip(names, Q[k])))
         out[k] = fb.plant.CalcCenterOfMassPositionInWorld(ctx, [fb.model])
     return out
 
@@ -100,6 +151,7 @@ def toes_flat_in_stance(fb, cfg, ctx, t, Q, smooth_s=0.02):
     plant = fb.plant
     w = foot_load_weights(cfg, t)
     out = {}
+    kin = FootKinematics(fb)
     fb.set_coordinates(ctx, {n: 0.0 for n in names})
     for j, side in enumerate(("r", "l")):
         im = names.index(f"mtp_angle_{side}")
@@ -107,14 +159,16 @@ def toes_flat_in_stance(fb, cfg, ctx, t, Q, smooth_s=0.02):
         fb.set_coordinates(ctx, {n: 0.0 for n in names})
         incl0 = toes.EvalPoseInWorld(ctx).rotation().matrix()[2, 0]  # z of the toes' x axis, flat foot
         mtp = Q[:, im].copy()
+        i_fm, i_fl, i_toe = (kin.keys.index(n_) for n_ in (f"calcn_{side}_forefoot_medial",
+                                                            f"calcn_{side}_forefoot_lateral", f"toes_{side}_toe"))
 
         def heights(a, k):
             q = Q[k].copy()
             q[im] = a
-            fb.set_coordinates(ctx, dict(zip(names, q)))
-            b = fb.sphere_bottoms_world(ctx)
-            fore = min(b[f"calcn_{side}_forefoot_medial"][2], b[f"calcn_{side}_forefoot_lateral"][2])
-            return b[f"toes_{side}_toe"][2] - fore, toes.EvalPoseInWorld(ctx).rotation().matrix()[2, 0] - incl0
+            kin.set(ctx, q)
+            b = kin.bottoms(ctx)
+            fore = min(b[i_fm][2], b[i_fl][2])
+            return b[i_toe][2] - fore, toes.EvalPoseInWorld(ctx).rotation().matrix()[2, 0] - incl0
 
         for k in range(len(t)):
             if w[k, j] <= 0.0 or heights(Q[k, im], k)[0] >= 0.0:
@@ -151,15 +205,18 @@ def subtalar_level_in_stance(fb, cfg, ctx, t, Q):
     load = foot_load_weights(cfg, t)
     w = np.where(load > EVENT_THRESHOLD_N, full_load_fraction(load), 0.0)
     out = {}
+    kin = FootKinematics(fb)
     for j, side in enumerate(("r", "l")):
         i_s = names.index(f"subtalar_angle_{side}")
+
+        i_fm, i_fl = kin.keys.index(f"calcn_{side}_forefoot_medial"), kin.keys.index(f"calcn_{side}_forefoot_lateral")
 
         def tilt(a, k):
             q = Q[k].copy()
             q[i_s] = a
-            fb.set_coordinates(ctx, dict(zip(names, q)))
-            b = fb.sphere_bottoms_world(ctx)
-            return b[f"calcn_{side}_forefoot_medial"][2] - b[f"calcn_{side}_forefoot_lateral"][2]
+            kin.set(ctx, q)
+            b = kin.bottoms(ctx)
+            return b[i_fm][2] - b[i_fl][2]
 
         new = Q[:, i_s].copy()
         unlevel = []
@@ -250,6 +307,11 @@ def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflect
             for k in range(len(t)):
                 flag = w[k, j] > 0.0 and (flag or pitch_target_deg[k, j] <= 0.0)
                 down[k, j] = flag
+    kin = FootKinematics(fb)
+    feet = [kin.side(s_) for s_ in ("r", "l")]
+    forefeet = [[kin.keys.index(n_) for n_ in (f"calcn_{s_}_forefoot_medial", f"calcn_{s_}_forefoot_lateral",
+                                                    f"toes_{s_}_toe")] for s_ in ("r", "l")]
+    heels = [kin.keys.index(f"calcn_{s_}_heel") for s_ in ("r", "l")]
     X = np.zeros((len(t), 1 + len(ij)))
     resid_mm, com_err_mm, pitch_err_deg = [], [], []
     x_prev = np.zeros(1 + len(ij))
@@ -264,35 +326,35 @@ def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflect
             q = q0.copy()
             q[ity] += x[0]
             q[ij] += x[1:]
-            fb.set_coordinates(ctx, dict(zip(names, q)))
-            return fb.sphere_bottoms_world(ctx)
+            kin.set(ctx, q)
+            return kin.bottoms(ctx)
 
         def residual(x):
             b = pose(x)
             r = []
+            depths = []
             for j, side in enumerate(("r", "l")):
-                zs = np.array([p[2] for n_, p in b.items() if f"_{side}_" in n_])
+                zs = b[feet[j], 2]
                 z = zs.min()
                 # with the deflection rule the recorded load alone sets the depth (the placement
                 # penetration pen would add k*pen per touching sphere: 200 N each)
                 depth = static_sinking_m(zs - z, load[k, j], k_contact) if deflection else pen
+                depths.append(depth)
                 r.append(1e3 * w[k, j] * (z + depth))  # loaded foot at its loaded depth (mm)
                 r.append(1e3 * max(0.0, -depth - z))  # never deeper
                 r.append(1e3 * sw[k, j] * max(0.0, clearance_m - z))  # swing clearance
                 if forefoot_on_floor:  # forefoot down: both metatarsal heads and the toe at that depth
                     wf = w[k, j] * down[k, j]
-                    for n_ in (f"calcn_{side}_forefoot_medial", f"calcn_{side}_forefoot_lateral", f"toes_{side}_toe"):
-                        r.append(1e3 * wf * (b[n_][2] + depth))
+                    for i in forefeet[j]:
+                        r.append(1e3 * wf * (b[i][2] + depth))
             if com_target_m is not None:  # centre of mass on the force record's path (mm)
                 r.append(1e3 * (fb.plant.CalcCenterOfMassPositionInWorld(ctx, [fb.model])[2] - com_target_m[k]))
             if pitch_target_deg is not None:  # loaded foot at the subject's pitch to the floor (deg)
                 for j, side in enumerate(("r", "l")):
-                    r.append(w[k, j] * (calcn_pitch_deg(fb, ctx, side) - pitch0[j] - pitch_target_deg[k, j]))
+                    r.append(w[k, j] * (kin.pitch_deg(ctx, side) - pitch0[j] - pitch_target_deg[k, j]))
             if heel_down is not None:  # before the measured heel-off the heel sphere is on the floor too (mm)
-                for j, side in enumerate(("r", "l")):
-                    zs = np.array([p[2] for n_, p in b.items() if f"_{side}_" in n_])
-                    depth = static_sinking_m(zs - zs.min(), load[k, j], k_contact) if deflection else pen
-                    r.append(1e3 * w[k, j] * heel_down[k, j] * (b[f"calcn_{side}_heel"][2] + depth))
+                for j in range(2):  # (the loaded depth as above: same spheres, same load)
+                    r.append(1e3 * w[k, j] * heel_down[k, j] * (b[heels[j]][2] + depths[j]))
             cost = np.degrees(x[1:])
             if forefoot_on_floor:  # the IK's subtalar and mtp angles are not measured (locked / 0):
                 # free while that foot's forefoot is down, kept otherwise
@@ -346,24 +408,25 @@ def com_forward_rule(fb, cfg, ctx, t, Q, target_m, smooth_s=0.0):
     X = np.zeros((len(t), 2 + len(ij)))
     x_prev = np.zeros(2 + len(ij))
     err = []
+    kin = FootKinematics(fb)
+    feet = [kin.side(s_) for s_ in ("r", "l")]
     for k in range(len(t)):
         q0 = Q[k].copy()
-        fb.set_coordinates(ctx, dict(zip(names, q0)))
-        b0 = fb.sphere_bottoms_world(ctx)
+        kin.set(ctx, q0)
+        b0 = kin.bottoms(ctx)
 
         def residual(x):
             q = q0.copy()
             q[itx] += x[0]
             q[ity] += x[1]
             q[ij] += x[2:]
-            fb.set_coordinates(ctx, dict(zip(names, q)))
-            b = fb.sphere_bottoms_world(ctx)
+            kin.set(ctx, q)
+            b = kin.bottoms(ctx)
             r = [1e3 * (fb.plant.CalcCenterOfMassPositionInWorld(ctx, [fb.model])[0] - target_m[k])]
-            for j, side in enumerate(("r", "l")):
+            for j in range(2):
                 if w[k, j] > 0:
-                    for n_, p0 in b0.items():
-                        if f"_{side}_" in n_:
-                            r.extend(1e3 * w[k, j] * (b[n_][[0, 2]] - p0[[0, 2]]))
+                    for i in feet[j]:
+                        r.extend(1e3 * w[k, j] * (b[i][[0, 2]] - b0[i][[0, 2]]))
             return np.concatenate([r, np.degrees(x[2:])])
 
         sol = least_squares(residual, x_prev, method="lm", xtol=1e-10)

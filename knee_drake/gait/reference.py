@@ -13,7 +13,7 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from knee_drake.build.fullbody import PELVIS_COORDS
 from knee_drake.config.gait import GAIT_FILE_KEYS
 from knee_drake.errors import KneeDrakeError
-from knee_drake.gait.ground import (com_forward_rule, com_path_m, ground_rules, metatarsal_head_fraction,
+from knee_drake.gait.ground import (FootKinematics, com_forward_rule, com_path_m, ground_rules, metatarsal_head_fraction,
                                     subtalar_level_in_stance, toes_flat_in_stance)
 from knee_drake.gait.recording import (WALK_DIR, belt_speed, continuation_for, foot_load_weights, load_ik, recorded_com_forward_m,
                                        recorded_com_height_m, recorded_foot_pitch_deg, recorded_heel_down, recorded_heel_off_s,
@@ -103,11 +103,12 @@ def _reference_motion(fb, cfg):
         toes_report = toes_flat_in_stance(fb, cfg, ctx, t, Q)
     # Vertical pelvis translation: lowest foot sphere on the ground (minus the penetration).
     bottoms = []
+    kin = FootKinematics(fb)
     for k in range(len(t)):
         Q[k, itx] = Q[k, ity] = Q[k, itz] = 0.0
-        fb.set_coordinates(ctx, dict(zip(names, Q[k])))
-        Q[k, ity] = -fb.lowest_sphere_z(ctx) - pen
-        bottoms.append(fb.sphere_bottoms_world(ctx))
+        kin.set(ctx, Q[k])
+        bottoms.append(kin.bottoms_dict(ctx))
+        Q[k, ity] = -float(min(p[2] for p in bottoms[-1].values())) - pen  # fb.lowest_sphere_z
     ds_report = None
     if cfg.double_support == "loaded_feet_on_ground":
         clearance = 0.0
@@ -126,8 +127,8 @@ def _reference_motion(fb, cfg):
                                   pitch_target_deg=pitch_target,
                                   forefoot_on_floor=cfg.stance_support == "forefoot_on_floor", heel_down=heel_down)
         for k in range(len(t)):  # the odometry's anchors on the corrected poses
-            fb.set_coordinates(ctx, dict(zip(names, Q[k])))
-            bottoms[k] = fb.sphere_bottoms_world(ctx)
+            kin.set(ctx, Q[k])
+            bottoms[k] = kin.bottoms_dict(ctx)
     if cfg.pelvis_reference == "belt":
         # Treadmill -> overground: the recorded pelvis translation plus the belt's travel.
         belt = belt_speed(cfg)
