@@ -42,6 +42,43 @@ def test_static_sinking():
     assert ground.foot_contact_stiffness_N_per_m(None) == pytest.approx(1e5)  # 2e5 and 2e5 in series
 
 
+def test_static_sinking_fast_path_is_numpy_bit_for_bit():
+    """The floor rules' Python-float path (up to 7 spheres from the lowest) equals the numpy loop exactly."""
+    def numpy_loop(heights, force, k):
+        h = np.sort(np.asarray(heights, float))
+        for n in range(1, len(h) + 1):
+            d = (force / k + h[:n].sum()) / n
+            if n == len(h) or d <= h[n]:
+                return float(d)
+
+    rng = np.random.default_rng(7)
+    for _ in range(3000):
+        z = rng.normal(size=int(rng.integers(1, 9))) * 10.0 ** rng.uniform(-4, -1)
+        f = float(rng.uniform(1.0, 2000.0))
+        assert ground.static_sinking_m(z - z.min(), f, 1e5) == numpy_loop(z - z.min(), f, 1e5)
+
+
+def test_foot_kinematics_is_the_full_body_helpers_bit_for_bit():
+    """FootKinematics (the floor rules' inner loops) gives the same bits as FullBody.set_coordinates +
+    sphere_bottoms_world and calcn_pitch_deg, on random poses of the detailed-knee body."""
+    from knee_drake.gait.detailed_knee import DetailedKnee
+
+    sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", [])
+    fb = DetailedKnee(sc, 1.0).add_body(DiagramBuilder(), None)
+    kin = ground.FootKinematics(fb)
+    c1, c2 = fb.plant.CreateDefaultContext(), fb.plant.CreateDefaultContext()
+    rng = np.random.default_rng(3)
+    assert kin.keys == list(fb.sphere_bottoms_world(c1))
+    for _ in range(50):
+        q = rng.uniform(-0.6, 0.6, len(fb.coordinates))
+        fb.set_coordinates(c1, dict(zip(fb.coordinates, q)))
+        kin.set(c2, q)
+        assert np.array_equal(fb.plant.GetPositions(c1), fb.plant.GetPositions(c2))
+        ref = fb.sphere_bottoms_world(c1)
+        assert all(np.array_equal(ref[n], b) for n, b in zip(kin.keys, kin.bottoms(c2)))
+        assert all(kin.pitch_deg(c2, s) == ground.calcn_pitch_deg(fb, c1, s) for s in ("r", "l"))
+
+
 def test_double_support_and_toe_clearance():
     """Plain reference: at the recorded right heel strike (+15 ms) the right foot hangs > 15 mm
     above the floor while the left carries the body, and the swinging left toe clears the floor by

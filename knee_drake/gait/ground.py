@@ -31,6 +31,14 @@ def static_sinking_m(heights_m, force_N: float, k_N_per_m: float) -> float:
     h = np.sort(np.asarray(heights_m, float))
     if force_N <= 0.0:
         return 0.0
+    if len(h) <= 7 and h[0] == 0.0:  # a foot's spheres from its lowest (the floor rules' ~50 000 calls):
+        # numpy sums up to 7 values from 0 one by one, so Python floats give the same bits, 5x faster
+        hl, f, s = h.tolist(), float(force_N) / k_N_per_m, 0.0
+        for n in range(1, len(hl) + 1):
+            s += hl[n - 1]
+            d = (f + s) / n
+            if n == len(hl) or d <= hl[n]:
+                return d
     for n in range(1, len(h) + 1):
         d = (force_N / k_N_per_m + h[:n].sum()) / n  # the first n spheres carry the load
         if n == len(h) or d <= h[n]:
@@ -68,7 +76,8 @@ class FootKinematics:
         self.bodies, self.keys = [], []
         for body, spheres in fb.data["contact_spheres"].items():
             centres = np.column_stack([np.asarray(c, dtype=float) for c in spheres.values()])
-            self.bodies.append((fb.plant.GetBodyByName(body, fb.model), centres))
+            self.bodies.append((fb.plant.GetBodyByName(body, fb.model), centres,
+                                slice(len(self.keys), len(self.keys) + len(spheres))))
             self.keys += [f"{body}_{name}" for name in spheres]
         self.calcn = {s_: fb.plant.GetBodyByName(f"calcn_{s_}", fb.model) for s_ in ("r", "l")}
         # without pydrake's output-shape wrapper (the same C++ product)
@@ -87,7 +96,11 @@ class FootKinematics:
     def bottoms(self, ctx) -> np.ndarray:
         """Lowest point (world, m) of each sphere (rows, in ``keys`` order). One multiply per body
         (3 x n: Eigen's coefficient-wise small product, the same bits as one point at a time)."""
-        return np.vstack([(self._mul(body.EvalPoseInWorld(ctx), c).T - self.drop) for body, c in self.bodies])
+        out = np.empty((len(self.keys), 3))
+        for body, c, rows in self.bodies:
+            out[rows] = self._mul(body.EvalPoseInWorld(ctx), c).T
+        out -= self.drop
+        return out
 
     def bottoms_dict(self, ctx) -> dict:
         return dict(zip(self.keys, self.bottoms(ctx)))
@@ -329,20 +342,25 @@ def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflect
             kin.set(ctx, q)
             return kin.bottoms(ctx)
 
+        # this frame's weights, with the products the residual terms begin with (same order: same bits)
+        w_mm = [1e3 * w[k, j] for j in range(2)]
+        sw_mm = [1e3 * sw[k, j] for j in range(2)]
+        load_k = [load[k, j] for j in range(2)]
+
         def residual(x):
             b = pose(x)
             r = []
             depths = []
-            for j, side in enumerate(("r", "l")):
+            for j in range(2):
                 zs = b[feet[j], 2]
                 z = zs.min()
                 # with the deflection rule the recorded load alone sets the depth (the placement
                 # penetration pen would add k*pen per touching sphere: 200 N each)
-                depth = static_sinking_m(zs - z, load[k, j], k_contact) if deflection else pen
+                depth = static_sinking_m(zs - z, load_k[j], k_contact) if deflection else pen
                 depths.append(depth)
-                r.append(1e3 * w[k, j] * (z + depth))  # loaded foot at its loaded depth (mm)
+                r.append(w_mm[j] * (z + depth))  # loaded foot at its loaded depth (mm)
                 r.append(1e3 * max(0.0, -depth - z))  # never deeper
-                r.append(1e3 * sw[k, j] * max(0.0, clearance_m - z))  # swing clearance
+                r.append(sw_mm[j] * max(0.0, clearance_m - z))  # swing clearance
                 if forefoot_on_floor:  # forefoot down: both metatarsal heads and the toe at that depth
                     wf = w[k, j] * down[k, j]
                     for i in forefeet[j]:
@@ -354,7 +372,7 @@ def ground_rules(fb, cfg, ctx, t, Q, pen, smooth_s=0.0, clearance_m=0.0, deflect
                     r.append(w[k, j] * (kin.pitch_deg(ctx, side) - pitch0[j] - pitch_target_deg[k, j]))
             if heel_down is not None:  # before the measured heel-off the heel sphere is on the floor too (mm)
                 for j in range(2):  # (the loaded depth as above: same spheres, same load)
-                    r.append(1e3 * w[k, j] * heel_down[k, j] * (b[heels[j]][2] + depths[j]))
+                    r.append(w_mm[j] * heel_down[k, j] * (b[heels[j]][2] + depths[j]))
             cost = np.degrees(x[1:])
             if forefoot_on_floor:  # the IK's subtalar and mtp angles are not measured (locked / 0):
                 # free while that foot's forefoot is down, kept otherwise
