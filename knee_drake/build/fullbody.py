@@ -56,7 +56,8 @@ def load_model_data(folder: Path = FULLBODY_DIR) -> dict:
     path = Path(folder) / "model.yaml"
     if not path.is_file():
         raise KneeDrakeError(f"{path}: full-body model data not found (run tools/make_full_body.py)")
-    return yaml.safe_load(path.read_text())
+    # libyaml's parser when installed (the same objects; ~7x faster: read once per diagram build)
+    return yaml.load(path.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
 
 
 @dataclass

@@ -90,7 +90,8 @@ class Anatomy:
 
 def _read_yaml(path: Path) -> dict:
     try:
-        data = yaml.safe_load(path.read_text())
+        # libyaml's parser when installed (the same objects, ~7x faster; read once per knee build)
+        data = yaml.load(path.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except FileNotFoundError:
         raise KneeDrakeError(f"{path}: missing anatomy file") from None
     except yaml.YAMLError as e:
