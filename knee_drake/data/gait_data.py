@@ -196,9 +196,26 @@ def _parse_mot(source: str, lines: list[str]) -> Table:
     return Table(path=source, columns=columns, data=data, header=header, title=title, in_degrees=in_deg == "yes")
 
 
+_TRC_CACHE: dict[tuple, MarkerData] = {}
+
+
 def read_trc(path) -> MarkerData:
-    """Read a ``.trc`` marker file (see the module docstring)."""
+    """Read a ``.trc`` marker file (see the module docstring). The same text at the same path is
+    parsed once (a gait run reads its marker file ~10 times); every call returns its own copy."""
     source, lines = _read_lines(path)
+    key = (source, hash(tuple(lines)))
+    cached = _TRC_CACHE.get(key)
+    if cached is None:
+        cached = _parse_trc(source, lines)
+        if len(_TRC_CACHE) >= _MOT_CACHE_MAX:
+            _TRC_CACHE.pop(next(iter(_TRC_CACHE)))
+        _TRC_CACHE[key] = cached
+    return MarkerData(path=cached.path, markers=list(cached.markers), frames=cached.frames.copy(),
+                      time=cached.time.copy(), positions=cached.positions.copy(), units=cached.units,
+                      data_rate_hz=cached.data_rate_hz, metadata=dict(cached.metadata))
+
+
+def _parse_trc(source: str, lines: list[str]) -> MarkerData:
     if len(lines) < 6:
         raise KneeDrakeError(f"{source}: {len(lines)} lines: a .trc needs 5 header lines and data (truncated file?)")
     if not lines[0].startswith("PathFileType"):
