@@ -160,3 +160,33 @@ def test_gait_conditions_validation():
         load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", ["gait.conditions=[intact, torn]"])
     with pytest.raises(KneeDrakeError, match="knee_muscle_tone_stance"):
         load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", ["gait.knee_muscle_tone_stance=2"])
+
+
+@pytest.mark.parametrize("force_N", [0.0, 150.0])
+def test_cocontraction_system_only_when_it_pulls(force_N):
+    """gait.knee_cocontraction_N = 0 adds no KneeCocontraction (it applied exactly zero forces at a
+    Python callback per step); > 0 adds it on the second spare input, and the instrument's inputs
+    follow the ones the knee uses either way."""
+    from knee_drake.gait.detailed_knee import DetailedKnee, tracking_force_inputs
+
+    sc = load_and_validate(SCENARIOS_DIR / "gait_acl.yaml", [f"gait.knee_cocontraction_N={force_N}"])
+    knee = DetailedKnee(sc, 1.0)
+    instrument = type("Instrument", (), {"num_force_inputs": 1})()
+    b = DiagramBuilder()
+    fb = knee.add_body(b, instrument)
+    assert tracking_force_inputs(sc) == (2 if force_N > 0 else 1)
+    assert len(fb.knee.spare_force_inputs) == tracking_force_inputs(sc) + 1
+    assert knee.spare_force_inputs(fb) == fb.knee.spare_force_inputs[tracking_force_inputs(sc):]
+    t = np.array([0.0, 1.0])
+    knee.connect_forces(b, fb, _Marker(b), (t, np.zeros((2, len(fb.coordinates))), fb.coordinates, None))
+    names = [s.get_name() for s in b.GetSystems()]
+    assert ("knee_cocontraction" in names) == (force_N > 0)
+
+
+def _Marker(builder):
+    """A stand-in pelvis marker: a spatial-force list source (the diagram is not built)."""
+    from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+    from pydrake.systems.primitives import ConstantValueSource
+    from pydrake.common.value import AbstractValue
+
+    return builder.AddSystem(ConstantValueSource(AbstractValue.Make([ExternallyAppliedSpatialForce()])))
