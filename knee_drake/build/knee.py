@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -493,7 +494,7 @@ def obj_bounding_box(path):
                         xyz = [float(t) for t in parts[1:4]]
                     except ValueError:
                         xyz = []
-                    if len(xyz) != 3 or not all(np.isfinite(xyz)):
+                    if len(xyz) != 3 or not all(map(math.isfinite, xyz)):  # (np.isfinite per line: slow)
                         raise KneeDrakeError(f"{path}: line {lineno}: malformed vertex {line.strip()[:60]!r} "
                                              f"(truncated or corrupt mesh?)")
                     verts.append(xyz)
@@ -502,7 +503,7 @@ def obj_bounding_box(path):
                         idx = [int(t.split("/")[0]) for t in parts[1:]]
                     except ValueError:
                         idx = []
-                    if len(idx) < 3 or any(i == 0 or abs(i) > len(verts) for i in idx):
+                    if len(idx) < 3 or 0 in idx or max(map(abs, idx)) > len(verts):
                         raise KneeDrakeError(f"{path}: line {lineno}: malformed face {line.strip()[:60]!r} "
                                              f"({len(verts)} vertices read so far; truncated or corrupt mesh?)")
                     n_faces += 1
