@@ -64,8 +64,9 @@ class FootKinematics:
     """``fb.set_coordinates`` + ``fb.sphere_bottoms_world`` + :func:`calcn_pitch_deg` for the floor
     rules' inner loops (~30 000 calls per reference): body handles, index and sign arrays and
     sphere centres looked up once, the same floating-point operations (one product per
-    coordinate, the same RigidTransform multiply per sphere), so the same bits (tested) at ~1/4
-    of the Python cost. Spheres in ``sphere_bottoms_world``'s order (``keys``)."""
+    coordinate, one RigidTransform product per body for its spheres), so the same bits (tested)
+    with much less Python around Drake's kinematics. Spheres in ``sphere_bottoms_world``'s order
+    (``keys``)."""
 
     def __init__(self, fb):
         self.plant, self.model = fb.plant, fb.model
