@@ -4,8 +4,8 @@
 # (knee.preset: lenhart_jam: Lenhart femoral cartilage, both Smith 2019 menisci, the Lenhart fibres
 # with all their wraps, the patella). The 2 % tone is JAM's: the 13 Lenhart muscles that cross the
 # knee (quadriceps on the patella), hip and ankle locked at JAM's pose (knee_drake.model.rig_muscles);
-# it is what holds the patella in the groove (docs/jam_protocols.md). PT: Lenhart's own length
-# (pt_slack_scale 1.0, its fibres carry 0-2 % reference strain), as implicit distance constraints so
+# it is what holds the patella in the groove (docs/jam_protocols.md). PT: Lenhart's own length (the preset's
+# pt_slack_scale 1.0; its fibres carry 0-2 % reference strain), as implicit distance constraints so
 # the 0.1 kg patella needs no 0.5 ms step (docs/contact_speed.md). Compared in the summary with
 # JAM's readings (targets jam_pf_*) and the subject's dynamic MRI.
 name: passive_flexion_jam_preset
@@ -14,7 +14,6 @@ experiment: passive_flexion
 knee:
   preset: lenhart_jam
   patellar_tendon: implicit
-  pt_slack_scale: 1.0
 passive_flexion:
   mode: quasi_static
   target_flexion_deg: 90.0

@@ -301,6 +301,11 @@ def test_knee_preset_lenhart_jam_expands_under_explicit_keys():
     # passive_flexion_mesh.yaml sets articular: mesh explicitly, and explicit keys win
     assert s.knee.articular == "mesh" and s.knee.menisci and s.knee.patella
     assert (s.knee.ligaments.set, s.knee.ligaments.wrapping) == ("lenhart_fibres", "lenhart_all")
+    # Lenhart's PT length (JAM's fibres: 0.980-0.996 of their MRI lengths), not the thesis rule (0)
+    assert s.knee.pt_slack_scale == 1.0
+    s = load_scenario(REPO / "scenarios" / "passive_flexion_mesh.yaml", ["knee.preset=lenhart_jam",
+                                                                     "knee.pt_slack_scale=0"])
+    assert s.knee.pt_slack_scale == 0 and s.knee.patella
     s = load_scenario(REPO / "scenarios" / "passive_flexion_mesh.yaml", ["knee.preset=lenhart_jam",
                                                                      "knee.ligaments.condition=no_acl"])
     assert s.knee.ligaments.condition == "no_acl" and s.knee.ligaments.set == "lenhart_fibres"

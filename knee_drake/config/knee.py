@@ -80,8 +80,13 @@ class LigamentsConfig:
 
 
 #: Named knee configurations (``knee.preset``): the KneeConfig keys each one sets.
+#: lenhart_jam's PT is Lenhart's own length (pt_slack_scale 1.0, just taut at the MRI pose), not
+#: the thesis rule's 0.802: lenhart2015.osim's six PT fibres have slack lengths 0.980-0.996 of
+#: their MRI-pose lengths (reference strains 0-2 %), in the Blankevoort toe region, 33 N in all
+#: there; our three linear elements (no toe) carry 0 N at 1.0, ~285 N at 0.99 and ~5600 N at
+#: 0.802 (docs/jam_protocols.md "The PT").
 KNEE_PRESETS = {
-    "lenhart_jam": {"articular": "cartilage", "menisci": True, "patella": True,
+    "lenhart_jam": {"articular": "cartilage", "menisci": True, "patella": True, "pt_slack_scale": 1.0,
                     "ligaments": {"set": "lenhart_fibres", "wrapping": "lenhart_all"}},
 }
 
@@ -140,7 +145,7 @@ class KneeConfig:
     # A named whole-knee configuration (KNEE_PRESETS), expanded when the scenario is read; keys
     # the scenario also sets explicitly win. lenhart_jam: the authors' model as OpenSim-JAM runs
     # it (Lenhart femoral cartilage, both menisci, the Lenhart fibres with all their wraps, the
-    # patella). "" = none.
+    # patella with Lenhart's PT length, pt_slack_scale 1.0). "" = none.
     preset: str = ""
     # Patellar-tendon slack lengths as a fraction of the element lengths at the MRI pose. 0 = the
     # thesis's rule, solved (PT force / quadriceps force = 0.6 at 90°: patellofemoral.yaml
