@@ -30,8 +30,23 @@ from knee_drake.build.rig_muscles import add_rig_muscles, muscle_columns, muscle
 from knee_drake.experiments import plotting
 
 
+#: quasi_static: the summary reports the target's rows when the sweep ends within this of the
+#: target (deg; the grid's 90° rows need >= 89.5°).
+TARGET_TOLERANCE_DEG = 0.5
+#: quasi_static: how far past the target the drive's reference may run on (deg) after the
+#: scheduled hold when the measured flexion is still short of the target (the PD drive lags its
+#: reference by its torque / kp: 0.6° against the preset's quadriceps, docs/jam_protocols.md 2c).
+END_OVERRUN_DEG = 5.0
+#: quasi_static: the run-on is checked every this many seconds (s) of simulated time.
+END_CHUNK_S = 0.05
+
+
 def schedule_for(config) -> tuple[FlexionSchedule, float]:
-    """The flexion schedule and the total simulated time (s) of a passive-flexion config."""
+    """The flexion schedule and the total simulated time (s) of a passive-flexion config.
+
+    quasi_static: hold at 0° for the settle, ramp to the target, hold it 0.25 s (``total``); then
+    the reference runs on at the sweep rate up to :data:`END_OVERRUN_DEG` past the target, which
+    ``run`` simulates only while the measured flexion is short of the target (the drive's lag)."""
     settle = config.settle_time_s
     if config.mode == "gravity":
         return FlexionSchedule([(settle, "hold", 0.0), (settle + config.duration_s, "free", None)]), settle + config.duration_s
@@ -39,8 +54,31 @@ def schedule_for(config) -> tuple[FlexionSchedule, float]:
     rate = np.radians(config.sweep_rate_deg_per_s)
     t_sweep = target / rate
     total = settle + t_sweep + 0.25
+    overrun = np.radians(END_OVERRUN_DEG)
     return FlexionSchedule([(settle, "hold", 0.0), (settle + t_sweep, "ramp", (0.0, rate, target)),
-                            (total, "hold", target)]), total
+                            (total, "hold", target), (total + overrun / rate, "ramp", (target, rate, target + overrun)),
+                            (total + overrun / rate + 1.0, "hold", target + overrun)]), total
+
+
+def run_on_to_target(sim, context, cfg, total: float, simulator_config) -> dict | None:
+    """quasi_static: when the flexion at the end of the scheduled hold (``total`` s) is more than
+    :data:`TARGET_TOLERANCE_DEG` short of the target (the PD drive lags its reference under a
+    resisting moment), simulate on in :data:`END_CHUNK_S` chunks while the reference runs on
+    (:func:`schedule_for`) until the measured flexion reaches the target, at most
+    :data:`END_OVERRUN_DEG` of reference past it. Returns what happened (deg, s), or None if the
+    hold had reached the target (nothing simulated: such runs are unchanged)."""
+    pc = sim.knee.plant.GetMyContextFromRoot(context)
+    flex_end = float(np.degrees(sim.knee.jcs(pc)[0]))
+    if cfg.mode != "quasi_static" or flex_end >= cfg.target_flexion_deg - TARGET_TOLERANCE_DEG:
+        return None
+    t_max = total + END_OVERRUN_DEG / cfg.sweep_rate_deg_per_s
+    flex = flex_end
+    while flex < cfg.target_flexion_deg and context.get_time() < t_max - 1e-9:
+        simulate(sim, context, min(END_CHUNK_S, t_max - context.get_time()), simulator_config,
+                 t_offset=cfg.settle_time_s)
+        flex = float(np.degrees(sim.knee.jcs(sim.knee.plant.GetMyContextFromRoot(context))[0]))
+    return {"flexion_at_scheduled_end_deg": flex_end, "drive_lag_at_scheduled_end_deg": cfg.target_flexion_deg - flex_end,
+            "run_on_s": context.get_time() - total, "reached_target": flex >= cfg.target_flexion_deg}
 
 
 def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
@@ -97,7 +135,13 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     # Phase 2: the fall (or the sweep).
     simulate(sim, context, total - cfg.settle_time_s, scenario.simulator_config,
              progress=lambda f, _: report(0.1 + 0.85 * f, cfg.mode))
+    run_on = run_on_to_target(sim, context, cfg, total, scenario.simulator_config)
     times, logs = logged(sim, context)
+    if run_on is not None and run_on["reached_target"]:  # end at the first sample at the target
+        flex_log = np.degrees(logs["state"][:, sim.knee.q_start + IDX_FLEXION])
+        at = np.nonzero((times > total - 1e-9) & (flex_log >= cfg.target_flexion_deg))[0]
+        if len(at):
+            times, logs = times[: at[0] + 1], {k: v[: at[0] + 1] for k, v in logs.items()}
     table = timeseries_table(sim, times, logs, t_offset=cfg.settle_time_s)
     if tone:
         table.update(muscle_columns(sim, logs))
@@ -116,6 +160,8 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     replay = finish_replay(meshcat)
 
     summary = summarise(scenario, sim, table, balance, v0)
+    if run_on is not None:
+        summary["run_on_to_target"] = run_on
     if tone:
         summary["muscles"] = muscle_summary(sim, context, times, logs, cfg)
     if settle_patella is not None:
