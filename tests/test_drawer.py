@@ -444,3 +444,19 @@ if __name__ == "__main__":  # python tests/test_drawer.py --update: rewrite the 
         REFERENCE.write_text(json.dumps({"scenario": "scenarios/drawer_anterior.yaml",
                                          "values": _table_values(summary)}, indent=1, sort_keys=True) + "\n")
         print(f"wrote {REFERENCE}")
+
+
+@pytest.mark.parametrize("value, message", [
+    ("1.5", "drawer.muscle_activation: must be within [0, 1], got 1.5"),
+    ("-0.1", "drawer.muscle_activation: must be within [0, 1], got -0.1"),
+])
+def test_drawer_muscle_activation_schema_names_the_field(value, message):
+    from knee_drake.app.scenarios import load_scenario
+
+    s = load_scenario(regression.REPO / "scenarios" / "drawer_jam_preset.yaml", [f"drawer.muscle_activation={value}"])
+    assert s.drawer.muscle_activation == float(value)
+    with pytest.raises(KneeDrakeError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        validate_scenario(s)
+    # the shipped scenario: JAM's 2 % on the whole authors' knee, Lenhart's PT from the preset
+    s = validate_scenario(load_scenario(regression.REPO / "scenarios" / "drawer_jam_preset.yaml"))
+    assert s.drawer.muscle_activation == 0.02 and s.knee.menisci and s.knee.patella and s.knee.pt_slack_scale == 1.0

@@ -57,6 +57,10 @@ SHORT_OVERRIDES: dict[str, list[str]] = {
     # 0.2 s, 120°/s to 25°, ramp 0.2 s, hold 0.2 s in the default test.
     "drawer_jam_protocol_cartilage": ["drawer.settle_s=0.2", "drawer.flexion_rate_deg_per_s=120",
                                       "drawer.ramp_s=0.2", "drawer.hold_s=0.2"],
+    # The same protocol on the whole authors' knee with JAM's tone (3 ms, ~0.1-0.2 s of CPU a step):
+    # intact only, settle 0.1 s, 120°/s to 25°, ramp 0.1 s to 100 N, hold 0.1 s in the default test.
+    "drawer_jam_preset": ["drawer.conditions=[intact]", "drawer.settle_s=0.1", "drawer.flexion_rate_deg_per_s=120",
+                          "drawer.ramp_s=0.1", "drawer.hold_s=0.1"],
     "default_knee_decision": ["passive_flexion.target_flexion_deg=20", "passive_flexion.sweep_rate_deg_per_s=40",
                               "passive_flexion.settle_time_s=0.3"],
 }

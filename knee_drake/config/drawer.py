@@ -69,12 +69,17 @@ class DrawerConfig:
     # knee's was, as a specimen stays clamped while a ligament is cut); own = each knee's own
     # unloaded pose.
     sectioning_zero: str = "intact"
+    # OpenSim-JAM's passive muscle tone during the test (its AnteriorLaxity example: 2 %): the
+    # Lenhart muscles that cross the knee at this constant activation (0-1), as
+    # passive_flexion.muscle_activation (knee_drake.build.rig_muscles). None = no muscles.
+    muscle_activation: float | None = None
 
 
 def validate_drawer(d: DrawerConfig, problems: Problems, key: str = "drawer") -> None:
     """Schema checks of ``drawer``: angles (deg) within the flexion range, load N >= 0, torques
     N·m within ±50, times s > 0, the foot hold (ankle distance mm, stiffnesses), and the
-    sectioning protocol's preconditions (an intact sub-test, one direction, the neutral torque)."""
+    sectioning protocol's preconditions (an intact sub-test, one direction, the neutral torque), the
+    muscle activation (None or 0-1)."""
     bad, number, enum = problems.bad, problems.number, problems.enum
     if not d.flexion_deg:
         bad(f"{key}.flexion_deg", "needs at least one angle")
@@ -107,6 +112,8 @@ def validate_drawer(d: DrawerConfig, problems: Problems, key: str = "drawer") ->
     for i, c in enumerate(d.sectioning):
         enum(f"{key}.sectioning[{i}]", c, CONDITION_NAMES)
     enum(f"{key}.sectioning_zero", d.sectioning_zero, ("intact", "own"))
+    if d.muscle_activation is not None:
+        number(f"{key}.muscle_activation", d.muscle_activation, lo_hi=(0.0, 1.0))
     if d.sectioning:
         if "intact" not in d.conditions:
             bad(f"{key}.sectioning", "needs 'intact' in drawer.conditions (its translation under load_N is the "

@@ -14,6 +14,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.primitives import LogVectorOutput
 
 from knee_drake.build.equilibrium import balance_of, tibia_wrenches
+from knee_drake.build.rig_muscles import add_rig_muscles, muscle_columns
 from knee_drake.build.simulation import build_knee_sim, knee_kinematics, logged, simulate, timeseries_table
 from knee_drake.errors import SimulationFailed
 from knee_drake.experiments.drawer.protocol import (AVERAGE_WINDOW_S, CONDITION_CODES, is_settled, protocol, scenario_for,
@@ -86,6 +87,8 @@ def run_subtest(scenario, test: dict, progress=None) -> dict:
     table = timeseries_table(run.sim, times, logs)
     table["load_N"] = logs["load"][:, 0]
     table["axial_torque_N_m"] = logs["load"][:, 1]
+    if "rig_muscles" in run.sim.extra:
+        table.update(muscle_columns(run.sim, logs))
     wall = time.perf_counter() - wall0
     row = measure(run, phases, table, logs)
     return {"table": table, "row": row, "bundles": run.knee.ligaments.bundle_names, "wall_time_s": wall}
@@ -119,12 +122,21 @@ def build(run: SubtestRun) -> None:
         builder.Connect(load.GetOutputPort("spatial_forces"), knee.spare_force_inputs[0])
         handles["load"] = load
         handles["point"] = point
-        return {"load": LogVectorOutput(load.GetOutputPort("load"), builder, sc.output.sample_period_s)}
+        loggers = {"load": LogVectorOutput(load.GetOutputPort("load"), builder, sc.output.sample_period_s)}
+        if tone:  # JAM's passive muscle tone (knee_drake.build.rig_muscles), into the second spare input
+            ms, muscle_logs = add_rig_muscles(builder, knee, cfg.muscle_activation, knee.spare_force_inputs[1],
+                                              sc.output.sample_period_s)
+            handles["muscles"] = ms
+            loggers.update(muscle_logs)
+        return loggers
 
+    tone = getattr(cfg, "muscle_activation", None) is not None
     foot = FootHold(cfg) if getattr(cfg, "restraint", "flexion") == "foot" else None
-    sim = build_knee_sim(sc, schedule=pr["schedule"], extra_systems=extra, num_extra_force_inputs=1,
+    sim = build_knee_sim(sc, schedule=pr["schedule"], extra_systems=extra, num_extra_force_inputs=2 if tone else 1,
                          before_finalize=foot.add if foot is not None else None)
     sim.extra["foot_hold"] = foot
+    if tone:  # the tibia's force balance counts the muscles as a load group (build.equilibrium)
+        sim.extra["rig_muscles"] = handles["muscles"]
     context = sim.diagram.CreateDefaultContext()
     sim.knee.set_jcs(sim.knee.plant.GetMyMutableContextFromRoot(context))
     run.sim, run.context, run.foot = sim, context, foot
@@ -307,6 +319,10 @@ def measure(run: SubtestRun, phases: dict, table: dict, logs: dict) -> dict:
         "t_loaded_s": pr["t_loaded"],
         "t_end_s": pr["t_end"],
     }
+    if "rig_muscles" in run.sim.extra:  # drawer.muscle_activation: each muscle's force (N) unloaded / loaded
+        ms = run.sim.extra["rig_muscles"]
+        row["muscle_forces_N"] = {n: {"unloaded": mean_at(f"muscle_{n}_N", pr["t_ref"]),
+                                      "loaded": mean_at(f"muscle_{n}_N", pr["t_hold"])} for n in ms.muscle_names}
     row["edits_not_applied"] = run.edits_not_applied  # the condition removes their bundles
     row["zero_W"] = zero_here  # where a sectioning test of this knee would measure from
     if displacement:

@@ -1,0 +1,32 @@
+# Anterior laxity with OpenSim-JAM's protocol (jam-resources matlab/example/PassiveKneeLaxity/
+# AnteriorLaxity: supine, knee flexed to 25°, 100 N anterior on the tibia 10 cm below the
+# tibia_proximal_r origin, every muscle at 2 % activation) on the whole authors' knee
+# (knee.preset: lenhart_jam: Lenhart femoral cartilage, both Smith 2019 menisci, the Lenhart fibres
+# with all their wraps, the patella with Lenhart's PT length), with JAM's 2 % tone
+# (drawer.muscle_activation; the knee-crossing Lenhart muscles, knee_drake.model.rig_muscles) and
+# the implicit PT, intact and without the ACL. JAM's healthy_meniscus example is this knee
+# (smith2019); its ACL-deficient example ships a script only (docs/jam_protocols.md). Flexion-only
+# rig (flexion held, five DOF free). Compared in the summary with JAM's readings (jam_drawer_*).
+name: drawer_jam_preset
+description: "Anterior laxity with OpenSim-JAM's protocol (25°, 100 N, 10 cm below the tibial origin, 2 % muscle tone) on the full authors' knee (cartilage, menisci, 55+15 wrapped fibres, patella), intact vs no ACL"
+experiment: drawer
+knee:
+  preset: lenhart_jam
+  patellar_tendon: implicit
+drawer:
+  flexion_deg: [25.0]
+  load_N: 100.0
+  direction: anterior
+  load_point_mm: [0.0, -100.0, 0.0]
+  conditions: [intact, no_acl]
+  ramp_s: 0.5
+  hold_s: 1.0
+  settle_s: 1.0
+  restraint: flexion
+  muscle_activation: 0.02
+output:
+  sample_period_s: 0.01
+# 3 ms SAP steps as passive_flexion_jam_preset (that knee measured equal to 1 ms and 2 ms there,
+# docs/jam_protocols.md 2c).
+plant_config:
+  time_step: 3.0e-3
