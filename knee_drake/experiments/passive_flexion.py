@@ -8,7 +8,8 @@ and force balance are reported). Phase 2 is either
 - ``gravity`` (the thesis's): the hold is released and the tibia falls into flexion; joint damping
   (``knee.joint_angular_damping_N_m_s``) lets it settle; the analysis uses the first fall 0→peak;
 - ``quasi_static``: the rig drives flexion slowly (``sweep_rate_deg_per_s``) to the target while the
-  secondary coordinates stay free; the analysis uses the sweep.
+  secondary coordinates stay free; the analysis uses the sweep. The run ends when the measured
+  flexion is at the target (``run_on_to_target``: the PD drive lags under a resisting moment).
 """
 
 from __future__ import annotations
