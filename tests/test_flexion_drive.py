@@ -58,3 +58,75 @@ def test_drive_equals_python_driver(name):
         assert drive.torque_from_root(ctx) == got[iv]
         assert py.torque_from_root(ctx) == ref[iv]
     assert worst < 1e-12, worst
+
+
+def test_implicit_damping_splits_the_same_law():
+    """``implicit_damping``: the plant's input is -kp (q - target) alone, the joint's default damping
+    on the flexion velocity grows by kd (the others unchanged), and the logged torque is still the
+    whole law of the state (equal to the explicit drive's)."""
+    from knee_drake.build.simulation import build_knee_sim
+
+    schedule = SCHEDULES["quasi_static"]
+    s = load_scenario("scenarios/passive_flexion.yaml")
+    sims = {imp: build_knee_sim(s, schedule=schedule, implicit_drive_damping=imp) for imp in (False, True)}
+    damping = {imp: np.array(sim.knee.joint.default_damping_vector()) for imp, sim in sims.items()}
+    expected = damping[False].copy()
+    expected[IDX_FLEXION] += DEFAULT_KD_N_M_S_PER_RAD
+    assert np.array_equal(damping[True], expected)
+    ctxs = {imp: sim.diagram.CreateDefaultContext() for imp, sim in sims.items()}
+    rng = np.random.default_rng(3)
+    for t in rng.uniform(0.0, 3.5, 30):
+        x = None
+        for imp, sim in sims.items():
+            plant, ctx = sim.knee.plant, ctxs[imp]
+            pc = plant.GetMyMutableContextFromRoot(ctx)
+            if x is None:
+                x = plant.GetPositionsAndVelocities(pc)
+                x[sim.knee.q_start + IDX_FLEXION] = rng.uniform(-0.2, 2.0)
+                x[plant.num_positions() + sim.knee.v_start + IDX_FLEXION] = rng.uniform(-3.0, 3.0)
+            ctx.SetTime(float(t))
+            plant.SetPositionsAndVelocities(pc, x)
+        iv = sims[True].knee.v_start + IDX_FLEXION
+        v = x[sims[True].knee.plant.num_positions() + iv]
+        d_exp, d_imp = sims[False].driver, sims[True].driver
+        tau_exp = d_exp.system.get_output_port().Eval(d_exp.system.GetMyContextFromRoot(ctxs[False]))
+        tau_imp = d_imp.system.get_output_port().Eval(d_imp.system.GetMyContextFromRoot(ctxs[True]))
+        assert abs(tau_imp[iv] - (tau_exp[iv] + DEFAULT_KD_N_M_S_PER_RAD * v)) < 1e-9 * (1.0 + abs(tau_exp[iv]))
+        assert d_imp.torque_from_root(ctxs[True]) == d_exp.torque_from_root(ctxs[False])
+
+
+def test_implicit_damping_rejects_a_free_phase():
+    from knee_drake.build.simulation import build_knee_sim
+    from knee_drake.errors import KneeDrakeError
+
+    s = load_scenario("scenarios/passive_flexion.yaml")
+    with pytest.raises(KneeDrakeError, match="free"):
+        build_knee_sim(s, schedule=SCHEDULES["gravity"], implicit_drive_damping=True)
+
+
+def test_implicit_damping_lifts_the_mesh_knees_4ms_limit():
+    """Why the mesh knee diverged at 4 ms (docs/contact_speed.md): the drive's explicit -kd v on the
+    tibia's flexion inertia about its centre of mass (kd h / I_eff = 40 * 0.004 / 0.067 = 2.4 > 2).
+    The explicit drive at 4 ms trips the monitor in the 0° hold; the same law as the joint's damping
+    (implicit in SAP) holds the knee still; at 3 ms both settle to the same 0° equilibrium (damping
+    does not move an equilibrium, so any difference would be a wrong law or sign)."""
+    from knee_drake.build.simulation import build_knee_sim, simulate
+    from knee_drake.errors import SimulationFailed
+    from knee_drake.experiments.passive_flexion import schedule_for
+
+    def settle(h, implicit, t_end):
+        s = load_scenario("scenarios/passive_flexion_mesh.yaml", [f"plant_config.time_step={h}"])
+        schedule, _ = schedule_for(s.passive_flexion)
+        sim = build_knee_sim(s, schedule=schedule, implicit_drive_damping=implicit)
+        ctx = sim.diagram.CreateDefaultContext()
+        sim.knee.set_jcs(sim.knee.plant.GetMyMutableContextFromRoot(ctx))
+        simulate(sim, ctx, t_end, s.simulator_config)
+        return sim.knee.plant.GetPositionsAndVelocities(sim.knee.plant.GetMyContextFromRoot(ctx))
+
+    with pytest.raises(SimulationFailed):
+        settle(0.004, False, 0.12)
+    x = settle(0.004, True, 0.12)
+    assert np.all(np.abs(x[6:9]) < 2.0)  # rad/s: no step-to-step flip growing
+    a, b = settle(0.003, False, 0.5), settle(0.003, True, 0.5)
+    assert np.max(np.abs(np.degrees(a[:3] - b[:3]))) < 0.01
+    assert np.max(np.abs(a[3:6] - b[3:6])) < 5e-5  # m (the regression tolerance, 0.05 mm)
