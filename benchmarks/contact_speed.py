@@ -43,24 +43,6 @@ CONFIGS = {
     "mesh_cropped_2ms": (MESH, ["plant_config.time_step=0.002"], "mesh:cropped", "mesh_fine_1ms"),
     "mesh_cropped_coarse_2ms": (MESH, ["plant_config.time_step=0.002"], "mesh:cropped_coarse", "mesh_fine_1ms"),
     "mesh_shipped": (MESH, [], None, "mesh_fine_1ms"),
-    # solver / representation levers at the shipped 3 ms (issue #18 item 3, session 4)
-    "mesh_triangle_3ms": (MESH, ["plant_config.time_step=0.003",
-                                 "plant_config.contact_surface_representation=triangle"], None, "mesh_fine_1ms"),
-    "mesh_lagged_3ms": (MESH, ["plant_config.time_step=0.003",
-                               "plant_config.discrete_contact_approximation=lagged"], None, "mesh_fine_1ms"),
-    "mesh_similar_3ms": (MESH, ["plant_config.time_step=0.003",
-                                "plant_config.discrete_contact_approximation=similar"], None, "mesh_fine_1ms"),
-    # the flexion rig's damping implicit (the joint's damping in SAP): the step no longer limited by it
-    **{f"mesh_implicit_{h}ms": (MESH, [f"plant_config.time_step=0.00{h}", "passive_flexion.drive_damping=implicit"],
-                                None, "mesh_fine_1ms") for h in (2, 3, 4, 5, 6, 8)},
-    # ... with SAP's near-rigid regime off (its stiffness saturation grows with the step)
-    **{f"mesh_implicit_{h}ms_rigid0": (MESH, [f"plant_config.time_step=0.00{h}", "passive_flexion.drive_damping=implicit",
-                                              "plant_config.sap_near_rigid_threshold=0.0"], None, "mesh_fine_1ms")
-       for h in (4, 5)},
-    # ... with the lagged contact approximation (Hunt-Crossley dissipation)
-    **{f"mesh_implicit_lagged_{h}ms": (MESH, [f"plant_config.time_step=0.00{h}", "passive_flexion.drive_damping=implicit",
-                                              "plant_config.discrete_contact_approximation=lagged"], None, "mesh_fine_1ms")
-       for h in (4, 5)},
     # the full authors' knee (knee.preset: lenhart_jam) on JAM's passive protocol, 2 ms, implicit PT
     "preset_2ms": (JAM, ["knee.preset=lenhart_jam", "knee.patellar_tendon=implicit"], None, "preset_2ms"),
     # the shipped passive_flexion_jam_preset (JAM's 2 % muscle tone holding the patella; PT 1.0)

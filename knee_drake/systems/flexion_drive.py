@@ -12,13 +12,6 @@ The schedule's phases own their end times (``t <= t_end``) while a Drake piecewi
 segment owns its start, so every break is placed at ``nextafter(t_end)``: for every time t the
 phase selected is the schedule's. The torques equal the Python driver's to round-off
 (tests/test_flexion_drive.py).
-
-``implicit_damping``: the -kd v term moves into the knee joint's damping vector (the flexion
-velocity's entry), which Drake's discrete solvers treat implicitly (A = M + h D in SAP), so it
-no longer limits the time step (explicit, kd h / I_eff < 2 with I_eff = 0.067 kg m² the tibia's
-flexion inertia about its centre of mass: 3.4 ms at kd = 40; docs/contact_speed.md). Same law,
--kd v at the step's end velocity instead of its start. Only for schedules with no "free" phase
-(a damping vector is one per context); the logged torque stays the full law of the state.
 """
 
 from __future__ import annotations
@@ -31,7 +24,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from knee_drake.errors import KneeDrakeError
 
-__all__ = ["FlexionDrive", "NarrowPhase", "add_implicit_drive_damping", "schedule_pieces"]
+__all__ = ["FlexionDrive", "NarrowPhase", "schedule_pieces"]
 
 #: Where the last phase's piece ends (s): it continues after the schedule, as FlexionSchedule does.
 _T_LAST = 1e12
@@ -87,43 +80,15 @@ def schedule_pieces(schedule) -> list[tuple[float, float, float | None, float]]:
     return pieces
 
 
-def add_implicit_drive_damping(joint, flexion_v_offset: int, kd: float, schedule) -> None:
-    """Before ``Finalize``: add the drive's kd (N·m·s/rad) to ``joint``'s default damping on its
-    velocity ``flexion_v_offset`` (the flexion entry of the knee's w_FM, the velocity the drive's
-    -kd v acts on). Raises ``KneeDrakeError`` for a schedule with a "free" phase (no drive then)."""
-    if any(kind == "free" for _, kind, _ in schedule.phases):
-        raise KneeDrakeError("flexion drive: implicit damping needs a schedule without 'free' phases "
-                             "(the joint's damping cannot switch off mid-run)")
-    damping = np.array(joint.default_damping_vector(), dtype=float)
-    damping[flexion_v_offset] += float(kd)
-    joint.set_default_damping_vector(damping)
-
-
 class FlexionDrive:
     """The flexion PD hold of ``schedule`` (a :class:`knee_drake.systems.loading.FlexionSchedule`) as two
     Drake systems added to ``builder``: ``system`` (input: the plant state; output: the plant's
     applied generalized force, non-zero on the flexion velocity ``flexion_v_index`` only) and
     ``torque_gain`` (its flexion entry, N·m, for logging). Same ports as ``FlexionDriver``:
-    ``get_input_port()``, ``get_output_port(0)`` (generalized force), ``get_output_port(1)``.
-    ``implicit_damping``: the plant's input carries -kp (q - target) only, the joint's damping
-    (:func:`add_implicit_drive_damping`, before Finalize) the -kd v; ``torque_gain`` still logs
-    the whole -kp (q - target) - kd v of the state (a second, logging-only affine system)."""
+    ``get_input_port()``, ``get_output_port(0)`` (generalized force), ``get_output_port(1)``."""
 
     def __init__(self, builder, plant, flexion_q_index: int, flexion_v_index: int, schedule, kp: float, kd: float,
-                 name: str = "flexion_driver", implicit_damping: bool = False):
-        self.system = self._affine(builder, name, plant, flexion_q_index, flexion_v_index, schedule, kp,
-                                   0.0 if implicit_damping else kd)
-        logged = (self._affine(builder, f"{name}_logged", plant, flexion_q_index, flexion_v_index, schedule, kp, kd)
-                  if implicit_damping else self.system)
-        nv = plant.num_velocities()
-        select = np.zeros((1, nv))
-        select[0, flexion_v_index] = 1.0
-        self.torque_gain = builder.AddNamedSystem(f"{name}_torque", MatrixGain(select))
-        builder.Connect(logged.get_output_port(), self.torque_gain.get_input_port())
-        self._logged = logged
-
-    @staticmethod
-    def _affine(builder, name, plant, flexion_q_index, flexion_v_index, schedule, kp, kd):
+                 name: str = "flexion_driver"):
         nq, nv = plant.num_positions(), plant.num_velocities()
         nx = nq + nv
         pieces = schedule_pieces(schedule)
@@ -145,17 +110,15 @@ class FlexionDrive:
             D_traj.ConcatenateInTime(d)
             y_traj.ConcatenateInTime(y)
         zero = lambda m, n: PiecewisePolynomial(np.zeros((m, n)))  # noqa: E731
-        return builder.AddNamedSystem(name, TrajectoryAffineSystem(
+        self.system = builder.AddNamedSystem(name, TrajectoryAffineSystem(
             zero(0, 0), zero(0, nx), zero(0, 1), zero(nv, 0), D_traj, y_traj, 0.0))
+        select = np.zeros((1, nv))
+        select[0, flexion_v_index] = 1.0
+        self.torque_gain = builder.AddNamedSystem(f"{name}_torque", MatrixGain(select))
+        builder.Connect(self.system.get_output_port(), self.torque_gain.get_input_port())
 
     def get_input_port(self):
         return self.system.get_input_port()
-
-    def connect_state(self, builder, state_port) -> None:
-        """Connect the plant's state output to every affine system of the drive."""
-        builder.Connect(state_port, self.system.get_input_port())
-        if self._logged is not self.system:
-            builder.Connect(state_port, self._logged.get_input_port())
 
     def get_output_port(self, index: int):
         return self.system.get_output_port() if index == 0 else self.torque_gain.get_output_port()
