@@ -43,6 +43,15 @@ CONFIGS = {
     "mesh_cropped_2ms": (MESH, ["plant_config.time_step=0.002"], "mesh:cropped", "mesh_fine_1ms"),
     "mesh_cropped_coarse_2ms": (MESH, ["plant_config.time_step=0.002"], "mesh:cropped_coarse", "mesh_fine_1ms"),
     "mesh_shipped": (MESH, [], None, "mesh_fine_1ms"),
+    # solver / representation levers at the shipped 3 ms (issue #18 item 3, session 4)
+    "mesh_triangle_3ms": (MESH, ["plant_config.time_step=0.003",
+                                 "plant_config.contact_surface_representation=triangle"], None, "mesh_fine_1ms"),
+    "mesh_lagged_3ms": (MESH, ["plant_config.time_step=0.003",
+                               "plant_config.discrete_contact_approximation=lagged"], None, "mesh_fine_1ms"),
+    "mesh_similar_3ms": (MESH, ["plant_config.time_step=0.003",
+                                "plant_config.discrete_contact_approximation=similar"], None, "mesh_fine_1ms"),
+    "mesh_rigid0_3ms": (MESH, ["plant_config.time_step=0.003", "plant_config.sap_near_rigid_threshold=0.0"],
+                        None, "mesh_fine_1ms"),
     # the full authors' knee (knee.preset: lenhart_jam) on JAM's passive protocol, 2 ms, implicit PT
     "preset_2ms": (JAM, ["knee.preset=lenhart_jam", "knee.patellar_tendon=implicit"], None, "preset_2ms"),
     # the shipped passive_flexion_jam_preset (JAM's 2 % muscle tone holding the patella; PT 1.0)
