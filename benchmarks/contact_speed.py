@@ -52,6 +52,9 @@ CONFIGS = {
                                 "plant_config.discrete_contact_approximation=similar"], None, "mesh_fine_1ms"),
     "mesh_rigid0_3ms": (MESH, ["plant_config.time_step=0.003", "plant_config.sap_near_rigid_threshold=0.0"],
                         None, "mesh_fine_1ms"),
+    # the flexion rig's damping split so that SAP takes it implicitly (passive_flexion.drive_damping)
+    **{f"mesh_implicit_{h}ms": (MESH, [f"plant_config.time_step=0.00{h}", "passive_flexion.drive_damping=implicit"],
+                                None, "mesh_fine_1ms") for h in (3, 4, 5, 6)},
     # the full authors' knee (knee.preset: lenhart_jam) on JAM's passive protocol, 2 ms, implicit PT
     "preset_2ms": (JAM, ["knee.preset=lenhart_jam", "knee.patellar_tendon=implicit"], None, "preset_2ms"),
     # the shipped passive_flexion_jam_preset (JAM's 2 % muscle tone holding the patella; PT 1.0)
@@ -60,6 +63,11 @@ CONFIGS = {
     "jam_preset_2ms": (PRESET, ["plant_config.time_step=0.002"], None, "jam_preset_1ms"),
     "jam_preset_3ms": (PRESET, [], None, "jam_preset_1ms"),  # the shipped step
 }
+# Rows that do not name the rig's damping are measured with the explicit drive (the scenario's
+# default), whatever the scenario file says later.
+for _n, (_sc, _ov, _var, _ref) in list(CONFIGS.items()):
+    if _sc is MESH and _n != "mesh_shipped" and not any("drive_damping" in o for o in _ov):
+        CONFIGS[_n] = (_sc, _ov + ["passive_flexion.drive_damping=explicit"], _var, _ref)
 COLUMNS = ("internal_rotation_deg", "adduction_deg", "ref_anterior_mm", "ref_proximal_mm", "ref_medial_mm",
            "contact_medial_N", "contact_lateral_N")
 

@@ -58,3 +58,90 @@ def test_drive_equals_python_driver(name):
         assert drive.torque_from_root(ctx) == got[iv]
         assert py.torque_from_root(ctx) == ref[iv]
     assert worst < 1e-12, worst
+
+
+@pytest.mark.parametrize("name", sorted(SCHEDULES))
+def test_implicit_damping_is_the_same_law(name):
+    """``implicit_damping``: the joint's angular damping grows by kd on all three entries, and the
+    drive's output minus that isotropic kd w equals the explicit drive's output on every velocity at
+    every time (free phases included) and state: the same continuous law, -kd w_z; the logged
+    torque is the whole law either way."""
+    from knee_drake.build.simulation import build_knee_sim
+
+    schedule = SCHEDULES[name]
+    s = load_scenario("scenarios/passive_flexion.yaml")
+    sims = {imp: build_knee_sim(s, schedule=schedule, implicit_drive_damping=imp) for imp in (False, True)}
+    damping = {imp: np.array(sim.knee.joint.default_damping_vector()) for imp, sim in sims.items()}
+    assert np.array_equal(damping[True], damping[False] + DEFAULT_KD_N_M_S_PER_RAD * np.array([1, 1, 1, 0, 0, 0]))
+    ctxs = {imp: sim.diagram.CreateDefaultContext() for imp, sim in sims.items()}
+    plant, v0 = sims[True].knee.plant, sims[True].knee.v_start
+    nq = plant.num_positions()
+    rng = np.random.default_rng(3)
+    ends = [p[0] for p in schedule.phases]
+    for t in list(rng.uniform(0.0, ends[-1] + 0.5, 40)) + ends:
+        x = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(ctxs[True])).copy()
+        x[sims[True].knee.q_start + IDX_FLEXION] = rng.uniform(-0.2, 2.0)
+        x[nq + v0:nq + v0 + 6] = rng.uniform(-3.0, 3.0, 6)
+        out = {}
+        for imp, sim in sims.items():
+            ctx = ctxs[imp]
+            ctx.SetTime(float(t))
+            sim.knee.plant.SetPositionsAndVelocities(sim.knee.plant.GetMyMutableContextFromRoot(ctx), x)
+            d = sim.driver
+            out[imp] = np.array(d.system.get_output_port().Eval(d.system.GetMyContextFromRoot(ctx)))
+        w = x[nq + v0:nq + v0 + 3]
+        total = out[True].copy()
+        total[v0:v0 + 3] -= DEFAULT_KD_N_M_S_PER_RAD * w
+        assert np.max(np.abs(total - out[False])) < 1e-9 * (1.0 + np.max(np.abs(out[False]))), (t, total, out[False])
+        assert sims[True].driver.torque_from_root(ctxs[True]) == sims[False].driver.torque_from_root(ctxs[False])
+
+
+def test_implicit_damping_keeps_the_ramp_lag():
+    """In the sweep the drive's damping holds flexion kd rate / kp = 0.30° behind the target; the
+    split law keeps that lag (a missing or doubled damping moves it by 0.3°)."""
+    from knee_drake.build.simulation import build_knee_sim, simulate
+    from knee_drake.experiments.passive_flexion import schedule_for
+
+    s = load_scenario("scenarios/passive_flexion.yaml", ["passive_flexion.mode=quasi_static",
+                                                         "passive_flexion.sweep_rate_deg_per_s=15.0"])
+    schedule, _ = schedule_for(s.passive_flexion)
+    flexion = {}
+    for imp in (False, True):
+        sim = build_knee_sim(s, schedule=schedule, implicit_drive_damping=imp)
+        ctx = sim.diagram.CreateDefaultContext()
+        sim.knee.set_jcs(sim.knee.plant.GetMyMutableContextFromRoot(ctx))
+        simulate(sim, ctx, s.passive_flexion.settle_time_s + 1.0, s.simulator_config)
+        flexion[imp] = np.degrees(sim.knee.jcs(sim.knee.plant.GetMyContextFromRoot(ctx))[0])
+    assert abs(flexion[True] - flexion[False]) < 0.02, flexion
+
+
+def test_implicit_damping_lifts_the_mesh_knees_4ms_limit():
+    """Why the mesh knee diverged at 4 ms (docs/contact_speed.md): the drive's explicit -kd v on the
+    tibia's flexion inertia about its centre of mass (kd h / I_eff = 40 * 0.004 / 0.067 = 2.4 > 2).
+    The explicit drive at 4 ms trips the monitor in the 0° hold; the split law (implicit in SAP)
+    holds the knee still; at 3 ms both hold the same flexion and translation after the 0.5 s hold."""
+    from knee_drake.build.simulation import build_knee_sim, simulate
+    from knee_drake.errors import SimulationFailed
+    from knee_drake.experiments.passive_flexion import schedule_for
+
+    def settle(h, implicit, t_end):
+        s = load_scenario("scenarios/passive_flexion_mesh.yaml", [f"plant_config.time_step={h}"])
+        schedule, _ = schedule_for(s.passive_flexion)
+        sim = build_knee_sim(s, schedule=schedule, implicit_drive_damping=implicit)
+        ctx = sim.diagram.CreateDefaultContext()
+        sim.knee.set_jcs(sim.knee.plant.GetMyMutableContextFromRoot(ctx))
+        simulate(sim, ctx, t_end, s.simulator_config)
+        return sim.knee.plant.GetPositionsAndVelocities(sim.knee.plant.GetMyContextFromRoot(ctx))
+
+    with pytest.raises(SimulationFailed):
+        settle(0.004, False, 0.12)
+    x = settle(0.004, True, 0.12)
+    assert np.all(np.abs(x[6:9]) < 2.0)  # rad/s: no step-to-step flip growing
+    a, b = settle(0.003, False, 0.5), settle(0.003, True, 0.5)
+    d_angles = np.abs(np.degrees(a[:3] - b[:3]))  # internal rotation, adduction, flexion
+    assert d_angles[2] < 1e-3  # the held flexion: the drive's law and sign
+    assert np.max(np.abs(a[3:6] - b[3:6])) < 5e-5  # m (the regression tolerance, 0.05 mm)
+    # The split's O(h) error, an added inertia kd h = 0.12 kg m² on internal rotation and adduction,
+    # slows their relaxation: at the end of the 0.5 s hold (IR still creeping at ~0.6°/s) IR lags
+    # by 0.13° (measured); a wrong sign would run away instead.
+    assert d_angles[0] < 0.2 and d_angles[1] < 0.05, d_angles

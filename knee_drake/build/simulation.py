@@ -13,7 +13,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
 from knee_drake.systems.contact import COMPARTMENTS, PER_COMPARTMENT
-from knee_drake.errors import SimulationFailed
+from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.model.kinematics import IDX_FLEXION, reference_point_translation
 from knee_drake.build.knee import KneeModel, add_knee
 from knee_drake.systems.loading import (DEFAULT_KD_N_M_S_PER_RAD, DEFAULT_KP_N_M_PER_RAD, FlexionDriver,
@@ -75,16 +75,28 @@ class KneeSim:
 
 
 def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_inputs=0,
-                   meshcat=None, before_finalize=None, extra_systems_do_work: bool = True) -> KneeSim:
+                   meshcat=None, before_finalize=None, extra_systems_do_work: bool = True,
+                   implicit_drive_damping: bool = False) -> KneeSim:
     """Knee + optional flexion driver (``schedule`` as :class:`knee_drake.systems.loading.FlexionSchedule`)
     + loggers at ``scenario.output.sample_period_s``. ``extra_systems(builder, knee)`` may add and
     connect more systems (it must connect the reserved force inputs) and return a dict of loggers;
     ``extra_systems_do_work=False`` says they only observe (recorders), so the energy monitor stays on.
     ``before_finalize(plant, femur, tibia)`` is passed to :func:`knee_drake.build.knee.add_knee` (add
-    frames / force elements to the plant before it is finalized)."""
+    frames / force elements to the plant before it is finalized). ``implicit_drive_damping``: the
+    drive's -kd v as the knee joint's damping, implicit in the discrete solver
+    (:func:`knee_drake.systems.flexion_drive.add_implicit_drive_damping`; the compiled path only)."""
     builder = DiagramBuilder()
+    hook = before_finalize
+    if implicit_drive_damping and schedule is not None:
+        from knee_drake.systems.flexion_drive import add_implicit_drive_damping
+
+        def hook(plant, femur, tibia):
+            if before_finalize is not None:
+                before_finalize(plant, femur, tibia)
+            add_implicit_drive_damping(plant.GetJointByName("knee_jcs", tibia.model_instance()),
+                                       DEFAULT_KD_N_M_S_PER_RAD)
     knee = add_knee(builder, scenario.knee, scenario.plant_config, num_extra_force_inputs,
-                    before_finalize=before_finalize)
+                    before_finalize=hook)
     plant = knee.plant
     period = scenario.output.sample_period_s
     driver = None
@@ -101,12 +113,19 @@ def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_
 
             try:
                 schedule_pieces(schedule)
-                driver = FlexionDrive(builder, plant, iq, iv, schedule, DEFAULT_KP_N_M_PER_RAD, DEFAULT_KD_N_M_S_PER_RAD)
+                driver = FlexionDrive(builder, plant, iq, iv, schedule, DEFAULT_KP_N_M_PER_RAD, DEFAULT_KD_N_M_S_PER_RAD,
+                                      implicit_damping=implicit_drive_damping, angular_v_start=knee.v_start)
             except NarrowPhase:  # a phase shorter than a polynomial piece can be
                 driver = None
         if driver is None:
+            if implicit_drive_damping:
+                raise KneeDrakeError("implicit flexion-drive damping needs the compiled path (knee.force_backend: "
+                                     "compiled) and a schedule whose phases are Drake polynomial pieces")
             driver = builder.AddNamedSystem("flexion_driver", FlexionDriver(plant, iq, iv, schedule))
-        builder.Connect(plant.get_state_output_port(), driver.get_input_port())
+        if hasattr(driver, "connect_state"):
+            driver.connect_state(builder, plant.get_state_output_port())
+        else:
+            builder.Connect(plant.get_state_output_port(), driver.get_input_port())
         knee.connect_generalized_force(builder, driver.get_output_port(0))
         loggers["drive_torque"] = LogVectorOutput(driver.get_output_port(1), builder, period)
     loggers["state"] = LogVectorOutput(plant.get_state_output_port(), builder, period)

@@ -26,6 +26,11 @@ class PassiveFlexionConfig:
     # only with knee.patella) at this constant activation (0-1; JAM's protocol: 0.02), rigid
     # tendons, hip and ankle locked at JAM's pose (knee_drake.model.rig_muscles). None = no muscles.
     muscle_activation: float | None = None
+    # The flexion rig's PD damping (-kd w_z): explicit (a force input, evaluated at the step's start;
+    # unstable above 3.4 ms) | implicit (the same law split into the knee joint's isotropic damping,
+    # which SAP solves implicitly, minus kd on the two other angular velocities: no step limit;
+    # knee_drake.systems.flexion_drive, docs/contact_speed.md).
+    drive_damping: str = "explicit"
 
 
 def validate_passive_flexion(pf: PassiveFlexionConfig, problems: Problems, key: str = "passive_flexion") -> None:
@@ -37,5 +42,6 @@ def validate_passive_flexion(pf: PassiveFlexionConfig, problems: Problems, key: 
     problems.number(f"{key}.target_flexion_deg", pf.target_flexion_deg, lo_hi=FLEXION_RANGE_DEG)
     problems.number(f"{key}.settle_time_s", pf.settle_time_s, ge=0)
     problems.number(f"{key}.sweep_rate_deg_per_s", pf.sweep_rate_deg_per_s, gt=0)
+    problems.enum(f"{key}.drive_damping", pf.drive_damping, ("explicit", "implicit"))
     if pf.muscle_activation is not None:
         problems.number(f"{key}.muscle_activation", pf.muscle_activation, lo_hi=(0.0, 1.0))

@@ -12,6 +12,18 @@ The schedule's phases own their end times (``t <= t_end``) while a Drake piecewi
 segment owns its start, so every break is placed at ``nextafter(t_end)``: for every time t the
 phase selected is the schedule's. The torques equal the Python driver's to round-off
 (tests/test_flexion_drive.py).
+
+``implicit_damping``: the same law, -kd w_z on the flexion velocity, split so that the discrete
+solver takes the stiff part implicitly: the knee joint's isotropic angular damping grows by kd
+(Drake's RpyFloatingJoint honours only one angular damping value, and SAP treats joint damping
+implicitly, A = M + h D), and the drive's output adds +kd on the other two angular velocities
+(w_x, w_y; on all three in a "free" phase), so -kd I + kd (I - e_z e_z^T) = -kd e_z e_z^T in
+continuous time. The explicit -kd w_z alone is stable only for kd h / I_eff < 2 (I_eff = 0.067 kg m²,
+the tibia's flexion inertia about its centre of mass: 3.4 ms at kd = 40; docs/contact_speed.md);
+split, the damping's update (M + h kd I)⁻¹ (M + h kd P) has eigenvalues in (0, 1] for any step. Its
+O(h) error is -kd h dw/dt on w_x, w_y: an added rotational inertia kd h (0.16 kg m² at 4 ms) on
+internal rotation and adduction, which a quasi-static sweep does not feel. The logged torque stays
+the whole law of the state.
 """
 
 from __future__ import annotations
@@ -24,7 +36,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from knee_drake.errors import KneeDrakeError
 
-__all__ = ["FlexionDrive", "NarrowPhase", "schedule_pieces"]
+__all__ = ["FlexionDrive", "NarrowPhase", "add_implicit_drive_damping", "schedule_pieces"]
 
 #: Where the last phase's piece ends (s): it continues after the schedule, as FlexionSchedule does.
 _T_LAST = 1e12
@@ -80,15 +92,48 @@ def schedule_pieces(schedule) -> list[tuple[float, float, float | None, float]]:
     return pieces
 
 
+def add_implicit_drive_damping(joint, kd: float) -> None:
+    """Before ``Finalize``: add the drive's kd (N·m·s/rad) to ``joint``'s (an ``RpyFloatingJoint``)
+    angular damping, all three entries (the drive's output then adds +kd back on the two angular
+    velocities it does not damp: :class:`FlexionDrive` ``implicit_damping``)."""
+    damping = np.array(joint.default_damping_vector(), dtype=float)
+    damping[:3] += float(kd)
+    joint.set_default_damping_vector(damping)
+
+
 class FlexionDrive:
     """The flexion PD hold of ``schedule`` (a :class:`knee_drake.systems.loading.FlexionSchedule`) as two
     Drake systems added to ``builder``: ``system`` (input: the plant state; output: the plant's
     applied generalized force, non-zero on the flexion velocity ``flexion_v_index`` only) and
     ``torque_gain`` (its flexion entry, N·m, for logging). Same ports as ``FlexionDriver``:
-    ``get_input_port()``, ``get_output_port(0)`` (generalized force), ``get_output_port(1)``."""
+    ``get_input_port()``, ``get_output_port(0)`` (generalized force), ``get_output_port(1)``.
+    ``implicit_damping`` (module docstring): the plant's input carries -kp (q - target) and +kd on the
+    angular velocities the drive does not damp; the joint's damping (:func:`add_implicit_drive_damping`,
+    before Finalize, ``angular_v_start`` = the joint's first velocity) the isotropic -kd w;
+    ``torque_gain`` still logs the whole -kp (q - target) - kd v of the state (a second, logging-only
+    affine system)."""
 
     def __init__(self, builder, plant, flexion_q_index: int, flexion_v_index: int, schedule, kp: float, kd: float,
-                 name: str = "flexion_driver"):
+                 name: str = "flexion_driver", implicit_damping: bool = False, angular_v_start: int | None = None):
+        split = None
+        if implicit_damping:
+            if angular_v_start is None:
+                raise KneeDrakeError("FlexionDrive: implicit_damping needs angular_v_start")
+            split = [angular_v_start + k for k in range(3)]
+        self.system = self._affine(builder, name, plant, flexion_q_index, flexion_v_index, schedule, kp, kd, split)
+        logged = (self._affine(builder, f"{name}_logged", plant, flexion_q_index, flexion_v_index, schedule, kp, kd)
+                  if implicit_damping else self.system)
+        nv = plant.num_velocities()
+        select = np.zeros((1, nv))
+        select[0, flexion_v_index] = 1.0
+        self.torque_gain = builder.AddNamedSystem(f"{name}_torque", MatrixGain(select))
+        builder.Connect(logged.get_output_port(), self.torque_gain.get_input_port())
+        self._logged = logged
+
+    @staticmethod
+    def _affine(builder, name, plant, flexion_q_index, flexion_v_index, schedule, kp, kd, split=None):
+        """The affine system y = D(t) x + y0(t); ``split`` (the three angular velocity indices): the
+        implicit-damping split's explicit part (+kd on each angular velocity the law does not damp)."""
         nq, nv = plant.num_positions(), plant.num_velocities()
         nx = nq + nv
         pieces = schedule_pieces(schedule)
@@ -102,6 +147,9 @@ class FlexionDrive:
                 D[flexion_v_index, nq + flexion_v_index] = -kd
                 y_begin[flexion_v_index, 0] = kp * target
                 y_end[flexion_v_index, 0] = kp * (target + rate * (end - begin))
+            if split is not None:  # the joint damps all three at kd: give back what the law does not damp
+                for i in split:
+                    D[i, nq + i] = 0.0 if (target is not None and i == flexion_v_index) else kd
             D_segments.append(PiecewisePolynomial.ZeroOrderHold([begin, end], [D, D]))
             y_segments.append(PiecewisePolynomial.FirstOrderHold([begin, end], [y_begin, y_end]) if rate
                               else PiecewisePolynomial.ZeroOrderHold([begin, end], [y_begin, y_begin]))
@@ -110,15 +158,17 @@ class FlexionDrive:
             D_traj.ConcatenateInTime(d)
             y_traj.ConcatenateInTime(y)
         zero = lambda m, n: PiecewisePolynomial(np.zeros((m, n)))  # noqa: E731
-        self.system = builder.AddNamedSystem(name, TrajectoryAffineSystem(
+        return builder.AddNamedSystem(name, TrajectoryAffineSystem(
             zero(0, 0), zero(0, nx), zero(0, 1), zero(nv, 0), D_traj, y_traj, 0.0))
-        select = np.zeros((1, nv))
-        select[0, flexion_v_index] = 1.0
-        self.torque_gain = builder.AddNamedSystem(f"{name}_torque", MatrixGain(select))
-        builder.Connect(self.system.get_output_port(), self.torque_gain.get_input_port())
 
     def get_input_port(self):
         return self.system.get_input_port()
+
+    def connect_state(self, builder, state_port) -> None:
+        """Connect the plant's state output to every affine system of the drive."""
+        builder.Connect(state_port, self.system.get_input_port())
+        if self._logged is not self.system:
+            builder.Connect(state_port, self._logged.get_input_port())
 
     def get_output_port(self, index: int):
         return self.system.get_output_port() if index == 0 else self.torque_gain.get_output_port()
