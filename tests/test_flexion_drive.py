@@ -145,3 +145,11 @@ def test_implicit_damping_lifts_the_mesh_knees_4ms_limit():
     # slows their relaxation: at the end of the 0.5 s hold (IR still creeping at ~0.6°/s) IR lags
     # by 0.13° (measured); a wrong sign would run away instead.
     assert d_angles[0] < 0.2 and d_angles[1] < 0.05, d_angles
+
+
+def test_drive_damping_is_validated():
+    from knee_drake.app.scenarios import load_and_validate
+    from knee_drake.errors import KneeDrakeError
+
+    with pytest.raises(KneeDrakeError, match="passive_flexion.drive_damping"):
+        load_and_validate("scenarios/passive_flexion_mesh.yaml", ["passive_flexion.drive_damping=sometimes"])
