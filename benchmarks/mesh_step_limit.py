@@ -7,8 +7,9 @@ Prints, for ``scenarios/passive_flexion_mesh.yaml``:
 1. the flexion rig's explicit-damping ratio kd h / I_eff per step, where I_eff = 1 / (M⁻¹)_ff is the
    tibia's flexion inertia with its translations free (about its centre of mass) — an explicit
    viscous term is stable only below 2;
-2. the 0° hold (0.12 s) at 4 ms with the rig as shipped and with its kd set to 0 (a diagnostic
-   only: no scenario runs without it): which one trips the health monitor;
+2. the 0° hold (0.12 s) at 4 ms with the rig as shipped, with its kd set to 0 (a diagnostic only:
+   no scenario runs without it) and with the split damping (``passive_flexion.drive_damping:
+   implicit``): which one trips the health monitor;
 3. whether this Drake honours a per-velocity damping vector on an ``RpyFloatingJoint`` (it would make
    the rig's -kd v implicit in SAP): one 4 ms SAP step of a free body with damping on w_z only.
 """
@@ -25,7 +26,7 @@ sys.path.insert(0, str(REPO))
 MESH = REPO / "scenarios" / "passive_flexion_mesh.yaml"
 
 
-def hold(h: float, kd_zero: bool, t_end: float = 0.12) -> str:
+def hold(h: float, kd_zero: bool, t_end: float = 0.12, implicit: bool = False) -> str:
     """The mesh knee's 0° hold at step ``h`` (s); 'held' or the monitor's message."""
     import knee_drake.build.simulation as simulation
     from knee_drake.app.scenarios import load_and_validate
@@ -38,7 +39,7 @@ def hold(h: float, kd_zero: bool, t_end: float = 0.12) -> str:
     if kd_zero:
         simulation.DEFAULT_KD_N_M_S_PER_RAD = 0.0
     try:
-        sim = simulation.build_knee_sim(s, schedule=schedule)
+        sim = simulation.build_knee_sim(s, schedule=schedule, implicit_drive_damping=implicit)
     finally:
         simulation.DEFAULT_KD_N_M_S_PER_RAD = kd
     ctx = sim.diagram.CreateDefaultContext()
@@ -97,6 +98,7 @@ def main() -> None:
     print("0° hold at 4 ms:")
     print("  rig as shipped (kp 2000, kd 40):", hold(0.004, False))
     print("  diagnostic, rig kd = 0:         ", hold(0.004, True))
+    print("  split damping (implicit):       ", hold(0.004, False, implicit=True))
     print("RpyFloatingJoint damping vector in SAP:")
     rpy_damping_vector()
 
