@@ -13,10 +13,14 @@ passive_flexion:
   target_flexion_deg: 90.0
   sweep_rate_deg_per_s: 15.0
   settle_time_s: 0.5
+  # The rig's damping split so that SAP takes it implicitly (knee_drake.systems.flexion_drive): the
+  # explicit -kd w_z limited the step to 3 ms (kd h / I_eff = 2.4 at 4 ms; docs/contact_speed.md).
+  drive_damping: implicit
 output:
   sample_period_s: 0.01
-# 3 ms SAP steps (docs/contact_speed.md): SAP solves the contact implicitly, the explicit ligament
-# forces set the limit (4 ms diverges); the curves stay within 0.035° of internal rotation,
-# 0.03 mm and 1.6 N of the finest setting (fine meshes, 1 ms), for a third of the 1 ms cost.
+# 5 ms SAP steps (docs/contact_speed.md): SAP solves the contact implicitly and, with the split rig
+# damping, no explicit force limits 5 ms (the ligaments' explicit limit is 6.8-10.7 ms); against the
+# finest setting (fine meshes, 1 ms) the 0-90° curves stay within 0.08° of internal rotation,
+# 0.04° of adduction, 0.16 mm and 3.8 N, for ~1.5x less CPU than 3 ms with the explicit rig.
 plant_config:
-  time_step: 3.0e-3
+  time_step: 5.0e-3

@@ -64,8 +64,9 @@ def test_drive_equals_python_driver(name):
 def test_implicit_damping_is_the_same_law(name):
     """``implicit_damping``: the joint's angular damping grows by kd on all three entries, and the
     drive's output minus that isotropic kd w equals the explicit drive's output on every velocity at
-    every time (free phases included) and state: the same continuous law, -kd w_z; the logged
-    torque is the whole law either way."""
+    every time (free phases included) and state (with the previous step's state equal to this one,
+    so the extrapolated velocity is w): the same continuous law, -kd w_z; the logged torque is the
+    whole law either way."""
     from knee_drake.build.simulation import build_knee_sim
 
     schedule = SCHEDULES[name]
@@ -88,7 +89,10 @@ def test_implicit_damping_is_the_same_law(name):
             ctx.SetTime(float(t))
             sim.knee.plant.SetPositionsAndVelocities(sim.knee.plant.GetMyMutableContextFromRoot(ctx), x)
             d = sim.driver
-            out[imp] = np.array(d.system.get_output_port().Eval(d.system.GetMyContextFromRoot(ctx)))
+            if d.delay is not None:  # the previous step's state = this one: 2 w_n - w_(n-1) = w_n
+                d.delay.GetMyMutableContextFromRoot(ctx).SetDiscreteState(np.tile(x, 2))  # its buffer
+            port = d.get_output_port(0)
+            out[imp] = np.array(port.Eval(port.get_system().GetMyContextFromRoot(ctx)))
         w = x[nq + v0:nq + v0 + 3]
         total = out[True].copy()
         total[v0:v0 + 3] -= DEFAULT_KD_N_M_S_PER_RAD * w
@@ -141,9 +145,9 @@ def test_implicit_damping_lifts_the_mesh_knees_4ms_limit():
     d_angles = np.abs(np.degrees(a[:3] - b[:3]))  # internal rotation, adduction, flexion
     assert d_angles[2] < 1e-3  # the held flexion: the drive's law and sign
     assert np.max(np.abs(a[3:6] - b[3:6])) < 5e-5  # m (the regression tolerance, 0.05 mm)
-    # The split's O(h) error, an added inertia kd h = 0.12 kg m² on internal rotation and adduction,
-    # slows their relaxation: at the end of the 0.5 s hold (IR still creeping at ~0.6°/s) IR lags
-    # by 0.13° (measured); a wrong sign would run away instead.
+    # Internal rotation is still creeping at ~0.6°/s at the end of the 0.5 s hold, so a different
+    # discretisation of the damping ends it elsewhere (0.13° with the first-order split, measured);
+    # a wrong sign would run away instead.
     assert d_angles[0] < 0.2 and d_angles[1] < 0.05, d_angles
 
 

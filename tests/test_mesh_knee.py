@@ -158,7 +158,8 @@ def test_pressure_maps_integrate_to_the_contact_force():
 
     s = load_and_validate(REPO / "scenarios" / "passive_flexion_mesh.yaml",
                           ["passive_flexion.target_flexion_deg=3", "passive_flexion.sweep_rate_deg_per_s=30",
-                           "passive_flexion.settle_time_s=0.3", "output.plots=true"])
+                           "output.plots=true"])  # the shipped 0.5 s settle: after 0.3 s at 5 ms the tibia
+    # still moves and SAP's dissipative part of the contact force (not in the pressure) is 11 %
     r = passive_flexion.run(s)
     assert r.summary["pressure_maps_at_deg"] == [0.0]
     assert 0.2 < r.summary["peak_pressure_MPa"]["medial"] < 20.0  # cartilage-like MPa, not Pa or GPa

@@ -20,10 +20,11 @@ implicitly, A = M + h D), and the drive's output adds +kd on the other two angul
 (w_x, w_y; on all three in a "free" phase), so -kd I + kd (I - e_z e_z^T) = -kd e_z e_z^T in
 continuous time. The explicit -kd w_z alone is stable only for kd h / I_eff < 2 (I_eff = 0.067 kg m²,
 the tibia's flexion inertia about its centre of mass: 3.4 ms at kd = 40; docs/contact_speed.md);
-split, the damping's update (M + h kd I)⁻¹ (M + h kd P) has eigenvalues in (0, 1] for any step. Its
-O(h) error is -kd h dw/dt on w_x, w_y: an added rotational inertia kd h (0.16 kg m² at 4 ms) on
-internal rotation and adduction, which a quasi-static sweep does not feel. The logged torque stays
-the whole law of the state.
+the explicit part is taken from the extrapolated velocity 2 w_n - w_(n-1) (the previous step's
+state from a ``DiscreteTimeDelay``): for one DOF the update (1 + r) λ² - (1 + 2r) λ + r = 0 (r =
+kd h / I) has the roots 1 and r / (1 + r), stable for any step, and the error is O(h²) (from w_n
+alone it would be an added inertia kd h on internal rotation and adduction, measured to move the
+mesh knee's curves by 0.2-0.4°; docs/contact_speed.md). The logged torque stays the whole law of the state.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.primitives import MatrixGain, TrajectoryAffineSystem
+from pydrake.systems.primitives import Adder, DiscreteTimeDelay, MatrixGain, TrajectoryAffineSystem
 from pydrake.trajectories import PiecewisePolynomial
 
 from knee_drake.errors import KneeDrakeError
@@ -120,7 +121,22 @@ class FlexionDrive:
             if angular_v_start is None:
                 raise KneeDrakeError("FlexionDrive: implicit_damping needs angular_v_start")
             split = [angular_v_start + k for k in range(3)]
-        self.system = self._affine(builder, name, plant, flexion_q_index, flexion_v_index, schedule, kp, kd, split)
+        self.system = self._affine(builder, name, plant, flexion_q_index, flexion_v_index, schedule, kp, kd, split,
+                                   2.0 if split is not None else 1.0)
+        self._output = self.system.get_output_port()
+        self.delay = None
+        if split is not None:
+            # The explicit part from the extrapolated velocity 2 w_n - w_(n-1) (~ w_(n+1)): its error is
+            # O(h²) instead of the added inertia kd h of +kd w_n (module docstring).
+            nx = plant.num_positions() + plant.num_velocities()
+            self.delay = builder.AddNamedSystem(f"{name}_previous_state", DiscreteTimeDelay(plant.time_step(), 1, nx))
+            self._previous = self._affine(builder, f"{name}_previous", plant, flexion_q_index, flexion_v_index,
+                                          schedule, kp, kd, split, -1.0, split_only=True)
+            builder.Connect(self.delay.get_output_port(), self._previous.get_input_port())
+            adder = builder.AddNamedSystem(f"{name}_sum", Adder(2, plant.num_velocities()))
+            builder.Connect(self.system.get_output_port(), adder.get_input_port(0))
+            builder.Connect(self._previous.get_output_port(), adder.get_input_port(1))
+            self._output = adder.get_output_port()
         logged = (self._affine(builder, f"{name}_logged", plant, flexion_q_index, flexion_v_index, schedule, kp, kd)
                   if implicit_damping else self.system)
         nv = plant.num_velocities()
@@ -131,9 +147,11 @@ class FlexionDrive:
         self._logged = logged
 
     @staticmethod
-    def _affine(builder, name, plant, flexion_q_index, flexion_v_index, schedule, kp, kd, split=None):
+    def _affine(builder, name, plant, flexion_q_index, flexion_v_index, schedule, kp, kd, split=None,
+                split_gain=1.0, split_only=False):
         """The affine system y = D(t) x + y0(t); ``split`` (the three angular velocity indices): the
-        implicit-damping split's explicit part (+kd on each angular velocity the law does not damp)."""
+        implicit-damping split's explicit part (``split_gain`` kd on each angular velocity the law does
+        not damp); ``split_only``: that part alone (no PD rows)."""
         nq, nv = plant.num_positions(), plant.num_velocities()
         nx = nq + nv
         pieces = schedule_pieces(schedule)
@@ -142,14 +160,14 @@ class FlexionDrive:
             D = np.zeros((nv, nx))
             y_begin = np.zeros((nv, 1))
             y_end = np.zeros((nv, 1))
-            if target is not None:
+            if target is not None and not split_only:
                 D[flexion_v_index, flexion_q_index] = -kp
                 D[flexion_v_index, nq + flexion_v_index] = -kd
                 y_begin[flexion_v_index, 0] = kp * target
                 y_end[flexion_v_index, 0] = kp * (target + rate * (end - begin))
             if split is not None:  # the joint damps all three at kd: give back what the law does not damp
                 for i in split:
-                    D[i, nq + i] = 0.0 if (target is not None and i == flexion_v_index) else kd
+                    D[i, nq + i] = 0.0 if (target is not None and i == flexion_v_index) else split_gain * kd
             D_segments.append(PiecewisePolynomial.ZeroOrderHold([begin, end], [D, D]))
             y_segments.append(PiecewisePolynomial.FirstOrderHold([begin, end], [y_begin, y_end]) if rate
                               else PiecewisePolynomial.ZeroOrderHold([begin, end], [y_begin, y_begin]))
@@ -167,11 +185,13 @@ class FlexionDrive:
     def connect_state(self, builder, state_port) -> None:
         """Connect the plant's state output to every affine system of the drive."""
         builder.Connect(state_port, self.system.get_input_port())
+        if self.delay is not None:
+            builder.Connect(state_port, self.delay.get_input_port())
         if self._logged is not self.system:
             builder.Connect(state_port, self._logged.get_input_port())
 
     def get_output_port(self, index: int):
-        return self.system.get_output_port() if index == 0 else self.torque_gain.get_output_port()
+        return self._output if index == 0 else self.torque_gain.get_output_port()
 
     def torque_from_root(self, root_context) -> float:
         """The flexion torque (N·m) at the diagram context ``root_context``."""
