@@ -83,8 +83,9 @@ def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_
     ``extra_systems_do_work=False`` says they only observe (recorders), so the energy monitor stays on.
     ``before_finalize(plant, femur, tibia)`` is passed to :func:`knee_drake.build.knee.add_knee` (add
     frames / force elements to the plant before it is finalized). ``implicit_drive_damping``: the
-    drive's -kd v as the knee joint's damping, implicit in the discrete solver
-    (:func:`knee_drake.systems.flexion_drive.add_implicit_drive_damping`; the compiled path only)."""
+    drive's -kd w_z split into the knee joint's isotropic damping (implicit in SAP) and an explicit
+    +kd on the other angular velocities (:mod:`knee_drake.systems.flexion_drive`; the compiled path
+    only)."""
     builder = DiagramBuilder()
     hook = before_finalize
     if implicit_drive_damping and schedule is not None:

@@ -28,9 +28,8 @@ class PassiveFlexionConfig:
     muscle_activation: float | None = None
     # The flexion rig's PD damping (-kd w_z): explicit (a force input, evaluated at the step's start;
     # unstable above 3.4 ms) | implicit (the same law split into the knee joint's isotropic damping,
-    # which SAP solves implicitly, minus kd on the two other angular velocities (extrapolated): no
-    # step limit;
-    # knee_drake.systems.flexion_drive, docs/contact_speed.md).
+    # which SAP solves implicitly, and +kd on the two other angular velocities from the extrapolated
+    # velocity: no step limit from the rig; knee_drake.systems.flexion_drive, docs/contact_speed.md).
     drive_damping: str = "explicit"
 
 
