@@ -109,6 +109,29 @@ def _vector_leaf_system(plant, io: bool):
     return VectorLeaf()
 
 
+def _plain_with_leaf(scenario, make_leaf, plant_output: str, plant_input: str):
+    """The plain diagram with one extra leaf system ``make_leaf(plant)`` wired from the plant's
+    output port ``plant_output`` to its input port ``plant_input`` (names of the plant's port
+    getters), added inside ``DiagramBuilder.Build`` for the duration of the call."""
+    from pydrake.systems.framework import DiagramBuilder
+    from run_benchmarks import build_plain_diagram
+
+    original = DiagramBuilder.Build
+
+    def build_with_leaf(builder):
+        plant = builder.GetSubsystemByName("plant")
+        leaf = builder.AddSystem(make_leaf(plant))
+        builder.Connect(getattr(plant, plant_output)(), leaf.get_input_port(0))
+        builder.Connect(leaf.get_output_port(0), getattr(plant, plant_input)())
+        return original(builder)
+
+    DiagramBuilder.Build = build_with_leaf
+    try:
+        return build_plain_diagram(scenario, False)
+    finally:
+        DiagramBuilder.Build = original
+
+
 def build_plain(scenario, kind: str):
     """Plant only, plus the force system ``kind`` (see the module docstring)."""
     from run_benchmarks import build_plain_diagram
@@ -128,39 +151,11 @@ def build_plain(scenario, kind: str):
     if kind == "empty_leaf":
         # build_plain_diagram has no hook for adding a system: wrap DiagramBuilder.Build for the
         # duration of the call so that the bare plant gets the trivial force system.
-        from pydrake.systems.framework import DiagramBuilder
-
-        original = DiagramBuilder.Build
-
-        def build_with_leaf(builder):
-            plant = builder.GetSubsystemByName("plant")
-            leaf = builder.AddSystem(_empty_leaf_system())
-            builder.Connect(plant.get_body_poses_output_port(), leaf.get_input_port(0))
-            builder.Connect(leaf.get_output_port(0), plant.get_applied_spatial_force_input_port())
-            return original(builder)
-
-        DiagramBuilder.Build = build_with_leaf
-        try:
-            return build_plain_diagram(scenario, False)
-        finally:
-            DiagramBuilder.Build = original
+        return _plain_with_leaf(scenario, lambda plant: _empty_leaf_system(), "get_body_poses_output_port",
+                                "get_applied_spatial_force_input_port")
     if kind in ("vector_leaf", "vector_leaf_io"):
-        from pydrake.systems.framework import DiagramBuilder
-
-        original = DiagramBuilder.Build
-
-        def build_with_vector_leaf(builder):
-            plant = builder.GetSubsystemByName("plant")
-            leaf = builder.AddSystem(_vector_leaf_system(plant, kind == "vector_leaf_io"))
-            builder.Connect(plant.get_state_output_port(), leaf.get_input_port(0))
-            builder.Connect(leaf.get_output_port(0), plant.get_applied_generalized_force_input_port())
-            return original(builder)
-
-        DiagramBuilder.Build = build_with_vector_leaf
-        try:
-            return build_plain_diagram(scenario, False)
-        finally:
-            DiagramBuilder.Build = original
+        return _plain_with_leaf(scenario, lambda plant: _vector_leaf_system(plant, kind == "vector_leaf_io"),
+                                "get_state_output_port", "get_applied_generalized_force_input_port")
     raise ValueError(kind)
 
 

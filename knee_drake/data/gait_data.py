@@ -128,17 +128,24 @@ _MOT_CACHE: dict[tuple, Table] = {}
 _MOT_CACHE_MAX = 16
 
 
+def _parsed_once(cache: dict, path, parse):
+    """``parse(source, lines)`` of the file at ``path``, from ``cache`` when the same text at the
+    same path was parsed before (the cache keeps at most ``_MOT_CACHE_MAX`` entries, oldest out)."""
+    source, lines = _read_lines(path)
+    key = (source, hash(tuple(lines)))
+    cached = cache.get(key)
+    if cached is None:
+        cached = parse(source, lines)
+        if len(cache) >= _MOT_CACHE_MAX:
+            cache.pop(next(iter(cache)))
+        cache[key] = cached
+    return cached
+
+
 def read_mot(path) -> Table:
     """Read an OpenSim ``.mot`` or ``.sto`` file (see the module docstring). The same text at the
     same path is parsed once; every call returns its own copy."""
-    source, lines = _read_lines(path)
-    key = (source, hash(tuple(lines)))
-    cached = _MOT_CACHE.get(key)
-    if cached is None:
-        cached = _parse_mot(source, lines)
-        if len(_MOT_CACHE) >= _MOT_CACHE_MAX:
-            _MOT_CACHE.pop(next(iter(_MOT_CACHE)))
-        _MOT_CACHE[key] = cached
+    cached = _parsed_once(_MOT_CACHE, path, _parse_mot)
     return Table(path=cached.path, columns=list(cached.columns), data=cached.data.copy(), header=dict(cached.header),
                  title=cached.title, in_degrees=cached.in_degrees)
 
@@ -202,14 +209,7 @@ _TRC_CACHE: dict[tuple, MarkerData] = {}
 def read_trc(path) -> MarkerData:
     """Read a ``.trc`` marker file (see the module docstring). The same text at the same path is
     parsed once (a gait run reads its marker file ~10 times); every call returns its own copy."""
-    source, lines = _read_lines(path)
-    key = (source, hash(tuple(lines)))
-    cached = _TRC_CACHE.get(key)
-    if cached is None:
-        cached = _parse_trc(source, lines)
-        if len(_TRC_CACHE) >= _MOT_CACHE_MAX:
-            _TRC_CACHE.pop(next(iter(_TRC_CACHE)))
-        _TRC_CACHE[key] = cached
+    cached = _parsed_once(_TRC_CACHE, path, _parse_trc)
     return MarkerData(path=cached.path, markers=list(cached.markers), frames=cached.frames.copy(),
                       time=cached.time.copy(), positions=cached.positions.copy(), units=cached.units,
                       data_rate_hz=cached.data_rate_hz, metadata=dict(cached.metadata))
