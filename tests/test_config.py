@@ -37,6 +37,8 @@ def test_defaults_pass_the_schema():
     (validate_passive_flexion, PassiveFlexionConfig(target_flexion_deg=150.0),
      "passive_flexion.target_flexion_deg: must be within [-10, 140], got 150"),
     (validate_passive_flexion, PassiveFlexionConfig(mode="fall"), "passive_flexion.mode: must be one of gravity, quasi_static"),
+    (validate_passive_flexion, PassiveFlexionConfig(muscle_curves="hill"),
+     "passive_flexion.muscle_curves: must be one of de_groote2016, millard2012, got 'hill'"),
     (validate_drawer, DrawerConfig(load_N=-1.0), "drawer.load_N: must be >= 0, got -1"),
     (validate_drawer, DrawerConfig(conditions=["intact", "no_mcl"]), "drawer.conditions[1]: must be one of"),
     (validate_drawer, DrawerConfig(sectioning=["no_acl"], conditions=["no_acl"]),

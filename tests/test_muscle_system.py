@@ -20,7 +20,7 @@ from knee_drake.systems.muscles import MuscleSystem
 COORDS = ("hip_flex_r", "knee_flex_r", "ankle_flex_r")
 
 
-def _build(compiled=True):
+def _build(compiled=True, curves=None):
     """pelvis (welded) -> femur_r (revolute z = hip_flex_r) -> femur_distal_r, patella_r (welds at
     the defaults) -> tibia_proximal_r (revolute -z = knee_flex_r) -> tibia_r -> talus_r (revolute
     about the ankle axis = ankle_flex_r) -> calcn_r -> toes_r (welds)."""
@@ -48,7 +48,7 @@ def _build(compiled=True):
     plant.Finalize()
     paths = MusclePathSet(data, leg)
     frames = {n: (bodies[n], RigidTransform()) for n in leg.bodies}
-    ms = builder.AddSystem(MuscleSystem(plant, paths, frames, compiled=compiled))
+    ms = builder.AddSystem(MuscleSystem(plant, paths, frames, compiled=compiled, curves=curves))
     builder.Connect(plant.get_body_poses_output_port(), ms.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(), ms.GetInputPort("body_spatial_velocities"))
     return builder.Build(), plant, ms, joints, paths
@@ -201,13 +201,14 @@ def _generalized_force(plant, pc, forces):
     return plant.CalcGeneralizedForces(pc, mbf)
 
 
-def test_compiled_equals_python_reference_on_random_states():
+@pytest.mark.parametrize("curves", ["de_groote2016", "millard2012"])
+def test_compiled_equals_python_reference_on_random_states(curves):
     """The compiled evaluation (one kernel call: poses, wraps, speeds, law, body wrenches) equals the
     Python path module's on random poses and rates of the chain, to round-off: lengths, speeds,
     forces, activations and the generalized force of the spatial forces on every coordinate (the
-    forces must act on the right bodies, at the right points, with the right sign)."""
-    diagram, plant, ms, joints, paths = _build(True)
-    ref_diagram, ref_plant, ref_ms, ref_joints, _ = _build(False)
+    forces must act on the right bodies, at the right points, with the right sign). Both curve sets."""
+    diagram, plant, ms, joints, paths = _build(True, curves)
+    ref_diagram, ref_plant, ref_ms, ref_joints, _ = _build(False, curves)
     ctx, rctx = diagram.CreateDefaultContext(), ref_diagram.CreateDefaultContext()
     pc, mc = plant.GetMyContextFromRoot(ctx), ms.GetMyContextFromRoot(ctx)
     rpc, rmc = ref_plant.GetMyContextFromRoot(rctx), ref_ms.GetMyContextFromRoot(rctx)

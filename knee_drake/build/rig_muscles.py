@@ -23,14 +23,16 @@ def rig_body_frames(knee, pose: dict | None = None) -> dict:
             if links[link] is not None}
 
 
-def add_rig_muscles(builder, knee, activation: float, force_input, period_s: float) -> tuple[MuscleSystem, dict]:
+def add_rig_muscles(builder, knee, activation: float, force_input, period_s: float,
+                    curves: str = "de_groote2016") -> tuple[MuscleSystem, dict]:
     """Add the knee-crossing muscles (the quadriceps only with ``knee.patella``) at constant
     ``activation`` (0-1) to ``builder``, their spatial forces into ``force_input`` (a spare input of
-    the knee's force multiplexer). Returns the system and loggers {"muscle_force" (N),
+    the knee's force multiplexer), with the curve set ``curves`` (laws.muscle.CURVES). Returns the system and loggers {"muscle_force" (N),
     "muscle_length" (m)} at ``period_s``."""
     plant = knee.plant
     paths = rig_path_set(patella=knee.patella is not None)
-    ms = builder.AddNamedSystem("rig_muscles", MuscleSystem(plant, paths, rig_body_frames(knee)))
+    ms = builder.AddNamedSystem("rig_muscles", MuscleSystem(plant, paths, rig_body_frames(knee),
+                                                                 curves=curves))
     src = builder.AddNamedSystem("rig_muscle_activation",
                                  ConstantVectorSource(np.full(len(ms.muscle_names), float(activation))))
     builder.Connect(src.get_output_port(), ms.GetInputPort("activation"))

@@ -6,6 +6,8 @@ import dataclasses as dc
 from knee_drake.config.schema import Problems
 
 PASSIVE_FLEXION_MODES = ("gravity", "quasi_static")
+#: Muscle force-length/velocity curve sets (knee_drake.laws.muscle.CURVES; a test keeps them equal).
+MUSCLE_CURVES = ("de_groote2016", "millard2012")
 #: Flexion angles a knee experiment may ask for (deg).
 FLEXION_RANGE_DEG = (-10.0, 140.0)
 
@@ -26,6 +28,9 @@ class PassiveFlexionConfig:
     # only with knee.patella) at this constant activation (0-1; JAM's protocol: 0.02), rigid
     # tendons, hip and ankle locked at JAM's pose (knee_drake.model.rig_muscles). None = no muscles.
     muscle_activation: float | None = None
+    # Those muscles' force-length/velocity curves: de_groote2016 (De Groote et al. 2016's analytic
+    # curves) | millard2012 (Millard et al. 2013's, as lenhart2015.osim's muscles; docs/muscles.md).
+    muscle_curves: str = "de_groote2016"
     # The flexion rig's PD damping (-kd w_z): explicit (a force input, evaluated at the step's start;
     # unstable above 3.4 ms) | implicit (the same law split into the knee joint's isotropic damping,
     # which SAP solves implicitly, and +kd on the two other angular velocities from the extrapolated
@@ -36,8 +41,9 @@ class PassiveFlexionConfig:
 def validate_passive_flexion(pf: PassiveFlexionConfig, problems: Problems, key: str = "passive_flexion") -> None:
     """Schema checks of ``passive_flexion`` (mode; durations s > 0 or >= 0; target within
     :data:`FLEXION_RANGE_DEG`; sweep rate deg/s > 0; muscle activation None or
-    within 0-1)."""
+    within 0-1; muscle curves one of :data:`MUSCLE_CURVES`)."""
     problems.enum(f"{key}.mode", pf.mode, PASSIVE_FLEXION_MODES)
+    problems.enum(f"{key}.muscle_curves", pf.muscle_curves, MUSCLE_CURVES)
     problems.number(f"{key}.duration_s", pf.duration_s, gt=0)
     problems.number(f"{key}.target_flexion_deg", pf.target_flexion_deg, lo_hi=FLEXION_RANGE_DEG)
     problems.number(f"{key}.settle_time_s", pf.settle_time_s, ge=0)

@@ -7,8 +7,11 @@ b11 adjusted there so that f_L(1) = 1), NOT the quintic-Bezier curves of Millard
 Biomech Eng 135(2):021005 that lenhart2015.osim's Millard2012EquilibriumMuscle evaluates. Both are fits
 of the same Gordon / Joyce experimental data and reach the same landmarks (f_L(1) = 1, f_V(0) = 1,
 f_V(-1) = 0, f_V(+1) ≈ 1.8 vs Millard's 1.4 eccentric plateau, tendon force 1 at 4.9 % strain);
-their shapes differ (e.g. the active curve's width on the descending limb). They are used here
+their shapes differ (e.g. the active curve's width on the descending limb). They are the default
 because they are smooth everywhere (static optimization and gradients) and short to state.
+``curves="millard2012"`` (a MuscleParams field; :mod:`knee_drake.laws.muscle_millard2012`) selects
+Millard's curves instead, as lenhart2015.osim's muscles evaluate them (force-length and
+force-velocity; the tendon curve stays this module's exponential).
 
 Normalisation: l̃ = fibre length / optimal fibre length; ṽ = fibre lengthening speed /
 (v_max · optimal fibre length), v_max in optimal lengths per second (negative = shortening);
@@ -24,10 +27,22 @@ import numpy as np
 from numba.extending import register_jitable
 
 from knee_drake.errors import KneeDrakeError
+from knee_drake.laws.muscle_millard2012 import (fl_active_m, fl_passive_m, fv_m, millard_active_force_length,
+                                                millard_force_velocity, millard_passive_force_length)
 
 __all__ = ["MuscleParams", "MuscleArrays", "active_force_length", "passive_force_length", "force_velocity",
            "tendon_force_strain", "rigid_tendon_state", "rigid_tendon_force", "equilibrium_fiber_length",
-           "elastic_tendon_force", "rigid_tendon_force_arrays", "TENDON_STRAIN_AT_FMAX"]
+           "elastic_tendon_force", "rigid_tendon_force_arrays", "TENDON_STRAIN_AT_FMAX", "CURVES",
+           "check_curves"]
+
+CURVES = ("de_groote2016", "millard2012")  # the curve sets; their index is the kernel's curve id
+
+
+def check_curves(curves, field: str = "curves") -> str:
+    """``curves`` if it names a curve set of :data:`CURVES`, else a KneeDrakeError naming ``field``."""
+    if curves not in CURVES:
+        raise KneeDrakeError(f"{field}: unknown muscle curves {curves!r}; expected one of {', '.join(CURVES)}")
+    return curves
 
 # De Groote et al. 2016: three Gaussian-like terms b1·exp(-½ (l - b2)² / (b3 + b4 l)²)
 _B = ((0.8150671134243542, 1.055033428970575, 0.162384573599574, 0.063303448465465),
@@ -45,7 +60,7 @@ _KT = float(np.log((1.0 + _C3) / _C1) / (1.0 + TENDON_STRAIN_AT_FMAX - _C2))
 class MuscleParams:
     """One muscle's parameters: max isometric force (N), optimal fibre length (m), tendon slack
     length (m), pennation at optimal fibre length (rad), max contraction velocity (optimal fibre
-    lengths per second)."""
+    lengths per second), and the force-length/velocity curve set (:data:`CURVES`)."""
 
     name: str
     max_isometric_force_N: float
@@ -53,6 +68,7 @@ class MuscleParams:
     tendon_slack_length_m: float
     pennation_angle_at_optimal_rad: float
     max_contraction_velocity_per_s: float = 10.0
+    curves: str = "de_groote2016"
 
     def __post_init__(self):
         for field in ("max_isometric_force_N", "optimal_fiber_length_m", "tendon_slack_length_m",
@@ -62,19 +78,20 @@ class MuscleParams:
         if not 0.0 <= self.pennation_angle_at_optimal_rad < np.pi / 2:
             raise KneeDrakeError(f"muscle {self.name}: pennation_angle_at_optimal_rad must be in [0, pi/2), "
                                  f"got {self.pennation_angle_at_optimal_rad}")
+        check_curves(self.curves, f"muscle {self.name}: curves")
 
     @classmethod
-    def from_record(cls, m: dict) -> "MuscleParams":
+    def from_record(cls, m: dict, curves: str = "de_groote2016") -> "MuscleParams":
         """From one ``muscles`` entry of ``sdf/lenhart2015/right_leg_muscles.yaml``."""
         return cls(m["name"], m["max_isometric_force_N"], m["optimal_fiber_length_m"], m["tendon_slack_length_m"],
-                   m["pennation_angle_at_optimal_rad"], m["max_contraction_velocity_per_s"])
+                   m["pennation_angle_at_optimal_rad"], m["max_contraction_velocity_per_s"], curves)
 
 
 @dataclass(frozen=True)
 class MuscleArrays:
     """Several muscles' parameters as arrays (the fields of :class:`MuscleParams`, same units), for
     the vectorised laws: ``rigid_tendon_state`` and ``rigid_tendon_force`` accept it in place of one
-    MuscleParams and return arrays."""
+    MuscleParams and return arrays. One curve set for all (``curves``)."""
 
     names: tuple
     max_isometric_force_N: np.ndarray
@@ -82,14 +99,19 @@ class MuscleArrays:
     tendon_slack_length_m: np.ndarray
     pennation_angle_at_optimal_rad: np.ndarray
     max_contraction_velocity_per_s: np.ndarray
+    curves: str = "de_groote2016"
 
     @classmethod
     def stack(cls, params) -> "MuscleArrays":
         """From a sequence of (validated) :class:`MuscleParams`."""
         params = list(params)
+        sets = {p.curves for p in params}
+        if len(sets) > 1:
+            raise KneeDrakeError(f"MuscleArrays: one curve set for all muscles, got {sorted(sets)}")
         f = lambda k: np.array([getattr(p, k) for p in params], float)  # noqa: E731
         return cls(tuple(p.name for p in params), f("max_isometric_force_N"), f("optimal_fiber_length_m"),
-                   f("tendon_slack_length_m"), f("pennation_angle_at_optimal_rad"), f("max_contraction_velocity_per_s"))
+                   f("tendon_slack_length_m"), f("pennation_angle_at_optimal_rad"), f("max_contraction_velocity_per_s"),
+                   sets.pop() if sets else "de_groote2016")
 
 
 # The curve bodies below (``_fl_active`` ... ``rigid_tendon_force_arrays``) use only operations numpy
@@ -118,32 +140,45 @@ def _fv(v):
 
 
 @register_jitable
-def rigid_tendon_force_arrays(f_max, l_opt, l_ts, alpha_opt, v_max, activation, mt_length_m, mt_speed_m_s):
+def rigid_tendon_force_arrays(f_max, l_opt, l_ts, alpha_opt, v_max, activation, mt_length_m, mt_speed_m_s,
+                              curve_id=0):
     """:func:`rigid_tendon_force` on float arrays of one length (the parameter fields of
-    :class:`MuscleArrays`, same units; activation, length m, speed m/s): tendon force (N)."""
+    :class:`MuscleArrays`, same units; activation, length m, speed m/s): tendon force (N).
+    ``curve_id``: index of the curve set in :data:`CURVES`."""
     h = l_opt * np.sin(alpha_opt)
     along = np.maximum(mt_length_m - l_ts, 1e-6)
     lm = np.sqrt(along * along + h * h)
     cos_a = along / lm
     ln = lm / l_opt
     vn = (mt_speed_m_s * cos_a) / (v_max * l_opt)
+    if curve_id == 1:
+        return f_max * (activation * fl_active_m(ln) * fv_m(vn) + fl_passive_m(ln)) * cos_a
     return f_max * (activation * _fl_active(ln) * _fv(vn) + _fl_passive(ln)) * cos_a
 
 
-def active_force_length(l_norm):
-    """Active force-length multiplier f_L(l̃) (dimensionless; 1 at l̃ = 1, → 0 far from it)."""
+def active_force_length(l_norm, curves: str = "de_groote2016"):
+    """Active force-length multiplier f_L(l̃) (dimensionless; 1 at l̃ = 1, → 0 far from it).
+    ``curves="millard2012"``: :func:`~knee_drake.laws.muscle_millard2012.millard_active_force_length`."""
+    if check_curves(curves) == "millard2012":
+        return millard_active_force_length(l_norm)
     return _fl_active(np.asarray(l_norm, float))
 
 
-def passive_force_length(l_norm):
+def passive_force_length(l_norm, curves: str = "de_groote2016"):
     """Passive fibre force f_P(l̃) (fraction of max isometric force): 0 at l̃ ≤ 0.2 (clamped below),
-    1 at l̃ = 1.6 (strain e0 = 0.6), exponential with shape factor 4."""
+    1 at l̃ = 1.6 (strain e0 = 0.6), exponential with shape factor 4. ``curves="millard2012"``: 0 at
+    l̃ ≤ 1, 1 at l̃ = 1.7 (:mod:`knee_drake.laws.muscle_millard2012`)."""
+    if check_curves(curves) == "millard2012":
+        return millard_passive_force_length(l_norm)
     return _fl_passive(np.asarray(l_norm, float))
 
 
-def force_velocity(v_norm):
+def force_velocity(v_norm, curves: str = "de_groote2016"):
     """Force-velocity multiplier f_V(ṽ) (dimensionless): 0 at ṽ = -1 (max shortening speed), 1 at
-    0, 1.79 at ṽ = +1 (lengthening). ``ṽ`` is clipped to [-1, 1]."""
+    0, 1.79 at ṽ = +1 (lengthening). ``ṽ`` is clipped to [-1, 1]. ``curves="millard2012"``: 1.4 at
+    ṽ ≥ +1 (:mod:`knee_drake.laws.muscle_millard2012`)."""
+    if check_curves(curves) == "millard2012":
+        return millard_force_velocity(v_norm)
     return _fv(np.asarray(v_norm, float))
 
 
@@ -169,8 +204,9 @@ def rigid_tendon_state(p: MuscleParams, mt_length_m, mt_speed_m_s=0.0):
 def rigid_tendon_force(p: MuscleParams, activation, mt_length_m, mt_speed_m_s=0.0):
     """Tendon force (N) of a rigid-tendon muscle: F_max (a f_L f_V + f_P) cos α."""
     ln, vn, cos_a = rigid_tendon_state(p, mt_length_m, mt_speed_m_s)
-    return p.max_isometric_force_N * (np.asarray(activation, float) * active_force_length(ln) * force_velocity(vn)
-                                      + passive_force_length(ln)) * cos_a
+    c = p.curves
+    return p.max_isometric_force_N * (np.asarray(activation, float) * active_force_length(ln, c)
+                                      * force_velocity(vn, c) + passive_force_length(ln, c)) * cos_a
 
 
 def _fiber_residual(p: MuscleParams, a: float, lmt: float, lm: float) -> float:
@@ -181,7 +217,7 @@ def _fiber_residual(p: MuscleParams, a: float, lmt: float, lm: float) -> float:
     along = np.sqrt(max(lm * lm - h * h, 0.0))
     cos_a = along / lm
     lt = lmt - along
-    fm = (a * active_force_length(lm / lopt) + passive_force_length(lm / lopt)) * cos_a
+    fm = (a * active_force_length(lm / lopt, p.curves) + passive_force_length(lm / lopt, p.curves)) * cos_a
     return float(fm - tendon_force_strain(lt / p.tendon_slack_length_m - 1.0))
 
 

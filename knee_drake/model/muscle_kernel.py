@@ -355,7 +355,8 @@ def _step(X34, V6, XBL, slot, geo_i, geo_f, hints, law, activation, world, seg_w
     w, v; world) of the ``ns`` plant bodies, path body k on plant body ``slot[k]`` at X_BL = XBL[k]
     (4x4). ``geo_i``/``geo_f``: the integer and float path tables of :class:`CompiledPaths`
     (:meth:`CompiledPaths._tables`). Writes per muscle ``length`` (m), ``speed`` (m/s), ``force``
-    (N, rigid tendon, :func:`laws.muscle.rigid_tendon_force_arrays` on ``law`` (5, n)) and the
+    (N, rigid tendon, :func:`laws.muscle.rigid_tendon_force_arrays` on ``law`` (6, n); row 5 the curve
+    set id) and the
     clipped ``act_out``; per plant body ``body_out`` (ns, 6: moment about its origin N m, force N;
     world) and ``touched`` (a path frame of that body carries a force)."""
     pt_body, m_start, w_muscle, w_obj, w_first, w_last, o_type, o_body, o_ax, m_wrap = geo_i
@@ -379,7 +380,8 @@ def _step(X34, V6, XBL, slot, geo_i, geo_f, hints, law, activation, world, seg_w
                     speed, F)
     a = np.minimum(np.maximum(activation, 0.0), 1.0)
     act_out[:] = a
-    force[:] = rigid_tendon_force_arrays(law[0], law[1], law[2], law[3], law[4], a, length, speed)
+    cid = int(law[5, 0]) if law.shape[0] > 5 and law.shape[1] > 0 else 0  # row 5: curve set id
+    force[:] = rigid_tendon_force_arrays(law[0], law[1], law[2], law[3], law[4], a, length, speed, cid)
     speed2 = np.empty(speed.shape[0])
     _segments_apply(p, W, V, world, pt_body, m_start, m_wrap, o_body, w_obj, seg_wrap, t1w, t2w, force, speed2, F)
     body_out[:] = 0.0

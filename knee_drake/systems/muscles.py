@@ -22,6 +22,8 @@ uses the Python path module (~20-100 ms; the reference the kernel is tested agai
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
@@ -31,8 +33,8 @@ from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.laws.muscle import (MuscleArrays, MuscleParams, active_force_length, force_velocity,
-                                    passive_force_length, rigid_tendon_force, rigid_tendon_state)
+from knee_drake.laws.muscle import (CURVES, MuscleArrays, MuscleParams, active_force_length, check_curves,
+                                    force_velocity, passive_force_length, rigid_tendon_force, rigid_tendon_state)
 from knee_drake.model.muscle_paths import MusclePathSet
 from knee_drake.model.static_optimization import SOResult, StaticOptimizer
 
@@ -55,7 +57,7 @@ class MuscleSystem(LeafSystem):
     """Wrapped muscles on a plant (see the module docstring)."""
 
     def __init__(self, plant, paths: MusclePathSet, body_frames: dict, params: list[MuscleParams] | None = None,
-                 compiled: bool = True):
+                 compiled: bool = True, curves: str | None = None):
         super().__init__()
         self.paths = paths
         self.muscle_names = list(paths.names)
@@ -63,6 +65,8 @@ class MuscleSystem(LeafSystem):
         self._n = n
         self.params = params if params is not None else [MuscleParams.from_record(paths.params[m])
                                                          for m in self.muscle_names]
+        if curves is not None:  # one curve set (laws.muscle.CURVES) for every muscle
+            self.params = [dataclasses.replace(p, curves=check_curves(curves)) for p in self.params]
         if len(self.params) != n:
             raise KneeDrakeError(f"MuscleSystem: {len(self.params)} parameter sets for {n} muscles")
         used = {b for p in paths.paths for b, _ in p.points} | {paths.wrap_objects[w].surface.body
@@ -96,7 +100,8 @@ class MuscleSystem(LeafSystem):
             ar = self._arrays
             self._law = np.ascontiguousarray(np.array([ar.max_isometric_force_N, ar.optimal_fiber_length_m,
                                                        ar.tendon_slack_length_m, ar.pennation_angle_at_optimal_rad,
-                                                       ar.max_contraction_velocity_per_s], float))
+                                                       ar.max_contraction_velocity_per_s,
+                                                       np.full(n, float(CURVES.index(ar.curves)))], float))
         self._poses_port = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self._vel_port = self.DeclareAbstractInputPort("body_spatial_velocities",
                                                        AbstractValue.Make([SpatialVelocity()]))
@@ -263,8 +268,9 @@ class MuscleSystem(LeafSystem):
         L, V = self.state_from_plant(plant, plant_context)
         ln, vn, cos_a = rigid_tendon_state(self._arrays, L, V)
         Fmax = self._arrays.max_isometric_force_N
-        Fa = Fmax * active_force_length(ln) * force_velocity(vn) * cos_a
-        Fp = Fmax * passive_force_length(ln) * cos_a
+        c = self._arrays.curves
+        Fa = Fmax * active_force_length(ln, c) * force_velocity(vn, c) * cos_a
+        Fp = Fmax * passive_force_length(ln, c) * cos_a
         return optimizer.solve(R, Fa, Fp, required_N_m)
 
     def _pieces_python(self, X):
