@@ -50,8 +50,8 @@ def muscle_force_capacity(params: list[MuscleParams], mt_length_m, mt_speed_m_s=
     act, pas = np.empty(len(params)), np.empty(len(params))
     for i, p in enumerate(params):
         ln, vn, cos_a = rigid_tendon_state(p, L[i], V[i])
-        act[i] = p.max_isometric_force_N * active_force_length(ln) * force_velocity(vn) * cos_a
-        pas[i] = p.max_isometric_force_N * passive_force_length(ln) * cos_a
+        act[i] = p.max_isometric_force_N * active_force_length(ln, p.curves) * force_velocity(vn, p.curves) * cos_a
+        pas[i] = p.max_isometric_force_N * passive_force_length(ln, p.curves) * cos_a
     return act, pas
 
 

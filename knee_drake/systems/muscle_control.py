@@ -324,8 +324,9 @@ class MuscleController(LeafSystem):
         V = -(R @ v)
         ln, vn, cos_a = rigid_tendon_state(ms._arrays, L, V)
         Fmax = ms._arrays.max_isometric_force_N
-        Fa = Fmax * active_force_length(ln) * force_velocity(vn) * cos_a
-        Fp = Fmax * passive_force_length(ln) * cos_a
+        c = ms._arrays.curves  # the muscle system's curve set (laws.muscle.CURVES)
+        Fa = Fmax * active_force_length(ln, c) * force_velocity(vn, c) * cos_a
+        Fp = Fmax * passive_force_length(ln, c) * cos_a
         A = np.empty((self.m, self.n))
         tau = np.empty(self.m)
         F_prev = xd[self.n:2 * self.n]  # the forces applied over the last period
