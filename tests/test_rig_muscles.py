@@ -164,3 +164,30 @@ def test_the_tone_holds_the_patella_in_the_groove():
     eq = on["equilibrium_0deg"]
     assert "patellar_tendon" in eq["groups"] and eq["relative_force"] < 1e-3
     assert abs(eq["groups"]["patellar_tendon"]["force_N"][0]) > 20.0
+
+
+def test_the_curve_option_reaches_the_rig_muscles(rig):
+    """``passive_flexion.muscle_curves: millard2012`` (validated; unknown values name the field) gives
+    the rig muscles Millard's curves: the compiled forces equal the numpy law with those curves, and
+    the vasti at 45° pull less than with De Groote's (no passive force near optimal length)."""
+    from knee_drake.laws.muscle import rigid_tendon_force
+
+    with pytest.raises(KneeDrakeError, match="passive_flexion.muscle_curves: must be one of"):
+        validate_scenario(load_scenario(SCENARIO, ["passive_flexion.muscle_curves=hill"]))
+    s = load_scenario(SCENARIO, ["knee.articular=spherical", "knee.patella=true", "knee.ligaments.set=bundles12",
+                                 "knee.ligaments.wrapping=none", "passive_flexion.muscle_curves=millard2012"])
+    builder = DiagramBuilder()
+    knee = kb.add_knee(builder, s.knee, s.plant_config, num_extra_force_inputs=1)
+    ms, _ = add_rig_muscles(builder, knee, 0.02, knee.spare_force_inputs[0], 0.01,
+                            curves=s.passive_flexion.muscle_curves)
+    ctx = builder.Build().CreateDefaultContext()
+    knee.set_jcs(knee.plant.GetMyMutableContextFromRoot(ctx), flexion=np.radians(45.0), internal=np.radians(3.0))
+    mc = ms.GetMyContextFromRoot(ctx)
+    F, L = ms.GetOutputPort("force").Eval(mc), ms.GetOutputPort("length").Eval(mc)
+    assert all(p.curves == "millard2012" for p in ms.params)
+    ref = [float(rigid_tendon_force(p, 0.02, L[i])) for i, p in enumerate(ms.params)]
+    assert np.allclose(F, ref, rtol=1e-9, atol=1e-9)
+    _, ctx0, _, ms0 = rig
+    F0 = ms0.GetOutputPort("force").Eval(ms0.GetMyContextFromRoot(ctx0))
+    vasti = [ms.index(m) for m in ("vasmed_r", "vaslat_r", "vasint_r")]
+    assert np.all(F[vasti] < F0[vasti] - 1.0), (F[vasti], F0[vasti])
