@@ -40,6 +40,7 @@ def test_defaults_pass_the_schema():
     (validate_passive_flexion, PassiveFlexionConfig(muscle_curves="hill"),
      "passive_flexion.muscle_curves: must be one of de_groote2016, millard2012, got 'hill'"),
     (validate_drawer, DrawerConfig(load_N=-1.0), "drawer.load_N: must be >= 0, got -1"),
+    (validate_drawer, DrawerConfig(muscle_curves="hill"), "drawer.muscle_curves: must be one of de_groote2016"),
     (validate_drawer, DrawerConfig(conditions=["intact", "no_mcl"]), "drawer.conditions[1]: must be one of"),
     (validate_drawer, DrawerConfig(sectioning=["no_acl"], conditions=["no_acl"]),
      "drawer.sectioning: needs 'intact' in drawer.conditions"),

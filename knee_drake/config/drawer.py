@@ -4,7 +4,7 @@ sequential sectioning; :mod:`knee_drake.experiments.drawer`) with its schema val
 import dataclasses as dc
 
 from knee_drake.config.knee import CONDITION_NAMES
-from knee_drake.config.passive_flexion import FLEXION_RANGE_DEG
+from knee_drake.config.passive_flexion import FLEXION_RANGE_DEG, MUSCLE_CURVES
 from knee_drake.config.schema import Problems
 
 DRAWER_DIRECTIONS = ("anterior", "posterior")
@@ -73,6 +73,8 @@ class DrawerConfig:
     # Lenhart muscles that cross the knee at this constant activation (0-1), as
     # passive_flexion.muscle_activation (knee_drake.build.rig_muscles). None = no muscles.
     muscle_activation: float | None = None
+    # Their curves, as passive_flexion.muscle_curves: de_groote2016 | millard2012.
+    muscle_curves: str = "de_groote2016"
 
 
 def validate_drawer(d: DrawerConfig, problems: Problems, key: str = "drawer") -> None:
@@ -112,6 +114,7 @@ def validate_drawer(d: DrawerConfig, problems: Problems, key: str = "drawer") ->
     for i, c in enumerate(d.sectioning):
         enum(f"{key}.sectioning[{i}]", c, CONDITION_NAMES)
     enum(f"{key}.sectioning_zero", d.sectioning_zero, ("intact", "own"))
+    enum(f"{key}.muscle_curves", d.muscle_curves, MUSCLE_CURVES)
     if d.muscle_activation is not None:
         number(f"{key}.muscle_activation", d.muscle_activation, lo_hi=(0.0, 1.0))
     if d.sectioning:
