@@ -144,12 +144,40 @@ def test_muscle_driven_walk_reduced_duration():
     # <= 32 rad/s, from the quadriceps rising ~80 -> ~660 N behind the activation dynamics), and it
     # is on the groove from the first millisecond.
     start = run_["right_knee"]["patella_start"]
-    assert start["max_rate"] < 1e-3 and start["pf_contact_N"] > 50.0, start
+    assert start["max_rate"] < 2e-3 and start["pf_contact_N"] > 50.0, start
     t = T["time_s"]
     first = t <= 0.010 + 1e-9
     assert np.max(T["intact_patella_angular_speed_rad_s"][first]) < 50.0
     assert np.all(T["intact_contact_patellofemoral_N"][(t >= 0.001 - 1e-9) & first] > 50.0)
     assert 40.0 < start["patellar_flexion_deg"] < 65.0, start  # knee at 55 deg: patellar flexion ~0.5-1.2x
+    # The knee's secondary coordinates start at their static equilibrium too (settle_knee, flexion
+    # held at the first frame's 55.4 deg): the old start, with the tibia's five other coordinates
+    # at zero, began with the PCL at 404 + 135 N (aPCL + pPCL) and the tibia's reference point
+    # moving 7.0 mm anterior within 10 ms (a jump: 0.5-1 mm per ms from t = 0); from the settle,
+    # 25 N and 1.95 mm, smooth and from rest (the flexion's own 2.8 deg in those 10 ms rolls the
+    # tibia forward; old and new starts agree from ~15 ms on).
+    knee0 = run_["right_knee"]["knee_start"]
+    assert knee0["max_rate"] < 2e-3 and knee0["flexion_drift_deg"] < 0.05 and knee0["right_foot_ground_N"] == 0.0, knee0
+    assert T["intact_force_aPCL_N"][0] + T["intact_force_pPCL_N"][0] < 100.0
+    ant = T["intact_knee_r_ref_anterior_mm"][first]
+    assert np.max(np.abs(ant - ant[0])) < 3.0
+    assert abs(ant[2] - ant[0]) < 0.3  # from rest: the first millisecond (old 0.47 mm, now 0.13 mm)
+
+
+@pytest.mark.slow  # minutes on the loaded 2-core machine (the mesh knee with four meniscus contacts)
+def test_muscle_walk_with_menisci_starts_within_the_meniscus_monitor():
+    """knee.menisci on the mesh knee: from the settled knee (settle_knee frees the menisci too) the
+    first 50 ms of the muscle-driven walk pass the gait monitor's meniscus speed limit (1 m/s),
+    which the old start (secondary coordinates at zero, the tibia jumping ~8 mm forward in 10 ms)
+    tripped at 10-45 ms in every condition."""
+    from knee_drake.gait.experiment import run
+
+    sc = load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml",
+                           ["gait.duration_s=0.05", "gait.conditions=[intact]", "output.plots=false",
+                            "knee.menisci=true", "knee.articular=mesh"])
+    run_ = run(sc).summary["runs"]["intact"]
+    assert run_["completed"], run_.get("failure")
+    assert run_["right_knee"]["knee_start"]["max_rate"] < 2e-3, run_["right_knee"]["knee_start"]
 
 
 def test_knee_load_diagnostics_of_the_reduced_walk():

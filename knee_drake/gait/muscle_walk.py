@@ -29,6 +29,7 @@ from knee_drake.build.knee import pt_slack_scale
 from knee_drake.model.patellofemoral import patella_coordinates, place_patella_for_knee
 from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.gait.detailed_knee import DetailedKnee, add_detailed_body, knee_results, log_menisci
+from knee_drake.model.kinematics import IDX_ADDUCTION, IDX_FLEXION, IDX_INTERNAL
 from knee_drake.model.lenhart_leg import LenhartLeg
 from knee_drake.model.muscle_mapping import mapped_leg_data
 from knee_drake.model.muscle_paths import MusclePathSet
@@ -100,24 +101,42 @@ def reference_accelerations(fb, t_sim, q_grid, names) -> tuple[np.ndarray, np.nd
     return np.asarray(t_sim, float), vd
 
 
-#: The patella's settle before the walk (:func:`settle_patella`): joint damping on the patella
-#: only (N·m·s/rad on its three rotations, N·s/m on its translations; implicit in SAP, so it only
-#: speeds the approach to rest and is zero at the equilibrium), the settle's step check, its
-#: limit, and the rest criterion (max patella rate, rad/s and m/s).
+#: The knee's settle before the walk (:func:`settle_knee`): joint damping on the free joints only
+#: (implicit in SAP, so it only speeds the approach to rest and is zero at the equilibrium):
+#: the patella's (N·m·s/rad on its three rotations, N·s/m on its translations), the knee joint's
+#: on its two secondary rotations and three translations (the tibia carries the locked foot,
+#: ~4.5 kg: about critical on the ligaments' ~1e5 N/m), and on its flexion a large one that,
+#: with the flexion reset at every check, holds the flexion at the first frame's value (drift
+#: < 1e-4 deg per check); the menisci keep their own joint damping. Then the settle's step check,
+#: its limit, and the rest criterion (max rate of the free coordinates but the held flexion,
+#: rad/s and m/s: 2e-3 m/s is 0.02 mm per 10 ms). The tibia's axial rotation at 55 deg of
+#: flexion in swing is a soft, slow mode: with these dampings it rests after ~0.6 s (measured;
+#: 0.5/100 oscillates, period ~0.35 s).
 PATELLA_SETTLE_DAMPING = (0.05, 20.0)
+KNEE_SETTLE_DAMPING = (2.0, 500.0)
+KNEE_SETTLE_FLEXION_DAMPING = 1e4
 PATELLA_SETTLE_CHECK_S = 0.005
-PATELLA_SETTLE_MAX_S = 0.2
-PATELLA_SETTLE_REST = 1e-3
+PATELLA_SETTLE_MAX_S = 0.8
+PATELLA_SETTLE_REST = 2e-3
 
 
-def settle_patella(scenario, gain_scale, paths, q, forces_N, activation) -> tuple[np.ndarray, dict]:
-    """The patella's static equilibrium at the body pose ``q`` (plant positions; the patella's
-    own six are the start): a second copy of the full body (same knee, ligaments, tendons and
-    patellofemoral contact) with every joint but the patella's locked, the muscles ``paths``
-    pulling with the held ``forces_N`` (N, per muscle; ``activation`` for their outputs), gravity,
-    and damping on the patella joint (``PATELLA_SETTLE_DAMPING``), simulated until the patella
-    rests (``PATELLA_SETTLE_REST``) or ``PATELLA_SETTLE_MAX_S``. Returns (the patella joint's
-    positions (6,), {settle time s, final max rate, PF contact N, PT N})."""
+def _joint_slices(j) -> tuple[slice, slice]:
+    return (slice(j.position_start(), j.position_start() + j.num_positions()),
+            slice(j.velocity_start(), j.velocity_start() + j.num_velocities()))
+
+
+def settle_knee(scenario, gain_scale, paths, q, forces_N, activation) -> tuple[np.ndarray, dict]:
+    """The knee's static equilibrium at the body pose ``q`` (plant positions; the knee's own are
+    the start): a second copy of the full body (same knee, ligaments, tendons, contact, menisci)
+    with every joint locked but the knee joint (its flexion held at ``q``'s), the patella's and,
+    with ``knee.menisci``, the menisci's; the muscles ``paths`` pulling with the held
+    ``forces_N`` (N, per muscle; ``activation`` for their outputs), gravity, damping on the free
+    joints (``KNEE_SETTLE_DAMPING``, ``PATELLA_SETTLE_DAMPING``), simulated until every free
+    coordinate rests (``PATELLA_SETTLE_REST``) or ``PATELLA_SETTLE_MAX_S``. The foot's joints are
+    locked, so its ground contact stays as at t = 0 (none at the muscle walk's start, right leg
+    in swing; reported). Returns (plant positions with the settled knee, {settle time s, final
+    max rate, PF contact N, PT N, secondary-coordinate changes, ligament forces N, right-foot
+    ground force N})."""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
 
@@ -132,34 +151,72 @@ def settle_patella(scenario, gain_scale, paths, q, forces_N, activation) -> tupl
     ctx = diagram.CreateDefaultContext()
     pc = plant.GetMyMutableContextFromRoot(ctx)
     fb.init_context(pc)
-    plant.SetPositions(pc, np.asarray(q, float))
+    q0 = np.asarray(q, float).copy()
+    plant.SetPositions(pc, q0)
     plant.SetVelocities(pc, np.zeros(plant.num_velocities()))
-    pj = fb.knee.patella_handles.joint
+    kj, pj = fb.knee.joint, fb.knee.patella_handles.joint
+    men = fb.knee.menisci
+    free = [kj, pj] + ([men.joints[side] for side in men.joints] if men is not None else [])
+    keep = {j.index() for j in free}
     for i in plant.GetJointIndices():
         j = plant.get_joint(i)
-        if j.index() != pj.index() and j.num_velocities() > 0:
+        if j.index() not in keep and j.num_velocities() > 0:
             j.Lock(pc)
     ca, ct = PATELLA_SETTLE_DAMPING
     pj.SetDampingVector(pc, np.array([ca] * 3 + [ct] * 3))
+    ka, kt = KNEE_SETTLE_DAMPING
+    kdamp = np.array([ka] * 3 + [kt] * 3)
+    kdamp[IDX_FLEXION] = KNEE_SETTLE_FLEXION_DAMPING  # w_FM about the femoral flexion axis
+    kj.SetDampingVector(pc, kdamp)
     mc = ms.GetMyMutableContextFromRoot(ctx)
     ms.GetInputPort("tendon_force").FixValue(mc, np.asarray(forces_N, float))
     ms.GetInputPort("activation").FixValue(mc, np.asarray(activation, float))
     sim = Simulator(diagram, ctx)
     sim.Initialize()
-    pv = slice(pj.velocity_start(), pj.velocity_start() + 6)
-    rate = np.inf
+    kq, _ = _joint_slices(kj)
+    iflex = kq.start + IDX_FLEXION
+    flex0 = q0[iflex]
+    vfree = np.concatenate([np.arange(plant.num_velocities())[_joint_slices(j)[1]] for j in free])
+    vfree = vfree[vfree != kj.velocity_start() + IDX_FLEXION]  # held: it creeps at torque / damping
+    rate, drift = np.inf, 0.0
     while ctx.get_time() < PATELLA_SETTLE_MAX_S - 1e-12:
         sim.AdvanceTo(ctx.get_time() + PATELLA_SETTLE_CHECK_S)
-        rate = float(np.max(np.abs(plant.GetVelocities(pc)[pv])))
+        v = plant.GetVelocities(pc)
+        rate = float(np.max(np.abs(v[vfree])))
         if not np.isfinite(rate):
-            raise SimulationFailed("muscle-driven walk: the patella's initial settle diverged")
+            raise SimulationFailed("muscle-driven walk: the knee's initial settle diverged")
+        qn = plant.GetPositions(pc)
+        drift = max(drift, abs(float(qn[iflex] - flex0)))
+        qn[iflex] = flex0  # the flexion held at the first frame's value
+        plant.SetPositions(pc, qn)
+        v[kj.velocity_start() + IDX_FLEXION] = 0.0
+        plant.SetVelocities(pc, v)
         if rate < PATELLA_SETTLE_REST:
             break
     c = fb.knee.contact_reporter.get_output_port().Eval(fb.knee.contact_reporter.GetMyContextFromRoot(ctx))
     tf = fb.knee.tendons.GetOutputPort("force").Eval(fb.knee.tendons.GetMyContextFromRoot(ctx))
-    qp = plant.GetPositions(pc)[pj.position_start():pj.position_start() + 6]
-    return np.array(qp), {"settle_s": float(ctx.get_time()), "max_rate": rate,
-                          "pf_contact_N": float(c[2 * PER_COMPARTMENT]), "patellar_tendon_N": float(np.sum(tf[:3]))}
+    lig = fb.knee.ligaments.GetOutputPort("force").Eval(fb.knee.ligaments.GetMyContextFromRoot(ctx))
+    qs = plant.GetPositions(pc)
+    out = q0.copy()
+    for j in free:
+        sl = _joint_slices(j)[0]
+        out[sl] = qs[sl]
+    out[iflex] = flex0
+    foot = [plant.GetBodyByName(n, fb.model).index() for n in ("calcn_r", "toes_r")]
+    f_foot = 0.0
+    for k in range(plant.get_contact_results_output_port().Eval(pc).num_point_pair_contacts()):
+        info = plant.get_contact_results_output_port().Eval(pc).point_pair_contact_info(k)
+        if info.bodyA_index() in foot or info.bodyB_index() in foot:
+            f_foot += float(np.linalg.norm(info.contact_force()))
+    dq = qs[kq] - q0[kq]
+    return out, {"settle_s": float(ctx.get_time()), "max_rate": rate,
+                 "pf_contact_N": float(c[2 * PER_COMPARTMENT]), "patellar_tendon_N": float(np.sum(tf[:3])),
+                 "flexion_drift_deg": float(np.degrees(drift)),
+                 "secondary_change": {"internal_rotation_deg": float(np.degrees(dq[IDX_INTERNAL])),
+                                      "adduction_deg": float(np.degrees(dq[IDX_ADDUCTION])),
+                                      "translation_mm": [float(1e3 * x) for x in dq[3:]]},
+                 "ligament_force_N": {n: float(f) for n, f in zip(fb.knee.ligaments.bundle_names, lig)},
+                 "right_foot_ground_N": f_foot}
 
 
 class MuscleKnee(DetailedKnee):
@@ -211,29 +268,29 @@ class MuscleKnee(DetailedKnee):
         self.muscles, self.controller = ms, ctrl
 
     def init_state(self, fb, plant_context):
-        """The patella at its static equilibrium for the initial pose (:func:`settle_patella`):
-        first the MRI patella rolled along the groove until the patellar tendon is just taut, then
-        settled under the muscles' initial forces (the controller's initial optimum there) with
-        every other coordinate held; its rates are then the groove roll of the knee's initial
-        flexion rate (:func:`patella_roll_velocity`)."""
+        """The knee at its static equilibrium for the initial pose (:func:`settle_knee`): first
+        the MRI patella rolled along the groove until the patellar tendon is just taut, then the
+        tibia's five secondary coordinates, the patella and the menisci settled under the
+        muscles' initial forces (the controller's initial optimum there) with the flexion and
+        every other coordinate held; the patella's rates are then the groove roll of the knee's
+        initial flexion rate (:func:`patella_roll_velocity`), the secondary rates zero."""
         knee, plant = fb.knee, fb.plant
         scale = pt_slack_scale(self.scenario.knee, knee.patella_handles.data)
         place_patella_for_knee(knee, plant_context, scale, guess=(0.0, 0.0, 0.0, np.zeros(3)))
         x = plant.GetPositionsAndVelocities(plant_context)
         xd = self.controller.initial_state(x)
         n = self.controller.n
-        q, info = settle_patella(self.scenario, self.gain_scale, self._paths, plant.GetPositions(plant_context),
-                                 xd[n:2 * n], xd[:n])
+        q, info = settle_knee(self.scenario, self.gain_scale, self._paths, plant.GetPositions(plant_context),
+                              xd[n:2 * n], xd[:n])
+        plant.SetPositions(plant_context, q)
         h = knee.patella_handles.joint
-        q_all = plant.GetPositions(plant_context)
-        q_all[h.position_start():h.position_start() + 6] = q
-        plant.SetPositions(plant_context, q_all)
         v = plant.GetVelocities(plant_context)
         v_roll = patella_roll_velocity(knee, plant, plant_context, plant.CreateDefaultContext())
         pv = slice(h.velocity_start(), h.velocity_start() + 6)
         v[pv] = v_roll[pv] * v[self.controller._viq]
         plant.SetVelocities(plant_context, v)
-        self.patella_settle = info
+        self.patella_settle = {k: info[k] for k in ("settle_s", "max_rate", "pf_contact_N", "patellar_tendon_N")}
+        self.knee_settle = info
 
     def add_logs(self, builder, fb, period_s):
         """Loggers: muscle forces and activations, the controller's moments, ligaments, contact, tendons."""
@@ -290,6 +347,7 @@ class MuscleKnee(DetailedKnee):
             "updates": int(len(ctrl.solve_times_s)), "failures": int(ctrl.failures),
             "period_s": float(self.scenario.gait.muscle_control_period_s)}
         summary["patella_start"] = dict(self.patella_settle, patellar_flexion_deg=float(table["patellar_flexion_deg"][0]))
+        summary["knee_start"] = dict(self.knee_settle)
         return joint_power, summary
 
     def description(self) -> str:
