@@ -104,14 +104,15 @@ def reference_accelerations(fb, t_sim, q_grid, names) -> tuple[np.ndarray, np.nd
 #: The knee's settle before the walk (:func:`settle_knee`): joint damping on the free joints only
 #: (implicit in SAP, so it only speeds the approach to rest and is zero at the equilibrium):
 #: the patella's (N·m·s/rad on its three rotations, N·s/m on its translations), the knee joint's
-#: on its two secondary rotations and three translations (the tibia carries the locked foot,
-#: ~4.5 kg: about critical on the ligaments' ~1e5 N/m), and on its flexion a large one that,
-#: with the flexion reset at every check, holds the flexion at the first frame's value (drift
-#: < 1e-4 deg per check); the menisci keep their own joint damping. Then the settle's step check,
+#: on its two secondary rotations and three translations (the tibia carries the locked foot;
+#: chosen by trial: 0.5 / 100 oscillates, 2 / 500 approaches rest monotonically), and on its
+#: flexion a large one that, with the flexion reset at every check, holds the flexion at the
+#: first frame's value (drift <= 0.011 deg per check, measured); the menisci keep their own. Then the settle's step check,
 #: its limit, and the rest criterion (max rate of the free coordinates but the held flexion,
 #: rad/s and m/s: 2e-3 m/s is 0.02 mm per 10 ms). The tibia's axial rotation at 55 deg of
 #: flexion in swing is a soft, slow mode: with these dampings it rests after ~0.6 s (measured;
-#: 0.5/100 oscillates, period ~0.35 s).
+#: 0.5 / 100 oscillates at a ~0.35 s period). The mesh knee with menisci reaches only ~0.02 at
+#: the 0.8 s limit (measured; what still moves is not found).
 PATELLA_SETTLE_DAMPING = (0.05, 20.0)
 KNEE_SETTLE_DAMPING = (2.0, 500.0)
 KNEE_SETTLE_FLEXION_DAMPING = 1e4
