@@ -5,15 +5,13 @@ and live OpenSim when an interpreter with it is available; landmarks of the curv
 
 from __future__ import annotations
 
-import importlib.util
-import os
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+from opensim_python import osim_python
 
 from knee_drake.config.passive_flexion import MUSCLE_CURVES
 from knee_drake.errors import KneeDrakeError
@@ -43,21 +41,12 @@ def test_curves_equal_opensims_committed_table():
     _check(TABLE)
 
 
-def _osim_python():
-    if importlib.util.find_spec("opensim") is not None:
-        return sys.executable
-    cand = os.environ.get("KNEE_DRAKE_OSIM_PYTHON", "/work/osim_venv/bin/python")
-    if Path(cand).is_file() and subprocess.run([cand, "-c", "import opensim"], capture_output=True).returncode == 0:
-        return cand
-    return None
-
-
-@pytest.mark.skipif(_osim_python() is None, reason="opensim not importable here and no KNEE_DRAKE_OSIM_PYTHON "
+@pytest.mark.skipif(osim_python() is None, reason="opensim not importable here and no KNEE_DRAKE_OSIM_PYTHON "
                     "(or /work/osim_venv) with it: compared against the committed table only")
 def test_curves_equal_live_opensim():
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "table.csv"
-        subprocess.run([_osim_python(), str(TOOL), str(out)], check=True, capture_output=True, cwd=tmp)
+        subprocess.run([osim_python(), str(TOOL), str(out)], check=True, capture_output=True, cwd=tmp)
         _check(out)
 
 

@@ -4,9 +4,7 @@ available), the leg's kinematic evaluator, and the cylinder wrap's rules."""
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -14,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from opensim_python import osim_python
 
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.lenhart_leg import LenhartLeg
@@ -170,18 +169,7 @@ def test_cylinder_wrap_quadrant_constraint_forces_the_allowed_side():
 # --- live OpenSim -----------------------------------------------------------------------------------
 
 
-def _osim_python():
-    if importlib.util.find_spec("opensim") is not None:
-        return sys.executable
-    cand = os.environ.get("KNEE_DRAKE_OSIM_PYTHON", "/work/osim_venv/bin/python")
-    if Path(cand).is_file():
-        ok = subprocess.run([cand, "-c", "import opensim"], capture_output=True).returncode == 0
-        if ok:
-            return cand
-    return None
-
-
-@pytest.mark.skipif(_osim_python() is None, reason="opensim not importable here and no KNEE_DRAKE_OSIM_PYTHON "
+@pytest.mark.skipif(osim_python() is None, reason="opensim not importable here and no KNEE_DRAKE_OSIM_PYTHON "
                     "(or /work/osim_venv) with it: compared against the committed table only")
 @pytest.mark.skipif(not Path("/work/shared/data/lenhart2015/lenhart2015.osim").is_file(),
                     reason="lenhart2015.osim not present (shared data set)")
@@ -192,7 +180,7 @@ def test_live_opensim(paths, reference):
         job, out = Path(tmp) / "job.json", Path(tmp) / "out.json"
         job.write_text(json.dumps({"osim": "/work/shared/data/lenhart2015/lenhart2015.osim",
                                    "poses": [poses[i] for i in ids], "bodies": ["tibia_r"]}))
-        subprocess.run([_osim_python(), str(BENCH), "--osim-child", str(job), "--child-out", str(out)], check=True,
+        subprocess.run([osim_python(), str(BENCH), "--osim-child", str(job), "--child-out", str(out)], check=True,
                        cwd=tmp, capture_output=True)
         res = json.loads(out.read_text())
     live = {(ids[r["pose"]], r["muscle"]): (r["length_m"], *[r[f"ma_{c}_m"] for c in MA_COORDS]) for r in res["rows"]}

@@ -90,6 +90,8 @@ import sys  # noqa: E402
 import tempfile  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+from opensim_python import osim_python  # noqa: E402
+
 REPO = Path(__file__).resolve().parents[1]
 REFS = REPO / "tests" / "references"
 sys.path.insert(0, str(REPO / "benchmarks"))
@@ -124,19 +126,7 @@ def test_subject01_forces_match_committed_run(subject01):
             assert ours["force"][i, ix[n]] == pytest.approx(float(r[f"{n}_N"]), abs=0.5), (r["time_s"], n)
 
 
-def _osim_python():
-    import importlib.util
-    import os
-
-    if importlib.util.find_spec("opensim") is not None:
-        return sys.executable
-    cand = os.environ.get("KNEE_DRAKE_OSIM_PYTHON", "/work/osim_venv/bin/python")
-    if Path(cand).is_file() and subprocess.run([cand, "-c", "import opensim"], capture_output=True).returncode == 0:
-        return cand
-    return None
-
-
-@pytest.mark.skipif(_osim_python() is None, reason="opensim not importable here and no KNEE_DRAKE_OSIM_PYTHON "
+@pytest.mark.skipif(osim_python() is None, reason="opensim not importable here and no KNEE_DRAKE_OSIM_PYTHON "
                     "(or /work/osim_venv) with it: the knee reaction needs OpenSim's JointReaction")
 @pytest.mark.skipif(not Path("/work/shared/data/subject01_walk").is_dir(), reason="shared subject01 data not present")
 def test_subject01_knee_reaction_peaks_within_10_percent_of_opensim(subject01):
@@ -147,7 +137,7 @@ def test_subject01_knee_reaction_peaks_within_10_percent_of_opensim(subject01):
         sto, out = Path(tmp) / "ours_force.sto", Path(tmp) / "jr.json"
         write_forces_sto(sto, ours["time"], ours["names"] + [f"reserve_{c}" for c in ours["coords"]],
                          np.hstack([ours["force"], ours["reserve"]]))
-        subprocess.run([_osim_python(), str(REPO / "benchmarks" / "static_optimization_subject01.py"), "--osim-jr",
+        subprocess.run([osim_python(), str(REPO / "benchmarks" / "static_optimization_subject01.py"), "--osim-jr",
                         str(sto), str(out)], check=True, capture_output=True, cwd=tmp)
         j = json.loads(out.read_text())
     mag = np.linalg.norm(np.array(j["F"]), axis=1) / (MASS_KG * G)
