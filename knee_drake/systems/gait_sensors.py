@@ -11,6 +11,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from knee_drake.config.output import HealthConfig
 from knee_drake.systems.menisci import meniscus_failure
 
 
@@ -108,14 +109,15 @@ def velocity_names(plant) -> list[str]:
 
 
 def gait_monitor(fb, min_pelvis_height_m, period_s: float = GAIT_CHECK_PERIOD_S, max_speed=DIVERGED_SPEED,
-                 meniscus_limits: tuple[float, float] = (0.015, 1.0)):
+                 meniscus_limits: tuple[float, float] | None = None):
     """A ``Simulator`` monitor for a full-body run: fails on a NaN/Inf state ('finite_state'), on a
     generalized speed above ``max_speed`` (m/s or rad/s; 'divergence', naming the coordinate: a
     numerical blow-up, caught before its positions run off), or when the pelvis drops below
     ``min_pelvis_height_m`` (m) above the ground ('fall': the model fell). With the menisci in the
     detailed knee (``knee.menisci``) also monitor 'meniscus'
     (:func:`knee_drake.systems.menisci.meniscus_failure`; ``meniscus_limits`` = (largest centre
-    displacement from the settled position m, largest centre speed relative to the tibia m/s)).
+    displacement from the settled position m, largest centre speed relative to the tibia m/s);
+    None: ``HealthConfig``'s defaults).
 
     The checks run at the first step and then at the first step ending at or after each multiple
     of ``period_s`` (s) of simulated time; the other steps only read the time (the checks were a
@@ -133,6 +135,9 @@ def gait_monitor(fb, min_pelvis_height_m, period_s: float = GAIT_CHECK_PERIOD_S,
     period = float(period_s)
     next_check = [-math.inf]
     menisci = getattr(getattr(fb, "knee", None), "menisci", None)
+    if meniscus_limits is None:
+        h = HealthConfig()
+        meniscus_limits = (1e-3 * h.max_meniscus_displacement_mm, h.max_meniscus_speed_m_per_s)
 
     def check_now(root_context):
         t = root_context.get_time()
