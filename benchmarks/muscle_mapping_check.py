@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -72,12 +71,15 @@ def osim_child(job_path: str, out_path: str) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--osim-child", nargs=2)
-    ap.add_argument("--osim-python", default=os.environ.get("KNEE_DRAKE_OSIM_PYTHON", "/work/osim_venv/bin/python"))
+    ap.add_argument("--osim-python", default=None, help="Python with opensim (default: knee_drake.paths.osim_python's lookup)")
     a = ap.parse_args(argv)
     if a.osim_child:
         osim_child(*a.osim_child)
         return 0
     sys.path.insert(0, str(REPO))
+    from knee_drake.paths import osim_python
+
+    a.osim_python = osim_python(a.osim_python) or sys.exit("no OpenSim interpreter (--osim-python, $KNEE_DRAKE_OSIM_PYTHON)")
     from knee_drake.model.lenhart_leg import LenhartLeg
     from knee_drake.model.muscle_mapping import mapped_leg_data, our_landmarks
     from knee_drake.model.muscle_paths import MusclePathSet

@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -35,7 +34,6 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
 OSIM = "/work/shared/data/lenhart2015/lenhart2015.osim"
-DEFAULT_OSIM_PYTHON = "/work/osim_venv/bin/python"
 REFERENCE_CSV = REPO / "tests" / "references" / "muscle_paths_opensim.csv"
 BODIES_CSV = REPO / "tests" / "references" / "muscle_paths_opensim_bodies.csv"
 TABLE_MD = HERE / "muscle_paths_opensim.md"
@@ -214,13 +212,16 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--osim-child")
     ap.add_argument("--child-out")
-    ap.add_argument("--osim-python", default=os.environ.get("KNEE_DRAKE_OSIM_PYTHON", DEFAULT_OSIM_PYTHON))
+    ap.add_argument("--osim-python", default=None, help="Python with opensim (default: knee_drake.paths.osim_python's lookup)")
     a = ap.parse_args(argv)
     if a.osim_child:
         Path(a.child_out).write_text(json.dumps(osim_child(a.osim_child)))
         return 0
     sys.path.insert(0, str(REPO))
     from knee_drake.model.muscle_paths import compare_with_reference, format_comparison
+    from knee_drake.paths import osim_python
+
+    a.osim_python = osim_python(a.osim_python) or sys.exit("no OpenSim interpreter (--osim-python, $KNEE_DRAKE_OSIM_PYTHON)")
 
     poses = pose_grid()
     res = run_opensim(a.osim_python, poses)

@@ -1,12 +1,13 @@
 """Side-by-side: the same passive-flexion fall in Drake (knee_drake) and in OpenSim 4.x (the model
 written by ``knee-drake export-osim``).
 
-    python benchmarks/opensim_comparison.py [--osim-python /tmp/venv_osim/bin/python] [--scenario passive_flexion] [--levers]
+    python benchmarks/opensim_comparison.py [--osim-python /work/osim_venv/bin/python] [--scenario passive_flexion] [--levers]
 
 OpenSim lives in its own environment (``pip install opensim`` into a separate venv keeps the Drake
 environment clean; the ``knee-drake[opensim]`` extra installs it into the same one). This script runs
-in the Drake environment; the OpenSim half runs in ``--osim-python`` (default: this interpreter if it
-can ``import opensim``, else ``$KNEE_DRAKE_OSIM_PYTHON`` or ``/tmp/venv_osim/bin/python``) as
+in the Drake environment; the OpenSim half runs in ``--osim-python`` (default: the lookup of
+:func:`knee_drake.paths.osim_python`: ``$KNEE_DRAKE_OSIM_PYTHON``, else this interpreter if it can
+``import opensim``, else ``/work/osim_venv/bin/python``) as
 ``opensim_comparison.py --osim-child JOB.json``; that half imports only numpy and opensim.
 
 Protocol: Drake runs the experiment (phase 1: flexion held at 0° by the PD rig for ``settle_time_s``,
@@ -36,7 +37,6 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
-DEFAULT_OSIM_PYTHON = "/tmp/venv_osim/bin/python"
 SAMPLE_S = 0.01
 
 
@@ -351,17 +351,14 @@ def osim_job(scenario, d: dict, osim_file: Path, integrator: str, accuracy: floa
 
 
 def _find_osim_python(arg, out: Path):
-    osim_python = arg or os.environ.get("KNEE_DRAKE_OSIM_PYTHON")
-    if osim_python is None:
-        try:
-            import opensim  # noqa: F401
+    sys.path.insert(0, str(REPO))
+    from knee_drake.paths import DEFAULT_OSIM_PYTHON, osim_python as lookup
 
-            osim_python = sys.executable
-        except ImportError:
-            osim_python = DEFAULT_OSIM_PYTHON
-    if not Path(osim_python).exists():
-        msg = (f"OpenSim comparison skipped: no OpenSim interpreter ({osim_python} missing). Install with "
-               f"`python3.12 -m venv /tmp/venv_osim && /tmp/venv_osim/bin/pip install opensim numpy`.")
+    osim_python = lookup(arg)
+    if osim_python is None:
+        missing = arg or os.environ.get("KNEE_DRAKE_OSIM_PYTHON") or DEFAULT_OSIM_PYTHON
+        msg = (f"OpenSim comparison skipped: no OpenSim interpreter ({missing} missing). Install with "
+               f"`python3.12 -m venv /work/osim_venv && /work/osim_venv/bin/pip install opensim numpy`.")
         (out / "opensim_comparison.md").write_text(f"# Drake vs OpenSim\n\n{msg}\n")
         print(msg, file=sys.stderr)
         return None

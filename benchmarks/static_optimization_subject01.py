@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -210,7 +209,7 @@ def peaks(t, mag, stance):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--shared", default="/work/shared")
-    ap.add_argument("--osim-python", default=os.environ.get("KNEE_DRAKE_OSIM_PYTHON", "/work/osim_venv/bin/python"))
+    ap.add_argument("--osim-python", default=None, help="Python with opensim (default: knee_drake.paths.osim_python's lookup)")
     ap.add_argument("--osim-prepare")
     ap.add_argument("--osim-jr", nargs=2)
     a = ap.parse_args(argv)
@@ -221,6 +220,9 @@ def main(argv=None) -> int:
         osim_joint_reaction(a.shared, *a.osim_jr)
         return 0
     sys.path.insert(0, str(REPO))
+    from knee_drake.paths import osim_python
+
+    a.osim_python = osim_python(a.osim_python) or sys.exit("no OpenSim interpreter (--osim-python, $KNEE_DRAKE_OSIM_PYTHON)")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         prep = tmp / "prep.json"

@@ -1,13 +1,13 @@
 """``knee-drake export-osim``: the OpenSim 4.x model of the spherical knee.
 
-The XML checks need no OpenSim. The load-and-initialise check runs when ``opensim`` is importable
-here, or in the interpreter named by ``$KNEE_DRAKE_OSIM_PYTHON`` (a separate venv keeps the Drake
-environment clean); otherwise it is skipped with the reason.
+The XML checks need no OpenSim. The load-and-initialise check runs in the interpreter of
+``tests/opensim_python.osim_python`` (``$KNEE_DRAKE_OSIM_PYTHON``, this one if it imports ``opensim``,
+else /work/osim_venv; a separate venv keeps the Drake environment clean); otherwise it is skipped
+with the reason.
 """
 
 import json
 import math
-import os
 import subprocess
 import textwrap
 import xml.etree.ElementTree as ET
@@ -21,6 +21,7 @@ from knee_drake.app.opensim_export import (COORDINATES, drake_point_contact_pair
                                            hunt_crossley_parameters, knee_model_data)
 from knee_drake.app.scenarios import SCENARIOS_DIR, load_scenario
 from knee_drake.model.ligament_set import anatomy_bundles
+from opensim_python import osim_python
 
 
 @pytest.fixture(scope="module")
@@ -167,17 +168,6 @@ def test_scenario_edits_are_exported(tmp_path):
     assert len(names) == 10 and not names & {"aACL", "pACL"}
 
 
-def _osim_python():
-    try:
-        import opensim  # noqa: F401
-
-        return "self"
-    except ImportError:
-        pass
-    env = os.environ.get("KNEE_DRAKE_OSIM_PYTHON")
-    if env and os.path.exists(env):
-        return env
-    return None
 
 
 _LOAD_SCRIPT = textwrap.dedent("""
@@ -195,14 +185,10 @@ _LOAD_SCRIPT = textwrap.dedent("""
 
 
 def test_loads_and_initialises_in_opensim(exported, tmp_path):
-    py = _osim_python()
+    py = osim_python()
     if py is None:
         pytest.skip("opensim is not importable (pip install 'knee-drake[opensim]', or set KNEE_DRAKE_OSIM_PYTHON "
                     "to a Python with opensim, e.g. a separate venv)")
-    if py == "self":
-        import sys
-
-        py = sys.executable
     script = tmp_path / "load.py"
     script.write_text(_LOAD_SCRIPT)
     proc = subprocess.run([py, str(script), str(exported)], capture_output=True, text=True, timeout=120,

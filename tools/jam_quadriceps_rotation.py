@@ -14,7 +14,7 @@ and, at each angle of the sweep, measures on the simulated state:
 - each quadriceps muscle: musculotendon length, normalised fibre length (rigid tendon), our force
   (De Groote 2016 curves) and the force with Millard 2012's default curves (the curves
   lenhart2015.osim's Millard2012EquilibriumMuscle evaluates; OpenSim's own ``FiberForceLengthCurve``
-  / ``ActiveForceLengthCurve``, run in ``$KNEE_DRAKE_OSIM_PYTHON`` or /work/osim_venv) at the same
+  / ``ActiveForceLengthCurve``, run in the interpreter of ``knee_drake.paths.osim_python``) at the same
   fibre length, activation and pennation;
 - the patella's position relative to its MRI pose (femur axes, mm; + lateral) and its rotation/tilt.
 
@@ -24,7 +24,6 @@ Prints markdown tables. Nothing is changed in the model.
 import argparse
 import csv
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -42,8 +41,9 @@ from knee_drake.experiments.passive_flexion import schedule_for  # noqa: E402
 from knee_drake.laws.muscle import rigid_tendon_state, rigid_tendon_force  # noqa: E402
 from knee_drake.model import patellofemoral as pfm  # noqa: E402
 from knee_drake.model.rig_muscles import QUADRICEPS  # noqa: E402
+from knee_drake.paths import osim_python  # noqa: E402
 
-OSIM_PYTHON = os.environ.get("KNEE_DRAKE_OSIM_PYTHON", "/work/osim_venv/bin/python")
+OSIM_PYTHON = osim_python()  # knee_drake.paths: --, $KNEE_DRAKE_OSIM_PYTHON, this one, /work/osim_venv
 
 
 def blankevoort(eps, k, e1):
