@@ -42,6 +42,7 @@ share; the issue's target stays full / bare ≤ 6×).
 
     python benchmarks/profile_force_systems.py [scenario.yaml] [--repeat 5] [--json out.json]
     python benchmarks/profile_force_systems.py --cprofile   # cProfile of the full diagram
+    python benchmarks/profile_force_systems.py --perf --repeat 10   # the contact plant's step under Linux perf
 """
 
 from __future__ import annotations
@@ -446,6 +447,72 @@ def cprofile_full(scenario, sim_time_s: float, top: int = 30) -> None:
     stats.print_stats(top)
 
 
+#: Groups of the contact plant's step for ``--perf`` (a sample counts in a group when one frame of its
+#: call stack contains the key; groups overlap where one contains the other).
+PERF_GROUPS = (
+    ("SAP in all (SapDriver::CalcSapSolverResults)", ("CalcSapSolverResults",), ()),
+    ("- a new SapModel every step (its constructor)", ("SapModel<double>::SapModel",), ()),
+    ("- its two new Contexts every step (SapModel::MakeContext)", ("MakeContext",), ()),
+    ("- the Newton iterations (SolveWithGuessImpl, without MakeContext)", ("SolveWithGuessImpl",), ("MakeContext",)),
+    ("- free-motion velocities (CalcFreeMotionVelocities)", ("CalcFreeMotionVelocities",), ()),
+    ("- contact constraints without the geometry query", ("AddContactConstraints",), ("ComputePointPairPenetration",)),
+    ("geometry: ComputePointPairPenetration", ("ComputePointPairPenetration",), ()),
+    ("geometry: SceneGraph pose update", ("CalcPoseUpdate",), ()),
+    ("CalcReactionForces", ("CalcReactionForces",), ()),
+)
+
+
+def perf_breakdown(scenario_path: str, sim_time_s: float, runs: int = 10, frequency_hz: int = 2000) -> dict:
+    """Where the plant's contact work goes: ``runs`` ``contact_replay`` runs in a child process under
+    Linux ``perf record -g``, the samples under ``Simulator::AdvanceTo`` grouped by
+    :data:`PERF_GROUPS` (percent of those samples). Needs ``perf`` on PATH (py-spy --native falls
+    far behind on libdrake's symbols)."""
+    import pickle
+    import shutil
+    import subprocess
+    import tempfile
+
+    if shutil.which("perf") is None:
+        raise SystemExit("--perf needs Linux perf on PATH")
+    from knee_drake.app.scenarios import load_and_validate
+
+    rec = record_full(load_and_validate(Path(scenario_path), ["output.plots=false"]), sim_time_s)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        (tmp / "rec.pkl").write_bytes(pickle.dumps({"rec": rec, "scenario": str(scenario_path), "sim_time_s": sim_time_s}))
+        subprocess.run(["perf", "record", "-q", "-F", str(frequency_hz), "-g", "-o", str(tmp / "perf.data"),
+                        sys.executable, __file__, "--replay-child", str(tmp / "rec.pkl"), "--repeat", str(runs)],
+                       check=True, cwd=tmp, stdout=subprocess.DEVNULL)
+        text = subprocess.run(["perf", "script", "-i", str(tmp / "perf.data"), "-F", "ip,sym"], check=True,
+                              capture_output=True, text=True, cwd=tmp).stdout
+    stacks, cur = [], []
+    for line in text.splitlines() + [""]:
+        if line.strip():
+            parts = line.strip().split(None, 1)
+            cur.append(parts[1] if len(parts) > 1 else "")
+        elif cur:
+            stacks.append(cur)
+            cur = []
+    sel = [s for s in stacks if any("AdvanceTo" in f for f in s)]
+    n = max(len(sel), 1)
+    out = {"samples": len(sel)}
+    for label, keys, without in PERF_GROUPS:
+        hit = sum(1 for s in sel if any(k in f for f in s for k in keys) and not any(w in f for f in s for w in without))
+        out[label] = 100.0 * hit / n
+    return out
+
+
+def _replay_child(path: str, repeat: int) -> None:
+    import pickle
+
+    from knee_drake.app.scenarios import load_and_validate
+
+    job = pickle.loads(Path(path).read_bytes())
+    scenario = load_and_validate(Path(job["scenario"]), ["output.plots=false"])
+    for _ in range(repeat):
+        time_replay(scenario, job["sim_time_s"], job["rec"])
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenario", nargs="?", default=str(REPO / "scenarios" / "passive_flexion.yaml"))
@@ -457,7 +524,13 @@ def main(argv=None) -> int:
     ap.add_argument("--callbacks-only", action="store_true", help="only the callback timing")
     ap.add_argument("--kinds", default=",".join(KINDS), help="comma-separated configurations (default: all)")
     ap.add_argument("--no-callbacks", action="store_true", help="skip the callback timing runs")
+    ap.add_argument("--perf", action="store_true",
+                    help="where the plant's contact work goes: --repeat contact_replay runs under Linux perf")
+    ap.add_argument("--replay-child", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.replay_child:
+        _replay_child(args.replay_child, args.repeat)
+        return 0
 
     from knee_drake.experiments.passive_flexion import schedule_for
     from knee_drake.app.scenarios import load_and_validate
@@ -466,6 +539,12 @@ def main(argv=None) -> int:
     sim_time = args.sim_time or schedule_for(scenario.passive_flexion)[1]
     if args.cprofile:
         cprofile_full(scenario, sim_time)
+        return 0
+    if args.perf:
+        res = perf_breakdown(args.scenario, sim_time, args.repeat)
+        print(f"contact_replay under perf, {args.repeat} runs, {res.pop('samples')} samples under Simulator::AdvanceTo:")
+        for label, share in res.items():
+            print(f"  {share:5.1f} %  {label}")
         return 0
     if args.callbacks_only:
         for own in (False, True):
