@@ -69,6 +69,8 @@ def millard_curves(l_norm):
     """Millard 2012 default passive and active force-length values at ``l_norm`` (OpenSim)."""
     code = ("import json,sys,opensim as o; fp=o.FiberForceLengthCurve(); fa=o.ActiveForceLengthCurve();"
             "l=json.loads(sys.argv[1]); print(json.dumps([[fp.calcValue(x) for x in l],[fa.calcValue(x) for x in l]]))")
+    if OSIM_PYTHON is None:
+        raise SystemExit("no OpenSim interpreter: set KNEE_DRAKE_OSIM_PYTHON (knee_drake.paths.osim_python)")
     out = subprocess.run([OSIM_PYTHON, "-c", code, json.dumps([float(x) for x in l_norm])], capture_output=True,
                          text=True, check=True)
     return [np.asarray(v) for v in json.loads(out.stdout)]
