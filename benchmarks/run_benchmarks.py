@@ -48,11 +48,19 @@ HERE = Path(__file__).resolve().parent
 class _SimulateRecorder:
     """Wraps ``Simulator.AdvanceTo`` (every experiment steps through it, whether via
     ``knee_drake.build.simulation.simulate`` or its own simulator) to add up the wall time spent stepping,
-    the simulated time advanced and the steps taken."""
+    the simulated time advanced and the steps taken. The sums live in shared memory, so that the
+    processes an experiment forks (gait conditions with ``gait.workers``) add theirs too: the wall
+    time is then summed over the processes."""
+
+    _FIELDS = ("wall_s", "cpu_s", "sim_s", "steps", "discrete_updates", "calls")
 
     def __init__(self):
+        import multiprocessing
+
         from pydrake.systems.analysis import Simulator
 
+        self._sums = multiprocessing.RawArray("d", len(self._FIELDS))
+        self._lock = multiprocessing.Lock()
         self.original = Simulator.AdvanceTo
         self.reset()
         recorder = self
@@ -65,21 +73,32 @@ class _SimulateRecorder:
             try:
                 return original(simulator, boundary_time, *args, **kwargs)
             finally:
-                recorder.wall_s += time.perf_counter() - w
-                recorder.cpu_s += time.process_time() - c
-                recorder.sim_s += simulator.get_context().get_time() - t0
-                recorder.steps += simulator.get_num_steps_taken() - n0
-                recorder.calls += 1
+                recorder._add(time.perf_counter() - w, time.process_time() - c,
+                              simulator.get_context().get_time() - t0, simulator.get_num_steps_taken() - n0, 0, 1)
 
         Simulator.AdvanceTo = advance_to
 
+    def _add(self, *values):
+        with self._lock:
+            for i, v in enumerate(values):
+                self._sums[i] += v
+
     def reset(self):
-        self.wall_s = 0.0
-        self.cpu_s = 0.0
-        self.sim_s = 0.0
-        self.steps = 0
-        self.discrete_updates = 0
-        self.calls = 0
+        with self._lock:
+            for i in range(len(self._FIELDS)):
+                self._sums[i] = 0.0
+
+    def __getattr__(self, name):
+        if name in _SimulateRecorder._FIELDS:
+            v = self._sums[_SimulateRecorder._FIELDS.index(name)]
+            return int(v) if name in ("steps", "discrete_updates", "calls") else v
+        raise AttributeError(name)
+
+
+def _children_cpu_s() -> float:
+    """CPU seconds of this process's finished (waited-for) child processes."""
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
 
 
 #: Experiments whose diagram is the knee-only plant of ``knee_drake.build.knee.add_knee`` (femur welded,
@@ -187,10 +206,13 @@ def child_main(path: str, repeat: int) -> dict:
     def one_run():
         recorder.reset()
         t = time.perf_counter()
-        c = time.process_time()
+        c, cc = time.process_time(), _children_cpu_s()
         run(scenario)
         wall = time.perf_counter() - t
-        return {"wall_s": wall, "cpu_s": time.process_time() - c, "simulate_wall_s": recorder.wall_s,
+        own, children = time.process_time() - c, _children_cpu_s() - cc
+        # CPU: this process and the workers it forked (gait conditions) together
+        return {"wall_s": wall, "cpu_s": own + children, "cpu_own_s": own, "cpu_children_s": children,
+                "simulate_wall_s": recorder.wall_s,
                 "simulate_cpu_s": recorder.cpu_s, "sim_s": recorder.sim_s,
                 "steps": recorder.steps, "discrete_updates": recorder.discrete_updates,
                 "simulate_calls": recorder.calls}
@@ -320,12 +342,15 @@ def write_markdown(results: list[dict], machine: dict, path: Path, repeat: int, 
               "- **wall**: the experiment's `run()` as `knee-drake run` calls it (plots, Meshcat and the run "
               "folder off): building the diagram, the simulation phases and the analysis.",
               "- **real-time factor** = simulated time / wall (> 1: faster than real time). **CPU** = process CPU "
-              "time of the same run (`time.process_time`); on a loaded machine wall > CPU, and **RTF on CPU** is "
-              "the better guide to what an idle machine does.",
+              "time of the same run (`time.process_time`, plus the CPU of the worker processes it forks: the "
+              "gait conditions with `gait.workers` > 1); on a loaded machine wall > CPU, and **RTF on CPU** is "
+              "the better guide to what an idle machine does with one process. With several workers the "
+              "wall is the 2-core number and RTF on CPU the 1-core one.",
               "- **steps**: discrete plant updates (time-stepping plant) or integrator steps (continuous plant).",
               "- **simulate wall**: time inside `Simulator.AdvanceTo` (Drake stepping with every "
               "force system, logger and the health monitor); **µs/step** = simulate wall / steps; **µs/step CPU** = "
-              "the process CPU time inside `AdvanceTo` / steps (the column to read on a shared machine).",
+              "the process CPU time inside `AdvanceTo` / steps (the column to read on a shared machine); both "
+              "summed over the worker processes, if any.",
               "- **bare plant**: the same MultibodyPlant (same SDF, contact, time step, joint damping, gravity) "
               "alone, from the 0° pose, for the same simulated time; **plant + ligaments**: with the "
               "`LigamentSystem` added and nothing else; **plant + empty LeafSystem**: a `LigamentSystem` with no "

@@ -122,6 +122,11 @@ class GaitConfig:
     # the other in forward mode (each: tracking stage, then forward stage); empty = the `knee`
     # section's condition only (the original single run).
     conditions: list[str] = dc.field(default_factory=list)
+    # Processes the conditions run in (each condition's two stages in one process, forked after the
+    # shared reference motion and passive path are computed; results identical to one process):
+    # 0 = auto = min(conditions, CPU cores); 1 = one after the other in this process. A process
+    # that is itself a worker (a sweep case, a Dask worker) always runs them one after the other.
+    workers: int = 0
     # Named conditions with ligament edits (a graft), usable in ``conditions`` by their name.
     edited_conditions: list[EditedCondition] = dc.field(default_factory=list)
     # Muscles crossing the knee (gait.detailed_knee.KNEE_MUSCLES: quadriceps via the patellar tendon,
@@ -228,6 +233,7 @@ def validate_gait(g: GaitConfig, problems: Problems, key: str = "gait") -> None:
         validate_ligament_edits(ec.edits, problems, f"{k}.edits")
     for c in g.conditions:
         enum(f"{key}.conditions", c, (*CONDITION_NAMES, *edited))
+    number(f"{key}.workers", g.workers, lo_hi=(0, 64))
     number(f"{key}.knee_muscle_tone_stance", g.knee_muscle_tone_stance, lo_hi=(0.0, 1.0))
     number(f"{key}.knee_muscle_tone_swing", g.knee_muscle_tone_swing, lo_hi=(0.0, 1.0))
     number(f"{key}.standing_quadriceps_N", g.standing_quadriceps_N, lo_hi=(0.0, 5000.0))
