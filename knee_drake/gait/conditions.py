@@ -22,7 +22,7 @@ from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.experiments.result import ExperimentResult
 from knee_drake.gait.analysis import analyse_cycle, condition_comparisons
 from knee_drake.gait.detailed_knee import (KNEE_MUSCLES, DetailedKnee, KneeGaitInstrument, knee_loads_instrument,
-                                           passive_path, tone_profile)
+                                           passive_path, passive_path_cached, store_passive_path, tone_profile)
 from knee_drake.gait.muscle_walk import MuscleKnee, muscle_walk_figures, muscle_walk_summary, summary_lines
 from knee_drake.gait.figures import condition_figures
 from knee_drake.gait.recording import recorded_events
@@ -127,14 +127,21 @@ class _ConditionRuns:
 
     def warm_shared(self):
         """Compute what every condition computes first and identically, once, before the workers
-        are forked (they inherit it): the intact knee's passive path and the reference motion
-        (both cached per process; the reference is keyed by the body, which no ligament condition
-        changes)."""
+        are forked (they inherit it): the intact knee's passive path (in a forked helper process,
+        beside) and the reference motion (both cached per process; the reference is keyed by the
+        body, which no ligament condition changes)."""
         sc, _, inst, knee_cls, _ = self.knee(0)
-        if sc.gait.knee_drive != "muscles":
-            passive_path(sc.knee)
+        helper = None
+        if sc.gait.knee_drive != "muscles" and not passive_path_cached(sc.knee):
+            helper = _forked_call(passive_path, sc.knee)
         fb = knee_cls(sc, sc.gait.gain_scale).add_body(DiagramBuilder(), inst)
         reference_motion(fb, sc.gait)
+        if helper is not None:
+            path = helper()
+            if path is not None:
+                store_passive_path(sc.knee, path)
+            else:  # the helper failed: compute it here (an error then says why)
+                passive_path(sc.knee)
 
     def run(self, k, progress=None) -> dict:
         """Condition ``k``: {"run": summary entry, "table": time series or None, "wall": wall
@@ -184,6 +191,34 @@ class _ConditionRuns:
         return {"run": run, "table": T,
                 "wall": {"total": wall, **(s.get("wall_time_s") or {}), "cpu": time.process_time() - c0},
                 "replay_data": replay}
+
+
+def _forked_call(fn, *args):
+    """Start ``fn(*args)`` in a forked process; returns a function that waits for its result
+    (None if the process failed or died)."""
+    ctx = multiprocessing.get_context("fork")
+    receive, send = ctx.Pipe(duplex=False)
+
+    def child():
+        try:
+            send.send(fn(*args))
+        except BaseException:  # noqa: BLE001 - the parent computes it again and reports the error
+            send.send(None)
+
+    proc = ctx.Process(target=child, daemon=True)
+    proc.start()
+    send.close()
+
+    def result():
+        try:
+            out = receive.recv()
+        except EOFError:  # the process died
+            out = None
+        proc.join()
+        receive.close()
+        return out
+
+    return result
 
 
 #: The job of the forked condition workers (set before they are forked; they inherit it).
@@ -267,8 +302,11 @@ def run_conditions(scenario, progress=None):
     n = len(conditions)
     jobs = _ConditionRuns(scenario, conditions, events, tone_profile(cfg, t0, t1))
     workers = condition_workers(cfg, n)
+    parallel = {"workers": workers}
     if workers > 1:
+        w0, c0 = time.perf_counter(), time.process_time()
         jobs.warm_shared()
+        parallel.update(before_fork_s=time.perf_counter() - w0, before_fork_cpu_s=time.process_time() - c0)
         results = _run_parallel(jobs, workers, progress)
     else:
         results = [jobs.run(k, (lambda f, m, k=k, c=c: progress((k + f) / n, f"{c}: {m}"))
@@ -287,9 +325,10 @@ def run_conditions(scenario, progress=None):
                                 "short_range_gamma": cfg.knee_muscle_gamma,
                                 "lines": [m[0] for m in KNEE_MUSCLES]},
                "comparisons": condition_comparisons(runs),
-               # wall-clock seconds per condition and stage, the condition's process CPU seconds ("cpu") and
-               # the processes the conditions ran in (not results: not in the regression)
-               "wall_time_s": walls, "wall_time_processes": workers}
+               # wall-clock seconds per condition and stage, the condition's process CPU seconds ("cpu"),
+               # the processes the conditions ran in and the time before they were forked (not results:
+               # not in the regression)
+               "wall_time_s": walls, "wall_time_parallel": parallel}
     if cfg.knee_drive == "muscles":
         summary["knee_muscles"] = {"drive": "Lenhart right-leg muscles, static optimization per control step",
                                    "control_period_s": cfg.muscle_control_period_s,

@@ -301,13 +301,28 @@ def _length_scale(fb):
 _PASSIVE_PATH_CACHE: dict = {}
 
 
+def _passive_path_key(knee_config):
+    return (knee_config.anatomy, knee_config.articular)
+
+
+def passive_path_cached(knee_config) -> bool:
+    """Whether :func:`passive_path` of this knee is already computed in this process."""
+    return _passive_path_key(knee_config) in _PASSIVE_PATH_CACHE
+
+
+def store_passive_path(knee_config, path) -> None:
+    """Enter a :func:`passive_path` result computed in another process (the same computation:
+    the forked helper of :mod:`knee_drake.gait.conditions`)."""
+    _PASSIVE_PATH_CACHE[_passive_path_key(knee_config)] = path
+
+
 def passive_path(knee_config):
     """The knee's passive path: adduction and internal rotation (rad) vs flexion (rad) of the
     **intact** knee from the quasi-static passive-flexion sweep (E1, scenarios/
     passive_flexion_quasistatic.yaml with this knee's anatomy and articular model). The knee
     muscles are "trained" on it: whatever the condition, they act as trained on the normal knee
     (the thesis's §5 explanation of its ACL findings)."""
-    key = (knee_config.anatomy, knee_config.articular)
+    key = _passive_path_key(knee_config)
     if key not in _PASSIVE_PATH_CACHE:
         sc = read_scenario(SCENARIOS_DIR / "passive_flexion_quasistatic.yaml")
         knee = dataclasses.replace(sc.knee, anatomy=knee_config.anatomy, articular=knee_config.articular)
