@@ -207,15 +207,20 @@ def child_main(path: str, repeat: int) -> dict:
         recorder.reset()
         t = time.perf_counter()
         c, cc = time.process_time(), _children_cpu_s()
-        run(scenario)
+        result = run(scenario)
         wall = time.perf_counter() - t
         own, children = time.process_time() - c, _children_cpu_s() - cc
+        summary = getattr(result, "summary", None) or {}
         # CPU: this process and the workers it forked (gait conditions) together
         return {"wall_s": wall, "cpu_s": own + children, "cpu_own_s": own, "cpu_children_s": children,
                 "simulate_wall_s": recorder.wall_s,
                 "simulate_cpu_s": recorder.cpu_s, "sim_s": recorder.sim_s,
                 "steps": recorder.steps, "discrete_updates": recorder.discrete_updates,
-                "simulate_calls": recorder.calls}
+                "simulate_calls": recorder.calls,
+                # gait conditions: the processes, the time before their fork, each condition's CPU
+                **({"parallel": summary["wall_time_parallel"],
+                    "condition_cpu_s": {c: w.get("cpu") for c, w in summary.get("wall_time_s", {}).items()}}
+                   if "wall_time_parallel" in summary else {})}
 
     best, runs = best_of(one_run, repeat, budget_s=2 * REPEAT_BUDGET_S)
     out["experiment_runs"] = runs
