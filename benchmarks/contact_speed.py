@@ -43,6 +43,9 @@ CONFIGS = {
     "mesh_cropped_2ms": (MESH, ["plant_config.time_step=0.002"], "mesh:cropped", "mesh_fine_1ms"),
     "mesh_cropped_coarse_2ms": (MESH, ["plant_config.time_step=0.002"], "mesh:cropped_coarse", "mesh_fine_1ms"),
     "mesh_shipped": (MESH, [], None, "mesh_fine_1ms"),
+    # the shipped 5 ms split-damping run with a coarser rigid femur / both coarse (session 5)
+    "mesh_cfemur_5ms": (MESH, [], "mesh:coarse+medium", "mesh_fine_1ms"),
+    "mesh_coarse_5ms": (MESH, [], "mesh:coarse", "mesh_fine_1ms"),
     # solver / representation levers at the shipped 3 ms (issue #18 item 3, session 4)
     "mesh_triangle_3ms": (MESH, ["plant_config.time_step=0.003",
                                  "plant_config.contact_surface_representation=triangle"], None, "mesh_fine_1ms"),
@@ -66,7 +69,7 @@ CONFIGS = {
 # Rows that do not name the rig's damping are measured with the explicit drive (the scenario's
 # default), whatever the scenario file says later.
 for _n, (_sc, _ov, _var, _ref) in list(CONFIGS.items()):
-    if _sc is MESH and _n != "mesh_shipped" and not any("drive_damping" in o for o in _ov):
+    if _sc is MESH and _n not in ("mesh_shipped", "mesh_cfemur_5ms", "mesh_coarse_5ms") and not any("drive_damping" in o for o in _ov):
         CONFIGS[_n] = (_sc, _ov + ["passive_flexion.drive_damping=explicit"], _var, _ref)
 COLUMNS = ("internal_rotation_deg", "adduction_deg", "ref_anterior_mm", "ref_proximal_mm", "ref_medial_mm",
            "contact_medial_N", "contact_lateral_N")

@@ -172,3 +172,35 @@ def test_pressure_maps_integrate_to_the_contact_force():
         assert m["area_mm2"] > 10.0
         assert m["integrated_force_N"] == pytest.approx(t[f"contact_{comp}_N"][0], rel=0.05)
         assert t[f"peak_pressure_{comp}_MPa"][0] == pytest.approx(m["peak_MPa"], rel=1e-9)
+
+
+@pytest.mark.parametrize("representation", ["kPolygon", "kTriangle"])
+def test_surface_peak_pressure_equals_the_pressure_maps_maximum(representation):
+    """PressureRecorder's per-sample peak (knee_drake.systems.contact.surface_peak_pressure) is
+    bitwise the maximum of surface_pressures' face pressures on real contact surfaces."""
+    from pydrake.geometry import HydroelasticContactRepresentation
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.multibody.tree import PrismaticJoint
+    from pydrake.systems.framework import DiagramBuilder
+
+    from knee_drake.systems.contact import surface_peak_pressure, surface_pressures
+    from mesh_resolution_study import PLANT_CONFIG
+
+    builder = DiagramBuilder()
+    plant, sg = AddMultibodyPlant(MultibodyPlantConfig(**PLANT_CONFIG), builder)
+    Parser(plant).AddModels(str(SDF_DIR / "knee_mesh.sdf"))
+    femur, tibia = plant.GetBodyByName("femur"), plant.GetBodyByName("tibia")
+    plant.WeldFrames(plant.world_frame(), femur.body_frame(), RigidTransform())
+    j = plant.AddJoint(PrismaticJoint("y", femur.body_frame(), tibia.body_frame(), [0, 1, 0]))
+    plant.Finalize()
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    j.set_translation(plant.GetMyMutableContextFromRoot(ctx), 0.5e-3)
+    qo = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(ctx))
+    surfaces = qo.ComputeContactSurfaces(getattr(HydroelasticContactRepresentation, representation))
+    assert len(surfaces) == 2
+    for s in surfaces:
+        _, p, _ = surface_pressures(s)
+        assert len(p) > 100 and surface_peak_pressure(s) == float(np.max(p)) > 1e5

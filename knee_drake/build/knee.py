@@ -36,6 +36,7 @@ from pydrake.systems.primitives import Adder
 
 from knee_drake.build.menisci import add_meniscus_bodies, filter_meniscus_collisions
 from knee_drake.data.anatomy import Anatomy, load_anatomy
+from knee_drake.data.meshes import obj_vertex_box_if_clean
 from knee_drake.systems.contact import ContactReporter
 from knee_drake.systems.menisci import MeniscusContactReporter
 from knee_drake.systems.ligament_kernel import CompiledLigamentSystem
@@ -481,6 +482,13 @@ def obj_bounding_box(path):
     key = (str(path), stat.st_mtime_ns, stat.st_size)
     if key in _BOX_CACHE:
         return _BOX_CACHE[key]
+    try:  # bulk read; a file that is not plainly valid is read line by line below (its error)
+        box = obj_vertex_box_if_clean(path.read_bytes())
+    except OSError:
+        box = None
+    if box is not None:
+        _BOX_CACHE[key] = box
+        return box
     verts = []
     n_faces = 0
     try:

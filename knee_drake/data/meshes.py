@@ -3,13 +3,14 @@ tools and as Drake reads it for compliant hydroelastic geometry)."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
 
 from knee_drake.errors import KneeDrakeError
 
-__all__ = ["read_vtk_tets"]
+__all__ = ["read_vtk_tets", "obj_vertex_box_if_clean"]
 
 
 def read_vtk_tets(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -30,3 +31,39 @@ def read_vtk_tets(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if not np.all(cells[:, 0] == 4):
         raise KneeDrakeError(f"{path}: only tetrahedra expected (a cell has {set(cells[:, 0]) - {4}} vertices)")
     return pts, cells[:, 1:], types
+
+
+# A vertex line "v x y z [...]" exactly as the tools write it; any other spelling of a "v" line
+# sends the caller to its line-by-line reader.
+_V_ANY = re.compile(rb"^[ \t]*v(?=\s|$)", re.M)
+_V_LINE = re.compile(rb"^v[ \t]+(\S+)[ \t]+(\S+)[ \t]+(\S+)", re.M)
+_F_FIRST = re.compile(rb"^f[ \t]", re.M)
+
+
+def obj_vertex_box_if_clean(data: bytes):
+    """``(min, max)`` corners (file units) of a Wavefront .obj's vertices, computed in bulk, or
+    None unless the file is plainly valid as the tools write it: UTF-8, every vertex line three
+    finite numbers, then only triangle lines "f i j k" with indices 1..(number of vertices).
+    None means "read it line by line" (build.knee.obj_bounding_box, which names a bad line);
+    for a file accepted here that reader gives the same box."""
+    try:
+        data.decode("utf-8", errors="strict")
+    except UnicodeDecodeError:
+        return None
+    first = _F_FIRST.search(data)
+    if first is None:
+        return None
+    head, tail = data[:first.start()], data[first.start():]
+    verts, faces = _V_LINE.findall(head), tail.split()
+    n = len(faces) // 4  # one "f i j k" per line: as many line-start f's as non-empty lines and f tokens
+    if (not verts or len(verts) != len(_V_ANY.findall(head)) or len(faces) != 4 * n or faces[::4].count(b"f") != n
+            or len(_F_FIRST.findall(tail)) != n or sum(1 for ln in tail.splitlines() if ln.strip()) != n):
+        return None
+    try:
+        v = np.array([float(t) for row in verts for t in row]).reshape(-1, 3)
+        idx = np.array(faces).reshape(-1, 4)[:, 1:].astype(np.int64)
+    except ValueError:
+        return None
+    if not np.all(np.isfinite(v)) or idx.min() < 1 or idx.max() > len(v):
+        return None
+    return v.min(axis=0), v.max(axis=0)

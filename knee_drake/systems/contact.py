@@ -145,6 +145,18 @@ def surface_pressures(surface):
     return centroids, pressures, areas
 
 
+def surface_peak_pressure(surface) -> float:
+    """The largest face-centroid pressure (Pa) of a hydroelastic contact surface: the same values
+    and maximum as ``surface_pressures`` (0 for an empty surface), with two pydrake calls per face
+    instead of three and no arrays (the recorder's per-sample cost on the mesh knee)."""
+    if surface.is_triangle():
+        mesh, field = surface.tri_mesh_W(), surface.tri_e_MN()
+    else:
+        mesh, field = surface.poly_mesh_W(), surface.poly_e_MN()
+    faces = range(mesh.num_elements())
+    return max(map(field.EvaluateCartesian, faces, map(mesh.element_centroid, faces)), default=0.0)
+
+
 class PressureRecorder(LeafSystem):
     """Records, at a fixed period, the peak hydroelastic pressure per compartment, and a pressure map
     (face centroids in the tibia frame, pressures) the first time knee flexion reaches each of
@@ -181,12 +193,14 @@ class PressureRecorder(LeafSystem):
             c = self._reporter.compartment(surface.id_M(), surface.id_N())
             if c is None:
                 continue
+            if not take:  # the peak only (every sample): no arrays
+                peak[c] = max(peak[c], float(surface_peak_pressure(surface)))
+                continue
             points_W, pressures, areas = surface_pressures(surface)
             if len(pressures):
                 peak[c] = max(peak[c], float(np.max(pressures)))
-            if take:
-                points_T = (X_TW.rotation().matrix() @ points_W.T).T + X_TW.translation()
-                maps[COMPARTMENTS[c]] = (points_T, pressures, areas)
+            points_T = (X_TW.rotation().matrix() @ points_W.T).T + X_TW.translation()
+            maps[COMPARTMENTS[c]] = (points_T, pressures, areas)
         for angle in take:
             self.snapshots[angle] = {**maps, "flexion_deg": float(flexion)}
             self._pending.remove(angle)
