@@ -197,10 +197,11 @@ def test_surface_peak_pressure_equals_the_pressure_maps_maximum(representation):
     plant.Finalize()
     diagram = builder.Build()
     ctx = diagram.CreateDefaultContext()
-    j.set_translation(plant.GetMyMutableContextFromRoot(ctx), 0.5e-3)
-    qo = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(ctx))
-    surfaces = qo.ComputeContactSurfaces(getattr(HydroelasticContactRepresentation, representation))
-    assert len(surfaces) == 2
-    for s in surfaces:
-        _, p, _ = surface_pressures(s)
-        assert len(p) > 100 and surface_peak_pressure(s) == float(np.max(p)) > 1e5
+    for q in (0.1e-3, 0.5e-3, 0.9e-3):
+        j.set_translation(plant.GetMyMutableContextFromRoot(ctx), q)
+        qo = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(ctx))
+        surfaces = qo.ComputeContactSurfaces(getattr(HydroelasticContactRepresentation, representation))
+        assert len(surfaces) == 2
+        for s in surfaces:
+            _, p, _ = surface_pressures(s)
+            assert len(p) > 20 and surface_peak_pressure(s) == float(np.max(p)) > 1e4

@@ -146,15 +146,37 @@ def surface_pressures(surface):
 
 
 def surface_peak_pressure(surface) -> float:
-    """The largest face-centroid pressure (Pa) of a hydroelastic contact surface: the same values
-    and maximum as ``surface_pressures`` (0 for an empty surface), with two pydrake calls per face
-    instead of three and no arrays (the recorder's per-sample cost on the mesh knee)."""
+    """The largest face-centroid pressure (Pa) of a hydroelastic contact surface: bitwise the
+    maximum of ``surface_pressures``' pressures (0 for an empty surface), cheaply. A polygon's
+    centroid pressure is at most its largest vertex pressure (the field is linear on the face), so
+    the exact centroid value is evaluated only for the faces whose vertex bound can still beat the
+    best so far (a few), not for all ~1000 (element_centroid costs ~2 us a call)."""
     if surface.is_triangle():
         mesh, field = surface.tri_mesh_W(), surface.tri_e_MN()
-    else:
-        mesh, field = surface.poly_mesh_W(), surface.poly_e_MN()
-    faces = range(mesh.num_elements())
-    return max(map(field.EvaluateCartesian, faces, map(mesh.element_centroid, faces)), default=0.0)
+        faces = range(mesh.num_elements())
+        return max(map(field.EvaluateCartesian, faces, map(mesh.element_centroid, faces)), default=0.0)
+    mesh, field = surface.poly_mesh_W(), surface.poly_e_MN()
+    n_faces, n_vertices = mesh.num_elements(), mesh.num_vertices()
+    if n_faces == 0:
+        return 0.0
+    data = mesh.face_data()  # [n, v_1 .. v_n, n, ...]
+    starts, i = [0] * n_faces, 0
+    for k in range(n_faces):
+        starts[k] = i
+        i += data[i] + 1
+    packed = np.asarray(data, dtype=np.int64)
+    counts = packed[starts]
+    is_vertex = np.ones(len(packed), dtype=bool)
+    is_vertex[starts] = False
+    at_vertex = np.fromiter(map(field.EvaluateAtVertex, range(n_vertices)), dtype=float, count=n_vertices)
+    bound = np.maximum.reduceat(at_vertex[packed[is_vertex]], np.cumsum(counts) - counts)
+    best = -math.inf
+    for f in np.argsort(-bound).tolist():
+        # margin: the centroid value and the vertex values may differ in the last bits
+        if bound[f] < best - (1e-9 * abs(best) + 1e-3):
+            break
+        best = max(best, field.EvaluateCartesian(f, mesh.element_centroid(f)))
+    return best
 
 
 class PressureRecorder(LeafSystem):
