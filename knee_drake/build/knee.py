@@ -44,6 +44,7 @@ from knee_drake.systems.tendon_kernel import CompiledQuadricepsForce, CompiledTe
 from knee_drake.systems.tendons import QuadricepsForce, TendonSystem
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.kinematics import IDX_FLEXION, JCS_FRAME_ROTATION
+from knee_drake.model.itb import ITB_NAME
 from knee_drake.model.ligament_resolve import resolve_ligaments
 from knee_drake.model.ligament_set import Bundle
 from knee_drake.model.menisci import MENISCI
@@ -298,7 +299,9 @@ def ligament_forces(builder, model: KneeModel, knee_config) -> list:
     ``extra_bundles``; sets ``model.bundles`` and ``model.ligaments``."""
     bodies, plant = model.bodies, model.plant
     resolved = resolve_ligaments(bodies.anatomy, knee_config.ligaments, knee_config)
-    check_attachments(resolved.bundles, bodies.link_boxes, where=str(bodies.anatomy.ligaments_csv))
+    # ITB1's femoral point is its via point at the greater trochanter, off the distal femur's meshes
+    check_attachments([b for b in resolved.bundles if b.name != ITB_NAME], bodies.link_boxes,
+                      where=str(bodies.anatomy.ligaments_csv))
     bundles = resolved.bundles + list(bodies.extra_bundles)
     backend = knee_config.force_backend
     menisci = bodies.parts.get("menisci")

@@ -77,6 +77,12 @@ class LigamentsConfig:
     edits: list[LigamentEdit] = dc.field(default_factory=list)
     # Per-bundle damping (N·s/m), active only while the bundle is taut and lengthening.
     damping_N_s_per_m: float = 0.0
+    # lenhart_fibres only: add ITB1, the .osim's iliotibial band (pelvis -> femur_r -> tibia_r,
+    # 10 000 N/strain; knee_drake.model.itb), the one tibiofemoral fibre the 55 leave out.
+    itb: bool = False
+    # The locked hip flexion (deg) of the ITB's pelvis piece: the rig's hip angle (the drawer sets it
+    # from drawer.hip_flexion_deg; passive flexion locks the hip at 0).
+    itb_hip_flexion_deg: float = 0.0
 
 
 #: Named knee configurations (``knee.preset``): the KneeConfig keys each one sets.
@@ -201,6 +207,11 @@ def validate_ligaments(lig: LigamentsConfig, problems: Problems, key: str = "kne
                                         f"knee.ligaments.set: lenhart_fibres (got {lig.set!r})")
     problems.enum(f"{key}.condition", lig.condition, CONDITION_NAMES)
     problems.number(f"{key}.damping_N_s_per_m", lig.damping_N_s_per_m, ge=0)
+    if not isinstance(lig.itb, bool):
+        problems.bad(f"{key}.itb", f"expected true or false, got {lig.itb!r}")
+    elif lig.itb and lig.set != "lenhart_fibres":
+        problems.bad(f"{key}.itb", f"ITB1 is a Lenhart fibre: needs knee.ligaments.set: lenhart_fibres (got {lig.set!r})")
+    problems.number(f"{key}.itb_hip_flexion_deg", lig.itb_hip_flexion_deg, lo_hi=(-30.0, 120.0))
     validate_ligament_edits(lig.edits, problems, f"{key}.edits")
 
 

@@ -9,6 +9,7 @@ memoised on the values of its inputs, so a run resolves once.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from dataclasses import dataclass, field
 
@@ -82,6 +83,11 @@ def resolve_ligaments(anatomy, ligaments_config, knee_config=None) -> ResolvedLi
 
 def _resolve(anatomy, ligaments_config, link_line_reference) -> ResolvedLigaments:
     elements, groups = ligament_set(anatomy, ligaments_config.set)  # 1
+    if getattr(ligaments_config, "itb", False):  # Lenhart's ITB1 at the rig's locked hip (model.itb)
+        from knee_drake.model.itb import itb_bundle
+
+        elements = list(elements) + [itb_bundle(anatomy.folder, math.radians(ligaments_config.itb_hip_flexion_deg))]
+        groups = {**groups, "ITB": ["ITB1"]}
     if link_line_reference is not None:  # 2
         elements = link_line_bundles(elements, link_line_reference, anatomy.name)
     wraps = ligament_wraps(elements, ligaments_config)
