@@ -191,3 +191,34 @@ def test_the_curve_option_reaches_the_rig_muscles(rig):
     F0 = ms0.GetOutputPort("force").Eval(ms0.GetMyContextFromRoot(ctx0))
     vasti = [ms.index(m) for m in ("vasmed_r", "vaslat_r", "vasint_r")]
     assert np.all(F[vasti] < F0[vasti] - 1.0), (F[vasti], F0[vasti])
+
+
+def test_the_drawers_hip_flexion_moves_only_the_two_joint_muscles():
+    """``drawer.hip_flexion_deg`` (JAM's AnteriorLaxity examples flex the hip with the knee, 25°)
+    locks the hip there: the rectus femoris shortens over the flexed hip, the hamstrings lengthen
+    (by roughly their hip moment arm × 25°), the one-joint knee muscles do not change; the schema
+    names the field."""
+    from knee_drake.build.rig_muscles import rig_pose
+
+    s = load_scenario(SCENARIO, ["knee.articular=spherical", "knee.patella=true", "knee.ligaments.set=bundles12",
+                                 "knee.ligaments.wrapping=none"])
+    d = load_scenario("scenarios/drawer_jam_preset.yaml").drawer
+    assert d.hip_flexion_deg == 25.0 and np.isclose(rig_pose(d)["hip_flex_r"], np.radians(25.0))
+    lengths = {}
+    for hip in (0.0, 25.0):
+        builder = DiagramBuilder()
+        knee = kb.add_knee(builder, s.knee, s.plant_config, num_extra_force_inputs=1)
+        ms, _ = add_rig_muscles(builder, knee, 0.02, knee.spare_force_inputs[0], 0.01,
+                                pose={"hip_flex_r": np.radians(hip)})
+        ctx = builder.Build().CreateDefaultContext()
+        knee.set_jcs(knee.plant.GetMyMutableContextFromRoot(ctx), flexion=np.radians(25.0))
+        L = ms.GetOutputPort("length").Eval(ms.GetMyContextFromRoot(ctx))
+        lengths[hip] = {n: float(L[ms.index(n)]) for n in ms.muscle_names}
+    d_mm = {n: 1e3 * (lengths[25.0][n] - lengths[0.0][n]) for n in lengths[0.0]}
+    assert d_mm["recfem_r"] < -5.0, d_mm
+    for n in ("bflh_r", "semimem_r", "semiten_r"):
+        assert 5.0 < d_mm[n] < 40.0, d_mm
+    for n in ("vasmed_r", "vaslat_r", "vasint_r", "bfsh_r", "gasmed_r", "gaslat_r"):
+        assert abs(d_mm[n]) < 1e-9, d_mm
+    with pytest.raises(KneeDrakeError, match=r"drawer\.hip_flexion_deg"):
+        validate_scenario(load_scenario("scenarios/drawer_jam_preset.yaml", ["drawer.hip_flexion_deg=200"]))

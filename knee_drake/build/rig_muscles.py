@@ -9,10 +9,16 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from knee_drake.model.rig_muscles import rig_body_transforms, rig_path_set
+from knee_drake.model.rig_muscles import JAM_PASSIVE_FLEXION_POSE, rig_body_transforms, rig_path_set
 from knee_drake.systems.muscles import MuscleSystem
 
-__all__ = ["rig_body_frames", "add_rig_muscles"]
+__all__ = ["rig_body_frames", "add_rig_muscles", "rig_pose"]
+
+
+def rig_pose(cfg) -> dict:
+    """The locked hip/ankle pose (Lenhart coordinates, rad) of a drawer config: JAM's passive pose
+    with ``hip_flex_r`` at ``cfg.hip_flexion_deg`` (JAM's AnteriorLaxity examples: 25°)."""
+    return {**JAM_PASSIVE_FLEXION_POSE, "hip_flex_r": float(np.radians(getattr(cfg, "hip_flexion_deg", 0.0)))}
 
 
 def rig_body_frames(knee, pose: dict | None = None) -> dict:
@@ -24,14 +30,15 @@ def rig_body_frames(knee, pose: dict | None = None) -> dict:
 
 
 def add_rig_muscles(builder, knee, activation: float, force_input, period_s: float,
-                    curves: str = "de_groote2016") -> tuple[MuscleSystem, dict]:
+                    curves: str = "de_groote2016", pose: dict | None = None) -> tuple[MuscleSystem, dict]:
     """Add the knee-crossing muscles (the quadriceps only with ``knee.patella``) at constant
     ``activation`` (0-1) to ``builder``, their spatial forces into ``force_input`` (a spare input of
-    the knee's force multiplexer), with the curve set ``curves`` (laws.muscle.CURVES). Returns the system and loggers {"muscle_force" (N),
+    the knee's force multiplexer), with the curve set ``curves`` (laws.muscle.CURVES), the hip and
+    ankle locked at ``pose`` (Lenhart coordinates, rad; None = JAM_PASSIVE_FLEXION_POSE). Returns the system and loggers {"muscle_force" (N),
     "muscle_length" (m)} at ``period_s``."""
     plant = knee.plant
     paths = rig_path_set(patella=knee.patella is not None)
-    ms = builder.AddNamedSystem("rig_muscles", MuscleSystem(plant, paths, rig_body_frames(knee),
+    ms = builder.AddNamedSystem("rig_muscles", MuscleSystem(plant, paths, rig_body_frames(knee, pose),
                                                                  curves=curves))
     src = builder.AddNamedSystem("rig_muscle_activation",
                                  ConstantVectorSource(np.full(len(ms.muscle_names), float(activation))))

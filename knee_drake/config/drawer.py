@@ -75,6 +75,10 @@ class DrawerConfig:
     muscle_activation: float | None = None
     # Their curves, as passive_flexion.muscle_curves: de_groote2016 | millard2012.
     muscle_curves: str = "de_groote2016"
+    # Hip flexion (deg) at which the muscles' hip-side bodies are held during the test (the hip is
+    # locked there; only the two-joint muscles feel it). JAM's AnteriorLaxity examples prescribe
+    # hip_flex_r = knee_flex_r = 25° (supine, pelvis_tilt 90°); 0 = the passive-flexion pose.
+    hip_flexion_deg: float = 0.0
 
 
 def validate_drawer(d: DrawerConfig, problems: Problems, key: str = "drawer") -> None:
@@ -117,6 +121,7 @@ def validate_drawer(d: DrawerConfig, problems: Problems, key: str = "drawer") ->
     enum(f"{key}.muscle_curves", d.muscle_curves, MUSCLE_CURVES)
     if d.muscle_activation is not None:
         number(f"{key}.muscle_activation", d.muscle_activation, lo_hi=(0.0, 1.0))
+    number(f"{key}.hip_flexion_deg", d.hip_flexion_deg, lo_hi=(-30.0, 120.0))
     if d.sectioning:
         if "intact" not in d.conditions:
             bad(f"{key}.sectioning", "needs 'intact' in drawer.conditions (its translation under load_N is the "

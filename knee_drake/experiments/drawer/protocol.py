@@ -129,6 +129,8 @@ def scenario_for(scenario, condition: str):
     records as ``edits_not_applied``."""
     s = copy.deepcopy(scenario)
     s.knee.ligaments.condition = condition
+    # the ITB's pelvis piece sits at the rig's hip angle (knee.ligaments.itb, model.itb)
+    s.knee.ligaments.itb_hip_flexion_deg = float(getattr(s.drawer, "hip_flexion_deg", 0.0))
     edits = list(s.knee.ligaments.edits)
     if not edits or not CONDITIONS.get(condition):
         return s, []

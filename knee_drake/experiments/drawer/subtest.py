@@ -14,7 +14,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.primitives import LogVectorOutput
 
 from knee_drake.build.equilibrium import balance_of, tibia_wrenches
-from knee_drake.build.rig_muscles import add_rig_muscles, muscle_columns
+from knee_drake.build.rig_muscles import add_rig_muscles, muscle_columns, rig_pose
 from knee_drake.build.simulation import build_knee_sim, knee_kinematics, logged, simulate, timeseries_table
 from knee_drake.errors import SimulationFailed
 from knee_drake.experiments.drawer.protocol import (AVERAGE_WINDOW_S, CONDITION_CODES, is_settled, protocol, scenario_for,
@@ -125,7 +125,8 @@ def build(run: SubtestRun) -> None:
         loggers = {"load": LogVectorOutput(load.GetOutputPort("load"), builder, sc.output.sample_period_s)}
         if tone:  # JAM's passive muscle tone (knee_drake.build.rig_muscles), into the second spare input
             ms, muscle_logs = add_rig_muscles(builder, knee, cfg.muscle_activation, knee.spare_force_inputs[1],
-                                              sc.output.sample_period_s, curves=cfg.muscle_curves)
+                                              sc.output.sample_period_s, curves=cfg.muscle_curves,
+                                              pose=rig_pose(cfg))
             handles["muscles"] = ms
             loggers.update(muscle_logs)
         return loggers
