@@ -7,12 +7,19 @@
 # the implicit PT, intact and without the ACL. JAM's healthy_meniscus example is this knee
 # (smith2019); its ACL-deficient example ships a script only (docs/jam_protocols.md). Flexion-only
 # rig (flexion held, five DOF free). Compared in the summary with JAM's readings (jam_drawer_*).
+# As the authors' model and JAM's protocol (docs/jam_protocols.md 1c): ITB1, the .osim's iliotibial
+# band (knee.ligaments.itb); the hip flexed 25° with the knee (JAM prescribes hip_flex_r = 25°:
+# the two-joint muscles and the ITB's pelvis piece sit there); the muscles' Millard 2012 curves
+# (lenhart2015.osim's Millard2012EquilibriumMuscle). Not as JAM: rigid tendons (JAM's example sets
+# use_tendon_compliance true) and no activation dynamics (constant 2 %).
 name: drawer_jam_preset
 description: "Anterior laxity with OpenSim-JAM's protocol (25°, 100 N, 10 cm below the tibial origin, 2 % muscle tone) on the full authors' knee (cartilage, menisci, 55+15 wrapped fibres, patella), intact vs no ACL"
 experiment: drawer
 knee:
   preset: lenhart_jam
   patellar_tendon: implicit
+  ligaments:
+    itb: true
 drawer:
   flexion_deg: [25.0]
   load_N: 100.0
@@ -24,6 +31,8 @@ drawer:
   settle_s: 1.0
   restraint: flexion
   muscle_activation: 0.02
+  hip_flexion_deg: 25.0
+  muscle_curves: millard2012
 output:
   sample_period_s: 0.01
 # 3 ms SAP steps as passive_flexion_jam_preset (that knee measured equal to 1 ms and 2 ms there,
