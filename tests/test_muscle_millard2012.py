@@ -95,3 +95,32 @@ def test_the_option_names_and_unknown_values():
     with pytest.raises(KneeDrakeError, match="one curve set for all muscles"):
         M.MuscleArrays.stack(p)
     assert M.MuscleArrays.stack(p[1:]).curves == "millard2012"
+
+
+# OpenSim 4.6's FiberForceLengthCurve of vaslat_r in jam-resources' lenhart2015.osim
+# (strain_at_one_norm_force 2, the rest default; sdf/lenhart2015/jam_resources_muscle_curves.yaml),
+# calcValue at these normalised fibre lengths (read 2026-12-21 with /work/osim_venv).
+_JAM_X = (0.95, 1.02, 1.05, 1.1, 1.2, 1.3, 1.5, 1.8, 2.0, 2.5, 3.0, 3.4)
+_JAM_FP = (0.0, 7.664514703976801e-05, 0.0017187499999999807, 0.010000000000000009, 0.03003255950541904,
+           0.05029398668941745, 0.09302926920802233, 0.17317486399781587, 0.2476788887777801, 0.5361949545013451,
+           1.0, 1.4)
+
+
+def test_a_muscles_own_passive_strain_equals_opensims_curve():
+    """strain_at_one_norm_force 2.0 (jam-resources' quadriceps and gastrocnemii): our Millard curve
+    equals OpenSim's to 1e-9; the default (0 or 0.7) is the shared .osim's curve; De Groote's
+    exponential takes it as its e0 (1 max isometric force at l̃ = 1 + strain)."""
+    assert np.allclose(millard_passive_force_length(np.array(_JAM_X), 2.0), _JAM_FP, rtol=0, atol=1e-9)
+    x = np.linspace(0.9, 2.5, 33)
+    assert np.array_equal(millard_passive_force_length(x, 0.7), millard_passive_force_length(x))
+    assert np.array_equal(millard_passive_force_length(x, 0.0), millard_passive_force_length(x))
+    assert M.passive_force_length(3.0, "de_groote2016", 2.0) == pytest.approx(1.0, abs=1e-12)
+    assert M.passive_force_length(1.6, "de_groote2016") == pytest.approx(1.0, abs=1e-12)
+    assert np.all(M.passive_force_length(x[x > 1.0], "de_groote2016", 2.0)
+                  < M.passive_force_length(x[x > 1.0], "de_groote2016"))  # softer, never stiffer
+    p = M.MuscleParams("m", 1000.0, 0.1, 0.2, 0.1, curves="millard2012", passive_strain_at_one_norm_force=2.0)
+    q = M.MuscleParams("m", 1000.0, 0.1, 0.2, 0.1, curves="millard2012")
+    lmt = 0.2 + 0.1 * 1.4 * np.cos(0.1)  # fibre well past optimal length: passive force dominates
+    assert 0.0 < M.rigid_tendon_force(p, 0.0, lmt) < 0.5 * M.rigid_tendon_force(q, 0.0, lmt)
+    with pytest.raises(KneeDrakeError, match="muscle m: passive_strain_at_one_norm_force"):
+        M.MuscleParams("m", 1000.0, 0.1, 0.2, 0.1, passive_strain_at_one_norm_force=-1.0)

@@ -191,3 +191,45 @@ def test_the_curve_option_reaches_the_rig_muscles(rig):
     F0 = ms0.GetOutputPort("force").Eval(ms0.GetMyContextFromRoot(ctx0))
     vasti = [ms.index(m) for m in ("vasmed_r", "vaslat_r", "vasint_r")]
     assert np.all(F[vasti] < F0[vasti] - 1.0), (F[vasti], F0[vasti])
+
+
+def test_the_jam_resources_passive_strains_reach_the_rig_muscles():
+    """``passive_flexion.muscle_passive_strain: jam_resources`` (validated, the field named) gives the
+    seven muscles of sdf/lenhart2015/jam_resources_muscle_curves.yaml their strain 2.0 and every other
+    muscle the default; the system evaluates them by the per-muscle law (not the compiled one, which
+    knows only the defaults), so its forces equal rigid_tendon_force per muscle."""
+    from knee_drake.laws.muscle import rigid_tendon_force
+    from knee_drake.model.rig_muscles import jam_resources_passive_strains
+
+    with pytest.raises(KneeDrakeError, match="passive_flexion.muscle_passive_strain: must be one of"):
+        validate_scenario(load_scenario(SCENARIO, ["passive_flexion.muscle_passive_strain=stiff"]))
+    strains = jam_resources_passive_strains()
+    assert set(strains) == {"gaslat_r", "gasmed_r", "recfem_r", "soleus_r", "vasint_r", "vaslat_r", "vasmed_r"}
+    s = load_scenario(SCENARIO, ["knee.articular=spherical", "knee.patella=true", "knee.ligaments.set=bundles12",
+                                 "knee.ligaments.wrapping=none", "passive_flexion.muscle_passive_strain=jam_resources"])
+    builder = DiagramBuilder()
+    knee = kb.add_knee(builder, s.knee, s.plant_config, num_extra_force_inputs=1)
+    ms, _ = add_rig_muscles(builder, knee, 0.02, knee.spare_force_inputs[0], 0.01,
+                            passive_strain=s.passive_flexion.muscle_passive_strain)
+    ctx = builder.Build().CreateDefaultContext()
+    knee.set_jcs(knee.plant.GetMyMutableContextFromRoot(ctx), flexion=0.0)
+    for p in ms.params:
+        assert p.passive_strain_at_one_norm_force == strains.get(p.name, 0.0), p.name
+    assert ms._cp is None
+    mc = ms.GetMyContextFromRoot(ctx)
+    F, L = ms.GetOutputPort("force").Eval(mc), ms.GetOutputPort("length").Eval(mc)
+    ref = [float(rigid_tendon_force(p, 0.02, L[i])) for i, p in enumerate(ms.params)]
+    assert np.allclose(F, ref, rtol=1e-9, atol=1e-9)
+    # the medial gastrocnemius, stretched over the locked 0° ankle at full extension, pulls less
+    s0 = load_scenario(SCENARIO, ["knee.articular=spherical", "knee.patella=true", "knee.ligaments.set=bundles12",
+                                  "knee.ligaments.wrapping=none"])
+    b0 = DiagramBuilder()
+    k0 = kb.add_knee(b0, s0.knee, s0.plant_config, num_extra_force_inputs=1)
+    ms0, _ = add_rig_muscles(b0, k0, 0.02, k0.spare_force_inputs[0], 0.01)
+    c0 = b0.Build().CreateDefaultContext()
+    k0.set_jcs(k0.plant.GetMyMutableContextFromRoot(c0), flexion=0.0)
+    F0 = ms0.GetOutputPort("force").Eval(ms0.GetMyContextFromRoot(c0))
+    i = ms.index("gasmed_r")
+    assert F[i] < 0.7 * F0[i], (F[i], F0[i])
+    j = ms.index("bfsh_r")
+    assert F[j] == pytest.approx(F0[j], rel=1e-9)  # a muscle without its own strain is unchanged

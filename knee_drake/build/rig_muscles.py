@@ -24,13 +24,13 @@ def rig_body_frames(knee, pose: dict | None = None) -> dict:
 
 
 def add_rig_muscles(builder, knee, activation: float, force_input, period_s: float,
-                    curves: str = "de_groote2016") -> tuple[MuscleSystem, dict]:
+                    curves: str = "de_groote2016", passive_strain: str = "osim") -> tuple[MuscleSystem, dict]:
     """Add the knee-crossing muscles (the quadriceps only with ``knee.patella``) at constant
     ``activation`` (0-1) to ``builder``, their spatial forces into ``force_input`` (a spare input of
     the knee's force multiplexer), with the curve set ``curves`` (laws.muscle.CURVES). Returns the system and loggers {"muscle_force" (N),
     "muscle_length" (m)} at ``period_s``."""
     plant = knee.plant
-    paths = rig_path_set(patella=knee.patella is not None)
+    paths = rig_path_set(patella=knee.patella is not None, passive_strain=passive_strain)  # model.rig_muscles
     ms = builder.AddNamedSystem("rig_muscles", MuscleSystem(plant, paths, rig_body_frames(knee),
                                                                  curves=curves))
     src = builder.AddNamedSystem("rig_muscle_activation",

@@ -8,6 +8,8 @@ from knee_drake.config.schema import Problems
 PASSIVE_FLEXION_MODES = ("gravity", "quasi_static")
 #: Muscle force-length/velocity curve sets (knee_drake.laws.muscle.CURVES; a test keeps them equal).
 MUSCLE_CURVES = ("de_groote2016", "millard2012")
+#: Sources of the muscles' passive strain at one max isometric force (model.rig_muscles).
+MUSCLE_PASSIVE_STRAINS = ("osim", "jam_resources")
 #: Flexion angles a knee experiment may ask for (deg).
 FLEXION_RANGE_DEG = (-10.0, 140.0)
 
@@ -31,6 +33,11 @@ class PassiveFlexionConfig:
     # Those muscles' force-length/velocity curves: de_groote2016 (De Groote et al. 2016's analytic
     # curves) | millard2012 (Millard et al. 2013's, as lenhart2015.osim's muscles; docs/muscles.md).
     muscle_curves: str = "de_groote2016"
+    # Those muscles' passive fibre stiffness: osim (each curve set's default strain at one max
+    # isometric force, as the shared lenhart2015.osim leaves it) | jam_resources (the copy of
+    # lenhart2015.osim whose passive-flexion example made JAM's published plots sets 2.0 on the
+    # quadriceps and gastrocnemii: sdf/lenhart2015/jam_resources_muscle_curves.yaml).
+    muscle_passive_strain: str = "osim"
     # The flexion rig's PD damping (-kd w_z): explicit (a force input, evaluated at the step's start;
     # unstable above 3.4 ms) | implicit (the same law split into the knee joint's isotropic damping,
     # which SAP solves implicitly, and +kd on the two other angular velocities from the extrapolated
@@ -44,6 +51,7 @@ def validate_passive_flexion(pf: PassiveFlexionConfig, problems: Problems, key: 
     within 0-1; muscle curves one of :data:`MUSCLE_CURVES`)."""
     problems.enum(f"{key}.mode", pf.mode, PASSIVE_FLEXION_MODES)
     problems.enum(f"{key}.muscle_curves", pf.muscle_curves, MUSCLE_CURVES)
+    problems.enum(f"{key}.muscle_passive_strain", pf.muscle_passive_strain, MUSCLE_PASSIVE_STRAINS)
     problems.number(f"{key}.duration_s", pf.duration_s, gt=0)
     problems.number(f"{key}.target_flexion_deg", pf.target_flexion_deg, lo_hi=FLEXION_RANGE_DEG)
     problems.number(f"{key}.settle_time_s", pf.settle_time_s, ge=0)

@@ -109,7 +109,8 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
         loggers = add_pressure_recorder(builder, knee)
         if tone:  # JAM's passive muscle tone (knee_drake.build.rig_muscles)
             ms, muscle_logs = add_rig_muscles(builder, knee, cfg.muscle_activation, knee.spare_force_inputs[0],
-                                              scenario.output.sample_period_s, curves=cfg.muscle_curves)
+                                              scenario.output.sample_period_s, curves=cfg.muscle_curves,
+                                              passive_strain=cfg.muscle_passive_strain)
             recorders["muscles"] = ms
             loggers.update(muscle_logs)
         return loggers

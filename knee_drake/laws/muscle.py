@@ -60,7 +60,9 @@ _KT = float(np.log((1.0 + _C3) / _C1) / (1.0 + TENDON_STRAIN_AT_FMAX - _C2))
 class MuscleParams:
     """One muscle's parameters: max isometric force (N), optimal fibre length (m), tendon slack
     length (m), pennation at optimal fibre length (rad), max contraction velocity (optimal fibre
-    lengths per second), and the force-length/velocity curve set (:data:`CURVES`)."""
+    lengths per second), the force-length/velocity curve set (:data:`CURVES`) and the passive
+    fibre curve's strain at one max isometric force (0 = the curve set's own: De Groote 0.6,
+    Millard 0.7; OpenSim's FiberForceLengthCurve ``strain_at_one_norm_force``)."""
 
     name: str
     max_isometric_force_N: float
@@ -69,6 +71,7 @@ class MuscleParams:
     pennation_angle_at_optimal_rad: float
     max_contraction_velocity_per_s: float = 10.0
     curves: str = "de_groote2016"
+    passive_strain_at_one_norm_force: float = 0.0
 
     def __post_init__(self):
         for field in ("max_isometric_force_N", "optimal_fiber_length_m", "tendon_slack_length_m",
@@ -79,12 +82,16 @@ class MuscleParams:
             raise KneeDrakeError(f"muscle {self.name}: pennation_angle_at_optimal_rad must be in [0, pi/2), "
                                  f"got {self.pennation_angle_at_optimal_rad}")
         check_curves(self.curves, f"muscle {self.name}: curves")
+        if not self.passive_strain_at_one_norm_force >= 0.0:
+            raise KneeDrakeError(f"muscle {self.name}: passive_strain_at_one_norm_force must be >= 0 (0 = the "
+                                 f"curve default), got {self.passive_strain_at_one_norm_force}")
 
     @classmethod
     def from_record(cls, m: dict, curves: str = "de_groote2016") -> "MuscleParams":
         """From one ``muscles`` entry of ``sdf/lenhart2015/right_leg_muscles.yaml``."""
         return cls(m["name"], m["max_isometric_force_N"], m["optimal_fiber_length_m"], m["tendon_slack_length_m"],
-                   m["pennation_angle_at_optimal_rad"], m["max_contraction_velocity_per_s"], curves)
+                   m["pennation_angle_at_optimal_rad"], m["max_contraction_velocity_per_s"], curves,
+                   float(m.get("passive_strain_at_one_norm_force", 0.0)))
 
 
 @dataclass(frozen=True)
@@ -164,13 +171,21 @@ def active_force_length(l_norm, curves: str = "de_groote2016"):
     return _fl_active(np.asarray(l_norm, float))
 
 
-def passive_force_length(l_norm, curves: str = "de_groote2016"):
+def passive_force_length(l_norm, curves: str = "de_groote2016", strain_at_one_norm_force: float = 0.0):
     """Passive fibre force f_P(l̃) (fraction of max isometric force): 0 at l̃ ≤ 0.2 (clamped below),
     1 at l̃ = 1.6 (strain e0 = 0.6), exponential with shape factor 4. ``curves="millard2012"``: 0 at
-    l̃ ≤ 1, 1 at l̃ = 1.7 (:mod:`knee_drake.laws.muscle_millard2012`)."""
+    l̃ ≤ 1, 1 at l̃ = 1.7 (:mod:`knee_drake.laws.muscle_millard2012`). ``strain_at_one_norm_force``
+    > 0 replaces the strain at one max isometric force (0.6 / 0.7): for De Groote the exponential's
+    e0, for Millard OpenSim's curve property (a muscle's own passive stiffness, e.g. 2.0 for the
+    quadriceps in jam-resources' lenhart2015.osim)."""
     if check_curves(curves) == "millard2012":
-        return millard_passive_force_length(l_norm)
-    return _fl_passive(np.asarray(l_norm, float))
+        return millard_passive_force_length(l_norm, strain_at_one_norm_force)
+    x = np.asarray(l_norm, float)
+    e0 = float(strain_at_one_norm_force)
+    if e0 <= 0.0 or e0 == _E0:
+        return _fl_passive(x)
+    off = np.exp(_KPE * (_LMIN_PASSIVE - 1.0) / e0)
+    return (np.exp(_KPE * (np.maximum(x, _LMIN_PASSIVE) - 1.0) / e0) - off) / (np.exp(_KPE) - off)
 
 
 def force_velocity(v_norm, curves: str = "de_groote2016"):
@@ -205,8 +220,9 @@ def rigid_tendon_force(p: MuscleParams, activation, mt_length_m, mt_speed_m_s=0.
     """Tendon force (N) of a rigid-tendon muscle: F_max (a f_L f_V + f_P) cos α."""
     ln, vn, cos_a = rigid_tendon_state(p, mt_length_m, mt_speed_m_s)
     c = p.curves
+    e_p = getattr(p, "passive_strain_at_one_norm_force", 0.0)  # MuscleArrays: the curve default
     return p.max_isometric_force_N * (np.asarray(activation, float) * active_force_length(ln, c)
-                                      * force_velocity(vn, c) + passive_force_length(ln, c)) * cos_a
+                                      * force_velocity(vn, c) + passive_force_length(ln, c, e_p)) * cos_a
 
 
 def _fiber_residual(p: MuscleParams, a: float, lmt: float, lm: float) -> float:
@@ -217,7 +233,8 @@ def _fiber_residual(p: MuscleParams, a: float, lmt: float, lm: float) -> float:
     along = np.sqrt(max(lm * lm - h * h, 0.0))
     cos_a = along / lm
     lt = lmt - along
-    fm = (a * active_force_length(lm / lopt, p.curves) + passive_force_length(lm / lopt, p.curves)) * cos_a
+    fm = (a * active_force_length(lm / lopt, p.curves)
+          + passive_force_length(lm / lopt, p.curves, p.passive_strain_at_one_norm_force)) * cos_a
     return float(fm - tendon_force_strain(lt / p.tendon_slack_length_m - 1.0))
 
 

@@ -196,10 +196,23 @@ def millard_active_force_length(l_norm):
     return _call(_fl_active_jit, l_norm)
 
 
-def millard_passive_force_length(l_norm):
+_eval_jit = njit(cache=True)(_eval)
+_PASSIVE_TABLES: dict = {}
+
+
+def millard_passive_force_length(l_norm, strain_at_one_norm_force: float = 0.0):
     """Millard 2012 passive fibre force (fraction of max isometric force): 0 at l̃ ≤ 1, 1 at l̃ = 1.7,
-    linear (slope 2/0.7) beyond."""
-    return _call(_fl_passive_jit, l_norm)
+    linear (slope 2/0.7) beyond. ``strain_at_one_norm_force`` > 0 replaces the 0.7 (OpenSim's
+    FiberForceLengthCurve property; its stiffness at one norm force follows, 2 / strain, the
+    low-force stiffness 0.2 and curviness 0.75 stay, as OpenSim builds it); 0 = the default."""
+    e1 = float(strain_at_one_norm_force)
+    if e1 <= 0.0 or e1 == PASSIVE_FL["strain_at_one_norm_force"]:
+        return _call(_fl_passive_jit, l_norm)
+    tab = _PASSIVE_TABLES.get(e1)
+    if tab is None:
+        tab = _PASSIVE_TABLES[e1] = _passive_curve(dict(PASSIVE_FL, strain_at_one_norm_force=e1))
+    a = np.asarray(l_norm, float)
+    return _eval_jit(np.ascontiguousarray(a.reshape(-1)), *tab).reshape(a.shape)
 
 
 def millard_force_velocity(v_norm):

@@ -28,7 +28,7 @@ from knee_drake.model.lenhart_leg import LenhartLeg, load_leg_data
 from knee_drake.model.muscle_paths import MusclePathSet
 
 __all__ = ["JAM_PASSIVE_FLEXION_POSE", "FEMUR_SIDE", "TIBIA_SIDE", "knee_crossing_muscles", "rig_leg_data",
-           "rig_body_transforms", "HAMSTRINGS", "QUADRICEPS"]
+           "rig_body_transforms", "HAMSTRINGS", "QUADRICEPS", "jam_resources_passive_strains"]
 
 #: The coordinates ForsimTool locks in JAM's passive flexion (rad): lenhart2015.osim's defaults.
 JAM_PASSIVE_FLEXION_POSE = {"hip_flex_r": 0.0, "hip_add_r": 0.0, "hip_rot_r": 0.0, "ankle_flex_r": 0.0,
@@ -88,8 +88,28 @@ def rig_body_transforms(pose: dict | None = None, data: dict | None = None) -> d
     return out
 
 
-def rig_path_set(patella: bool, data: dict | None = None) -> MusclePathSet:
-    """The :class:`MusclePathSet` of :func:`knee_crossing_muscles` on Lenhart's own leg."""
+def jam_resources_passive_strains() -> dict:
+    """{muscle: passive strain at one max isometric force} of jam-resources' lenhart2015.osim
+    (``sdf/lenhart2015/jam_resources_muscle_curves.yaml``, provenance in its header)."""
+    import yaml
+
+    from knee_drake.paths import SDF_ROOT
+
+    with open(SDF_ROOT / "lenhart2015" / "jam_resources_muscle_curves.yaml") as f:
+        return {k: float(v) for k, v in yaml.safe_load(f)["passive_strain_at_one_norm_force"].items()}
+
+
+def rig_path_set(patella: bool, data: dict | None = None, passive_strain: str = "osim") -> MusclePathSet:
+    """The :class:`MusclePathSet` of :func:`knee_crossing_muscles` on Lenhart's own leg.
+    ``passive_strain``: osim (the curve defaults, as the shared .osim) | jam_resources (each muscle's
+    ``passive_strain_at_one_norm_force`` from :func:`jam_resources_passive_strains`)."""
     data = data if data is not None else load_leg_data()
     sub = rig_leg_data(knee_crossing_muscles(data, patella), data)
+    if passive_strain == "jam_resources":
+        strains = jam_resources_passive_strains()
+        for m in sub["muscles"]:
+            if m["name"] in strains:
+                m["passive_strain_at_one_norm_force"] = strains[m["name"]]
+    elif passive_strain != "osim":
+        raise KneeDrakeError(f"passive_strain: expected osim or jam_resources, got {passive_strain!r}")
     return MusclePathSet(sub, LenhartLeg(sub))

@@ -83,7 +83,10 @@ class MuscleSystem(LeafSystem):
         self._index = {m: i for i, m in enumerate(self.muscle_names)}
         self._arrays = MuscleArrays.stack(self.params)
         self._cp = None
-        if compiled:
+        # the compiled law knows each curve set's default passive strain only: a muscle with its own
+        # (MuscleParams.passive_strain_at_one_norm_force) is evaluated by the Python law, per muscle
+        self._own_passive = any(p.passive_strain_at_one_norm_force > 0.0 for p in self.params)
+        if compiled and not self._own_passive:
             from knee_drake.model.muscle_kernel import CompiledPaths
 
             self._cp = CompiledPaths(paths)
@@ -263,6 +266,9 @@ class MuscleSystem(LeafSystem):
         make the generalized forces ``required_N_m`` (N·m or N) about the velocities ``v_indices``:
         moment arms from :meth:`moment_arms`, rigid-tendon force capacities from the current lengths
         and speeds. ``optimizer`` must be sized (n_muscles, len(v_indices))."""
+        if self._own_passive:
+            raise KneeDrakeError("MuscleSystem.solve_activations: muscles with their own passive strain "
+                                 "(passive_strain_at_one_norm_force) are not supported by static optimization")
         v_indices = np.asarray(v_indices, dtype=int)
         R = self.moment_arms(plant, plant_context)[:, v_indices].T
         L, V = self.state_from_plant(plant, plant_context)
