@@ -240,6 +240,9 @@ def data_problems(scenario: Scenario) -> Problems:
                                                             body={}, reference_point_m=None)):
                 p.append(msg)
 
+    if s.experiment in ("gait", "standing") and getattr(s.knee.ligaments, "itb", False):
+        p.bad("knee.ligaments.itb", "the ITB element assumes the hip locked at 0 (knee-alone rigs); "
+                                    "the full body moves the hip")
     if s.experiment == "gait":
         recorded = SDF_DIR / "fullbody" / "subject01_walk"
         for key in GAIT_FILE_KEYS:

@@ -77,6 +77,10 @@ class LigamentsConfig:
     edits: list[LigamentEdit] = dc.field(default_factory=list)
     # Per-bundle damping (N·s/m), active only while the bundle is taut and lengthening.
     damping_N_s_per_m: float = 0.0
+    # Add Lenhart's iliotibial band (ITB1, pelvis -> greater trochanter -> tibia; sdf/<anatomy>/itb.yaml)
+    # as JAM's knee-alone protocols have it, the hip locked at 0 (pelvis rigid with the femur): one
+    # femur -> tibia element (knee_drake.model.ligament_set.itb_knee_element). Knee-alone rigs only.
+    itb: bool = False
 
 
 #: Named knee configurations (``knee.preset``): the KneeConfig keys each one sets.
@@ -201,6 +205,8 @@ def validate_ligaments(lig: LigamentsConfig, problems: Problems, key: str = "kne
                                         f"knee.ligaments.set: lenhart_fibres (got {lig.set!r})")
     problems.enum(f"{key}.condition", lig.condition, CONDITION_NAMES)
     problems.number(f"{key}.damping_N_s_per_m", lig.damping_N_s_per_m, ge=0)
+    if not isinstance(lig.itb, bool):
+        problems.bad(f"{key}.itb", f"must be true or false, got {lig.itb!r}")
     validate_ligament_edits(lig.edits, problems, f"{key}.edits")
 
 

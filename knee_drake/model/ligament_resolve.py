@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 from knee_drake.model.constraint_model import link_line_bundles
 from knee_drake.model.ligament_edits import apply_edits
-from knee_drake.model.ligament_set import Bundle, ligament_set, ligament_wraps
+from knee_drake.model.ligament_set import Bundle, itb_knee_element, ligament_set, ligament_wraps
 from knee_drake.model.wrap_ellipsoid import wrapped_reference_lengths
 
 __all__ = ["ResolvedLigaments", "resolve_ligaments"]
@@ -47,7 +47,8 @@ def resolve_ligaments(anatomy, ligaments_config, knee_config=None) -> ResolvedLi
     """The ligaments of a knee, in this order (each step acts on the result of the previous one):
 
     1. **set**: the elements of ``ligaments_config.set`` of ``anatomy``
-       (:func:`knee_drake.model.ligament_set.ligament_set`) with their native slack lengths;
+       (:func:`knee_drake.model.ligament_set.ligament_set`) with their native slack lengths, plus
+       the ITB with ``ligaments_config.itb`` (:func:`~knee_drake.model.ligament_set.itb_knee_element`);
     2. **set geometry**, the rules that define a native slack length (not edits):
        with ``knee_config`` of the constraint-based knee and ``constraint_bundles: link_line`` the
        mechanism's link bundles move onto its links, slack = link length
@@ -82,6 +83,10 @@ def resolve_ligaments(anatomy, ligaments_config, knee_config=None) -> ResolvedLi
 
 def _resolve(anatomy, ligaments_config, link_line_reference) -> ResolvedLigaments:
     elements, groups = ligament_set(anatomy, ligaments_config.set)  # 1
+    if getattr(ligaments_config, "itb", False):  # + the ITB of JAM's knee-alone protocols
+        elements = list(elements) + [itb_knee_element(anatomy)]
+        if groups or ligaments_config.set != "bundles12":
+            groups = dict(groups, ITB=[elements[-1].name])
     if link_line_reference is not None:  # 2
         elements = link_line_bundles(elements, link_line_reference, anatomy.name)
     wraps = ligament_wraps(elements, ligaments_config)

@@ -292,6 +292,44 @@ def load_fibres(fibres_csv, bundles_csv, body_a: str = "femur", body_b: str = "t
 
 
 # ---------------------------------------------------------------------------
+# The iliotibial band on the knee-alone rig (hip locked)
+# ---------------------------------------------------------------------------
+
+
+def itb_knee_element(anatomy) -> Bundle:
+    """Lenhart's ITB1 (``<anatomy>/itb.yaml``: pelvis -> femur_r via point -> tibia_r) as one straight
+    femur -> tibia element with the hip locked at JAM's pose (pelvis rigid with the femur,
+    :func:`knee_drake.model.rig_muscles.rig_body_transforms`): from the via point to the tibial point,
+    slack length = the .osim's minus the rigid pelvis -> via point length; K2 = k/L0 and K1 =
+    K2/(4 eps1 L0) with the band's own L0, and eps1 scaled by L0/slack so that the toe region ends at
+    the band's own stretch 2 eps1 L0: the same force at every knee pose as the three-point band (SI)."""
+    import yaml
+
+    from knee_drake.model.rig_muscles import rig_body_transforms
+
+    path = anatomy.folder / "itb.yaml"
+    if not path.is_file():
+        raise KneeDrakeError(f"knee.ligaments.itb: anatomy '{anatomy.name}' has no itb.yaml")
+    with open(path) as f:
+        d = yaml.safe_load(f)
+    X = rig_body_transforms()
+    to_link = {"pelvis": X["pelvis"], "femur_r": X["femur_r"], "tibia_r": X["tibia_r"]}
+    pts = []
+    for p in d["points"]:
+        link, M = to_link[p["body"]]
+        pts.append((link, (M @ np.r_[np.asarray(p["location_m"], float), 1.0])[:3]))
+    (l1, p1), (l2, p2), (l3, p3) = pts
+    if (l1, l2, l3) != ("femur", "femur", "tibia"):
+        raise KneeDrakeError(f"{path}: expected pelvis, femur_r, tibia_r points")
+    L0 = float(d["slack_length_m"])
+    slack = L0 - float(np.linalg.norm(p2 - p1))
+    k2 = float(d["linear_stiffness_N_per_strain"]) / L0
+    eps1 = float(d["eps1"])
+    return Bundle(d["name"], "femur", p2, "tibia", p3, slack, k2 / (4.0 * eps1 * L0), k2, eps1 * L0 / slack,
+                  source=f"{path.name}: lenhart2015.osim ITB1, pelvis segment rigid (hip locked)")
+
+
+# ---------------------------------------------------------------------------
 # An anatomy's sets and the wrap surfaces
 # ---------------------------------------------------------------------------
 
