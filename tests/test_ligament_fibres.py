@@ -154,3 +154,53 @@ def test_knee_builds_one_element_per_fibre():
     assert knee.ligaments.bundle_names == [n for n in NAMES if not n.startswith("PCL")]
     assert len(knee.ligaments.bundle_names) == 45
     assert np.isfinite(knee.ligaments._slack).all()
+
+
+def test_the_itb_element_is_lenharts_three_point_band_with_the_hip_locked():
+    """knee.ligaments.itb: the one femur -> tibia element carries, at any tibial pose, the force of
+    lenhart2015.osim's ITB1 path pelvis -> femur_r -> tibia_r with the hip at 0 (Blankevoort, its L0,
+    k and transition strain 0.06); at the MRI pose it has the fibre table's reference strain 0.02."""
+    import yaml
+
+    from knee_drake.laws.ligament import elastic_tension
+    from knee_drake.model.ligament_resolve import resolve_ligaments
+    from knee_drake.model.ligament_set import ITB_NAME, itb_knee_element
+    from knee_drake.model.rig_muscles import rig_body_transforms
+
+    itb = itb_knee_element(ANATOMY)
+    d = yaml.safe_load(open(ANATOMY.folder / "itb.yaml"))
+    X = rig_body_transforms()
+    p1, p2, p3 = ((X[p["body"]][1] @ np.r_[p["location_m"], 1.0])[:3] for p in d["points"])
+    assert np.allclose(itb.p_a_m, p2) and np.allclose(itb.p_b_m, p3)
+    L0, k = d["slack_length_m"], d["linear_stiffness_N_per_strain"]
+    with open(ANATOMY.ligament_fibres_csv) as f:
+        row = next(r for r in csv.DictReader(line for line in f if not line.startswith("#")) if r["name"] == ITB_NAME)
+    strain_mri = (np.linalg.norm(p2 - p1) + np.linalg.norm(p3 - p2)) / L0 - 1.0
+    assert strain_mri == pytest.approx(float(row["reference_strain"]), abs=1e-5)
+
+    def band(x3):  # OpenSim's Blankevoort1991Ligament on the three-point path (no damping)
+        e = (np.linalg.norm(p2 - p1) + np.linalg.norm(x3 - p2)) / L0 - 1.0
+        return 0.0 if e <= 0 else (k * e * e / (2 * 0.06) if e < 0.06 else k * (e - 0.03))
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):  # tibial point moved by up to +-40 mm: slack, toe and linear region
+        x3 = p3 + rng.uniform(-0.04, 0.04, 3)
+        ours = float(elastic_tension(np.linalg.norm(x3 - itb.p_a_m), itb.slack_length_m, itb.k1, itb.k2, itb.eps1))
+        assert ours == pytest.approx(band(x3), rel=1e-9, abs=1e-9)
+    lig = LigamentsConfig(set="lenhart_fibres", itb=True)
+    r = resolve_ligaments(ANATOMY, lig)
+    assert [b.name for b in r.bundles][-1] == ITB_NAME and r.groups["ITB"] == [ITB_NAME]
+    assert ITB_NAME not in [b.name for b in resolve_ligaments(ANATOMY, LigamentsConfig(set="lenhart_fibres")).bundles]
+
+
+@pytest.mark.parametrize("override, message", [
+    ("knee.ligaments.itb=3", "knee.ligaments.itb: expected true or false"),
+])
+def test_the_itb_option_names_the_field(override, message):
+    with pytest.raises(KneeDrakeError, match=message):
+        validate_scenario(load_scenario(SCENARIO, [override]))
+
+
+def test_the_itb_is_refused_where_the_hip_moves():
+    with pytest.raises(KneeDrakeError, match="knee.ligaments.itb: the ITB element assumes the hip locked"):
+        validate_scenario(load_scenario("scenarios/gait_acl.yaml", ["knee.ligaments.itb=true"]))

@@ -45,7 +45,7 @@ from knee_drake.systems.tendons import QuadricepsForce, TendonSystem
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.kinematics import IDX_FLEXION, JCS_FRAME_ROTATION
 from knee_drake.model.ligament_resolve import resolve_ligaments
-from knee_drake.model.ligament_set import Bundle
+from knee_drake.model.ligament_set import ITB_NAME, Bundle
 from knee_drake.model.menisci import MENISCI
 from knee_drake.model import patellofemoral as pf
 from knee_drake.model.constraint_model import sdf_name
@@ -298,7 +298,9 @@ def ligament_forces(builder, model: KneeModel, knee_config) -> list:
     ``extra_bundles``; sets ``model.bundles`` and ``model.ligaments``."""
     bodies, plant = model.bodies, model.plant
     resolved = resolve_ligaments(bodies.anatomy, knee_config.ligaments, knee_config)
-    check_attachments(resolved.bundles, bodies.link_boxes, where=str(bodies.anatomy.ligaments_csv))
+    # the ITB's femoral point is the greater trochanter, far outside the knee's meshes by design
+    check_attachments([b for b in resolved.bundles if b.name != ITB_NAME], bodies.link_boxes,
+                      where=str(bodies.anatomy.ligaments_csv))
     bundles = resolved.bundles + list(bodies.extra_bundles)
     backend = knee_config.force_backend
     menisci = bodies.parts.get("menisci")

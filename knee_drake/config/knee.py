@@ -205,8 +205,6 @@ def validate_ligaments(lig: LigamentsConfig, problems: Problems, key: str = "kne
                                         f"knee.ligaments.set: lenhart_fibres (got {lig.set!r})")
     problems.enum(f"{key}.condition", lig.condition, CONDITION_NAMES)
     problems.number(f"{key}.damping_N_s_per_m", lig.damping_N_s_per_m, ge=0)
-    if not isinstance(lig.itb, bool):
-        problems.bad(f"{key}.itb", f"must be true or false, got {lig.itb!r}")
     validate_ligament_edits(lig.edits, problems, f"{key}.edits")
 
 

@@ -296,6 +296,10 @@ def load_fibres(fibres_csv, bundles_csv, body_a: str = "femur", body_b: str = "t
 # ---------------------------------------------------------------------------
 
 
+#: The name of the ITB element (itb.yaml's, lenhart2015.osim's ITB1).
+ITB_NAME = "ITB1"
+
+
 def itb_knee_element(anatomy) -> Bundle:
     """Lenhart's ITB1 (``<anatomy>/itb.yaml``: pelvis -> femur_r via point -> tibia_r) as one straight
     femur -> tibia element with the hip locked at JAM's pose (pelvis rigid with the femur,
@@ -319,7 +323,7 @@ def itb_knee_element(anatomy) -> Bundle:
         link, M = to_link[p["body"]]
         pts.append((link, (M @ np.r_[np.asarray(p["location_m"], float), 1.0])[:3]))
     (l1, p1), (l2, p2), (l3, p3) = pts
-    if (l1, l2, l3) != ("femur", "femur", "tibia"):
+    if (l1, l2, l3) != ("femur", "femur", "tibia") or d["name"] != ITB_NAME:
         raise KneeDrakeError(f"{path}: expected pelvis, femur_r, tibia_r points")
     L0 = float(d["slack_length_m"])
     slack = L0 - float(np.linalg.norm(p2 - p1))
