@@ -1,6 +1,7 @@
 # Passive flexion with OpenSim-JAM's protocol (jam-resources matlab/example/PassiveFlexion:
 # supine, knee_flex_r prescribed 0->90°, the knee's five other coordinates and the patella's six
-# free, every muscle at 2 % activation with rigid tendons) on the whole authors' knee
+# free, every muscle at 2 % activation; JAM's script of the plotted run turns tendon compliance on,
+# ours keeps rigid tendons: <= 6 N per muscle here, docs/jam_protocols.md 2e) on the whole authors' knee
 # (knee.preset: lenhart_jam: Lenhart femoral cartilage, both Smith 2019 menisci, the Lenhart fibres
 # with all their wraps, the patella). The 2 % tone is JAM's: the 13 Lenhart muscles that cross the
 # knee (quadriceps on the patella), hip and ankle locked at JAM's pose (knee_drake.model.rig_muscles);
@@ -9,17 +10,25 @@
 # the 0.1 kg patella needs no 0.5 ms step (docs/contact_speed.md). Compared in the summary with
 # JAM's readings (targets jam_pf_*) and the subject's dynamic MRI.
 name: passive_flexion_jam_preset
-description: "Passive flexion 0->90° with OpenSim-JAM's protocol (2 % muscle tone) on the full authors' knee (cartilage, menisci, 55+15 wrapped fibres, patella)"
+description: "Passive flexion 0->90° with OpenSim-JAM's protocol (2 % muscle tone, 45°/s) on the full authors' knee (cartilage, menisci, 55+15 wrapped fibres + ITB, patella)"
 experiment: passive_flexion
+# JAM's model as its plots were made (docs/jam_protocols.md 2e): Millard 2012 curves with
+# jam-resources' passive strains (2.0 on the quadriceps and gastrocnemii), Lenhart's ITB1 (pelvis
+# segment rigid, hip locked), and JAM's mean flexion rate (0 -> 90° in 2 s: 45°/s; against 15°/s on
+# the previous model: IR within 0.43°, 0.01° at 45° and 90°).
 knee:
   preset: lenhart_jam
   patellar_tendon: implicit
+  ligaments:
+    itb: true
 passive_flexion:
   mode: quasi_static
   target_flexion_deg: 90.0
-  sweep_rate_deg_per_s: 15.0
+  sweep_rate_deg_per_s: 45.0
   settle_time_s: 0.5
   muscle_activation: 0.02
+  muscle_curves: millard2012
+  muscle_passive_strain: jam_resources
 output:
   sample_period_s: 0.01
 # 3 ms SAP steps, by measurement against 1 ms on 0-30° (docs/jam_protocols.md 2c: IR within 0.007°,
