@@ -10,7 +10,9 @@
 # As the authors' model and JAM's protocol (docs/jam_protocols.md 1c): ITB1, the .osim's iliotibial
 # band (knee.ligaments.itb); the hip flexed 25° with the knee (JAM prescribes hip_flex_r = 25°:
 # the two-joint muscles and the ITB's pelvis piece sit there); the muscles' Millard 2012 curves
-# (lenhart2015.osim's Millard2012EquilibriumMuscle). Not as JAM: rigid tendons (JAM's example sets
+# (lenhart2015.osim's Millard2012EquilibriumMuscle) with smith2019.osim's passive strain 2.0 on the
+# quadriceps, gastrocnemii and soleus (drawer.muscle_passive_strain: jam_resources; the model of JAM's
+# healthy_meniscus example). Not as JAM: rigid tendons (JAM's example sets
 # use_tendon_compliance true) and no activation dynamics (constant 2 %).
 name: drawer_jam_preset
 description: "Anterior laxity with OpenSim-JAM's protocol (25°, 100 N, 10 cm below the tibial origin, 2 % muscle tone) on the full authors' knee (cartilage, menisci, 55+15 wrapped fibres, patella), intact vs no ACL"
@@ -33,6 +35,7 @@ drawer:
   muscle_activation: 0.02
   hip_flexion_deg: 25.0
   muscle_curves: millard2012
+  muscle_passive_strain: jam_resources
 output:
   sample_period_s: 0.01
 # 3 ms SAP steps as passive_flexion_jam_preset (that knee measured equal to 1 ms and 2 ms there,

@@ -4,7 +4,7 @@ sequential sectioning; :mod:`knee_drake.experiments.drawer`) with its schema val
 import dataclasses as dc
 
 from knee_drake.config.knee import CONDITION_NAMES
-from knee_drake.config.passive_flexion import FLEXION_RANGE_DEG, MUSCLE_CURVES
+from knee_drake.config.passive_flexion import FLEXION_RANGE_DEG, MUSCLE_CURVES, MUSCLE_PASSIVE_STRAINS
 from knee_drake.config.schema import Problems
 
 DRAWER_DIRECTIONS = ("anterior", "posterior")
@@ -75,6 +75,9 @@ class DrawerConfig:
     muscle_activation: float | None = None
     # Their curves, as passive_flexion.muscle_curves: de_groote2016 | millard2012.
     muscle_curves: str = "de_groote2016"
+    # Their passive fibre stiffness, as passive_flexion.muscle_passive_strain: osim | jam_resources
+    # (2.0 on the quadriceps, gastrocnemii and soleus, as smith2019.osim and jam-resources' lenhart2015.osim).
+    muscle_passive_strain: str = "osim"
     # Hip flexion (deg) at which the muscles' hip-side bodies are held during the test (the hip is
     # locked there; only the two-joint muscles feel it). JAM's AnteriorLaxity examples prescribe
     # hip_flex_r = knee_flex_r = 25° (supine, pelvis_tilt 90°); 0 = the passive-flexion pose.
@@ -119,6 +122,7 @@ def validate_drawer(d: DrawerConfig, problems: Problems, key: str = "drawer") ->
         enum(f"{key}.sectioning[{i}]", c, CONDITION_NAMES)
     enum(f"{key}.sectioning_zero", d.sectioning_zero, ("intact", "own"))
     enum(f"{key}.muscle_curves", d.muscle_curves, MUSCLE_CURVES)
+    enum(f"{key}.muscle_passive_strain", d.muscle_passive_strain, MUSCLE_PASSIVE_STRAINS)
     if d.muscle_activation is not None:
         number(f"{key}.muscle_activation", d.muscle_activation, lo_hi=(0.0, 1.0))
     number(f"{key}.hip_flexion_deg", d.hip_flexion_deg, lo_hi=(-30.0, 120.0))
