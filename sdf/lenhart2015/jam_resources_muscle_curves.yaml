@@ -7,6 +7,8 @@
 # properties: each muscle below has <FiberForceLengthCurve><strain_at_one_norm_force>2</...>
 # (OpenSim's default, kept by every other muscle and by the shared file: 0.7). Numbers copied
 # verbatim from that file (read with a parser, 2026-12-21); nothing else of it is used here.
+# The same seven values are in ../shared/data/smith2019/smith2019.osim (jam-resources' Smith 2019 knee =
+# this knee + menisci, the model of JAM's healthy_meniscus anterior-laxity example), checked 2026-12-21.
 # Other differences of that copy, not applied (docs/jam_protocols.md 2e): cartilage elastic modulus
 # 5 MPa with variable thickness and the non-lumped nonlinear elastic foundation (shared file: 10 MPa,
 # uniform, lumped linear); SpringGeneralizedForce viscosities (damping only).
