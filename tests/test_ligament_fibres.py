@@ -154,3 +154,16 @@ def test_knee_builds_one_element_per_fibre():
     assert knee.ligaments.bundle_names == [n for n in NAMES if not n.startswith("PCL")]
     assert len(knee.ligaments.bundle_names) == 45
     assert np.isfinite(knee.ligaments._slack).all()
+
+
+@pytest.mark.parametrize("override, message", [
+    ("knee.ligaments.itb=3", "knee.ligaments.itb: expected true or false"),
+])
+def test_the_itb_option_names_the_field(override, message):
+    with pytest.raises(KneeDrakeError, match=message):
+        validate_scenario(load_scenario(SCENARIO, [override]))
+
+
+def test_the_itb_is_refused_where_the_hip_moves():
+    with pytest.raises(KneeDrakeError, match="knee.ligaments.itb: the ITB element assumes the hip locked"):
+        validate_scenario(load_scenario("scenarios/gait_acl.yaml", ["knee.ligaments.itb=true"]))
