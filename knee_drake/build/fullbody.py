@@ -120,7 +120,8 @@ class FullBody:
 
 
 def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: float = 1.0,
-                  folder: Path = FULLBODY_DIR, right_knee=None, num_extra_force_inputs: int = 0) -> FullBody:
+                  folder: Path = FULLBODY_DIR, right_knee=None, num_extra_force_inputs: int = 0,
+                  before_finalize=None) -> FullBody:
     """Add plant + scene graph with the full body and the ground to ``builder`` (the plant is
     finalized). ``gains`` maps a coordinate or a group (hip, knee, ankle, subtalar, mtp, lumbar) to
     (kp, kd); ``gain_scale`` multiplies all of them.
@@ -174,6 +175,8 @@ def add_full_body(builder, plant_config, gains: dict | None = None, gain_scale: 
     # order that knee parses but the simulation still segfaults at its first step (not
     # investigated); the spherical and mesh knees work either way.
     (ground,) = parser.AddModels(str(Path(folder) / "ground.sdf"))
+    if before_finalize is not None:  # e.g. constraints of the muscle walk (gait.muscle_walk)
+        before_finalize(plant, model, attached)
     plant.Finalize()
     index = {}
     sign = {}

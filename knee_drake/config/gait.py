@@ -144,6 +144,11 @@ class GaitConfig:
     # Time constant (s) of the hand-over of the right hip/ankle/subtalar/mtp moments from their
     # servos to the muscles (knee_drake.systems.muscle_control: must be slower than the servos).
     muscle_takeover_time_s: float = 0.05
+    # Muscle-driven walk: the held muscle lines' geometric stiffness on the patella (F / l of the
+    # piece ending there): explicit = as the directions are re-evaluated each step; implicit = its
+    # linearly-implicit correction through the plant's compliant distance constraints
+    # (knee_drake.systems.muscle_lines; docs/muscle_walk_speed.md "Session 5").
+    muscle_line_stiffness: str = "explicit"
     # Coordinates whose moments the muscles make: leg = right hip (3), knee flexion, ankle,
     # subtalar, mtp; knee = the knee flexion only (the other joints' moments stay with their servos).
     muscle_coordinates: str = "leg"
@@ -234,6 +239,7 @@ def validate_gait(g: GaitConfig, problems: Problems, key: str = "gait") -> None:
     enum(f"{key}.knee_drive", g.knee_drive, ("servo", "muscles"))
     number(f"{key}.muscle_control_period_s", g.muscle_control_period_s, gt=0, le=0.02)
     number(f"{key}.muscle_takeover_time_s", g.muscle_takeover_time_s, gt=0, le=1.0)
+    enum(f"{key}.muscle_line_stiffness", g.muscle_line_stiffness, ("explicit", "implicit"))
     enum(f"{key}.muscle_coordinates", g.muscle_coordinates, ("leg", "knee"))
     enum(f"{key}.muscle_requirement", g.muscle_requirement, ("recorded", "model", "model_swing"))
     number(f"{key}.muscle_knee_kp_N_m_per_rad", g.muscle_knee_kp_N_m_per_rad, ge=0, le=1e5)

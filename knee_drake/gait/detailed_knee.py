@@ -41,12 +41,14 @@ def tracking_force_inputs(scenario) -> int:
     return TRACKING_FORCE_INPUTS - (scenario.gait.knee_cocontraction_N <= 0.0)
 
 
-def add_detailed_body(builder, scenario, gain_scale: float, num_extra_force_inputs: int):
+def add_detailed_body(builder, scenario, gain_scale: float, num_extra_force_inputs: int, before_finalize=None):
     """The full body with the ``knee`` section's model as its right knee (plant config for the
-    knee's articular model) and ``num_extra_force_inputs`` spare spatial-force inputs."""
+    knee's articular model) and ``num_extra_force_inputs`` spare spatial-force inputs
+    (``before_finalize(plant, model, knee bodies)``: :func:`knee_drake.build.fullbody.add_full_body`)."""
     return add_full_body(builder, knee_plant_config(scenario.plant_config, scenario.knee.articular,
                                            bool(scenario.knee.patella)),
-                         gain_scale=gain_scale, right_knee=scenario.knee, num_extra_force_inputs=num_extra_force_inputs)
+                         gain_scale=gain_scale, right_knee=scenario.knee, num_extra_force_inputs=num_extra_force_inputs,
+                         before_finalize=before_finalize)
 
 
 class DetailedKnee:

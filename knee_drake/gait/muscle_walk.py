@@ -35,6 +35,8 @@ from knee_drake.model.muscle_mapping import mapped_leg_data
 from knee_drake.model.muscle_paths import MusclePathSet
 from knee_drake.systems.contact import PER_COMPARTMENT
 from knee_drake.systems.muscle_control import HeldForceMuscles, MuscleController, patella_roll_velocity
+from knee_drake.systems.muscle_lines import PatellaLineStiffness
+from knee_drake.systems.muscles import MuscleSystem
 
 #: Force inputs this knee uses before an instrument's: the pelvis marker and the muscles.
 MUSCLE_FORCE_INPUTS = 2
@@ -228,10 +230,19 @@ class MuscleKnee(DetailedKnee):
         if not scenario.knee.patella:
             raise KneeDrakeError("gait.knee_drive: muscles needs knee.patella: true (the quadriceps end on the patella)")
         self.muscles = self.controller = None
+        self.line_stiffness = None  # PatellaLineStiffness with gait.muscle_line_stiffness: implicit
 
     def add_body(self, builder, instrument):
         n_extra = MUSCLE_FORCE_INPUTS + int(getattr(instrument, "num_force_inputs", 0))
-        return add_detailed_body(builder, self.scenario, self.gain_scale, n_extra)
+        before = None
+        self._paths = mapped_muscle_paths()
+        if self.scenario.gait.muscle_line_stiffness == "implicit":
+            self.line_stiffness = PatellaLineStiffness(self._paths)
+
+            def before(plant, model, knee_bodies):
+                self.line_stiffness.add_constraints(plant, knee_bodies.parts["patella"][0].patella, knee_bodies.femur)
+        fb = add_detailed_body(builder, self.scenario, self.gain_scale, n_extra, before_finalize=before)
+        return fb
 
     def connect_forces(self, builder, fb, marker, reference):
         """Pelvis marker and muscles into the knee's spare force inputs; the static-optimization
@@ -240,7 +251,7 @@ class MuscleKnee(DetailedKnee):
         cfg = self.scenario.gait
         plant = fb.plant
         builder.Connect(marker.get_output_port(0), fb.knee.spare_force_inputs[0])
-        paths = self._paths = mapped_muscle_paths()
+        paths = self._paths
         ms = builder.AddNamedSystem("muscles", HeldForceMuscles(plant, paths, muscle_body_frames(fb)))
         builder.Connect(plant.get_body_poses_output_port(), ms.GetInputPort("body_poses"))
         builder.Connect(plant.get_body_spatial_velocities_output_port(), ms.GetInputPort("body_spatial_velocities"))
@@ -267,6 +278,10 @@ class MuscleKnee(DetailedKnee):
         builder.Connect(ctrl.GetOutputPort("tendon_force"), ms.GetInputPort("tendon_force"))
         fb.knee.connect_generalized_force(builder, ctrl.GetOutputPort("generalized_force"))
         self.muscles, self.controller = ms, ctrl
+        if self.line_stiffness is not None:  # reset every step by the simulator's monitor (tracking.simulate)
+            geometry = MuscleSystem(plant, paths, muscle_body_frames(fb))  # own wrap hints, not in the diagram
+            self.line_stiffness.bind(plant, geometry, ctrl.GetOutputPort("tendon_force"), ctrl)
+            fb.step_hook = self.line_stiffness.update
 
     def init_state(self, fb, plant_context):
         """The knee at its static equilibrium for the initial pose (:func:`settle_knee`): first

@@ -37,7 +37,8 @@ def simulate(diagram, context, fb, t_end, scenario, progress, label, min_pelvis_
     h = scenario.health
     monitor = gait_monitor(fb, min_pelvis_height_m, meniscus_limits=(1e-3 * h.max_meniscus_displacement_mm,
                                                                      h.max_meniscus_speed_m_per_s))
-    simulator.set_monitor(monitor)
+    hook = getattr(fb, "step_hook", None)  # per-step plant-parameter updates (gait.muscle_walk)
+    simulator.set_monitor(monitor if hook is None else (lambda c: (hook(c), monitor(c))[1]))
     simulator.Initialize()
     n = max(1, int(np.ceil(t_end / 0.1)))
     try:

@@ -210,6 +210,11 @@ class MuscleSystem(LeafSystem):
         X34 = self._X34
         for s, bi in enumerate(self._slot_bodies):
             X34[s] = plant.get_body(BodyIndex(bi)).EvalPoseInWorld(plant_context).GetAsMatrix34()
+        return self.polylines_at(X34)
+
+    def polylines_at(self, X34) -> list[np.ndarray]:
+        """:meth:`polylines` for the plant bodies' poses ``X34`` (n_slots, 3, 4; world, m), one row
+        per entry of ``slot_bodies`` (the plant body indices carrying path bodies, sorted)."""
         cp = self._cp
         cp.unit_wrenches(X34, self._XBL, self._slot, np.zeros(self._n), np.zeros((self._n, len(self._slot_bodies), 6)))
         out = []
@@ -221,6 +226,11 @@ class MuscleSystem(LeafSystem):
                 pts = np.vstack([pts[:iw + 1], cp.t1w[w], cp.t2w[w], pts[iw + 1:]])
             out.append(pts)
         return out
+
+    @property
+    def slot_bodies(self) -> list[int]:
+        """Plant body indices carrying path bodies (sorted): the rows of :meth:`polylines_at`'s poses."""
+        return list(self._slot_bodies)
 
     def max_polyline_points(self) -> list[int]:
         """Per muscle the most points :meth:`polylines` can return (path points + 2 if it may wrap)."""

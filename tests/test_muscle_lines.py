@@ -1,0 +1,74 @@
+"""The implicit geometric stiffness of the muscle pieces ending on the patella
+(systems.muscle_lines.PatellaLineStiffness): its springs are the held force's own stiffness."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import DiagramBuilder
+
+
+def test_line_springs_equal_the_held_force_stiffness_on_the_patella_translation():
+    """For each quadriceps head with a held force, the constraint pair's stiffness at the piece's
+    patellar end (its two eigenpairs of -F du/dP), mapped on the patella's three translations,
+    equals the central difference of the muscle's generalized force F·R (compiled moment arms:
+    unit wrenches and body Jacobians, another route) on those coordinates: at a fixed patella
+    orientation only the piece's direction changes. Wrapped and unwrapped pieces both (a wrapped
+    piece is stiffer across it in the wrap's plane, F / l, than along the cylinder's axis)."""
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.gait.detailed_knee import add_detailed_body
+    from knee_drake.gait.muscle_walk import mapped_muscle_paths, muscle_body_frames
+    from knee_drake.build.knee import pt_slack_scale
+    from knee_drake.model.kinematics import IDX_FLEXION
+    from knee_drake.model.patellofemoral import place_patella_for_knee
+    from knee_drake.systems.muscle_lines import PatellaLineStiffness
+    from knee_drake.systems.muscles import MuscleSystem
+
+    sc = load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", ["gait.muscle_line_stiffness=implicit"])
+    paths = mapped_muscle_paths()
+    ls = PatellaLineStiffness(paths)
+    fb = add_detailed_body(DiagramBuilder(), sc, 1.0, 2, before_finalize=lambda plant, model, kb: ls.add_constraints(
+        plant, kb.parts["patella"][0].patella, kb.femur))
+    plant = fb.plant
+    assert plant.num_constraints() >= 2 * len(ls.rows)
+    assert sorted(paths.names[m] for m, _ in ls.rows) == ["recfem_r", "vasint_r", "vaslat_r", "vasmed_r"]
+    ms = MuscleSystem(plant, paths, muscle_body_frames(fb))
+    ls.ms = ms  # pieces() reads the paths' geometry through this system
+    pc = plant.CreateDefaultContext()
+    fb.init_context(pc)
+    pj = fb.knee.patella_handles.joint
+    pq = pj.position_start() + np.arange(3, 6)  # the patella's translation in the femur
+    pv = pj.velocity_start() + np.arange(3, 6)
+    F = np.full(len(paths.names), 500.0)
+    q0 = plant.GetPositions(pc).copy()
+    wrapped = 0
+    scale = pt_slack_scale(sc.knee, fb.knee.patella_handles.data)
+    for flex in (0.3, 0.8, 1.0):  # rad of knee flexion, the patella rolled until the PT is taut
+        q = q0.copy()
+        q[fb.knee.joint.position_start() + IDX_FLEXION] = flex
+        plant.SetPositions(pc, q)
+        place_patella_for_knee(fb.knee, pc, scale, guess=(0.0, 0.0, 0.0, np.zeros(3)))
+        q = plant.GetPositions(pc).copy()
+        springs = ls.springs(plant, pc, F)
+        for r, (m, P, bx, pairs) in enumerate(springs):
+            w = ms._cp.m_wrap[m]
+            ms.polylines(plant, pc)
+            wrapped += int(ms._cp.seg_wrap[w] >= 0)
+            # the point P moving with the patella: its Jacobian on the patella's translations
+            J = plant.CalcJacobianTranslationalVelocity(
+                pc, JacobianWrtVariable.kV, fb.knee.patella.body_frame(),
+                fb.knee.patella.EvalPoseInWorld(pc).inverse().multiply(P), plant.world_frame(),
+                plant.world_frame())[:, pv]
+            Kc = J.T @ sum(k * np.outer(e, e) for k, e in pairs) @ J
+            eps = 1e-6
+            Kfd = np.zeros((3, 3))
+            for j in range(3):
+                for sgn in (1.0, -1.0):
+                    qq = q.copy()
+                    qq[pq[j]] += sgn * eps
+                    plant.SetPositions(pc, qq)
+                    Kfd[:, j] -= sgn * F[m] * ms.moment_arms(plant, pc)[m, pv] / (2 * eps)
+                plant.SetPositions(pc, q)
+            assert pairs[1][0] > 0
+            assert np.abs(Kfd - Kc).max() < 1e-3 * np.abs(Kc).max() + 1.0, (paths.names[m], flex, Kfd, Kc)
+    assert wrapped > 0, "no wrapped piece checked"
