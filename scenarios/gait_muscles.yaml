@@ -11,6 +11,9 @@
 # (the static optimization is the controller). Time step 0.5 ms: at 1 and 2 ms (implicit PT) the walk
 # diverges at ~1.0 s in pre-swing (measured; the held quadriceps lines' explicit stiffness on the
 # patella is the leading candidate, not proven: docs/muscle_walk_speed.md "Session 4").
+# Session 5: it is the held muscle lines' direction stiffness on the patella (measured); with
+# gait.muscle_line_stiffness: implicit (its linearly-implicit correction) the intact walk completes at
+# 2 ms (docs/muscle_walk_speed.md "Session 5"). The default stays explicit (references unchanged).
 plant_config:
   discrete_contact_approximation: lagged
   time_step: 0.0005

@@ -72,3 +72,42 @@ def test_line_springs_equal_the_held_force_stiffness_on_the_patella_translation(
             assert pairs[1][0] > 0
             assert np.abs(Kfd - Kc).max() < 1e-3 * np.abs(Kc).max() + 1.0, (paths.names[m], flex, Kfd, Kc)
     assert wrapped > 0, "no wrapped piece checked"
+
+
+def test_muscle_line_stiffness_is_validated():
+    """gait.muscle_line_stiffness takes explicit / implicit; anything else names the field."""
+    import pytest
+
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.errors import KneeDrakeError
+
+    assert load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", []).gait.muscle_line_stiffness == "explicit"
+    load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", ["gait.muscle_line_stiffness=implicit"])
+    with pytest.raises(KneeDrakeError, match="gait.muscle_line_stiffness"):
+        load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", ["gait.muscle_line_stiffness=implicit_euler"])
+
+
+def test_implicit_lines_walk_resets_the_springs_every_step(monkeypatch):
+    """The muscle walk with the implicit lines at 2 ms (implicit PT) through the experiment: the
+    simulator's monitor resets the springs at every plant step (and at the start), the quadriceps'
+    springs carry stiffness, and the walk's start completes."""
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.gait.experiment import run
+    from knee_drake.systems.muscle_lines import PatellaLineStiffness
+
+    seen = []
+    update = PatellaLineStiffness.update
+
+    def counting(self, root_context):
+        update(self, root_context)
+        seen.append((root_context.get_time(), self.stiffness_N_per_m.copy()))
+
+    monkeypatch.setattr(PatellaLineStiffness, "update", counting)
+    sc = load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", [
+        "gait.duration_s=0.02", "gait.conditions=[intact]", "output.plots=false", "plant_config.time_step=0.002",
+        "gait.muscle_control_period_s=0.002", "knee.patellar_tendon=implicit", "gait.muscle_line_stiffness=implicit"])
+    r = run(sc)
+    assert r.summary["runs"]["intact"]["completed"]
+    times = np.array([t for t, _ in seen])
+    assert times.size >= 11 and np.all(np.diff(times) <= 0.002 + 1e-12)  # every step, from t = 0
+    assert max(k.max() for _, k in seen) > 1e3  # N/m: the held quadriceps forces' springs
