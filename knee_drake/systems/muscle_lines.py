@@ -40,7 +40,9 @@ class PatellaLineStiffness:
 
     ``paths``: the muscles' ``MusclePathSet``; ``patella_path_body``: the path body name of the
     patella (``patella_r``). Order of use: :meth:`add_constraints` (before ``Finalize``),
-    :meth:`bind` (with the diagram's muscle system), then :meth:`update` every step."""
+    :meth:`bind` (a muscle system on the same paths and frames, outside the diagram so that its
+    wrap hints are its own), then :meth:`update` every step. ``stiffness_N_per_m``: per row the
+    larger principal stiffness the last update set."""
 
     def __init__(self, paths, patella_path_body: str = "patella_r"):
         self.ms = None
