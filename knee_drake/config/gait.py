@@ -158,7 +158,8 @@ class GaitConfig:
     # state, the reference accelerations and the simulated ground reaction; model_swing = model
     # while the right foot carries no ground reaction, recorded otherwise. Measured in docs/gait.md
     # "Muscle-driven walk: where the knee load comes from" (model fails at pre-swing; kept for the
-    # walk with corrected foot timing).
+    # walk with corrected foot timing); tracking_stage = the knee servo's torque in a stiff-servo
+    # tracking stage of the same reference on this model (knee_drake.gait.knee_feedforward).
     muscle_requirement: str = "recorded"
 
 
@@ -235,7 +236,7 @@ def validate_gait(g: GaitConfig, problems: Problems, key: str = "gait") -> None:
     number(f"{key}.muscle_control_period_s", g.muscle_control_period_s, gt=0, le=0.02)
     number(f"{key}.muscle_takeover_time_s", g.muscle_takeover_time_s, gt=0, le=1.0)
     enum(f"{key}.muscle_coordinates", g.muscle_coordinates, ("leg", "knee"))
-    enum(f"{key}.muscle_requirement", g.muscle_requirement, ("recorded", "model", "model_swing"))
+    enum(f"{key}.muscle_requirement", g.muscle_requirement, ("recorded", "model", "model_swing", "tracking_stage"))
     number(f"{key}.muscle_knee_kp_N_m_per_rad", g.muscle_knee_kp_N_m_per_rad, ge=0, le=1e5)
     number(f"{key}.muscle_knee_kd_N_m_s_per_rad", g.muscle_knee_kd_N_m_s_per_rad, ge=0, le=1e4)
     if g.knee_drive == "muscles" and g.mode != "tracking":
