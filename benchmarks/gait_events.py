@@ -1,6 +1,6 @@
 """Gait events of one walk against subject01 (issue 17 item 4) -> JSON + a markdown table.
 
-    python benchmarks/gait_events.py SCENARIO [--set key=value ...] [--out PREFIX]
+    python benchmarks/gait_events.py SCENARIO [--set key=value ...] --out PREFIX [--stance-only]
 
 Runs the scenario's intact condition (gait_muscles: the muscle knee, tracking stage; gait_acl /
 gait_forward: its stages) with the plant state logged every 10 ms, then per foot: heel strike,
@@ -9,7 +9,9 @@ spheres' loads k·depth through 20 N), in the reference motion (the same sphere 
 spheres) and subject01's (plates; heel-off where the plate CoP reaches this model's metatarsal
 heads, gait.recording.recorded_heel_off_s); the pelvis's forward position and speed error, its
 tilt / list errors; and at the recorded strikes the landing heel's height with one pelvis
-coordinate (or the joints) swapped for its reference value. Findings: docs/gait.md, "Round 4".
+coordinate (or the joints) swapped for its reference value. A walk that fails is analysed up to
+its failure. ``--stance-only`` (a probe) uses gait.muscle_requirement=tracking_stage's moment only
+while subject01's right foot is loaded. Findings: docs/gait.md, "Round 4".
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 THR_N = 20.0
+STANCE_ONLY = False  # --stance-only (a probe, see run)
 FAILURE: list = []  # the message of a walk that stopped early (its events up to then are kept)
 PELVIS = ("pelvis_tilt", "pelvis_list", "pelvis_rotation", "pelvis_tx", "pelvis_ty", "pelvis_tz")
 
@@ -77,6 +80,21 @@ def run(scenario_name, overrides):
             FAILURE.append(str(e))
 
     tracking.simulate = until_failure
+    if STANCE_ONLY:  # probe: the tracking-stage knee moment only while subject01's right foot is loaded
+        import knee_drake.gait.muscle_walk as mw
+        from knee_drake.gait.knee_feedforward import tracking_stage_knee_moment
+        from knee_drake.gait.recording import foot_load_weights, full_load_fraction
+
+        def stance_only(scenario, t_sim):
+            from pydrake.systems.framework import DiagramBuilder
+
+            from knee_drake.build.fullbody import add_full_body
+
+            w = full_load_fraction(foot_load_weights(scenario.gait, np.asarray(t_sim) + scenario.gait.start_s)[:, 0])
+            fb = add_full_body(DiagramBuilder(), scenario.plant_config)  # the body's mass only
+            return w * tracking_stage_knee_moment(scenario, t_sim) + (1 - w) * mw.recorded_knee_moment(scenario.gait, t_sim, fb)
+
+        mw.tracking_stage_knee_moment = stance_only
     c0 = time.process_time()
     fn = run_forward if cfg.mode == "forward" else run_tracking
     r = fn(sc, instrument=inst, knee=knee_cls)
@@ -237,7 +255,11 @@ def main():
     ap.add_argument("scenario")
     ap.add_argument("--set", action="append", default=[])
     ap.add_argument("--out", required=True)
+    ap.add_argument("--stance-only", action="store_true",
+                    help="with gait.muscle_requirement=tracking_stage: that moment only while subject01's right foot is loaded")
     args = ap.parse_args()
+    global STANCE_ONLY
+    STANCE_ONLY = args.stance_only
     from knee_drake.gait.analysis import gait_cycle_timing
 
     fb, sc, T, summary, cpu = run(args.scenario, args.set)

@@ -159,7 +159,9 @@ class GaitConfig:
     # while the right foot carries no ground reaction, recorded otherwise. Measured in docs/gait.md
     # "Muscle-driven walk: where the knee load comes from" (model fails at pre-swing; kept for the
     # walk with corrected foot timing); tracking_stage = the knee servo's torque in a stiff-servo
-    # tracking stage of the same reference on this model (knee_drake.gait.knee_feedforward).
+    # tracking stage of the same reference on this body with the hinge knee
+    # (knee_drake.gait.knee_feedforward; measured: the swing knee lags and the walk falls,
+    # docs/gait.md "Round 4").
     muscle_requirement: str = "recorded"
 
 
