@@ -13,7 +13,9 @@
 # patella is the leading candidate, not proven: docs/muscle_walk_speed.md "Session 4").
 # Session 5: it is the held muscle lines' direction stiffness on the patella (measured); with
 # gait.muscle_line_stiffness: implicit (its linearly-implicit correction) the intact walk completes at
-# 2 ms (docs/muscle_walk_speed.md "Session 5"). The default stays explicit (references unchanged).
+# 2 ms (docs/muscle_walk_speed.md "Session 5"). This scenario uses the implicit lines at 0.5 ms
+# (session 5, branch walk: docs/muscle_walk_speed.md "Session 5: adopted"); the option's default
+# stays explicit. 2 ms is not used: with heel_off: cop its intact walk diverges at 1.32 s (patella).
 plant_config:
   discrete_contact_approximation: lagged
   time_step: 0.0005
@@ -27,6 +29,7 @@ gait:
   right_knee: detailed
   knee_drive: muscles
   muscle_control_period_s: 0.001
+  muscle_line_stiffness: implicit
   start_s: 0.4
   duration_s: 1.85
   continuation: periodic
@@ -39,6 +42,9 @@ gait:
   com_height: recorded_grf
   foot_pitch: recorded
   com_forward: recorded_grf
+  # gait_acl's CoP heel-off rule (it was missing here although this file says it uses gait_acl's
+  # floor corrections: a found configuration error, branch cycle, docs/gait.md "Round 4").
+  heel_off: cop
   conditions: [intact, no_aacl, no_acl, acl_graft]
   # The ACL graft of sweeps/acl_graft.yaml (both ACL bundles edited as the graft) at its centre
   # tunnel (0 mm offset) and its tighter graft length (slack length x 0.95): no new numbers.

@@ -81,8 +81,11 @@ def test_muscle_line_stiffness_is_validated():
     from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
     from knee_drake.errors import KneeDrakeError
 
-    assert load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", []).gait.muscle_line_stiffness == "explicit"
-    load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", ["gait.muscle_line_stiffness=implicit"])
+    from knee_drake.config.gait import GaitConfig
+
+    assert GaitConfig().muscle_line_stiffness == "explicit"  # the option's default
+    assert load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", []).gait.muscle_line_stiffness == "implicit"
+    load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", ["gait.muscle_line_stiffness=explicit"])
     with pytest.raises(KneeDrakeError, match="gait.muscle_line_stiffness"):
         load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml", ["gait.muscle_line_stiffness=implicit_euler"])
 
