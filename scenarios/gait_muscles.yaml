@@ -15,7 +15,8 @@
 # gait.muscle_line_stiffness: implicit (its linearly-implicit correction) the intact walk completes at
 # 2 ms (docs/muscle_walk_speed.md "Session 5"). This scenario uses the implicit lines at 0.5 ms
 # (session 5, branch walk: docs/muscle_walk_speed.md "Session 5: adopted"); the option's default
-# stays explicit. 2 ms is not used: with heel_off: cop its intact walk diverges at 1.32 s (patella).
+# stays explicit. 2 ms is not used (no_aacl's right strike moves to 0.55 s; with heel_off: cop the
+# intact walk diverges at 1.32 s).
 plant_config:
   discrete_contact_approximation: lagged
   time_step: 0.0005
@@ -42,9 +43,11 @@ gait:
   com_height: recorded_grf
   foot_pitch: recorded
   com_forward: recorded_grf
-  # gait_acl's CoP heel-off rule (it was missing here although this file says it uses gait_acl's
-  # floor corrections: a found configuration error, branch cycle, docs/gait.md "Round 4").
-  heel_off: cop
+  # gait_acl's CoP heel-off rule is missing here although this file says it uses gait_acl's floor
+  # corrections (found by branch cycle, docs/gait.md "Round 4"). Measured with it (branch walk):
+  # cycle 1.43 -> 1.41 s, but the knee reserve share rises to 8.2 % intact and 38 % no_aacl (from
+  # 0.56 / 0.50 %) and the second TF peak 5.18 -> 5.78 BW, for a cause not yet found; not adopted
+  # until that is understood (docs/muscle_walk_speed.md "Session 5: adopted").
   conditions: [intact, no_aacl, no_acl, acl_graft]
   # The ACL graft of sweeps/acl_graft.yaml (both ACL bundles edited as the graft) at its centre
   # tunnel (0 mm offset) and its tighter graft length (slack length x 0.95): no new numbers.
