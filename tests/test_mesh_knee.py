@@ -179,24 +179,11 @@ def test_surface_peak_pressure_equals_the_pressure_maps_maximum(representation):
     """PressureRecorder's per-sample peak (knee_drake.systems.contact.surface_peak_pressure) is
     bitwise the maximum of surface_pressures' face pressures on real contact surfaces."""
     from pydrake.geometry import HydroelasticContactRepresentation
-    from pydrake.math import RigidTransform
-    from pydrake.multibody.parsing import Parser
-    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
-    from pydrake.multibody.tree import PrismaticJoint
-    from pydrake.systems.framework import DiagramBuilder
 
     from knee_drake.systems.contact import surface_peak_pressure, surface_pressures
-    from mesh_resolution_study import PLANT_CONFIG
+    from mesh_resolution_study import tibia_probe
 
-    builder = DiagramBuilder()
-    plant, sg = AddMultibodyPlant(MultibodyPlantConfig(**PLANT_CONFIG), builder)
-    Parser(plant).AddModels(str(SDF_DIR / "knee_mesh.sdf"))
-    femur, tibia = plant.GetBodyByName("femur"), plant.GetBodyByName("tibia")
-    plant.WeldFrames(plant.world_frame(), femur.body_frame(), RigidTransform())
-    j = plant.AddJoint(PrismaticJoint("y", femur.body_frame(), tibia.body_frame(), [0, 1, 0]))
-    plant.Finalize()
-    diagram = builder.Build()
-    ctx = diagram.CreateDefaultContext()
+    plant, sg, _, j, ctx = tibia_probe(SDF_DIR / "knee_mesh.sdf")
     for q in (0.1e-3, 0.5e-3, 0.9e-3):
         j.set_translation(plant.GetMyMutableContextFromRoot(ctx), q)
         qo = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(ctx))

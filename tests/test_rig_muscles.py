@@ -40,11 +40,27 @@ def test_path_bodies_sit_where_the_locked_hip_and_ankle_put_them():
     assert X["calcn_r"][0] == "tibia" and X["calcn_r"][1][1, 3] < -0.35  # the heel below the knee
 
 
+RIG_KNEE = ["knee.articular=spherical", "knee.patella=true", "knee.ligaments.set=bundles12",
+            "knee.ligaments.wrapping=none"]
+
+
+def _rig_muscles(overrides=(), flexion_deg=45.0, internal_deg=0.0, **kwargs):
+    """(muscle system, its context, the scenario) of the spherical Lenhart knee with the patella and
+    the rig muscles at 2 % (``kwargs`` to add_rig_muscles), set to ``flexion_deg`` / ``internal_deg``."""
+    s = load_scenario(SCENARIO, RIG_KNEE + list(overrides))
+    builder = DiagramBuilder()
+    knee = kb.add_knee(builder, s.knee, s.plant_config, num_extra_force_inputs=1)
+    ms, _ = add_rig_muscles(builder, knee, 0.02, knee.spare_force_inputs[0], 0.01, **kwargs)
+    ctx = builder.Build().CreateDefaultContext()
+    knee.set_jcs(knee.plant.GetMyMutableContextFromRoot(ctx), flexion=np.radians(flexion_deg),
+                 internal=np.radians(internal_deg))
+    return ms, ms.GetMyContextFromRoot(ctx), s
+
+
 @pytest.fixture(scope="module")
 def rig():
     """Spherical Lenhart knee with the patella, the rig muscles at 2 %, flexed 45°."""
-    s = load_scenario(SCENARIO, ["knee.articular=spherical", "knee.patella=true",
-                                 "knee.ligaments.set=bundles12", "knee.ligaments.wrapping=none"])
+    s = load_scenario(SCENARIO, RIG_KNEE)
     builder = DiagramBuilder()
     knee = kb.add_knee(builder, s.knee, s.plant_config, num_extra_force_inputs=1)
     ms, _ = add_rig_muscles(builder, knee, 0.02, knee.spare_force_inputs[0], 0.01)
@@ -174,15 +190,9 @@ def test_the_curve_option_reaches_the_rig_muscles(rig):
 
     with pytest.raises(KneeDrakeError, match="passive_flexion.muscle_curves: must be one of"):
         validate_scenario(load_scenario(SCENARIO, ["passive_flexion.muscle_curves=hill"]))
-    s = load_scenario(SCENARIO, ["knee.articular=spherical", "knee.patella=true", "knee.ligaments.set=bundles12",
-                                 "knee.ligaments.wrapping=none", "passive_flexion.muscle_curves=millard2012"])
-    builder = DiagramBuilder()
-    knee = kb.add_knee(builder, s.knee, s.plant_config, num_extra_force_inputs=1)
-    ms, _ = add_rig_muscles(builder, knee, 0.02, knee.spare_force_inputs[0], 0.01,
-                            curves=s.passive_flexion.muscle_curves)
-    ctx = builder.Build().CreateDefaultContext()
-    knee.set_jcs(knee.plant.GetMyMutableContextFromRoot(ctx), flexion=np.radians(45.0), internal=np.radians(3.0))
-    mc = ms.GetMyContextFromRoot(ctx)
+    ms, mc, s = _rig_muscles(["passive_flexion.muscle_curves=millard2012"], internal_deg=3.0,
+                             curves="millard2012")
+    assert s.passive_flexion.muscle_curves == "millard2012"
     F, L = ms.GetOutputPort("force").Eval(mc), ms.GetOutputPort("length").Eval(mc)
     assert all(p.curves == "millard2012" for p in ms.params)
     ref = [float(rigid_tendon_force(p, 0.02, L[i])) for i, p in enumerate(ms.params)]
@@ -200,19 +210,12 @@ def test_the_drawers_hip_flexion_moves_only_the_two_joint_muscles():
     names the field."""
     from knee_drake.build.rig_muscles import rig_pose
 
-    s = load_scenario(SCENARIO, ["knee.articular=spherical", "knee.patella=true", "knee.ligaments.set=bundles12",
-                                 "knee.ligaments.wrapping=none"])
     d = load_scenario("scenarios/drawer_jam_preset.yaml").drawer
     assert d.hip_flexion_deg == 25.0 and np.isclose(rig_pose(d)["hip_flex_r"], np.radians(25.0))
     lengths = {}
     for hip in (0.0, 25.0):
-        builder = DiagramBuilder()
-        knee = kb.add_knee(builder, s.knee, s.plant_config, num_extra_force_inputs=1)
-        ms, _ = add_rig_muscles(builder, knee, 0.02, knee.spare_force_inputs[0], 0.01,
-                                pose={"hip_flex_r": np.radians(hip)})
-        ctx = builder.Build().CreateDefaultContext()
-        knee.set_jcs(knee.plant.GetMyMutableContextFromRoot(ctx), flexion=np.radians(25.0))
-        L = ms.GetOutputPort("length").Eval(ms.GetMyContextFromRoot(ctx))
+        ms, mc, _ = _rig_muscles(flexion_deg=25.0, pose={"hip_flex_r": np.radians(hip)})
+        L = ms.GetOutputPort("length").Eval(mc)
         lengths[hip] = {n: float(L[ms.index(n)]) for n in ms.muscle_names}
     d_mm = {n: 1e3 * (lengths[25.0][n] - lengths[0.0][n]) for n in lengths[0.0]}
     assert d_mm["recfem_r"] < -5.0, d_mm
@@ -236,30 +239,18 @@ def test_the_jam_resources_passive_strains_reach_the_rig_muscles():
         validate_scenario(load_scenario(SCENARIO, ["passive_flexion.muscle_passive_strain=stiff"]))
     strains = jam_resources_passive_strains()
     assert set(strains) == {"gaslat_r", "gasmed_r", "recfem_r", "soleus_r", "vasint_r", "vaslat_r", "vasmed_r"}
-    s = load_scenario(SCENARIO, ["knee.articular=spherical", "knee.patella=true", "knee.ligaments.set=bundles12",
-                                 "knee.ligaments.wrapping=none", "passive_flexion.muscle_passive_strain=jam_resources"])
-    builder = DiagramBuilder()
-    knee = kb.add_knee(builder, s.knee, s.plant_config, num_extra_force_inputs=1)
-    ms, _ = add_rig_muscles(builder, knee, 0.02, knee.spare_force_inputs[0], 0.01,
-                            passive_strain=s.passive_flexion.muscle_passive_strain)
-    ctx = builder.Build().CreateDefaultContext()
-    knee.set_jcs(knee.plant.GetMyMutableContextFromRoot(ctx), flexion=0.0)
+    ms, mc, s = _rig_muscles(["passive_flexion.muscle_passive_strain=jam_resources"], flexion_deg=0.0,
+                             passive_strain="jam_resources")
+    assert s.passive_flexion.muscle_passive_strain == "jam_resources"
     for p in ms.params:
         assert p.passive_strain_at_one_norm_force == strains.get(p.name, 0.0), p.name
     assert ms._cp is None
-    mc = ms.GetMyContextFromRoot(ctx)
     F, L = ms.GetOutputPort("force").Eval(mc), ms.GetOutputPort("length").Eval(mc)
     ref = [float(rigid_tendon_force(p, 0.02, L[i])) for i, p in enumerate(ms.params)]
     assert np.allclose(F, ref, rtol=1e-9, atol=1e-9)
     # the medial gastrocnemius, stretched over the locked 0° ankle at full extension, pulls less
-    s0 = load_scenario(SCENARIO, ["knee.articular=spherical", "knee.patella=true", "knee.ligaments.set=bundles12",
-                                  "knee.ligaments.wrapping=none"])
-    b0 = DiagramBuilder()
-    k0 = kb.add_knee(b0, s0.knee, s0.plant_config, num_extra_force_inputs=1)
-    ms0, _ = add_rig_muscles(b0, k0, 0.02, k0.spare_force_inputs[0], 0.01)
-    c0 = b0.Build().CreateDefaultContext()
-    k0.set_jcs(k0.plant.GetMyMutableContextFromRoot(c0), flexion=0.0)
-    F0 = ms0.GetOutputPort("force").Eval(ms0.GetMyContextFromRoot(c0))
+    ms0, mc0, _ = _rig_muscles(flexion_deg=0.0)
+    F0 = ms0.GetOutputPort("force").Eval(mc0)
     i = ms.index("gasmed_r")
     assert F[i] < 0.7 * F0[i], (F[i], F0[i])
     j = ms.index("bfsh_r")

@@ -117,12 +117,10 @@ def static_load(sdf: str | Path, load_N: float = 300.0, duration_s: float = 0.4,
                 penetration_mm=q * 1e3, build_s=t_build, sim_s=t_sim, sim_duration_s=duration_s)
 
 
-def pressure_integral_force(sdf: str | Path, q_m: float) -> dict:
-    """Compressive force (N, +: femur pushes tibia down) per compartment from integrating Drake's
-    hydroelastic pressure over the contact surfaces (SceneGraph query, no dynamics) with the tibia
-    translated q_m superiorly from the 0 deg pose. (The plant's contact-results port of a discrete
-    plant reports the SAP *step* impulse / dt instead, which includes dissipation.)"""
-    from pydrake.geometry import HydroelasticContactRepresentation
+def tibia_probe(sdf: str | Path):
+    """(plant, scene graph, tibia body, prismatic joint, diagram context): the knee SDF ``sdf`` (a
+    path or SDF text) with the femur welded to the world and the tibia on a joint along the femur's
+    +y (superior) axis, for geometry-only contact queries at a set translation (m)."""
     from pydrake.math import RigidTransform
     from pydrake.multibody.parsing import Parser
     from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
@@ -141,7 +139,16 @@ def pressure_integral_force(sdf: str | Path, q_m: float) -> dict:
     j = plant.AddJoint(PrismaticJoint("y", femur.body_frame(), tibia.body_frame(), [0, 1, 0]))
     plant.Finalize()
     diagram = builder.Build()
-    ctx = diagram.CreateDefaultContext()
+    return plant, sg, tibia, j, diagram.CreateDefaultContext()
+
+
+def pressure_integral_force(sdf: str | Path, q_m: float) -> dict:
+    """Compressive force (N, +: femur pushes tibia down) per compartment from integrating Drake's
+    hydroelastic pressure over the contact surfaces (SceneGraph query, no dynamics) with the tibia
+    translated q_m superiorly from the 0 deg pose. (The plant's contact-results port of a discrete
+    plant reports the SAP *step* impulse / dt instead, which includes dissipation.)"""
+    from pydrake.geometry import HydroelasticContactRepresentation
+    plant, sg, tibia, j, ctx = tibia_probe(sdf)
     j.set_translation(plant.GetMyMutableContextFromRoot(ctx), q_m)
     qo = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(ctx))
     insp = sg.model_inspector()
