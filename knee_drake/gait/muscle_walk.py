@@ -208,8 +208,9 @@ def settle_knee(scenario, gain_scale, paths, q, forces_N, activation) -> tuple[n
     out[iflex] = flex0
     foot = [plant.GetBodyByName(n, fb.model).index() for n in ("calcn_r", "toes_r")]
     f_foot = 0.0
-    for k in range(plant.get_contact_results_output_port().Eval(pc).num_point_pair_contacts()):
-        info = plant.get_contact_results_output_port().Eval(pc).point_pair_contact_info(k)
+    contacts = plant.get_contact_results_output_port().Eval(pc)
+    for k in range(contacts.num_point_pair_contacts()):
+        info = contacts.point_pair_contact_info(k)
         if info.bodyA_index() in foot or info.bodyB_index() in foot:
             f_foot += float(np.linalg.norm(info.contact_force()))
     dq = qs[kq] - q0[kq]

@@ -72,9 +72,7 @@ class PatellaLineStiffness:
 
     def _poses(self, plant, plant_context):
         ms = self.ms
-        X34 = np.array([plant.get_body(BodyIndex(bi)).EvalPoseInWorld(plant_context).GetAsMatrix34()
-                        for bi in ms.slot_bodies])
-        return X34, ms.slot_bodies.index(int(ms._frames[self.patella_path_body][0]))
+        return ms.slot_poses(plant, plant_context), ms.slot_bodies.index(int(ms._frames[self.patella_path_body][0]))
 
     def pieces(self, plant, plant_context, X34=None):
         """Per row (muscle index, P world m, A world m, plant body index carrying A): the straight

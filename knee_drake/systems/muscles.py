@@ -210,10 +210,13 @@ class MuscleSystem(LeafSystem):
         the compiled kernel places them. Needs ``compiled=True``. For drawing (the muscle replay)."""
         if self._cp is None:
             raise KneeDrakeError("MuscleSystem.polylines: needs the compiled paths (compiled=True)")
-        X34 = self._X34
-        for s, bi in enumerate(self._slot_bodies):
-            X34[s] = plant.get_body(BodyIndex(bi)).EvalPoseInWorld(plant_context).GetAsMatrix34()
-        return self.polylines_at(X34)
+        return self.polylines_at(self.slot_poses(plant, plant_context))
+
+    def slot_poses(self, plant, plant_context) -> np.ndarray:
+        """The world poses (n_slots, 3, 4; m) of the plant bodies in ``slot_bodies`` at the plant's
+        state, in that order (a fresh array)."""
+        return np.array([plant.get_body(BodyIndex(bi)).EvalPoseInWorld(plant_context).GetAsMatrix34()
+                         for bi in self._slot_bodies])
 
     def polylines_at(self, X34) -> list[np.ndarray]:
         """:meth:`polylines` for the plant bodies' poses ``X34`` (n_slots, 3, 4; world, m), one row
