@@ -113,6 +113,44 @@ def test_meniscal_bundles_use_the_shared_law():
         assert F == pytest.approx(k * (0.2 - 0.03), rel=1e-9)
 
 
+def test_attachment_restraint_pulls_a_posteriorly_moved_meniscus_forward():
+    """The attachments' static restraint (docs/menisci.md "The no_acl walk's missing restraint"):
+    at the settled pose nearly slack; both menisci shifted posteriorly on the tibia get an anterior
+    pull from their tibial fibres, growing with the shift; the same sum as a direct evaluation with
+    Drake's RollPitchYaw; the rotation matrix is Drake's."""
+    from pydrake.math import RollPitchYaw
+
+    from knee_drake.model.ligaments import blankevoort_force
+    from knee_drake.model.menisci import _rpy_matrix, attachment_restraint
+
+    rpy = np.array([0.3, -0.2, 0.7])
+    assert np.allclose(_rpy_matrix(rpy), RollPitchYaw(rpy).ToRotationMatrix().matrix(), atol=1e-14)
+    data = load_menisci(REPO / "sdf" / "lenhart2015")
+    for articular in ("mesh", "cartilage"):
+        at_rest = attachment_restraint(data, articular, np.zeros(3))
+        assert at_rest["largest_fibre_N"] < 10.0
+        previous = {s: 0.0 for s in MENISCI}
+        for mm in (2.0, 5.0, 10.0):
+            out = attachment_restraint(data, articular, [-1e-3 * mm, 0.0, 0.0])
+            for side in MENISCI:
+                fx = out["force_N"][side][0]
+                assert fx > previous[side]
+                previous[side] = fx
+    # independent evaluation at 5 mm posterior, medial meniscus, mesh knee
+    pose = data.settled_pose("mesh")["medial"]
+    R = RollPitchYaw(pose["rpy_rad"]).ToRotationMatrix().matrix()
+    t = np.asarray(pose["translation_m"]) + np.array([-5e-3, 0.0, 0.0])
+    f = np.zeros(3)
+    for b in data.bundles:
+        if b.body_a == "tibia" and b.body_b == "meniscus_medial":
+            pb = R @ b.p_b_m + t
+            L = np.linalg.norm(pb - b.p_a_m)
+            f += blankevoort_force(L, b.slack_length_m, b.k1, b.k2, b.eps1) * (b.p_a_m - pb) / L
+    assert np.allclose(attachment_restraint(data, "mesh", [-5e-3, 0, 0])["force_N"]["medial"], f, atol=1e-9)
+    with pytest.raises(KneeDrakeError, match="no settled pose"):
+        attachment_restraint(data, "spherical", np.zeros(3))
+
+
 def test_meshes_sit_on_the_tibial_plateau_between_femur_and_tibia():
     """At the zero pose each meniscus lies in its compartment: above the tibial cartilage (its
     inferior surface within ~1 mm of it) and below the femoral condyle's lowest points."""

@@ -132,3 +132,47 @@ def load_menisci(anatomy_folder) -> MenisciData:
         settled = _read_yaml(folder / SETTLED_FILE).get("settled", {}) or {}
     return MenisciData(folder=folder, menisci=menisci, bundles=bundles,
                        materials=manifest["contact"]["materials"], settled=settled)
+
+
+def attachment_restraint(data: MenisciData, articular: str, displacement_m) -> dict:
+    """The restraint of the meniscal attachments alone: both menisci moved rigidly by
+    ``displacement_m`` (m, (3,), tibia frame; -x = posterior) from their settled pose on the tibia
+    of knee variant ``articular``. Returns {"force_N": {side: (3,) net force of its tibial
+    attachments (coronary and horn fibres) on that meniscus, N, tibia frame}, "largest_fibre_N"}.
+    The transverse ligament joins the two menisci and is unchanged by a common shift, so it is left
+    out. Why: the force a meniscus can pass to the tibia as an anterior restraint when the femur
+    drives it posteriorly (docs/menisci.md "The no_acl walk's missing restraint")."""
+    from knee_drake.model.ligaments import blankevoort_force
+
+    pose = data.settled_pose(articular)
+    if pose is None:
+        raise KneeDrakeError(f"knee.menisci: no settled pose for knee.articular: {articular!r} in {data.folder}")
+    d = np.asarray(displacement_m, float)
+
+    def point(body, p):
+        if body == "tibia":
+            return np.asarray(p, float)
+        side = body.removeprefix("meniscus_")
+        rpy = np.asarray(pose[side]["rpy_rad"], float)
+        return _rpy_matrix(rpy) @ p + np.asarray(pose[side]["translation_m"], float) + d
+
+    force = {side: np.zeros(3) for side in MENISCI}
+    largest = 0.0
+    for b in data.bundles:
+        if b.body_a != "tibia" or not b.body_b.startswith("meniscus_"):
+            continue  # the transverse ligament (meniscus to meniscus)
+        pa, pb = point(b.body_a, b.p_a_m), point(b.body_b, b.p_b_m)
+        length = float(np.linalg.norm(pb - pa))
+        tension = float(blankevoort_force(length, b.slack_length_m, b.k1, b.k2, b.eps1))
+        force[b.body_b.removeprefix("meniscus_")] += tension * (pa - pb) / length
+        largest = max(largest, tension)
+    return {"force_N": force, "largest_fibre_N": largest}
+
+
+def _rpy_matrix(rpy) -> np.ndarray:
+    """Rotation matrix of roll-pitch-yaw angles (rad; Drake's RollPitchYaw: R = Rz(y) Ry(p) Rx(r))."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
