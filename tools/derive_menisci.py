@@ -406,10 +406,15 @@ def build(data: Path, out: Path) -> dict:
 
 
 def main():
+    global COLLISION_FACES
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=DEFAULT_DATA)
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    ap.add_argument("--collision-faces", type=int, default=COLLISION_FACES,
+                    help="faces of the decimated surface before TetGen (a cost study's variant goes to "
+                         "another --out; the shipped meshes use the default)")
     a = ap.parse_args()
+    COLLISION_FACES = a.collision_faces
     m = build(a.data, a.out)
     for side in SIDES:
         c = m["menisci"][side]["collision"]
