@@ -46,8 +46,12 @@ gait:
   # gait_acl's CoP heel-off rule is missing here although this file says it uses gait_acl's floor
   # corrections (found by branch cycle, docs/gait.md "Round 4"). Measured with it (branch walk):
   # cycle 1.43 -> 1.41 s, but the knee reserve share rises to 8.2 % intact and 38 % no_aacl (from
-  # 0.56 / 0.50 %) and the second TF peak 5.18 -> 5.78 BW, for a cause not yet found; not adopted
-  # until that is understood (docs/muscle_walk_speed.md "Session 5: adopted").
+  # 0.56 / 0.50 %) and the second TF peak 5.18 -> 5.78 BW; not adopted. Cause (session 6, branch
+  # gaitcop, docs/gait.md "Round 5"): one or two 10 ms samples at 1.74-1.75 s, where the patella leaves
+  # the groove in mid-swing (PF contact 0 N) after the knee requirement rings; the corrected
+  # reference changes the swing while the knee keeps subject01's recorded moment. No code error.
+  # Pelvis residual work (summary muscle_walk.pelvis_residual_work): the six marker components'
+  # |power| over the cycle against the joints' |power|, the right leg's muscle moments included.
   conditions: [intact, no_aacl, no_acl, acl_graft]
   # The ACL graft of sweeps/acl_graft.yaml (both ACL bundles edited as the graft) at its centre
   # tunnel (0 mm offset) and its tighter graft length (slack length x 0.95): no new numbers.

@@ -137,6 +137,19 @@ def test_muscle_driven_walk_reduced_duration():
     assert set(mw["bands"]) == {"tf_first_peak_BW", "tf_second_peak_BW", "tf_swing_max_BW", "knee_reserve_share",
                                 "pelvis_residual_work_ratio"}
     assert any("tf_swing_max_BW" in line for line in s["summary_lines"])
+    # The pelvis residual's six components add up to the marker's net power, and the joint power
+    # counts the muscles' moments at the right hip/ankle/subtalar/mtp (their servos keep only the
+    # residual): the joint work is larger than the servos' alone.
+    comps = np.column_stack([T[f"intact_pelvis_marker_power_{c}_W"] for c in
+                             ("force_x", "force_y", "force_z", "torque_x", "torque_y", "torque_z")])
+    net = T["intact_pelvis_marker_power_W"]
+    assert np.allclose(comps.sum(axis=1), net, rtol=1e-6, atol=1e-6 * np.max(np.abs(net)))
+    rw = mw["pelvis_residual_work"]["run"]
+    assert rw["residual_work_J"] >= rw["net_marker_work_J"] - 1e-12
+    assert rw["ratio"] == pytest.approx(rw["residual_work_J"] / rw["joint_work_J"])
+    assert run_["pelvis_marker"]["joint_work_J"] == pytest.approx(rw["joint_work_J"], rel=1e-3)
+    muscle_hip = T["intact_hip_flexion_r_muscle_moment_N_m"]
+    assert np.max(np.abs(muscle_hip)) > 1.0  # the muscles make (most of) the hip moment
     # The patella starts at its static equilibrium (gait.muscle_walk.settle_patella), not snapping
     # into the groove: over the first 10 ms its angular speed relative to the femur stays below
     # 50 rad/s (the old start, rolled only until the tendon was taut at 70.7 deg of patellar flexion
@@ -259,3 +272,30 @@ def test_walk_logs_at_the_scenario_sample_period_with_plots():
     assert np.allclose(np.diff(T["time_s"]), 0.005)
     assert len(T["intact_knee_ext_adduction_moment_N_m"]) == n
     assert r.figures, "no figures drawn"
+
+
+def test_residual_work_components_and_cycle_window():
+    """The pelvis residual work (gait.muscle_walk.residual_work): each of the six marker components
+    integrated as |power| (a forward push and a lateral pull do not cancel, unlike |net power|), the
+    joints' |power| as logged, over the run and over the first-to-second right heel strike."""
+    from knee_drake.gait.muscle_walk import residual_work
+    from knee_drake.gait.tracking import MARKER_COMPONENTS
+
+    t = np.linspace(0.0, 2.0, 2001)
+    T = {"time_s": t, "trial_time_s": t + 0.4, "joint_power_W": np.full_like(t, 100.0)}
+    for c in MARKER_COMPONENTS:
+        T[f"pelvis_marker_power_{c}_W"] = np.zeros_like(t)
+    T["pelvis_marker_power_force_x_W"] = np.full_like(t, 6.0)
+    T["pelvis_marker_power_force_y_W"] = np.full_like(t, -4.0)
+    T["pelvis_marker_power_W"] = sum(T[f"pelvis_marker_power_{c}_W"] for c in MARKER_COMPONENTS)
+    rw = residual_work(T, [0.9, 2.1])
+    run = rw["run"]
+    assert run["joint_work_J"] == pytest.approx(200.0)
+    assert run["residual_work_J"] == pytest.approx(20.0)  # 6 + 4 W over 2 s
+    assert run["net_marker_work_J"] == pytest.approx(4.0)  # 2 W net
+    assert run["ratio"] == pytest.approx(0.10) and run["net_ratio"] == pytest.approx(0.02)
+    cyc = rw["cycle"]
+    assert cyc["window_trial_s"] == pytest.approx([0.9, 2.1])
+    assert cyc["residual_components_J"]["force_y"] == pytest.approx(4.8)
+    assert cyc["ratio"] == pytest.approx(0.10)
+    assert residual_work(T, [0.9])["cycle"] is None

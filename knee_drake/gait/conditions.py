@@ -355,7 +355,7 @@ def run_conditions(scenario, progress=None):
                                                 + leg)
                                 or k in ("patellar_tendon_N", "contact_patellofemoral_N", "patellar_tendon_axial_cos",
                                          "knee_angle_r_torque_N_m", "knee_angle_r_deg", "knee_angle_r_ref_deg",
-                                         "patellar_flexion_deg", "patella_angular_speed_rad_s"))
+                                         "patellar_flexion_deg", "patella_angular_speed_rad_s", "joint_power_W"))
         for c, T in tables.items():
             for col in keep:
                 if col in T and len(T[col]) == n_:

@@ -39,8 +39,8 @@ def servo_stage_scenario(scenario):
 
 def tracking_stage_knee_moment(scenario, t_sim) -> np.ndarray:
     """The revolute knee's servo torque (N·m, flexion sense = −knee_angle_r, + flexes) in the
-    tracking stage of :func:`servo_stage_scenario`, at simulation times ``t_sim`` (s from
-    gait.start_s; linear between its output samples)."""
+    tracking stage of :func:`servo_stage_scenario`, low-passed at 6 Hz (zero phase), at simulation
+    times ``t_sim`` (s from gait.start_s; linear between its output samples)."""
     from knee_drake.gait.tracking import run_tracking
 
     sc = servo_stage_scenario(scenario)
@@ -48,7 +48,17 @@ def tracking_stage_knee_moment(scenario, t_sim) -> np.ndarray:
     hit = _CACHE.get(key)
     if hit is None:
         T = run_tracking(sc).timeseries
-        hit = (np.asarray(T["time_s"], float), -np.asarray(T["knee_angle_r_torque_N_m"], float))
+        t = np.asarray(T["time_s"], float)
+        tau = -np.asarray(T["knee_angle_r_torque_N_m"], float)
+        # The stiff servo's torque carries the stance foot's contact chatter (+-50-70 N·m within
+        # 20-40 ms in terminal stance, measured), which muscles behind a 10-30 ms activation lag
+        # cannot follow: low-passed zero-phase like the model requirement's reference (6 Hz,
+        # OpenSim's inverse-dynamics filter for subject01).
+        from knee_drake.gait.muscle_walk import REFERENCE_ACCELERATION_CUTOFF_HZ
+        from scipy.signal import butter, filtfilt
+
+        b, a = butter(3, REFERENCE_ACCELERATION_CUTOFF_HZ * 2.0 * (t[1] - t[0]))
+        hit = (t, filtfilt(b, a, tau, padtype="odd", padlen=min(50, len(t) - 1)))
         _CACHE.clear()
         _CACHE[key] = hit
     return np.interp(np.asarray(t_sim, float), *hit)

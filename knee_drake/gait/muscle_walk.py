@@ -30,6 +30,7 @@ from knee_drake.model.patellofemoral import patella_coordinates, place_patella_f
 from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.gait.detailed_knee import DetailedKnee, add_detailed_body, knee_results, log_menisci
 from knee_drake.gait.knee_feedforward import tracking_stage_knee_moment
+from knee_drake.gait.tracking import MARKER_COMPONENTS
 from knee_drake.model.kinematics import IDX_ADDUCTION, IDX_FLEXION, IDX_INTERNAL
 from knee_drake.model.lenhart_leg import LenhartLeg
 from knee_drake.model.muscle_mapping import mapped_leg_data
@@ -343,6 +344,15 @@ class MuscleKnee(DetailedKnee):
         tk = C[:, 2 * m + k] + C[:, m + k]  # muscles' knee moment + knee reserve
         table["knee_angle_r_torque_N_m"] = -tk  # OpenSim sign
         joint_power = joint_power + np.abs(tk * X[:, nq_all + fb.index["knee_angle_r"][1]])
+        # The right hip, ankle, subtalar and mtp: their servos keep only the residual, the muscles
+        # make the rest of the joint moment, so the joint's power is (servo + muscles) x speed.
+        for j, (_, iv, ia) in enumerate(ctrl.coords):
+            if ia is None:
+                continue
+            u = table[f"{fb.actuated[ia]}_torque_N_m"]
+            qd = X[:, nq_all + iv]
+            joint_power = joint_power - np.abs(u * qd) + np.abs((u + C[:, 2 * m + j]) * qd)
+        table["joint_power_W"] = joint_power
         F = self.logs["muscle_force"].FindLog(context).data().T
         A = self.logs["activation"].FindLog(context).data().T
         for j, name in enumerate(self.muscles.muscle_names):
@@ -405,6 +415,35 @@ def _in_windows(pct, windows):
     return np.any([(pct >= a) & (pct <= b) for a, b in windows], axis=0)
 
 
+def residual_work(T, heel_strikes_s) -> dict | None:
+    """The pelvis residual work against the joint work (J): the pelvis marker's six components
+    (world force x/y/z, torque x/y/z: ``pelvis_marker_power_*_W``) each integrated as |power| (like
+    OpenSim's six residual actuators), and the joints' sum of |moment x speed| (``joint_power_W``:
+    servos + muscles + the knee's reserve), over the whole run and over the simulated cycle (first to
+    second right heel strike, trial time, s). ``net`` is the |net marker power| integral of the run
+    summary's ``pelvis_marker.work_ratio``. Per component and per phase of the cycle: where it is."""
+    cols = [f"pelvis_marker_power_{c}_W" for c in MARKER_COMPONENTS]
+    if "joint_power_W" not in T or not all(c in T for c in cols):
+        return None
+    t, tt = T["time_s"], T["trial_time_s"]
+
+    def part(w):
+        if np.count_nonzero(w) < 2:
+            return None
+        comp = {c: float(np.trapezoid(np.abs(T[k][w]), t[w])) for c, k in zip(MARKER_COMPONENTS, cols)}
+        joints = float(np.trapezoid(T["joint_power_W"][w], t[w]))
+        res = sum(comp.values())
+        net = float(np.trapezoid(np.abs(T["pelvis_marker_power_W"][w]), t[w]))
+        return {"window_trial_s": [float(tt[w][0]), float(tt[w][-1])], "joint_work_J": joints,
+                "residual_work_J": res, "residual_components_J": comp, "net_marker_work_J": net,
+                "ratio": res / joints if joints > 0 else None, "net_ratio": net / joints if joints > 0 else None}
+
+    out = {"run": part(np.ones_like(t, bool)), "cycle": None}
+    if len(heel_strikes_s) >= 2:
+        out["cycle"] = part((tt >= heel_strikes_s[0]) & (tt <= heel_strikes_s[1]))
+    return out
+
+
 def muscle_walk_summary(T, run_summary, bw_N: float) -> dict:
     """The muscle-driven walk's outputs from one condition's time series ``T`` (with ``cycle_percent``
     and the simulated right heel strike / toe-off in ``run_summary``; None where the run is shorter
@@ -456,7 +495,11 @@ def muscle_walk_summary(T, run_summary, bw_N: float) -> dict:
             res = float(np.max(np.abs(T[f"{c}_torque_N_m"])))
             servo[c] = {"servo_residual_max_N_m": res, "required_peak_N_m": req, "share": res / req if req > 0 else None}
     out["servo_residuals"] = servo
-    ratio = run_summary.get("pelvis_marker", {}).get("work_ratio")
+    out["pelvis_residual_work"] = rw = residual_work(T, hs)
+    # The band: the six components' |power| over the simulated cycle (the run's when it has none),
+    # against the joints' |power| (the issue's "pelvis residual work <= 10 % of joint work").
+    part = (rw["cycle"] or rw["run"]) if rw else None
+    ratio = part["ratio"] if part else run_summary.get("pelvis_marker", {}).get("work_ratio")
     out["bands"] = {"tf_first_peak_BW": _band(first, BANDS["tf_first_peak_BW"]),
                     "tf_second_peak_BW": _band(second, BANDS["tf_second_peak_BW"]),
                     "tf_swing_max_BW": _band(swing, BANDS["tf_swing_max_BW"]),

@@ -99,6 +99,29 @@ class RevoluteKnee:
         return "revolute"
 
 
+#: The pelvis marker's six residual components (world axes): forces, then torques.
+MARKER_COMPONENTS = ("force_x", "force_y", "force_z", "torque_x", "torque_y", "torque_z")
+
+
+def marker_component_powers(plant, pelvis, X, M) -> np.ndarray:
+    """(n, 6) power (W) of each of the pelvis marker's six components (``MARKER_COMPONENTS``) at the
+    logged states ``X`` (n, nq + nv) and marker wrenches ``M`` (n, 7): F_i v_com,i and tau_i omega_i
+    in world axes (their sum is the logged net power ``M[:, 6]``). Like OpenSim's six residual
+    actuators, each has its own power, so its |power| integral is the residual's work."""
+    pc = plant.CreateDefaultContext()
+    com = np.asarray(pelvis.default_com(), float)
+    P = np.empty((len(X), 6))
+    for i, x in enumerate(X):
+        plant.SetPositionsAndVelocities(pc, x)
+        V = pelvis.EvalSpatialVelocityInWorld(pc)
+        R = pelvis.EvalPoseInWorld(pc).rotation()
+        w = V.rotational()
+        v_com = V.translational() + np.cross(w, R.multiply(com))
+        P[i, :3] = M[i, :3] * v_com
+        P[i, 3:] = M[i, 3:6] * w
+    return P
+
+
 def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None, instrument=None,
                  knee=None) -> ExperimentResult:
     """The tracking stage (see the module docstring). ``feedforward`` = (times (n,), torques (n,
@@ -196,6 +219,10 @@ def run_tracking(scenario, progress=None, feedforward=None, gain_scale=None, ins
     for k, c in enumerate("xyz"):
         table[f"pelvis_marker_force_{c}_N"] = M[:, k]
     table["pelvis_marker_power_W"] = M[:, 6]
+    for k, c in enumerate("xyz"):
+        table[f"pelvis_marker_torque_{c}_N_m"] = M[:, 3 + k]
+    for k, col in enumerate(marker_component_powers(plant, pelvis, X, M).T):
+        table[f"pelvis_marker_power_{MARKER_COMPONENTS[k]}_W"] = col
     for k, c in enumerate("xyz"):
         table[f"grf_right_{c}_N"] = Fg[:, k]
         table[f"grf_left_{c}_N"] = Fg[:, 3 + k]
