@@ -18,12 +18,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
+# This checkout's package first (run as a script, sys.path[0] is benchmarks/, and an editable
+# knee_drake of another checkout would otherwise be imported), as tools/update_references.py.
+sys.path.insert(0, str(REPO))
 THR_N = 20.0
 STANCE_ONLY = False  # --stance-only (a probe, see run)
 FAILURE: list = []  # the message of a walk that stopped early (its events up to then are kept)
