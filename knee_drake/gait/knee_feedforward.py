@@ -20,6 +20,9 @@ import dataclasses
 
 import numpy as np
 
+#: Low-pass cutoff (Hz) of OpenSim's inverse dynamics for subject01 (its ID setup's 6 Hz), used for
+#: the stage torque here and for the model requirement's reference (muscle_walk).
+ID_CUTOFF_HZ = 6.0
 #: Tracking-stage knee torques by scenario (the conditions of one run share the reference).
 _CACHE: dict = {}
 
@@ -54,10 +57,9 @@ def tracking_stage_knee_moment(scenario, t_sim) -> np.ndarray:
         # 20-40 ms in terminal stance, measured), which muscles behind a 10-30 ms activation lag
         # cannot follow: low-passed zero-phase like the model requirement's reference (6 Hz,
         # OpenSim's inverse-dynamics filter for subject01).
-        from knee_drake.gait.muscle_walk import REFERENCE_ACCELERATION_CUTOFF_HZ
         from scipy.signal import butter, filtfilt
 
-        b, a = butter(3, REFERENCE_ACCELERATION_CUTOFF_HZ * 2.0 * (t[1] - t[0]))
+        b, a = butter(3, ID_CUTOFF_HZ * 2.0 * (t[1] - t[0]))
         hit = (t, filtfilt(b, a, tau, padtype="odd", padlen=min(50, len(t) - 1)))
         _CACHE.clear()
         _CACHE[key] = hit

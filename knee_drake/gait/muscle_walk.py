@@ -29,7 +29,7 @@ from knee_drake.build.knee import pt_slack_scale
 from knee_drake.model.patellofemoral import patella_coordinates, place_patella_for_knee
 from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.gait.detailed_knee import DetailedKnee, add_detailed_body, knee_results, log_menisci
-from knee_drake.gait.knee_feedforward import tracking_stage_knee_moment
+from knee_drake.gait.knee_feedforward import ID_CUTOFF_HZ, tracking_stage_knee_moment
 from knee_drake.gait.tracking import MARKER_COMPONENTS
 from knee_drake.model.kinematics import IDX_ADDUCTION, IDX_FLEXION, IDX_INTERNAL
 from knee_drake.model.lenhart_leg import LenhartLeg
@@ -88,7 +88,7 @@ def recorded_knee_moment(cfg, t_sim, fb) -> np.ndarray:
 #: 6 Hz. Unfiltered, the reference's second derivative (pelvis height from the lowest foot
 #: sphere, the stance-foot odometry) reaches 17 m/s^2 and 42 rad/s^2 (pelvis) and swung the
 #: knee requirement by +-60 N·m within 30 ms in swing (measured).
-REFERENCE_ACCELERATION_CUTOFF_HZ = 6.0
+REFERENCE_ACCELERATION_CUTOFF_HZ = ID_CUTOFF_HZ
 
 
 def reference_accelerations(fb, t_sim, q_grid, names) -> tuple[np.ndarray, np.ndarray]:
