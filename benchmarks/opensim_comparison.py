@@ -2,6 +2,9 @@
 written by ``knee-drake export-osim``).
 
     python benchmarks/opensim_comparison.py [--osim-python /work/osim_venv/bin/python] [--scenario passive_flexion] [--levers]
+        [--set KEY=VALUE ...] [--osim-accuracies 1e-3,1e-5]
+    python benchmarks/opensim_comparison.py --ratio-rounds 3 [--ratio-steps 0.002,0.0025,0.003] [--osim-accuracies ...]
+    python benchmarks/opensim_comparison.py --overhead      # what the Drake timer holds besides the steps
 
 OpenSim lives in its own environment (``pip install opensim`` into a separate venv keeps the Drake
 environment clean; the ``knee-drake[opensim]`` extra installs it into the same one). This script runs
@@ -19,8 +22,13 @@ locked for the settle time in OpenSim, i.e. OpenSim's own 0° equilibrium). Comp
 time of the fall in both programs (Drake: the experiment's fall phase, best of 3; OpenSim:
 Manager.integrate), and the maximum differences of flexion vs time (whole run and first fall), and of
 internal rotation, adduction and reference-point translation (from the release pose) vs flexion over
-the first fall 0→peak. ``--levers`` adds the cause study (:data:`LEVERS`). Writes
-``benchmarks/opensim_comparison.md`` and ``.json``.
+the first fall 0→peak. ``--levers`` adds the cause study (:data:`LEVERS`); ``--osim-accuracies`` further OpenSim runs of the
+same fall at other accuracies (SimTK's default 1e-3 is what ``Manager`` uses unless set, 1e-5 is
+``ForwardTool``'s default). Writes ``benchmarks/opensim_comparison.md`` and ``.json``.
+``--ratio-rounds N`` (:func:`interleaved_ratio`): only the ratio, Drake at each ``--ratio-steps`` and
+OpenSim at each accuracy interleaved round by round (``OUT/opensim_ratio.json``). ``--overhead``
+(:func:`timer_overhead`): the Simulator's construction, ``Initialize``, the first steps and the
+chunking inside the Drake timer.
 """
 
 from __future__ import annotations
@@ -259,6 +267,120 @@ def drake_run(scenario_path: Path, overrides=(), repeats: int = 3, coordinate_da
             "time_step_s": scenario.plant_config.time_step}
 
 
+def interleaved_ratio(path: Path, osim_python: str, out: Path, integrator: str, steps_s, accuracies,
+                      rounds: int = 3, overrides=()) -> dict:
+    """The ratio measured interleaved in one run: per round, Drake's fall (one run of the experiment,
+    the comparison's timer) at each time step of ``steps_s``, then OpenSim's fall at each accuracy of
+    ``accuracies`` from the scenario's own release state. CPU s of every run, their minima and
+    medians, and OpenSim / Drake of the minima per (step, accuracy); each Drake step's agreement with
+    OpenSim at the first accuracy (from its own release state)."""
+    from knee_drake.app.opensim_export import DEFAULT_REFERENCE_FORCE_N, export_osim
+    from knee_drake.app.scenarios import load_scenario
+
+    scenario = load_scenario(path, overrides)
+    osim_file = out / "opensim_comparison_knee.osim"
+    export_osim(scenario, osim_file, source=str(path), reference_force_N=DEFAULT_REFERENCE_FORCE_N)
+    drake = {dt: [] for dt in steps_s}
+    osim = {acc: [] for acc in accuracies}
+    runs = {}
+    for rnd in range(rounds):
+        for dt in steps_s:
+            d = drake_run(path, list(overrides) + [f"plant_config.time_step={dt}"], repeats=1)
+            drake[dt].append(d["fall_cpu_s"])
+            runs.setdefault(dt, d)
+            print(f"[ratio] round {rnd} Drake {1e3 * dt:g} ms: {d['fall_cpu_s']:.3f} s CPU", file=sys.stderr, flush=True)
+        base = runs[steps_s[0]]
+        for acc in accuracies:
+            o, _ = run_osim(osim_job(scenario, base, osim_file, integrator, acc, "state"), osim_python, out)
+            osim[acc].append(o["cpu_s"])
+            print(f"[ratio] round {rnd} OpenSim {acc:g}: {o['cpu_s']:.3f} s CPU", file=sys.stderr, flush=True)
+    agreement_by_step = {}
+    for dt in steps_s:  # each step's agreement, OpenSim from that step's own release state
+        o, _ = run_osim(osim_job(scenario, runs[dt], osim_file, integrator, accuracies[0], "state"), osim_python, out)
+        agreement_by_step[dt] = agreement(runs[dt]["table"], osim_table(o, scenario.passive_flexion.settle_time_s,
+                                                                        runs[dt]["reference_point_m"]))
+    stat = lambda v: {"min": float(np.min(v)), "median": float(np.median(v)), "all": [float(x) for x in v]}  # noqa: E731
+    return {"rounds": rounds, "load_average_1min": os.getloadavg()[0], "integrator": integrator,
+            "drake_fall_cpu_s": {f"{dt:g}": stat(v) for dt, v in drake.items()},
+            "opensim_fall_cpu_s": {f"{a:g}": stat(v) for a, v in osim.items()},
+            "cpu_ratio_of_minima": {f"{dt:g}": {f"{a:g}": float(np.min(osim[a]) / np.min(drake[dt])) for a in accuracies}
+                                    for dt in steps_s},
+            "cpu_ratio_of_medians": {f"{dt:g}": {f"{a:g}": float(np.median(osim[a]) / np.median(drake[dt]))
+                                                 for a in accuracies} for dt in steps_s},
+            "agreement_by_step": {f"{dt:g}": m for dt, m in agreement_by_step.items()}}
+
+
+def timer_overhead(scenario_path: Path, overrides=(), repeats: int = 3) -> dict:
+    """What the comparison's Drake timer holds besides the fall's steps (#18 item 2), CPU s, minima
+    of ``repeats``: the fall's ``simulate()`` as the comparison times it, split into the Simulator's
+    construction + ``ApplySimulatorConfig``, ``Initialize`` and the ``AdvanceTo`` chunks; the same
+    fall as one ``AdvanceTo``; and the first 10 steps' CPU against the mean step (first-step
+    allocations). Every run starts from one copy of the release state (phase 1 run once)."""
+    import warnings
+
+    warnings.filterwarnings("ignore")
+    import knee_drake.build.simulation as simulation
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+    from knee_drake.app.scenarios import load_scenario
+    from knee_drake.experiments.passive_flexion import schedule_for
+
+    scenario = load_scenario(scenario_path, overrides)
+    scenario.output.plots = False
+    cfg = scenario.passive_flexion
+    schedule, _ = schedule_for(cfg)
+    sim = simulation.build_knee_sim(scenario, schedule=schedule)
+    context = sim.diagram.CreateDefaultContext()
+    sim.knee.set_jcs(sim.knee.plant.GetMyMutableContextFromRoot(context))
+    simulation.simulate(sim, context, cfg.settle_time_s, scenario.simulator_config)
+    release = context.Clone()
+    dt = scenario.plant_config.time_step
+    n_steps = int(round(cfg.duration_s / dt))
+    cpu = time.process_time
+    best = {}
+
+    def keep(key, value):
+        best[key] = min(best.get(key, float("inf")), value)
+
+    for _ in range(repeats):
+        ctx = release.Clone()
+        c = cpu()
+        simulation.simulate(sim, ctx, cfg.duration_s, scenario.simulator_config)
+        keep("simulate_s", cpu() - c)
+        # The same pieces by hand (no health monitor: the bare stepping of the same diagram).
+        ctx = release.Clone()
+        t0 = ctx.get_time()
+        c = cpu()
+        simulator = Simulator(sim.diagram, ctx)
+        ApplySimulatorConfig(scenario.simulator_config, simulator)
+        ctx.SetTime(t0)
+        keep("construct_s", cpu() - c)
+        c = cpu()
+        simulator.Initialize()
+        keep("initialize_s", cpu() - c)
+        c = cpu()
+        simulator.AdvanceTo(t0 + 10 * dt)
+        first10 = cpu() - c
+        keep("first_10_steps_s", first10)
+        n_chunks = max(1, int(np.ceil(cfg.duration_s / 0.05)))
+        c = cpu()
+        for k in range(1, n_chunks + 1):
+            simulator.AdvanceTo(max(t0 + 10 * dt, t0 + cfg.duration_s * k / n_chunks))
+        keep("chunks_rest_s", cpu() - c)
+        ctx = release.Clone()
+        simulator = Simulator(sim.diagram, ctx)
+        ApplySimulatorConfig(scenario.simulator_config, simulator)
+        ctx.SetTime(t0)
+        simulator.Initialize()
+        c = cpu()
+        simulator.AdvanceTo(t0 + cfg.duration_s)
+        keep("one_advance_s", cpu() - c)
+    best["steps"] = n_steps
+    best["mean_step_us"] = 1e6 * best["one_advance_s"] / n_steps
+    best["first_10_steps_us_each"] = 1e6 * best["first_10_steps_s"] / 10
+    best["time_step_s"] = dt
+    return best
+
+
 def _osim_coordinates(knee, plant_context) -> np.ndarray:
     """OpenSim's six knee coordinates (flexion, adduction, internal rad; tibia origin in the femur
     frame, m) of a Drake plant context."""
@@ -438,7 +560,8 @@ def plateau_use(scenario, dt: dict) -> dict:
 
 def run_pair(path: Path, osim_python: str, out: Path, integrator: str, accuracy: float, release: str = "state",
              overrides=(), osim_edit=(), reference_force_N: float | None = None, origin: str = "release",
-             repeats: int = 3, drake_damping: str = "angular_velocity", lever: bool = False) -> dict:
+             repeats: int = 3, drake_damping: str = "angular_velocity", lever: bool = False,
+             extra_accuracies=()) -> dict:
     """One Drake run and one OpenSim run of the same fall; the OpenSim result, both tables, the
     agreement and the Drake run. The model is exported to ``out/opensim_comparison_knee.osim``, or
     for a ``lever`` run (cause study) to a scratch file removed afterwards."""
@@ -463,11 +586,18 @@ def run_pair(path: Path, osim_python: str, out: Path, integrator: str, accuracy:
             text = edited
         osim_file.write_text(text, encoding="utf-8")
     o, child_total = run_osim(osim_job(scenario, d, osim_file, integrator, accuracy, release), osim_python, out)
+    accuracies = []  # OpenSim at other integrator accuracies, from the same Drake run (same release state)
+    for acc in extra_accuracies:
+        oa, _ = run_osim(osim_job(scenario, d, osim_file, integrator, acc, release), osim_python, out)
+        accuracies.append({"accuracy": acc, "cpu_s": oa["cpu_s"], "wall_s": oa["wall_s"],
+                           "cpu_ratio": oa["cpu_s"] / d["fall_cpu_s"],
+                           "max_diff": agreement(d["table"], osim_table(oa, scenario.passive_flexion.settle_time_s,
+                                                                        d["reference_point_m"], origin))})
     if lever:
         osim_file.unlink(missing_ok=True)
     o_tab = osim_table(o, scenario.passive_flexion.settle_time_s, d["reference_point_m"], origin)
     return {"d": d, "o": o, "o_tab": o_tab, "child_total": child_total, "source": source,
-            "max_diff": agreement(d["table"], o_tab)}
+            "max_diff": agreement(d["table"], o_tab), "accuracies": accuracies}
 
 
 def main(argv=None) -> int:
@@ -482,6 +612,17 @@ def main(argv=None) -> int:
                          "Drake's 0° pose at rest with flexion locked for the settle time (its own equilibrium)")
     ap.add_argument("--levers", action="store_true",
                     help="also run the cause study (LEVERS: one Drake + one OpenSim run each) into the report")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="scenario override for both programs (repeatable), e.g. plant_config.time_step=0.003")
+    ap.add_argument("--osim-accuracies", default="",
+                    help="comma-separated further OpenSim accuracies run from the same Drake run (speed and "
+                         "agreement per accuracy), e.g. 1e-3,1e-5 (Manager's and ForwardTool's defaults)")
+    ap.add_argument("--ratio-rounds", type=int, default=0,
+                    help="only the interleaved ratio study (interleaved_ratio) with this many rounds, written to "
+                         "OUT/opensim_ratio.json; --ratio-steps and --osim-accuracies (first = --accuracy) set its runs")
+    ap.add_argument("--ratio-steps", default="0.002,0.0025,0.003", help="Drake time steps (s) of --ratio-rounds")
+    ap.add_argument("--overhead", action="store_true",
+                    help="only the Drake timer's overhead study (timer_overhead), printed as JSON; no OpenSim")
     ap.add_argument("--out", default=str(HERE))
     ap.add_argument("--osim-child", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -492,13 +633,26 @@ def main(argv=None) -> int:
     path = Path(args.scenario)
     if not path.is_file():
         path = REPO / "scenarios" / f"{args.scenario}.yaml"
+    if args.overhead:
+        sys.path.insert(0, str(REPO))
+        print(json.dumps({"load_average_1min": os.getloadavg()[0], **timer_overhead(path, args.overrides)}, indent=1))
+        return 0
     out = Path(args.out)
     osim_python = _find_osim_python(args.osim_python, out)
     if osim_python is None:
         return 0
 
+    if args.ratio_rounds:
+        accs = [args.accuracy] + [float(a) for a in args.osim_accuracies.split(",") if a.strip()]
+        res = interleaved_ratio(path, osim_python, out, args.integrator, [float(x) for x in args.ratio_steps.split(",")],
+                                accs, args.ratio_rounds, args.overrides)
+        (out / "opensim_ratio.json").write_text(json.dumps(res, indent=1))
+        print(json.dumps({k: res[k] for k in ("cpu_ratio_of_minima", "cpu_ratio_of_medians")}, indent=1), file=sys.stderr)
+        return 0
     print("[opensim] Drake + OpenSim run ...", file=sys.stderr, flush=True)
-    run = run_pair(path, osim_python, out, args.integrator, args.accuracy, args.release)
+    extra = [float(a) for a in args.osim_accuracies.split(",") if a.strip()]
+    run = run_pair(path, osim_python, out, args.integrator, args.accuracy, args.release, overrides=args.overrides,
+                   extra_accuracies=extra)
     d, o, o_tab, m = run["d"], run["o"], run["o_tab"], run["max_diff"]
     scenario = d["scenario"]
     dt = d["table"]
@@ -524,14 +678,16 @@ def main(argv=None) -> int:
                                       "opensim": float(-np.interp(top, np.maximum.accumulate(o_tab["flexion_deg"]), o_tab["ref_anterior_mm"]))},
         "plateau_use": plateau_use(scenario, dt),
         "damping_form_N_m": damping_form_torque(dt, scenario.knee.joint_angular_damping_N_m_s),
-        "q0": d["q0"], "qdot0": d["qdot0"],
+        "q0": d["q0"], "qdot0": d["qdot0"], "overrides": list(args.overrides),
+        "opensim_accuracies": run["accuracies"],
     }
     if args.levers:
         res["levers"] = []
         for lever in LEVERS:
             print(f"[opensim] lever: {lever['label']} ...", file=sys.stderr, flush=True)
             r = run_pair(path, osim_python, out, args.integrator, lever.get("accuracy", args.accuracy),
-                         lever.get("release", args.release), lever.get("overrides", ()), lever.get("osim_edit", ()),
+                         lever.get("release", args.release), list(args.overrides) + list(lever.get("overrides", ())),
+                         lever.get("osim_edit", ()),
                          lever.get("reference_force_N"), lever.get("origin", "release"), repeats=1,
                          drake_damping=lever.get("drake_damping", "angular_velocity"), lever=True)
             res["levers"].append({**lever, "max_diff": r["max_diff"], "opensim_fall_cpu_s": r["o"]["cpu_s"],
@@ -581,6 +737,23 @@ def write_markdown(r: dict, path: Path) -> None:
         f"(the machine is shared: the stable one) **{r['cpu_ratio_opensim_over_drake']:.1f}**"
         + (f", measured at a 1-minute load average of {r['load_average_1min']:.1f} on this machine's cores"
            if "load_average_1min" in r else "") + ".", "",
+    ]
+    if r.get("opensim_accuracies"):
+        lines += [
+            "OpenSim at other integrator accuracies, each started from the same Drake release state (the same Drake "
+            "fall; OpenSim's `Manager` leaves SimTK's default accuracy 1e-3, `ForwardTool` sets 1e-5):", "",
+            "| OpenSim accuracy | CPU (s) | OpenSim / Drake CPU | flexion vs time (deg) | IR vs flexion (deg) | "
+            "adduction (deg) | translation (mm) |", "|---:|---:|---:|---:|---:|---:|---:|",
+            f"| **{r['opensim_integrator'].split('accuracy ')[-1]}** (above) | "
+            f"{r['opensim_fall_cpu_s']:.2f} | {r['cpu_ratio_opensim_over_drake']:.1f} | {m['flexion_vs_time_deg']:.2f} | "
+            f"{m['internal_rotation_deg']:.2f} | {m['adduction_deg']:.2f} | {m['translation_mm']:.2f} |"]
+        for a in r["opensim_accuracies"]:
+            x = a["max_diff"]
+            lines.append(f"| {a['accuracy']:g} | {a['cpu_s']:.2f} | {a['cpu_ratio']:.1f} | "
+                         f"{x['flexion_vs_time_deg']:.2f} | {x['internal_rotation_deg']:.2f} | {x['adduction_deg']:.2f} | "
+                         f"{x['translation_mm']:.2f} |")
+        lines.append("")
+    lines += [
         "## Agreement", "",
         "| quantity | max |OpenSim − Drake| |", "|---|---:|",
         f"| flexion vs time, whole run (deg) | {m['flexion_vs_time_deg']:.2f} (at {m['flexion_vs_time_at_s']:.2f} s) |",
