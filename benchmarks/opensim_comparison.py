@@ -279,7 +279,8 @@ def interleaved_ratio(path: Path, osim_python: str, out: Path, integrator: str, 
 
     scenario = load_scenario(path, overrides)
     osim_file = out / "opensim_comparison_knee.osim"
-    export_osim(scenario, osim_file, source=str(path), reference_force_N=DEFAULT_REFERENCE_FORCE_N)
+    source = str(path.relative_to(REPO) if path.is_relative_to(REPO) else path)  # as run_pair writes it
+    export_osim(scenario, osim_file, source=source, reference_force_N=DEFAULT_REFERENCE_FORCE_N)
     drake = {dt: [] for dt in steps_s}
     osim = {acc: [] for acc in accuracies}
     runs = {}
