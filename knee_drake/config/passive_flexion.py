@@ -6,6 +6,8 @@ import dataclasses as dc
 from knee_drake.config.schema import Problems
 
 PASSIVE_FLEXION_MODES = ("gravity", "quasi_static")
+#: quasi_static flexion profiles (knee_drake.experiments.passive_flexion.schedule_for).
+FLEXION_PROFILES = ("linear", "pchip_jam")
 #: Muscle force-length/velocity curve sets (knee_drake.laws.muscle.CURVES; a test keeps them equal).
 MUSCLE_CURVES = ("de_groote2016", "millard2012")
 #: Sources of the muscles' passive strain at one max isometric force (model.rig_muscles).
@@ -24,8 +26,13 @@ class PassiveFlexionConfig:
     target_flexion_deg: float = 90.0
     # Static-equilibrium search at 0° flexion before the fall (s of simulated settling).
     settle_time_s: float = 0.5
-    # Flexion rate of the quasi-static sweep.
+    # Flexion rate of the quasi-static sweep (pchip_jam: its mean rate, target / duration).
     sweep_rate_deg_per_s: float = 30.0
+    # quasi_static: linear (a constant-rate ramp) | pchip_jam (OpenSim-JAM's passive-flexion input:
+    # MATLAB pchip through (0, 0°), (settle, 0°), (settle + target / rate, target), sampled every
+    # 10 ms as its prescribed_coordinates.sto and followed linearly between samples; it starts at
+    # rate 0 and ends at 1.8x the mean rate for a 0.5 s settle and a 2 s sweep).
+    flexion_profile: str = "linear"
     # OpenSim-JAM's passive muscle tone: the Lenhart muscles that cross the knee (the quadriceps
     # only with knee.patella) at this constant activation (0-1; JAM's protocol: 0.02), rigid
     # tendons, hip and ankle locked at JAM's pose (knee_drake.model.rig_muscles). None = no muscles.
@@ -51,6 +58,7 @@ def validate_passive_flexion(pf: PassiveFlexionConfig, problems: Problems, key: 
     within 0-1; muscle curves one of :data:`MUSCLE_CURVES`)."""
     problems.enum(f"{key}.mode", pf.mode, PASSIVE_FLEXION_MODES)
     problems.enum(f"{key}.muscle_curves", pf.muscle_curves, MUSCLE_CURVES)
+    problems.enum(f"{key}.flexion_profile", pf.flexion_profile, FLEXION_PROFILES)
     problems.enum(f"{key}.muscle_passive_strain", pf.muscle_passive_strain, MUSCLE_PASSIVE_STRAINS)
     problems.number(f"{key}.duration_s", pf.duration_s, gt=0)
     problems.number(f"{key}.target_flexion_deg", pf.target_flexion_deg, lo_hi=FLEXION_RANGE_DEG)

@@ -1,0 +1,33 @@
+# Passive flexion like-for-like with OpenSim-JAM's own ForsimTool run on our model file
+# (github clnsmith/opensim-jam fb77705, opensim-jam-release/examples/passive_flexion: its model is
+# opensim-jam-release/models/lenhart2015/lenhart2015.osim, identical to the shared lenhart2015.osim).
+# As that example: supine, 0.5 s settle, knee_flex_r 0->90° by MATLAB pchip over 0.5-2.5 s
+# (passive_flexion.flexion_profile: pchip_jam, equal to its prescribed_coordinates.sto to 1e-13°),
+# knee_add/rot/tx/ty/tz and the patella's six free, every muscle at constant control 0.02 with
+# rigid tendons and no activation dynamics, the .osim's own passive muscle strains (osim).
+# The Lenhart model has no menisci (smith2019.osim adds them), so knee.menisci: false; it has ITB1.
+# JAM integrates with BDF (accuracy 1e-6, max step 0.01 s); we step SAP at 3 ms as the preset.
+# Compared in the summary with JAM's numbers (targets jam_release_pf_*, read from its
+# passive_flexion_states.sto) in JAM's own coordinates (knee_drake.model.knee_r_coordinates).
+name: passive_flexion_jam_release
+description: "Passive flexion 0->90° like-for-like with OpenSim-JAM's released run on lenhart2015.osim (no menisci, the .osim's passive strains, pchip flexion)"
+experiment: passive_flexion
+knee:
+  preset: lenhart_jam
+  menisci: false
+  patellar_tendon: implicit
+  ligaments:
+    itb: true
+passive_flexion:
+  mode: quasi_static
+  target_flexion_deg: 90.0
+  sweep_rate_deg_per_s: 45.0
+  flexion_profile: pchip_jam
+  settle_time_s: 0.5
+  muscle_activation: 0.02
+  muscle_curves: millard2012
+  muscle_passive_strain: osim
+output:
+  sample_period_s: 0.01
+plant_config:
+  time_step: 3.0e-3
