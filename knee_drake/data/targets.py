@@ -259,6 +259,50 @@ for _angle, _intact, _no_acl in zip(_E4_ANGLES, _E4_INTACT, _E4_NO_ACL):
         "its no-ACL minus intact")
 
 
+# OpenSim-JAM's own ForsimTool run on our model file: github.com/clnsmith/opensim-jam commit
+# fb777056217ec60e8eb2eedc93fefa5a6e4885e0 (2020 beta), file opensim-jam-release/examples/
+# passive_flexion/results/forsim/passive_flexion_states.sto (model opensim-jam-release/models/
+# lenhart2015/lenhart2015.osim = the shared lenhart2015.osim), columns /jointset/knee_r/knee_rot_r,
+# knee_add_r, knee_tx_r, knee_ty_r, knee_tz_r and /jointset/pf_r/pf_flex_r (/value; rad, m). 0°: the
+# sample at t = 0.50 s (end of the settle); 15/30/45/60/75/90°: linear in knee_flex_r between the two
+# samples bracketing the angle (t = 1.27-1.28, 1.60-1.61, 1.87-1.88, 2.10-2.11, 2.30-2.31, 2.49-2.50 s).
+# ref_*: the tibial reference point of sdf/lenhart2015/contact.yaml through knee_r's pose
+# (knee_drake.model.knee_r_coordinates), displacement from its t = 0.50 s position (femur axes:
+# anterior, proximal, medial), as our tables' ref_*_mm. Recomputed from the file by
+# tools/jam_release_passive_flexion.py --targets (tests/test_jam_release.py checks them when the
+# mirror is present). Columns: knee_rot_r, knee_add_r (deg), ref anterior / proximal / medial,
+# knee_tx, knee_ty, knee_tz (mm), pf_flex_r (deg).
+JAM_RELEASE_PF = {
+    0: (-0.2326, -0.1584, 0.0, 0.0, 0.0, 2.0909, 0.4145, -0.3344, 9.372),
+    15: (1.3751, 0.8548, -4.0447, -2.3469, 1.5167, 3.9388, 0.5584, -1.1288, 15.3471),
+    30: (0.9521, 1.8044, -11.7166, -3.3749, 2.5878, 2.6934, 0.3742, -1.9352, 24.4211),
+    45: (0.0172, 2.711, -18.6867, -2.9317, 2.7086, 2.1709, -0.0558, -1.916, 37.4838),
+    60: (-0.7427, 2.6742, -23.6269, -3.169, 3.0562, 3.2025, -2.8284, -2.4392, 48.5001),
+    75: (-0.7644, 2.9938, -29.0049, -2.0932, 3.2912, 2.9228, -5.7177, -2.5588, 60.6722),
+    90: (-0.8702, 3.5339, -34.3989, 1.0299, 3.1901, 1.4339, -7.7507, -2.2773, 72.0723),
+}
+#: (suffix, description, unit, band half-width): issue #16's acceptance, 1° and 1.5 mm; the tibia
+#: origin and the patella are listed without a band.
+JAM_RELEASE_PF_QUANTITIES = (
+    ("internal_rotation", "internal rotation (knee_rot_r)", "deg", 1.0),
+    ("adduction", "adduction (knee_add_r)", "deg", 1.0),
+    ("ref_anterior", "reference point anterior shift", "mm", 1.5),
+    ("ref_proximal", "reference point proximal shift", "mm", 1.5),
+    ("ref_medial", "reference point medial shift", "mm", 1.5),
+    ("knee_tx", "knee_tx_r (tibia origin anterior)", "mm", None),
+    ("knee_ty", "knee_ty_r (tibia origin superior)", "mm", None),
+    ("knee_tz", "knee_tz_r (tibia origin lateral)", "mm", None),
+    ("patellar_flexion", "patellar flexion (pf_flex_r)", "deg", None),
+)
+for _angle, _values in JAM_RELEASE_PF.items():
+    for (_suffix, _what, _unit, _half), _v in zip(JAM_RELEASE_PF_QUANTITIES, _values):
+        TARGETS[f"jam_release_pf_{_suffix}_{_angle}"] = _t(
+            f"Passive flexion: {_what} at {_angle}° vs OpenSim-JAM's released run on lenhart2015.osim", _unit, _v,
+            (round(_v - _half, 4), round(_v + _half, 4)) if _half else None,
+            "JAM passive_flexion_states.sto (opensim-jam fb77705; provenance: knee_drake/data/targets.py "
+            "JAM_RELEASE_PF)" + (f"; band ±{_half:g} {_unit} (issue #16)" if _half else "; listed, no band"))
+
+
 def compare(key: str, value, model: str | None = None) -> dict:
     """Compare one result with ``TARGETS[key]``; ``model`` picks a model-specific thesis
     value (e.g. "spherical", "constraint_based", "intact", "no_aacl")."""

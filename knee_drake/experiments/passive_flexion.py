@@ -24,7 +24,8 @@ from knee_drake.build.knee import CONTACT_MODEL
 from knee_drake.model.kinematics import IDX_FLEXION
 from knee_drake.systems.loading import FlexionSchedule
 from knee_drake.experiments.result import ExperimentResult
-from knee_drake.build.simulation import build_knee_sim, logged, simulate, timeseries_table
+from knee_drake.build.simulation import build_knee_sim, knee_kinematics, logged, simulate, timeseries_table
+from knee_drake.experiments.passive_flexion_jam import jam_release_comparison, knee_r_columns
 from knee_drake.build.visualization import finish_replay
 from knee_drake.build.visualization import make_meshcat
 from knee_drake.build.rig_muscles import add_rig_muscles, muscle_columns, muscle_summary
@@ -181,6 +182,11 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
         if len(at):
             times, logs = times[: at[0] + 1], {k: v[: at[0] + 1] for k, v in logs.items()}
     table = timeseries_table(sim, times, logs, t_offset=cfg.settle_time_s)
+    knee_r_difference = None
+    if sim.knee.anatomy.name == "lenhart2015":  # JAM's own coordinates (knee_r of lenhart2015.osim)
+        _, R_FT, p_FT = knee_kinematics(sim.knee, logs["state"])
+        cols, knee_r_difference = knee_r_columns(R_FT, p_FT, table)
+        table.update(cols)
     if tone:
         table.update(muscle_columns(sim, logs))
     settle_patella = None
@@ -198,6 +204,8 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     replay = finish_replay(meshcat)
 
     summary = summarise(scenario, sim, table, balance, v0)
+    if knee_r_difference is not None:  # the whole run, settle included
+        summary["knee_r_minus_grood_suntay_max_abs_deg"] = knee_r_difference
     if run_on is not None:
         summary["run_on_to_target"] = run_on
     if tone:
@@ -314,6 +322,9 @@ def summarise(scenario, sim, table, balance, v0) -> dict:
     jam = jam_comparison(grid) if (cfg.mode == "quasi_static" and knee.anatomy.name == "lenhart2015") else None
     if jam is not None:
         comparisons += jam["rows"]
+    jam_release = jam_release_comparison(grid) if jam is not None else None
+    if jam_release is not None:
+        comparisons += jam_release["rows"]
     isometry = isometry_table(grid, names, tolerance=0.05)
     cop = {}
     for comp in ("medial", "lateral"):
@@ -353,6 +364,7 @@ def summarise(scenario, sim, table, balance, v0) -> dict:
         "thesis_isometric_bundles": ["aACL", "aPCL", "aMCL", "dMCL"],
         "subject_dynamic_mri": subject,
         "jam_passive_flexion": jam["curve"] if jam is not None else None,
+        "jam_release_passive_flexion": jam_release["curve"] if jam_release is not None else None,
         "comparisons": comparisons,
     }
     if getattr(knee, "menisci", None) is not None:
