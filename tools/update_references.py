@@ -53,6 +53,10 @@ SHORT_OVERRIDES: dict[str, list[str]] = {
     # settle 0.2 s (the patella seats in the first 0.1 s), 40°/s to 5° in the default test.
     "passive_flexion_jam_preset": ["passive_flexion.target_flexion_deg=5", "passive_flexion.sweep_rate_deg_per_s=40",
                                    "passive_flexion.settle_time_s=0.2"],
+    # The like-for-like run with JAM's released example (no menisci, pchip flexion): as the preset,
+    # settle 0.2 s, 0->5° (pchip over 0.125 s) in the default test.
+    "passive_flexion_jam_release": ["passive_flexion.target_flexion_deg=5", "passive_flexion.sweep_rate_deg_per_s=40",
+                                    "passive_flexion.settle_time_s=0.2"],
     # JAM's anterior-laxity protocol on the cartilage knee (2 ms steps, 55 wrapped fibres): settle
     # 0.2 s, 120°/s to 25°, ramp 0.2 s, hold 0.2 s in the default test.
     "drawer_jam_protocol_cartilage": ["drawer.settle_s=0.2", "drawer.flexion_rate_deg_per_s=120",

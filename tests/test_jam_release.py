@@ -1,0 +1,94 @@
+"""OpenSim-JAM's released passive-flexion run (clnsmith/opensim-jam fb77705) as our reference: the
+committed targets, JAM's pchip flexion input, and the comparison in JAM's coordinates. The checks
+against JAM's files run when the mirror is present (knee_drake.data.jam_release); CI has none."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from knee_drake.app.scenarios import load_and_validate
+from knee_drake.config.passive_flexion import PassiveFlexionConfig
+from knee_drake.data import jam_release, targets
+from knee_drake.errors import KneeDrakeError
+from knee_drake.experiments.passive_flexion import pchip_jam, schedule_for
+from knee_drake.experiments.passive_flexion_jam import ANGLES_DEG, QUANTITIES, jam_release_comparison
+from knee_drake.paths import SCENARIOS_DIR
+
+REPO = Path(__file__).resolve().parents[1]
+needs_mirror = pytest.mark.skipif(jam_release.mirror() is None,
+                                  reason="no mirror of github clnsmith/opensim-jam at fb77705 "
+                                         "($KNEE_DRAKE_JAM_MIRROR): JAM's released files are not committed")
+
+
+@needs_mirror
+def test_committed_targets_are_the_release_files():
+    res = subprocess.run([sys.executable, str(REPO / "tools" / "jam_release_passive_flexion.py"), "--targets"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+
+
+@needs_mirror
+def test_pchip_profile_is_jams_input():
+    inp = jam_release.read_sto(jam_release.PASSIVE_FLEXION_INPUT)
+    np.testing.assert_allclose(pchip_jam(inp.time, 0.5, 2.0, 90.0), inp["knee_flex_r"], atol=1e-9)
+
+
+def test_pchip_profile_is_matlabs_pchip():
+    """MATLAB's and SciPy's pchip are the same algorithm (Fritsch-Carlson slopes, three-point ends)."""
+    from scipy.interpolate import PchipInterpolator
+
+    for settle, sweep, target in ((0.5, 2.0, 90.0), (0.2, 0.125, 5.0), (1.0, 3.0, 60.0)):
+        t = np.linspace(0.0, settle + sweep, 401)
+        ref = PchipInterpolator([0.0, settle, settle + sweep], [0.0, 0.0, target])(t)
+        np.testing.assert_allclose(pchip_jam(t, settle, sweep, target), ref, atol=1e-10)
+    # JAM's: starts at rate 0, ends at 81°/s (1.8x the mean 45°/s)
+    h = 1e-6
+    assert abs((pchip_jam(0.5 + h, 0.5, 2.0, 90.0) - pchip_jam(0.5, 0.5, 2.0, 90.0)) / h) < 1e-3
+    assert abs((pchip_jam(2.5, 0.5, 2.0, 90.0) - pchip_jam(2.5 - h, 0.5, 2.0, 90.0)) / h - 81.0) < 1e-3
+
+
+def test_pchip_schedule_follows_the_profile():
+    cfg = PassiveFlexionConfig(mode="quasi_static", sweep_rate_deg_per_s=45.0, flexion_profile="pchip_jam")
+    schedule, total = schedule_for(cfg)
+    assert total == pytest.approx(2.75)
+    t = np.linspace(0.0, 2.5, 2001)
+    got = np.degrees([schedule(x) for x in t])
+    assert np.max(np.abs(got - pchip_jam(t, 0.5, 2.0, 90.0))) < 1e-3
+    linear, _ = schedule_for(PassiveFlexionConfig(mode="quasi_static", sweep_rate_deg_per_s=45.0))
+    assert np.degrees(linear(1.5)) == pytest.approx(45.0) and np.degrees(schedule(1.5)) == pytest.approx(
+        float(pchip_jam(1.5, 0.5, 2.0, 90.0)))
+
+
+def test_flexion_profile_is_validated():
+    with pytest.raises(KneeDrakeError, match="passive_flexion.flexion_profile: must be one of"):
+        load_and_validate(SCENARIOS_DIR / "passive_flexion_jam_release.yaml", ["passive_flexion.flexion_profile=cubic"])
+
+
+def test_scenario_is_the_like_for_like_run():
+    s = load_and_validate(SCENARIOS_DIR / "passive_flexion_jam_release.yaml")
+    assert s.knee.menisci is False and s.knee.patella and s.knee.articular == "cartilage"
+    pf = s.passive_flexion
+    assert (pf.flexion_profile, pf.muscle_passive_strain, pf.muscle_activation, pf.settle_time_s) == \
+        ("pchip_jam", "osim", 0.02, 0.5)
+    assert pf.target_flexion_deg / pf.sweep_rate_deg_per_s == pytest.approx(2.0)
+
+
+def test_comparison_of_jams_own_numbers_is_zero():
+    """A grid equal to the committed JAM numbers compares with zero difference, inside every band;
+    shifted by a band and a bit, outside."""
+    def grid(shift):
+        g = {"flexion_deg": np.array(ANGLES_DEG, float)}
+        for j, (col, _) in enumerate(QUANTITIES):
+            g[col] = np.array([targets.JAM_RELEASE_PF[int(a)][j] for a in ANGLES_DEG]) + shift
+        return g
+    same = jam_release_comparison(grid(0.0))
+    assert len(same["rows"]) == len(ANGLES_DEG) * len(QUANTITIES)
+    assert all(r["inside"] in (True, None) for r in same["rows"])
+    assert all(abs(v["difference"]) < 1e-12 for a in same["curve"].values() for v in a.values())
+    off = jam_release_comparison(grid(1.6))
+    assert not any(r["inside"] for r in off["rows"])
