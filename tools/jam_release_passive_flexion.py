@@ -128,11 +128,63 @@ def plot(runs: dict, jam: dict | None, path: Path) -> None:
     fig.savefig(path, dpi=110)
 
 
+#: Ligament groups (fibre-name prefixes of lenhart2015.osim) summed in the force comparison.
+GROUPS = ("ACLam", "ACLpl", "PCLal", "PCLpm", "MCLs", "MCLd", "MCLp", "LCL", "PFL", "pCAP", "ITB", "PT", "mPFL", "lPFL")
+
+
+def force_table(runs: dict, angles=(0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0)) -> str:
+    """Each ligament group's total force, each rig muscle's force and the tibiofemoral contact force
+    (N) at ``angles``: JAM-release (its ForceReporter file) / each run."""
+    forces = jam_release.read_sto(jam_release.PASSIVE_FLEXION_FORCES)
+    states = jam_release.read_sto(jam_release.PASSIVE_FLEXION_STATES)
+    if forces is None:
+        return "(no mirror: no JAM forces)"
+    sweep = states.time >= 0.5 - 1e-9
+    jflex = np.degrees(states["/jointset/knee_r/knee_flex_r/value"])[sweep]
+
+    def jam_at(values):
+        return [float(np.interp(a, jflex, np.asarray(values)[sweep])) for a in angles]
+
+    def ours_at(run, values):
+        return [float(np.interp(a, run["flexion_deg"], values)) if run["flexion_deg"].max() >= a - 0.5 else float("nan")
+                for a in angles]
+
+    rows = []
+    for g in GROUPS:
+        jcols = [c for c in forces.columns if c.startswith(g) and c.endswith(".force_total") and c[len(g)].isdigit()]
+        if not jcols:
+            continue
+        cells = {"JAM": jam_at(sum(forces[c] for c in jcols))}
+        for label, run in runs.items():
+            ocols = [c for c in run if c.startswith(f"force_{g}") and c[len(g) + 6:len(g) + 7].isdigit()]
+            if ocols:
+                cells[label] = ours_at(run, sum(run[c] for c in ocols))
+        rows.append((f"{g} ({len(jcols)} fibres)", cells))
+    muscles = sorted({c[len("muscle_"):-len("_N")] for run in runs.values() for c in run if c.startswith("muscle_")})
+    for m in muscles:
+        if m in forces.columns:
+            cells = {"JAM": jam_at(forces[m])}
+            cells.update({label: ours_at(run, run[f"muscle_{m}_N"]) for label, run in runs.items() if f"muscle_{m}_N" in run})
+            rows.append((m, cells))
+    tf = np.sqrt(sum(forces[f"tf_contact.casting.total.contact_force_{a}"] ** 2 for a in "xyz"))
+    cells = {"JAM": jam_at(tf)}
+    cells.update({label: ours_at(run, run["contact_medial_N"] + run["contact_lateral_N"]) for label, run in runs.items()})
+    rows.append(("TF contact |F|", cells))
+    labels = ["JAM"] + list(runs)
+    out = [f"forces (N): {' / '.join(labels)}", "", "| force | " + " | ".join(f"{a:g}°" for a in angles) + " |",
+           "|---|" + "---|" * len(angles)]
+    for name, cells in rows:
+        out.append(f"| {name} | " + " | ".join(" / ".join(f"{cells[k][i]:.0f}" if k in cells else "-" for k in labels)
+                                            for i in range(len(angles))) + " |")
+    return "\n".join(out)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", nargs="*", metavar="RUN_DIR[=LABEL]")
     p.add_argument("--targets", action="store_true", help="recompute the committed JAM_RELEASE_PF targets")
     p.add_argument("--plot", type=Path, help="write the comparison plot here (PNG)")
+    p.add_argument("--forces", action="store_true", help="also the ligament / muscle / contact forces beside JAM's")
     args = p.parse_args(argv)
     if args.targets:
         new = recomputed_targets()
@@ -151,6 +203,8 @@ def main(argv=None) -> int:
         folder, _, label = spec.partition("=")
         runs[label or Path(folder).name] = read_run(Path(folder))
     print(table(runs))
+    if args.forces:
+        print("\n" + force_table(runs))
     if args.plot:
         plot(runs, jam_series(), args.plot)
         print(f"\nplot: {args.plot}")

@@ -30,6 +30,8 @@ COMMIT = "fb777056217ec60e8eb2eedc93fefa5a6e4885e0"
 DEFAULT_MIRROR = "/work/.mirror/clnsmith+opensim-jam/repo"
 #: The passive-flexion example's ForsimTool states (lenhart2015.osim; see scenarios/passive_flexion_jam_release.yaml).
 PASSIVE_FLEXION_STATES = "opensim-jam-release/examples/passive_flexion/results/forsim/passive_flexion_states.sto"
+#: Its ForceReporter output (every force element's force, N or N·m, against time).
+PASSIVE_FLEXION_FORCES = "opensim-jam-release/examples/passive_flexion/results/forsim/passive_flexion_ForceReporter_forces.sto"
 #: Its prescribed input (knee_flex_r, pelvis_tilt in deg against time).
 PASSIVE_FLEXION_INPUT = "opensim-jam-release/examples/passive_flexion/inputs/prescribed_coordinates.sto"
 
