@@ -6,6 +6,11 @@
 # knee_add/rot/tx/ty/tz and the patella's six free, every muscle at constant control 0.02 with
 # rigid tendons and no activation dynamics, the .osim's own passive muscle strains (osim).
 # The Lenhart model has no menisci (smith2019.osim adds them), so knee.menisci: false; it has ITB1.
+# JAM's run ends when knee_flex_r reaches 90° (at 81°/s, its tibia still turning): no end hold
+# (end_hold_s: 0; our run ends at the first sample at 90°). The .osim's SpringGeneralizedForce
+# dampers on knee_add_r / knee_rot_r are 5 N·m·s/rad: the knee joint's angular damping 5 (ours is
+# isotropic, so flexion gets 5 too instead of 0.1: the prescribing drive takes it; the translational
+# 200 N·s/m are not modelled: <= 3.3 N in JAM's run). docs/jam_protocols.md 2f measures both.
 # JAM integrates with BDF (accuracy 1e-6, max step 0.01 s); we step SAP at 3 ms as the preset.
 # Compared in the summary with JAM's numbers (targets jam_release_pf_*, read from its
 # passive_flexion_states.sto) in JAM's own coordinates (knee_drake.model.knee_r_coordinates).
@@ -15,6 +20,7 @@ experiment: passive_flexion
 knee:
   preset: lenhart_jam
   menisci: false
+  joint_angular_damping_N_m_s: 5.0
   patellar_tendon: implicit
   ligaments:
     itb: true
@@ -23,6 +29,7 @@ passive_flexion:
   target_flexion_deg: 90.0
   sweep_rate_deg_per_s: 45.0
   flexion_profile: pchip_jam
+  end_hold_s: 0.0
   settle_time_s: 0.5
   muscle_activation: 0.02
   muscle_curves: millard2012

@@ -53,6 +53,8 @@ def read_run(folder: Path) -> dict:
     with (folder / "timeseries.csv").open() as f:
         rows = list(csv.reader(f))
     cols = {n: np.array([float(r[i]) for r in rows[1:]]) for i, n in enumerate(rows[0])}
+    for ours, same in (("knee_rot_r_deg", "internal_rotation_deg"), ("knee_add_r_deg", "adduction_deg")):
+        cols.setdefault(ours, cols[same])  # equal (tests/test_knee_r_coordinates.py); older runs lack them
     keep = cols["time_s"] >= -1e-9
     flex = np.maximum.accumulate(cols["flexion_deg"][keep])
     upto = int(np.argmax(flex)) + 1

@@ -33,6 +33,10 @@ class PassiveFlexionConfig:
     # 10 ms as its prescribed_coordinates.sto and followed linearly between samples; it starts at
     # rate 0 and ends at 1.8x the mean rate for a 0.5 s settle and a 2 s sweep).
     flexion_profile: str = "linear"
+    # quasi_static: how long the rig holds the target after the sweep (s). 0 = no hold, as JAM's
+    # passive-flexion example (its run ends when knee_flex_r reaches the target, still moving):
+    # the run then ends at the first sample at the target (the drive's lag run on at the sweep rate).
+    end_hold_s: float = 0.25
     # OpenSim-JAM's passive muscle tone: the Lenhart muscles that cross the knee (the quadriceps
     # only with knee.patella) at this constant activation (0-1; JAM's protocol: 0.02), rigid
     # tendons, hip and ankle locked at JAM's pose (knee_drake.model.rig_muscles). None = no muscles.
@@ -64,6 +68,7 @@ def validate_passive_flexion(pf: PassiveFlexionConfig, problems: Problems, key: 
     problems.number(f"{key}.target_flexion_deg", pf.target_flexion_deg, lo_hi=FLEXION_RANGE_DEG)
     problems.number(f"{key}.settle_time_s", pf.settle_time_s, ge=0)
     problems.number(f"{key}.sweep_rate_deg_per_s", pf.sweep_rate_deg_per_s, gt=0)
+    problems.number(f"{key}.end_hold_s", pf.end_hold_s, ge=0)
     problems.enum(f"{key}.drive_damping", pf.drive_damping, ("explicit", "implicit"))
     if pf.muscle_activation is not None:
         problems.number(f"{key}.muscle_activation", pf.muscle_activation, lo_hi=(0.0, 1.0))

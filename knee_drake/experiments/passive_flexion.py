@@ -46,7 +46,7 @@ END_CHUNK_S = 0.05
 def schedule_for(config) -> tuple[FlexionSchedule, float]:
     """The flexion schedule and the total simulated time (s) of a passive-flexion config.
 
-    quasi_static: hold at 0° for the settle, ramp to the target, hold it 0.25 s (``total``); then
+    quasi_static: hold at 0° for the settle, ramp to the target, hold it ``end_hold_s`` (``total``); then
     the reference runs on at the sweep rate up to :data:`END_OVERRUN_DEG` past the target, which
     ``run`` simulates only while the measured flexion is short of the target (the drive's lag)."""
     settle = config.settle_time_s
@@ -55,14 +55,15 @@ def schedule_for(config) -> tuple[FlexionSchedule, float]:
     target = np.radians(config.target_flexion_deg)
     rate = np.radians(config.sweep_rate_deg_per_s)
     t_sweep = target / rate
-    total = settle + t_sweep + 0.25
+    total = settle + t_sweep + config.end_hold_s
     overrun = np.radians(END_OVERRUN_DEG)
-    if getattr(config, "flexion_profile", "linear") == "pchip_jam":
+    if config.flexion_profile == "pchip_jam":
         sweep = pchip_jam_ramps(settle, t_sweep, target)
     else:
         sweep = [(settle + t_sweep, "ramp", (0.0, rate, target))]
+    hold = [(total, "hold", target)] if config.end_hold_s > 0 else []
     return FlexionSchedule([(settle, "hold", 0.0), *sweep,
-                            (total, "hold", target), (total + overrun / rate, "ramp", (target, rate, target + overrun)),
+                            *hold, (total + overrun / rate, "ramp", (target, rate, target + overrun)),
                             (total + overrun / rate + 1.0, "hold", target + overrun)]), total
 
 
