@@ -92,3 +92,28 @@ def test_comparison_of_jams_own_numbers_is_zero():
     assert all(abs(v["difference"]) < 1e-12 for a in same["curve"].values() for v in a.values())
     off = jam_release_comparison(grid(1.6))
     assert not any(r["inside"] for r in off["rows"])
+
+
+def test_patellofemoral_fibres_are_the_osims():
+    """mPFL1-6 and lPFL1-8, femur -> patella, with the slack lengths of ligament_fibres.csv (the
+    .osim's own: checked against the shared lenhart2015.osim when it is on this machine; note the
+    file's reference_strain column disagrees for lPFL4, -0.12 against -0.08 at the MRI pose)."""
+    import re
+
+    from knee_drake.model.ligament_set import load_patellofemoral_fibres
+
+    fibres = load_patellofemoral_fibres(REPO / "sdf" / "lenhart2015" / "ligament_fibres.csv")
+    assert sorted(b.name for b in fibres) == sorted([f"mPFL{i}" for i in range(1, 7)] + [f"lPFL{i}" for i in range(1, 9)])
+    assert {(b.body_a, b.body_b) for b in fibres} == {("femur", "patella")}
+    osim = Path("/work/shared/data/lenhart2015/lenhart2015.osim")
+    if osim.is_file():
+        text = osim.read_text()
+        for b in fibres:
+            block = text[text.index(f'<Blankevoort1991Ligament name="{b.name}"'):]
+            slack = float(re.search(r"<slack_length>([^<]+)</slack_length>", block).group(1))
+            assert abs(slack - b.slack_length_m) < 1e-6, b.name
+
+
+def test_patellofemoral_ligaments_need_the_patella():
+    with pytest.raises(KneeDrakeError, match="knee.patellofemoral_ligaments: the patellofemoral ligaments need the patella"):
+        load_and_validate(SCENARIOS_DIR / "passive_flexion_quasistatic.yaml", ["knee.patellofemoral_ligaments=true"])

@@ -47,7 +47,7 @@ from knee_drake.errors import KneeDrakeError
 from knee_drake.model.kinematics import IDX_FLEXION, JCS_FRAME_ROTATION
 from knee_drake.model.itb import ITB_NAME
 from knee_drake.model.ligament_resolve import resolve_ligaments
-from knee_drake.model.ligament_set import Bundle
+from knee_drake.model.ligament_set import Bundle, load_patellofemoral_fibres
 from knee_drake.model.menisci import MENISCI
 from knee_drake.model import patellofemoral as pf
 from knee_drake.model.constraint_model import sdf_name
@@ -366,6 +366,21 @@ def patella_forces(builder, model: KneeModel, knee_config) -> list:
     return [tendons.GetOutputPort("spatial_forces")]
 
 
+def patellofemoral_ligament_forces(builder, model: KneeModel, knee_config) -> list:
+    """Force part of ``knee.patellofemoral_ligaments``: the mPFL/lPFL fibres (femur -> patella,
+    :func:`knee_drake.model.ligament_set.load_patellofemoral_fibres`) in their own
+    :class:`LigamentSystem` (``model.systems["patellofemoral_ligaments"]``)."""
+    if not knee_config.patellofemoral_ligaments or model.patella is None:
+        return []
+    bundles = load_patellofemoral_fibres(model.anatomy.folder / "ligament_fibres.csv",
+                                         float(knee_config.ligaments.damping_N_s_per_m))
+    system = builder.AddNamedSystem("patellofemoral_ligaments", LigamentSystem(model.plant, bundles))
+    builder.Connect(model.plant.get_body_poses_output_port(), system.GetInputPort("body_poses"))
+    builder.Connect(model.plant.get_body_spatial_velocities_output_port(), system.GetInputPort("body_spatial_velocities"))
+    model.systems["patellofemoral_ligaments"] = system
+    return [system.GetOutputPort("spatial_forces")]
+
+
 def menisci_forces(builder, model: KneeModel, knee_config) -> list:
     """Force part of ``knee.menisci``: the menisci's collision filters
     (:func:`knee_drake.build.menisci.filter_meniscus_collisions`) and their contact reporter
@@ -387,7 +402,7 @@ def menisci_forces(builder, model: KneeModel, knee_config) -> list:
 #: the knee's multiplexer in this order. A part sets its handles on ``model`` (or in
 #: ``model.systems``) and does nothing unless its knee key (or a body part's handles) asks for it.
 #: A new force system (muscles, a compiled ligament kernel) is a new entry or replaces one.
-FORCE_PARTS = [ligament_forces, patella_forces, menisci_forces]
+FORCE_PARTS = [ligament_forces, patella_forces, patellofemoral_ligament_forces, menisci_forces]
 
 
 def add_knee_forces(builder, plant, scene_graph, bodies: KneeBodies, knee_config,

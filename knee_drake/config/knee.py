@@ -153,6 +153,10 @@ class KneeConfig:
     # it (Lenhart femoral cartilage, both menisci, the Lenhart fibres with all their wraps, the
     # patella with Lenhart's PT length, pt_slack_scale 1.0). "" = none.
     preset: str = ""
+    # knee.patella only: add lenhart2015.osim's patellofemoral ligaments, mPFL1-6 and lPFL1-8
+    # (femur_distal_r -> patella_r Blankevoort fibres with the file's slack lengths and stiffnesses,
+    # sdf/<anatomy>/ligament_fibres.csv; their own ligament system, knee_drake.build.knee).
+    patellofemoral_ligaments: bool = False
     # Patellar-tendon slack lengths as a fraction of the element lengths at the MRI pose. 0 = the
     # thesis's rule, solved (PT force / quadriceps force = 0.6 at 90°: patellofemoral.yaml
     # pt_slack_scale, 0.802); 1.0 = the subject's tendon, just taut at the MRI pose (Lenhart's
@@ -224,6 +228,8 @@ def validate_knee(k: KneeConfig, problems: Problems, key: str = "knee") -> None:
     if k.menisci is True and k.articular not in ("mesh", "cartilage"):
         problems.bad(f"{key}.menisci", f"the menisci need a hydroelastic knee (knee.articular: mesh or cartilage), "
                                        f"got {k.articular!r}")
+    if k.patellofemoral_ligaments is True and k.patella is not True:
+        problems.bad(f"{key}.patellofemoral_ligaments", "the patellofemoral ligaments need the patella (knee.patella: true)")
     problems.enum(f"{key}.constraint_reference", k.constraint_reference, CONSTRAINT_REFERENCES)
     problems.enum(f"{key}.condyle_method", k.condyle_method, CONDYLE_METHODS)
     problems.enum(f"{key}.constraint_bundles", k.constraint_bundles, CONSTRAINT_BUNDLES)

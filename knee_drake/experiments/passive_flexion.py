@@ -193,6 +193,7 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     settle_patella = None
     if sim.knee.patella is not None:
         table.update(patella_columns(sim, logs))
+        table.update(patellofemoral_ligament_columns(sim, logs))
         settle_patella = float(np.max(table["patellar_angular_speed_rad_s"][table["time_s"] < 0.0], initial=0.0))
     keep = table["time_s"] >= -1e-9
     table = {k: v[keep] for k, v in table.items()}
@@ -249,6 +250,27 @@ def patella_columns(sim, logs) -> dict:
         out["patellar_flexion_deg"][i], out["patellar_rotation_deg"][i], out["patellar_tilt_deg"][i] = np.degrees(a)
         v = plant.GetVelocities(pc)
         out["patellar_angular_speed_rad_s"][i] = float(np.linalg.norm(v[iv:iv + 3]))
+    return out
+
+
+def patellofemoral_ligament_columns(sim, logs) -> dict:
+    """knee.patellofemoral_ligaments runs: each mPFL/lPFL fibre's elastic tension (N) at the logged
+    states (``force_<fibre>_N``, as the tibiofemoral fibres' columns; damping left out)."""
+    from knee_drake.laws.ligament import elastic_tension
+
+    system = sim.knee.systems.get("patellofemoral_ligaments")
+    if system is None:
+        return {}
+    plant = sim.knee.plant
+    pc = plant.CreateDefaultContext()
+    femur, patella = sim.knee.femur, sim.knee.patella
+    out = {f"force_{b.name}_N": np.zeros(len(logs["state"])) for b in system.bundles}
+    for i, x in enumerate(logs["state"]):
+        plant.SetPositionsAndVelocities(pc, x)
+        X_F, X_P = femur.EvalPoseInWorld(pc), patella.EvalPoseInWorld(pc)
+        for b in system.bundles:
+            length = float(np.linalg.norm(X_F.multiply(b.p_a_m) - X_P.multiply(b.p_b_m)))
+            out[f"force_{b.name}_N"][i] = float(elastic_tension(length, b.slack_length_m, b.k1, b.k2, b.eps1))
     return out
 
 

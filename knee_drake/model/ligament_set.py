@@ -291,6 +291,27 @@ def load_fibres(fibres_csv, bundles_csv, body_a: str = "femur", body_b: str = "t
     return fibres, groups
 
 
+#: lenhart2015.osim's patellofemoral ligaments run femur_distal_r -> patella_r.
+PATELLA_FRAME = "patella_r"
+
+
+def load_patellofemoral_fibres(fibres_csv, damping_N_s_per_m: float = 0.0) -> list[Bundle]:
+    """The patellofemoral fibres (mPFL, lPFL) of a ``ligament_fibres.csv``: the rows with ``p1_frame``
+    femur_distal_r and ``pN_frame`` patella_r, femur point on body ``femur``, patella point on body
+    ``patella``, with the file's slack lengths and K1/K2 as read (Lenhart's own: the patella's
+    reference pose is not the tibiofemoral 0° pose of :func:`load_fibres`' rule). Raises
+    ``KneeDrakeError`` naming the file when it has none."""
+    fpath = os.fspath(fibres_csv)
+    raw = load_bundles(fpath, body_a="femur", body_b="patella", damping_N_s_per_m=damping_N_s_per_m)
+    rows = {r["name"].strip(): r for r in csv.DictReader(data_lines(fpath))}
+    out = [b for b in raw if (rows[b.name].get("p1_frame", "").strip(), rows[b.name].get("pN_frame", "").strip())
+           == (FEMUR_FRAME, PATELLA_FRAME)]
+    if not out:
+        raise KneeDrakeError(f"{fpath}: no fibre runs from {FEMUR_FRAME} to {PATELLA_FRAME} "
+                             "(knee.patellofemoral_ligaments)")
+    return out
+
+
 # ---------------------------------------------------------------------------
 # An anatomy's sets and the wrap surfaces
 # ---------------------------------------------------------------------------
