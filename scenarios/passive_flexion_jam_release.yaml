@@ -5,7 +5,8 @@
 # (passive_flexion.flexion_profile: pchip_jam, equal to its prescribed_coordinates.sto to 1e-13°),
 # knee_add/rot/tx/ty/tz and the patella's six free, every muscle at constant control 0.02 with
 # rigid tendons and no activation dynamics, the .osim's own passive muscle strains (osim).
-# The Lenhart model has no menisci (smith2019.osim adds them), so knee.menisci: false; it has ITB1.
+# The Lenhart model has no menisci (smith2019.osim adds them), so knee.menisci: false; it has ITB1
+# and the patellofemoral ligaments mPFL1-6 / lPFL1-8 (knee.patellofemoral_ligaments).
 # JAM's run ends when knee_flex_r reaches 90° (at 81°/s, its tibia still turning): no end hold
 # (end_hold_s: 0; our run ends at the first sample at 90°). The .osim's SpringGeneralizedForce
 # dampers on knee_add_r / knee_rot_r are 5 N·m·s/rad: the knee joint's angular damping 5 (ours is
@@ -21,6 +22,7 @@ knee:
   preset: lenhart_jam
   menisci: false
   joint_angular_damping_N_m_s: 5.0
+  patellofemoral_ligaments: true
   patellar_tendon: implicit
   ligaments:
     itb: true
