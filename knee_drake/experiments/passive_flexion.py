@@ -24,7 +24,8 @@ from knee_drake.build.knee import CONTACT_MODEL
 from knee_drake.model.kinematics import IDX_FLEXION
 from knee_drake.systems.loading import FlexionSchedule
 from knee_drake.experiments.result import ExperimentResult
-from knee_drake.build.simulation import build_knee_sim, logged, simulate, timeseries_table
+from knee_drake.build.simulation import build_knee_sim, knee_kinematics, logged, simulate, timeseries_table
+from knee_drake.experiments.passive_flexion_jam import jam_release_comparison, knee_r_columns
 from knee_drake.build.visualization import finish_replay
 from knee_drake.build.visualization import make_meshcat
 from knee_drake.build.rig_muscles import add_rig_muscles, muscle_columns, muscle_summary
@@ -45,7 +46,7 @@ END_CHUNK_S = 0.05
 def schedule_for(config) -> tuple[FlexionSchedule, float]:
     """The flexion schedule and the total simulated time (s) of a passive-flexion config.
 
-    quasi_static: hold at 0° for the settle, ramp to the target, hold it 0.25 s (``total``); then
+    quasi_static: hold at 0° for the settle, ramp to the target, hold it ``end_hold_s`` (``total``); then
     the reference runs on at the sweep rate up to :data:`END_OVERRUN_DEG` past the target, which
     ``run`` simulates only while the measured flexion is short of the target (the drive's lag)."""
     settle = config.settle_time_s
@@ -54,11 +55,47 @@ def schedule_for(config) -> tuple[FlexionSchedule, float]:
     target = np.radians(config.target_flexion_deg)
     rate = np.radians(config.sweep_rate_deg_per_s)
     t_sweep = target / rate
-    total = settle + t_sweep + 0.25
+    total = settle + t_sweep + config.end_hold_s
     overrun = np.radians(END_OVERRUN_DEG)
-    return FlexionSchedule([(settle, "hold", 0.0), (settle + t_sweep, "ramp", (0.0, rate, target)),
-                            (total, "hold", target), (total + overrun / rate, "ramp", (target, rate, target + overrun)),
+    if config.flexion_profile == "pchip_jam":
+        sweep = pchip_jam_ramps(settle, t_sweep, target)
+    else:
+        sweep = [(settle + t_sweep, "ramp", (0.0, rate, target))]
+    hold = [(total, "hold", target)] if config.end_hold_s > 0 else []
+    return FlexionSchedule([(settle, "hold", 0.0), *sweep,
+                            *hold, (total + overrun / rate, "ramp", (target, rate, target + overrun)),
                             (total + overrun / rate + 1.0, "hold", target + overrun)]), total
+
+
+#: pchip_jam: the sample interval (s) of OpenSim-JAM's prescribed_coordinates.sto (its time_step).
+PCHIP_SAMPLE_S = 0.01
+
+
+def pchip_jam(t, settle_s: float, sweep_s: float, target):
+    """OpenSim-JAM's passive-flexion input (examples/passive_flexion/inputs/
+    generate_passive_flexion_input_files.m): MATLAB ``interp1([0, settle, settle + sweep], [0, 0,
+    target], t, 'pchip')`` (angle in ``target``'s unit, t in s), written out here: the middle
+    knot's slope is 0 (the secants 0 and target/sweep differ in sign), the end slope is the
+    three-point formula ((2 sweep + settle) target/sweep) / (settle + sweep), at most 3 target/sweep;
+    one cubic Hermite piece on [settle, settle + sweep]. 0 before settle, target after."""
+    t = np.asarray(t, float)
+    secant = target / sweep_s
+    d_end = min((2.0 * sweep_s + settle_s) * secant / (settle_s + sweep_s), 3.0 * secant) if settle_s > 0 else secant
+    s = np.clip((t - settle_s) / sweep_s, 0.0, 1.0)
+    # Hermite basis: p(0) = 0, p'(0) = 0, p(1) = target, p'(1) = d_end (per unit s: x sweep)
+    return (3.0 * s ** 2 - 2.0 * s ** 3) * target + (s ** 3 - s ** 2) * sweep_s * d_end
+
+
+def pchip_jam_ramps(settle_s: float, sweep_s: float, target_rad: float) -> list:
+    """:func:`pchip_jam` as FlexionSchedule ramps between its samples every
+    :data:`PCHIP_SAMPLE_S` (JAM's own 10 ms samples; a chord differs from the cubic by < 1e-3°
+    at 0->90° in 2 s). Phases ending at settle + sweep (s), angles in rad."""
+    n = max(1, int(round(sweep_s / PCHIP_SAMPLE_S)))
+    times = settle_s + sweep_s * np.arange(n + 1) / n
+    angles = pchip_jam(times, settle_s, sweep_s, target_rad)
+    angles[-1] = target_rad
+    return [(float(times[k + 1]), "ramp", (float(angles[k]), float((angles[k + 1] - angles[k]) / (times[k + 1] - times[k])),
+                                           float(angles[k + 1]))) for k in range(n)]
 
 
 def run_on_to_target(sim, context, cfg, total: float, simulator_config) -> dict | None:
@@ -146,11 +183,17 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
         if len(at):
             times, logs = times[: at[0] + 1], {k: v[: at[0] + 1] for k, v in logs.items()}
     table = timeseries_table(sim, times, logs, t_offset=cfg.settle_time_s)
+    knee_r_difference = None
+    if sim.knee.anatomy.name == "lenhart2015":  # JAM's own coordinates (knee_r of lenhart2015.osim)
+        _, R_FT, p_FT = knee_kinematics(sim.knee, logs["state"])
+        cols, knee_r_difference = knee_r_columns(R_FT, p_FT, table)
+        table.update(cols)
     if tone:
         table.update(muscle_columns(sim, logs))
     settle_patella = None
     if sim.knee.patella is not None:
         table.update(patella_columns(sim, logs))
+        table.update(patellofemoral_ligament_columns(sim, logs))
         settle_patella = float(np.max(table["patellar_angular_speed_rad_s"][table["time_s"] < 0.0], initial=0.0))
     keep = table["time_s"] >= -1e-9
     table = {k: v[keep] for k, v in table.items()}
@@ -163,6 +206,8 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
     replay = finish_replay(meshcat)
 
     summary = summarise(scenario, sim, table, balance, v0)
+    if knee_r_difference is not None:  # the whole run, settle included
+        summary["knee_r_minus_grood_suntay_max_abs_deg"] = knee_r_difference
     if run_on is not None:
         summary["run_on_to_target"] = run_on
     if tone:
@@ -205,6 +250,27 @@ def patella_columns(sim, logs) -> dict:
         out["patellar_flexion_deg"][i], out["patellar_rotation_deg"][i], out["patellar_tilt_deg"][i] = np.degrees(a)
         v = plant.GetVelocities(pc)
         out["patellar_angular_speed_rad_s"][i] = float(np.linalg.norm(v[iv:iv + 3]))
+    return out
+
+
+def patellofemoral_ligament_columns(sim, logs) -> dict:
+    """knee.patellofemoral_ligaments runs: each mPFL/lPFL fibre's elastic tension (N) at the logged
+    states (``force_<fibre>_N``, as the tibiofemoral fibres' columns; damping left out)."""
+    from knee_drake.laws.ligament import elastic_tension
+
+    system = sim.knee.systems.get("patellofemoral_ligaments")
+    if system is None:
+        return {}
+    plant = sim.knee.plant
+    pc = plant.CreateDefaultContext()
+    femur, patella = sim.knee.femur, sim.knee.patella
+    out = {f"force_{b.name}_N": np.zeros(len(logs["state"])) for b in system.bundles}
+    for i, x in enumerate(logs["state"]):
+        plant.SetPositionsAndVelocities(pc, x)
+        X_F, X_P = femur.EvalPoseInWorld(pc), patella.EvalPoseInWorld(pc)
+        for b in system.bundles:
+            length = float(np.linalg.norm(X_F.multiply(b.p_a_m) - X_P.multiply(b.p_b_m)))
+            out[f"force_{b.name}_N"][i] = float(elastic_tension(length, b.slack_length_m, b.k1, b.k2, b.eps1))
     return out
 
 
@@ -279,6 +345,9 @@ def summarise(scenario, sim, table, balance, v0) -> dict:
     jam = jam_comparison(grid) if (cfg.mode == "quasi_static" and knee.anatomy.name == "lenhart2015") else None
     if jam is not None:
         comparisons += jam["rows"]
+    jam_release = jam_release_comparison(grid) if jam is not None else None
+    if jam_release is not None:
+        comparisons += jam_release["rows"]
     isometry = isometry_table(grid, names, tolerance=0.05)
     cop = {}
     for comp in ("medial", "lateral"):
@@ -318,6 +387,7 @@ def summarise(scenario, sim, table, balance, v0) -> dict:
         "thesis_isometric_bundles": ["aACL", "aPCL", "aMCL", "dMCL"],
         "subject_dynamic_mri": subject,
         "jam_passive_flexion": jam["curve"] if jam is not None else None,
+        "jam_release_passive_flexion": jam_release["curve"] if jam_release is not None else None,
         "comparisons": comparisons,
     }
     if getattr(knee, "menisci", None) is not None:
