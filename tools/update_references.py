@@ -61,6 +61,10 @@ SHORT_OVERRIDES: dict[str, list[str]] = {
     # intact only, settle 0.1 s, 120°/s to 25°, ramp 0.1 s to 100 N, hold 0.1 s in the default test.
     "drawer_jam_preset": ["drawer.conditions=[intact]", "drawer.settle_s=0.1", "drawer.flexion_rate_deg_per_s=120",
                           "drawer.ramp_s=0.1", "drawer.hold_s=0.1"],
+    # JAM's release protocol (pchip, no hold, upright, no menisci): intact only, settle 0.1 s, 0.2 s
+    # to 25°, 0.2 s ramp to 100 N in the default test; --full = JAM's 3 s, both conditions.
+    "drawer_jam_release": ["drawer.conditions=[intact]", "drawer.settle_s=0.1", "drawer.flexion_rate_deg_per_s=125",
+                           "drawer.ramp_s=0.2"],
     "default_knee_decision": ["passive_flexion.target_flexion_deg=20", "passive_flexion.sweep_rate_deg_per_s=40",
                               "passive_flexion.settle_time_s=0.3"],
 }

@@ -59,6 +59,21 @@ R_WORLD_FEMUR_SUPINE = RotationMatrix(np.array([[0.0, -1.0, 0.0],
                                                 [0.0, 0.0, -1.0],
                                                 [1.0, 0.0, 0.0]]))
 
+#: OpenSim's ground (x anterior, y up, z lateral) in Drake's world (z up): R_WORLD_FEMUR_SUPINE is
+#: this times Rz(90°), lenhart2015.osim's femur_distal_r at pelvis_tilt 90°, hip 0.
+R_WORLD_OSIM_GROUND = RotationMatrix(np.array([[1.0, 0.0, 0.0],
+                                               [0.0, 0.0, -1.0],
+                                               [0.0, 1.0, 0.0]]))
+
+
+def femur_pose_jam(pelvis_tilt_rad: float, hip_flexion_rad: float) -> RigidTransform:
+    """The femur (femur_distal_r) in the world as lenhart2015.osim places it at ``pelvis_tilt`` and
+    ``hip_flex_r`` (rad; hip adduction / rotation 0): both turn about the ground's z axis (the hip's
+    joint frames are unrotated; checked against OpenSim 4.6, tests/test_drawer_jam_release.py)."""
+    return RigidTransform(R_WORLD_OSIM_GROUND @ RotationMatrix.MakeZRotation(pelvis_tilt_rad + hip_flexion_rad),
+                          [0.0, 0.0, 0.0])
+
+
 #: Contact model each articular variant needs.
 CONTACT_MODEL = {"spherical": "point", "constraint_based": "point", "mesh": "hydroelastic_with_fallback",
                  "cartilage": "hydroelastic_with_fallback"}
@@ -428,16 +443,17 @@ def add_knee_forces(builder, plant, scene_graph, bodies: KneeBodies, knee_config
 
 
 def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0,
-             before_finalize=None) -> KneeModel:
+             before_finalize=None, X_WF: RigidTransform | None = None) -> KneeModel:
     """The knee alone in ``builder``: its own plant and scene graph (``plant_config``, a
     ``MultibodyPlantConfig``, with :func:`knee_plant_config`'s changes), the femur welded supine to the
     world (:func:`add_knee_bodies`), ``before_finalize(plant, femur, tibia)`` if given (the caller's
     frames and force elements, e.g. the drawer's foot-hold bushing,
     :mod:`knee_drake.experiments.drawer`), ``Finalize`` and :func:`add_knee_forces`
-    (``num_extra_force_inputs`` spare multiplexer inputs for drawer loads and the like)."""
+    (``num_extra_force_inputs`` spare multiplexer inputs for drawer loads and the like). ``X_WF``: the
+    femur's pose in the world instead of supine (e.g. OpenSim-JAM's posture, :func:`femur_pose_jam`)."""
     plant, scene_graph = AddMultibodyPlant(
         knee_plant_config(plant_config, knee_config.articular, bool(knee_config.patella)), builder)
-    bodies = add_knee_bodies(plant, knee_config)
+    bodies = add_knee_bodies(plant, knee_config, X_PF=X_WF)
     if before_finalize is not None:
         before_finalize(plant, bodies.femur, bodies.tibia)
     try:

@@ -81,7 +81,7 @@ class KneeSim:
 
 def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_inputs=0,
                    meshcat=None, before_finalize=None, extra_systems_do_work: bool = True,
-                   implicit_drive_damping: bool = False) -> KneeSim:
+                   implicit_drive_damping: bool = False, X_WF=None) -> KneeSim:
     """Knee + optional flexion driver (``schedule`` as :class:`knee_drake.systems.loading.FlexionSchedule`)
     + loggers at ``scenario.output.sample_period_s``. ``extra_systems(builder, knee)`` may add and
     connect more systems (it must connect the reserved force inputs) and return a dict of loggers;
@@ -90,7 +90,7 @@ def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_
     frames / force elements to the plant before it is finalized). ``implicit_drive_damping``: the
     drive's -kd w_z split into the knee joint's isotropic damping (implicit in SAP) and an explicit
     +kd on the other angular velocities (:mod:`knee_drake.systems.flexion_drive`; the compiled path
-    only)."""
+    only). ``X_WF``: the femur's world pose instead of supine (:func:`knee_drake.build.knee.femur_pose_jam`)."""
     builder = DiagramBuilder()
     hook = before_finalize
     if implicit_drive_damping and schedule is not None:
@@ -102,7 +102,7 @@ def build_knee_sim(scenario, schedule=None, extra_systems=None, num_extra_force_
             add_implicit_drive_damping(plant.GetJointByName("knee_jcs", tibia.model_instance()),
                                        DEFAULT_KD_N_M_S_PER_RAD)
     knee = add_knee(builder, scenario.knee, scenario.plant_config, num_extra_force_inputs,
-                    before_finalize=hook)
+                    before_finalize=hook, X_WF=X_WF)
     plant = knee.plant
     period = scenario.output.sample_period_s
     driver = None

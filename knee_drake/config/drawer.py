@@ -9,6 +9,7 @@ from knee_drake.config.schema import Problems
 
 DRAWER_DIRECTIONS = ("anterior", "posterior")
 DRAWER_RESTRAINTS = ("flexion", "foot")
+DRAWER_PROFILES = ("linear", "pchip")
 
 
 @dc.dataclass
@@ -82,6 +83,16 @@ class DrawerConfig:
     # locked there; only the two-joint muscles feel it). JAM's AnteriorLaxity examples prescribe
     # hip_flex_r = knee_flex_r = 25° (supine, pelvis_tilt 90°); 0 = the passive-flexion pose.
     hip_flexion_deg: float = 0.0
+    # Shape of the flexion move and of the load ramp: linear (constant rate, then a linear ramp) |
+    # pchip (OpenSim-JAM's anterior_laxity inputs: Matlab interp1 'pchip' through the phase end
+    # times, sampled every 10 ms as JAM's .sto; knee_drake.experiments.drawer.protocol).
+    profile: str = "linear"
+    # Posture: None = the thesis's supine rig (femur horizontal, anterior up: gravity along the femur's
+    # posterior axis); a number = lenhart2015.osim's pelvis_tilt (deg) with the femur at
+    # pelvis_tilt + hip_flexion_deg about the ground's z axis, as OpenSim-JAM places it: 0 = upright
+    # (its release's anterior_laxity example: at hip = knee = 25° the tibia hangs vertically),
+    # 90 = supine (its passive_flexion example).
+    pelvis_tilt_deg: float | None = None
 
 
 def validate_drawer(d: DrawerConfig, problems: Problems, key: str = "drawer") -> None:
@@ -98,7 +109,7 @@ def validate_drawer(d: DrawerConfig, problems: Problems, key: str = "drawer") ->
     enum(f"{key}.direction", d.direction, DRAWER_DIRECTIONS)
     number(f"{key}.axial_torque_N_m", d.axial_torque_N_m)
     number(f"{key}.ramp_s", d.ramp_s, gt=0)
-    number(f"{key}.hold_s", d.hold_s, gt=0)
+    number(f"{key}.hold_s", d.hold_s, ge=0)  # 0: the run ends with the ramp (JAM's anterior_laxity)
     if not d.conditions:
         bad(f"{key}.conditions", "needs at least one condition")
     for i, c in enumerate(d.conditions):
@@ -109,6 +120,9 @@ def validate_drawer(d: DrawerConfig, problems: Problems, key: str = "drawer") ->
     number(f"{key}.flexion_rate_deg_per_s", d.flexion_rate_deg_per_s, gt=0)
     number(f"{key}.settle_s", d.settle_s, gt=0)
     enum(f"{key}.restraint", d.restraint, DRAWER_RESTRAINTS)
+    enum(f"{key}.profile", d.profile, DRAWER_PROFILES)
+    if d.pelvis_tilt_deg is not None:
+        number(f"{key}.pelvis_tilt_deg", d.pelvis_tilt_deg, lo_hi=(-180.0, 180.0))
     number(f"{key}.foot_ankle_distance_mm", d.foot_ankle_distance_mm, lo_hi=(0.0, 600.0))
     if isinstance(d.foot_ankle_distance_mm, (int, float)) and 0.0 < d.foot_ankle_distance_mm < 100.0:
         bad(f"{key}.foot_ankle_distance_mm", f"{d.foot_ankle_distance_mm!r} mm is inside the knee; the ankle "

@@ -139,7 +139,33 @@ TARGETS: dict[str, Target] = {
     "jam_drawer_no_acl_translation_25": _t(
         "JAM anterior laxity 25°/100 N, no ACL: anterior translation vs OpenSim-JAM", "mm", 16.0, (13.0, 19.0),
         "issue #16's figure (~16 mm), NOT verified: jam-resources' ACL-deficient example "
-        "(healthy_meniscus_acl_deficient) ships no results; band ±3 mm (issue #16)"),
+        "(healthy_meniscus_acl_deficient) ships no results; band ±3 mm (issue #16). The verified "
+        "value is jam_release_drawer_no_acl_tx_change_25 (JAM's release on lenhart2015_acld.osim: "
+        "15.9 mm over the load ramp, which is where the ~16 mm comes from)"),
+    # OpenSim-JAM's release run on OUR model files: github clnsmith/opensim-jam commit fb77705,
+    # opensim-jam-release/examples/anterior_laxity/results/forsim/anterior_laxity_states.sto
+    # (lenhart2015.osim) and results/forsim_acld/anterior_laxity_acld_states.sto
+    # (lenhart2015_acld.osim), both identical to /work/shared/data/lenhart2015's; columns
+    # /jointset/knee_r/knee_tx_r/value (m) and /jointset/knee_r/knee_rot_r/value (rad), rows
+    # time = 2.00 s (the force's start, 0 N) and 3.00 s (100 N, the last row; no hold). Exact
+    # values (JAM_RELEASE_DRAWER below), rounded to 0.01. The quantity: the change of JAM's own
+    # knee_r coordinate over the load ramp 2.0 -> 3.0 s on the same clock (knee_drake.model.
+    # jam_coordinates); the ACL-deficient tibia is not at equilibrium at either time, so only the
+    # same-protocol time series compares (docs/jam_protocols.md 1d). Bands = issue #16's acceptance.
+    "jam_release_drawer_intact_tx_change_25": _t(
+        "JAM release anterior laxity 25°/0->100 N, intact: knee_tx_r change 2.0->3.0 s", "mm", 5.87, (4.87, 6.87),
+        "lenhart2015.osim, ForsimTool: knee_tx_r 1.209 mm at 2.0 s -> 7.075 mm at 3.0 s; band ±1 mm (issue #16)"),
+    "jam_release_drawer_intact_rot_change_25": _t(
+        "JAM release anterior laxity 25°/0->100 N, intact: knee_rot_r change 2.0->3.0 s", "deg", -2.86, (-4.86, -0.86),
+        "lenhart2015.osim: knee_rot_r -2.839° -> -5.696°; same sign and within 2° (issue #16)"),
+    "jam_release_drawer_no_acl_tx_change_25": _t(
+        "JAM release anterior laxity 25°/0->100 N, no ACL: knee_tx_r change 2.0->3.0 s", "mm", 15.91, (12.91, 18.91),
+        "lenhart2015_acld.osim (ACLam1-6, ACLpl1-6 removed): knee_tx_r 7.815 mm at 2.0 s (still falling from "
+        "17.5 mm at 1.25 s) -> 23.726 mm at 3.0 s (rising 27 mm/s); band ±3 mm (issue #16)"),
+    "jam_release_drawer_no_acl_rot_change_25": _t(
+        "JAM release anterior laxity 25°/0->100 N, no ACL: knee_rot_r change 2.0->3.0 s", "deg", -0.16, (-2.16, 1.84),
+        "lenhart2015_acld.osim: knee_rot_r 2.613° -> 2.449°, through -2.3° at 2.75 s (not monotonic: the "
+        "sign of a 0.16° net change is not robust); within 2° (issue #16)"),
     # --- E2 isometry --------------------------------------------------------------
     "e2_relative_length_range": _t(
         "E2 bundle relative length change over 0-90° (isometric if inside)", "1", 0.05,
@@ -322,3 +348,15 @@ def format_comparisons(rows: list[dict]) -> str:
     lines = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip() for row in table]
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines)
+
+
+#: OpenSim-JAM's release anterior_laxity run (provenance: the jam_release_drawer_* targets above):
+#: knee_r coordinates knee_tx_r (mm) and knee_rot_r (deg) at the rows time = 2.0, 2.5, 2.75, 3.0 s,
+#: with the applied anterior force there (inputs/external_loads.sto tibia_proximal_r_force_vx, N).
+JAM_RELEASE_DRAWER = {
+    "load_N": {2.0: 0.0, 2.5: 29.17, 2.75: 60.94, 3.0: 100.0},
+    "intact": {"knee_tx_mm": {2.0: 1.209, 2.5: 4.807, 2.75: 6.199, 3.0: 7.075},
+               "knee_rot_deg": {2.0: -2.839, 2.5: -4.108, 2.75: -4.907, 3.0: -5.696}},
+    "no_acl": {"knee_tx_mm": {2.0: 7.815, 2.5: 5.802, 2.75: 15.981, 3.0: 23.726},
+               "knee_rot_deg": {2.0: 2.613, 2.5: -1.622, 2.75: -2.279, 3.0: 2.449}},
+}

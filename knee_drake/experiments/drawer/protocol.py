@@ -103,8 +103,25 @@ def protocol(cfg, flexion_deg: float, torque_N_m: float) -> dict:
         t_rev_hold = t_rev + cfg.hold_s
         knots += [(t_rev, -sign * cfg.load_N), (t_rev_hold, -sign * cfg.load_N)]
         t_end = t_rev_hold
+    pchip = getattr(cfg, "profile", "linear") == "pchip"
+    if pchip:  # JAM's anterior_laxity inputs: the same phase times, pchip-shaped (jam_pchip_knots)
+        if t_foot != t_settled or foot or cfg.bidirectional:
+            raise KneeDrakeError("drawer.profile: pchip is JAM's protocol (flexion rig, no axial torque, "
+                                 "one direction); it does not combine with the foot hold, a torque or bidirectional")
+        times = [0.0, t0, t_at, t_settled, t_loaded]
+        knots = jam_pchip_knots(times, [0.0, 0.0, 0.0, 0.0, sign * cfg.load_N])
+        if t_hold > t_loaded:
+            knots.append((t_hold, sign * cfg.load_N))
     phases = [(t0, "hold", 0.0)]
-    if target:
+    if target and pchip:
+        # consecutive constant-rate pieces between JAM's 10 ms samples of the pchip flexion
+        # (the compiled flexion drive takes piecewise-linear schedules; the chord deviates from
+        # the cubic by < 0.003°)
+        flex = jam_pchip_knots([0.0, t0, t_at, t_settled], [0.0, 0.0, target, target])
+        flex = [(t, q) for t, q in flex if t0 - 1e-12 <= t <= t_at + 1e-12]
+        for (ta, qa), (tb, qb) in zip(flex[:-1], flex[1:]):
+            phases.append((tb, "ramp", (qa, (qb - qa) / (tb - ta), qb)))
+    elif target:
         phases.append((t_at, "ramp", (0.0, rate, target)))
     if foot:  # the foot hold takes over at t_foot: the flexion rig lets go
         phases += [(t_foot, "hold", target), (t_end, "free", None)]
@@ -115,6 +132,28 @@ def protocol(cfg, flexion_deg: float, torque_N_m: float) -> dict:
     return {"t_at": f(t_at), "t_settled": f(t_settled), "t_foot": f(t_foot) if foot else None, "t_ref": f(t_ref), "t_loaded": f(t_loaded),
             "t_hold": f(t_hold), "t_reverse": f(t_rev), "t_reverse_hold": f(t_rev_hold), "t_end": f(t_end), "sign": sign,
             "schedule": FlexionSchedule(phases), "force": LoadProfile(knots), "torque": torque}
+
+
+#: Sample period of JAM's anterior_laxity input files (generate_anterior_laxity_input_files.m, time_step).
+JAM_SAMPLE_S = 0.01
+
+
+def jam_pchip_knots(times_s, values, period_s: float = JAM_SAMPLE_S) -> list[tuple[float, float]]:
+    """OpenSim-JAM's input curve: Matlab ``interp1(times_s, values, t, 'pchip')`` (shape-preserving
+    piecewise cubic; SciPy's PchipInterpolator uses the same interior and end slopes) sampled every
+    ``period_s`` s from the first to the last time, as the .sto files its example writes. Returns
+    [(t s, value), ...] (units of ``values``); a constant-rate segment between two samples is what
+    a piecewise-linear profile (LoadProfile, FlexionSchedule ramps) reproduces."""
+    from scipy.interpolate import PchipInterpolator
+
+    t = np.asarray(times_s, dtype=float)
+    n = int(round((t[-1] - t[0]) / period_s))
+    grid = np.unique(np.concatenate([t[0] + period_s * np.arange(n + 1), t]))
+    grid = grid[grid <= t[-1] + 1e-12]
+    # merge the phase times into the grid (JAM's own grid holds them to rounding)
+    grid = np.unique(np.round(grid, 12))
+    v = PchipInterpolator(t, np.asarray(values, dtype=float))(grid)
+    return [(float(a), float(b)) for a, b in zip(grid, v)]
 
 
 def scenario_for(scenario, condition: str):

@@ -14,11 +14,13 @@ from pydrake.math import RigidTransform
 from pydrake.systems.primitives import LogVectorOutput
 
 from knee_drake.build.equilibrium import balance_of, tibia_wrenches
+from knee_drake.build.knee import femur_pose_jam
 from knee_drake.build.rig_muscles import add_rig_muscles, muscle_columns, rig_pose
 from knee_drake.build.simulation import build_knee_sim, knee_kinematics, logged, simulate, timeseries_table
 from knee_drake.errors import SimulationFailed
 from knee_drake.experiments.drawer.protocol import (AVERAGE_WINDOW_S, CONDITION_CODES, is_settled, protocol, scenario_for,
                                                     tuberosity_point_m, window_drift)
+from knee_drake.model.jam_coordinates import KNEE_R_COORDINATES, knee_r_coordinates
 from knee_drake.model.ligament_set import lenhart_group
 from knee_drake.systems.drawer_rig import DisplacementDrawer, FootHold
 from knee_drake.systems.loading import TibialLoad
@@ -133,8 +135,10 @@ def build(run: SubtestRun) -> None:
 
     tone = getattr(cfg, "muscle_activation", None) is not None
     foot = FootHold(cfg) if getattr(cfg, "restraint", "flexion") == "foot" else None
+    tilt = getattr(cfg, "pelvis_tilt_deg", None)  # JAM's posture (drawer.pelvis_tilt_deg), else supine
+    X_WF = None if tilt is None else femur_pose_jam(np.radians(tilt), np.radians(getattr(cfg, "hip_flexion_deg", 0.0)))
     sim = build_knee_sim(sc, schedule=pr["schedule"], extra_systems=extra, num_extra_force_inputs=2 if tone else 1,
-                         before_finalize=foot.add if foot is not None else None)
+                         before_finalize=foot.add if foot is not None else None, X_WF=X_WF)
     sim.extra["foot_hold"] = foot
     if tone:  # the tibia's force balance counts the muscles as a load group (build.equilibrium)
         sim.extra["rig_muscles"] = handles["muscles"]
@@ -324,6 +328,8 @@ def measure(run: SubtestRun, phases: dict, table: dict, logs: dict) -> dict:
         ms = run.sim.extra["rig_muscles"]
         row["muscle_forces_N"] = {n: {"unloaded": mean_at(f"muscle_{n}_N", pr["t_ref"]),
                                       "loaded": mean_at(f"muscle_{n}_N", pr["t_hold"])} for n in ms.muscle_names}
+    if getattr(cfg, "profile", "linear") == "pchip":  # JAM's protocol: its own knee_r coordinates
+        row["jam_coordinates"] = _jam_coordinates(table, R, p, pr)
     row["edits_not_applied"] = run.edits_not_applied  # the condition removes their bundles
     row["zero_W"] = zero_here  # where a sectioning test of this knee would measure from
     if displacement:
@@ -346,6 +352,28 @@ def measure(run: SubtestRun, phases: dict, table: dict, logs: dict) -> dict:
     table["test_flexion_deg"] = np.full(n, test["flexion_deg"])
     table["test_axial_torque_N_m"] = np.full(n, test["axial_torque_N_m"])
     return row
+
+
+#: Where on the load ramp (fraction of drawer.ramp_s after the unloaded reference) the summary
+#: reads the knee_r coordinates: on JAM's clock 2.0, 2.5, 2.75 and 3.0 s (0, 29, 61, 100 N, pchip).
+JAM_REPORT_FRACTIONS = (0.0, 0.5, 0.75, 1.0)
+
+
+def _jam_coordinates(table, R, p, pr) -> dict:
+    """lenhart2015.osim's knee_r coordinates (model.jam_coordinates) as table columns
+    ``jam_knee_*_deg`` / ``jam_knee_t*_mm`` and, for the summary, their values at the samples
+    nearest to JAM_REPORT_FRACTIONS of the load ramp, keyed by the fraction ("0", "0.5", ...)."""
+    q = knee_r_coordinates(R, p)
+    for j, name in enumerate(KNEE_R_COORDINATES):
+        short = name.removesuffix("_r")
+        table[f"jam_{short}_deg" if j < 3 else f"jam_{short}_mm"] = np.degrees(q[:, j]) if j < 3 else 1e3 * q[:, j]
+    t = table["time_s"]
+    out = {}
+    for f in JAM_REPORT_FRACTIONS:
+        i = int(np.argmin(np.abs(t - (pr["t_ref"] + f * (pr["t_loaded"] - pr["t_ref"])))))
+        out[f"{f:g}"] = {"time_s": float(t[i]), "load_N": float(table["load_N"][i]),
+                         **{c: float(table[c][i]) for c in table if c.startswith("jam_knee_")}}
+    return out
 
 
 def _bundle_restraint(knee, X_FT_R, X_FT_p, forces, direction_F) -> np.ndarray:

@@ -39,7 +39,12 @@ def summarise(scenario, rows, wall_s, per_test_wall_s=(), sectioning_rows=()) ->
     # Lenhart knee: the rows beside JAM's own results (targets jam_drawer_*).
     jam_protocol = (thesis_load and scenario.knee.anatomy == "lenhart2015"
                     and np.allclose(list(cfg.load_point_mm) or [np.nan] * 3, [0.0, -100.0, 0.0]))
-    if jam_protocol:
+    jam_release = None
+    if jam_protocol and getattr(cfg, "profile", "linear") == "pchip":
+        # JAM's release run on the same files and clock (targets jam_release_drawer_*)
+        jam_release = jam_release_comparison(rows)
+        comparisons += jam_release.pop("comparisons")
+    elif jam_protocol:
         ri, rn = find_row(rows, "intact", 25.0), find_row(rows, "no_acl", 25.0)
         if ri is not None:
             comparisons.append(targets.compare("jam_drawer_intact_translation_25", ri["translation_mm"]))
@@ -146,7 +151,9 @@ def summarise(scenario, rows, wall_s, per_test_wall_s=(), sectioning_rows=()) ->
                 "load_point_mm": rows[0]["load_point_mm"] if rows else None,
                 "load_direction": "tibia +x (anterior)" if anterior else "tibia -x (posterior)",
                 "support_limb_weight": bool(cfg.support_limb_weight),
-                "gravity": "supine (femur horizontal)" if not cfg.support_limb_weight else "carried by the examiner"},
+                "gravity": ("carried by the examiner" if cfg.support_limb_weight else "supine (femur horizontal)"
+                            if getattr(cfg, "pelvis_tilt_deg", None) is None else
+                            f"as lenhart2015.osim at pelvis_tilt {cfg.pelvis_tilt_deg:g}°, hip {cfg.hip_flexion_deg:g}°")},
         # timeseries.csv holds every sub-test, one after the other: column ``test`` = the row's
         # ``test`` in ``tests`` (force-controlled) or, after them, in ``sectioning_tests``
         # (displacement-controlled; ``load_N`` is then the servo's force), ``condition_code`` =
@@ -164,9 +171,42 @@ def summarise(scenario, rows, wall_s, per_test_wall_s=(), sectioning_rows=()) ->
         "findings": findings,
         "equilibrium_worst_relative_force_at_hold": worst_eq,
         "comparisons": comparisons,
+        "jam_release": jam_release,
         # Wall times are not results (the regression suite ignores keys starting "wall_time").
         "wall_time_s": {"total": wall_s, "per_test": list(per_test_wall_s)},
     }
+
+
+def jam_release_comparison(rows) -> dict:
+    """Ours beside OpenSim-JAM's release anterior_laxity run (targets.JAM_RELEASE_DRAWER), per
+    condition at 25°: knee_tx_r (mm) and knee_rot_r (deg) at 2.0, 2.5, 2.75, 3.0 s and their change
+    over the load ramp (2.0 -> 3.0 s; a shortened run reads the same fractions of its ramp; the acceptance quantity: the same on both models and clocks,
+    since the ACL-deficient knee is at equilibrium at neither time), plus the comparisons."""
+    out = {"comparisons": [], "quantity": "knee_r coordinates (lenhart2015.osim's CustomJoint, "
+                                          "model.jam_coordinates) on JAM's clock; change = value at 3.0 s - value at 2.0 s"}
+    for cond in ("intact", "no_acl"):
+        r = find_row(rows, cond, 25.0)
+        if r is None or not r.get("jam_coordinates"):
+            continue
+        ours, jam = r["jam_coordinates"], targets.JAM_RELEASE_DRAWER[cond]
+        block = {}
+        for col, key in (("jam_knee_tx_mm", "knee_tx_mm"), ("jam_knee_rot_deg", "knee_rot_deg")):
+            # JAM's rows 2.0 / 2.5 / 2.75 / 3.0 s are the fractions 0 / 0.5 / 0.75 / 1 of its 1 s ramp
+            at = {}
+            for t_jam, v in jam[key].items():
+                o = ours[f"{t_jam - 2.0:g}"]
+                at[f"{t_jam:g}"] = {"ours": o[col], "ours_time_s": o["time_s"], "jam": v, "difference": o[col] - v}
+            block[key] = {"at_s": at, "change_ours": ours["1"][col] - ours["0"][col],
+                          "change_jam": jam[key][3.0] - jam[key][2.0]}
+        block["knee_add_deg_end"] = ours["1"]["jam_knee_add_deg"]
+        out[cond] = block
+        out["comparisons"].append(targets.compare(f"jam_release_drawer_{cond}_tx_change_25",
+                                                  block["knee_tx_mm"]["change_ours"]))
+        out["comparisons"].append(targets.compare(f"jam_release_drawer_{cond}_rot_change_25",
+                                                  block["knee_rot_deg"]["change_ours"]))
+        rot = block["knee_rot_deg"]
+        out[cond]["rotation_change_same_sign"] = bool(np.sign(rot["change_ours"]) == np.sign(rot["change_jam"]))
+    return out
 
 
 # ---------------------------------------------------------------------------

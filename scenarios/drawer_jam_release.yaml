@@ -1,0 +1,47 @@
+# Anterior laxity as OpenSim-JAM's release ran it on OUR model file (github clnsmith/opensim-jam
+# fb77705, opensim-jam-release/examples/anterior_laxity: ForsimTool on lenhart2015.osim and
+# lenhart2015_acld.osim, identical to /work/shared/data/lenhart2015/; docs/jam_protocols.md 1d).
+# JAM's protocol, forward dynamic throughout like ForsimTool: settle 0.5 s; knee flexion 0 -> 25°
+# pchip over 0.5-1.5 s; settle 0.5 s; anterior force on the tibia at (0, -0.1, 0) m in
+# tibia_proximal_r, 0 -> 100 N pchip over 2.0-3.0 s; no hold (the run ends at 100 N); every
+# knee-crossing muscle at constant 2 % (no activation dynamics, rigid tendons, as its
+# forsim_settings.xml). The knee: lenhart2015.osim's parts = the lenhart_jam preset WITHOUT the
+# menisci (lenhart2015 has none), with ITB1, the patella with Lenhart's PT length, the muscles'
+# Millard 2012 curves with the file's OWN passive strains (drawer.muscle_passive_strain: osim).
+# no_acl removes exactly the fibres lenhart2015_acld.osim removes (its 64 of 76: ACLam1-6, ACLpl1-6).
+# Posture as JAM's release (its states: pelvis_tilt 0, upright; NOT supine as jam-resources'
+# scripts): drawer.pelvis_tilt_deg 0 with hip 25° puts the femur as lenhart2015.osim does, so at 25°
+# of knee flexion the tibia hangs vertically and gravity pulls along its long axis only.
+# Not as JAM: the hip (and so the femur's tilt in the world) is held at 25° from the start (JAM flexes hip_flex_r 0 -> 25° with the knee;
+# our rig muscles have fixed hip-side frames), so 0-1.5 s differs; from 1.5 s on both are at 25°.
+name: drawer_jam_release
+description: "Anterior laxity as OpenSim-JAM's release ran it on lenhart2015.osim / lenhart2015_acld.osim (pchip 25° flexion, 0-100 N pchip over 1 s, no hold, 2 % tone), forward dynamic throughout, intact vs no ACL"
+experiment: drawer
+knee:
+  preset: lenhart_jam
+  menisci: false
+  patellar_tendon: implicit
+  ligaments:
+    itb: true
+drawer:
+  flexion_deg: [25.0]
+  load_N: 100.0
+  direction: anterior
+  load_point_mm: [0.0, -100.0, 0.0]
+  conditions: [intact, no_acl]
+  profile: pchip
+  settle_s: 0.5
+  flexion_rate_deg_per_s: 25.0
+  ramp_s: 1.0
+  hold_s: 0.0
+  restraint: flexion
+  muscle_activation: 0.02
+  hip_flexion_deg: 25.0
+  pelvis_tilt_deg: 0.0
+  muscle_curves: millard2012
+  muscle_passive_strain: osim
+output:
+  sample_period_s: 0.01
+# 3 ms SAP steps as drawer_jam_preset / passive_flexion_jam_preset.
+plant_config:
+  time_step: 3.0e-3

@@ -1,0 +1,162 @@
+"""OpenSim-JAM's release anterior_laxity protocol as a drawer scenario (drawer_jam_release): the
+pchip profiles against JAM's own input files, the upright posture against OpenSim 4.6, the no_acl
+fibres against lenhart2015_acld.osim, the comparison with JAM's numbers. The mirror of
+clnsmith/opensim-jam (fb77705) and the shared .osim files are read when present, else skipped."""
+
+import json
+import re
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from opensim_python import osim_python
+
+import regression
+from knee_drake.app.scenarios import load_and_validate
+from knee_drake.build.knee import R_WORLD_FEMUR_SUPINE, femur_pose_jam
+from knee_drake.data import targets
+from knee_drake.errors import KneeDrakeError
+from knee_drake.experiments.drawer.protocol import jam_pchip_knots, protocol
+from knee_drake.experiments.drawer.summary import jam_release_comparison
+
+SCENARIO = regression.REPO / "scenarios" / "drawer_jam_release.yaml"
+MIRROR = Path("/work/.mirror/clnsmith+opensim-jam/repo")
+EXAMPLE = "opensim-jam-release/examples/anterior_laxity"
+SHARED = Path("/work/shared/data/lenhart2015")
+
+
+def _mirror_text(path: str) -> str | None:
+    if not MIRROR.is_dir():
+        return None
+    r = subprocess.run(["git", "-C", str(MIRROR), "show", f"HEAD:{path}"], capture_output=True, text=True)
+    return r.stdout.replace("\r", "") if r.returncode == 0 else None
+
+
+def test_pchip_is_matlabs_shape():
+    # Matlab pchip through (0.5, 0), (1.5, 25), (2.0, 25): zero slopes at both knots -> the
+    # smoothstep 3s^2 - 2s^3; the last interval's end slope is the three-point one, (2h1+h0)d1/(h0+h1).
+    k = dict(jam_pchip_knots([0.0, 0.5, 1.5, 2.0, 3.0], [0.0, 0.0, 25.0, 25.0, 25.0]))
+    assert k[1.0] == pytest.approx(12.5) and k[0.75] == pytest.approx(25.0 * (3 * 0.0625 - 2 * 0.015625))
+    f = dict(jam_pchip_knots([0.0, 0.5, 1.5, 2.0, 3.0], [0.0, 0.0, 0.0, 0.0, 100.0]))
+    m1 = 2.5 * 100.0 / 1.5  # end slope, N/s
+    s = 0.5  # Hermite at the middle of [2, 3] with p0 = 0, m0 = 0, p1 = 100, m1
+    assert f[2.5] == pytest.approx(100.0 * (-2 * s**3 + 3 * s**2) + m1 * (s**3 - s**2))
+    assert len(f) == 301 and f[2.0] == 0.0 and f[3.0] == 100.0
+
+
+@pytest.mark.skipif(not MIRROR.is_dir(), reason="the clnsmith/opensim-jam mirror is absent (CI): the pchip is "
+                    "checked against Matlab's formula only")
+def test_pchip_equals_jams_input_files(tmp_path):
+    from knee_drake.data.gait_data import read_mot
+
+    for name, col, values in (("prescribed_coordinates.sto", "knee_flex_r", [0, 0, 25, 25, 25]),
+                              ("prescribed_coordinates.sto", "hip_flex_r", [0, 0, 25, 25, 25]),
+                              ("external_loads.sto", "tibia_proximal_r_force_vx", [0, 0, 0, 0, 100])):
+        text = _mirror_text(f"{EXAMPLE}/inputs/{name}")
+        (tmp_path / name).write_text(text)
+        table = read_mot(tmp_path / name)
+        k = np.array(jam_pchip_knots([0.0, 0.5, 1.5, 2.0, 3.0], values))
+        np.testing.assert_allclose(k[:, 0], table.time, atol=1e-12)
+        np.testing.assert_allclose(k[:, 1], table.column(col), atol=1e-9)
+
+
+def test_protocol_times_and_profiles():
+    s = load_and_validate(SCENARIO, [])
+    assert s.knee.menisci is False and s.knee.ligaments.itb and s.drawer.muscle_passive_strain == "osim"
+    pr = protocol(s.drawer, 25.0, 0.0)
+    assert (pr["t_at"], pr["t_ref"], pr["t_loaded"], pr["t_end"]) == pytest.approx((1.5, 2.0, 3.0, 3.0))
+    sched, force = pr["schedule"], pr["force"]
+    assert np.degrees(sched(0.4)) == 0.0 and np.degrees(sched(1.0)) == pytest.approx(12.5, abs=1e-9)
+    assert np.degrees(sched(0.75)) == pytest.approx(3.90625, abs=1e-9) and np.degrees(sched(2.5)) == pytest.approx(25.0)
+    assert force(1.99) == 0.0 and force(2.75) == pytest.approx(60.9375) and force(3.0) == 100.0
+
+
+def test_bad_profile_and_combinations_name_the_field():
+    with pytest.raises(KneeDrakeError, match="drawer.profile"):
+        load_and_validate(SCENARIO, ["drawer.profile=cubic"])
+    with pytest.raises(KneeDrakeError, match="drawer.pelvis_tilt_deg"):
+        load_and_validate(SCENARIO, ["drawer.pelvis_tilt_deg=500"])
+    s = load_and_validate(SCENARIO, ["drawer.bidirectional=true"])
+    with pytest.raises(KneeDrakeError, match="drawer.profile"):
+        protocol(s.drawer, 25.0, 0.0)
+
+
+def test_femur_pose_supine_and_upright():
+    np.testing.assert_allclose(femur_pose_jam(np.pi / 2, 0.0).rotation().matrix(), R_WORLD_FEMUR_SUPINE.matrix(),
+                               atol=1e-15)
+    # upright, hip 25°, knee 25° (JAM's release): the tibia hangs vertically, gravity along its -y
+    from knee_drake.model.jam_coordinates import knee_r_pose
+
+    R_WT = femur_pose_jam(0.0, np.radians(25.0)).rotation().matrix() @ knee_r_pose(np.radians(25.0), 0, 0, 0, 0, 0)[0]
+    np.testing.assert_allclose(R_WT.T @ [0.0, 0.0, -1.0], [0.0, -1.0, 0.0], atol=1e-12)
+
+
+CHILD = r"""
+import json, sys, tempfile
+sys.path.insert(0, sys.argv[3])
+import numpy as np, opensim as osim
+from muscle_paths_opensim import stripped_model
+with tempfile.TemporaryDirectory() as tmp:
+    model = osim.Model(stripped_model(sys.argv[1], tmp))
+state = model.initSystem()
+cs = model.getCoordinateSet()
+out = []
+for tilt, hip in ((0.0, 25.0), (90.0, 0.0), (30.0, -10.0)):
+    cs.get("pelvis_tilt").setValue(state, np.radians(tilt), False)
+    cs.get("hip_flex_r").setValue(state, np.radians(hip), False)
+    model.realizePosition(state)
+    X = model.getBodySet().get("femur_distal_r").getTransformInGround(state)
+    out.append([[X.R().asMat33().get(i, j) for j in range(3)] for i in range(3)])
+json.dump(out, open(sys.argv[2], "w"))
+"""
+
+
+@pytest.mark.skipif(osim_python() is None, reason="opensim not importable here and no KNEE_DRAKE_OSIM_PYTHON "
+                    "(or /work/osim_venv): the posture is checked against the supine constant only")
+@pytest.mark.skipif(not (SHARED / "lenhart2015.osim").is_file(), reason="lenhart2015.osim not present (shared data set)")
+def test_femur_pose_matches_opensim():
+    R_WG = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # OpenSim ground (y up) in our world
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "out.json"
+        subprocess.run([osim_python(), "-c", CHILD, str(SHARED / "lenhart2015.osim"), str(out),
+                        str(regression.REPO / "benchmarks")], check=True, cwd=tmp, capture_output=True)
+        res = json.loads(out.read_text())
+    for (tilt, hip), R_GF in zip(((0.0, 25.0), (90.0, 0.0), (30.0, -10.0)), res):
+        np.testing.assert_allclose(femur_pose_jam(np.radians(tilt), np.radians(hip)).rotation().matrix(),
+                                   R_WG @ np.array(R_GF), atol=1e-9)
+
+
+@pytest.mark.skipif(not (SHARED / "lenhart2015_acld.osim").is_file(), reason="lenhart2015_acld.osim not present")
+def test_no_acl_removes_the_fibres_lenhart2015_acld_removes():
+    from knee_drake.data.anatomy import load_anatomy
+    from knee_drake.model.ligament_edits import CONDITIONS
+    from knee_drake.model.ligament_set import ligament_set
+
+    def fibres(path):
+        return set(re.findall(r'<Blankevoort1991Ligament name="([^"]+)"', path.read_text()))
+
+    removed = fibres(SHARED / "lenhart2015.osim") - fibres(SHARED / "lenhart2015_acld.osim")
+    _, groups = ligament_set(load_anatomy("lenhart2015"), "lenhart_fibres")
+    ours = {f for g in CONDITIONS["no_acl"] for f in groups.get(g, [g])}
+    assert ours == removed and len(removed) == 12
+
+
+def test_comparison_quantity_is_the_change_over_the_ramp():
+    jam = targets.JAM_RELEASE_DRAWER["intact"]
+
+    def coords(dtx, drot):  # JAM's own series, shifted: ours = JAM + offset
+        return {f"{t - 2.0:g}": {"time_s": t, "jam_knee_tx_mm": jam["knee_tx_mm"][t] + dtx,
+                                 "jam_knee_rot_deg": jam["knee_rot_deg"][t] + drot, "jam_knee_add_deg": 0.0}
+                for t in (2.0, 2.5, 2.75, 3.0)}
+
+    rows = [{"condition": "intact", "flexion_deg": 25.0, "axial_torque_N_m": 0.0, "jam_coordinates": coords(3.0, -1.0)}]
+    out = jam_release_comparison(rows)
+    c = {x["key"]: x for x in out["comparisons"]}
+    # a constant offset is not laxity: the change equals JAM's, inside
+    assert c["jam_release_drawer_intact_tx_change_25"]["value"] == pytest.approx(7.075 - 1.209)
+    assert c["jam_release_drawer_intact_tx_change_25"]["inside"] is True
+    assert out["intact"]["knee_tx_mm"]["at_s"]["2.5"]["difference"] == pytest.approx(3.0)
+    assert out["intact"]["rotation_change_same_sign"] is True and "no_acl" not in out
