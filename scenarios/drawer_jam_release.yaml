@@ -12,8 +12,10 @@
 # Posture as JAM's release (its states: pelvis_tilt 0, upright; NOT supine as jam-resources'
 # scripts): drawer.pelvis_tilt_deg 0 with hip 25° puts the femur as lenhart2015.osim does, so at 25°
 # of knee flexion the tibia hangs vertically and gravity pulls along its long axis only.
-# Not as JAM: the hip (and so the femur's tilt in the world) is held at 25° from the start (JAM flexes hip_flex_r 0 -> 25° with the knee;
-# our rig muscles have fixed hip-side frames), so 0-1.5 s differs; from 1.5 s on both are at 25°.
+# The hip as JAM's: hip_flex_r 0 -> 25° on the knee's pchip curve (drawer.hip_ramp: the femur turns
+# about the hip centre on a prescribed joint, the muscles' pelvis points fixed in the world, so the
+# tibia hangs vertically throughout as in JAM's states). Not as JAM: ITB1's pelvis piece is at
+# hip 25° from the start (folded into its slack length; 3.6 mm longer than at hip 0).
 name: drawer_jam_release
 description: "Anterior laxity as OpenSim-JAM's release ran it on lenhart2015.osim / lenhart2015_acld.osim (pchip 25° flexion, 0-100 N pchip over 1 s, no hold, 2 % tone), forward dynamic throughout, intact vs no ACL"
 experiment: drawer
@@ -38,6 +40,7 @@ drawer:
   muscle_activation: 0.02
   hip_flexion_deg: 25.0
   pelvis_tilt_deg: 0.0
+  hip_ramp: true
   muscle_curves: millard2012
   muscle_passive_strain: osim
 output:

@@ -79,7 +79,7 @@ def test_bad_profile_and_combinations_name_the_field():
         load_and_validate(SCENARIO, ["drawer.profile=cubic"])
     with pytest.raises(KneeDrakeError, match="drawer.pelvis_tilt_deg"):
         load_and_validate(SCENARIO, ["drawer.pelvis_tilt_deg=500"])
-    s = load_and_validate(SCENARIO, ["drawer.bidirectional=true"])
+    s = load_and_validate(SCENARIO, ["drawer.bidirectional=true", "drawer.hip_ramp=false"])
     with pytest.raises(KneeDrakeError, match="drawer.profile"):
         protocol(s.drawer, 25.0, 0.0)
 
@@ -160,3 +160,57 @@ def test_comparison_quantity_is_the_change_over_the_ramp():
     assert c["jam_release_drawer_intact_tx_change_25"]["inside"] is True
     assert out["intact"]["knee_tx_mm"]["at_s"]["2.5"]["difference"] == pytest.approx(3.0)
     assert out["intact"]["rotation_change_same_sign"] is True and "no_acl" not in out
+
+
+def _hip_rig(hip_deg: float):
+    """A plant with HipRamp's bodies and joint and a femur carrier at ``hip_deg``: (ramp, plant,
+    context, femur body)."""
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import SpatialInertia
+
+    from knee_drake.build.hip_rig import HipRamp
+
+    ramp = HipRamp(0.0, [(0.0, 0.0), (0.5, 0.0), (1.5, np.radians(25.0)), (3.0, np.radians(25.0))])
+    plant = MultibodyPlant(0.0)
+    frame, X = ramp.femur_parent(plant)
+    femur = plant.AddRigidBody("femur", plant.AddModelInstance("leg"), SpatialInertia.SolidSphereWithMass(1.0, 0.05))
+    plant.WeldFrames(frame, femur.body_frame(), X)
+    plant.Finalize()
+    ctx = plant.CreateDefaultContext()
+    ramp.joint.set_angle(ctx, np.radians(hip_deg))
+    return ramp, plant, ctx, femur
+
+
+def test_hip_ramp_moves_the_femur_as_lenhart2015_hip():
+    from knee_drake.model.rig_muscles import JAM_PASSIVE_FLEXION_POSE, rig_body_transforms
+
+    # at the profile's last angle the femur is where the welded rig puts it (after the ramp: the same rig)
+    _, plant, ctx, femur = _hip_rig(25.0)
+    np.testing.assert_allclose(femur.EvalPoseInWorld(ctx).GetAsMatrix4(),
+                               femur_pose_jam(0.0, np.radians(25.0)).GetAsMatrix4(), atol=1e-12)
+    for hip in (0.0, 12.5, -10.0):
+        ramp, plant, ctx, femur = _hip_rig(hip)
+        X_WF = femur.EvalPoseInWorld(ctx)
+        # the femur's tilt follows the hip (femur_pose_jam's rotation at this hip angle)
+        np.testing.assert_allclose(X_WF.rotation().matrix(),
+                                   femur_pose_jam(0.0, np.radians(hip)).rotation().matrix(), atol=1e-12)
+        # the pelvis (the muscles' pelvis points) seen from the femur: the locked rig at this hip angle
+        X_FP = X_WF.inverse() @ ramp.pelvis.EvalPoseInWorld(ctx)
+        want = rig_body_transforms({**JAM_PASSIVE_FLEXION_POSE, "hip_flex_r": np.radians(hip)})["pelvis"][1]
+        np.testing.assert_allclose(X_FP.GetAsMatrix4(), want, atol=1e-12)
+
+
+def test_hip_ramp_profile_and_field():
+    s = load_and_validate(SCENARIO, [])
+    assert s.drawer.hip_ramp is True
+    pr = protocol(s.drawer, 25.0, 0.0)
+    hip = np.array(pr["hip_knots"])
+    # JAM's hip_flex_r = knee_flex_r: the same curve as the knee's schedule
+    for t in (0.4, 0.75, 1.0, 1.37, 2.5):
+        assert np.interp(t, hip[:, 0], hip[:, 1]) == pytest.approx(pr["schedule"](t), abs=1e-12)
+    with pytest.raises(KneeDrakeError, match="drawer.hip_ramp"):
+        load_and_validate(SCENARIO, ["drawer.pelvis_tilt_deg=null"])
+    with pytest.raises(KneeDrakeError, match="drawer.hip_ramp"):
+        load_and_validate(SCENARIO, ["drawer.hip_ramp=yes please"])
+    with pytest.raises(KneeDrakeError, match="drawer.hip_ramp"):
+        load_and_validate(SCENARIO, ["drawer.bidirectional=true"])

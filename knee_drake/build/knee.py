@@ -450,10 +450,14 @@ def add_knee(builder, knee_config, plant_config, num_extra_force_inputs: int = 0
     frames and force elements, e.g. the drawer's foot-hold bushing,
     :mod:`knee_drake.experiments.drawer`), ``Finalize`` and :func:`add_knee_forces`
     (``num_extra_force_inputs`` spare multiplexer inputs for drawer loads and the like). ``X_WF``: the
-    femur's pose in the world instead of supine (e.g. OpenSim-JAM's posture, :func:`femur_pose_jam`)."""
+    femur's pose in the world instead of supine (e.g. OpenSim-JAM's posture, :func:`femur_pose_jam`),
+    or ``X_WF(plant) -> (parent frame, X_PF)`` adding the femur's parent (``build.hip_rig``)."""
     plant, scene_graph = AddMultibodyPlant(
         knee_plant_config(plant_config, knee_config.articular, bool(knee_config.patella)), builder)
-    bodies = add_knee_bodies(plant, knee_config, X_PF=X_WF)
+    parent = None
+    if callable(X_WF):  # a moving femur (build.hip_rig): the hook adds its parent, returns (frame, X_PF)
+        parent, X_WF = X_WF(plant)
+    bodies = add_knee_bodies(plant, knee_config, parent_frame=parent, X_PF=X_WF)
     if before_finalize is not None:
         before_finalize(plant, bodies.femur, bodies.tibia)
     try:

@@ -435,10 +435,21 @@ def knee_kinematics(knee: KneeModel, states: np.ndarray):
     return angles, R, p
 
 
-def _world_points_in_tibia(knee: KneeModel, R_FT, p_FT, points_W):
+def _world_points_in_tibia(knee: KneeModel, R_FT, p_FT, points_W, states=None):
     """(n,3) world points (NaN where absent) expressed in the tibia frame at each sample, for a
-    knee whose femur is welded to the world."""
-    X_WF = knee.femur.EvalPoseInWorld(knee.plant.CreateDefaultContext())
+    knee whose femur is welded to the world (or moves, with the logged ``states``)."""
+    plant = knee.plant
+    welded = {b.index() for b in plant.GetBodiesWeldedTo(plant.world_body())}
+    if states is not None and knee.femur.index() not in welded:
+        # a femur that moves (build.hip_rig): its pose at each sample
+        ctx = plant.CreateDefaultContext()
+        p_F = np.zeros_like(points_W)
+        for i in range(points_W.shape[0]):
+            plant.SetPositions(ctx, states[i, :plant.num_positions()])
+            X_WF = knee.femur.EvalPoseInWorld(ctx)
+            p_F[i] = (points_W[i] - X_WF.translation()) @ X_WF.rotation().matrix()
+        return np.einsum("nji,nj->ni", R_FT, p_F - p_FT)
+    X_WF = knee.femur.EvalPoseInWorld(plant.CreateDefaultContext())
     R_WF = X_WF.rotation().matrix()
     p_F = (points_W - X_WF.translation()) @ R_WF  # rows: R_WF^T (p_W - o_F)
     return np.einsum("nji,nj->ni", R_FT, p_F - p_FT)  # rows: R_FT^T (p_F - p_FT)
@@ -471,7 +482,7 @@ def timeseries_table(sim: KneeSim, times, logs, t_offset=0.0) -> dict[str, np.nd
         table[f"contact_{comp}_N"] = contact[:, i, 0]
         table[f"penetration_{comp}_mm"] = 1e3 * contact[:, i, 1]
         if comp != "patellofemoral":  # centre of pressure on the tibial plateau (tibia frame)
-            cop_T = _world_points_in_tibia(knee, R, p, contact[:, i, 2:5])
+            cop_T = _world_points_in_tibia(knee, R, p, contact[:, i, 2:5], logs["state"])
             table[f"cop_{comp}_anterior_mm"] = 1e3 * cop_T[:, 0]
             table[f"cop_{comp}_lateral_mm"] = 1e3 * cop_T[:, 2]
     for j, name in enumerate(knee.ligaments.bundle_names):

@@ -93,6 +93,11 @@ class DrawerConfig:
     # (its release's anterior_laxity example: at hip = knee = 25° the tibia hangs vertically),
     # 90 = supine (its passive_flexion example).
     pelvis_tilt_deg: float | None = None
+    # The hip: false = held at hip_flexion_deg from t = 0 (the femur welded to the world); true =
+    # OpenSim-JAM's anterior_laxity: hip_flex_r 0 -> hip_flexion_deg on the knee's own flexion profile
+    # (the femur turns about the hip centre on a stiff implicit PD joint, the muscles' pelvis points
+    # fixed in the world; needs pelvis_tilt_deg). ITB1's pelvis piece stays at hip_flexion_deg.
+    hip_ramp: bool = False
 
 
 def validate_drawer(d: DrawerConfig, problems: Problems, key: str = "drawer") -> None:
@@ -123,6 +128,10 @@ def validate_drawer(d: DrawerConfig, problems: Problems, key: str = "drawer") ->
     enum(f"{key}.profile", d.profile, DRAWER_PROFILES)
     if d.pelvis_tilt_deg is not None:
         number(f"{key}.pelvis_tilt_deg", d.pelvis_tilt_deg, lo_hi=(-180.0, 180.0))
+    if not isinstance(d.hip_ramp, bool):
+        bad(f"{key}.hip_ramp", f"expected true or false, got {d.hip_ramp!r}")
+    elif d.hip_ramp and (d.pelvis_tilt_deg is None or d.restraint != "flexion" or d.bidirectional):
+        bad(f"{key}.hip_ramp", "needs drawer.pelvis_tilt_deg (the posture), restraint: flexion and one direction")
     number(f"{key}.foot_ankle_distance_mm", d.foot_ankle_distance_mm, lo_hi=(0.0, 600.0))
     if isinstance(d.foot_ankle_distance_mm, (int, float)) and 0.0 < d.foot_ankle_distance_mm < 100.0:
         bad(f"{key}.foot_ankle_distance_mm", f"{d.foot_ankle_distance_mm!r} mm is inside the knee; the ankle "

@@ -112,6 +112,11 @@ def protocol(cfg, flexion_deg: float, torque_N_m: float) -> dict:
         knots = jam_pchip_knots(times, [0.0, 0.0, 0.0, 0.0, sign * cfg.load_N])
         if t_hold > t_loaded:
             knots.append((t_hold, sign * cfg.load_N))
+    # the hip's profile (drawer.hip_ramp): JAM flexes hip_flex_r on the knee's own curve
+    hip = np.radians(getattr(cfg, "hip_flexion_deg", 0.0))
+    hip_knots = (jam_pchip_knots([0.0, t0, t_at, t_settled], [0.0, 0.0, hip, hip]) if pchip
+                 else [(0.0, 0.0), (t0, 0.0), (t_at, hip), (t_settled, hip)])
+    hip_knots.append((max(t_end, hip_knots[-1][0]) + 1.0, hip))
     phases = [(t0, "hold", 0.0)]
     if target and pchip:
         # consecutive constant-rate pieces between JAM's 10 ms samples of the pchip flexion
@@ -131,7 +136,8 @@ def protocol(cfg, flexion_deg: float, torque_N_m: float) -> dict:
     f = lambda x: None if x is None else float(x)  # noqa: E731 - plain floats for the JSON summary
     return {"t_at": f(t_at), "t_settled": f(t_settled), "t_foot": f(t_foot) if foot else None, "t_ref": f(t_ref), "t_loaded": f(t_loaded),
             "t_hold": f(t_hold), "t_reverse": f(t_rev), "t_reverse_hold": f(t_rev_hold), "t_end": f(t_end), "sign": sign,
-            "schedule": FlexionSchedule(phases), "force": LoadProfile(knots), "torque": torque}
+            "schedule": FlexionSchedule(phases), "force": LoadProfile(knots), "torque": torque,
+            "hip_knots": hip_knots}
 
 
 #: Sample period of JAM's anterior_laxity input files (generate_anterior_laxity_input_files.m, time_step).

@@ -14,6 +14,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.primitives import LogVectorOutput
 
 from knee_drake.build.equilibrium import balance_of, tibia_wrenches
+from knee_drake.build.hip_rig import HipRamp
 from knee_drake.build.knee import femur_pose_jam
 from knee_drake.build.rig_muscles import add_rig_muscles, muscle_columns, rig_pose
 from knee_drake.build.simulation import build_knee_sim, knee_kinematics, logged, simulate, timeseries_table
@@ -91,6 +92,8 @@ def run_subtest(scenario, test: dict, progress=None) -> dict:
     table["axial_torque_N_m"] = logs["load"][:, 1]
     if "rig_muscles" in run.sim.extra:
         table.update(muscle_columns(run.sim, logs))
+    if run.sim.extra.get("hip_ramp") is not None:  # the prescribed hip as it ran (drawer.hip_ramp)
+        table["hip_flexion_deg"] = np.degrees(logs["state"][:, run.sim.extra["hip_ramp"].joint.position_start()])
     wall = time.perf_counter() - wall0
     row = measure(run, phases, table, logs)
     return {"table": table, "row": row, "bundles": run.knee.ligaments.bundle_names, "wall_time_s": wall}
@@ -124,11 +127,13 @@ def build(run: SubtestRun) -> None:
         builder.Connect(load.GetOutputPort("spatial_forces"), knee.spare_force_inputs[0])
         handles["load"] = load
         handles["point"] = point
+        if hip is not None:
+            hip.connect(builder, knee.plant)
         loggers = {"load": LogVectorOutput(load.GetOutputPort("load"), builder, sc.output.sample_period_s)}
         if tone:  # JAM's passive muscle tone (knee_drake.build.rig_muscles), into the second spare input
             ms, muscle_logs = add_rig_muscles(builder, knee, cfg.muscle_activation, knee.spare_force_inputs[1],
                                               sc.output.sample_period_s, curves=cfg.muscle_curves,
-                                              pose=rig_pose(cfg), passive_strain=cfg.muscle_passive_strain)
+                                              pose=rig_pose(cfg), passive_strain=cfg.muscle_passive_strain, hip=hip)
             handles["muscles"] = ms
             loggers.update(muscle_logs)
         return loggers
@@ -137,9 +142,13 @@ def build(run: SubtestRun) -> None:
     foot = FootHold(cfg) if getattr(cfg, "restraint", "flexion") == "foot" else None
     tilt = getattr(cfg, "pelvis_tilt_deg", None)  # JAM's posture (drawer.pelvis_tilt_deg), else supine
     X_WF = None if tilt is None else femur_pose_jam(np.radians(tilt), np.radians(getattr(cfg, "hip_flexion_deg", 0.0)))
+    hip = HipRamp(np.radians(tilt), pr["hip_knots"]) if getattr(cfg, "hip_ramp", False) else None
+    if hip is not None:  # JAM's hip ramp: the femur on a prescribed hip joint (build.hip_rig)
+        X_WF = hip.femur_parent
     sim = build_knee_sim(sc, schedule=pr["schedule"], extra_systems=extra, num_extra_force_inputs=2 if tone else 1,
                          before_finalize=foot.add if foot is not None else None, X_WF=X_WF)
     sim.extra["foot_hold"] = foot
+    sim.extra["hip_ramp"] = hip
     if tone:  # the tibia's force balance counts the muscles as a load group (build.equilibrium)
         sim.extra["rig_muscles"] = handles["muscles"]
     context = sim.diagram.CreateDefaultContext()

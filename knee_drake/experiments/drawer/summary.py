@@ -153,7 +153,8 @@ def summarise(scenario, rows, wall_s, per_test_wall_s=(), sectioning_rows=()) ->
                 "support_limb_weight": bool(cfg.support_limb_weight),
                 "gravity": ("carried by the examiner" if cfg.support_limb_weight else "supine (femur horizontal)"
                             if getattr(cfg, "pelvis_tilt_deg", None) is None else
-                            f"as lenhart2015.osim at pelvis_tilt {cfg.pelvis_tilt_deg:g}°, hip {cfg.hip_flexion_deg:g}°")},
+                            f"as lenhart2015.osim at pelvis_tilt {cfg.pelvis_tilt_deg:g}°, hip {cfg.hip_flexion_deg:g}°"
+                            + (" (ramped from 0 with the knee, JAM's)" if getattr(cfg, "hip_ramp", False) else ""))},
         # timeseries.csv holds every sub-test, one after the other: column ``test`` = the row's
         # ``test`` in ``tests`` (force-controlled) or, after them, in ``sectioning_tests``
         # (displacement-controlled; ``load_N`` is then the servo's force), ``condition_code`` =
