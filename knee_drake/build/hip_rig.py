@@ -6,10 +6,11 @@ and rotation 0; checked with :class:`knee_drake.model.lenhart_leg.LenhartLeg`). 
 the world at ``pelvis_tilt`` (JAM's release anterior_laxity: 0, upright and fixed): a body
 ``rig_pelvis`` welded to the world carries the muscles' pelvis points, a revolute joint world ->
 ``rig_hip`` (femur_r's frame) carries the femur link. The joint is driven by a stiff implicit PD
-(SAP's joint-actuator gains) tracking [q, q'] of the profile, so the hip is prescribed to
-< 0.01° while the knee's own dynamics (gravity, the femur's rotation) are the full ones. The world
-layout puts femur_distal_r where :func:`knee_drake.build.knee.femur_pose_jam` puts it at the
-profile's final hip angle, so after the ramp the rig is the welded one. SI units (m, rad, s)."""
+(SAP's joint-actuator gains) tracking [q, q'] of the profile (0.001° static; the desired
+state is sampled at each step's start, one 3 ms step of lag, <= 0.08°, during the ramp),
+while the knee's own dynamics (gravity, the femur's rotation) are the full ones. The world layout
+puts femur_distal_r where :func:`knee_drake.build.knee.femur_pose_jam` puts it at the profile's
+final hip angle, so after the ramp the rig is the welded one. SI units (m, rad, s)."""
 
 from __future__ import annotations
 
