@@ -88,9 +88,9 @@ def test_femur_pose_supine_and_upright():
     np.testing.assert_allclose(femur_pose_jam(np.pi / 2, 0.0).rotation().matrix(), R_WORLD_FEMUR_SUPINE.matrix(),
                                atol=1e-15)
     # upright, hip 25°, knee 25° (JAM's release): the tibia hangs vertically, gravity along its -y
-    from knee_drake.model.jam_coordinates import knee_r_pose
+    from knee_drake.model.knee_r_coordinates import joint_pose
 
-    R_WT = femur_pose_jam(0.0, np.radians(25.0)).rotation().matrix() @ knee_r_pose(np.radians(25.0), 0, 0, 0, 0, 0)[0]
+    R_WT = femur_pose_jam(0.0, np.radians(25.0)).rotation().matrix() @ joint_pose("knee_r", {"knee_flex_r": np.radians(25.0)})[0]
     np.testing.assert_allclose(R_WT.T @ [0.0, 0.0, -1.0], [0.0, -1.0, 0.0], atol=1e-12)
 
 

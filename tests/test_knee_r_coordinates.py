@@ -66,6 +66,13 @@ def test_knee_r_rotations_are_our_grood_suntay_angles():
         assert abs(f - q["knee_flex_r"]) < 1e-12 and abs(a - q["knee_add_r"]) < 1e-12 and abs(i - q["knee_rot_r"]) < 1e-12
 
 
+def test_knee_flexion_sends_the_tibia_posterior():
+    """Sign check: knee_flex_r > 0 turns the tibia about -z of femur_distal_r, so its long axis (+y)
+    swings to +x of the femur at 90° (the flexed shank points back under an upright thigh)."""
+    R, _ = joint_pose("knee_r", {"knee_flex_r": np.pi / 2})
+    np.testing.assert_allclose(R @ [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], atol=1e-12)
+
+
 _CHILD = textwrap.dedent("""
     import json, sys, tempfile
     sys.path.insert(0, sys.argv[3])

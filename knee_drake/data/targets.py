@@ -150,7 +150,7 @@ TARGETS: dict[str, Target] = {
     # time = 2.00 s (the force's start, 0 N) and 3.00 s (100 N, the last row; no hold). Exact
     # values (JAM_RELEASE_DRAWER below), rounded to 0.01. The quantity: the change of JAM's own
     # knee_r coordinate over the load ramp 2.0 -> 3.0 s on the same clock (knee_drake.model.
-    # jam_coordinates); the ACL-deficient tibia is not at equilibrium at either time, so only the
+    # knee_r_coordinates); the ACL-deficient tibia is not at equilibrium at either time, so only the
     # same-protocol time series compares (docs/jam_protocols.md 1d). Bands = issue #16's acceptance.
     "jam_release_drawer_intact_tx_change_25": _t(
         "JAM release anterior laxity 25°/0->100 N, intact: knee_tx_r change 2.0->3.0 s", "mm", 5.87, (4.87, 6.87),

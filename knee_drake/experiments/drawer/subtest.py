@@ -21,7 +21,7 @@ from knee_drake.build.simulation import build_knee_sim, knee_kinematics, logged,
 from knee_drake.errors import SimulationFailed
 from knee_drake.experiments.drawer.protocol import (AVERAGE_WINDOW_S, CONDITION_CODES, is_settled, protocol, scenario_for,
                                                     tuberosity_point_m, window_drift)
-from knee_drake.model.jam_coordinates import KNEE_R_COORDINATES, knee_r_coordinates
+from knee_drake.model.knee_r_coordinates import joint_coordinates
 from knee_drake.model.ligament_set import lenhart_group
 from knee_drake.systems.drawer_rig import DisplacementDrawer, FootHold
 from knee_drake.systems.loading import TibialLoad
@@ -369,13 +369,14 @@ JAM_REPORT_FRACTIONS = (0.0, 0.5, 0.75, 1.0)
 
 
 def _jam_coordinates(table, R, p, pr) -> dict:
-    """lenhart2015.osim's knee_r coordinates (model.jam_coordinates) as table columns
+    """lenhart2015.osim's knee_r coordinates (model.knee_r_coordinates) as table columns
     ``jam_knee_*_deg`` / ``jam_knee_t*_mm`` and, for the summary, their values at the samples
     nearest to JAM_REPORT_FRACTIONS of the load ramp, keyed by the fraction ("0", "0.5", ...)."""
-    q = knee_r_coordinates(R, p)
-    for j, name in enumerate(KNEE_R_COORDINATES):
-        short = name.removesuffix("_r")
-        table[f"jam_{short}_deg" if j < 3 else f"jam_{short}_mm"] = np.degrees(q[:, j]) if j < 3 else 1e3 * q[:, j]
+    q = joint_coordinates("knee_r", R, p)
+    for name in ("knee_flex_r", "knee_add_r", "knee_rot_r"):
+        table[f"jam_{name.removesuffix('_r')}_deg"] = np.degrees(q[name])
+    for name in ("knee_tx_r", "knee_ty_r", "knee_tz_r"):
+        table[f"jam_{name.removesuffix('_r')}_mm"] = 1e3 * q[name]
     t = table["time_s"]
     out = {}
     for f in JAM_REPORT_FRACTIONS:

@@ -184,7 +184,7 @@ def jam_release_comparison(rows) -> dict:
     over the load ramp (2.0 -> 3.0 s; a shortened run reads the same fractions of its ramp; the acceptance quantity: the same on both models and clocks,
     since the ACL-deficient knee is at equilibrium at neither time), plus the comparisons."""
     out = {"comparisons": [], "quantity": "knee_r coordinates (lenhart2015.osim's CustomJoint, "
-                                          "model.jam_coordinates) on JAM's clock; change = value at 3.0 s - value at 2.0 s"}
+                                          "model.knee_r_coordinates) on JAM's clock; change = value at 3.0 s - value at 2.0 s"}
     for cond in ("intact", "no_acl"):
         r = find_row(rows, cond, 25.0)
         if r is None or not r.get("jam_coordinates"):
