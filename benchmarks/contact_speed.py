@@ -46,6 +46,16 @@ CONFIGS = {
     # the shipped 5 ms split-damping run with a coarser rigid femur / both coarse (session 5)
     "mesh_cfemur_5ms": (MESH, [], "mesh:coarse+medium", "mesh_fine_1ms"),
     "mesh_coarse_5ms": (MESH, [], "mesh:coarse", "mesh_fine_1ms"),
+    # structured prism-layer tibiae (tools/mesh_layered_tibia.py, session 6) with the medium / coarse
+    # femur; "mesh:coarse+layered16" is what knee_mesh.sdf ships since session 6 (mesh_shipped), and
+    # "mesh_tetgen_5ms" the session-5 knee_mesh.sdf (medium femur and TetGen tibiae) for A/B runs
+    **{f"mesh_{f}_layered16_5ms": (MESH, [], f"mesh:{f}+layered16", "mesh_fine_1ms") for f in ("medium", "coarse")},
+    "mesh_coarse_layered13_5ms": (MESH, [], "mesh:coarse+layered13", "mesh_fine_1ms"),  # 1.3 mm: not committed
+    "mesh_tetgen_5ms": (MESH, [], "mesh:medium", "mesh_fine_1ms"),
+    "mesh_shipped_1ms": (MESH, ["plant_config.time_step=0.001"], None, "mesh_fine_1ms"),  # representation alone
+    # the finest structured pair at 1 ms (fine femur, layered tibiae at 0.7 mm, not committed: the
+    # files come from `tools/mesh_layered_tibia.py --spacing 0.7`), the layered family's own reference
+    "mesh_fine_layered7_1ms": (MESH, ["plant_config.time_step=0.001"], "mesh:fine+layered7", "mesh_fine_1ms"),
     # solver / representation levers at the shipped 3 ms (issue #18 item 3, session 4)
     "mesh_triangle_3ms": (MESH, ["plant_config.time_step=0.003",
                                  "plant_config.contact_surface_representation=triangle"], None, "mesh_fine_1ms"),
@@ -65,11 +75,18 @@ CONFIGS = {
     "jam_preset_1ms": (PRESET, ["plant_config.time_step=0.001"], None, "jam_preset_1ms"),
     "jam_preset_2ms": (PRESET, ["plant_config.time_step=0.002"], None, "jam_preset_1ms"),
     "jam_preset_3ms": (PRESET, [], None, "jam_preset_1ms"),  # the shipped step
+    # the preset with the structured tibiae (tools/mesh_layered_tibia.py) and the medium / coarse cartilage
+    **{f"jam_preset_{f}_layered{h}": (PRESET, [], f"cartilage:{f}+layered{h}", "jam_preset_1ms")
+       for f in ("medium", "coarse") for h in (16,)},
+    # the same to 45° only (an A/B affordable on the loaded machine), shipped meshes and layered ones
+    "jam_preset_45deg": (PRESET, ["passive_flexion.target_flexion_deg=45"], None, "jam_preset_45deg"),
+    **{f"jam_preset_{f}_layered16_45deg": (PRESET, ["passive_flexion.target_flexion_deg=45"],
+                                           f"cartilage:{f}+layered16", "jam_preset_45deg") for f in ("medium", "coarse")},
 }
 # Rows that do not name the rig's damping are measured with the explicit drive (the scenario's
 # default), whatever the scenario file says later.
 for _n, (_sc, _ov, _var, _ref) in list(CONFIGS.items()):
-    if _sc is MESH and _n not in ("mesh_shipped", "mesh_cfemur_5ms", "mesh_coarse_5ms") and not any("drive_damping" in o for o in _ov):
+    if _sc is MESH and _n not in ("mesh_shipped", "mesh_cfemur_5ms", "mesh_coarse_5ms", "mesh_tetgen_5ms") and "layered" not in _n and not any("drive_damping" in o for o in _ov):
         CONFIGS[_n] = (_sc, _ov + ["passive_flexion.drive_damping=explicit"], _var, _ref)
 COLUMNS = ("internal_rotation_deg", "adduction_deg", "ref_anterior_mm", "ref_proximal_mm", "ref_medial_mm",
            "contact_medial_N", "contact_lateral_N")
@@ -99,6 +116,16 @@ def variant_anatomy(tmp: Path, variant: str) -> Path:
         text = mam.sdf_text(manifest, base)
         for old, new in crop["replace"][base].items():
             text = text.replace(old, new)
+    elif "+layered" in res:  # "<femur resolution>+layered<h>": tools/mesh_layered_tibia.py's tibiae
+        fres, ltag = res.split("+")
+        layered = yaml.safe_load((src / "meshes" / "layered_meshes.yaml").read_text())["meshes"][ltag]
+        r = dict(manifest["resolutions"][fres], tibia={k: dict(v) for k, v in layered.items()})
+        if articular == "cartilage":  # the Lenhart femoral cartilage at resolution fres
+            import make_cartilage_meshes as mcm
+            cart = yaml.safe_load((src / "meshes" / "cartilage_meshes.yaml").read_text())
+            text = mcm.sdf_text(cart, dict(manifest, resolutions={fres: r}), fres)
+        else:
+            text = mam.sdf_text(dict(manifest, resolutions={res: r}), res)
     elif "+" in res:  # "<femur resolution>+<tibia resolution>"
         fres, tres = res.split("+")
         text = mam.sdf_text(manifest, tres)

@@ -110,10 +110,11 @@ def test_visual_meshes():
 
 def test_sdf_and_variant():
     sdf = (SDF_DIR / "knee_cartilage.sdf").read_text()
-    mesh_sdf = (SDF_DIR / "knee_mesh.sdf").read_text()
+    import make_articular_meshes as mam  # the TetGen medium tibiae (knee_mesh.sdf ships layered ones since session 6)
+    mesh_sdf = mam.sdf_text(yaml.safe_load((MESH_DIR / "articular_meshes.yaml").read_text()), "medium")
     assert "meshes/femur_cartilage.obj" in sdf and "femur_articular" not in sdf
     assert sdf.count("<drake:rigid_hydroelastic/>") == 1 and sdf.count("<drake:compliant_hydroelastic/>") == 2
-    # the tibia link (compliant tibial cartilage, moduli) is the mesh knee's, unchanged
+    # the tibia link (compliant tibial cartilage, moduli) is the TetGen medium mesh knee's, unchanged
     tib = sdf[sdf.index('<link name="tibia">'):]
     assert tib == mesh_sdf[mesh_sdf.index('<link name="tibia">'):]
     assert "meshes/femur_bone.obj" in sdf

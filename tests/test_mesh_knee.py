@@ -90,7 +90,10 @@ def test_modulus_mapping_in_manifest_and_sdf():
     assert K == pytest.approx(mat["K_foundation_Pa_per_m"], rel=1e-12)
     assert K == pytest.approx(6.3218e9, rel=1e-4)
     sdf = (SDF_DIR / "knee_mesh.sdf").read_text()
-    for t in MANIFEST["resolutions"][MANIFEST["default_resolution"]]["tibia"].values():
+    from make_articular_meshes import shipped_manifest  # femur of one resolution, layered tibiae
+    shipped = shipped_manifest(MANIFEST, MESH_DIR)["resolutions"]["shipped"]
+    assert f"meshes/{shipped['femur']['file']}<" in sdf
+    for t in shipped["tibia"].values():
         assert t["hydroelastic_modulus_Pa"] == pytest.approx(K * t["H_m"], rel=1e-12)
         assert f"{t['hydroelastic_modulus_Pa']:.6e}" in sdf
         assert t["file"] in sdf
@@ -105,9 +108,16 @@ def test_variants_yaml():
     assert all(x["adjacent_bodies_collision_filters"] is False for x in v.values())
 
 
-def _elastic_force(q_m: float) -> dict:
+def _elastic_force(q_m: float, sdf=SDF_DIR / "knee_mesh.sdf") -> dict:
     from mesh_resolution_study import pressure_integral_force
-    return pressure_integral_force(SDF_DIR / "knee_mesh.sdf", q_m)
+    return pressure_integral_force(sdf, q_m)
+
+
+def _study_sdf() -> str:
+    """The medium TetGen meshes of the committed resolution study (docs/mesh_resolution.md); the
+    shipped knee_mesh.sdf has the layered tibiae since session 6 (tests/test_layered_tibia.py)."""
+    from mesh_resolution_study import sdf_for_resolution
+    return sdf_for_resolution("medium")
 
 
 def test_zero_pose_just_touches():
@@ -120,13 +130,13 @@ def test_zero_pose_just_touches():
 
 def test_static_equilibrium_matches_pressure_integral():
     """At the settled SAP state the pressure integral alone balances the 300 N load."""
-    f = _elastic_force(0.6275e-3)
+    f = _elastic_force(0.6275e-3, _study_sdf())
     assert sum(f.values()) == pytest.approx(300.0, rel=0.01)
 
 
 def test_static_compressive_load_300N():
     from mesh_resolution_study import static_load
-    r = static_load(SDF_DIR / "knee_mesh.sdf", 300.0)
+    r = static_load(_study_sdf(), 300.0)
     print({k: v for k, v in r.items() if k != "compartments"})
     for k, c in r["compartments"].items():
         print(k, c)
@@ -158,8 +168,10 @@ def test_pressure_maps_integrate_to_the_contact_force():
 
     s = load_and_validate(REPO / "scenarios" / "passive_flexion_mesh.yaml",
                           ["passive_flexion.target_flexion_deg=3", "passive_flexion.sweep_rate_deg_per_s=30",
-                           "output.plots=true"])  # the shipped 0.5 s settle: after 0.3 s at 5 ms the tibia
-    # still moves and SAP's dissipative part of the contact force (not in the pressure) is 11 %
+                           "passive_flexion.settle_time_s=1.0", "output.plots=true"])
+    # A 1 s settle: while the tibia still moves, SAP's dissipative part of the contact force (not in
+    # the pressure) is 11 % after 0.3 s at 5 ms; after the scenario's 0.5 s the lateral contact is
+    # still rising (63.5 N, 70.9 N at 1 s; layered tibiae, session 6) and differs by 5.1 %, at 1 s by 1.8 %.
     r = passive_flexion.run(s)
     assert r.summary["pressure_maps_at_deg"] == [0.0]
     assert 0.2 < r.summary["peak_pressure_MPa"]["medial"] < 20.0  # cartilage-like MPa, not Pa or GPa
