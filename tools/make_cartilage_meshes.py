@@ -47,6 +47,13 @@ BONE_STL = "lenhart2015-R-femur-bone.stl"
 X_TROCHLEA_MM = mam.X_TROCHLEA_MM
 #: Fraction of the condylar faces kept per resolution (as the stand-in layer's femur_fraction).
 FRACTIONS = {"coarse": 0.25, "medium": 0.50, "fine": 1.00}
+#: What knee_cartilage.sdf ships: the femoral cartilage resolution and the tibiae ("tetgen": the
+#: mesh knee's TetGen meshes of that resolution; "layered": the mesh knee's shipped structured
+#: tibiae, make_articular_meshes.SHIPPED). Measured on passive_flexion_jam_preset 0-45° (session 6,
+#: docs/contact_speed.md): ("coarse", "layered") costs 28 % less CPU than ("medium", "tetgen"), IR
+#: within 0.046°, translations 0.03 mm, contacts 2.7 N; not switched yet (it regenerates the
+#: cartilage knee's references, several of them full-duration runs of minutes each).
+SHIPPED = dict(femur="medium", tibiae="tetgen")
 VISUAL_CARTILAGE_FACES = 8000
 VISUAL_BONE_FACES = 12000
 
@@ -134,10 +141,16 @@ def femur_link(manifest: dict, resolution: str, mesh_dir: str = "meshes") -> str
     </link>"""
 
 
-def sdf_text(manifest: dict, tibia_manifest: dict, resolution: str = "medium") -> str:
+def sdf_text(manifest: dict, tibia_manifest: dict, resolution: str = "medium", tibiae: str = "tetgen",
+             mesh_dir: Path = DEFAULT_OUT) -> str:
     """knee_mesh.sdf's text (tibia link and its compliant meshes unchanged) with the femur link
-    replaced: real cartilage collision, whole-bone and cartilage visuals."""
-    base = mam.sdf_text(tibia_manifest, resolution)
+    replaced: real cartilage collision, whole-bone and cartilage visuals. ``resolution``: the
+    femoral cartilage's (and, with ``tibiae="tetgen"``, the TetGen tibiae's); ``tibiae="layered"``:
+    the mesh knee's shipped structured tibiae (tools/mesh_layered_tibia.py)."""
+    if tibiae == "layered":
+        base = mam.sdf_text(mam.shipped_manifest(tibia_manifest, mesh_dir), "shipped")
+    else:
+        base = mam.sdf_text(tibia_manifest, resolution)
     start = base.index('<link name="femur">')
     end = base.index("</link>", start) + len("</link>")
     header_end = base.index("-->") + len("-->")
@@ -206,7 +219,8 @@ def build(geometry: Path, out: Path) -> dict:
 def write_sdf(manifest: dict, out: Path) -> None:
     import yaml
     tibia_manifest = yaml.safe_load((out / "articular_meshes.yaml").read_text())
-    (out.parent / "knee_cartilage.sdf").write_text(sdf_text(manifest, tibia_manifest))
+    (out.parent / "knee_cartilage.sdf").write_text(sdf_text(manifest, tibia_manifest, SHIPPED["femur"],
+                                                            SHIPPED["tibiae"], out))
 
 
 def main():
