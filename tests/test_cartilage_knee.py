@@ -110,11 +110,12 @@ def test_visual_meshes():
 
 def test_sdf_and_variant():
     sdf = (SDF_DIR / "knee_cartilage.sdf").read_text()
-    import make_articular_meshes as mam  # the TetGen medium tibiae (knee_mesh.sdf ships layered ones since session 6)
-    mesh_sdf = mam.sdf_text(yaml.safe_load((MESH_DIR / "articular_meshes.yaml").read_text()), "medium")
-    assert "meshes/femur_cartilage.obj" in sdf and "femur_articular" not in sdf
+    import make_cartilage_meshes as mcm  # what knee_cartilage.sdf ships (session 6: coarse cartilage, layered tibiae)
+    mesh_sdf = (SDF_DIR / "knee_mesh.sdf").read_text()
+    assert mcm.SHIPPED == dict(femur="coarse", tibiae="layered")
+    assert "meshes/femur_cartilage_coarse.obj" in sdf and "femur_articular" not in sdf
     assert sdf.count("<drake:rigid_hydroelastic/>") == 1 and sdf.count("<drake:compliant_hydroelastic/>") == 2
-    # the tibia link (compliant tibial cartilage, moduli) is the TetGen medium mesh knee's, unchanged
+    # the tibia link (compliant tibial cartilage, moduli) is the mesh knee's (the layered tibiae), unchanged
     tib = sdf[sdf.index('<link name="tibia">'):]
     assert tib == mesh_sdf[mesh_sdf.index('<link name="tibia">'):]
     assert "meshes/femur_bone.obj" in sdf
@@ -132,7 +133,9 @@ def test_contact_at_the_mri_pose():
     sdf = SDF_DIR / "knee_cartilage.sdf"
     f0 = pressure_integral_force(sdf, 0.0)
     assert f0["medial"] > 30.0 and f0["lateral"] > 20.0, f0
-    assert f0["medial"] == pytest.approx(106.5, rel=0.02) and f0["lateral"] == pytest.approx(62.0, rel=0.02)
+    # shipped pair (coarse cartilage, layered 1.6 mm tibiae; session 6); the medium cartilage on the
+    # TetGen medium tibiae gave 106.5 / 62.0 N (the coarser top surface carries ~5 % more here)
+    assert f0["medial"] == pytest.approx(112.1, rel=0.02) and f0["lateral"] == pytest.approx(65.8, rel=0.02)
     away = pressure_integral_force(sdf, -0.5e-3)
     assert away == {"medial": 0.0, "lateral": 0.0}
     gap = MANIFEST["cartilage"]["gap_at_0deg"]

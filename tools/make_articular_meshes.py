@@ -85,7 +85,7 @@ DEFAULT_RESOLUTION = "medium"
 #: The meshes knee_mesh.sdf ships (issue #18 item 3, docs/contact_speed.md session 6): the femoral
 #: surface of one RESOLUTIONS entry and the structured prism-layer tibiae of
 #: tools/mesh_layered_tibia.py (layered_meshes.yaml). The TetGen tibiae above stay the committed
-#: resolution study (docs/mesh_resolution.md) and the cartilage knee's tibiae.
+#: resolution study (docs/mesh_resolution.md); the cartilage knee uses the layered ones too (make_cartilage_meshes.SHIPPED).
 SHIPPED = dict(femur="coarse", tibia="layered16")
 
 

@@ -51,9 +51,9 @@ FRACTIONS = {"coarse": 0.25, "medium": 0.50, "fine": 1.00}
 #: mesh knee's TetGen meshes of that resolution; "layered": the mesh knee's shipped structured
 #: tibiae, make_articular_meshes.SHIPPED). Measured on passive_flexion_jam_preset 0-90° (session 6,
 #: docs/contact_speed.md): ("coarse", "layered") costs 22 % less CPU than ("medium", "tetgen"), IR
-#: within 0.046°, translations 0.03 mm, contacts 2.7 N; not switched yet (it regenerates the
-#: cartilage knee's references, several of them full-duration runs of minutes each).
-SHIPPED = dict(femur="medium", tibiae="tetgen")
+#: within 0.046°, translations 0.03 mm, contacts 2.7 N: shipped since session 6 (references of the
+#: cartilage knee's scenarios regenerated with it).
+SHIPPED = dict(femur="coarse", tibiae="layered")
 VISUAL_CARTILAGE_FACES = 8000
 VISUAL_BONE_FACES = 12000
 
