@@ -200,6 +200,18 @@ def boundary_loop(m: trimesh.Trimesh) -> list[tuple[int, int]]:
     return [tuple(x) for x in e[cnt[inv.ravel()] == 1]]
 
 
+def sweep_direction(top: trimesh.Trimesh, thickness: float) -> tuple[np.ndarray, np.ndarray]:
+    """close_layer's sweep: direction d (area-weighted mean normal of ``top``) and per-vertex depth
+    s (m) of the layer's bottom (``thickness`` (m) / (n_v . d), capped at 1.5 x thickness)."""
+    fn = np.asarray(top.face_normals)
+    d = (fn * np.asarray(top.area_faces)[:, None]).sum(0)
+    d /= np.linalg.norm(d)
+    assert (fn @ d).min() > 0, "tibial cartilage surface is not a height field along its mean normal"
+    n = np.asarray(top.vertex_normals)
+    n = n / np.linalg.norm(n, axis=1, keepdims=True)
+    return d, np.minimum(thickness / np.clip(n @ d, 1e-6, None), 1.5 * thickness)
+
+
 def close_layer(top: trimesh.Trimesh, thickness: float) -> trimesh.Trimesh:
     """Top surface (normals up) -> closed, outward-oriented solid of normal thickness ~`thickness`.
 
@@ -210,13 +222,7 @@ def close_layer(top: trimesh.Trimesh, thickness: float) -> trimesh.Trimesh:
     then cannot intersect each other: the solid is valid input for TetGen.
     """
     v = np.asarray(top.vertices)
-    fn = np.asarray(top.face_normals)
-    d = (fn * np.asarray(top.area_faces)[:, None]).sum(0)
-    d /= np.linalg.norm(d)
-    assert (fn @ d).min() > 0, "tibial cartilage surface is not a height field along its mean normal"
-    n = np.asarray(top.vertex_normals)
-    n = n / np.linalg.norm(n, axis=1, keepdims=True)
-    s = np.minimum(thickness / np.clip(n @ d, 1e-6, None), 1.5 * thickness)
+    d, s = sweep_direction(top, thickness)
     nv = len(v)
     bottom = v - s[:, None] * d
     faces = [top.faces, top.faces[:, ::-1] + nv]

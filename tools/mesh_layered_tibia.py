@@ -39,16 +39,8 @@ DEFAULT_SPACINGS_MM = (1.6,)
 
 
 def layer_direction(top) -> tuple[np.ndarray, np.ndarray]:
-    """close_layer's sweep: direction d (area-weighted mean normal) and per-vertex depth s (m) of
-    the layer's bottom (thickness / (n_v . d), capped at 1.5 x thickness)."""
-    fn = np.asarray(top.face_normals)
-    d = (fn * np.asarray(top.area_faces)[:, None]).sum(0)
-    d /= np.linalg.norm(d)
-    assert (fn @ d).min() > 0, "tibial cartilage surface is not a height field along its mean normal"
-    n = np.asarray(top.vertex_normals)
-    n = n / np.linalg.norm(n, axis=1, keepdims=True)
-    s = np.minimum(mam.H_TIBIA / np.clip(n @ d, 1e-6, None), 1.5 * mam.H_TIBIA)
-    return d, s
+    """close_layer's sweep at the tibial cartilage thickness: direction d and per-vertex depth s (m)."""
+    return mam.sweep_direction(top, mam.H_TIBIA)
 
 
 def prism_tets(faces: np.ndarray, nv: int, layers: int = LAYERS) -> np.ndarray:
