@@ -1,7 +1,7 @@
 """Step-size study of a passive-flexion scenario against its regression reference (issue #18).
 
     python benchmarks/step_size_study.py [--scenario passive_flexion] [--steps-ms 2,3,4,5,8,10]
-        [--drive-damping explicit,implicit] [--repeats 2] [--out /tmp/step_study]
+        [--drive-damping explicit] [--repeats 2] [--out /tmp/step_study]
 
 For each SAP time step (and flexion-rig damping form, ``passive_flexion.drive_damping``) the scenario
 runs as the regression test runs it (``output.plots=false``). Per configuration:
@@ -120,7 +120,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="passive_flexion")
     ap.add_argument("--steps-ms", default="2,3,4,5,8,10")
-    ap.add_argument("--drive-damping", default="explicit,implicit")
+    ap.add_argument("--drive-damping", default="explicit")
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--out", default="/tmp/step_study")
     args = ap.parse_args(argv)

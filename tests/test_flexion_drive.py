@@ -157,3 +157,14 @@ def test_drive_damping_is_validated():
 
     with pytest.raises(KneeDrakeError, match="passive_flexion.drive_damping"):
         load_and_validate("scenarios/passive_flexion_mesh.yaml", ["passive_flexion.drive_damping=sometimes"])
+
+
+def test_implicit_drive_damping_is_refused_for_the_gravity_fall():
+    """The fall releases the rig, so its implicit share (in the knee joint's own damping) would stay:
+    refused with the field named, not a run that trips the energy monitor."""
+    from knee_drake.app.scenarios import load_and_validate
+    from knee_drake.errors import KneeDrakeError
+
+    with pytest.raises(KneeDrakeError, match="passive_flexion.drive_damping: implicit applies to mode: quasi_static"):
+        load_and_validate("scenarios/passive_flexion.yaml", ["passive_flexion.drive_damping=implicit"])
+    load_and_validate("scenarios/passive_flexion_mesh.yaml", [])  # quasi-static + implicit stays valid

@@ -70,5 +70,11 @@ def validate_passive_flexion(pf: PassiveFlexionConfig, problems: Problems, key: 
     problems.number(f"{key}.sweep_rate_deg_per_s", pf.sweep_rate_deg_per_s, gt=0)
     problems.number(f"{key}.end_hold_s", pf.end_hold_s, ge=0)
     problems.enum(f"{key}.drive_damping", pf.drive_damping, ("explicit", "implicit"))
+    if pf.drive_damping == "implicit" and pf.mode == "gravity":
+        # In the free fall the split damps all three angular velocities implicitly and gives +kd
+        # back explicitly from the extrapolated velocity; that cancellation is not energy-neutral
+        # (the energy monitor trips at every step from 2 to 10 ms: benchmarks/step_size_study.md).
+        problems.bad(f"{key}.drive_damping", "implicit applies to mode: quasi_static only (in the gravity "
+                     "fall its implicit/explicit split is not energy-neutral); use explicit")
     if pf.muscle_activation is not None:
         problems.number(f"{key}.muscle_activation", pf.muscle_activation, lo_hi=(0.0, 1.0))
