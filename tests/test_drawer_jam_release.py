@@ -17,22 +17,14 @@ from opensim_python import osim_python
 import regression
 from knee_drake.app.scenarios import load_and_validate
 from knee_drake.build.knee import R_WORLD_FEMUR_SUPINE, femur_pose_jam
-from knee_drake.data import targets
+from knee_drake.data import jam_release, targets
 from knee_drake.errors import KneeDrakeError
 from knee_drake.experiments.drawer.protocol import jam_pchip_knots, protocol
 from knee_drake.experiments.drawer.summary import jam_release_comparison
 
 SCENARIO = regression.REPO / "scenarios" / "drawer_jam_release.yaml"
-MIRROR = Path("/work/.mirror/clnsmith+opensim-jam/repo")
 EXAMPLE = "opensim-jam-release/examples/anterior_laxity"
 SHARED = Path("/work/shared/data/lenhart2015")
-
-
-def _mirror_text(path: str) -> str | None:
-    if not MIRROR.is_dir():
-        return None
-    r = subprocess.run(["git", "-C", str(MIRROR), "show", f"HEAD:{path}"], capture_output=True, text=True)
-    return r.stdout.replace("\r", "") if r.returncode == 0 else None
 
 
 def test_pchip_is_matlabs_shape():
@@ -47,17 +39,13 @@ def test_pchip_is_matlabs_shape():
     assert len(f) == 301 and f[2.0] == 0.0 and f[3.0] == 100.0
 
 
-@pytest.mark.skipif(not MIRROR.is_dir(), reason="the clnsmith/opensim-jam mirror is absent (CI): the pchip is "
+@pytest.mark.skipif(jam_release.mirror() is None, reason="the clnsmith/opensim-jam mirror is absent (CI): the pchip is "
                     "checked against Matlab's formula only")
-def test_pchip_equals_jams_input_files(tmp_path):
-    from knee_drake.data.gait_data import read_mot
-
+def test_pchip_equals_jams_input_files():
     for name, col, values in (("prescribed_coordinates.sto", "knee_flex_r", [0, 0, 25, 25, 25]),
                               ("prescribed_coordinates.sto", "hip_flex_r", [0, 0, 25, 25, 25]),
                               ("external_loads.sto", "tibia_proximal_r_force_vx", [0, 0, 0, 0, 100])):
-        text = _mirror_text(f"{EXAMPLE}/inputs/{name}")
-        (tmp_path / name).write_text(text)
-        table = read_mot(tmp_path / name)
+        table = jam_release.read_sto(f"{EXAMPLE}/inputs/{name}")
         k = np.array(jam_pchip_knots([0.0, 0.5, 1.5, 2.0, 3.0], values))
         np.testing.assert_allclose(k[:, 0], table.time, atol=1e-12)
         np.testing.assert_allclose(k[:, 1], table.column(col), atol=1e-9)

@@ -5,17 +5,15 @@ knee_rot_r vs time and vs the applied force, intact and without the ACL.
 
 RUN: a run folder with timeseries.csv (``knee-drake run drawer_jam_release``) or a timeseries.npz.
 JAM's full series are read from the mirror of github clnsmith/opensim-jam (fb77705) when it is
-present (/work/.mirror/clnsmith+opensim-jam/repo, or $JAM_MIRROR); without it only JAM's committed
+present (knee_drake.data.jam_release: /work/.mirror/clnsmith+opensim-jam/repo, or
+$KNEE_DRAKE_JAM_MIRROR); without it only JAM's committed
 key values (knee_drake.data.targets.JAM_RELEASE_DRAWER) are drawn, as markers."""
 
 from __future__ import annotations
 
 import argparse
 import csv
-import os
-import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -23,10 +21,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from knee_drake.data import targets  # noqa: E402
-from knee_drake.data.gait_data import read_mot  # noqa: E402
+from knee_drake.data import jam_release, targets  # noqa: E402
 
-MIRROR = Path(os.environ.get("JAM_MIRROR", "/work/.mirror/clnsmith+opensim-jam/repo"))
 EXAMPLE = "opensim-jam-release/examples/anterior_laxity"
 STATES = {"intact": f"{EXAMPLE}/results/forsim/anterior_laxity_states.sto",
           "no_acl": f"{EXAMPLE}/results/forsim_acld/anterior_laxity_acld_states.sto"}
@@ -36,22 +32,15 @@ CODES = {"intact": 0, "no_acl": 1}
 
 def jam_series() -> dict | None:
     """JAM's time series {condition: (t s, tx mm, rot deg, force N)} from the mirror, or None."""
-    if not MIRROR.is_dir():
+    loads = jam_release.read_sto(LOADS)
+    if loads is None:
         return None
     out = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        def read(path):
-            text = subprocess.run(["git", "-C", str(MIRROR), "show", f"HEAD:{path}"], capture_output=True,
-                                  text=True, check=True).stdout.replace("\r", "")
-            f = Path(tmp) / Path(path).name
-            f.write_text(text)
-            return read_mot(f)
-        loads = read(LOADS)
-        for cond, path in STATES.items():
-            s = read(path)
-            force = np.interp(s.time, loads.time, loads.column("tibia_proximal_r_force_vx"))
-            out[cond] = (s.time, 1e3 * s.column("/jointset/knee_r/knee_tx_r/value"),
-                         np.degrees(s.column("/jointset/knee_r/knee_rot_r/value")), force)
+    for cond, path in STATES.items():
+        s = jam_release.read_sto(path)
+        force = np.interp(s.time, loads.time, loads.column("tibia_proximal_r_force_vx"))
+        out[cond] = (s.time, 1e3 * s.column("/jointset/knee_r/knee_tx_r/value"),
+                     np.degrees(s.column("/jointset/knee_r/knee_rot_r/value")), force)
     return out
 
 
