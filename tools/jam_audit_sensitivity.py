@@ -13,6 +13,11 @@ VARIANT:
                              lenhart2015.osim's pf_contact uses; sdf/lenhart2015/meshes/
                              lenhart2015-R-femur-cartilage.stl, rigid hydroelastic) instead of our
                              trochlea layer
+  contact_half               every compliant hydroelastic modulus of the knee halved (every contact
+                             pair's pressure slope K halved): the stiffness OpenSim-JAM's committed
+                             ACL-deficient anterior-laxity results were computed with (their TF and
+                             PF forces are 0.5000x lenhart2015_acld.osim's elastic foundation at
+                             their own states, from t = 0; docs/jam_audit.md item 8)
 Then runs SCENARIO (a name or YAML, as ``knee-drake run``) and writes the run folder DIR.
 """
 
@@ -88,14 +93,53 @@ def patch_patella_partner() -> None:
     subtest.build_knee_sim = build
 
 
+def patch_contact_scale(factor: float = 0.5) -> None:
+    """Scale the hydroelastic modulus of every compliant hydroelastic collision geometry by ``factor``
+    (SceneGraph roles replaced before the diagram is built)."""
+    from pydrake.geometry import RoleAssign
+
+    from knee_drake.build import simulation
+
+    original = simulation.build_knee_sim
+
+    def build(scenario, **kw):
+        extra = kw.get("extra_systems")
+
+        def extra2(builder, knee):
+            sg, plant = knee.scene_graph, knee.plant
+            inspector = sg.model_inspector()
+            scaled = []
+            for gid in inspector.GetAllGeometryIds():
+                props = inspector.GetProximityProperties(gid)
+                if props is None or not props.HasProperty("hydroelastic", "hydroelastic_modulus"):
+                    continue
+                new = type(props)(props)
+                E = new.GetProperty("hydroelastic", "hydroelastic_modulus")
+                new.UpdateProperty("hydroelastic", "hydroelastic_modulus", factor * E)
+                sg.AssignRole(plant.get_source_id(), gid, new, RoleAssign.kReplace)
+                scaled.append(f"{inspector.GetName(gid)} {E:.4g} -> {factor * E:.4g} Pa")
+            print("contact_half: " + "; ".join(scaled), flush=True)
+            return extra(builder, knee) if extra else {}
+
+        kw["extra_systems"] = extra2
+        return original(scenario, **kw)
+
+    simulation.build_knee_sim = build
+    from knee_drake.experiments import passive_flexion
+    from knee_drake.experiments.drawer import subtest
+    passive_flexion.build_knee_sim = build
+    subtest.build_knee_sim = build
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("variant", help="rig_coordinate | patella_lenhart_cartilage, or both joined by '+'")
+    p.add_argument("variant", help="rig_coordinate | patella_lenhart_cartilage | contact_half, or several joined by '+'")
     p.add_argument("scenario")
     p.add_argument("--out", required=True)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = p.parse_args(argv)
-    patches = {"rig_coordinate": patch_rig, "patella_lenhart_cartilage": patch_patella_partner}
+    patches = {"rig_coordinate": patch_rig, "patella_lenhart_cartilage": patch_patella_partner,
+               "contact_half": patch_contact_scale}
     for v in args.variant.split("+"):
         if v not in patches:
             p.error(f"unknown variant {v!r}; known: {', '.join(patches)}")
