@@ -13,6 +13,7 @@ Vectorised numpy; candidates by a k-d tree on the target's face centroids (scipy
 
 from __future__ import annotations
 
+import itertools
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -108,15 +109,11 @@ def cast_rays(origins: np.ndarray, directions: np.ndarray, target: TriMesh, t_mi
     half = 0.5 * (ts[1] - ts[0]) if ns > 1 else 0.0
     pts = o[:, None, :] + ts[None, :, None] * u[:, None, :]
     lists = target.tree.query_ball_point(pts.reshape(-1, 3), r=target.radius + half + 1e-12)
-    ray_idx, face_idx = [], []
-    for k, lst in enumerate(lists):
-        if lst:
-            ray_idx.append(np.full(len(lst), k // ns))
-            face_idx.append(np.asarray(lst, int))
-    if not ray_idx:
+    counts = np.fromiter(map(len, lists), dtype=np.int64, count=len(lists))
+    if counts.sum() == 0:
         return t_hit, f_hit
-    pair = np.unique(np.stack([np.concatenate(ray_idx), np.concatenate(face_idx)], axis=1), axis=0)
-    ri, fi = pair[:, 0], pair[:, 1]
+    fi = np.fromiter(itertools.chain.from_iterable(lists), dtype=np.int64, count=int(counts.sum()))
+    ri = np.repeat(np.arange(len(lists)) // ns, counts)  # duplicates (one face seen from two samples) are harmless
     if facing is not None:
         keep = np.einsum("ij,ij->i", target.normals[fi], np.asarray(facing, float)[ri]) < 0.0
         ri, fi = ri[keep], fi[keep]
