@@ -172,10 +172,9 @@ def _mesh(name):
 def _mirror_or_skip():
     from knee_drake.data import jam_release as jr
 
-    try:
-        jr.mirror()
-    except KneeDrakeError as e:
-        pytest.skip(f"needs the mirror of clnsmith/opensim-jam at fb77705 (JAM's full results): {e}")
+    if jr.mirror() is None:
+        pytest.skip("needs the mirror of github clnsmith/opensim-jam at fb77705 ($KNEE_DRAKE_JAM_MIRROR): "
+                    "JAM's full results are not committed (the committed table is checked above)")
     return jr
 
 

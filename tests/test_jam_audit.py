@@ -153,3 +153,10 @@ def test_our_forces_at_jams_states_are_jams():
         assert np.all(np.abs([jt[K[f"knee_t{a}_r"]] for a in "xyz"]) < 2.0)
         assert abs(jt[K["knee_add_r"]]) < 1.0 and abs(jt[K["knee_rot_r"]]) < 1.0
         assert not c["missing"]
+    # the coordinate rig (the jam_release scenarios' flexion_drive): knee_flex_r alone, as JAM's
+    c = ja.compare(model, jam, time_at_flexion(jam.states, 60.0), flexion_drive="coordinate")
+    rig = c["groups"]["flexion rig"]["ours"]
+    assert np.all(np.delete(rig, K["knee_flex_r"]) == 0.0) and rig[K["knee_flex_r"]] != 0.0
+    assert abs(c["ours_total"][K["knee_flex_r"]]) < 1e-9
+    with pytest.raises(KneeDrakeError, match="flexion_drive"):
+        ja.compare(model, jam, time_at_flexion(jam.states, 60.0), flexion_drive="hip")

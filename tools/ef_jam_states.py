@@ -144,10 +144,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-hydro", action="store_true")
     ap.add_argument("--no-variable", action="store_true")
     args = ap.parse_args(argv)
-    try:
-        jr.mirror()
-    except KneeDrakeError as e:
-        print(f"ef_jam_states: {e}", file=sys.stderr)
+    if jr.mirror() is None:
+        print("ef_jam_states: no mirror of clnsmith/opensim-jam at fb77705 ($KNEE_DRAKE_JAM_MIRROR)", file=sys.stderr)
         return 2
     t0 = time.process_time()
     m = file_meshes()

@@ -79,6 +79,13 @@ def build(run: str, partner: str):
     return model, jam
 
 
+def flexion_drive_of(run: str) -> str:
+    """The flexion rig (femoral_axis | coordinate) of the run's scenario."""
+    name, condition = RUNS[run][:2]
+    sc = load_and_validate(REPO / "scenarios" / f"{name}.yaml", [])
+    return (sc.passive_flexion if condition is None else sc.drawer).flexion_drive
+
+
 def time_at_flexion(states, angle_deg: float, settle_s: float = 0.5) -> float:
     """The time (s) of JAM's passive-flexion sweep at knee_flex_r = ``angle_deg``."""
     keep = states.time >= settle_s - 1e-9
@@ -214,13 +221,14 @@ def main(argv=None) -> int:
     out = {}
     for run in args.experiment:
         model, jam = build(run, args.patella_partner)
+        drive = flexion_drive_of(run)
         pf = run == "passive_flexion"
         samples = [(a, time_at_flexion(jam.states, a)) for a in args.angles] if pf else [(t, t) for t in args.times]
-        print(f"\n## {run} (patella on {args.patella_partner})")
+        print(f"\n## {run} (patella on {args.patella_partner}; flexion rig {drive})")
         out[run] = {}
         comps = []
         for x, t in samples:
-            c = ja.compare(model, jam, t, at_rest=args.at_rest)
+            c = ja.compare(model, jam, t, at_rest=args.at_rest, flexion_drive=drive)
             K = ja.stiffness(model, c["coordinates"], jam.load(t)) if args.shift else None
             out[run][f"{x:g}"] = _jsonable(c)
             if K is not None:
@@ -234,7 +242,8 @@ def main(argv=None) -> int:
         if args.plot_dir:
             grid = (np.arange(0.0, 90.0 + 1e-9, args.plot_step) if pf
                     else np.round(np.arange(2.0, 3.0 + 1e-9, 0.02 * args.plot_step), 3))
-            series = [(x, ja.compare(model, jam, time_at_flexion(jam.states, x) if pf else x, at_rest=args.at_rest))
+            series = [(x, ja.compare(model, jam, time_at_flexion(jam.states, x) if pf else x, at_rest=args.at_rest,
+                                     flexion_drive=drive))
                       for x in grid]
             suffix = "" if args.patella_partner == "trochlea" else f"_{args.patella_partner}"
             plot(series, "JAM's knee_flex_r (deg)" if pf else "time (s); load 0 -> 100 N over 2-3 s",

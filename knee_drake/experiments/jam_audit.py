@@ -620,9 +620,11 @@ class JamContext:
         return R_GT.T @ v("F"), v("p")
 
 
-def compare(model: AuditModel, jam: JamContext, t: float, at_rest: bool = False) -> dict:
+def compare(model: AuditModel, jam: JamContext, t: float, at_rest: bool = False,
+            flexion_drive: str = "femoral_axis") -> dict:
     """Our audit at JAM's state at ``t`` (s; its pose and, unless ``at_rest``, its speeds) beside
-    JAM's forces on our moment arms. Returns
+    JAM's forces on our moment arms; ``flexion_drive`` our rig as the scenario's
+    (systems.flexion_drive: femoral_axis | coordinate). Returns
     {"t_s", "coordinates" (rad, m), "result" (:class:`AuditResult`), "groups": {group: {"ours_N",
     "jam_N" (summed tension or |contact force|, N), "ours", "jam" (generalized forces,
     (len(COORDINATES),) N or N·m)}}, "ours_total", "jam_total" (the residuals), "missing" (our
@@ -682,9 +684,16 @@ def compare(model: AuditModel, jam: JamContext, t: float, at_rest: bool = False)
     k = COORDINATES.index("knee_flex_r")
     ours_rest = sum(e["ours"] for e in groups.values())
     jam_rest = sum(e["jam"] for e in groups.values())
-    add("flexion rig", "ours", 0.0, flexion_drive_generalized(model, r, -ours_rest[k]))
     rig_jam = np.zeros(len(COORDINATES))
     rig_jam[k] = -jam_rest[k]
+    if flexion_drive == "coordinate":  # the coordinate prescription: knee_flex_r alone, as JAM's
+        rig_ours = np.zeros(len(COORDINATES))
+        rig_ours[k] = -ours_rest[k]
+    elif flexion_drive == "femoral_axis":
+        rig_ours = flexion_drive_generalized(model, r, -ours_rest[k])
+    else:
+        raise KneeDrakeError(f"jam audit: flexion_drive {flexion_drive!r} is not femoral_axis or coordinate")
+    add("flexion rig", "ours", 0.0, rig_ours)
     add("flexion rig", "jam", 0.0, rig_jam)
     ours_total = sum(e["ours"] for e in groups.values())
     jam_total = sum(e["jam"] for e in groups.values())
