@@ -152,6 +152,10 @@ TARGETS: dict[str, Target] = {
     # knee_r coordinate over the load ramp 2.0 -> 3.0 s on the same clock (knee_drake.model.
     # knee_r_coordinates); the ACL-deficient tibia is not at equilibrium at either time, so only the
     # same-protocol time series compares (docs/jam_protocols.md 1d). Bands = issue #16's acceptance.
+    # Caveat (measured, docs/jam_audit.md item 8): JAM's ACL-deficient run reports TF and PF contact
+    # forces of exactly 0.5000x lenhart2015_acld.osim's own elastic foundation at its states (from
+    # t = 0), while its healthy run equals the law to 0.0 %: the no_acl values below come from a run on
+    # half the file's contact stiffness, not from the file as committed.
     "jam_release_drawer_intact_tx_change_25": _t(
         "JAM release anterior laxity 25°/0->100 N, intact: knee_tx_r change 2.0->3.0 s", "mm", 5.87, (4.87, 6.87),
         "lenhart2015.osim, ForsimTool: knee_tx_r 1.209 mm at 2.0 s -> 7.075 mm at 3.0 s; band ±1 mm (issue #16)"),
