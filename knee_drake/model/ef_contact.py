@@ -143,7 +143,7 @@ def cast_rays(origins: np.ndarray, directions: np.ndarray, target: TriMesh, t_mi
 def layer_thickness(mesh: TriMesh, back: TriMesh, h_min: float, h_max: float, fallback: float) -> np.ndarray:
     """Per-face layer thickness (m): the distance from each face centroid along -n to the ``back``
     (bone) mesh (same frame), clipped to [h_min, h_max]; ``fallback`` where the ray misses within
-    h_max (use_variable_thickness of Smith2018ContactMesh, as its property text describes)."""
+    2 h_max (use_variable_thickness of Smith2018ContactMesh, as its property text describes)."""
     t, _ = cast_rays(mesh.centroids, -mesh.normals, back, 0.0, 2.0 * h_max)
     h = np.where(np.isnan(t), fallback, t)
     return np.clip(h, h_min, h_max)
