@@ -172,8 +172,11 @@ def knee_results(fb, X, times, table, knee_logs, context, ligament_set: str = "b
     table["knee_r_ref_medial_mm"] = 1e3 * trans[:, 2]
     forces = knee_logs["force"].FindLog(context).data().T
     names = list(knee.ligaments.bundle_names)
+    strain = knee_logs["strain"].FindLog(context).data().T if "strain" in knee_logs else None
     for j, name in enumerate(names):
         table[f"force_{name}_N"] = forces[:, j]
+        if strain is not None:
+            table[f"strain_{name}"] = strain[:, j]
     if ligament_set != "bundles12":
         # With a fibre set (knee.ligaments.set: lenhart_fibres) the plotted thesis bundles are the
         # sums of their fibres (bundles12 has these columns already).

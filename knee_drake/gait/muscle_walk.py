@@ -31,6 +31,7 @@ from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.gait.detailed_knee import DetailedKnee, add_detailed_body, knee_results, log_menisci
 from knee_drake.gait.knee_feedforward import ID_CUTOFF_HZ, stance_stage_swing_id_knee_moment, tracking_stage_knee_moment
 from knee_drake.gait.tracking import MARKER_COMPONENTS
+from knee_drake.laws.muscle import active_force_length, force_velocity, passive_force_length, rigid_tendon_state
 from knee_drake.model.kinematics import IDX_ADDUCTION, IDX_FLEXION, IDX_INTERNAL
 from knee_drake.model.lenhart_leg import LenhartLeg
 from knee_drake.model.muscle_mapping import mapped_leg_data
@@ -225,6 +226,41 @@ def settle_knee(scenario, gain_scale, paths, q, forces_N, activation) -> tuple[n
                  "right_foot_ground_N": f_foot}
 
 
+def knee_capacity_columns(ctrl, X) -> dict:
+    """Per logged state (rows of ``X``): each muscle's knee moment arm as the controller's static
+    optimization sees it (``knee_arm_<m>_mm``: -d(length)/d(flexion) with the patella on its rolling
+    kinematics, mm; + = the muscle's tension flexes the knee, the controller's JCS sign) and the knee
+    moments all muscles make at full activation (``knee_capacity_flexion_N_m`` / ``_extension_N_m``:
+    the sums of arm x (active capacity + passive force) over the muscles of each sign, N·m), the
+    force-velocity capacity taken at the state's own speeds as in the controller. For
+    docs/swing_load.md "no_acl's reserve" (is the required moment outside what the muscles can make?)."""
+    plant, ms = ctrl.plant, ctrl.muscles
+    pc, scratch = plant.CreateDefaultContext(), plant.CreateDefaultContext()
+    nq = plant.num_positions()
+    arms, flex, ext = [], [], []
+    for x in X:
+        x = x[:plant.num_multibody_states()]
+        plant.SetPositionsAndVelocities(pc, x)
+        R = ms.moment_arms(plant, pc)
+        L, _ = ms.state_from_plant(plant, pc)
+        v_knee = patella_roll_velocity(ctrl.knee, plant, pc, scratch)
+        v = x[nq:].copy()
+        v[ctrl._pv] = v_knee[ctrl._pv] * v[ctrl._viq]
+        ln, vn, cos_a = rigid_tendon_state(ms._arrays, L, -(R @ v))
+        Fmax, c = ms._arrays.max_isometric_force_N, ms._arrays.curves
+        F1 = Fmax * (active_force_length(ln, c) * force_velocity(vn, c) + passive_force_length(ln, c)) * cos_a
+        a = R @ v_knee
+        arms.append(a)
+        mom = a * F1
+        flex.append(float(np.sum(mom[mom > 0])))
+        ext.append(float(np.sum(mom[mom < 0])))
+    arms = np.array(arms)
+    out = {f"knee_arm_{m}_mm": 1e3 * arms[:, j] for j, m in enumerate(ms.muscle_names)}
+    out["knee_capacity_flexion_N_m"] = np.array(flex)
+    out["knee_capacity_extension_N_m"] = np.array(ext)
+    return out
+
+
 class MuscleKnee(DetailedKnee):
     """The detailed right knee with its patella driven by the right-leg muscles (module docstring)."""
 
@@ -325,6 +361,8 @@ class MuscleKnee(DetailedKnee):
         self.logs["control"] = LogVectorOutput(ctrl.GetOutputPort("log"), builder, period_s)
         self.logs["diagnostics"] = LogVectorOutput(ctrl.GetOutputPort("diagnostics"), builder, period_s)
         self.logs["force"] = LogVectorOutput(fb.knee.ligaments.GetOutputPort("force"), builder, period_s)
+        # each fibre's strain (docs/swing_load.md "Stance: the aACL": when a fibre becomes taut)
+        self.logs["strain"] = LogVectorOutput(fb.knee.ligaments.GetOutputPort("strain"), builder, period_s)
         self.logs["contact"] = LogVectorOutput(fb.knee.contact_reporter.get_output_port(), builder, period_s)
         self.logs["tendons"] = LogVectorOutput(fb.knee.tendons.GetOutputPort("force"), builder, period_s)
         log_menisci(builder, fb, self.logs, period_s)
@@ -362,6 +400,7 @@ class MuscleKnee(DetailedKnee):
         for j, name in enumerate(self.muscles.muscle_names):
             table[f"muscle_{name}_N"] = F[:, j]
             table[f"activation_{name}"] = A[:, j]
+        table.update(knee_capacity_columns(ctrl, X))
         T = self.logs["tendons"].FindLog(context).data().T
         table["patellar_tendon_N"] = T[:, :3].sum(axis=1)
         h = fb.knee.patella_handles.joint
