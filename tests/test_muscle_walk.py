@@ -133,6 +133,21 @@ def test_muscle_driven_walk_reduced_duration():
     assert np.max(np.abs(reserve)) < 0.25 * np.max(np.abs(muscle + reserve))
     assert np.all(T["intact_muscle_vaslat_r_N"] >= 0.0) and np.max(T["intact_muscle_vaslat_r_N"]) > 10.0
     assert T["intact_contact_patellofemoral_N"][-1] > 10.0
+    # The diagnostics of docs/swing_load.md "no_acl's reserve": each muscle's knee moment arm as the
+    # controller sees it (hamstrings flex: +, vasti extend: -), so that sum(arm x force) is the
+    # controller's logged muscle moment (the forces held since the last 1 ms update, the arms at the
+    # sample: a few % apart), and the full-activation capacity bounds it; each fibre's strain is
+    # logged with its force (a fibre pulls only when taut).
+    musc = [k[len("intact_knee_arm_"):-3] for k in T if k.startswith("intact_knee_arm_")]
+    assert len(musc) == 44
+    assert np.all(T["intact_knee_arm_bflh_r_mm"] > 20.0) and np.all(T["intact_knee_arm_vaslat_r_mm"] < -10.0)
+    mom = sum(1e-3 * T[f"intact_knee_arm_{m}_mm"] * T[f"intact_muscle_{m}_N"] for m in musc)
+    k = slice(2, None)
+    assert np.allclose(mom[k], muscle[k], rtol=0.05, atol=0.05 * np.max(np.abs(muscle[k])) + 0.5)
+    assert np.all(T["intact_knee_capacity_flexion_N_m"][k] >= mom[k]) and np.all(T["intact_knee_capacity_extension_N_m"][k] <= mom[k])
+    for fib in ("ACLam2", "ACLpl1", "PCLal1"):
+        e, F = T[f"intact_strain_{fib}"], T[f"intact_force_{fib}_N"]
+        assert np.all(F[e < 0.0] == 0.0) and np.all(F[e > 1e-3] > 0.0), fib
     mw = run_["muscle_walk"]
     assert set(mw["bands"]) == {"tf_first_peak_BW", "tf_second_peak_BW", "tf_swing_max_BW", "knee_reserve_share",
                                 "pelvis_residual_work_ratio"}
