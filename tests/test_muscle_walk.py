@@ -318,3 +318,34 @@ def test_residual_work_components_and_cycle_window():
     assert cyc["residual_components_J"]["force_y"] == pytest.approx(4.8)
     assert cyc["ratio"] == pytest.approx(0.10)
     assert residual_work(T, [0.9])["cycle"] is None
+
+
+def test_knee_reserve_share_over_the_cycle():
+    """muscle_walk_summary: the knee reserve's share of the peak knee moment over the whole run (the
+    band) and over the simulated cycle only (knee_reserve_cycle: first to second right heel strike),
+    on a synthetic series whose largest reserve lies after the second strike."""
+    from knee_drake.gait.muscle_walk import muscle_walk_summary
+    from knee_drake.gait.tracking import MARKER_COMPONENTS
+
+    t = np.linspace(0.0, 2.0, 201)
+    tt = t + 0.4
+    T = {"time_s": t, "trial_time_s": tt, "joint_power_W": np.full_like(t, 100.0),
+         "contact_medial_N": np.full_like(t, 100.0), "contact_lateral_N": np.full_like(t, 50.0),
+         "knee_r_ref_anterior_mm": np.zeros_like(t), "knee_r_internal_rotation_deg": np.zeros_like(t),
+         "knee_r_adduction_deg": np.zeros_like(t), "pelvis_marker_power_W": np.zeros_like(t),
+         "knee_flexion_r_muscle_moment_N_m": 40.0 * np.sin(2 * np.pi * t)}
+    for c in MARKER_COMPONENTS:
+        T[f"pelvis_marker_power_{c}_W"] = np.zeros_like(t)
+    res = np.zeros_like(t)
+    res[np.argmin(np.abs(tt - 1.5))] = 2.0  # inside the cycle 0.7-2.1 s
+    res[np.argmin(np.abs(tt - 2.3))] = 10.0  # after the second strike
+    T["knee_flexion_r_reserve_N_m"] = res
+    km = T["knee_flexion_r_muscle_moment_N_m"] + res
+    out = muscle_walk_summary(T, {"simulated_events": {"right_heel_strikes_s": [0.7, 2.1], "right_toe_offs_s": [1.5]}}, 800.0)
+    assert out["bands"]["knee_reserve_share"]["value"] == pytest.approx(10.0 / np.max(np.abs(km)))
+    cyc = out["knee_reserve_cycle"]
+    w = (tt >= 0.7) & (tt <= 2.1)
+    assert cyc["window_s"] == [0.7, 2.1] and cyc["reserve_max_N_m"] == pytest.approx(2.0)
+    assert cyc["share"] == pytest.approx(2.0 / np.max(np.abs(km[w])))
+    one = muscle_walk_summary(T, {"simulated_events": {"right_heel_strikes_s": [0.7], "right_toe_offs_s": []}}, 800.0)
+    assert one["knee_reserve_cycle"] is None

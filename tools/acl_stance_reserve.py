@@ -56,6 +56,14 @@ def read_run(run_dir: Path) -> dict:
     return {h: data[:, i] for i, h in enumerate(head)}
 
 
+def heel_strikes(run_dir: Path, cond: str) -> list:
+    """The condition's simulated right heel strikes (trial s) from the run's summary.json."""
+    import json
+
+    runs = json.loads((run_dir / "summary.json").read_text()).get("runs", {})
+    return list(runs.get(cond, {}).get("simulated_events", {}).get("right_heel_strikes_s", []))
+
+
 def acl_fibres():
     anatomy = load_anatomy("lenhart2015")
     fibres = [b for b in ligament_set(anatomy, "lenhart_fibres")[0] if b.name.startswith("ACL")]
@@ -111,7 +119,7 @@ def fmt(x, nd=1):
     return "n/a" if x is None or not np.isfinite(x) else f"{x:.{nd}f}"
 
 
-def aacl_report(T, cond, lines, plots):
+def aacl_report(T, cond, lines, plots, strikes=()):
     anatomy, fibres = acl_fibres()
     p_ref = anatomy.reference_point_m
     names = [b.name for b in fibres]
@@ -134,6 +142,8 @@ def aacl_report(T, cond, lines, plots):
                  f"{np.max(np.abs(e_pose[ok] - e_log[ok])):.2e} (12 ACL fibres, {ok.sum()} samples)")
     t = T["trial_time_s"]
     stance = (T[f"{cond}_grf_right_z_N"] > STANCE_N) & ok
+    if len(strikes) >= 2:  # the simulated cycle's stance only
+        stance &= (t >= strikes[0]) & (t <= strikes[1])
     flex = T[f"{cond}_knee_r_flexion_deg"]
     jam = jam_passive()
     subj = subject_strains(fibres, p_ref)
@@ -206,14 +216,14 @@ def aacl_report(T, cond, lines, plots):
         ax[0].set_title(f"ACLam fibre strains, {cond} walk")
         ax[1].set_xlabel("knee flexion (°)")
         ax[1].set_xlim(-5, 90)
-        ax[1].set_title("dots: walk stance; solid: JAM passive flexion; dashed: subject MRI (elastic)")
+        ax[1].set_title("dots: walk stance; solid: JAM passive flexion;\ndashed: subject dynamic MRI (elastic)", fontsize=9)
         ax[1].legend(fontsize=7, ncol=2)
         fig.tight_layout()
         fig.savefig(plots / "aacl_strain.png", dpi=110)
         plt.close(fig)
 
 
-def reserve_report(T, cond, comp, lines, plots):
+def reserve_report(T, cond, comp, lines, plots, strikes=()):
     t = T["trial_time_s"]
     g = lambda c, k: T[f"{c}_{k}"]  # noqa: E731
     res, req, mus = (g(cond, f"knee_flexion_r_{k}_N_m") for k in ("reserve", "required", "muscle_moment"))
@@ -226,7 +236,15 @@ def reserve_report(T, cond, comp, lines, plots):
               f"Share {np.nanmax(np.abs(res)) / peak_total:.3f} of the peak knee moment ({peak_total:.1f} N·m); "
               f"peak reserve {res[j]:+.1f} N·m at {t[j]:.2f} s (flexion {g(cond, 'knee_r_flexion_deg')[j]:.1f}°, "
               f"right GRF {g(cond, 'grf_right_z_N')[j]:.0f} N). Samples with |reserve| > 10 % of its peak: "
-              f"{int(big.sum())} ({', '.join(f'{x:.2f}' for x in t[big][:12])}{' ...' if big.sum() > 12 else ''} s).", "",
+              f"{int(big.sum())} ({', '.join(f'{x:.2f}' for x in t[big][:12])}{' ...' if big.sum() > 12 else ''} s).", ""]
+    if len(strikes) >= 2:
+        w = (t >= strikes[0]) & (t <= strikes[1]) & ok
+        jc = np.nonzero(w)[0][np.argmax(np.abs(res[w]))]
+        lines += [f"Over the simulated cycle only (right heel strikes {strikes[0]:.2f} -> {strikes[1]:.2f} s): share "
+                  f"{np.max(np.abs(res[w])) / np.max(np.abs((mus + res)[w])):.3f} (reserve {res[jc]:+.2f} N·m at {t[jc]:.2f} s, "
+                  f"peak knee moment {np.max(np.abs((mus + res)[w])):.1f} N·m).", ""]
+    lines += [
+
               "| trial s | flex ° | ref ° | required N·m | muscles N·m | reserve N·m | capacity flex / ext N·m | "
               "muscles at a ≥ 0.99 | other coordinates' reserves N·m | ant mm | int rot ° | add ° | PF contact N | PT N |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -300,11 +318,11 @@ def main(argv=None) -> int:
         a.plots.mkdir(parents=True, exist_ok=True)
     lines = [f"# {a.run_dir}", ""]
     if f"{a.aacl}_strain_ACLam2" in T:
-        aacl_report(T, a.aacl, lines, a.plots)
+        aacl_report(T, a.aacl, lines, a.plots, heel_strikes(a.run_dir, a.aacl))
     else:
         lines.append(f"(no {a.aacl}_strain_* columns: run the walk on a tree whose muscle walk logs strains)")
     if f"{a.reserve}_knee_capacity_flexion_N_m" in T:
-        reserve_report(T, a.reserve, a.compare, lines, a.plots)
+        reserve_report(T, a.reserve, a.compare, lines, a.plots, heel_strikes(a.run_dir, a.reserve))
     print("\n".join(lines))
     return 0
 

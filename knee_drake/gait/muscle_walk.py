@@ -531,6 +531,16 @@ def muscle_walk_summary(T, run_summary, bw_N: float) -> dict:
     share_res = float(np.max(np.abs(T["knee_flexion_r_reserve_N_m"])) / peak) if peak > 0 else None
     out["knee_moment_peak_N_m"] = peak
     out["knee_reserve_max_N_m"] = float(np.max(np.abs(T["knee_flexion_r_reserve_N_m"])))
+    # The same share over the simulated cycle only (right heel strike to the next; the band above is
+    # the whole run's, which includes the run's end after the second strike: docs/swing_load.md
+    # "no_acl's reserve")
+    out["knee_reserve_cycle"] = None
+    if len(hs) >= 2:
+        wc = (t_trial >= hs[0]) & (t_trial <= hs[1])
+        pc = float(np.max(np.abs(km[wc])))
+        rc = float(np.max(np.abs(T["knee_flexion_r_reserve_N_m"][wc])))
+        out["knee_reserve_cycle"] = {"window_s": [float(hs[0]), float(hs[1])], "knee_moment_peak_N_m": pc,
+                                     "reserve_max_N_m": rc, "share": rc / pc if pc > 0 else None}
     servo = {}
     for c in SERVO_COORDS:
         if f"{c}_required_N_m" in T:
