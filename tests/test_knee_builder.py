@@ -134,7 +134,7 @@ def test_full_body_carries_the_patella():
     assert knee.patella is not None and knee.tendons is not None and knee.quadriceps is not None
     insp = fb.scene_graph.model_inspector()
     pat = plant.GetCollisionGeometriesForBody(knee.patella)
-    assert pat and not insp.CollisionFiltered(pat[0], knee.patella_handles.trochlea_id)
+    assert pat and not insp.CollisionFiltered(pat[0], knee.patella_handles.partner_id)
     assert all(insp.CollisionFiltered(pat[0], g) for g in plant.GetCollisionGeometriesForBody(knee.tibia))
     ctx = plant.CreateDefaultContext()
     fb.init_context(ctx)

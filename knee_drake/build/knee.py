@@ -241,7 +241,8 @@ def patella_bodies(plant, parser, bodies: KneeBodies, knee_config) -> None:
             raise KneeDrakeError(f"knee.patella_contact_mesh: {mesh!r} has no {sdf.name} in the data set "
                                  f"{data.folder.name!r} (tools/mesh_patella_coarse.py --name {mesh})")
         data = dataclasses.replace(data, patella_sdf=sdf)
-    handles = pf.add_patella_bodies(plant, parser, bodies.femur, data)
+    handles = pf.add_patella_bodies(plant, parser, bodies.femur, data,
+                                    partner=getattr(knee_config, "patellofemoral_partner", "trochlea"))
     bodies.parts["patella"] = (handles, data)
     fibres = None
     if knee_config.patellar_tendon_fibres == "lenhart":
@@ -424,8 +425,9 @@ def menisci_forces(builder, model: KneeModel, knee_config) -> list:
     handles = model.bodies.parts.get("menisci")
     if handles is None:
         return []
-    trochlea = model.patella_handles.trochlea_id if model.patella_handles is not None else None
-    filter_meniscus_collisions(model.plant, model.scene_graph, handles, model.femur, model.tibia, model.patella, trochlea)
+    # the patella's partner (trochlea or Lenhart's cartilage) is the patella's alone
+    partner = model.patella_handles.partner_id if model.patella_handles is not None else None
+    filter_meniscus_collisions(model.plant, model.scene_graph, handles, model.femur, model.tibia, model.patella, partner)
     reporter = builder.AddNamedSystem("meniscus_contact_reporter", MeniscusContactReporter(
         model.plant, handles.superior, handles.inferior))
     builder.Connect(model.plant.get_contact_results_output_port(), reporter.get_input_port())

@@ -109,9 +109,10 @@ def add_meniscus_bodies(plant, tibia, anatomy_folder, articular: str) -> Menisci
 def filter_meniscus_collisions(plant, scene_graph, handles: MenisciHandles, femur, tibia, patella=None,
                                trochlea=None) -> None:
     """After ``Finalize``: superior geometries touch only the femur's articular surface, inferior
-    ones only the tibia; menisci never touch each other, the patella or the patellofemoral trochlea
-    surface ``trochlea`` (a GeometryId on the femur, ``knee.patella``: it is the patella's contact
-    surface, and its anterior-condyle part overlaps the menisci, docs/contact_speed.md session 7)."""
+    ones only the tibia; menisci never touch each other, the patella or the patella's contact partner
+    ``trochlea`` (a GeometryId on the femur, ``knee.patella``: the trochlea stand-in or Lenhart's whole
+    cartilage, ``knee.patellofemoral_partner``; it is the patella's surface, and its anterior-condyle
+    part overlaps the menisci, docs/contact_speed.md session 7)."""
     fem = list(plant.GetCollisionGeometriesForBody(femur))
     tib = list(plant.GetCollisionGeometriesForBody(tibia))
     pat = list(plant.GetCollisionGeometriesForBody(patella)) if patella is not None else []

@@ -27,6 +27,8 @@ PT_FIBRE_SETS = ("thesis", "lenhart")
 #: The patella cartilage's compliant tet mesh (``knee.patella_contact_mesh``): standard = patella.sdf;
 #: coarse / coarser = patella_<name>.sdf (tools/mesh_patella_coarse.py; docs/muscle_walk_speed.md "Session 7").
 PATELLA_CONTACT_MESHES = ("standard", "coarse", "coarser")
+#: knee.patellofemoral_partner (knee_drake.model.patellofemoral.PF_PARTNERS)
+PATELLOFEMORAL_PARTNERS = ("trochlea", "lenhart_cartilage")
 CONSTRAINT_REFERENCES = ("thesis_4link", "mesh_isometric", "sancisi2017")
 CONDYLE_METHODS = ("table_3_1", "envelope")
 CONSTRAINT_BUNDLES = ("link_line", "lenhart")
@@ -200,6 +202,11 @@ class KneeConfig:
     # The patella cartilage's tet mesh for the PF contact: standard (3 mm surface spacing, 4667 tets)
     # | coarse (4.5 mm, 2057) | coarser (6 mm, 1680); same layer, same foundation (E_h = K H).
     patella_contact_mesh: str = "standard"
+    # knee.patella only: the femoral surface the patella's cartilage touches (the only one it
+    # touches): trochlea (the stand-in layer over the subchondral femur, README_patellofemoral.md) |
+    # lenhart_cartilage (Lenhart's whole femoral cartilage, lenhart2015.osim's pf_contact target;
+    # rigid, as the TF contact's femoral cartilage; docs/jam_audit.md "The patella's partner").
+    patellofemoral_partner: str = "trochlea"
     # Angular damping on the femur->tibia joint (N·m·s/rad); ~2 settles the fall near 90°.
     joint_angular_damping_N_m_s: float = 2.0
     # How the femur-tibia ligament forces are computed each step: compiled (one numba kernel from
@@ -265,6 +272,9 @@ def validate_knee(k: KneeConfig, problems: Problems, key: str = "knee") -> None:
             problems.bad(f"{key}.pt_slack_scale", f"{show(k.pt_slack_scale)}: with knee.patellar_tendon_fibres: "
                                                    "lenhart the slack lengths are the fibres' own (use 0 or 1.0)")
     problems.enum(f"{key}.patella_contact_mesh", k.patella_contact_mesh, PATELLA_CONTACT_MESHES)
+    problems.enum(f"{key}.patellofemoral_partner", k.patellofemoral_partner, PATELLOFEMORAL_PARTNERS)
+    if k.patellofemoral_partner == "lenhart_cartilage" and k.patella is not True:
+        problems.bad(f"{key}.patellofemoral_partner", "the patella's contact partner needs the patella (knee.patella: true)")
     if k.menisci is True and k.articular not in ("mesh", "cartilage"):
         problems.bad(f"{key}.menisci", f"the menisci need a hydroelastic knee (knee.articular: mesh or cartilage), "
                                        f"got {k.articular!r}")

@@ -161,7 +161,7 @@ def patella_on(knee, partner_id) -> None:
     pat = GeometrySet(plant.GetCollisionGeometriesForBody(knee.patella))
     partner = GeometrySet([partner_id])
     mgr = sg.collision_filter_manager()
-    mgr.Apply(CollisionFilterDeclaration().ExcludeBetween(pat, GeometrySet([knee.patella_handles.trochlea_id])))
+    mgr.Apply(CollisionFilterDeclaration().ExcludeBetween(pat, GeometrySet([knee.patella_handles.partner_id])))
     mgr.Apply(CollisionFilterDeclaration().ExcludeBetween(partner, GeometrySet(plant.GetCollisionGeometriesForBody(knee.tibia))))
     mgr.Apply(CollisionFilterDeclaration().AllowBetween(pat, partner))
 

@@ -335,17 +335,48 @@ class QuadricepsProfile:
 # ------------------------------------------------------------------------------------------------
 # builder pieces
 # ------------------------------------------------------------------------------------------------
+#: ``knee.patellofemoral_partner``: the femoral surface the patella's cartilage touches.
+#: trochlea: the stand-in layer of tools/make_articular_meshes.py (``patellofemoral.yaml`` trochlea);
+#: lenhart_cartilage: Lenhart's whole femoral cartilage, lenhart2015.osim's pf_contact target
+#: (tools/make_pf_partner_mesh.py, sdf/lenhart2015/README_patellofemoral.md).
+PF_PARTNERS = ("trochlea", "lenhart_cartilage")
+#: lenhart_cartilage's mesh in the anatomy folder and its geometry name ("patellofemoral" in the
+#: name: the ContactReporter counts it as PF contact).
+LENHART_CARTILAGE_PARTNER = ("meshes/patellofemoral_femur_cartilage.obj", "patellofemoral_femur_cartilage")
+
+
 @dataclass
 class PatellaHandles:
     data: PatellofemoralData
     patella: object
     joint: RpyFloatingJoint
-    trochlea_id: object
+    partner_id: object  # the femoral geometry the patella touches (the only one)
+    partner: str = "trochlea"
 
 
-def add_patella_bodies(plant, parser, femur, data: PatellofemoralData) -> PatellaHandles:
-    """Before ``Finalize``: the patella model, the femur→patella joint and the rigid hydroelastic
-    trochlea on the femur (geometry name contains "patellofemoral" for the ContactReporter)."""
+def partner_mesh(data: PatellofemoralData, partner: str) -> tuple[Path, str]:
+    """(mesh path, geometry name) of the patella's femoral contact partner ``partner``
+    (:data:`PF_PARTNERS`) in ``data``'s anatomy folder. Raises ``KneeDrakeError`` naming
+    ``knee.patellofemoral_partner`` for an unknown partner or a data set without its mesh."""
+    if partner == "trochlea":
+        return data.trochlea_mesh, data.trochlea_geometry
+    if partner == "lenhart_cartilage":
+        path = data.folder / LENHART_CARTILAGE_PARTNER[0]
+        if not path.is_file():
+            raise KneeDrakeError(f"knee.patellofemoral_partner: lenhart_cartilage needs Lenhart's femoral cartilage "
+                                 f"({LENHART_CARTILAGE_PARTNER[0]}), which the data set {data.folder.name!r} does not "
+                                 "have (tools/make_pf_partner_mesh.py; anatomy lenhart2015)")
+        return path, LENHART_CARTILAGE_PARTNER[1]
+    raise KneeDrakeError(f"knee.patellofemoral_partner: unknown partner {partner!r}; known: {', '.join(PF_PARTNERS)}")
+
+
+def add_patella_bodies(plant, parser, femur, data: PatellofemoralData, partner: str = "trochlea") -> PatellaHandles:
+    """Before ``Finalize``: the patella model, the femur→patella joint and the patella's contact
+    partner on the femur, a rigid hydroelastic surface (:func:`partner_mesh`; only that one is
+    registered: the trochlea stand-in is absent with ``lenhart_cartilage``). As the TF contact
+    and lenhart2015.osim's pf_contact (femur target, patella casting, both E 10 MPa, ν 0.45, 3 mm):
+    the femoral surface rigid, the patella's 3 mm layer carrying the lumped foundation
+    (E_h = K H, README_patellofemoral.md)."""
     parser.AddModels(str(data.patella_sdf))
     patella = plant.GetBodyByName("patella")
     frame_f = plant.AddFrame(FixedOffsetFrame("femur_pf", femur.body_frame(),
@@ -358,21 +389,22 @@ def add_patella_bodies(plant, parser, femur, data: PatellofemoralData) -> Patell
     AddRigidHydroelasticProperties(0.002, props)
     AddContactMaterial(dissipation=1.0, point_stiffness=1e7, friction=CoulombFriction(0.0, 0.0), properties=props)
     props.AddProperty("material", "relaxation_time", 0.01)
-    gid = plant.RegisterCollisionGeometry(femur, RigidTransform(), Mesh(str(data.trochlea_mesh)),
-                                          data.trochlea_geometry, props)
-    return PatellaHandles(data=data, patella=patella, joint=joint, trochlea_id=gid)
+    mesh, name = partner_mesh(data, partner)
+    gid = plant.RegisterCollisionGeometry(femur, RigidTransform(), Mesh(str(mesh)), name, props)
+    return PatellaHandles(data=data, patella=patella, joint=joint, partner_id=gid, partner=partner)
 
 
 def filter_patella_collisions(plant, scene_graph, handles: PatellaHandles, femur, tibia):
-    """After ``Finalize``: the patella touches only the trochlea, the trochlea only the patella."""
+    """After ``Finalize``: the patella touches only its partner, the partner only the patella (the
+    menisci's filter excludes it too: knee_drake.build.menisci)."""
     pat = plant.GetCollisionGeometriesForBody(handles.patella)
-    fem_other = [g for g in plant.GetCollisionGeometriesForBody(femur) if g != handles.trochlea_id]
+    fem_other = [g for g in plant.GetCollisionGeometriesForBody(femur) if g != handles.partner_id]
     tib = plant.GetCollisionGeometriesForBody(tibia)
     mgr = scene_graph.collision_filter_manager()
     if fem_other or tib:
         mgr.Apply(CollisionFilterDeclaration().ExcludeBetween(GeometrySet(pat), GeometrySet(fem_other + tib)))
     if tib:
-        mgr.Apply(CollisionFilterDeclaration().ExcludeBetween(GeometrySet([handles.trochlea_id]), GeometrySet(tib)))
+        mgr.Apply(CollisionFilterDeclaration().ExcludeBetween(GeometrySet([handles.partner_id]), GeometrySet(tib)))
 
 
 # ------------------------------------------------------------------------------------------------
