@@ -9,10 +9,11 @@ Outputs (sdf/lenhart2015/meshes/):
   patellofemoral_femur_cartilage.obj       shipped: quadric-decimated to FRACTIONS["shipped"] of
                                            the faces (the TF contact's shipped femoral cartilage
                                            keeps 25 %: README_cartilage.md); deviation in the header
-  patellofemoral_femur_cartilage_full.obj  every triangle kept (vertices merged only): the reference
-                                           the shipped mesh's accuracy cost is measured against
+  patellofemoral_femur_cartilage_full.obj  (--full; not committed) every triangle kept (vertices
+                                           merged only): the reference the shipped mesh's accuracy
+                                           cost is measured against (docs/jam_audit.md)
 0.1 um print precision. Deterministic: same input -> byte-identical outputs.
-Run:  python tools/make_pf_partner_mesh.py [--out-dir DIR] [--fraction F]
+Run:  python tools/make_pf_partner_mesh.py [--out-dir DIR] [--fraction F] [--full]
 """
 from __future__ import annotations
 
@@ -37,20 +38,23 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out-dir", type=Path, default=MESHES)
     ap.add_argument("--fraction", type=float, default=FRACTIONS["shipped"])
+    ap.add_argument("--full", action="store_true", help="also write the undecimated reference mesh")
     a = ap.parse_args(argv)
     m = mam.load_stl(STL)
     sha = hashlib.sha256(STL.read_bytes()).hexdigest()
     src = (f"Lenhart 2015 (OpenSim-JAM, Apache-2.0) femoral cartilage, whole (condyles + trochlea); metres, "
            f"femur_distal_r frame\nfrom {STL.relative_to(REPO)} (sha256 {sha}) by tools/make_pf_partner_mesh.py\n"
            "the patella's rigid hydroelastic contact partner of knee.patellofemoral_partner: lenhart_cartilage\n")
-    full = a.out_dir / f"{NAME}_full.obj"
-    mam.write_obj(full, m.vertices, m.faces, src + f"all {len(m.faces)} triangles, vertices merged only")
+    if a.full:
+        full = a.out_dir / f"{NAME}_full.obj"
+        mam.write_obj(full, m.vertices, m.faces, src + f"all {len(m.faces)} triangles, vertices merged only")
+        print(f"{full}: {len(m.faces)} faces")
     d = mam.decimate_open(m, int(round(a.fraction * len(m.faces))))
     dev = deviation_mm(d, m)
     out = a.out_dir / f"{NAME}.obj"
     mam.write_obj(out, d.vertices, d.faces, src + f"quadric-decimated to {len(d.faces)} of {len(m.faces)} triangles "
                   f"(fraction {a.fraction:g}); vertex-to-surface deviation from the STL {dev} mm")
-    print(f"{full}: {len(m.faces)} faces; {out}: {len(d.faces)} faces, deviation {dev}")
+    print(f"{out}: {len(d.faces)} faces, deviation {dev}")
     return 0
 
 
