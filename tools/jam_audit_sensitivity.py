@@ -10,9 +10,8 @@ VARIANT:
                              forced on here; the two JAM-release scenarios set it already (to see the
                              previous rig: --set passive_flexion.flexion_drive=femoral_axis)
   patella_lenhart_cartilage  the patella against Lenhart's whole femoral cartilage (the surface
-                             lenhart2015.osim's pf_contact uses; sdf/lenhart2015/meshes/
-                             lenhart2015-R-femur-cartilage.stl, rigid hydroelastic) instead of our
-                             trochlea layer
+                             lenhart2015.osim's pf_contact uses): since branch pfcart the knee option
+                             ``knee.patellofemoral_partner: lenhart_cartilage``, set here
 Then runs SCENARIO (a name or YAML, as ``knee-drake run``) and writes the run folder DIR.
 """
 
@@ -20,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -44,50 +42,6 @@ def patch_rig() -> None:
     print("rig_coordinate: flexion_drive: coordinate", flush=True)
 
 
-def patch_patella_partner() -> None:
-    from pydrake.geometry import AddContactMaterial, AddRigidHydroelasticProperties, Mesh, ProximityProperties
-    from pydrake.math import RigidTransform
-    from pydrake.multibody.plant import CoulombFriction
-
-    from knee_drake.build import simulation
-    from knee_drake.experiments import jam_audit
-
-    obj = jam_audit.lenhart_cartilage_obj(REPO / "sdf" / "lenhart2015" / "meshes" / "lenhart2015-R-femur-cartilage.stl",
-                                          Path(tempfile.mkdtemp()) / "lenhart_femur_cartilage.obj")
-    original = simulation.build_knee_sim
-    ids = {}
-
-    def register(plant, femur, tibia):
-        props = ProximityProperties()
-        AddRigidHydroelasticProperties(0.002, props)
-        AddContactMaterial(dissipation=1.0, point_stiffness=1e7, friction=CoulombFriction(0.0, 0.0), properties=props)
-        # "patellofemoral" in the name: the contact reporter counts it in that compartment
-        ids["id"] = plant.RegisterCollisionGeometry(femur, RigidTransform(), Mesh(obj), "patellofemoral_lenhart_cartilage",
-                                                    props)
-
-    def build(scenario, **kw):
-        extra, before = kw.get("extra_systems"), kw.get("before_finalize")
-
-        def extra2(builder, knee):
-            jam_audit.patella_on(knee, ids["id"])
-            return extra(builder, knee) if extra else {}
-
-        def before2(plant, femur, tibia):
-            register(plant, femur, tibia)
-            if before is not None:
-                before(plant, femur, tibia)
-
-        kw["extra_systems"], kw["before_finalize"] = extra2, before2
-        return original(scenario, **kw)
-
-    simulation.build_knee_sim = build
-    # the experiments import it by name
-    from knee_drake.experiments import passive_flexion
-    from knee_drake.experiments.drawer import subtest
-    passive_flexion.build_knee_sim = build
-    subtest.build_knee_sim = build
-
-
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("variant", help="rig_coordinate | patella_lenhart_cartilage, or both joined by '+'")
@@ -95,11 +49,16 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = p.parse_args(argv)
-    patches = {"rig_coordinate": patch_rig, "patella_lenhart_cartilage": patch_patella_partner}
+    patches = {"rig_coordinate": patch_rig}
+    # now a knee option (knee.patellofemoral_partner), no longer a patch
+    options = {"patella_lenhart_cartilage": "knee.patellofemoral_partner=lenhart_cartilage"}
     for v in args.variant.split("+"):
-        if v not in patches:
-            p.error(f"unknown variant {v!r}; known: {', '.join(patches)}")
-        patches[v]()
+        if v in options:
+            args.set.append(options[v])
+        elif v in patches:
+            patches[v]()
+        else:
+            p.error(f"unknown variant {v!r}; known: {', '.join([*patches, *options])}")
     from knee_drake.app.cli import main as cli
 
     return cli(["run", args.scenario, "--out", args.out, "--force"] + [x for s in args.set for x in ("--set", s)])

@@ -19,9 +19,9 @@ clnsmith/opensim-jam at fb77705 (knee_drake.data.jam_release); exits 2 without i
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -49,9 +49,6 @@ IDX = {c: ja.COORDINATES.index(c) for c, _ in SHOWN}
 ORDER = ("ACLam", "ACLpl", "PCLal", "PCLpm", "MCLs", "MCLd", "MCLp", "LCL", "PFL", "pCAP", "ITB", "mPFL", "lPFL", "PT",
          "quadriceps", "hamstrings", "gastrocnemii", "other muscles", "TF contact", "PF contact", "gravity",
          "coordinate dampers", "load", "flexion rig")
-LENHART_STL = REPO / "sdf" / "lenhart2015" / "meshes" / "lenhart2015-R-femur-cartilage.stl"
-
-
 def build(run: str, partner: str):
     """(AuditModel, JamContext) of one JAM run."""
     name, condition, states_path, forces_path = RUNS[run]
@@ -69,11 +66,10 @@ def build(run: str, partner: str):
         pose = rig_pose(cfg)
         X_WF = femur_pose_jam(np.radians(cfg.pelvis_tilt_deg), np.radians(cfg.hip_flexion_deg))
     hip = {k: col("hip_r", k) for k in ("hip_flex_r", "hip_add_r", "hip_rot_r")}
-    obj = None
-    if partner == "lenhart_cartilage":
-        obj = ja.lenhart_cartilage_obj(LENHART_STL, Path(tempfile.mkdtemp()) / "lenhart_femur_cartilage.obj")
+    if partner is not None:  # the knee option (knee.patellofemoral_partner), over the scenario's
+        knee = dataclasses.replace(knee, patellofemoral_partner=partner)
     model = ja.build_audit_model(knee, sc.plant_config, X_WF, cfg.muscle_activation, cfg.muscle_curves,
-                                 cfg.muscle_passive_strain, pose, patella_partner=obj or "trochlea")
+                                 cfg.muscle_passive_strain, pose)
     jam = ja.JamContext(states=states, forces=forces, bodies=bodies, pt=ja.pt_fibres(REPO / "sdf" / "lenhart2015"),
                         X_GF=ja.femur_in_ground(tilt, ty, hip), pose=pose)
     return model, jam
@@ -199,7 +195,8 @@ def main(argv=None) -> int:
     p.add_argument("--experiment", nargs="*", default=list(RUNS), choices=list(RUNS))
     p.add_argument("--angles", type=float, nargs="*", default=[0, 30, 45, 60, 75, 90])
     p.add_argument("--times", type=float, nargs="*", default=[2.0, 2.5, 3.0])
-    p.add_argument("--patella-partner", choices=("trochlea", "lenhart_cartilage"), default="trochlea")
+    p.add_argument("--patella-partner", choices=("trochlea", "lenhart_cartilage"), default=None,
+                   help="knee.patellofemoral_partner for the audit (default: the scenario's)")
     p.add_argument("--plot-dir", type=Path)
     p.add_argument("--plot-step", type=float, default=5.0, help="plot grid: degrees of flexion (drawer: x 0.02 s)")
     p.add_argument("--json", type=Path)
@@ -214,9 +211,10 @@ def main(argv=None) -> int:
     out = {}
     for run in args.experiment:
         model, jam = build(run, args.patella_partner)
+        partner = model.knee.patella_handles.partner if model.knee.patella_handles is not None else "-"
         pf = run == "passive_flexion"
         samples = [(a, time_at_flexion(jam.states, a)) for a in args.angles] if pf else [(t, t) for t in args.times]
-        print(f"\n## {run} (patella on {args.patella_partner})")
+        print(f"\n## {run} (patella on {partner})")
         out[run] = {}
         comps = []
         for x, t in samples:
@@ -236,9 +234,9 @@ def main(argv=None) -> int:
                     else np.round(np.arange(2.0, 3.0 + 1e-9, 0.02 * args.plot_step), 3))
             series = [(x, ja.compare(model, jam, time_at_flexion(jam.states, x) if pf else x, at_rest=args.at_rest))
                       for x in grid]
-            suffix = "" if args.patella_partner == "trochlea" else f"_{args.patella_partner}"
+            suffix = "" if partner == "trochlea" else f"_{partner}"
             plot(series, "JAM's knee_flex_r (deg)" if pf else "time (s); load 0 -> 100 N over 2-3 s",
-                 f"{run}: our residual at JAM's states and each group's share (patella on {args.patella_partner})",
+                 f"{run}: our residual at JAM's states and each group's share (patella on {partner})",
                  args.plot_dir / f"jam_audit_{run}{suffix}.png")
     print(f"\nCPU {time.process_time() - t0:.1f} s", file=sys.stderr)
     if args.json:

@@ -48,7 +48,7 @@ from knee_drake.model.patellofemoral import (TENDON_NAMES, PatellarTendonFibres,
 __all__ = ["TIBIA_COORDINATES", "PATELLA_COORDINATES", "COORDINATES", "FREE_COORDINATES", "AuditModel", "AuditResult",
            "JamContext", "build_audit_model", "jam_coordinates_at", "jam_speeds_at", "set_jam_pose", "audit_at",
            "contact_wrenches", "gravity_wrenches", "jam_element_forces", "element_kind", "group_of", "compare",
-           "stiffness", "equilibrium_shift", "patella_on", "lenhart_cartilage_obj", "osim_bodies", "femur_in_ground",
+           "stiffness", "equilibrium_shift", "patella_on", "osim_bodies", "femur_in_ground",
            "pt_fibres", "pt_generalized", "jam_contact_generalized", "jam_gravity_generalized", "jam_damper_generalized",
            "flexion_drive_generalized"]
 
@@ -105,7 +105,8 @@ def build_audit_model(knee_config, plant_config, X_WF: RigidTransform | None = N
     ``patella_partner``: the femoral surface the patella touches: ``trochlea`` (our model's,
     sdf/lenhart2015/README_patellofemoral.md), or the path of a triangle mesh (.obj, m, femur frame)
     registered on the femur as a rigid hydroelastic surface for the patella only (an audit-only
-    variant: :func:`lenhart_cartilage_obj` writes the surface lenhart2015.osim's pf_contact uses)."""
+    variant; Lenhart's cartilage, the .osim's pf_contact target, is the knee option
+    ``knee.patellofemoral_partner: lenhart_cartilage``)."""
     if getattr(knee_config, "menisci", False):
         raise KneeDrakeError("jam audit: knee.menisci must be false (lenhart2015.osim has no menisci, as the "
                              "jam_release scenarios)")
@@ -164,25 +165,6 @@ def patella_on(knee, partner_id) -> None:
     mgr.Apply(CollisionFilterDeclaration().ExcludeBetween(pat, GeometrySet([knee.patella_handles.partner_id])))
     mgr.Apply(CollisionFilterDeclaration().ExcludeBetween(partner, GeometrySet(plant.GetCollisionGeometriesForBody(knee.tibia))))
     mgr.Apply(CollisionFilterDeclaration().AllowBetween(pat, partner))
-
-
-def lenhart_cartilage_obj(stl_path, obj_path) -> str:
-    """Write the ASCII STL ``stl_path`` (the Lenhart femoral cartilage, m, femur_distal_r) as a
-    Wavefront .obj at ``obj_path`` (vertices merged); returns the .obj path."""
-    verts = []
-    with open(stl_path) as f:
-        for line in f:
-            t = line.split()
-            if t and t[0] == "vertex":
-                verts.append((float(t[1]), float(t[2]), float(t[3])))
-    V = np.asarray(verts, float)
-    uniq, inv = np.unique(np.round(V, 9), axis=0, return_inverse=True)
-    faces = inv.reshape(-1, 3) + 1
-    with open(obj_path, "w") as f:
-        f.write("# written by knee_drake.experiments.jam_audit.lenhart_cartilage_obj from " + str(stl_path) + "\n")
-        f.writelines(f"v {x:.9g} {y:.9g} {z:.9g}\n" for x, y, z in uniq)
-        f.writelines(f"f {a} {b} {c}\n" for a, b, c in faces)
-    return str(obj_path)
 
 
 def jam_coordinates_at(states, t: float) -> dict:
