@@ -28,6 +28,9 @@ knee:
   # PF ligaments, PT1-PT6 as implicit constraints, the knee_add_r / knee_rot_r dampers 5 N·m·s/rad
   # (config/knee.py KNEE_PRESETS); lenhart2015.osim has no menisci
   preset: lenhart_jam
+  # the patella on Lenhart's whole femoral cartilage, the .osim's pf_contact target (also in the
+  # preset; docs/jam_audit.md "The patella's partner")
+  patellofemoral_partner: lenhart_cartilage
   menisci: false
 drawer:
   flexion_deg: [25.0]

@@ -21,6 +21,9 @@ knee:
   # cartilage, both menisci + 15 ligaments, the 55 fibres with their wraps, ITB1, the PF ligaments,
   # PT1-PT6 as implicit constraints, the knee_add_r / knee_rot_r dampers (5 N·m·s/rad)
   preset: lenhart_jam
+  # the patella on Lenhart's whole femoral cartilage, the .osim's pf_contact target (also in the
+  # preset; docs/jam_audit.md "The patella's partner")
+  patellofemoral_partner: lenhart_cartilage
 passive_flexion:
   # As JAM prescribes knee_flex_r: the rig's torque is the flexion coordinate's generalized force
   # alone (docs/jam_audit.md, "The rig as adopted"; session 7, all JAM-protocol scenarios).

@@ -102,7 +102,7 @@ def problems(name, overrides) -> str:
     ("gait_acl", [], ["knee.patellar_tendon_fibres", "knee.ligaments.itb"]),
     # the patella's parts without the patella
     ("passive_flexion_jam_preset", ["knee.patella=false"],
-     ["knee.patellar_tendon_fibres", "knee.patellofemoral_ligaments"]),
+     ["knee.patellar_tendon_fibres", "knee.patellofemoral_ligaments", "knee.patellofemoral_partner"]),
     # the menisci need the hydroelastic knee
     ("passive_flexion_jam_preset", ["knee.articular=spherical"], ["knee.menisci"]),
 ])

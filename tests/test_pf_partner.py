@@ -46,6 +46,14 @@ def test_option_validation():
     assert load_scenario(SCENARIOS_DIR / "passive_flexion.yaml").knee.patellofemoral_partner == "trochlea"
 
 
+@pytest.mark.parametrize("name", ["passive_flexion_jam_release", "drawer_jam_release", "passive_flexion_jam_preset",
+                                  "drawer_jam_preset"])
+def test_jam_scenarios_use_the_files_partner(name):
+    assert load_scenario(SCENARIOS_DIR / f"{name}.yaml").knee.patellofemoral_partner == "lenhart_cartilage"
+    assert load_scenario(SCENARIOS_DIR / f"{name}.yaml", ["knee.preset=lenhart_jam"]).knee.patellofemoral_partner \
+        == "lenhart_cartilage"
+
+
 def test_partner_mesh_needs_the_lenhart_data(tmp_path):
     data = pf.load_patellofemoral(load_anatomy("lenhart2015").folder)
     with pytest.raises(KneeDrakeError, match=r"knee.patellofemoral_partner: lenhart_cartilage needs Lenhart's femoral"):

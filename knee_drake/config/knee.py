@@ -102,6 +102,8 @@ class LigamentsConfig:
 #: Every other key is one of the file's own force elements (lenhart2015.osim, + smith2019.osim's
 #: menisci; counts checked against the .osim by tests/test_menisci.py):
 #: - cartilage: lenhart2015-R-femur-cartilage.stl, the mesh the .osim's contact names;
+#: - patellofemoral_partner lenhart_cartilage: that same whole cartilage as the patella's partner
+#:   (the .osim's pf_contact target; docs/jam_audit.md "The patella's partner");
 #: - menisci: smith2019.osim's two meniscus bodies and their 15 ligaments;
 #: - ligaments lenhart_fibres + lenhart_all + itb: the file's 76 femur-tibia Blankevoort fibres
 #:   (55 + 15 in our groups) with its wraps Med_Lig_r / Med_LigP_r / Capsule_r, and ITB1;
@@ -115,6 +117,7 @@ class LigamentsConfig:
 #:   file's would. The file's 200 N·s/m on knee_tx/ty/tz and its patella dampers are not modelled.
 KNEE_PRESETS = {
     "lenhart_jam": {"articular": "cartilage", "menisci": True, "patella": True, "pt_slack_scale": 1.0,
+                    "patellofemoral_partner": "lenhart_cartilage",
                     "patellofemoral_ligaments": True, "patellar_tendon_fibres": "lenhart",
                     "patellar_tendon": "implicit", "joint_angular_damping_N_m_s": 5.0,
                     "ligaments": {"set": "lenhart_fibres", "wrapping": "lenhart_all", "itb": True}},
