@@ -377,12 +377,14 @@ def test_knee_preset_lenhart_jam_builds_the_whole_authors_knee():
     poses = meniscus_poses(knee.menisci, knee.plant.CreateDefaultContext())
     for side in MENISCI:
         assert np.allclose(poses[side][1], settled[side]["translation_m"])
-    # the patellofemoral trochlea surface (on the femur; its anterior-condyle part overlaps the
-    # menisci) is the patella's only: each meniscus's superior mesh meets the femoral cartilage alone
+    # the patella's partner (the preset's: Lenhart's whole femoral cartilage, a second geometry on the
+    # femur, knee.patellofemoral_partner; it overlaps the menisci) is the patella's only: each
+    # meniscus's superior mesh meets the (condylar) femoral cartilage alone
     inspector = knee.scene_graph.model_inspector()
     pairs = {frozenset((inspector.GetName(a).split("::")[-1], inspector.GetName(b).split("::")[-1]))
              for a, b in inspector.GetCollisionCandidates()}
-    trochlea = {p for p in pairs if any("trochlea" in n for n in p)}
-    assert trochlea == {frozenset(("patellofemoral_trochlea", "patellofemoral_patella_cartilage"))}, trochlea
+    partner = {p for p in pairs if "patellofemoral_femur_cartilage" in p}
+    assert partner == {frozenset(("patellofemoral_femur_cartilage", "patellofemoral_patella_cartilage"))}, partner
+    assert not any("trochlea" in n for p in pairs for n in p)  # the stand-in is not registered
     for short in ("med", "lat"):
         assert {p for p in pairs if f"meniscus_{short}_superior" in p} == {frozenset(("femur_cartilage", f"meniscus_{short}_superior"))}
