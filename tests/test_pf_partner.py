@@ -18,6 +18,7 @@ from knee_drake.errors import KneeDrakeError
 from knee_drake.experiments import jam_audit as ja
 from knee_drake.model import patellofemoral as pf
 from knee_drake.paths import SCENARIOS_DIR
+from knee_drake.systems.contact import COMPARTMENTS
 
 #: OpenSim-JAM's passive-flexion state at knee_flex_r = 60° (github clnsmith/opensim-jam fb77705,
 #: opensim-jam-release/examples/passive_flexion/results/forsim/passive_flexion_states.sto at
@@ -73,7 +74,8 @@ def test_partner_mesh_needs_the_lenhart_data(tmp_path):
 @pytest.mark.parametrize("menisci", [False, True])
 def test_one_partner_and_filters(menisci):
     """lenhart_cartilage: the stand-in trochlea is not registered (no double PF contact), the patella
-    touches only the partner, the partner touches neither the tibia nor the menisci."""
+    touches only the partner, the partner touches neither the tibia nor the menisci, and the
+    contact reporter counts it as PF."""
     sc = _jam_release("lenhart_cartilage", [f"knee.menisci={str(menisci).lower()}"])
     knee = kb.add_knee(DiagramBuilder(), sc.knee, sc.plant_config)
     insp = knee.scene_graph.model_inspector()
@@ -87,6 +89,8 @@ def test_one_partner_and_filters(menisci):
     for g in plant.GetCollisionGeometriesForBody(knee.femur):
         assert insp.CollisionFiltered(pat[0], g) == (g != partner)
     assert all(insp.CollisionFiltered(partner, g) for g in plant.GetCollisionGeometriesForBody(knee.tibia))
+    # the contact reporter counts the pair as PF contact
+    assert knee.contact_reporter.compartment(partner, pat[0]) == COMPARTMENTS.index("patellofemoral")
     if menisci:
         for side in knee.menisci.superior:
             assert insp.CollisionFiltered(partner, knee.menisci.superior[side])
