@@ -38,6 +38,7 @@ from knee_drake.build.menisci import add_meniscus_bodies, filter_meniscus_collis
 from knee_drake.data.anatomy import Anatomy, load_anatomy
 from knee_drake.data.meshes import obj_vertex_box_if_clean
 from knee_drake.systems.contact import ContactReporter
+from knee_drake.systems.coordinate_dampers import CoordinateDampers, add_joint_damping, load_coordinate_dampers
 from knee_drake.systems.menisci import MeniscusContactReporter
 from knee_drake.systems.ligament_kernel import CompiledLigamentSystem
 from knee_drake.systems.ligaments import LigamentSystem
@@ -282,7 +283,22 @@ def menisci_bodies(plant, parser, bodies: KneeBodies, knee_config) -> None:
 #: Body parts, run in order by :func:`add_knee_bodies` after the femur weld and the knee joint:
 #: ``part(plant, parser, bodies: KneeBodies, knee_config) -> None``; each does nothing unless its
 #: knee key asks for it. A new body is a new entry.
-BODY_PARTS = [patella_bodies, menisci_bodies]
+def coordinate_damper_bodies(plant, parser, bodies: KneeBodies, knee_config) -> None:
+    """Body part of ``knee.coordinate_dampers: lenhart``: the dampers' implicit share on the knee joint
+    and (with the patella) the patellofemoral joint (:func:`knee_drake.systems.coordinate_dampers.add_joint_damping`);
+    [(joint, JointDampers)] in ``bodies.parts["coordinate_dampers"]``."""
+    if knee_config.coordinate_dampers == "none":
+        return
+    dampers = load_coordinate_dampers()
+    joints = [(bodies.joint, dampers["knee_r"])]
+    if "patella" in bodies.parts:
+        joints.append((bodies.parts["patella"][0].joint, dampers["pf_r"]))
+    for joint, d in joints:
+        add_joint_damping(joint, d)
+    bodies.parts["coordinate_dampers"] = joints
+
+
+BODY_PARTS = [patella_bodies, menisci_bodies, coordinate_damper_bodies]
 
 
 def add_knee_bodies(plant, knee_config, parent_frame=None, X_PF: RigidTransform | None = None,
@@ -438,7 +454,22 @@ def menisci_forces(builder, model: KneeModel, knee_config) -> list:
 #: the knee's multiplexer in this order. A part sets its handles on ``model`` (or in
 #: ``model.systems``) and does nothing unless its knee key (or a body part's handles) asks for it.
 #: A new force system (muscles, a compiled ligament kernel) is a new entry or replaces one.
-FORCE_PARTS = [ligament_forces, patella_forces, patellofemoral_ligament_forces, menisci_forces]
+def coordinate_damper_forces(builder, model: KneeModel, knee_config) -> list:
+    """Force part of ``knee.coordinate_dampers``: the dampers' explicit share
+    (:class:`knee_drake.systems.coordinate_dampers.CoordinateDampers`, ``model.systems["coordinate_dampers"]``)
+    into the plant's applied generalized force."""
+    joints = model.bodies.parts.get("coordinate_dampers")
+    if not joints:
+        return []
+    dampers = CoordinateDampers(builder, model.plant, joints)
+    dampers.connect_state(builder, model.plant.get_state_output_port())
+    model.connect_generalized_force(builder, dampers.get_output_port())
+    model.systems["coordinate_dampers"] = dampers
+    return []
+
+
+FORCE_PARTS = [ligament_forces, patella_forces, patellofemoral_ligament_forces, menisci_forces,
+               coordinate_damper_forces]
 
 
 def add_knee_forces(builder, plant, scene_graph, bodies: KneeBodies, knee_config,

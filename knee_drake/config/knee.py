@@ -27,6 +27,9 @@ PT_FIBRE_SETS = ("thesis", "lenhart")
 #: The patella cartilage's compliant tet mesh (``knee.patella_contact_mesh``): standard = patella.sdf;
 #: coarse / coarser = patella_<name>.sdf (tools/mesh_patella_coarse.py; docs/muscle_walk_speed.md "Session 7").
 PATELLA_CONTACT_MESHES = ("standard", "coarse", "coarser")
+#: knee.coordinate_dampers: none | lenhart (lenhart2015.osim's SpringGeneralizedForce dampers on each
+#: knee_r / pf_r coordinate, knee_drake.systems.coordinate_dampers).
+COORDINATE_DAMPER_SETS = ("none", "lenhart")
 CONSTRAINT_REFERENCES = ("thesis_4link", "mesh_isometric", "sancisi2017")
 CONDYLE_METHODS = ("table_3_1", "envelope")
 CONSTRAINT_BUNDLES = ("link_line", "lenhart")
@@ -106,15 +109,15 @@ class LigamentsConfig:
 #: - patellofemoral_ligaments: the file's mPFL1-6 / lPFL1-8 (14 fibres);
 #: - patellar_tendon_fibres lenhart: the file's PT1-PT6 (the fibres' own slack lengths), as
 #:   implicit plant constraints (patellar_tendon: implicit; explicit fails at 3 ms, jam_protocols 2g);
-#: - joint_angular_damping_N_m_s 5: the file's SpringGeneralizedForce dampers on knee_add_r and
-#:   knee_rot_r (viscosity 5, stiffness 0). Our joint damping is isotropic on the tibia's angular
-#:   velocity, so flexion gets 5 too, not the file's 0.1 on knee_flex_r: JAM's protocols prescribe
-#:   or hold flexion (the rig's drive takes it); a free fall with the preset falls slower than the
-#:   file's would. The file's 200 N·s/m on knee_tx/ty/tz and its patella dampers are not modelled.
+#: - coordinate_dampers lenhart: the file's SpringGeneralizedForce dampers (stiffness 0) on every
+#:   knee_r and pf_r coordinate, per coordinate (knee_flex_r 0.1, knee_add_r / knee_rot_r 5 N·m·s/rad,
+#:   knee_t*_r 200 N·s/m; pf_flex_r 0.1, pf_rot_r / pf_tilt_r 2, pf_t*_r 30), in place of the
+#:   isotropic joint_angular_damping_N_m_s 5 used before (which damped flexion 50x the file's).
 KNEE_PRESETS = {
     "lenhart_jam": {"articular": "cartilage", "menisci": True, "patella": True, "pt_slack_scale": 1.0,
                     "patellofemoral_ligaments": True, "patellar_tendon_fibres": "lenhart",
-                    "patellar_tendon": "implicit", "joint_angular_damping_N_m_s": 5.0,
+                    "patellar_tendon": "implicit", "joint_angular_damping_N_m_s": 0.0,
+                    "coordinate_dampers": "lenhart",
                     "ligaments": {"set": "lenhart_fibres", "wrapping": "lenhart_all", "itb": True}},
 }
 
@@ -201,7 +204,13 @@ class KneeConfig:
     # | coarse (4.5 mm, 2057) | coarser (6 mm, 1680); same layer, same foundation (E_h = K H).
     patella_contact_mesh: str = "standard"
     # Angular damping on the femur->tibia joint (N·m·s/rad); ~2 settles the fall near 90°.
+    # Isotropic on the tibia's angular velocity (flexion included).
     joint_angular_damping_N_m_s: float = 2.0
+    # none | lenhart: lenhart2015.osim's SpringGeneralizedForce dampers, -c_i qdot_i on each knee_r
+    # coordinate (flexion 0.1, adduction / rotation 5 N·m·s/rad, translations 200 N·s/m) and, with the
+    # patella, each pf_r one (0.1, 2, 2 N·m·s/rad, 30 N·s/m); sdf/lenhart2015/coordinate_dampers.yaml,
+    # knee_drake.systems.coordinate_dampers. They replace joint_angular_damping_N_m_s (set it to 0).
+    coordinate_dampers: str = "none"
     # How the femur-tibia ligament forces are computed each step: compiled (one numba kernel from
     # the plant state to the knee's generalized force, knee_drake.systems.ligament_kernel) | numpy
     # (the reference LigamentSystem on body poses; equal to round-off).
@@ -274,6 +283,15 @@ def validate_knee(k: KneeConfig, problems: Problems, key: str = "knee") -> None:
     problems.enum(f"{key}.condyle_method", k.condyle_method, CONDYLE_METHODS)
     problems.enum(f"{key}.constraint_bundles", k.constraint_bundles, CONSTRAINT_BUNDLES)
     problems.number(f"{key}.joint_angular_damping_N_m_s", k.joint_angular_damping_N_m_s, ge=0)
+    problems.enum(f"{key}.coordinate_dampers", k.coordinate_dampers, COORDINATE_DAMPER_SETS)
+    if k.coordinate_dampers == "lenhart":
+        if k.anatomy != "lenhart2015":
+            problems.bad(f"{key}.coordinate_dampers", f"lenhart: the dampers of lenhart2015.osim's coordinates need "
+                                                      f"knee.anatomy: lenhart2015, got {k.anatomy!r}")
+        if isinstance(k.joint_angular_damping_N_m_s, (int, float)) and k.joint_angular_damping_N_m_s != 0:
+            problems.bad(f"{key}.joint_angular_damping_N_m_s",
+                         f"{show(k.joint_angular_damping_N_m_s)}: knee.coordinate_dampers: lenhart replaces the "
+                         "isotropic joint damping; set it to 0")
     problems.number(f"{key}.pt_slack_scale", k.pt_slack_scale, lo_hi=(0.0, 1.5))
     if isinstance(k.pt_slack_scale, (int, float)) and 0.0 < k.pt_slack_scale < 0.5:
         problems.bad(f"{key}.pt_slack_scale", f"{show(k.pt_slack_scale)} would make the patellar tendon "
