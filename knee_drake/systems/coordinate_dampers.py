@@ -147,11 +147,11 @@ class CoordinateDampers:
             z = MakeVectorVariable(5, f"z{k}")
             p, y, w = z[0], z[1], z[2:]
             cp, cy, sy, tp = cos(p), cos(y), sin(y), tan(p)
-            E_inv = np.array([[cy / cp, sy / cp, 0.0], [-sy, cy, 0.0], [cy * tp, sy * tp, 1.0]], dtype=object)
-            C = np.diag(np.asarray(d.rpy, float))
-            G = E_inv.T @ C @ E_inv
-            tau = d.isotropic * w - G @ w
-            outputs += list(tau)
+            E_inv = [[cy / cp, sy / cp, 0.0], [-sy, cy, 0.0], [cy * tp, sy * tp, 1.0]]
+            qdot = [sum(E_inv[a][b] * w[b] for b in range(3)) for a in range(3)]  # rpy rates
+            # tau = d w - E^-T C E^-1 w, written out (no numpy object arrays)
+            outputs += [d.isotropic * w[b] - sum(E_inv[a][b] * d.rpy[a] * qdot[a] for a in range(3))
+                        for b in range(3)]
             z_all += list(z)
         if extrapolate:
             self.delay = builder.AddNamedSystem(f"{name}_previous_state", DiscreteTimeDelay(plant.time_step(), 1, nx))
@@ -180,4 +180,6 @@ class CoordinateDampers:
     def set_previous_state(self, root_context, x) -> None:
         """Set the delay's stored previous plant state (e.g. = the initial state, so w_(n-1) = w_n)."""
         if self.delay is not None:
-            self.delay.GetMyContextFromRoot(root_context).get_mutable_discrete_state(0).SetFromVector(np.asarray(x))
+            state = self.delay.GetMyContextFromRoot(root_context).get_mutable_discrete_state(0)
+            x = np.asarray(x, float)
+            state.SetFromVector(np.tile(x, state.size() // x.size))  # its buffer holds the delayed copies
