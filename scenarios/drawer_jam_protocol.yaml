@@ -10,6 +10,11 @@ description: "Anterior laxity with OpenSim-JAM's protocol (25°, 100 N, 10 cm be
 experiment: drawer
 knee:
   anatomy: lenhart2015
+  # lenhart2015.osim's SpringGeneralizedForce dampers on each knee_r coordinate (flexion 0.1,
+  # adduction / rotation 5 N·m·s/rad, translations 200 N·s/m; knee_drake.systems.coordinate_dampers)
+  # in place of the default isotropic joint damping 2 N·m·s/rad
+  coordinate_dampers: lenhart
+  joint_angular_damping_N_m_s: 0.0
   articular: spherical
 drawer:
   # As JAM prescribes knee_flex_r: the rig's torque is the flexion coordinate's generalized force

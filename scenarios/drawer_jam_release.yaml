@@ -17,15 +17,16 @@
 # tibia hangs vertically throughout as in JAM's states). Not as JAM: ITB1's pelvis piece is at
 # hip 25° from the start (folded into its slack length; 3.6 mm longer than at hip 0).
 # The .osim's own parts as passive_flexion_jam_release has them (found by the force audit at JAM's
-# states, docs/jam_audit.md): the SpringGeneralizedForce dampers on knee_add_r / knee_rot_r,
-# 5 N·m·s/rad (ours isotropic: knee.joint_angular_damping_N_m_s; the default 2 was used before), and
+# states, docs/jam_audit.md): the SpringGeneralizedForce dampers on each knee_r / pf_r coordinate
+# (the preset's knee.coordinate_dampers: lenhart; the default isotropic 2 was used before, then an
+# isotropic 5 on the tibia's angular velocity; docs/jam_audit.md "The coordinate dampers"), and
 # the patellofemoral ligaments mPFL1-6 / lPFL1-8 (knee.patellofemoral_ligaments).
 name: drawer_jam_release
 description: "Anterior laxity as OpenSim-JAM's release ran it on lenhart2015.osim / lenhart2015_acld.osim (pchip 25° flexion, 0-100 N pchip over 1 s, no hold, 2 % tone), forward dynamic throughout, intact vs no ACL"
 experiment: drawer
 knee:
   # the preset = every force element of lenhart2015.osim (+ smith2019.osim's menisci): ITB1, the
-  # PF ligaments, PT1-PT6 as implicit constraints, the knee_add_r / knee_rot_r dampers 5 N·m·s/rad
+  # PF ligaments, PT1-PT6 as implicit constraints, the .osim's per-coordinate dampers
   # (config/knee.py KNEE_PRESETS); lenhart2015.osim has no menisci
   preset: lenhart_jam
   menisci: false

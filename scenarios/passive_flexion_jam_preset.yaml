@@ -19,7 +19,7 @@ experiment: passive_flexion
 knee:
   # every force element of lenhart2015.osim + smith2019.osim's menisci (config/knee.py KNEE_PRESETS):
   # cartilage, both menisci + 15 ligaments, the 55 fibres with their wraps, ITB1, the PF ligaments,
-  # PT1-PT6 as implicit constraints, the knee_add_r / knee_rot_r dampers (5 N·m·s/rad)
+  # PT1-PT6 as implicit constraints, the .osim's per-coordinate dampers (knee_r, pf_r)
   preset: lenhart_jam
 passive_flexion:
   # As JAM prescribes knee_flex_r: the rig's torque is the flexion coordinate's generalized force

@@ -14,6 +14,11 @@ description: "Passive flexion 0->90° with OpenSim-JAM's protocol (flexion presc
 experiment: passive_flexion
 knee:
   anatomy: lenhart2015
+  # lenhart2015.osim's SpringGeneralizedForce dampers on each knee_r coordinate (flexion 0.1,
+  # adduction / rotation 5 N·m·s/rad, translations 200 N·s/m; knee_drake.systems.coordinate_dampers)
+  # in place of the default isotropic joint damping 2 N·m·s/rad
+  coordinate_dampers: lenhart
+  joint_angular_damping_N_m_s: 0.0
   articular: cartilage
   ligaments:
     set: lenhart_fibres

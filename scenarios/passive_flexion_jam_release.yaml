@@ -9,9 +9,10 @@
 # and the patellofemoral ligaments mPFL1-6 / lPFL1-8 (knee.patellofemoral_ligaments).
 # JAM's run ends when knee_flex_r reaches 90° (at 81°/s, its tibia still turning): no end hold
 # (end_hold_s: 0; our run ends at the first sample at 90°). The .osim's SpringGeneralizedForce
-# dampers on knee_add_r / knee_rot_r are 5 N·m·s/rad: the knee joint's angular damping 5 (ours is
-# isotropic, so flexion gets 5 too instead of 0.1: the prescribing drive takes it; the translational
-# 200 N·s/m are not modelled: <= 3.3 N in JAM's run). docs/jam_protocols.md 2f measures both.
+# dampers on every knee_r and pf_r coordinate (knee_flex_r 0.1, knee_add_r / knee_rot_r 5 N·m·s/rad,
+# knee_t*_r 200 N·s/m; pf_r 0.1 / 2 / 2, 30 N·s/m) come with the preset (knee.coordinate_dampers:
+# lenhart, per coordinate; before session 8 an isotropic 5 on the tibia's angular velocity and no
+# translational or patella dampers). docs/jam_audit.md "The coordinate dampers".
 # JAM integrates with BDF (accuracy 1e-6, max step 0.01 s); we step SAP at 3 ms as the preset.
 # Compared in the summary with JAM's numbers (targets jam_release_pf_*, read from its
 # passive_flexion_states.sto) in JAM's own coordinates (knee_drake.model.knee_r_coordinates).
@@ -20,7 +21,7 @@ description: "Passive flexion 0->90° like-for-like with OpenSim-JAM's released 
 experiment: passive_flexion
 knee:
   # the preset = every force element of lenhart2015.osim (+ smith2019.osim's menisci): ITB1, the
-  # PF ligaments, PT1-PT6 as implicit constraints, the knee_add_r / knee_rot_r dampers 5 N·m·s/rad
+  # PF ligaments, PT1-PT6 as implicit constraints, the .osim's per-coordinate dampers
   # (config/knee.py KNEE_PRESETS); lenhart2015.osim has no menisci
   preset: lenhart_jam
   menisci: false

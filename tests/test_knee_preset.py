@@ -62,11 +62,14 @@ def test_the_preset_is_every_ligament_and_knee_damper_of_the_osim():
     assert PRESET["ligaments"] == {"set": "lenhart_fibres", "wrapping": "lenhart_all", "itb": True}
     assert PRESET["patellofemoral_ligaments"] is True and PRESET["menisci"] is True
     assert PRESET["patellar_tendon_fibres"] == "lenhart" and PRESET["patellar_tendon"] == "implicit"
-    # the knee's rotational dampers: the file's knee_add_r / knee_rot_r (flexion 0.1 is not ours:
-    # our joint damping is isotropic, the protocols prescribe flexion)
+    # the file's SpringGeneralizedForce dampers, per coordinate (knee.coordinate_dampers; the values
+    # in its data file against the .osim: tests/test_coordinate_dampers.py), no isotropic damping
+    from knee_drake.systems.coordinate_dampers import load_coordinate_dampers
     visc = osim_viscosities(LENHART_OSIM)
-    assert visc["knee_add_r"] == visc["knee_rot_r"] == PRESET["joint_angular_damping_N_m_s"] == 5.0
-    assert visc["knee_flex_r"] == pytest.approx(0.1)
+    assert PRESET["coordinate_dampers"] == "lenhart" and PRESET["joint_angular_damping_N_m_s"] == 0.0
+    knee_r = load_coordinate_dampers()["knee_r"]
+    assert knee_r.rpy == (visc["knee_rot_r"], visc["knee_add_r"], visc["knee_flex_r"])
+    assert knee_r.translation == visc["knee_tx_r"] == visc["knee_ty_r"] == visc["knee_tz_r"]
 
 
 def test_the_preset_scenarios_get_every_element_from_the_one_key():
@@ -75,8 +78,8 @@ def test_the_preset_scenarios_get_every_element_from_the_one_key():
         k = load_and_validate(REPO / "scenarios" / f"{name}.yaml").knee
         assert k.preset == "lenhart_jam"
         assert (k.articular, k.patella, k.patellofemoral_ligaments, k.patellar_tendon_fibres,
-                k.patellar_tendon, k.pt_slack_scale, k.joint_angular_damping_N_m_s) == (
-            "cartilage", True, True, "lenhart", "implicit", 1.0, 5.0), name
+                k.patellar_tendon, k.pt_slack_scale, k.joint_angular_damping_N_m_s, k.coordinate_dampers) == (
+            "cartilage", True, True, "lenhart", "implicit", 1.0, 0.0, "lenhart"), name
         assert (k.ligaments.set, k.ligaments.wrapping, k.ligaments.itb) == ("lenhart_fibres", "lenhart_all", True)
         # lenhart2015.osim (the release runs' file) has no menisci; smith2019.osim has
         assert k.menisci is (not name.endswith("release")), name
@@ -118,6 +121,7 @@ def test_what_the_preset_cannot_run_is_refused_naming_the_field(name, overrides,
 
 def test_the_hinted_keys_run_the_preset_in_those_experiments():
     load_and_validate(REPO / "scenarios" / "extension.yaml",
-                      ["knee.preset=lenhart_jam", "knee.articular=cartilage", "knee.patellar_tendon_fibres=thesis"])
+                      ["knee.preset=lenhart_jam", "knee.articular=cartilage", "knee.patellar_tendon_fibres=thesis",
+                       "knee.joint_angular_damping_N_m_s=0"])
     load_and_validate(REPO / "scenarios" / "gait_acl.yaml",
                       ["knee.preset=lenhart_jam", "knee.patellar_tendon_fibres=thesis", "knee.ligaments.itb=false"])

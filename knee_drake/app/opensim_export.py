@@ -84,6 +84,15 @@ DEFAULT_REFERENCE_FORCE_N = 100.0
 OPENSIM_DOCUMENT_VERSION = "40000"
 
 
+def _coordinate_dampers(kc) -> list | None:
+    """knee.coordinate_dampers' values in :data:`COORDINATES` order (N·m·s/rad, N·s/m), or None."""
+    if getattr(kc, "coordinate_dampers", "none") == "none":
+        return None
+    from knee_drake.systems.coordinate_dampers import load_coordinate_dampers
+    d = load_coordinate_dampers()["knee_r"]
+    rot, add, flex = d.rpy  # roll, pitch, yaw = knee_rot_r, knee_add_r, knee_flex_r
+    return [flex, add, rot, d.translation, d.translation, d.translation]
+
 def _v(x) -> str:
     return " ".join(repr(float(a)) for a in np.asarray(x, dtype=float).reshape(-1))
 
@@ -194,6 +203,7 @@ def knee_model_data(scenario, reference_force_N: float = DEFAULT_REFERENCE_FORCE
             "tibia": {"mass_kg": float(tib["mass_kg"]), "com_m": np.asarray(tib["com_m"], float),
                       "inertia": inertia(tib)},
             "joint_damping_N_m_s": float(kc.joint_angular_damping_N_m_s),
+            "coordinate_dampers": _coordinate_dampers(kc),
             "bundles": bundles, "spheres": spheres, "planes": planes, "contact_params": params,
             "linear_contact": {"stiffness_N_per_m": k, "damping_N_s_per_m": c,
                                "geometry_stiffness_N_per_m": k_geom, "geometry_relaxation_time_s": tau_geom},
@@ -304,6 +314,11 @@ def osim_tree(data: dict, source: str = "") -> ET.ElementTree:
         for f in ("static_friction", "dynamic_friction", "viscous_friction"):
             _sub(cp, f, "0")
         _sub(hc, "transition_velocity", "0.01")
+    for name, c in zip(COORDINATES, data.get("coordinate_dampers") or ()):
+        if c > 0:  # knee.coordinate_dampers: the .osim's own per-coordinate law, exactly
+            f = _sub(objs, "ExpressionBasedCoordinateForce", name=f"{name}_damper")
+            _sub(f, "coordinate", name)
+            _sub(f, "expression", f"-{c!r}*qdot")
     if data["joint_damping_N_m_s"] > 0:
         for name in COORDINATES[:3]:
             f = _sub(objs, "ExpressionBasedCoordinateForce", name=f"{name}_damping")

@@ -291,7 +291,9 @@ def validate_knee(k: KneeConfig, problems: Problems, key: str = "knee") -> None:
         if isinstance(k.joint_angular_damping_N_m_s, (int, float)) and k.joint_angular_damping_N_m_s != 0:
             problems.bad(f"{key}.joint_angular_damping_N_m_s",
                          f"{show(k.joint_angular_damping_N_m_s)}: knee.coordinate_dampers: lenhart replaces the "
-                         "isotropic joint damping; set it to 0")
+                         "isotropic joint damping; set it to 0"
+                         + (f" (knee.preset: {k.preset} sets the dampers; or add knee.coordinate_dampers: none)"
+                            if isinstance(k.preset, str) and k.preset in KNEE_PRESETS else ""))
     problems.number(f"{key}.pt_slack_scale", k.pt_slack_scale, lo_hi=(0.0, 1.5))
     if isinstance(k.pt_slack_scale, (int, float)) and 0.0 < k.pt_slack_scale < 0.5:
         problems.bad(f"{key}.pt_slack_scale", f"{show(k.pt_slack_scale)} would make the patellar tendon "

@@ -42,6 +42,7 @@ from knee_drake.build.knee import add_knee
 from knee_drake.build.rig_muscles import add_rig_muscles
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.knee_r_coordinates import joint_pose
+from knee_drake.systems.coordinate_dampers import JOINT_COORDINATES
 from knee_drake.model.patellofemoral import (TENDON_NAMES, PatellarTendonFibres, load_patellar_tendon_fibres,
                                              pt_fibre_lengths)
 
@@ -405,7 +406,15 @@ def audit_at(model: AuditModel, coordinates: dict, load=None, speeds: dict | Non
             gen[f"contact:{label}"] = _wrench_generalized(twists[c["body"]], c["force_F"], c["moment_F"])
     for body, (f, m) in grav.items():
         gen[f"gravity:{body}"] = _wrench_generalized(twists[body], f, m)
-    if w_tib is not None:
+    dampers = model.knee.systems.get("coordinate_dampers")
+    if w_tib is not None and dampers is not None:
+        # knee.coordinate_dampers: -c_i qdot_i per coordinate, JAM's law (tests/test_coordinate_dampers.py)
+        c = {}
+        for _, d in dampers.joints:
+            rot, trans = JOINT_COORDINATES[d.osim_joint]
+            c.update(dict(zip(rot, d.rpy)), **{k: d.translation for k in trans})
+        gen["joint_damping"] = np.array([-c.get(k, 0.0) * float(speeds.get(k, 0.0)) for k in COORDINATES])
+    elif w_tib is not None:
         c = float(model.knee.joint.default_angular_damping())
         gen["joint_damping"] = _wrench_generalized(twists["tibia"], np.zeros(3), -c * w_tib)
     if load is not None:
