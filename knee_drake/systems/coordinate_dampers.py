@@ -120,7 +120,8 @@ class CoordinateDampers:
     +(d I - G(p, y)) (2 w_n - w_(n-1)) on each joint's angular velocities (module docstring), 0 elsewhere.
     ``joints``: [(RpyFloatingJoint, JointDampers)], their implicit share already added
     (:func:`add_joint_damping`). Connect the plant state with :meth:`connect_state`; the output is
-    :meth:`get_output_port`. ``extrapolate`` False (or a continuous plant): w_n alone."""
+    :meth:`get_output_port`. ``extrapolate`` False (or a continuous plant): w_n alone. The delay starts
+    at 0: a run that starts with non-zero joint velocities should :meth:`set_previous_state` first."""
 
     def __init__(self, builder, plant, joints, name: str = "coordinate_dampers", extrapolate: bool = True):
         nq, nv = plant.num_positions(), plant.num_velocities()
