@@ -290,3 +290,12 @@ def test_free_motion_loses_energy_every_step():
     energies = np.array(energies)
     assert np.all(np.diff(energies) <= 1e-12 * energies[0]), np.diff(energies).max()
     assert energies[-1] < 0.5 * energies[0]
+
+
+@pytest.mark.parametrize("name", ["drawer_jam_protocol", "drawer_jam_protocol_cartilage", "passive_flexion_jam_protocol",
+                                  "drawer_jam_release", "passive_flexion_jam_release", "drawer_jam_preset",
+                                  "passive_flexion_jam_preset"])
+def test_jam_scenarios_use_the_coordinate_dampers(name):
+    from knee_drake.app.scenarios import load_and_validate
+    k = load_and_validate(REPO_ROOT / "scenarios" / f"{name}.yaml").knee
+    assert (k.coordinate_dampers, k.joint_angular_damping_N_m_s) == ("lenhart", 0.0)
