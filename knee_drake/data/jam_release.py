@@ -22,7 +22,7 @@ from pathlib import Path
 from knee_drake.data.gait_data import Table, read_mot
 from knee_drake.errors import KneeDrakeError
 
-__all__ = ["COMMIT", "DEFAULT_MIRROR", "PASSIVE_FLEXION_STATES", "REPOSITORY", "mirror", "read_sto", "read_text"]
+__all__ = ["COMMIT", "DEFAULT_MIRROR", "PASSIVE_FLEXION_STATES", "REPOSITORY", "mirror", "read_bytes", "read_sto", "read_text"]
 
 REPOSITORY = "github.com/clnsmith/opensim-jam"
 #: The commit whose files the targets were read from.
@@ -54,8 +54,8 @@ def mirror() -> Path | None:
     return path if ok.returncode == 0 else None
 
 
-def read_text(path_in_repo: str) -> str | None:
-    """The text of ``path_in_repo`` at :data:`COMMIT` (CRLF line ends removed); None without a mirror."""
+def read_bytes(path_in_repo: str) -> bytes | None:
+    """The bytes of ``path_in_repo`` at :data:`COMMIT` (e.g. a released figure); None without a mirror."""
     root = mirror()
     if root is None:
         return None
@@ -63,7 +63,13 @@ def read_text(path_in_repo: str) -> str | None:
     if res.returncode != 0:
         raise KneeDrakeError(f"{REPOSITORY}@{COMMIT[:7]}: no file {path_in_repo!r} "
                              f"({res.stderr.decode(errors='replace').strip()})")
-    return res.stdout.replace(b"\r\n", b"\n").decode()
+    return res.stdout
+
+
+def read_text(path_in_repo: str) -> str | None:
+    """The text of ``path_in_repo`` at :data:`COMMIT` (CRLF line ends removed); None without a mirror."""
+    data = read_bytes(path_in_repo)
+    return None if data is None else data.replace(b"\r\n", b"\n").decode()
 
 
 def read_sto(path_in_repo: str) -> Table | None:

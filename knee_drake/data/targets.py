@@ -404,3 +404,66 @@ JAM_RELEASE_DRAWER = {
     "no_acl": {"knee_tx_mm": {2.0: 7.815, 2.5: 5.802, 2.75: 15.981, 3.0: 23.726},
                "knee_rot_deg": {2.0: 2.613, 2.5: -1.622, 2.75: -2.279, 3.0: 2.449}},
 }
+
+
+# --- OpenSim-JAM's COMAK walk of lenhart2015.osim (issue #17, reference (2) of MISSION.md §6b) -------
+#: Provenance (docs/jam_walking.md; knee_drake.data.jam_walking reads them, tests/test_jam_walking.py
+#: recomputes every value when the mirror is present). Repository github.com/clnsmith/opensim-jam,
+#: commit fb777056217ec60e8eb2eedc93fefa5a6e4885e0, opensim-jam-release/examples/walking (COMAK on
+#: models/lenhart2015/lenhart2015.osim = our shared file, the subject's overground_17 trial, default
+#: weights: results/comak). Right cycle: heel strike 1.263 s and toe-off 1.942 s where plate 2
+#: (calcn_r, overground_17_ext_loads.xml) of models/lenhart2015/motion_data/overground_17_grf.mot
+#: crosses 20 N (ground_force_2_vy); the next right heel strike (on no plate) = 1.263 s + the left
+#: stride (plates 1 -> 3 heel strikes 0.741 -> 1.7885 s) = 2.3105 s (cycle 1.0475 s, stance 64.8 %).
+#: BW = the .osim's total mass 62.0 kg x 9.80665 m/s^2 = 608.0 N.
+#: - TF contact (BW): digitised from graphics/walking_knee_contact_force.png (the release's plot of
+#:   joint-mechanics tf_contact.casting.total.contact_force_y / (61 kg x 9.81); the blue "no weights"
+#:   line = results/comak; knee_drake.data.jam_walking.tf_contact_from_figure, ~0.011 BW per pixel),
+#:   rescaled to 62.0 kg; phases as our summary: first = max over heel strike..mid-stance (at 1.28 s,
+#:   1.6 % cycle: the heel-strike transient; after 5 % the first peak is 2.94 BW at 1.441 s, 17 %),
+#:   second = mid-stance..toe-off (1.789 s, 50.3 %), swing = toe-off + 0.02 s..next heel strike (2.264 s,
+#:   95.5 %; 0.60 BW up to 85 %). Medial / lateral: not released (no joint-mechanics results).
+#: - Excursions (max - min over the samples 1.27-2.31 s): results/comak/walking_values.sto columns
+#:   knee_add_r, knee_rot_r (deg), knee_tx_r (m -> mm); ref_anterior: the tibial reference point of
+#:   sdf/lenhart2015/contact.yaml through knee_r's pose, anterior on femur axes (our
+#:   knee_r_ref_anterior_mm). knee_r's rotations are the Grood & Suntay angles our walk reports.
+#: - EMG timing: results/comak/walking_activation.sto, each group's summed activation on where it
+#:   exceeds 20 % of its cycle maximum (as ours), the fraction of its on-samples inside the Perry &
+#:   Burnfield windows of knee_drake.gait.muscle_walk.EMG_WINDOWS.
+#: - ACL / PCL / MCL fibre peaks (N): not in the release (no ligament output); tools/jam_walking_ligaments.py
+#:   evaluates lenhart2015.osim's Blankevoort fibres (our lenhart_jam knee, static) at COMAK's knee_r
+#:   coordinates of every sample (walking_states.sto /jointset/knee_r/*/value), max over the stance
+#:   samples 1.27-1.94 s.
+JAM_COMAK = {
+    "repository": "github.com/clnsmith/opensim-jam", "commit": "fb777056217ec60e8eb2eedc93fefa5a6e4885e0",
+    "body_mass_kg": 62.0, "right_heel_strike_s": 1.263, "right_toe_off_s": 1.942, "next_right_heel_strike_s": 2.3105,
+    "tf_contact_BW": {"first_peak": 3.228, "first_peak_after_5pct": 2.936, "second_peak": 5.029, "swing_max": 1.730},
+    "excursion": {"adduction": 4.30, "internal_rotation": 13.35, "knee_tx_r": 9.05, "ref_anterior": 26.79},
+    "emg_active_fraction_inside_windows": {"vasti": 0.406, "hamstrings": 0.769, "gastrocnemius": 0.659,
+                                           "rectus_femoris": 0.263},
+    "emg_groups": ("vasti", "hamstrings", "gastrocnemius", "rectus_femoris"),
+    "acl_fibres": ("ACLam1", "ACLam2", "ACLam3", "ACLam4", "ACLam5", "ACLam6",
+                   "ACLpl1", "ACLpl2", "ACLpl3", "ACLpl4", "ACLpl5", "ACLpl6"),
+    # at 1.85 s (56 %) for ACLam2, 1.80-1.84 s (51-55 %, the second TF peak) for ACLpl
+    "acl_stance_max_N": {"ACLam1": 0.0, "ACLam2": 14.7, "ACLam3": 0.9, "ACLam4": 0.0, "ACLam5": 0.0, "ACLam6": 0.0,
+                         "ACLpl1": 79.4, "ACLpl2": 86.7, "ACLpl3": 19.4, "ACLpl4": 1.6, "ACLpl5": 51.9, "ACLpl6": 51.7},
+}
+_JC = "JAM COMAK walk of lenhart2015.osim (opensim-jam fb77705; provenance: knee_drake/data/targets.py JAM_COMAK)"
+TARGETS.update({
+    "jam_comak_tf_first_peak_BW": _t("Gait: TF contact first peak, JAM COMAK", "BW", JAM_COMAK["tf_contact_BW"]["first_peak"],
+                                     None, _JC + "; digitised from its figure; at 1.6 % cycle (heel-strike transient)"),
+    "jam_comak_tf_second_peak_BW": _t("Gait: TF contact second peak, JAM COMAK", "BW", JAM_COMAK["tf_contact_BW"]["second_peak"],
+                                      None, _JC + "; digitised from its figure"),
+    "jam_comak_tf_swing_max_BW": _t("Gait: TF contact swing maximum, JAM COMAK", "BW", JAM_COMAK["tf_contact_BW"]["swing_max"],
+                                    None, _JC + "; digitised from its figure; at 95.5 % (terminal swing)"),
+})
+for _q, _unit in (("adduction", "deg"), ("internal_rotation", "deg"), ("ref_anterior", "mm")):
+    TARGETS[f"jam_comak_{_q}_excursion"] = _t(f"Gait: {_q.replace('_', ' ')} excursion over the cycle, JAM COMAK", _unit,
+                                             JAM_COMAK["excursion"][_q], None, _JC)
+for _g, _v in JAM_COMAK["emg_active_fraction_inside_windows"].items():
+    TARGETS[f"jam_comak_{_g}_active_fraction_inside_windows"] = _t(
+        f"Gait: {_g} on-time inside the published EMG windows, JAM COMAK", "1", _v, None, _JC)
+for _f, _v in JAM_COMAK["acl_stance_max_N"].items():
+    TARGETS[f"jam_comak_{_f}_stance_max_N"] = _t(
+        f"Gait: {_f} force, maximum over the right stance, JAM COMAK", "N", _v, None,
+        _JC + "; lenhart2015.osim's fibre at COMAK's knee_r states (tools/jam_walking_ligaments.py)")

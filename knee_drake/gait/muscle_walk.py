@@ -31,6 +31,7 @@ from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.gait.detailed_knee import DetailedKnee, add_detailed_body, knee_results, log_menisci
 from knee_drake.gait.knee_feedforward import ID_CUTOFF_HZ, stance_stage_swing_id_knee_moment, tracking_stage_knee_moment
 from knee_drake.gait.tracking import MARKER_COMPONENTS
+from knee_drake.gait import jam_reference
 from knee_drake.model.kinematics import IDX_ADDUCTION, IDX_FLEXION, IDX_INTERNAL
 from knee_drake.model.lenhart_leg import LenhartLeg
 from knee_drake.model.muscle_mapping import mapped_leg_data
@@ -520,6 +521,9 @@ def muscle_walk_summary(T, run_summary, bw_N: float) -> dict:
                       "active_fraction_inside_windows": float(np.mean(inside[on])) if np.any(on) else None,
                       "window_fraction_active": float(np.mean(on[inside])) if np.any(inside) else None}
         out["emg_timing"] = emg
+    # reference (2) of MISSION.md §6b: JAM's COMAK walk of the same knee file (branch jamwalk)
+    out["jam_comak_reference"] = jam_reference.reference_block(out, T, (hs[0], hs[1]) if len(hs) >= 2 else None,
+                                                                (hs[0], to[0]) if hs and to else None)
     out["source_bands"] = ("Kutzner et al. 2010 (TF contact, instrumented implants, level walking); issue #17 "
                            "(reserves, residual work); EMG windows: Perry & Burnfield 2010 (approximate)")
     return out
@@ -534,6 +538,8 @@ def summary_lines(cond: str, ms: dict) -> list[str]:
         band = f"{lo if lo is not None else ''}-{hi if hi is not None else ''}"
         state = "" if b["inside"] is None else ("inside" if b["inside"] else "OUTSIDE")
         lines.append(f"{cond}: {k} = {v} (band {band}) {state}")
+    if "jam_comak_reference" in ms:
+        lines += jam_reference.reference_lines(cond, ms["jam_comak_reference"])
     return lines
 
 

@@ -1,0 +1,148 @@
+"""JAM's COMAK walk of lenhart2015.osim beside our muscle-driven walk (docs/jam_walking.md; issue #17).
+
+Reference (2) of MISSION.md §6b: the authors' own model (the same knee file) on its own protocol (its
+subject's overground_17 trial, COMAK). Two parts:
+
+- :func:`comak_series` (needs the mirror, knee_drake.data.jam_walking): COMAK's series on % of the
+  right cycle, with the secondary kinematics also in OUR reported quantities (Grood & Suntay
+  adduction / internal rotation of tibia_proximal_r in femur_distal_r, and the displacement of the
+  tibial reference point of sdf/lenhart2015/contact.yaml, as knee_drake.gait.detailed_knee reports
+  ours), the TF contact total digitised from the release's figure, the activation on-windows;
+- :func:`reference_block` (no mirror; the committed ``jam_comak_*`` targets): the summary's
+  "JAM COMAK (same knee model, its subject)" rows, ours beside COMAK's, and COMAK's own value against
+  the issue's band (marked inside / outside, so the report lists it beside ours).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["LABEL", "ON_FRACTION", "comak_series", "on_windows", "reference_block", "reference_lines"]
+
+LABEL = "JAM COMAK (same knee model, its subject)"
+#: A muscle group counts as on where its summed activation exceeds this fraction of its cycle maximum
+#: (the rule knee_drake.gait.muscle_walk uses for ours).
+ON_FRACTION = 0.2
+
+
+def on_windows(pct, a, fraction: float = ON_FRACTION) -> list:
+    """[(start %, end %)] where ``a`` > ``fraction`` x its maximum over ``pct`` (the cycle)."""
+    pct, a = np.asarray(pct, float), np.asarray(a, float)
+    on = a > fraction * a.max()
+    out, start = [], None
+    for i, v in enumerate(on):
+        if v and start is None:
+            start = pct[i]
+        if start is not None and (not v or i == len(on) - 1):
+            out.append((float(start), float(pct[i if v else i - 1])))
+            start = None
+    return out
+
+
+def comak_series() -> dict:
+    """COMAK's walk on the right cycle: {"cycle_percent" (kinematics / activation samples), "events",
+    "bw_N", kinematics (knee_r coordinates, deg / mm) and ours-convention "adduction_deg",
+    "internal_rotation_deg", "ref_anterior_mm", group activations "activation_<group>", "contact":
+    {"cycle_percent", "total_BW"} (digitised)}. Needs the mirror."""
+    from knee_drake.data import jam_walking as jw
+    from knee_drake.model.constraint_model import reference_point_m
+    from knee_drake.model.kinematics import jcs_angles, reference_point_translation
+    from knee_drake.model.knee_r_coordinates import joint_pose
+
+    ev = jw.gait_events()
+    bw = jw.body_weight_N()
+    kin = jw.secondary_kinematics()
+    t = kin["time_s"]
+    out = {"events": ev, "bw_N": bw, "time_s": t, "cycle_percent": jw.cycle_percent(t, ev)}
+    out.update({k: v for k, v in kin.items() if k != "time_s"})
+    R = np.zeros((len(t), 3, 3))
+    p = np.zeros((len(t), 3))
+    for i in range(len(t)):
+        q = {c: np.radians(kin[f"{c}_deg"][i]) for c in ("knee_flex_r", "knee_add_r", "knee_rot_r")}
+        q.update({c: 1e-3 * kin[f"{c}_mm"][i] for c in ("knee_tx_r", "knee_ty_r", "knee_tz_r")})
+        R[i], p[i] = joint_pose("knee_r", q)
+    ang = np.degrees(jcs_angles(R))
+    ref = reference_point_m("lenhart2015")
+    trans = 1e3 * reference_point_translation((R, p), ref, ref)
+    out["flexion_deg"], out["adduction_deg"], out["internal_rotation_deg"] = ang[:, 0], ang[:, 1], ang[:, 2]
+    out["ref_anterior_mm"] = trans[:, 0]
+    act = jw.activations()
+    for g, names in jw.EMG_GROUPS.items():
+        out[f"activation_{g}"] = np.sum([act[n] for n in names], axis=0)
+    c = jw.tf_contact_from_figure()
+    out["contact"] = {"time_s": c["time_s"], "cycle_percent": jw.cycle_percent(c["time_s"], ev),
+                      "total_BW": c["force_N"] / bw}
+    return out
+
+
+def _band(value, band):
+    lo, hi = band
+    return {"value": float(value), "band": list(band),
+            "inside": bool((lo is None or value >= lo) and (hi is None or value <= hi))}
+
+
+def reference_block(ms: dict, T=None, cycle_window=None, stance_window=None) -> dict:
+    """The "JAM COMAK" rows of one condition's muscle-walk summary ``ms`` (knee_drake.gait.muscle_walk):
+    {"label", "rows": {quantity: {"ours", "jam_comak", "unit", "ours_minus_comak"}}, "bands": {COMAK's own
+    TF values against the issue's bands}, "source"}. ``T`` / ``cycle_window`` / ``stance_window``
+    (trial-time (start, end) s): our table, simulated cycle and right stance, for the excursions over one
+    cycle and the ACL fibres' stance maxima (COMAK's are both; without them: None)."""
+    from knee_drake.data.targets import JAM_COMAK, TARGETS
+    from knee_drake.gait.muscle_walk import BANDS
+
+    tf = ms.get("tf_contact_BW", {})
+    rows = {}
+
+    def row(name, ours, key):
+        tg = TARGETS[key]
+        ref = tg.thesis_value
+        rows[name] = {"ours": None if ours is None else float(ours), "jam_comak": ref, "unit": tg.unit,
+                      "ours_minus_comak": None if ours is None or not isinstance(ref, (int, float)) else float(ours) - ref}
+
+    row("tf_first_peak_BW", tf.get("first_peak"), "jam_comak_tf_first_peak_BW")
+    row("tf_second_peak_BW", tf.get("second_peak"), "jam_comak_tf_second_peak_BW")
+    row("tf_swing_max_BW", tf.get("swing_max"), "jam_comak_tf_swing_max_BW")
+    rows["medial_share_stance"] = {"ours": tf.get("medial_share_stance"), "jam_comak": None, "unit": "1",
+                                   "ours_minus_comak": None,
+                                   "note": "not released (JointMechanicsTool output absent): docs/jam_walking.md"}
+
+    def window(w):
+        if T is None or w is None:
+            return None
+        m = (T["trial_time_s"] >= w[0]) & (T["trial_time_s"] <= w[1])
+        return m if np.count_nonzero(m) > 1 else None
+
+    st = window(stance_window)
+    for fibre in JAM_COMAK["acl_fibres"]:
+        col = f"force_{fibre}_N"
+        ours = float(np.max(T[col][st])) if st is not None and col in T else None
+        row(f"{fibre}_stance_max_N", ours, f"jam_comak_{fibre}_stance_max_N")
+    ranges = {"adduction": "knee_r_adduction_deg", "internal_rotation": "knee_r_internal_rotation_deg",
+              "ref_anterior": "knee_r_ref_anterior_mm"}
+    for q, col in ranges.items():
+        cy = window(cycle_window)
+        ours = float(np.ptp(T[col][cy])) if cy is not None and col in T else None
+        row(f"{q}_excursion", ours, f"jam_comak_{q}_excursion")
+    emg = ms.get("emg_timing", {})
+    for g in JAM_COMAK["emg_groups"]:
+        row(f"{g}_active_fraction_inside_windows", emg.get(g, {}).get("active_fraction_inside_windows"),
+            f"jam_comak_{g}_active_fraction_inside_windows")
+    bands = {k: _band(TARGETS[f"jam_comak_{k}"].thesis_value, BANDS[k])
+             for k in ("tf_first_peak_BW", "tf_second_peak_BW", "tf_swing_max_BW")}
+    return {"label": LABEL, "rows": rows, "bands": bands,
+            "source": "github.com/clnsmith/opensim-jam fb77705 examples/walking (COMAK, lenhart2015.osim, "
+                      "overground_17); provenance per value: knee_drake/data/targets.py JAM_COMAK"}
+
+
+def reference_lines(cond: str, block: dict) -> list[str]:
+    """The summary lines of :func:`reference_block`: ours beside COMAK's, and COMAK's band markers."""
+    lines = []
+    for k, r in block["rows"].items():
+        o = "n/a" if r["ours"] is None else f"{r['ours']:.3g}"
+        j = "not released" if r["jam_comak"] is None else f"{r['jam_comak']:.3g}"
+        lines.append(f"{cond}: {k} = {o} {r['unit']}; {LABEL}: {j}")
+    for k, b in block["bands"].items():
+        lo, hi = b["band"]
+        band = f"{lo if lo is not None else ''}-{hi if hi is not None else ''}"
+        lines.append(f"{LABEL}: {k} = {b['value']:.3g} (band {band}) {'inside' if b['inside'] else 'OUTSIDE'}")
+    return lines
