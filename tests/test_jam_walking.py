@@ -32,6 +32,16 @@ def test_reader_events_mass_and_series():
     assert ev.left_heel_strikes_s == pytest.approx((0.741, 1.7885))
     assert ev.cycle_s == pytest.approx(1.0475)
     assert jam_walking.body_mass_kg() == pytest.approx(62.0, abs=1e-9)
+    # the trial's GRF over the right stride (both feet on plates) says 73.5 kg, and JAM's own inverse
+    # dynamics closes the difference with the pelvis_ty residual: (73.5 - 62.0) kg x g = 113 N
+    g = jam_release.read_sto(jam_walking.GRF)
+    t = np.asarray(g.time)
+    w = (t >= ev.right_heel_strike_s) & (t < ev.next_right_heel_strike_s)
+    fy = sum(np.asarray(g[f"ground_force_{k}_vy"]) for k in (1, 2, 3))
+    assert fy[w].mean() / jam_walking.GRAVITY == pytest.approx(targets.JAM_COMAK["grf_stride_weight_kg"], abs=0.05)
+    idy = jam_release.read_sto("opensim-jam-release/examples/walking/results/inverse-dynamics/walking_inverse_dynamics.sto")
+    wi = (np.asarray(idy.time) >= ev.right_heel_strike_s) & (np.asarray(idy.time) <= ev.next_right_heel_strike_s)
+    assert np.asarray(idy["pelvis_ty_force"])[wi].mean() == pytest.approx(-(73.5 - 62.0) * jam_walking.GRAVITY, rel=0.02)
     kin = jam_walking.secondary_kinematics()
     assert len(kin["time_s"]) == 112 and kin["time_s"][0] == pytest.approx(1.21)
     # units: flexion in deg (a walk reaches ~60°), translations in mm (a few mm, not metres)
@@ -58,7 +68,8 @@ def test_committed_targets_are_the_release_files():
     assert res.returncode == 0, res.stderr
     got = json.loads(res.stdout[: res.stdout.rindex("}") + 1])
     jc = targets.JAM_COMAK
-    for group in ("tf_contact_BW", "excursion", "emg_active_fraction_inside_windows"):
+    for group in ("tf_contact_BW", "excursion", "emg_active_fraction_inside_windows", "tf_contact_BW_muscle_weights",
+                  "tf_contact_BW_contact_energy"):
         for k, v in jc[group].items():
             assert got[group][k] == pytest.approx(v, abs=0.006), (group, k)
 

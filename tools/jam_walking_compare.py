@@ -68,6 +68,15 @@ def comak_numbers(s: dict, lig: dict | None) -> dict:
                          "knee_tx_r": round(float(np.ptp(s["knee_tx_r_mm"][w])), 2),
                          "ref_anterior": round(float(np.ptp(s["ref_anterior_mm"][w])), 2)},
            "emg_active_fraction_inside_windows": {}}
+    from knee_drake.data import jam_walking as jw
+
+    for v in ("muscle_weights", "contact_energy"):
+        d = jw.tf_contact_from_figure(variant=v)
+        vt, vf = d["time_s"], d["force_N"] / s["bw_N"]
+        out[f"tf_contact_BW_{v}"] = {
+            "first_peak": round(float(vf[(vt >= ev.right_heel_strike_s) & (vt <= mid)].max()), 2),
+            "second_peak": round(float(vf[(vt > mid) & (vt <= ev.right_toe_off_s)].max()), 2),
+            "swing_max": round(float(vf[(vt > ev.right_toe_off_s + 0.02) & (vt <= ev.next_right_heel_strike_s)].max()), 2)}
     for g in EMG_GROUPS:
         a, p = s[f"activation_{g}"][w], pct[w]
         on = a > jrf.ON_FRACTION * a.max()

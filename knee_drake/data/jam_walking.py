@@ -154,12 +154,13 @@ FIGURE_G = 9.81  # the plotting script's BW = 61*9.81
 _COLOURS = {"comak": (0, 114, 189), "muscle_weights": (217, 83, 25), "contact_energy": (237, 177, 32)}
 
 
-def tf_contact_from_figure(png_bytes: bytes | None = None) -> dict:
-    """COMAK's TF contact force (default weights) digitised from :data:`CONTACT_FIGURE`:
+def tf_contact_from_figure(png_bytes: bytes | None = None, variant: str = "comak") -> dict:
+    """COMAK's TF contact force digitised from :data:`CONTACT_FIGURE` (``variant``: comak = default
+    weights, muscle_weights, contact_energy; the README's three runs):
     {"time_s", "force_N" (|contact_force_y|), "px_per_BW"} per pixel column of the plot.
 
     The axes are found as the figure's long dark lines (left: x = 1.2 s, its top y = 0; bottom: y = -6,
-    its right end x = 2.4 s). Per column the blue line's pixel rows are averaged; where the later-drawn
+    its right end x = 2.4 s). Per column the variant's line pixel rows are averaged; where the later-drawn
     variants cover it (the three coincide there: heel strike, swing) their centroid is used, and the
     legend box is skipped. Resolution ~0.011 BW per pixel, line width ~3 px."""
     import matplotlib.image as mpimg
@@ -179,8 +180,13 @@ def tf_contact_from_figure(png_bytes: bytes | None = None) -> dict:
     def mask(rgb):
         return np.abs(img - np.array(rgb)).sum(axis=2) < 60
 
-    blue = mask(_COLOURS["comak"])
-    others = mask(_COLOURS["muscle_weights"]) | mask(_COLOURS["contact_energy"])
+    if variant not in _COLOURS:
+        raise KneeDrakeError(f"jam_walking: variant {variant!r}: expected one of {sorted(_COLOURS)}")
+    order = list(_COLOURS)
+    blue = mask(_COLOURS[variant])
+    others = np.zeros_like(blue)
+    for later in order[order.index(variant) + 1:]:
+        others |= mask(_COLOURS[later])
     # the legend: a dark-framed box inside the axes whose line samples would read as data
     legend = np.zeros_like(blue)
     inner = dark.copy()
@@ -209,6 +215,6 @@ def tf_contact_from_figure(png_bytes: bytes | None = None) -> dict:
         t.append(FIGURE_X[0] + (c - left) / (right - left) * (FIGURE_X[1] - FIGURE_X[0]))
         y.append(FIGURE_Y[1] - (prev - top) / (bottom - top) * (FIGURE_Y[1] - FIGURE_Y[0]))
     if len(t) < 100:
-        raise KneeDrakeError(f"jam_walking: {CONTACT_FIGURE}: the COMAK line was not found ({len(t)} columns)")
+        raise KneeDrakeError(f"jam_walking: {CONTACT_FIGURE}: the {variant} line was not found ({len(t)} columns)")
     return {"time_s": np.array(t), "force_N": -np.array(y) * FIGURE_BW_KG * FIGURE_G,
             "px_per_BW": (bottom - top) / (FIGURE_Y[1] - FIGURE_Y[0]), "axes_px": (left, right, top, bottom)}

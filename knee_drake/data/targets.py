@@ -438,6 +438,15 @@ JAM_COMAK = {
     "repository": "github.com/clnsmith/opensim-jam", "commit": "fb777056217ec60e8eb2eedc93fefa5a6e4885e0",
     "body_mass_kg": 62.0, "right_heel_strike_s": 1.263, "right_toe_off_s": 1.942, "next_right_heel_strike_s": 2.3105,
     "tf_contact_BW": {"first_peak": 3.228, "first_peak_after_5pct": 2.936, "second_peak": 5.029, "swing_max": 1.730},
+    # the README's two other weightings (its figure's red / yellow lines; results/comak_muscle_weights,
+    # results/comak_contact_energy): the second peak depends on the cost function (gastrocnemii x4/x7)
+    "tf_contact_BW_muscle_weights": {"first_peak": 3.17, "second_peak": 3.67, "swing_max": 1.72},
+    "tf_contact_BW_contact_energy": {"first_peak": 3.08, "second_peak": 3.50, "swing_max": 1.68},
+    # the trial's weight by its GRF: the mean vertical force of plates 1-3 over the right stride
+    # 1.263-2.3105 s / g (both feet on plates throughout); JAM's own inverse dynamics
+    # (results/inverse-dynamics/walking_inverse_dynamics.sto pelvis_ty_force) has a mean residual of
+    # -113.6 N there = (73.5 - 62.0) kg x g: the model is lighter than the trial's GRF
+    "grf_stride_weight_kg": 73.5,
     "excursion": {"adduction": 4.30, "internal_rotation": 13.35, "knee_tx_r": 9.05, "ref_anterior": 26.79},
     "emg_active_fraction_inside_windows": {"vasti": 0.406, "hamstrings": 0.769, "gastrocnemius": 0.659,
                                            "rectus_femoris": 0.263},
