@@ -28,12 +28,12 @@ sys.path.insert(0, str(REPO))
 
 from knee_drake.data import jam_release as jr  # noqa: E402
 from knee_drake.gait import jam_reference as jrf  # noqa: E402
-from knee_drake.gait.muscle_walk import EMG_GROUPS, EMG_WINDOWS, _in_windows  # noqa: E402
+from knee_drake.gait.muscle_walk import BANDS, EMG_GROUPS, EMG_WINDOWS, _in_windows  # noqa: E402
 
 
-def read_run(run_dir: Path, condition: str) -> tuple[dict, dict, float, tuple | None]:
-    """(our table {column: array} of ``condition``, its muscle_walk summary, BW N, simulated right
-    heel strikes (trial s) or None)."""
+def read_run(run_dir: Path, condition: str) -> tuple:
+    """(our table {column: array} of ``condition``, its muscle_walk summary, BW N, the simulated right
+    cycle (heel strike, heel strike) and stance (heel strike, toe-off), trial s, or None)."""
     with open(run_dir / "timeseries.csv") as f:
         rows = list(csv.reader(f))
     head, data = rows[0], np.array(rows[1:], float)
@@ -43,8 +43,11 @@ def read_run(run_dir: Path, condition: str) -> tuple[dict, dict, float, tuple | 
     T["trial_time_s"] = data[:, head.index("trial_time_s")]
     s = json.loads((run_dir / "summary.json").read_text())
     run = s["runs"][condition]
-    hs = run.get("cycle_timing", {}).get("simulated", {}).get("right_heel_strikes_s") or []
-    return T, run["muscle_walk"], float(run["model"]["body_weight_N"]), (tuple(hs[:2]) if len(hs) >= 2 else None)
+    sim = run.get("cycle_timing", {}).get("simulated", {})
+    hs = sim.get("right_heel_strikes_s") or []
+    to = sim.get("events_s", {}).get("right_toe_off")
+    return (T, run["muscle_walk"], float(run["model"]["body_weight_N"]), (tuple(hs[:2]) if len(hs) >= 2 else None),
+            (hs[0], to) if hs and to else None)
 
 
 def comak_numbers(s: dict, lig: dict | None) -> dict:
@@ -100,7 +103,7 @@ def figure(s: dict, lig: dict | None, ours, path: Path) -> None:
     a = ax[0, 0]
     a.plot(c["cycle_percent"], c["total_BW"], "k", lw=2, label="COMAK total (digitised)")
     if ours:
-        T, _, bw, _ = ours
+        T, _, bw, _, _ = ours
         tot = T["contact_medial_N"] + T["contact_lateral_N"]
         a.plot(T["cycle_percent"], tot / bw, "C0", lw=1.5, label="ours total")
         a.plot(T["cycle_percent"], T["contact_medial_N"] / bw, "C0--", lw=1, label="ours medial")
@@ -172,8 +175,8 @@ def main(argv=None) -> int:
         print(json.dumps(nums, indent=1))
     ours = read_run(a.run, a.condition) if a.run else None
     if ours:
-        T, ms, bw, cycle = ours
-        block = jrf.reference_block(ms, T, cycle)
+        T, ms, bw, cycle, stance = ours
+        block = jrf.reference_block(ms, BANDS, T, cycle, stance)
         print(f"| quantity | ours ({a.condition}) | {jrf.LABEL} | unit |\n|---|---:|---:|---|")
         for k, r in block["rows"].items():
             o = "n/a" if r["ours"] is None else f"{r['ours']:.3g}"

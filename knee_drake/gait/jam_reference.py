@@ -81,14 +81,13 @@ def _band(value, band):
             "inside": bool((lo is None or value >= lo) and (hi is None or value <= hi))}
 
 
-def reference_block(ms: dict, T=None, cycle_window=None, stance_window=None) -> dict:
+def reference_block(ms: dict, bands: dict, T=None, cycle_window=None, stance_window=None) -> dict:
     """The "JAM COMAK" rows of one condition's muscle-walk summary ``ms`` (knee_drake.gait.muscle_walk):
     {"label", "rows": {quantity: {"ours", "jam_comak", "unit", "ours_minus_comak"}}, "bands": {COMAK's own
-    TF values against the issue's bands}, "source"}. ``T`` / ``cycle_window`` / ``stance_window``
+    TF values against the issue's ``bands`` (knee_drake.gait.muscle_walk.BANDS)}, "source"}. ``T`` / ``cycle_window`` / ``stance_window``
     (trial-time (start, end) s): our table, simulated cycle and right stance, for the excursions over one
     cycle and the ACL fibres' stance maxima (COMAK's are both; without them: None)."""
     from knee_drake.data.targets import JAM_COMAK, TARGETS
-    from knee_drake.gait.muscle_walk import BANDS
 
     tf = ms.get("tf_contact_BW", {})
     rows = {}
@@ -127,9 +126,9 @@ def reference_block(ms: dict, T=None, cycle_window=None, stance_window=None) -> 
     for g in JAM_COMAK["emg_groups"]:
         row(f"{g}_active_fraction_inside_windows", emg.get(g, {}).get("active_fraction_inside_windows"),
             f"jam_comak_{g}_active_fraction_inside_windows")
-    bands = {k: _band(TARGETS[f"jam_comak_{k}"].thesis_value, BANDS[k])
-             for k in ("tf_first_peak_BW", "tf_second_peak_BW", "tf_swing_max_BW")}
-    return {"label": LABEL, "rows": rows, "bands": bands,
+    comak_bands = {k: _band(TARGETS[f"jam_comak_{k}"].thesis_value, bands[k])
+                   for k in ("tf_first_peak_BW", "tf_second_peak_BW", "tf_swing_max_BW")}
+    return {"label": LABEL, "rows": rows, "bands": comak_bands,
             "source": "github.com/clnsmith/opensim-jam fb77705 examples/walking (COMAK, lenhart2015.osim, "
                       "overground_17); provenance per value: knee_drake/data/targets.py JAM_COMAK"}
 

@@ -522,7 +522,7 @@ def muscle_walk_summary(T, run_summary, bw_N: float) -> dict:
                       "window_fraction_active": float(np.mean(on[inside])) if np.any(inside) else None}
         out["emg_timing"] = emg
     # reference (2) of MISSION.md §6b: JAM's COMAK walk of the same knee file (branch jamwalk)
-    out["jam_comak_reference"] = jam_reference.reference_block(out, T, (hs[0], hs[1]) if len(hs) >= 2 else None,
+    out["jam_comak_reference"] = jam_reference.reference_block(out, BANDS, T, (hs[0], hs[1]) if len(hs) >= 2 else None,
                                                                 (hs[0], to[0]) if hs and to else None)
     out["source_bands"] = ("Kutzner et al. 2010 (TF contact, instrumented implants, level walking); issue #17 "
                            "(reserves, residual work); EMG windows: Perry & Burnfield 2010 (approximate)")
