@@ -46,7 +46,14 @@ def read_run(run_dir: Path, condition: str) -> tuple:
     sim = run.get("cycle_timing", {}).get("simulated", {})
     hs = sim.get("right_heel_strikes_s") or []
     to = sim.get("events_s", {}).get("right_toe_off")
-    return (T, run["muscle_walk"], float(run["model"]["body_weight_N"]), (tuple(hs[:2]) if len(hs) >= 2 else None),
+    # The table's cycle_percent (the summary's EMG timing uses it): from our simulated heel strike, on the
+    # RECORDED cycle's duration (1.235 s), so that the tracked motion's phases line up (our toe-off at
+    # 64 %); our simulated cycle is longer (the late landing: 100-116 % on this axis).
+    T["recorded_cycle_s"] = float(run["cycle_timing"]["recorded"]["duration_s"])
+    ms = run["muscle_walk"]
+    # the summary holds no BW; its own TF maximum in BW against the table's in N gives it
+    bw = float(np.max(T["contact_medial_N"] + T["contact_lateral_N"]) / ms["tf_contact_BW"]["max_total"])
+    return (T, ms, bw, (tuple(hs[:2]) if len(hs) >= 2 else None),
             (hs[0], to) if hs and to else None)
 
 
@@ -109,7 +116,8 @@ def figure(s: dict, lig: dict | None, ours, path: Path) -> None:
         a.plot(T["cycle_percent"], T["contact_medial_N"] / bw, "C0--", lw=1, label="ours medial")
         a.plot(T["cycle_percent"], T["contact_lateral_N"] / bw, "C0:", lw=1, label="ours lateral")
     a.axhspan(2.2, 3.2, color="0.9", zorder=0)
-    a.set(title="TF contact (COMAK medial/lateral not released)", ylabel="BW")
+    a.set(title="TF contact (COMAK medial/lateral not released); toe-off: grey COMAK, dashed ours", ylabel="BW")
+    a.title.set_fontsize(8)
     a = ax[0, 1]
     for bundle, colour in (("ACLam", "C3"), ("ACLpl", "C2")):
         if lig:
@@ -146,12 +154,17 @@ def figure(s: dict, lig: dict | None, ours, path: Path) -> None:
     a.set(title="activation / max (solid COMAK, dashed ours; bars: EMG windows)", yticks=[])
     for a in ax.flat:
         a.set_xlim(0, 100)
-        a.set_xlabel("% right gait cycle (each model's own)")
+        a.set_xlabel("% right gait cycle")
         a.axvline(100 * (s["events"].right_toe_off_s - s["events"].right_heel_strike_s) / s["events"].cycle_s,
-                  color="0.6", lw=0.8)
+                  color="0.4", lw=0.8)  # COMAK's toe-off
+        if ours and ours[3] and ours[4]:
+            (h0, _), (_, to) = ours[3], ours[4]
+            a.axvline(100 * (to - h0) / ours[0]["recorded_cycle_s"], color="C0", lw=0.8, ls="--")  # ours
     for a in (ax[0, 0], ax[0, 1], ax[0, 2]):
         a.legend(fontsize=7)
-    fig.suptitle(f"Ours (gait_muscles) vs {jrf.LABEL}: github clnsmith/opensim-jam fb77705 examples/walking")
+    fig.suptitle(f"Ours (gait_muscles) vs {jrf.LABEL}: github clnsmith/opensim-jam fb77705 examples/walking\n"
+                 "% cycle: COMAK its own (1.0475 s); ours from our heel strike on the recorded 1.235 s (the summary's axis)",
+                 fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
