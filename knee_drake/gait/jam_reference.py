@@ -139,7 +139,8 @@ def reference_lines(cond: str, block: dict) -> list[str]:
     for k, r in block["rows"].items():
         o = "n/a" if r["ours"] is None else f"{r['ours']:.3g}"
         j = "not released" if r["jam_comak"] is None else f"{r['jam_comak']:.3g}"
-        lines.append(f"{cond}: {k} = {o} {r['unit']}; {LABEL}: {j}")
+        unit = "" if r["unit"] == "1" else f" {r['unit']}"
+        lines.append(f"{cond}: {k} = {o}{unit}; {LABEL}: {j}")
     for k, b in block["bands"].items():
         lo, hi = b["band"]
         band = f"{lo if lo is not None else ''}-{hi if hi is not None else ''}"
