@@ -182,6 +182,7 @@ def test_summary_carries_the_jam_comak_reference():
     assert any(ln.startswith("intact: tf_second_peak_BW = ") and "JAM COMAK (same knee model, its subject): 5.03" in ln
                for ln in lines), lines
     assert "JAM COMAK (same knee model, its subject): tf_second_peak_BW = 5.03 (band -3.5) OUTSIDE" in lines
+    assert not any("JAM COMAK" in ln for ln in summary_lines("no_acl", ms))  # COMAK's knee is intact
     # and the report lists COMAK's banded values beside ours
     from knee_drake.app.report import banded_rows
 

@@ -538,7 +538,7 @@ def summary_lines(cond: str, ms: dict) -> list[str]:
         band = f"{lo if lo is not None else ''}-{hi if hi is not None else ''}"
         state = "" if b["inside"] is None else ("inside" if b["inside"] else "OUTSIDE")
         lines.append(f"{cond}: {k} = {v} (band {band}) {state}")
-    if "jam_comak_reference" in ms:
+    if "jam_comak_reference" in ms and cond == "intact":  # COMAK's knee is the intact one
         lines += jam_reference.reference_lines(cond, ms["jam_comak_reference"])
     return lines
 
