@@ -69,7 +69,8 @@ def build(run: str, partner: str):
     if partner is not None:  # the knee option (knee.patellofemoral_partner), over the scenario's
         knee = dataclasses.replace(knee, patellofemoral_partner=partner)
     model = ja.build_audit_model(knee, sc.plant_config, X_WF, cfg.muscle_activation, cfg.muscle_curves,
-                                 cfg.muscle_passive_strain, pose)
+                                 cfg.muscle_passive_strain, pose,
+                                 muscle_fiber_damping=getattr(cfg, "muscle_fiber_damping", 0.0))
     jam = ja.JamContext(states=states, forces=forces, bodies=bodies, pt=ja.pt_fibres(REPO / "sdf" / "lenhart2015"),
                         X_GF=ja.femur_in_ground(tilt, ty, hip), pose=pose)
     return model, jam

@@ -31,19 +31,22 @@ def rig_body_frames(knee, pose: dict | None = None) -> dict:
 
 def add_rig_muscles(builder, knee, activation: float, force_input, period_s: float,
                     curves: str = "de_groote2016", pose: dict | None = None,
-                    passive_strain: str = "osim", hip=None) -> tuple[MuscleSystem, dict]:
+                    passive_strain: str = "osim", hip=None,
+                    fiber_damping: float = 0.0) -> tuple[MuscleSystem, dict]:
     """Add the knee-crossing muscles (the quadriceps only with ``knee.patella``) at constant
     ``activation`` (0-1) to ``builder``, their spatial forces into ``force_input`` (a spare input of
     the knee's force multiplexer), with the curve set ``curves`` (laws.muscle.CURVES), the hip and
     ankle locked at ``pose`` (Lenhart coordinates, rad; None = JAM_PASSIVE_FLEXION_POSE), or with
-    ``hip`` (:class:`knee_drake.build.hip_rig.HipRamp`) the pelvis points fixed in the world. Returns the system and loggers {"muscle_force" (N),
+    ``hip`` (:class:`knee_drake.build.hip_rig.HipRamp`) the pelvis points fixed in the world, and the
+    fibre damping ``fiber_damping`` (dimensionless, laws.muscle.MuscleParams.fiber_damping). Returns the system and loggers {"muscle_force" (N),
     "muscle_length" (m)} at ``period_s``."""
     plant = knee.plant
     paths = rig_path_set(patella=knee.patella is not None, passive_strain=passive_strain)  # model.rig_muscles
     frames = rig_body_frames(knee, pose)
     if hip is not None:
         frames = hip.body_frames(frames)
-    ms = builder.AddNamedSystem("rig_muscles", MuscleSystem(plant, paths, frames, curves=curves))
+    ms = builder.AddNamedSystem("rig_muscles", MuscleSystem(plant, paths, frames, curves=curves,
+                                                                fiber_damping=fiber_damping))
     src = builder.AddNamedSystem("rig_muscle_activation",
                                  ConstantVectorSource(np.full(len(ms.muscle_names), float(activation))))
     builder.Connect(src.get_output_port(), ms.GetInputPort("activation"))

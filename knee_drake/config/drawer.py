@@ -82,6 +82,9 @@ class DrawerConfig:
     # Their passive fibre stiffness, as passive_flexion.muscle_passive_strain: osim | jam_resources
     # (2.0 on the quadriceps, gastrocnemii and soleus, as smith2019.osim and jam-resources' lenhart2015.osim).
     muscle_passive_strain: str = "osim"
+    # Their fibre damping, as passive_flexion.muscle_fiber_damping: 0 = none | 0.1 = lenhart2015.osim's
+    # (OpenSim's Millard2012EquilibriumMuscle default; the file sets none).
+    muscle_fiber_damping: float = 0.0
     # Hip flexion (deg) at which the muscles' hip-side bodies are held during the test (the hip is
     # locked there; only the two-joint muscles feel it). JAM's AnteriorLaxity examples prescribe
     # hip_flex_r = knee_flex_r = 25° (supine, pelvis_tilt 90°); 0 = the passive-flexion pose.
@@ -153,6 +156,7 @@ def validate_drawer(d: DrawerConfig, problems: Problems, key: str = "drawer") ->
     if d.muscle_activation is not None:
         number(f"{key}.muscle_activation", d.muscle_activation, lo_hi=(0.0, 1.0))
     number(f"{key}.hip_flexion_deg", d.hip_flexion_deg, lo_hi=(-30.0, 120.0))
+    number(f"{key}.muscle_fiber_damping", d.muscle_fiber_damping, ge=0)
     if d.sectioning:
         if "intact" not in d.conditions:
             bad(f"{key}.sectioning", "needs 'intact' in drawer.conditions (its translation under load_N is the "

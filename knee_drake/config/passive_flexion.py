@@ -54,6 +54,11 @@ class PassiveFlexionConfig:
     # lenhart2015.osim whose passive-flexion example made JAM's published plots sets 2.0 on the
     # quadriceps and gastrocnemii: sdf/lenhart2015/jam_resources_muscle_curves.yaml).
     muscle_passive_strain: str = "osim"
+    # Those muscles' fibre damping β (dimensionless; β ṽ added to the normalised fibre force, ṽ the
+    # fibre speed in max contraction velocities): 0 = none | 0.1 = lenhart2015.osim's, which sets no
+    # fiber_damping, so its Millard2012EquilibriumMuscles have OpenSim's default 0.1 (docs/jam_audit.md
+    # "The quadriceps' force").
+    muscle_fiber_damping: float = 0.0
     # The flexion rig's PD damping (-kd w_z): explicit (a force input, evaluated at the step's start;
     # unstable above 3.4 ms) | implicit (the same law split into the knee joint's isotropic damping,
     # which SAP solves implicitly, and +kd on the two other angular velocities from the extrapolated
@@ -78,6 +83,7 @@ def validate_passive_flexion(pf: PassiveFlexionConfig, problems: Problems, key: 
     problems.number(f"{key}.settle_time_s", pf.settle_time_s, ge=0)
     problems.number(f"{key}.sweep_rate_deg_per_s", pf.sweep_rate_deg_per_s, gt=0)
     problems.number(f"{key}.end_hold_s", pf.end_hold_s, ge=0)
+    problems.number(f"{key}.muscle_fiber_damping", pf.muscle_fiber_damping, ge=0)
     problems.enum(f"{key}.drive_damping", pf.drive_damping, ("explicit", "implicit"))
     problems.enum(f"{key}.flexion_drive", pf.flexion_drive, FLEXION_DRIVES)
     if pf.drive_damping == "implicit" and pf.mode == "gravity":

@@ -96,7 +96,7 @@ class AuditModel:
 def build_audit_model(knee_config, plant_config, X_WF: RigidTransform | None = None,
                       muscle_activation: float | None = 0.02, muscle_curves: str = "millard2012",
                       muscle_passive_strain: str = "osim", muscle_pose: dict | None = None,
-                      patella_partner: str = "trochlea") -> AuditModel:
+                      patella_partner: str = "trochlea", muscle_fiber_damping: float = 0.0) -> AuditModel:
     """Our knee of ``knee_config`` (a KneeConfig; the scenario's) with the femur welded at ``X_WF``
     (None: supine as the passive-flexion rig) and, unless ``muscle_activation`` is None, the
     knee-crossing rig muscles at that constant activation (0-1), curve set, passive strain and
@@ -106,7 +106,8 @@ def build_audit_model(knee_config, plant_config, X_WF: RigidTransform | None = N
     sdf/lenhart2015/README_patellofemoral.md), or the path of a triangle mesh (.obj, m, femur frame)
     registered on the femur as a rigid hydroelastic surface for the patella only (an audit-only
     variant; Lenhart's cartilage, the .osim's pf_contact target, is the knee option
-    ``knee.patellofemoral_partner: lenhart_cartilage``)."""
+    ``knee.patellofemoral_partner: lenhart_cartilage``). ``muscle_fiber_damping``: the rig muscles'
+    fibre damping (laws.muscle.MuscleParams.fiber_damping; the scenario's ``muscle_fiber_damping``)."""
     if getattr(knee_config, "menisci", False):
         raise KneeDrakeError("jam audit: knee.menisci must be false (lenhart2015.osim has no menisci, as the "
                              "jam_release scenarios)")
@@ -130,7 +131,8 @@ def build_audit_model(knee_config, plant_config, X_WF: RigidTransform | None = N
     ms = None
     if tone:
         ms, _ = add_rig_muscles(builder, knee, float(muscle_activation), knee.spare_force_inputs[0], 0.01,
-                                curves=muscle_curves, pose=muscle_pose, passive_strain=muscle_passive_strain)
+                                curves=muscle_curves, pose=muscle_pose, passive_strain=muscle_passive_strain,
+                                fiber_damping=muscle_fiber_damping)
     if hook is not None:
         patella_on(knee, extra_geometry["id"])
     diagram = builder.Build()

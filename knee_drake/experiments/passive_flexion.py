@@ -119,7 +119,8 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
         if tone:  # JAM's passive muscle tone (knee_drake.build.rig_muscles)
             ms, muscle_logs = add_rig_muscles(builder, knee, cfg.muscle_activation, knee.spare_force_inputs[0],
                                               scenario.output.sample_period_s, curves=cfg.muscle_curves,
-                                              passive_strain=cfg.muscle_passive_strain)
+                                              passive_strain=cfg.muscle_passive_strain,
+                                              fiber_damping=cfg.muscle_fiber_damping)
             recorders["muscles"] = ms
             loggers.update(muscle_logs)
         return loggers

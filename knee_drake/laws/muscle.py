@@ -27,7 +27,7 @@ import numpy as np
 from numba.extending import register_jitable
 
 from knee_drake.errors import KneeDrakeError
-from knee_drake.laws.muscle_millard2012 import (fl_active_m, fl_passive_m, fv_m, millard_active_force_length,
+from knee_drake.laws.muscle_millard2012 import (ACTIVE_FL, fl_active_m, fl_passive_m, fv_m, millard_active_force_length,
                                                 millard_force_velocity, millard_passive_force_length)
 
 __all__ = ["MuscleParams", "MuscleArrays", "active_force_length", "passive_force_length", "force_velocity",
@@ -62,7 +62,9 @@ class MuscleParams:
     length (m), pennation at optimal fibre length (rad), max contraction velocity (optimal fibre
     lengths per second), the force-length/velocity curve set (:data:`CURVES`) and the passive
     fibre curve's strain at one max isometric force (0 = the curve set's own: De Groote 0.6,
-    Millard 0.7; OpenSim's FiberForceLengthCurve ``strain_at_one_norm_force``)."""
+    Millard 0.7; OpenSim's FiberForceLengthCurve ``strain_at_one_norm_force``) and the fibre
+    damping β (dimensionless; Millard2012EquilibriumMuscle's ``fiber_damping``: β ṽ is added to the
+    normalised fibre force; 0 = none, as before; docs/jam_audit.md "The quadriceps' force")."""
 
     name: str
     max_isometric_force_N: float
@@ -72,6 +74,7 @@ class MuscleParams:
     max_contraction_velocity_per_s: float = 10.0
     curves: str = "de_groote2016"
     passive_strain_at_one_norm_force: float = 0.0
+    fiber_damping: float = 0.0
 
     def __post_init__(self):
         for field in ("max_isometric_force_N", "optimal_fiber_length_m", "tendon_slack_length_m",
@@ -85,6 +88,8 @@ class MuscleParams:
         if not self.passive_strain_at_one_norm_force >= 0.0:
             raise KneeDrakeError(f"muscle {self.name}: passive_strain_at_one_norm_force must be >= 0 (0 = the "
                                  f"curve default), got {self.passive_strain_at_one_norm_force}")
+        if not self.fiber_damping >= 0.0:
+            raise KneeDrakeError(f"muscle {self.name}: fiber_damping must be >= 0, got {self.fiber_damping}")
 
     @classmethod
     def from_record(cls, m: dict, curves: str = "de_groote2016") -> "MuscleParams":
@@ -217,12 +222,21 @@ def rigid_tendon_state(p: MuscleParams, mt_length_m, mt_speed_m_s=0.0):
 
 
 def rigid_tendon_force(p: MuscleParams, activation, mt_length_m, mt_speed_m_s=0.0):
-    """Tendon force (N) of a rigid-tendon muscle: F_max (a f_L f_V + f_P) cos α."""
+    """Tendon force (N) of a rigid-tendon muscle: F_max (a f_L f_V + f_P) cos α; with a fibre damping
+    β > 0, F_max max(a f_L f_V + f_P + β ṽ, 0) cos α (OpenSim's Millard2012EquilibriumMuscle)."""
     ln, vn, cos_a = rigid_tendon_state(p, mt_length_m, mt_speed_m_s)
     c = p.curves
     e_p = getattr(p, "passive_strain_at_one_norm_force", 0.0)  # MuscleArrays: the curve default
-    return p.max_isometric_force_N * (np.asarray(activation, float) * active_force_length(ln, c)
-                                      * force_velocity(vn, c) + passive_force_length(ln, c, e_p)) * cos_a
+    f = (np.asarray(activation, float) * active_force_length(ln, c) * force_velocity(vn, c)
+         + passive_force_length(ln, c, e_p))
+    beta = getattr(p, "fiber_damping", 0.0)
+    if beta > 0.0:
+        # as OpenSim's Millard2012EquilibriumMuscle: a fibre at its minimum length (Millard: the
+        # active curve's lower end) is clamped there, at rest; the fibre force never pulls negative
+        if c == "millard2012":
+            vn = np.where(ln > ACTIVE_FL["min_norm_active_fiber_length"], vn, 0.0)
+        f = np.maximum(f + beta * vn, 0.0)
+    return p.max_isometric_force_N * f * cos_a
 
 
 def _fiber_residual(p: MuscleParams, a: float, lmt: float, lm: float) -> float:

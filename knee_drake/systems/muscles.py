@@ -57,7 +57,7 @@ class MuscleSystem(LeafSystem):
     """Wrapped muscles on a plant (see the module docstring)."""
 
     def __init__(self, plant, paths: MusclePathSet, body_frames: dict, params: list[MuscleParams] | None = None,
-                 compiled: bool = True, curves: str | None = None):
+                 compiled: bool = True, curves: str | None = None, fiber_damping: float | None = None):
         super().__init__()
         self.paths = paths
         self.muscle_names = list(paths.names)
@@ -67,6 +67,8 @@ class MuscleSystem(LeafSystem):
                                                          for m in self.muscle_names]
         if curves is not None:  # one curve set (laws.muscle.CURVES) for every muscle
             self.params = [dataclasses.replace(p, curves=check_curves(curves)) for p in self.params]
+        if fiber_damping is not None:  # one fibre damping (MuscleParams.fiber_damping) for every muscle
+            self.params = [dataclasses.replace(p, fiber_damping=float(fiber_damping)) for p in self.params]
         if len(self.params) != n:
             raise KneeDrakeError(f"MuscleSystem: {len(self.params)} parameter sets for {n} muscles")
         used = {b for p in paths.paths for b, _ in p.points} | {paths.wrap_objects[w].surface.body
@@ -85,7 +87,9 @@ class MuscleSystem(LeafSystem):
         self._cp = None
         # the compiled law knows each curve set's default passive strain only: a muscle with its own
         # (MuscleParams.passive_strain_at_one_norm_force) is evaluated by the Python law, per muscle
-        self._own_passive = any(p.passive_strain_at_one_norm_force > 0.0 for p in self.params)
+        # (and fibre damping, MuscleParams.fiber_damping, which the compiled law has not)
+        self._own_passive = any(p.passive_strain_at_one_norm_force > 0.0 or p.fiber_damping > 0.0
+                                for p in self.params)
         # with their own passive strains the paths are still compiled (``_cpg``: geometry, speeds
         # and unit wrenches, the costly part), the law is the Python one per muscle
         self._cpg = None
@@ -292,7 +296,8 @@ class MuscleSystem(LeafSystem):
         and speeds. ``optimizer`` must be sized (n_muscles, len(v_indices))."""
         if self._own_passive:
             raise KneeDrakeError("MuscleSystem.solve_activations: muscles with their own passive strain "
-                                 "(passive_strain_at_one_norm_force) are not supported by static optimization")
+                                 "(passive_strain_at_one_norm_force) or fibre damping (fiber_damping) are not "
+                                 "supported by static optimization")
         v_indices = np.asarray(v_indices, dtype=int)
         R = self.moment_arms(plant, plant_context)[:, v_indices].T
         L, V = self.state_from_plant(plant, plant_context)

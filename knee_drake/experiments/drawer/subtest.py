@@ -133,7 +133,8 @@ def build(run: SubtestRun) -> None:
         if tone:  # JAM's passive muscle tone (knee_drake.build.rig_muscles), into the second spare input
             ms, muscle_logs = add_rig_muscles(builder, knee, cfg.muscle_activation, knee.spare_force_inputs[1],
                                               sc.output.sample_period_s, curves=cfg.muscle_curves,
-                                              pose=rig_pose(cfg), passive_strain=cfg.muscle_passive_strain, hip=hip)
+                                              pose=rig_pose(cfg), passive_strain=cfg.muscle_passive_strain, hip=hip,
+                                              fiber_damping=cfg.muscle_fiber_damping)
             handles["muscles"] = ms
             loggers.update(muscle_logs)
         return loggers
