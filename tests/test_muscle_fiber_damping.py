@@ -93,7 +93,8 @@ def test_damping_sign_clamps_and_zero_is_todays_law():
 def test_the_option_reaches_the_rig_muscles_and_is_validated():
     """``passive_flexion.muscle_fiber_damping`` (>= 0, the field named otherwise) gives every rig
     muscle that β; the system then evaluates the Python law (the compiled one has no damping) and
-    its force port equals the law at the system's own length and lengthening speed."""
+    its force port equals the law at the system's own length and lengthening speed. At a step where
+    that explicit damper cannot be stable, building it is a KneeDrakeError naming the field."""
     sc = "scenarios/passive_flexion_jam_protocol.yaml"
     with pytest.raises(KneeDrakeError, match=r"passive_flexion[.]muscle_fiber_damping: must be >= 0"):
         validate_scenario(load_scenario(sc, ["passive_flexion.muscle_fiber_damping=-0.1"]))
@@ -105,8 +106,14 @@ def test_the_option_reaches_the_rig_muscles_and_is_validated():
     assert s.passive_flexion.muscle_fiber_damping == 0.1
     builder = DiagramBuilder()
     knee = kb.add_knee(builder, s.knee, s.plant_config, num_extra_force_inputs=1)
+    # an explicit damper of ~640 N·s/m on the 0.1 kg patella is unstable at the scenario's step
+    assert knee.plant.time_step() > 1e-3
+    with pytest.raises(KneeDrakeError, match=r"passive_flexion[.]muscle_fiber_damping: .* on the patella .* "
+                                             r"unstable at plant_config[.]time_step"):
+        add_rig_muscles(DiagramBuilder(), knee, 0.02, knee.spare_force_inputs[0], 0.01, curves="millard2012",
+                        fiber_damping=0.1, damping_field="passive_flexion.muscle_fiber_damping")
     ms, _ = add_rig_muscles(builder, knee, 0.02, knee.spare_force_inputs[0], 0.01, curves="millard2012",
-                            fiber_damping=s.passive_flexion.muscle_fiber_damping)
+                            fiber_damping=s.passive_flexion.muscle_fiber_damping, check_step=False)
     ctx = builder.Build().CreateDefaultContext()
     pc = knee.plant.GetMyMutableContextFromRoot(ctx)
     knee.set_jcs(pc, flexion=np.radians(30.0))

@@ -49,8 +49,8 @@ IDX = {c: ja.COORDINATES.index(c) for c, _ in SHOWN}
 ORDER = ("ACLam", "ACLpl", "PCLal", "PCLpm", "MCLs", "MCLd", "MCLp", "LCL", "PFL", "pCAP", "ITB", "mPFL", "lPFL", "PT",
          "quadriceps", "hamstrings", "gastrocnemii", "other muscles", "TF contact", "PF contact", "gravity",
          "coordinate dampers", "load", "flexion rig")
-def build(run: str, partner: str):
-    """(AuditModel, JamContext) of one JAM run."""
+def build(run: str, partner: str, fiber_damping: float | None = None):
+    """(AuditModel, JamContext) of one JAM run; ``fiber_damping``: the rig muscles' (None: the scenario's)."""
     name, condition, states_path, forces_path = RUNS[run]
     sc = load_and_validate(REPO / "scenarios" / f"{name}.yaml", [])
     states, forces = jr.read_sto(states_path), jr.read_sto(forces_path)
@@ -70,7 +70,8 @@ def build(run: str, partner: str):
         knee = dataclasses.replace(knee, patellofemoral_partner=partner)
     model = ja.build_audit_model(knee, sc.plant_config, X_WF, cfg.muscle_activation, cfg.muscle_curves,
                                  cfg.muscle_passive_strain, pose,
-                                 muscle_fiber_damping=getattr(cfg, "muscle_fiber_damping", 0.0))
+                                 muscle_fiber_damping=(getattr(cfg, "muscle_fiber_damping", 0.0) if fiber_damping is None
+                                                       else fiber_damping))
     jam = ja.JamContext(states=states, forces=forces, bodies=bodies, pt=ja.pt_fibres(REPO / "sdf" / "lenhart2015"),
                         X_GF=ja.femur_in_ground(tilt, ty, hip), pose=pose)
     return model, jam
@@ -205,6 +206,8 @@ def main(argv=None) -> int:
     p.add_argument("--times", type=float, nargs="*", default=[2.0, 2.5, 3.0])
     p.add_argument("--patella-partner", choices=("trochlea", "lenhart_cartilage"), default=None,
                    help="knee.patellofemoral_partner for the audit (default: the scenario's)")
+    p.add_argument("--muscle-fiber-damping", type=float, default=None,
+                   help="the rig muscles' fibre damping (default: the scenario's; lenhart2015.osim's: 0.1)")
     p.add_argument("--plot-dir", type=Path)
     p.add_argument("--plot-step", type=float, default=5.0, help="plot grid: degrees of flexion (drawer: x 0.02 s)")
     p.add_argument("--json", type=Path)
@@ -218,7 +221,7 @@ def main(argv=None) -> int:
     t0 = time.process_time()
     out = {}
     for run in args.experiment:
-        model, jam = build(run, args.patella_partner)
+        model, jam = build(run, args.patella_partner, args.muscle_fiber_damping)
         partner = model.knee.patella_handles.partner if model.knee.patella_handles is not None else "-"
         pf = run == "passive_flexion"
         samples = [(a, time_at_flexion(jam.states, a)) for a in args.angles] if pf else [(t, t) for t in args.times]

@@ -9,10 +9,11 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
+from knee_drake.errors import KneeDrakeError
 from knee_drake.model.rig_muscles import JAM_PASSIVE_FLEXION_POSE, rig_body_transforms, rig_path_set
 from knee_drake.systems.muscles import MuscleSystem
 
-__all__ = ["rig_body_frames", "add_rig_muscles", "rig_pose"]
+__all__ = ["rig_body_frames", "add_rig_muscles", "rig_pose", "check_fiber_damping_step"]
 
 
 def rig_pose(cfg) -> dict:
@@ -32,13 +33,16 @@ def rig_body_frames(knee, pose: dict | None = None) -> dict:
 def add_rig_muscles(builder, knee, activation: float, force_input, period_s: float,
                     curves: str = "de_groote2016", pose: dict | None = None,
                     passive_strain: str = "osim", hip=None,
-                    fiber_damping: float = 0.0) -> tuple[MuscleSystem, dict]:
+                    fiber_damping: float = 0.0,
+                    damping_field: str = "muscle_fiber_damping", check_step: bool = True) -> tuple[MuscleSystem, dict]:
     """Add the knee-crossing muscles (the quadriceps only with ``knee.patella``) at constant
     ``activation`` (0-1) to ``builder``, their spatial forces into ``force_input`` (a spare input of
     the knee's force multiplexer), with the curve set ``curves`` (laws.muscle.CURVES), the hip and
     ankle locked at ``pose`` (Lenhart coordinates, rad; None = JAM_PASSIVE_FLEXION_POSE), or with
     ``hip`` (:class:`knee_drake.build.hip_rig.HipRamp`) the pelvis points fixed in the world, and the
-    fibre damping ``fiber_damping`` (dimensionless, laws.muscle.MuscleParams.fiber_damping). Returns the system and loggers {"muscle_force" (N),
+    fibre damping ``fiber_damping`` (dimensionless, laws.muscle.MuscleParams.fiber_damping; checked
+    by :func:`check_fiber_damping_step` unless ``check_step`` is false (a model that is never stepped),
+    errors naming ``damping_field``). Returns the system and loggers {"muscle_force" (N),
     "muscle_length" (m)} at ``period_s``."""
     plant = knee.plant
     paths = rig_path_set(patella=knee.patella is not None, passive_strain=passive_strain)  # model.rig_muscles
@@ -47,6 +51,8 @@ def add_rig_muscles(builder, knee, activation: float, force_input, period_s: flo
         frames = hip.body_frames(frames)
     ms = builder.AddNamedSystem("rig_muscles", MuscleSystem(plant, paths, frames, curves=curves,
                                                                 fiber_damping=fiber_damping))
+    if check_step:
+        check_fiber_damping_step(ms, knee, damping_field)
     src = builder.AddNamedSystem("rig_muscle_activation",
                                  ConstantVectorSource(np.full(len(ms.muscle_names), float(activation))))
     builder.Connect(src.get_output_port(), ms.GetInputPort("activation"))
@@ -56,6 +62,28 @@ def add_rig_muscles(builder, knee, activation: float, force_input, period_s: flo
     loggers = {"muscle_force": LogVectorOutput(ms.GetOutputPort("force"), builder, period_s),
                "muscle_length": LogVectorOutput(ms.GetOutputPort("length"), builder, period_s)}
     return ms, loggers
+
+
+def check_fiber_damping_step(ms: MuscleSystem, knee, field: str = "muscle_fiber_damping") -> None:
+    """KneeDrakeError (naming ``field``) if the muscles' fibre damping, an explicit force of the
+    discrete step, cannot be stable on the tibia or the patella: Σ β F_max / (v_max l_opt) (N·s/m,
+    the muscles ending on that body) × time step / body mass must be < 2 (forward Euler on the
+    damper). Necessary, not sufficient (the lever about the body's centre of mass adds to it)."""
+    dt = float(knee.plant.time_step())
+    if dt <= 0.0 or not any(p.fiber_damping > 0.0 for p in ms.params):
+        return
+    for label, link in (("tibia", knee.tibia), ("patella", knee.patella)):
+        if link is None:
+            continue
+        on = {b for b, (bi, _) in ms._frames.items() if bi == int(link.index())}
+        c = sum(p.fiber_damping * p.max_isometric_force_N / (p.max_contraction_velocity_per_s * p.optimal_fiber_length_m)
+                for path, p in zip(ms.paths.paths, ms.params) if any(b in on for b, _ in path.points))
+        m = float(link.default_mass())
+        if c * dt / m >= 2.0:
+            raise KneeDrakeError(f"{field}: the muscles' fibre damping on the {label} ({c:.0f} N·s/m, {m:g} kg) is "
+                                 f"unstable at plant_config.time_step {dt:g} s (c·dt/m = {c * dt / m:.1f}, must be < 2): "
+                                 f"use a time step below {2.0 * m / c:.2g} s or muscle_fiber_damping 0 "
+                                 "(docs/jam_audit.md, \"The quadriceps' force\")")
 
 
 def muscle_columns(sim, logs) -> dict:

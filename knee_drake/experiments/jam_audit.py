@@ -132,7 +132,7 @@ def build_audit_model(knee_config, plant_config, X_WF: RigidTransform | None = N
     if tone:
         ms, _ = add_rig_muscles(builder, knee, float(muscle_activation), knee.spare_force_inputs[0], 0.01,
                                 curves=muscle_curves, pose=muscle_pose, passive_strain=muscle_passive_strain,
-                                fiber_damping=muscle_fiber_damping)
+                                fiber_damping=muscle_fiber_damping, check_step=False)  # never stepped
     if hook is not None:
         patella_on(knee, extra_geometry["id"])
     diagram = builder.Build()

@@ -120,7 +120,8 @@ def run(scenario, progress=None, meshcat=None) -> ExperimentResult:
             ms, muscle_logs = add_rig_muscles(builder, knee, cfg.muscle_activation, knee.spare_force_inputs[0],
                                               scenario.output.sample_period_s, curves=cfg.muscle_curves,
                                               passive_strain=cfg.muscle_passive_strain,
-                                              fiber_damping=cfg.muscle_fiber_damping)
+                                              fiber_damping=cfg.muscle_fiber_damping,
+                                              damping_field="passive_flexion.muscle_fiber_damping")
             recorders["muscles"] = ms
             loggers.update(muscle_logs)
         return loggers

@@ -134,7 +134,8 @@ def build(run: SubtestRun) -> None:
             ms, muscle_logs = add_rig_muscles(builder, knee, cfg.muscle_activation, knee.spare_force_inputs[1],
                                               sc.output.sample_period_s, curves=cfg.muscle_curves,
                                               pose=rig_pose(cfg), passive_strain=cfg.muscle_passive_strain, hip=hip,
-                                              fiber_damping=cfg.muscle_fiber_damping)
+                                              fiber_damping=cfg.muscle_fiber_damping,
+                                              damping_field="drawer.muscle_fiber_damping")
             handles["muscles"] = ms
             loggers.update(muscle_logs)
         return loggers
