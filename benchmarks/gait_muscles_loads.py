@@ -117,13 +117,12 @@ def table(folder: Path, cond: str, bw_N: float = 785.0) -> str:
 def swing_inverse_dynamics() -> str:
     """Model inverse dynamics vs subject01's recorded one in the recorded right swing (module
     docstring); OpenSim signs (knee_angle_r: + extension), N·m."""
-    from pydrake.multibody.tree import MultibodyForces
     from pydrake.systems.framework import DiagramBuilder
     from scipy.interpolate import CubicSpline
 
     from knee_drake.app.scenarios import load_and_validate
     from knee_drake.build.fullbody import add_full_body
-    from knee_drake.gait.muscle_walk import reference_accelerations
+    from knee_drake.gait.knee_feedforward import reference_inverse_dynamics
     from knee_drake.gait.recording import continuation_for
     from knee_drake.gait.reference import reference_motion
     from knee_drake.gait.tracking import plant_config_for
@@ -132,40 +131,21 @@ def swing_inverse_dynamics() -> str:
     sc = load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml",
                            ["gait.right_knee=revolute", "knee.patella=false", "gait.knee_drive=servo"])
     fb = add_full_body(DiagramBuilder(), plant_config_for(sc))
-    plant = fb.plant
-    ctx = plant.CreateDefaultContext()
+    ctx = fb.plant.CreateDefaultContext()
     fb.init_context(ctx)
     mass = fb.mass_kg(ctx)
     t, Q, (t0, t1) = reference_motion(fb, sc.gait)
-    names = fb.coordinates
     tg = np.arange(t0, t1 + 1e-9, 0.005)
-    qg = CubicSpline(t, Q, axis=0)(tg)
-    _, vd_all = reference_accelerations(fb, tg - t0, qg, names)
-    from scipy.signal import butter, filtfilt
-
-    from knee_drake.gait.muscle_walk import REFERENCE_ACCELERATION_CUTOFF_HZ
-    b, a = butter(3, REFERENCE_ACCELERATION_CUTOFF_HZ * 2.0 * 0.005)
-    sp = CubicSpline(tg, filtfilt(b, a, qg, axis=0, padtype="odd", padlen=50), axis=0)
-    q_f, v_f = sp(tg), sp.derivative(1)(tg)
+    coords = ("hip_flexion_r", "knee_angle_r", "ankle_angle_r")
+    # the walk's own swing requirement (gait.muscle_requirement: stage_swing_id), all three joints
+    model = reference_inverse_dynamics(sc, tg - t0, CubicSpline(t, Q, axis=0)(tg), fb.coordinates, coords)
     ref = read_mot(WALK_DIR / sc.gait.id_file)
     pc = continuation_for(sc.gait)
     src = pc.source_time(tg) if pc is not None else tg
-    f = MultibodyForces(plant)
-    coords = ("hip_flexion_r", "knee_angle_r", "ankle_angle_r")
     out = np.zeros((len(tg), 2 * len(coords)))
-    for k in range(len(tg)):
-        q = plant.GetPositions(ctx).copy()
-        v = np.zeros(plant.num_velocities())
-        for j, n in enumerate(names):
-            iq, iv = fb.index[n]
-            q[iq], v[iv] = fb.sign.get(n, 1.0) * q_f[k, j], fb.sign.get(n, 1.0) * v_f[k, j]
-        plant.SetPositions(ctx, q)
-        plant.SetVelocities(ctx, v)
-        plant.CalcForceElementsContribution(ctx, f)
-        tau = plant.CalcInverseDynamics(ctx, vd_all[k], f)
-        for j, n in enumerate(coords):
-            out[k, 2 * j] = fb.sign.get(n, 1.0) * tau[fb.index[n][1]]
-            out[k, 2 * j + 1] = np.interp(src[k], ref.time, ref[f"{n}_moment"]) * mass / SUBJECT01_MASS_KG
+    for j, n in enumerate(coords):
+        out[:, 2 * j] = model[:, j]
+        out[:, 2 * j + 1] = np.interp(src, ref.time, ref[f"{n}_moment"]) * mass / SUBJECT01_MASS_KG
     ev = {"toe_off": 1.41, "heel_strike": 1.8533}  # subject01's recorded right events (recording.py)
     sw = ev["toe_off"] + 0.5 * (ev["heel_strike"] - ev["toe_off"])
     lines = ["| window (recorded) | coordinate | model ID mean [min, max] | subject01 ID mean [min, max] |",

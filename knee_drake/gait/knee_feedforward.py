@@ -66,13 +66,13 @@ def tracking_stage_knee_moment(scenario, t_sim) -> np.ndarray:
     return np.interp(np.asarray(t_sim, float), *hit)
 
 
-def knee_inverse_dynamics(fb, context, names, q, v, vd) -> float:
-    """The knee flexion moment (N·m, + flexes = −knee_angle_r) that gait2354's hinge right knee of
-    the full body ``fb`` (no detailed knee) needs for the motion (coordinate values ``q`` rad / m,
-    rates ``v``, plant accelerations ``vd`` in the plant's velocity order) under gravity and the
-    force elements alone, no ground reaction: Drake's inverse dynamics of the tree, whose knee
-    column is the chain below the knee (tibia, talus, calcaneus, toes) for any motion of the
-    segments above it. ``q`` / ``v``: in the order of ``names`` (gait2354 signs)."""
+def joint_inverse_dynamics(fb, context, names, q, v, vd, coords) -> np.ndarray:
+    """The generalized forces (N·m, in gait2354's coordinate signs, e.g. + knee_angle_r = extension)
+    at the coordinates ``coords`` that gait2354's hinge-knee full body ``fb`` (no detailed knee)
+    needs for the motion (coordinate values ``q`` rad / m, rates ``v``, plant accelerations ``vd``
+    in the plant's velocity order) under gravity and the force elements alone, no ground reaction:
+    Drake's inverse dynamics of the tree, whose column of a joint is the chain below it for any
+    motion of the segments above it. ``q`` / ``v``: in the order of ``names`` (gait2354 signs)."""
     from pydrake.multibody.tree import MultibodyForces
 
     plant = fb.plant
@@ -87,16 +87,23 @@ def knee_inverse_dynamics(fb, context, names, q, v, vd) -> float:
     f = MultibodyForces(plant)
     plant.CalcForceElementsContribution(context, f)
     tau = plant.CalcInverseDynamics(context, np.asarray(vd, float), f)
-    return -fb.sign.get("knee_angle_r", 1.0) * float(tau[fb.index["knee_angle_r"][1]])
+    return np.array([fb.sign.get(c, 1.0) * float(tau[fb.index[c][1]]) for c in coords])
 
 
-def reference_swing_knee_moment(scenario, t_sim, q_grid, names) -> np.ndarray:
-    """The knee flexion moment (N·m, + flexes) of the reference motion itself on this body's
-    segments, at its times ``t_sim`` (s from gait.start_s, a uniform grid; ``q_grid`` (n, n_coords)
-    in the order of ``names``): :func:`knee_inverse_dynamics` of gait2354's hinge-knee body on the
-    reference low-passed at 6 Hz zero-phase (OpenSim's ID filter for subject01; the reference's
-    own second derivative swings by tens of m/s^2, docs/gait.md), no ground reaction. Valid where
-    the right foot is unloaded (swing); computed offline, so no state feedback enters it."""
+def knee_inverse_dynamics(fb, context, names, q, v, vd) -> float:
+    """The knee flexion moment (N·m, + flexes = −knee_angle_r) of :func:`joint_inverse_dynamics`
+    (the chain below the knee: tibia, talus, calcaneus, toes)."""
+    return -float(joint_inverse_dynamics(fb, context, names, q, v, vd, ("knee_angle_r",))[0])
+
+
+def reference_inverse_dynamics(scenario, t_sim, q_grid, names, coords) -> np.ndarray:
+    """(n_times, len(coords)) generalized forces (N·m, gait2354 signs: + knee_angle_r = extension)
+    of the reference motion itself on this body's segments, at its times ``t_sim`` (s, a uniform
+    grid; ``q_grid`` (n, n_coords) in the order of ``names``): :func:`joint_inverse_dynamics` of
+    gait2354's hinge-knee body on the reference low-passed at 6 Hz zero-phase (OpenSim's ID filter
+    for subject01; the reference's own second derivative swings by tens of m/s^2, docs/gait.md),
+    no ground reaction, so valid where the right foot is unloaded (swing). Used by
+    :func:`reference_swing_knee_moment` and ``benchmarks/gait_muscles_loads.py --swing-id``."""
     from pydrake.systems.framework import DiagramBuilder
     from scipy.interpolate import CubicSpline
     from scipy.signal import butter, filtfilt
@@ -114,13 +121,21 @@ def reference_swing_knee_moment(scenario, t_sim, q_grid, names) -> np.ndarray:
     Q, V, A = sp(t), sp.derivative(1)(t), sp.derivative(2)(t)
     known = [j for j, n in enumerate(names) if n in fb.index]
     nm = [names[j] for j in known]
-    out = np.empty(len(t))
+    out = np.empty((len(t), len(coords)))
     for k in range(len(t)):
         vd = np.zeros(fb.plant.num_velocities())
         for j, n in zip(known, nm):
             vd[fb.index[n][1]] = fb.sign.get(n, 1.0) * A[k, j]
-        out[k] = knee_inverse_dynamics(fb, ctx, nm, Q[k, known], V[k, known], vd)
+        out[k] = joint_inverse_dynamics(fb, ctx, nm, Q[k, known], V[k, known], vd, coords)
     return out
+
+
+def reference_swing_knee_moment(scenario, t_sim, q_grid, names) -> np.ndarray:
+    """The knee flexion moment (N·m, + flexes) of the reference motion itself on this body's
+    segments, at its times ``t_sim`` (s from gait.start_s, a uniform grid; ``q_grid`` (n, n_coords)
+    in the order of ``names``): :func:`reference_inverse_dynamics`'s knee column, sign flipped.
+    Valid where the right foot is unloaded (swing); computed offline, so no state feedback enters it."""
+    return -reference_inverse_dynamics(scenario, t_sim, q_grid, names, ("knee_angle_r",))[:, 0]
 
 
 def stance_stage_swing_id_knee_moment(scenario, t_sim, q_grid, names) -> np.ndarray:
