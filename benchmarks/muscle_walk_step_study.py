@@ -6,7 +6,7 @@
         --json benchmarks/muscle_walk_step_study.json --figure docs/figures/muscle_walk_step_study.png
 
 Runs gait_muscles' intact condition (the fibres knee as shipped) for the first ``--duration`` s of
-simulated time (terminal swing, right heel strike at ~0.24 s, loading response and mid-stance) in
+simulated time (terminal swing, the right foot loaded from 0.27 s, loading response, early mid-stance) in
 every case of CASES, each in its own process (``benchmarks/muscle_walk_profile.py --variant``-like),
 in an interleaved order so that the load drifts over all approximations alike. CPU time is the
 process's own (``resource``), so it is comparable under load; wall times are not.
@@ -57,6 +57,9 @@ CASES = {
     "lagged_2": _case("lagged", 2),
     "lagged_0.5_explines": _case("lagged", 0.5, lines="explicit"),
     "lagged_2_explines": _case("lagged", 2, lines="explicit"),
+    # the 2 ms case's controller period at the 1 ms step: the controller's share of the 2 ms error
+    "lagged_1_ctl2": [o if not o.startswith("gait.muscle_control_period_s") else "gait.muscle_control_period_s=0.002"
+                      for o in _case("lagged", 1)],
     "similar_0.25": _case("similar", 0.25),
     "similar_0.5": _case("similar", 0.5),
     "similar_1": _case("similar", 1),
@@ -70,7 +73,7 @@ CASES = {
 #: (session 8 ran without similar_0.25, sap_0.25 and lagged_0.5_explines: the machine at load ~20
 #: left no time for them; ``--only`` runs them)
 ORDER = ["lagged_0.25", "lagged_2", "similar_2", "sap_2", "lagged_0.5", "similar_0.5", "sap_0.5", "lagged_1",
-         "similar_1", "sap_1", "lagged_0.5_ptimp", "lagged_2_explines", "similar_0.25", "sap_0.25",
+         "similar_1", "sap_1", "lagged_0.5_ptimp", "lagged_2_explines", "lagged_1_ctl2", "similar_0.25", "sap_0.25",
          "lagged_0.5_explines"]
 DEFAULT_SKIP = ("similar_0.25", "sap_0.25", "lagged_0.5_explines")
 REFERENCE = "lagged_0.25"
@@ -88,10 +91,23 @@ QUANTITIES = {
 }
 
 
-def quantities(ts: dict) -> dict:
+def body_weight_N() -> float:
+    """The walk's body weight (N): the detailed body's mass x G, as gait.tracking's summary."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from knee_drake.app.scenarios import SCENARIOS_DIR, load_and_validate
+    from knee_drake.gait.muscle_walk import MuscleKnee
+    from knee_drake.gait.recording import G
+
+    fb = MuscleKnee(load_and_validate(SCENARIOS_DIR / "gait_muscles.yaml"), 1.0).add_body(DiagramBuilder(), None)
+    ctx = fb.plant.CreateDefaultContext()
+    fb.init_context(ctx)
+    return float(fb.mass_kg(ctx) * G)
+
+
+def quantities(ts: dict, bw: float) -> dict:
     """The compared quantities (arrays on the 10 ms samples) of one run's time series columns."""
     t = {k: np.asarray(v, float) for k, v in ts.items()}
-    bw = float(np.median(t["body_weight_N"])) if "body_weight_N" in t else float("nan")
     tf = t["contact_medial_N"] + t["contact_lateral_N"]
     return {
         "time_s": t["time_s"] if "time_s" in t else t[next(k for k in t if k.startswith("time"))],
@@ -123,7 +139,7 @@ def one(name: str, duration: float, out: str):
 def study(duration: float, workers: int, out: str, only=None):
     outdir = Path(out).parent
     outdir.mkdir(parents=True, exist_ok=True)
-    todo = [n for n in ORDER if (n in only if only else n not in DEFAULT_SKIP)]
+    todo = list(only) if only else [n for n in ORDER if n not in DEFAULT_SKIP]  # --only: in its order
     running = []
     while todo or running:
         while todo and len(running) < workers:
@@ -147,23 +163,33 @@ def study(duration: float, workers: int, out: str, only=None):
     Path(out).write_text(json.dumps(res))
 
 
-def errors(a: dict, b: dict) -> dict:
-    """max |a - b| and RMS per quantity over their common samples (a diverged run: its samples only)."""
+#: Second window (chosen AFTER seeing the first results, so not part of the stated criterion): from
+#: the end of the start's transient (the walk's first ~0.15 s ring at every step) to the end.
+AFTER_START_S = 0.2
+
+
+def errors(a: dict, b: dict, t_from: float = 0.0) -> dict:
+    """max |a - b| and RMS per quantity over their common samples at t >= ``t_from`` (a diverged
+    run: its samples only)."""
     n = min(len(a["time_s"]), len(b["time_s"]))
-    return {q: {"max": float(np.max(np.abs(a[q][:n] - b[q][:n]))),
-                "rms": float(np.sqrt(np.mean((a[q][:n] - b[q][:n]) ** 2))),
-                "t_max_s": float(a["time_s"][int(np.argmax(np.abs(a[q][:n] - b[q][:n])))])} for q in QUANTITIES} | \
-        {"samples": n}
+    w = np.nonzero(np.asarray(a["time_s"][:n]) >= t_from - 1e-9)[0]
+    return {q: {"max": float(np.max(np.abs(a[q][w] - b[q][w]))),
+                "rms": float(np.sqrt(np.mean((a[q][w] - b[q][w]) ** 2))),
+                "t_max_s": float(a["time_s"][w[int(np.argmax(np.abs(a[q][w] - b[q][w])))]])} for q in QUANTITIES} | \
+        {"samples": n, "t_from_s": t_from}
 
 
 def report(path: str, json_out: str | None, figure: str | None):
     """Tables (stdout), the summary JSON and the figure, from the study's folder of case files
     (``path``: the study JSON; its folder's case_*.json are read, so a partial study reports too)."""
     res = {n: json.loads(f.read_text()) for n in ORDER if (f := Path(path).parent / f"case_{n}.json").exists()}
-    Q = {n: quantities(r["timeseries"]) for n, r in res.items() if r["timeseries"]}
+    bw = body_weight_N()
+    print(f"body weight {bw:.1f} N")
+    Q = {n: quantities(r["timeseries"], bw) for n, r in res.items() if r["timeseries"]}
     ref = Q[REFERENCE]
-    base = errors(Q["lagged_0.5"], ref)
-    summary = {}
+    base = errors(Q["lagged_0.5"] if "lagged_0.5" in Q else ref, ref)  # (a partial study: no criterion base yet)
+    base2 = errors(Q["lagged_0.5"] if "lagged_0.5" in Q else ref, ref, AFTER_START_S)
+    summary = {"body_weight_N": bw}
     for n in ORDER:
         if n not in res:
             continue
@@ -172,6 +198,10 @@ def report(path: str, json_out: str | None, figure: str | None):
              "total_cpu_s": r["total_cpu_s"], "wall_s": r["wall_s"]}
         if n in Q:
             s["vs_reference"] = errors(Q[n], ref)
+            s["vs_reference_after_start"] = errors(Q[n], ref, AFTER_START_S)
+            s["meets_criterion_after_start"] = all(
+                s["vs_reference_after_start"][q]["max"] <= max(1.5 * base2[q]["max"], QUANTITIES[q][1]) for q in QUANTITIES) \
+                if s["vs_reference"]["samples"] == len(ref["time_s"]) else False
             own = n.split("_")[0] + "_0.25"
             if own != REFERENCE and own in Q and own != n:
                 s["vs_own_0.25"] = errors(Q[n], Q[own])
@@ -181,6 +211,8 @@ def report(path: str, json_out: str | None, figure: str | None):
         summary[n] = s
     print("| case | CPU s (window) | span s | RTF CPU | " + " | ".join(f"{q} max (rms)" for q in QUANTITIES) + " | crit |")
     for n, s in summary.items():
+        if n == "body_weight_N":
+            continue
         if "vs_reference" not in s:
             print(f"| {n} | failed: {s['error']} |")
             continue
@@ -188,8 +220,15 @@ def report(path: str, json_out: str | None, figure: str | None):
         rtf = s["sim_span_s"] / s["sim_cpu_s"] if s["sim_cpu_s"] else float("nan")
         print(f"| {n} | {s['sim_cpu_s']:.1f} | {s['sim_span_s']:.2f} | {rtf:.3f} | " +
               " | ".join(f"{e[q]['max']:.3g} ({e[q]['rms']:.2g})" for q in QUANTITIES) + f" | {s['meets_criterion']} |")
+    print(f"after the start (t >= {AFTER_START_S} s):")
     for n, s in summary.items():
-        if "vs_own_0.25" in s:
+        if n == "body_weight_N" or "vs_reference_after_start" not in s:
+            continue
+        e = s["vs_reference_after_start"]
+        print(f"| {n} | " + " | ".join(f"{e[q]['max']:.3g} ({e[q]['rms']:.2g})" for q in QUANTITIES)
+              + f" | {s['meets_criterion_after_start']} |")
+    for n, s in summary.items():
+        if isinstance(s, dict) and "vs_own_0.25" in s:
             e = s["vs_own_0.25"]
             print(f"own-ref {n}: " + ", ".join(f"{q} {e[q]['max']:.3g}" for q in QUANTITIES))
     if json_out:
