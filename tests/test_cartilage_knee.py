@@ -112,12 +112,18 @@ def test_sdf_and_variant():
     sdf = (SDF_DIR / "knee_cartilage.sdf").read_text()
     import make_cartilage_meshes as mcm  # what knee_cartilage.sdf ships (session 6: coarse cartilage, layered tibiae)
     mesh_sdf = (SDF_DIR / "knee_mesh.sdf").read_text()
-    assert mcm.SHIPPED == dict(femur="coarse", tibiae="layered")
+    assert mcm.SHIPPED == dict(femur="coarse", tibiae="layered_6mm")
     assert "meshes/femur_cartilage_coarse.obj" in sdf and "femur_articular" not in sdf
     assert sdf.count("<drake:rigid_hydroelastic/>") == 1 and sdf.count("<drake:compliant_hydroelastic/>") == 2
-    # the tibia link (compliant tibial cartilage, moduli) is the mesh knee's (the layered tibiae), unchanged
+    # the tibia link is the mesh knee's but for the compliant layers: the 6 mm (3 + 3 mm lumped
+    # foundation) layered tibiae with E_h = K * H, H ~ 3 mm (session 8; docs/contact_law.md)
     tib = sdf[sdf.index('<link name="tibia">'):]
-    assert tib == mesh_sdf[mesh_sdf.index('<link name="tibia">'):]
+    mesh_tib = mesh_sdf[mesh_sdf.index('<link name="tibia">'):]
+    assert tib[:tib.index("<collision")] == mesh_tib[:mesh_tib.index("<collision")]
+    layered = yaml.safe_load((MESH_DIR / "layered_meshes.yaml").read_text())
+    for side, e in layered["meshes"]["layered16_6mm"].items():
+        assert f"meshes/{e['file']}" in tib and f"{e['hydroelastic_modulus_Pa']:.6e}" in tib
+        assert e["hydroelastic_modulus_Pa"] == pytest.approx(layered["K_foundation_Pa_per_m"] * e["H_m"], rel=1e-12)
     assert "meshes/femur_bone.obj" in sdf
     v = yaml.safe_load((SDF_DIR / "variants.yaml").read_text())
     assert v["cartilage"]["sdf"] == "knee_cartilage.sdf"

@@ -196,3 +196,62 @@ def test_jam_series_from_mirror(run):
             F = ec.evaluate(_mesh(cast), _mesh("femur"), R, p)["total"]["force_C"]
             Fj = np.array([float(np.interp(t, fo.time, fo[f"{label}_contact.casting.total.contact_force_{a}"])) for a in "xyz"])
             assert F == pytest.approx(expected * Fj, rel=0.01, abs=0.5), (run, t, label)
+
+
+# --- our hydroelastic contact (the cartilage knee's SDF) against the law past the old layer's depth ----------
+
+
+def _hydro_forces(sdf: Path, R, p) -> dict:
+    """{"medial", "lateral"}: |force| (N) of Drake's hydroelastic pressure integral on the tibia of
+    ``sdf`` (femur welded at the origin, the tibia at (R, p) in femur_distal_r), geometry only."""
+    from pydrake.geometry import HydroelasticContactRepresentation
+    from pydrake.math import RigidTransform, RotationMatrix
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.systems.framework import DiagramBuilder
+
+    builder = DiagramBuilder()
+    plant, sg = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3, contact_model="hydroelastic_with_fallback"), builder)
+    Parser(plant).AddModels(str(sdf))
+    femur, tibia = plant.GetBodyByName("femur"), plant.GetBodyByName("tibia")
+    plant.WeldFrames(plant.world_frame(), femur.body_frame(), RigidTransform())
+    plant.Finalize()
+    ctx = builder.Build().CreateDefaultContext()
+    plant.SetFreeBodyPose(plant.GetMyMutableContextFromRoot(ctx), tibia, RigidTransform(RotationMatrix(R), p))
+    qo = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(ctx))
+    insp = sg.model_inspector()
+    out = {"medial": np.zeros(3), "lateral": np.zeros(3)}
+    for s in qo.ComputeContactSurfaces(HydroelasticContactRepresentation.kPolygon):
+        m, e = s.poly_mesh_W(), s.poly_e_MN()
+        F = sum(e.EvaluateCartesian(f, m.element_centroid(f)) * m.area(f) * m.face_normal(f) for f in range(m.num_faces()))
+        names = insp.GetName(s.id_M()) + insp.GetName(s.id_N())
+        out["medial" if "medial" in names else "lateral"] += F
+    return {k: float(np.linalg.norm(v)) for k, v in out.items()}
+
+
+def test_hydroelastic_follows_the_law_past_the_old_layer_depth(tmp_path):
+    """The cartilage knee's TF contact at a JAM state (the healthy drawer at 3.0 s, 25°, committed
+    table) with the tibia pushed 1.2 mm further up (overlap 1.59 mm medial / 1.90 mm lateral, no load
+    within 3 mm of the cartilage's rim): the hydroelastic force per compartment is the file's law on
+    the same surfaces within 3 % (measured 1.011 / 0.994). The 3 mm tibial layer (distance field
+    peaking at its mid-depth, 1.51 mm) saturates there (docs/contact_law.md, "The layer's depth")."""
+    row = next(r for r in _table() if r["run"] == "drawer_intact" and float(r["t_s"]) == 3.0 and r["contact"] == "tf")
+    q = {k.rsplit("_", 1)[0]: float(v) for k, v in row.items() if k.startswith("knee_")}
+    q["knee_ty_r"] += 1.2e-3
+    R, p = joint_pose("knee_r", q)
+    tib, fem = ec.read_mesh(MESHES / "tibia_cartilage.obj"), ec.read_mesh(MESHES / "femur_cartilage_coarse.obj")
+    law = ec.evaluate(tib, fem, R, p, groups=ec.medial_lateral(tib))
+    assert law["medial"]["max_depth_m"] > 1.55e-3 and law["lateral"]["max_depth_m"] > 1.85e-3
+    sdf = MESHES.parent / "knee_cartilage.sdf"
+    hyd = _hydro_forces(sdf, R, p)
+    for side in ("medial", "lateral"):
+        assert hyd[side] == pytest.approx(np.linalg.norm(law[side]["force_C"]), rel=0.03), side
+    # the same knee with the mesh knee's 3 mm tibial layer (E_h = K * 1.51 mm): saturated
+    text = sdf.read_text().replace('<uri>meshes/', f'<uri>{MESHES}/')
+    mesh_sdf = (MESHES.parent / "knee_mesh.sdf").read_text()
+    old = text[:text.index('<link name="tibia">')] + mesh_sdf[mesh_sdf.index('<link name="tibia">'):].replace(
+        '<uri>meshes/', f'<uri>{MESHES}/')
+    (tmp_path / "k.sdf").write_text(old)
+    sat = _hydro_forces(tmp_path / "k.sdf", R, p)
+    print("law", {k: np.linalg.norm(law[k]["force_C"]) for k in hyd}, "hydro", hyd, "3 mm layer", sat)
+    assert sat["lateral"] < 0.9 * np.linalg.norm(law["lateral"]["force_C"])

@@ -42,9 +42,11 @@ def test_layered_mesh_valid(tag, name, entry):
     on_b = np.zeros(len(pts), bool)
     on_b[np.unique(bf)] = True
     assert not np.all(on_b[tets], axis=1).any(), "a tet with zero pressure everywhere"
-    assert 2.9e-6 < vol.sum() < 3.1e-6  # the same 3 mm layer as the TetGen meshes (2972-3003 mm^3)
-    # mid-depth vertices at half the 3 mm layer: H (Drake's max distance to the boundary) ~1.5 mm
-    assert 1.49 < entry["H_mm"] < 1.53
+    D = entry["depth_mm"]  # 3 mm: the TetGen meshes' layer (2972-3003 mm^3); 6 mm: the lumped foundation's 3 + 3 mm
+    assert D in (3.0, 6.0) and entry["layers"] == 2 * D / 3.0  # levels 1.5 mm apart in both
+    assert 0.97 * D * 1e-6 < vol.sum() < 1.03 * D * 1e-6
+    # mid-depth vertices at half the layer: H (Drake's max distance to the boundary) ~D/2
+    assert 0.497 * D < entry["H_mm"] < 0.51 * D
     assert entry["hydroelastic_modulus_Pa"] == pytest.approx(LAYERED["K_foundation_Pa_per_m"] * entry["H_m"], rel=1e-12)
 
 

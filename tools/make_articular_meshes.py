@@ -89,10 +89,11 @@ DEFAULT_RESOLUTION = "medium"
 SHIPPED = dict(femur="coarse", tibia="layered16")
 
 
-def shipped_manifest(manifest: dict, mesh_dir: Path = DEFAULT_OUT) -> dict:
-    """``manifest`` with one resolution "shipped" (SHIPPED's femur and layered tibiae)."""
+def shipped_manifest(manifest: dict, mesh_dir: Path = DEFAULT_OUT, tibia: str = SHIPPED["tibia"]) -> dict:
+    """``manifest`` with one resolution "shipped" (SHIPPED's femur and the layered tibiae ``tibia``,
+    a layered_meshes.yaml tag)."""
     import yaml
-    layered = yaml.safe_load((mesh_dir / "layered_meshes.yaml").read_text())["meshes"][SHIPPED["tibia"]]
+    layered = yaml.safe_load((mesh_dir / "layered_meshes.yaml").read_text())["meshes"][tibia]
     r = dict(manifest["resolutions"][SHIPPED["femur"]], tibia={k: dict(v) for k, v in layered.items()})
     return dict(manifest, resolutions={"shipped": r})
 

@@ -53,7 +53,11 @@ FRACTIONS = {"coarse": 0.25, "medium": 0.50, "fine": 1.00}
 #: docs/contact_speed.md): ("coarse", "layered") costs 22 % less CPU than ("medium", "tetgen"), IR
 #: within 0.046°, translations 0.03 mm, contacts 2.7 N: shipped since session 6 (references of the
 #: cartilage knee's scenarios regenerated with it).
-SHIPPED = dict(femur="coarse", tibiae="layered")
+SHIPPED = dict(femur="coarse", tibiae="layered_6mm")
+#: the layered tibiae by name (layered_meshes.yaml tags): "layered" = the mesh knee's 3 mm layer, whose
+#: pressure saturates past 1.51 mm of overlap; "layered_6mm" = the lumped foundation's 3 + 3 mm
+#: (session 8, docs/contact_law.md "The layer's depth": the law p = K d up to ~3 mm of overlap)
+LAYERED_TAGS = {"layered": "layered16", "layered_6mm": "layered16_6mm"}
 VISUAL_CARTILAGE_FACES = 8000
 VISUAL_BONE_FACES = 12000
 
@@ -147,8 +151,8 @@ def sdf_text(manifest: dict, tibia_manifest: dict, resolution: str = "medium", t
     replaced: real cartilage collision, whole-bone and cartilage visuals. ``resolution``: the
     femoral cartilage's (and, with ``tibiae="tetgen"``, the TetGen tibiae's); ``tibiae="layered"``:
     the mesh knee's shipped structured tibiae (tools/mesh_layered_tibia.py)."""
-    if tibiae == "layered":
-        base = mam.sdf_text(mam.shipped_manifest(tibia_manifest, mesh_dir), "shipped")
+    if tibiae in LAYERED_TAGS:
+        base = mam.sdf_text(mam.shipped_manifest(tibia_manifest, mesh_dir, LAYERED_TAGS[tibiae]), "shipped")
     else:
         base = mam.sdf_text(tibia_manifest, resolution)
     start = base.index('<link name="femur">')

@@ -20,7 +20,18 @@ linear in depth in each upper-layer tet (p = K * depth), and E_h = K * H per mes
 make_articular_meshes. Deterministic: no random numbers (scipy Delaunay of a fixed point set,
 Drake's refinement).
 
-Outputs (sdf/lenhart2015/meshes/ unless --out): tibia_cartilage_{medial,lateral}_layered<h>.vtk
+Depth (docs/contact_law.md, "The layer's depth"): Drake's field is the distance to the NEAREST
+boundary, so in a closed layer of depth D it rises only to mid-depth, H ~ D/2, and falls again
+below: the pressure saturates at E_h = K H once the overlap passes D/2. The 3 mm layer (the
+tibia_cartilage's own thickness, the mesh knee's `layered16`) saturates at 1.51 mm, where the
+file's linear foundation p = K d keeps rising (JAM's ACL-deficient drawer reaches 1.76 mm). The
+`layered16_6mm` variant sweeps the lumped foundation's whole thickness h_t + h_f = 3 + 3 mm (the
+.osim's two layers; with the femoral cartilage rigid the tibial mesh carries both) in 2 x LAYERS
+levels, the same 1.5 mm level spacing: its top levels are the 3 mm layer's vertex for vertex, with
+the same distance to the top, so with E_h = K H (H ~ 3 mm) the pressure is K * depth as before up to
+1.5 mm and keeps rising to ~3 mm of overlap. The cartilage knee ships it (make_cartilage_meshes).
+
+Outputs (sdf/lenhart2015/meshes/ unless --out): tibia_cartilage_{medial,lateral}_layered<h>[_6mm].vtk
 (h = spacing in tenths of a mm, e.g. 16 = 1.6 mm) and layered_meshes.yaml (manifest: sizes, H, E_h).
 """
 from __future__ import annotations
@@ -36,11 +47,14 @@ import make_articular_meshes as mam  # noqa: E402
 
 LAYERS = 2
 DEFAULT_SPACINGS_MM = (1.6,)
+#: layer depths (m) -> (prism levels, tag suffix): the tibial cartilage's 3 mm (the mesh knee) and
+#: the lumped foundation's h_t + h_f = 6 mm (the cartilage knee; module docstring)
+DEPTHS = {mam.H_TIBIA: (LAYERS, ""), mam.H_TIBIA + mam.H_FEMUR_LENHART: (2 * LAYERS, "_6mm")}
 
 
-def layer_direction(top) -> tuple[np.ndarray, np.ndarray]:
-    """close_layer's sweep at the tibial cartilage thickness: direction d and per-vertex depth s (m)."""
-    return mam.sweep_direction(top, mam.H_TIBIA)
+def layer_direction(top, depth: float = mam.H_TIBIA) -> tuple[np.ndarray, np.ndarray]:
+    """close_layer's sweep at layer depth ``depth`` (m): direction d and per-vertex depth s (m)."""
+    return mam.sweep_direction(top, depth)
 
 
 def prism_tets(faces: np.ndarray, nv: int, layers: int = LAYERS) -> np.ndarray:
@@ -57,10 +71,10 @@ def prism_tets(faces: np.ndarray, nv: int, layers: int = LAYERS) -> np.ndarray:
     return np.vstack(out)
 
 
-def layered_mesh(top, layers: int = LAYERS) -> tuple[np.ndarray, np.ndarray]:
-    """Points (m) and positively oriented tets of the layered solid under the top surface."""
+def layered_mesh(top, layers: int = LAYERS, depth: float = mam.H_TIBIA) -> tuple[np.ndarray, np.ndarray]:
+    """Points (m) and positively oriented tets of the layered solid of depth ``depth`` (m) under the top surface."""
     v = np.asarray(top.vertices)
-    d, s = layer_direction(top)
+    d, s = layer_direction(top, depth)
     pts = np.vstack([v - (k / layers) * s[:, None] * d for k in range(layers + 1)])
     tets = prism_tets(top.faces, len(v), layers)
     vol = mam.signed_volumes(pts, tets)
@@ -68,8 +82,8 @@ def layered_mesh(top, layers: int = LAYERS) -> tuple[np.ndarray, np.ndarray]:
     return pts, tets
 
 
-def tag(spacing_mm: float) -> str:
-    return f"layered{int(round(spacing_mm * 10))}"
+def tag(spacing_mm: float, depth: float = mam.H_TIBIA) -> str:
+    return f"layered{int(round(spacing_mm * 10))}{DEPTHS[depth][1]}"
 
 
 def build(geometry: Path, out: Path, spacings_mm=DEFAULT_SPACINGS_MM) -> dict:
@@ -77,21 +91,23 @@ def build(geometry: Path, out: Path, spacings_mm=DEFAULT_SPACINGS_MM) -> dict:
     comps = mam.tibia_compartments(mam.load_stl(geometry / "lenhart2015-R-tibia-cartilage.stl"))
     manifest = dict(source="Lenhart et al. 2015 (OpenSim-JAM), Apache-2.0; tools/mesh_layered_tibia.py",
                     layers=LAYERS, K_foundation_Pa_per_m=float(mam.K_FOUNDATION), meshes={})
-    for h in spacings_mm:
+    for h, depth in ((h, depth) for h in spacings_mm for depth in DEPTHS):
         entry = {}
+        layers = DEPTHS[depth][0]
         for name, top in comps.items():
             t = mam.remesh_height_field(top, h * 1e-3)
-            pts, tets = layered_mesh(t)
+            pts, tets = layered_mesh(t, layers, depth)
             n_all_b = mam.tets_all_on_boundary(pts, tets)
             pts, tets = mam.drake_refine(pts, tets)
             vol = mam.signed_volumes(pts, tets)
             assert vol.min() > 0, f"{name} {h} mm: non-positive tet volume {vol.min()}"
             H, _ = mam.foundation_depth(pts, tets)
-            vfile = f"tibia_cartilage_{name}_{tag(h)}.vtk"
+            vfile = f"tibia_cartilage_{name}_{tag(h, depth)}.vtk"
             mam.write_vtk(out / vfile, pts, tets,
-                          f"Lenhart 2015 tibial cartilage {name}, 3 mm layer, {LAYERS} prism layers at "
+                          f"Lenhart 2015 tibial cartilage {name}, {depth * 1e3:g} mm layer, {layers} prism layers at "
                           f"{h} mm; metres; tools/mesh_layered_tibia.py")
-            entry[name] = dict(file=vfile, surface_faces_top=int(len(t.faces)),
+            entry[name] = dict(file=vfile, depth_mm=round(depth * 1e3, 6), layers=layers,
+                               surface_faces_top=int(len(t.faces)),
                                surface_spacing_mm=round(t.metadata["spacing_m"] * 1e3, 4),
                                vertices=int(len(pts)), tets=int(len(tets)),
                                tets_all_vertices_on_boundary_before_refine=n_all_b,
@@ -102,7 +118,7 @@ def build(geometry: Path, out: Path, spacings_mm=DEFAULT_SPACINGS_MM) -> dict:
                                hydroelastic_modulus_Pa=float(mam.K_FOUNDATION * H),
                                bytes=(out / vfile).stat().st_size)
             print(h, name, entry[name])
-        manifest["meshes"][tag(h)] = entry
+        manifest["meshes"][tag(h, depth)] = entry
     (out / "layered_meshes.yaml").write_text(
         "# generated by tools/mesh_layered_tibia.py\n" + yaml.safe_dump(manifest, sort_keys=False))
     return manifest

@@ -6,6 +6,8 @@ meshes:
   layered16:
     medial:
       file: tibia_cartilage_medial_layered16.vtk
+      depth_mm: 3.0
+      layers: 2
       surface_faces_top: 826
       surface_spacing_mm: 1.6
       vertices: 1489
@@ -20,6 +22,8 @@ meshes:
       bytes: 172029
     lateral:
       file: tibia_cartilage_lateral_layered16.vtk
+      depth_mm: 3.0
+      layers: 2
       surface_faces_top: 789
       surface_spacing_mm: 1.6
       vertices: 1422
@@ -32,3 +36,36 @@ meshes:
       H_mm: 1.5084
       hydroelastic_modulus_Pa: 9536015.638289334
       bytes: 162407
+  layered16_6mm:
+    medial:
+      file: tibia_cartilage_medial_layered16_6mm.vtk
+      depth_mm: 6.0
+      layers: 4
+      surface_faces_top: 826
+      surface_spacing_mm: 1.6
+      vertices: 2387
+      tets: 10622
+      tets_all_vertices_on_boundary_before_refine: 212
+      tets_all_vertices_on_boundary: 0
+      volume_mm3: 5943.773
+      min_tet_volume_mm3: 0.06599109199070832
+      H_m: 0.003039455795999288
+      H_mm: 3.0395
+      hydroelastic_modulus_Pa: 19214950.434478264
+      bytes: 324361
+    lateral:
+      file: tibia_cartilage_lateral_layered16_6mm.vtk
+      depth_mm: 6.0
+      layers: 4
+      surface_faces_top: 789
+      surface_spacing_mm: 1.6
+      vertices: 2280
+      tets: 10143
+      tets_all_vertices_on_boundary_before_refine: 202
+      tets_all_vertices_on_boundary: 0
+      volume_mm3: 5998.616
+      min_tet_volume_mm3: 0.07076844764208283
+      H_m: 0.003043199065735027
+      H_mm: 3.0432
+      hydroelastic_modulus_Pa: 19238614.78338236
+      bytes: 306626
