@@ -8,11 +8,12 @@ series in deg, mm, N, N·m. Why servos and not bushings, and what the runs show:
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 from scipy.interpolate import CubicSpline
@@ -23,9 +24,10 @@ from knee_drake.errors import KneeDrakeError, SimulationFailed
 from knee_drake.experiments.result import ExperimentResult
 from knee_drake.gait.analysis import id_comparison, measured_grf_peaks, two_peaks
 from knee_drake.gait.figures import tracking_figures
+from knee_drake.gait.patella_seat import patella_seat_check
 from knee_drake.gait.recording import G, belt_speed, foot_load_weights
 from knee_drake.gait.reference import plant_config_for, reference_motion
-from knee_drake.systems.gait_sensors import FootForces, gait_monitor
+from knee_drake.systems.gait_sensors import GAIT_CHECK_PERIOD_S, FootForces, gait_monitor
 from knee_drake.systems.gait_servos import PelvisMarker
 
 
@@ -35,8 +37,8 @@ def simulate(diagram, context, fb, t_end, scenario, progress, label, min_pelvis_
     simulator = Simulator(diagram, context)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     h = scenario.health
-    monitor = gait_monitor(fb, min_pelvis_height_m, meniscus_limits=(1e-3 * h.max_meniscus_displacement_mm,
-                                                                     h.max_meniscus_speed_m_per_s))
+    monitor = with_patella_seat(fb, gait_monitor(fb, min_pelvis_height_m, meniscus_limits=(
+        1e-3 * h.max_meniscus_displacement_mm, h.max_meniscus_speed_m_per_s)))
     hook = getattr(fb, "step_hook", None)  # per-step plant-parameter updates (gait.muscle_walk)
     simulator.set_monitor(monitor if hook is None else (lambda c: (hook(c), monitor(c))[1]))
     simulator.Initialize()
@@ -53,6 +55,38 @@ def simulate(diagram, context, fb, t_end, scenario, progress, label, min_pelvis_
     if status.severity() == status.Severity.kFailed:
         raise SimulationFailed(f"gait ({label}): {status.message()}")
     return simulator
+
+
+def with_patella_seat(fb, monitor, period_s: float = GAIT_CHECK_PERIOD_S):
+    """``monitor`` (a :func:`gait_monitor`) plus, with the detailed knee's patella, the
+    'patella_seat' check (:mod:`knee_drake.gait.patella_seat`) at the same period (s) and in
+    ``check_now``: a patella off the groove stops the walk with that message instead of a later
+    contact-solver error."""
+    seat = patella_seat_check(fb)
+    if seat is None:
+        return monitor
+    period, next_check = float(period_s), [-math.inf]
+
+    def check_now(root_context):
+        status = monitor.check_now(root_context)
+        if status.severity() == status.Severity.kFailed:
+            return status
+        msg = seat(root_context)
+        return EventStatus.Failed(fb.plant, msg) if msg else status
+
+    def combined(root_context):
+        status = monitor(root_context)
+        if status.severity() == status.Severity.kFailed:
+            return status
+        t = root_context.get_time()
+        if t < next_check[0]:
+            return status
+        next_check[0] = (math.floor(t / period + 1e-9) + 1.0) * period
+        msg = seat(root_context)
+        return EventStatus.Failed(fb.plant, msg) if msg else status
+
+    combined.check_now = check_now
+    return combined
 
 
 def log_foot_forces(builder, fb, period_s: float):
