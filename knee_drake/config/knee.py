@@ -27,6 +27,8 @@ PT_FIBRE_SETS = ("thesis", "lenhart")
 #: The patella cartilage's compliant tet mesh (``knee.patella_contact_mesh``): standard = patella.sdf;
 #: coarse / coarser = patella_<name>.sdf (tools/mesh_patella_coarse.py; docs/muscle_walk_speed.md "Session 7").
 PATELLA_CONTACT_MESHES = ("standard", "coarse", "coarser")
+#: knee.patellofemoral_partner (knee_drake.model.patellofemoral.PF_PARTNERS)
+PATELLOFEMORAL_PARTNERS = ("trochlea", "lenhart_cartilage")
 CONSTRAINT_REFERENCES = ("thesis_4link", "mesh_isometric", "sancisi2017")
 CONDYLE_METHODS = ("table_3_1", "envelope")
 CONSTRAINT_BUNDLES = ("link_line", "lenhart")
@@ -100,6 +102,8 @@ class LigamentsConfig:
 #: Every other key is one of the file's own force elements (lenhart2015.osim, + smith2019.osim's
 #: menisci; counts checked against the .osim by tests/test_menisci.py):
 #: - cartilage: lenhart2015-R-femur-cartilage.stl, the mesh the .osim's contact names;
+#: - patellofemoral_partner lenhart_cartilage: that same whole cartilage as the patella's partner
+#:   (the .osim's pf_contact target; docs/jam_audit.md "The patella's partner");
 #: - menisci: smith2019.osim's two meniscus bodies and their 15 ligaments;
 #: - ligaments lenhart_fibres + lenhart_all + itb: the file's 76 femur-tibia Blankevoort fibres
 #:   (55 + 15 in our groups) with its wraps Med_Lig_r / Med_LigP_r / Capsule_r, and ITB1;
@@ -113,6 +117,7 @@ class LigamentsConfig:
 #:   file's would. The file's 200 N·s/m on knee_tx/ty/tz and its patella dampers are not modelled.
 KNEE_PRESETS = {
     "lenhart_jam": {"articular": "cartilage", "menisci": True, "patella": True, "pt_slack_scale": 1.0,
+                    "patellofemoral_partner": "lenhart_cartilage",
                     "patellofemoral_ligaments": True, "patellar_tendon_fibres": "lenhart",
                     "patellar_tendon": "implicit", "joint_angular_damping_N_m_s": 5.0,
                     "ligaments": {"set": "lenhart_fibres", "wrapping": "lenhart_all", "itb": True}},
@@ -200,6 +205,11 @@ class KneeConfig:
     # The patella cartilage's tet mesh for the PF contact: standard (3 mm surface spacing, 4667 tets)
     # | coarse (4.5 mm, 2057) | coarser (6 mm, 1680); same layer, same foundation (E_h = K H).
     patella_contact_mesh: str = "standard"
+    # knee.patella only: the femoral surface the patella's cartilage touches (the only one it
+    # touches): trochlea (the stand-in layer over the subchondral femur, README_patellofemoral.md) |
+    # lenhart_cartilage (Lenhart's whole femoral cartilage, lenhart2015.osim's pf_contact target;
+    # rigid, as the TF contact's femoral cartilage; docs/jam_audit.md "The patella's partner").
+    patellofemoral_partner: str = "trochlea"
     # Angular damping on the femur->tibia joint (N·m·s/rad); ~2 settles the fall near 90°.
     joint_angular_damping_N_m_s: float = 2.0
     # How the femur-tibia ligament forces are computed each step: compiled (one numba kernel from
@@ -265,6 +275,9 @@ def validate_knee(k: KneeConfig, problems: Problems, key: str = "knee") -> None:
             problems.bad(f"{key}.pt_slack_scale", f"{show(k.pt_slack_scale)}: with knee.patellar_tendon_fibres: "
                                                    "lenhart the slack lengths are the fibres' own (use 0 or 1.0)")
     problems.enum(f"{key}.patella_contact_mesh", k.patella_contact_mesh, PATELLA_CONTACT_MESHES)
+    problems.enum(f"{key}.patellofemoral_partner", k.patellofemoral_partner, PATELLOFEMORAL_PARTNERS)
+    if k.patellofemoral_partner == "lenhart_cartilage" and k.patella is not True:
+        problems.bad(f"{key}.patellofemoral_partner", "the patella's contact partner needs the patella (knee.patella: true)")
     if k.menisci is True and k.articular not in ("mesh", "cartilage"):
         problems.bad(f"{key}.menisci", f"the menisci need a hydroelastic knee (knee.articular: mesh or cartilage), "
                                        f"got {k.articular!r}")
