@@ -187,6 +187,36 @@ def patch_lenhart_cartilage() -> None:
     mw.add_detailed_body = add_body
 
 
+def patch_patella_modulus(scale: float) -> None:
+    """Probe only (a causality check, never a setting): the patella cartilage's hydroelastic
+    modulus times ``scale`` (its pressure field's shape, zero on the whole layer boundary, unchanged)."""
+    from pydrake.geometry import RoleAssign
+
+    import knee_drake.gait.muscle_walk as mw
+
+    original = mw.add_detailed_body
+
+    def add_body(builder, scenario, gain_scale, n_extra, before_finalize=None):
+        def before(plant, model, knee_bodies):
+            sg = builder.GetMutableSubsystemByName("scene_graph")
+            patella = knee_bodies.parts["patella"][0].patella
+            inspector = sg.model_inspector()
+            for gid in plant.GetCollisionGeometriesForBody(patella):
+                props = inspector.GetProximityProperties(gid)
+                if props is not None and props.HasProperty("hydroelastic", "hydroelastic_modulus"):
+                    new = props.__class__(props)
+                    e = props.GetProperty("hydroelastic", "hydroelastic_modulus")
+                    new.UpdateProperty("hydroelastic", "hydroelastic_modulus", scale * e)
+                    sg.AssignRole(plant.get_source_id(), gid, new, RoleAssign.kReplace)
+                    print(f"patella geometry {inspector.GetName(gid)}: E_h {e:.4g} -> {scale * e:.4g} Pa", flush=True)
+            if before_finalize is not None:
+                before_finalize(plant, model, knee_bodies)
+
+        return original(builder, scenario, gain_scale, n_extra, before_finalize=before)
+
+    mw.add_detailed_body = add_body
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenario")
@@ -194,12 +224,15 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[])
     ap.add_argument("--partner", choices=("trochlea", "lenhart_cartilage"), default="trochlea")
     ap.add_argument("--period", type=float, default=0.002)
+    ap.add_argument("--patella-modulus-scale", type=float, default=None, help="probe only: see patch_patella_modulus")
     args = ap.parse_args(argv)
     import gait_events
 
     import knee_drake.gait.detailed_knee as dk
     if args.partner == "lenhart_cartilage":
         patch_lenhart_cartilage()
+    if args.patella_modulus_scale is not None:
+        patch_patella_modulus(args.patella_modulus_scale)
     dk.knee_loads_instrument = seat_instrument(dk.knee_loads_instrument, args.period)
     sys.argv = [sys.argv[0], args.scenario, "--out", args.out] + [a for s in args.set for a in ("--set", s)]
     gait_events.main()
