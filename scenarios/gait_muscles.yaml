@@ -33,6 +33,13 @@ knee:
   ligaments:
     set: lenhart_fibres
     wrapping: lenhart_all
+  # The patella cartilage bonded to bone (session 8, branch patseat, docs/gait.md "Round 7"): Drake's
+  # pressure field of the standard 3 mm layer is zero on its bone side too, so the PF force caps at
+  # ~1.47 kN and then gives way (measured: the cop walk's patella snapped out of the groove at
+  # 0.83 s at that cap). The bonded layer has the same foundation K and the same forces up to ~1 kN
+  # and keeps rising through the cartilage (tools/mesh_patella_bonded.py): the file's bonded
+  # cartilage, not a tune.
+  patella_contact_mesh: bonded
 gait:
   mode: tracking
   right_knee: detailed

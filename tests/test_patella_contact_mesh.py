@@ -87,3 +87,20 @@ def test_coarse_patella_meshes_keep_the_layer_and_the_foundation(name):
     for F in (200.0, 500.0):
         extra_mm = 1e3 * (np.interp(F, f0, dx) - np.interp(F, f1, dx))
         assert 0.0 < extra_mm < bound_mm, (F, extra_mm)
+
+
+def test_bonded_patella_layer_keeps_rising_where_the_standard_one_caps():
+    """knee.patella_contact_mesh: bonded (tools/mesh_patella_bonded.py; docs/gait.md "Round 7"):
+    pressed into the trochlea from the MRI pose, the standard 3 mm layer (p = 0 on its bone side
+    too) caps at ~1.47 kN and then gives way, the cap the walk's patella snapped out at; the bonded
+    layer (field maximum at the bone side, same foundation K) is the same up to ~1 kN and keeps
+    rising through the cartilage's thickness."""
+    dx = -1e-3 * np.arange(0.0, 4.01, 0.25)  # posterior, into the femur (m)
+    std = _pf_forces("patella.sdf", dx)
+    bonded = _pf_forces("patella_bonded.sdf", dx)
+    rising = np.arange(len(dx)) < int(np.argmax(std))
+    low = rising & (std > 20.0) & (std < 1000.0)
+    assert np.allclose(bonded[low], std[low], rtol=0.03, atol=5.0)  # same K near the surface
+    assert 1300.0 < std.max() < 1700.0 and std[-1] < 0.6 * std.max()  # the standard layer caps, then gives way
+    assert np.all(np.diff(bonded[low.argmax():]) > 0)  # the bonded layer rises monotonically to 4 mm
+    assert bonded[-1] > 2.5 * std.max()

@@ -25,8 +25,9 @@ PATELLAR_TENDON_MODELS = ("explicit", "implicit")
 #: (200 N/mm each) | lenhart = lenhart2015.osim's six Blankevoort fibres PT1-PT6 (ligament_fibres.csv).
 PT_FIBRE_SETS = ("thesis", "lenhart")
 #: The patella cartilage's compliant tet mesh (``knee.patella_contact_mesh``): standard = patella.sdf;
-#: coarse / coarser = patella_<name>.sdf (tools/mesh_patella_coarse.py; docs/muscle_walk_speed.md "Session 7").
-PATELLA_CONTACT_MESHES = ("standard", "coarse", "coarser")
+#: coarse / coarser = patella_<name>.sdf (tools/mesh_patella_coarse.py; docs/muscle_walk_speed.md "Session 7");
+#: bonded = the 3 mm layer's pressure rising to its bone side (tools/mesh_patella_bonded.py; docs/gait.md "Round 7").
+PATELLA_CONTACT_MESHES = ("standard", "coarse", "coarser", "bonded")
 #: knee.patellofemoral_partner (knee_drake.model.patellofemoral.PF_PARTNERS)
 PATELLOFEMORAL_PARTNERS = ("trochlea", "lenhart_cartilage")
 CONSTRAINT_REFERENCES = ("thesis_4link", "mesh_isometric", "sancisi2017")
