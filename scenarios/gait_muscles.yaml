@@ -70,6 +70,10 @@ gait:
   # intact fails at 1.44 s (the patella leaves the groove at 0.84 s under 1.45 kN of vaslat, where
   # the --stance-only probe with the same requirement does not); recorded stance + swing ID: cycle
   # 1.41 s, knee reserve 29.6 % (the mid-swing PD ring). Neither adopted.
+  # Session 8 (branch patseat, docs/gait.md "Round 7"): the patella left the groove at the PF
+  # contact's ~1.47 kN cap; with the bonded patella layer (above) cop + stage_swing_id completes
+  # intact with the patella seated: cycle 1.38 s, residual 12.6 %, knee reserve 5.4 % in the cycle
+  # but 47 % over the run (its last 40 ms, the stage's end). Still not adopted.
   # Pelvis residual work (summary muscle_walk.pelvis_residual_work): the six marker components'
   # |power| over the cycle against the joints' |power|, the right leg's muscle moments included.
   conditions: [intact, no_aacl, no_acl, acl_graft]

@@ -204,7 +204,8 @@ class KneeConfig:
     # explicitly (docs/jam_protocols.md 2g); explicit fails at 3 ms. passive_flexion and drawer only.
     patellar_tendon_fibres: str = "thesis"
     # The patella cartilage's tet mesh for the PF contact: standard (3 mm surface spacing, 4667 tets)
-    # | coarse (4.5 mm, 2057) | coarser (6 mm, 1680); same layer, same foundation (E_h = K H).
+    # | coarse (4.5 mm, 2057) | coarser (6 mm, 1680); same layer, same foundation (E_h = K H) | bonded
+    # (3 mm, 4653; the layer closed to 6 mm so its pressure keeps rising to the bone side: docs/gait.md "Round 7").
     patella_contact_mesh: str = "standard"
     # knee.patella only: the femoral surface the patella's cartilage touches (the only one it
     # touches): trochlea (the stand-in layer over the subchondral femur, README_patellofemoral.md) |
