@@ -25,8 +25,9 @@ PATELLAR_TENDON_MODELS = ("explicit", "implicit")
 #: (200 N/mm each) | lenhart = lenhart2015.osim's six Blankevoort fibres PT1-PT6 (ligament_fibres.csv).
 PT_FIBRE_SETS = ("thesis", "lenhart")
 #: The patella cartilage's compliant tet mesh (``knee.patella_contact_mesh``): standard = patella.sdf;
-#: coarse / coarser = patella_<name>.sdf (tools/mesh_patella_coarse.py; docs/muscle_walk_speed.md "Session 7").
-PATELLA_CONTACT_MESHES = ("standard", "coarse", "coarser")
+#: coarse / coarser = patella_<name>.sdf (tools/mesh_patella_coarse.py; docs/muscle_walk_speed.md "Session 7");
+#: bonded = the 3 mm layer's pressure rising to its bone side (tools/mesh_patella_bonded.py; docs/gait.md "Round 7").
+PATELLA_CONTACT_MESHES = ("standard", "coarse", "coarser", "bonded")
 #: knee.patellofemoral_partner (knee_drake.model.patellofemoral.PF_PARTNERS)
 PATELLOFEMORAL_PARTNERS = ("trochlea", "lenhart_cartilage")
 #: knee.coordinate_dampers: none | lenhart (lenhart2015.osim's SpringGeneralizedForce dampers on each
@@ -206,7 +207,8 @@ class KneeConfig:
     # explicitly (docs/jam_protocols.md 2g); explicit fails at 3 ms. passive_flexion and drawer only.
     patellar_tendon_fibres: str = "thesis"
     # The patella cartilage's tet mesh for the PF contact: standard (3 mm surface spacing, 4667 tets)
-    # | coarse (4.5 mm, 2057) | coarser (6 mm, 1680); same layer, same foundation (E_h = K H).
+    # | coarse (4.5 mm, 2057) | coarser (6 mm, 1680); same layer, same foundation (E_h = K H) | bonded
+    # (3 mm, 4653; the layer closed to 6 mm so its pressure keeps rising to the bone side: docs/gait.md "Round 7").
     patella_contact_mesh: str = "standard"
     # knee.patella only: the femoral surface the patella's cartilage touches (the only one it
     # touches): trochlea (the stand-in layer over the subchondral femur, README_patellofemoral.md) |
