@@ -321,8 +321,9 @@ def test_residual_work_components_and_cycle_window():
 
 
 def test_knee_reserve_share_over_the_cycle():
-    """muscle_walk_summary: the knee reserve's share of the peak knee moment over the whole run (the
-    band) and over the simulated cycle only (knee_reserve_cycle: first to second right heel strike),
+    """muscle_walk_summary: the knee reserve's share of the peak knee moment over the simulated cycle
+    (knee_reserve_cycle: first to second right heel strike; the band) and over the whole run
+    (knee_reserve_share_run),
     on a synthetic series whose largest reserve lies after the second strike."""
     from knee_drake.gait.muscle_walk import muscle_walk_summary
     from knee_drake.gait.tracking import MARKER_COMPONENTS
@@ -342,10 +343,14 @@ def test_knee_reserve_share_over_the_cycle():
     T["knee_flexion_r_reserve_N_m"] = res
     km = T["knee_flexion_r_muscle_moment_N_m"] + res
     out = muscle_walk_summary(T, {"simulated_events": {"right_heel_strikes_s": [0.7, 2.1], "right_toe_offs_s": [1.5]}}, 800.0)
-    assert out["bands"]["knee_reserve_share"]["value"] == pytest.approx(10.0 / np.max(np.abs(km)))
+    assert out["knee_reserve_share_run"] == pytest.approx(10.0 / np.max(np.abs(km)))
     cyc = out["knee_reserve_cycle"]
     w = (tt >= 0.7) & (tt <= 2.1)
     assert cyc["window_s"] == [0.7, 2.1] and cyc["reserve_max_N_m"] == pytest.approx(2.0)
     assert cyc["share"] == pytest.approx(2.0 / np.max(np.abs(km[w])))
+    # the band reads the cycle (as the residual band), not the run's end after the second strike
+    assert out["bands"]["knee_reserve_share"]["value"] == pytest.approx(cyc["share"])
     one = muscle_walk_summary(T, {"simulated_events": {"right_heel_strikes_s": [0.7], "right_toe_offs_s": []}}, 800.0)
     assert one["knee_reserve_cycle"] is None
+    # without a cycle the band falls back to the whole run's share
+    assert one["bands"]["knee_reserve_share"]["value"] == pytest.approx(one["knee_reserve_share_run"])

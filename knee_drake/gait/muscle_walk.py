@@ -532,16 +532,20 @@ def muscle_walk_summary(T, run_summary, bw_N: float) -> dict:
     share_res = float(np.max(np.abs(T["knee_flexion_r_reserve_N_m"])) / peak) if peak > 0 else None
     out["knee_moment_peak_N_m"] = peak
     out["knee_reserve_max_N_m"] = float(np.max(np.abs(T["knee_flexion_r_reserve_N_m"])))
-    # The same share over the simulated cycle only (right heel strike to the next; the band above is
-    # the whole run's, which includes the run's end after the second strike: docs/swing_load.md
-    # "no_acl's reserve")
+    # The band reads the share over the simulated cycle (right heel strike to the next), as the
+    # residual band does: the issue judges the cycle, and the run's last ~0.16 s after the second
+    # strike is not part of it (docs/swing_load.md "no_acl's reserve"). The whole run's share stays
+    # as knee_reserve_share_run; a run without two strikes falls back to it.
     out["knee_reserve_cycle"] = None
+    out["knee_reserve_share_run"] = share_res
+    share_cycle = None
     if len(hs) >= 2:
         wc = (t_trial >= hs[0]) & (t_trial <= hs[1])
         pc = float(np.max(np.abs(km[wc])))
         rc = float(np.max(np.abs(T["knee_flexion_r_reserve_N_m"][wc])))
         out["knee_reserve_cycle"] = {"window_s": [float(hs[0]), float(hs[1])], "knee_moment_peak_N_m": pc,
                                      "reserve_max_N_m": rc, "share": rc / pc if pc > 0 else None}
+        share_cycle = out["knee_reserve_cycle"]["share"]
     servo = {}
     for c in SERVO_COORDS:
         if f"{c}_required_N_m" in T:
@@ -557,7 +561,8 @@ def muscle_walk_summary(T, run_summary, bw_N: float) -> dict:
     out["bands"] = {"tf_first_peak_BW": _band(first, BANDS["tf_first_peak_BW"]),
                     "tf_second_peak_BW": _band(second, BANDS["tf_second_peak_BW"]),
                     "tf_swing_max_BW": _band(swing, BANDS["tf_swing_max_BW"]),
-                    "knee_reserve_share": _band(share_res, BANDS["knee_reserve_share"]),
+                    "knee_reserve_share": _band(share_cycle if share_cycle is not None else share_res,
+                                                BANDS["knee_reserve_share"]),
                     "pelvis_residual_work_ratio": _band(ratio, BANDS["pelvis_residual_work_ratio"])}
     if "cycle_percent" in T:
         pct = T["cycle_percent"]
