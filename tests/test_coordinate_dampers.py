@@ -299,3 +299,156 @@ def test_jam_scenarios_use_the_coordinate_dampers(name):
     from knee_drake.app.scenarios import load_and_validate
     k = load_and_validate(REPO_ROOT / "scenarios" / f"{name}.yaml").knee
     assert (k.coordinate_dampers, k.joint_angular_damping_N_m_s) == ("lenhart", 0.0)
+
+
+# ---------------------------------------------------------------------------------------------
+# smith2019.osim's meniscus dampers (knee.menisci: true)
+# ---------------------------------------------------------------------------------------------
+MENISCUS_OSIM = {f"meniscus_{s}_{c}_r": v for s in ("medial", "lateral")
+                 for c, v in (("flex", 1.0), ("add", 1.0), ("rot", 1.0), ("tx", 10.0), ("ty", 10.0), ("tz", 10.0))}
+
+
+def test_data_file_holds_the_meniscus_osim_values():
+    got = {**_coefficients("meniscus_medial_r"), **_coefficients("meniscus_lateral_r")}
+    assert got == pytest.approx(MENISCUS_OSIM, rel=1e-12)
+
+
+@pytest.fixture(scope="module")
+def meniscus_knee():
+    """The mesh knee with both menisci and the dampers, each meniscus moved off its settled pose so
+    that every .osim meniscus coordinate is clearly != 0."""
+    from knee_drake.app.scenarios import load_scenario
+    from knee_drake.build.menisci import meniscus_poses, set_meniscus_pose
+    from knee_drake.build.simulation import build_knee_sim
+    sim = build_knee_sim(load_scenario(REPO_ROOT / "scenarios" / "passive_flexion_mesh.yaml", [
+        "knee.menisci=true", "knee.coordinate_dampers=lenhart", "knee.joint_angular_damping_N_m_s=0"]))
+    knee = sim.knee
+    ctx = sim.diagram.CreateDefaultContext()
+    pc = knee.plant.GetMyContextFromRoot(ctx)
+    for side, (rpy, t) in meniscus_poses(knee.menisci, pc).items():
+        set_meniscus_pose(knee.menisci, pc, side, rpy + [0.15, -0.2, 0.25], t + [0.002, 0.002, 0.003])
+    return knee, sim.diagram, ctx
+
+
+def _meniscus_coordinates(knee, pc, side) -> np.ndarray:
+    """The .osim meniscus coordinates: the meniscus pose in the tibia frame through knee_r's map
+    (tools/derive_coordinate_dampers.py checks the meniscus CustomJoints have knee_r's SpatialTransform)."""
+    X = knee.tibia.EvalPoseInWorld(pc).inverse() @ knee.menisci.bodies[side].EvalPoseInWorld(pc)
+    q = joint_coordinates("knee_r", X.rotation().matrix(), X.translation())
+    return np.array([q[c] for c in JOINT_COORDINATES["knee_r"][0] + JOINT_COORDINATES["knee_r"][1]])
+
+
+def _meniscus_jacobian(knee, pc, side) -> np.ndarray:
+    plant = knee.plant
+    q = plant.GetPositions(pc).copy()
+    v0 = knee.menisci.joints[side].velocity_start()
+    J = np.zeros((6, 6))
+    h = 1e-6
+    for k in range(6):
+        v = np.zeros(plant.num_velocities())
+        v[v0 + k] = 1.0
+        dq = plant.MapVelocityToQDot(pc, v)
+        plant.SetPositions(pc, q + h * dq)
+        up = _meniscus_coordinates(knee, pc, side)
+        plant.SetPositions(pc, q - h * dq)
+        dn = _meniscus_coordinates(knee, pc, side)
+        J[:, k] = (up - dn) / (2 * h)
+    plant.SetPositions(pc, q)
+    return J
+
+
+@pytest.mark.parametrize("side", ["medial", "lateral"])
+def test_meniscus_one_coordinate_at_a_time(meniscus_knee, side):
+    """Power -c qdot² and generalized force -c qdot on that .osim meniscus coordinate only; the joint's
+    isotropic damping alone (the model before) fails the same check (so the test can fail)."""
+    knee, diagram, ctx = meniscus_knee
+    plant = knee.plant
+    pc = plant.GetMyContextFromRoot(ctx)
+    joint = knee.menisci.joints[side]
+    osim_joint = f"meniscus_{side}_r"
+    assert any(len(j) == 3 and j[0] is joint for j in knee.systems["coordinate_dampers"].joints)
+    q_osim = _meniscus_coordinates(knee, pc, side)
+    assert np.all(np.abs(q_osim[:3]) > 1e-2) and np.all(np.abs(q_osim[3:]) > 3e-4), q_osim  # rad, m
+    J = _meniscus_jacobian(knee, pc, side)
+    c = _coefficients(osim_joint)
+    names = JOINT_COORDINATES[osim_joint][0] + JOINT_COORDINATES[osim_joint][1]
+    v0 = joint.velocity_start()
+    worst_isotropic = 0.0
+    for i, name in enumerate(names):
+        rate = 0.7 if i < 3 else 0.02
+        e = np.zeros(6)
+        e[i] = rate
+        v = np.zeros(plant.num_velocities())
+        v[v0:v0 + 6] = np.linalg.solve(J, e)
+        tau = _damper_force(knee, diagram, ctx, v)
+        others = np.delete(tau, np.arange(v0, v0 + 6))
+        assert np.abs(others).max() < 1e-12
+        Q = np.linalg.solve(J.T, tau[v0:v0 + 6])
+        expected = np.zeros(6)
+        expected[i] = -c[name] * rate
+        scale = c[name] * rate
+        assert Q == pytest.approx(expected, abs=1e-5 * scale + 1e-9), (name, Q)
+        assert tau @ v == pytest.approx(-c[name] * rate ** 2, rel=1e-5), name
+        iso = -np.asarray(joint.default_damping_vector()) * v[v0:v0 + 6]
+        worst_isotropic = max(worst_isotropic, np.abs(np.linalg.solve(J.T, iso) - expected).max() / scale)
+    assert worst_isotropic > 1e-2, worst_isotropic
+
+
+def test_meniscus_dampers_never_add_energy(meniscus_knee):
+    knee, diagram, ctx = meniscus_knee
+    plant = knee.plant
+    pc = plant.GetMyContextFromRoot(ctx)
+    rng = np.random.default_rng(5)
+    for side in ("medial", "lateral"):
+        c = np.array([*_coefficients(f"meniscus_{side}_r").values()])
+        J = _meniscus_jacobian(knee, pc, side)
+        v0 = knee.menisci.joints[side].velocity_start()
+        for _ in range(5):
+            vm = rng.normal(size=6)
+            vm[3:] *= 0.02
+            v = np.zeros(plant.num_velocities())
+            v[v0:v0 + 6] = vm
+            power = _damper_force(knee, diagram, ctx, v) @ v
+            qdot = J @ vm
+            assert power < 0
+            assert power == pytest.approx(-(c * qdot ** 2).sum(), rel=1e-5)
+
+
+def test_meniscus_free_motion_loses_energy_every_step():
+    """A welded tibia with a free 0.1 kg meniscus (the .osim's mass and 5e-6 kg·m² inertia) on an
+    RpyFloatingJoint between the body frames, the meniscus dampers alone (implicit joint damping +
+    the explicit share with R_J), SAP at 3 ms: the kinetic energy falls every step."""
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.multibody.tree import RotationalInertia, RpyFloatingJoint, SpatialInertia
+    from pydrake.systems.analysis import Simulator
+
+    from knee_drake.model.kinematics import JCS_FRAME_ROTATION
+    from knee_drake.systems.coordinate_dampers import CoordinateDampers
+
+    b = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=3e-3, discrete_contact_approximation="sap"), b)
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
+    tibia = plant.AddRigidBody("tibia", SpatialInertia.SolidSphereWithMass(1.0, 0.05))
+    plant.WeldFrames(plant.world_frame(), tibia.body_frame())
+    d = load_coordinate_dampers()["meniscus_medial_r"]
+    meniscus = plant.AddRigidBody("meniscus", SpatialInertia.MakeFromCentralInertia(
+        0.1, [0.01, 0.0, -0.02], RotationalInertia(5e-6, 5e-6, 5e-6)))
+    joint = plant.AddJoint(RpyFloatingJoint("meniscus_joint", tibia.body_frame(), meniscus.body_frame(),
+                                            d.isotropic, d.translation))
+    plant.Finalize()
+    dampers = CoordinateDampers(b, plant, [(joint, d, JCS_FRAME_ROTATION.matrix())])
+    dampers.connect_state(b, plant.get_state_output_port())
+    b.Connect(dampers.get_output_port(), plant.get_applied_generalized_force_input_port())
+    sim = Simulator(b.Build())
+    ctx = sim.get_mutable_context()
+    pc = plant.GetMyContextFromRoot(ctx)
+    joint.set_angles(pc, [0.1, -0.3, 0.2])
+    plant.SetVelocities(pc, np.array([3.0, -2.0, 4.0, 0.1, -0.05, 0.08]))
+    dampers.set_previous_state(ctx, plant.GetPositionsAndVelocities(pc))
+    energies = []
+    for k in range(200):
+        energies.append(plant.EvalKineticEnergy(pc))
+        sim.AdvanceTo((k + 1) * 3e-3)
+    energies = np.array(energies)
+    assert np.all(np.diff(energies) <= 1e-12 * energies[0]), np.diff(energies).max()
+    assert energies[-1] < 0.5 * energies[0]

@@ -38,7 +38,8 @@ from knee_drake.build.menisci import add_meniscus_bodies, filter_meniscus_collis
 from knee_drake.data.anatomy import Anatomy, load_anatomy
 from knee_drake.data.meshes import obj_vertex_box_if_clean
 from knee_drake.systems.contact import ContactReporter
-from knee_drake.systems.coordinate_dampers import CoordinateDampers, add_joint_damping, load_coordinate_dampers
+from knee_drake.systems.coordinate_dampers import (MENISCUS_JOINTS, CoordinateDampers, add_joint_damping,
+                                                   load_coordinate_dampers)
 from knee_drake.systems.menisci import MeniscusContactReporter
 from knee_drake.systems.ligament_kernel import CompiledLigamentSystem
 from knee_drake.systems.ligaments import LigamentSystem
@@ -287,7 +288,10 @@ def menisci_bodies(plant, parser, bodies: KneeBodies, knee_config) -> None:
 def coordinate_damper_bodies(plant, parser, bodies: KneeBodies, knee_config) -> None:
     """Body part of ``knee.coordinate_dampers: lenhart``: the dampers' implicit share on the knee joint
     and (with the patella) the patellofemoral joint (:func:`knee_drake.systems.coordinate_dampers.add_joint_damping`);
-    [(joint, JointDampers)] in ``bodies.parts["coordinate_dampers"]``."""
+    [(joint, JointDampers[, R_J])] in ``bodies.parts["coordinate_dampers"]``. With ``knee.menisci`` also
+    smith2019.osim's meniscus dampers: their implicit share is already the meniscus joints' damping
+    (``menisci.yaml``), checked equal here; only their explicit share is added (R_J: the .osim
+    meniscus coordinates are the RPY of R_J^T R_TM R_J)."""
     if knee_config.coordinate_dampers == "none":
         return
     dampers = load_coordinate_dampers()
@@ -296,6 +300,13 @@ def coordinate_damper_bodies(plant, parser, bodies: KneeBodies, knee_config) -> 
         joints.append((bodies.parts["patella"][0].joint, dampers["pf_r"]))
     for joint, d in joints:
         add_joint_damping(joint, d)
+    menisci = bodies.parts.get("menisci")
+    for side in (MENISCI if menisci else ()):
+        joint, d = menisci.joints[side], dampers[MENISCUS_JOINTS[side]]
+        if not np.allclose(joint.default_damping_vector(), [d.isotropic] * 3 + [d.translation] * 3, rtol=1e-12):
+            raise KneeDrakeError(f"knee.coordinate_dampers: {joint.name()} damping {joint.default_damping_vector()} "
+                                 f"is not the .osim's {d} (menisci.yaml vs coordinate_dampers.yaml)")
+        joints.append((joint, d, JCS_FRAME_ROTATION.matrix()))
     bodies.parts["coordinate_dampers"] = joints
 
 

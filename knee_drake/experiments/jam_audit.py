@@ -392,7 +392,7 @@ def audit_at(model: AuditModel, coordinates: dict, load=None, speeds: dict | Non
     if w_tib is not None and dampers is not None:
         # knee.coordinate_dampers: -c_i qdot_i per coordinate, JAM's law (tests/test_coordinate_dampers.py)
         c = {}
-        for _, d in dampers.joints:
+        for _, d, *_ in dampers.joints:
             rot, trans = JOINT_COORDINATES[d.osim_joint]
             c.update(dict(zip(rot, d.rpy)), **{k: d.translation for k in trans})
         gen["joint_damping"] = np.array([-c.get(k, 0.0) * float(speeds.get(k, 0.0)) for k in COORDINATES])

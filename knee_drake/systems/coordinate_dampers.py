@@ -24,6 +24,14 @@ velocity of the child origin, both in the femoral joint frame, not the coordinat
   ``DiscreteTimeDelay``), as :class:`knee_drake.systems.flexion_drive.FlexionDrive` does: O(h²)
   instead of an added inertia (d - c) h on the lightly damped coordinate.
 
+- **Menisci** (smith2019.osim, ``knee.menisci: true``): each meniscus CustomJoint is tibia_proximal_r ->
+  meniscus with knee_r's SpatialTransform, so its coordinates are Drake RPY of R_J^T R_TM R_J
+  (roll, pitch, yaw = rot, add, flex; R_J = ``JCS_FRAME_ROTATION``), while our meniscus joint's
+  frames are the body frames (its rpy are those of R_TM itself). :class:`CoordinateDampers` takes
+  that R_J per joint: pitch and yaw of the .osim coordinates from R_J^T R(rpy) R_J, w' = R_J^T w,
+  tau = d w - R_J G(p', y') R_J^T w. The meniscus joints' implicit share (1 N·m·s/rad, 10 N·s/m) is
+  already their joint damping (``menisci.yaml``, the same .osim values; the builder checks it).
+
 Units: rad, m, s; N·m·s/rad, N·s/m.
 """
 
@@ -35,14 +43,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 from pydrake.multibody.tree import RpyFloatingJoint
-from pydrake.symbolic import MakeVectorVariable, cos, sin, tan
+from pydrake.symbolic import MakeVectorVariable, cos, sin, sqrt, tan
 from pydrake.systems.primitives import DiscreteTimeDelay, MatrixGain, Multiplexer, SymbolicVectorSystem
 
 from knee_drake.config.knee import COORDINATE_DAMPER_SETS
 from knee_drake.errors import KneeDrakeError
 from knee_drake.paths import SDF_ROOT
 
-__all__ = ["COORDINATE_DAMPER_SETS", "DATA_FILE", "JOINT_COORDINATES", "CoordinateDampers", "JointDampers",
+__all__ = ["COORDINATE_DAMPER_SETS", "DATA_FILE", "JOINT_COORDINATES", "MENISCUS_JOINTS", "CoordinateDampers", "JointDampers",
            "add_joint_damping", "load_coordinate_dampers", "rpy_damping_matrix"]
 
 DATA_FILE = SDF_ROOT / "lenhart2015" / "coordinate_dampers.yaml"
@@ -53,7 +61,11 @@ DATA_FILE = SDF_ROOT / "lenhart2015" / "coordinate_dampers.yaml"
 JOINT_COORDINATES = {
     "knee_r": (("knee_rot_r", "knee_add_r", "knee_flex_r"), ("knee_tx_r", "knee_ty_r", "knee_tz_r")),
     "pf_r": (("pf_tilt_r", "pf_rot_r", "pf_flex_r"), ("pf_tx_r", "pf_ty_r", "pf_tz_r")),
+    **{f"meniscus_{s}_r": ((f"meniscus_{s}_rot_r", f"meniscus_{s}_add_r", f"meniscus_{s}_flex_r"),
+                           tuple(f"meniscus_{s}_t{a}_r" for a in "xyz")) for s in ("medial", "lateral")},
 }
+#: The smith2019.osim meniscus joints per knee_drake.model.menisci side.
+MENISCUS_JOINTS = {"medial": "meniscus_medial_r", "lateral": "meniscus_lateral_r"}
 
 
 @dataclass(frozen=True)
@@ -71,7 +83,8 @@ class JointDampers:
 
 
 def load_coordinate_dampers(path: str | Path | None = None) -> dict:
-    """{"knee_r": JointDampers, "pf_r": JointDampers} from ``coordinate_dampers.yaml``. Raises
+    """{"knee_r", "pf_r", "meniscus_medial_r", "meniscus_lateral_r": JointDampers} from
+    ``coordinate_dampers.yaml``. Raises
     KneeDrakeError for a missing file or value, a negative one, or unequal translational values."""
     p = Path(path) if path else DATA_FILE
     if not p.is_file():
@@ -115,11 +128,20 @@ def add_joint_damping(joint, dampers: JointDampers) -> None:
     joint.set_default_damping_vector(damping)
 
 
+def _rpy_matrix_symbolic(r, p, y) -> list:
+    """Rz(y) Ry(p) Rx(r) as nested lists of symbolic expressions (Drake's RollPitchYaw)."""
+    cr, sr, cp, sp, cy, sy = cos(r), sin(r), cos(p), sin(p), cos(y), sin(y)
+    return [[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr]]
+
+
 class CoordinateDampers:
     """The explicit share of the dampers of several joints: a generalized force (plant.num_velocities(),)
     +(d I - G(p, y)) (2 w_n - w_(n-1)) on each joint's angular velocities (module docstring), 0 elsewhere.
-    ``joints``: [(RpyFloatingJoint, JointDampers)], their implicit share already added
-    (:func:`add_joint_damping`). Connect the plant state with :meth:`connect_state`; the output is
+    ``joints``: [(RpyFloatingJoint, JointDampers)] or [(RpyFloatingJoint, JointDampers, R_J (3,3))], their
+    implicit share already added (:func:`add_joint_damping`); R_J: the .osim coordinates are the RPY of
+    R_J^T R R_J (R: the joint's rotation), the law acts on R_J^T w (menisci; default identity). Connect the plant state with :meth:`connect_state`; the output is
     :meth:`get_output_port`. ``extrapolate`` False (or a continuous plant): w_n alone. The delay starts
     at 0: a run that starts with non-zero joint velocities should :meth:`set_previous_state` first."""
 
@@ -130,29 +152,49 @@ class CoordinateDampers:
         self.delay = None
         extrapolate = extrapolate and plant.time_step() > 0
         n_in = 2 * nx if extrapolate else nx
-        # select (pitch, yaw, w_ext (3)) of each joint from [x_n; x_(n-1)]
-        select = np.zeros((5 * len(self.joints), n_in))
+        # select ([roll,] pitch, yaw, w_ext (3)) of each joint from [x_n; x_(n-1)]; roll only with R_J
+        self.joints = [tuple(j) if len(j) == 3 else (j[0], j[1], None) for j in self.joints]
+        rows = [6 if R_J is not None else 5 for _, _, R_J in self.joints]
+        select = np.zeros((sum(rows), n_in))
         scatter = np.zeros((nv, 3 * len(self.joints)))
         outputs, z_all = [], []
-        for k, (joint, d) in enumerate(self.joints):
+        r = 0
+        for k, (joint, d, R_J) in enumerate(self.joints):
             if not isinstance(joint, RpyFloatingJoint):
                 raise KneeDrakeError(f"knee.coordinate_dampers: joint {joint.name()!r} is not an RpyFloatingJoint")
             q0, v0 = joint.position_start(), joint.velocity_start()
-            r = 5 * k
-            select[r, q0 + 1] = select[r + 1, q0 + 2] = 1.0
+            angles = [0, 1, 2] if R_J is not None else [1, 2]
+            for a, i in enumerate(angles):
+                select[r + a, q0 + i] = 1.0
+            n_a = len(angles)
             for i in range(3):
-                select[r + 2 + i, nq + v0 + i] = 2.0 if extrapolate else 1.0
+                select[r + n_a + i, nq + v0 + i] = 2.0 if extrapolate else 1.0
                 if extrapolate:
-                    select[r + 2 + i, nx + nq + v0 + i] = -1.0
+                    select[r + n_a + i, nx + nq + v0 + i] = -1.0
                 scatter[v0 + i, 3 * k + i] = 1.0
-            z = MakeVectorVariable(5, f"z{k}")
-            p, y, w = z[0], z[1], z[2:]
-            cp, cy, sy, tp = cos(p), cos(y), sin(y), tan(p)
+            r += rows[k]
+            z = MakeVectorVariable(rows[k], f"z{k}")
+            w_joint = list(z[n_a:])
+            if R_J is None:
+                p, y = z[0], z[1]
+                cp, cy, sy, tp = cos(p), cos(y), sin(y), tan(p)
+                w = w_joint
+            else:
+                # the .osim coordinates' pitch, yaw from M = R_J^T Rz(y) Ry(p) Rx(r) R_J (Drake RPY of M)
+                Rj = np.asarray(R_J, float)
+                R = _rpy_matrix_symbolic(z[0], z[1], z[2])
+                M = [[sum(Rj[a, i] * R[a][b] * Rj[b, j] for a in range(3) for b in range(3) if Rj[a, i] and Rj[b, j])
+                      for j in range(3)] for i in range(3)]
+                cp = sqrt(M[0][0] * M[0][0] + M[1][0] * M[1][0])
+                cy, sy, tp = M[0][0] / cp, M[1][0] / cp, -M[2][0] / cp
+                w = [sum(Rj[a, i] * w_joint[a] for a in range(3) if Rj[a, i]) for i in range(3)]  # R_J^T w
             E_inv = [[cy / cp, sy / cp, 0.0], [-sy, cy, 0.0], [cy * tp, sy * tp, 1.0]]
             qdot = [sum(E_inv[a][b] * w[b] for b in range(3)) for a in range(3)]  # rpy rates
-            # tau = d w - E^-T C E^-1 w, written out (no numpy object arrays)
-            outputs += [d.isotropic * w[b] - sum(E_inv[a][b] * d.rpy[a] * qdot[a] for a in range(3))
-                        for b in range(3)]
+            # tau = d w - E^-T C E^-1 w, written out (no numpy object arrays); R_J tau' for a rotated joint
+            tau = [d.isotropic * w[b] - sum(E_inv[a][b] * d.rpy[a] * qdot[a] for a in range(3)) for b in range(3)]
+            if R_J is not None:
+                tau = [sum(Rj[i, a] * tau[a] for a in range(3) if Rj[i, a]) for i in range(3)]
+            outputs += tau
             z_all += list(z)
         if extrapolate:
             self.delay = builder.AddNamedSystem(f"{name}_previous_state", DiscreteTimeDelay(plant.time_step(), 1, nx))

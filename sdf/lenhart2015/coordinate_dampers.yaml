@@ -5,7 +5,11 @@
 # ../shared/data: lenhart2015/lenhart2015.osim (<SpringGeneralizedForce name="knee_flex_r"> ff.,
 # near line 13270), identical values in lenhart2015_acld.osim and smith2019/smith2019.osim.
 # Units: rotational coordinates N*m*s/rad, translational N*s/m (the .osim's SI).
-# Used by knee.coordinate_dampers: lenhart (knee_drake.systems.coordinate_dampers).
+# meniscus_medial_r / meniscus_lateral_r: smith2019/smith2019.osim only (<SpringGeneralizedForce
+# name="meniscus_medial_flex_r"> ff., near line 14719; its CustomJoints meniscus_*_r near line 4974:
+# tibia_proximal_r -> meniscus, identity offset frames, knee_r's SpatialTransform (checked by the tool)).
+# Used by knee.coordinate_dampers: lenhart (knee_drake.systems.coordinate_dampers); the meniscus
+# ones with knee.menisci: true.
 knee_r:
   knee_flex_r: 0.10000000000000001
   knee_add_r: 5
@@ -20,3 +24,17 @@ pf_r:
   pf_tx_r: 30
   pf_ty_r: 30
   pf_tz_r: 30
+meniscus_medial_r:
+  meniscus_medial_flex_r: 1
+  meniscus_medial_add_r: 1
+  meniscus_medial_rot_r: 1
+  meniscus_medial_tx_r: 10
+  meniscus_medial_ty_r: 10
+  meniscus_medial_tz_r: 10
+meniscus_lateral_r:
+  meniscus_lateral_flex_r: 1
+  meniscus_lateral_add_r: 1
+  meniscus_lateral_rot_r: 1
+  meniscus_lateral_tx_r: 10
+  meniscus_lateral_ty_r: 10
+  meniscus_lateral_tz_r: 10
