@@ -30,7 +30,8 @@ PATELLA_CONTACT_MESHES = ("standard", "coarse", "coarser")
 #: knee.patellofemoral_partner (knee_drake.model.patellofemoral.PF_PARTNERS)
 PATELLOFEMORAL_PARTNERS = ("trochlea", "lenhart_cartilage")
 #: knee.coordinate_dampers: none | lenhart (lenhart2015.osim's SpringGeneralizedForce dampers on each
-#: knee_r / pf_r coordinate, knee_drake.systems.coordinate_dampers).
+#: knee_r / pf_r coordinate, with knee.menisci smith2019.osim's on each meniscus coordinate,
+#: knee_drake.systems.coordinate_dampers).
 COORDINATE_DAMPER_SETS = ("none", "lenhart")
 CONSTRAINT_REFERENCES = ("thesis_4link", "mesh_isometric", "sancisi2017")
 CONDYLE_METHODS = ("table_3_1", "envelope")
@@ -218,7 +219,8 @@ class KneeConfig:
     joint_angular_damping_N_m_s: float = 2.0
     # none | lenhart: lenhart2015.osim's SpringGeneralizedForce dampers, -c_i qdot_i on each knee_r
     # coordinate (flexion 0.1, adduction / rotation 5 N·m·s/rad, translations 200 N·s/m) and, with the
-    # patella, each pf_r one (0.1, 2, 2 N·m·s/rad, 30 N·s/m); sdf/lenhart2015/coordinate_dampers.yaml,
+    # patella, each pf_r one (0.1, 2, 2 N·m·s/rad, 30 N·s/m), with the menisci each meniscus coordinate
+    # (smith2019.osim: 1 N·m·s/rad, 10 N·s/m); sdf/lenhart2015/coordinate_dampers.yaml,
     # knee_drake.systems.coordinate_dampers. They replace joint_angular_damping_N_m_s (set it to 0).
     coordinate_dampers: str = "none"
     # How the femur-tibia ligament forces are computed each step: compiled (one numba kernel from
