@@ -128,9 +128,9 @@ def _osim_coordinates(model, pc, joint) -> np.ndarray:
     return np.array([q[c] for c in rot + trans])
 
 
-def _jacobian(model, pc, joint, drake_joint) -> np.ndarray:
-    """d(osim coordinates)/d(the joint's 6 velocities), central differences."""
-    plant = model.plant
+def _central_jacobian(plant, pc, drake_joint, coordinates) -> np.ndarray:
+    """d coordinates(pc) / d(the joint's 6 velocities), central differences (h = 1e-6 along each
+    velocity's qdot); ``coordinates`` maps the plant context to the 6 .osim coordinates."""
     q = plant.GetPositions(pc).copy()
     v0 = drake_joint.velocity_start()
     J = np.zeros((6, 6))
@@ -140,12 +140,17 @@ def _jacobian(model, pc, joint, drake_joint) -> np.ndarray:
         v[v0 + k] = 1.0
         dq = plant.MapVelocityToQDot(pc, v)
         plant.SetPositions(pc, q + h * dq)
-        up = _osim_coordinates(model, pc, joint)
+        up = coordinates(pc)
         plant.SetPositions(pc, q - h * dq)
-        dn = _osim_coordinates(model, pc, joint)
+        dn = coordinates(pc)
         J[:, k] = (up - dn) / (2 * h)
     plant.SetPositions(pc, q)
     return J
+
+
+def _jacobian(model, pc, joint, drake_joint) -> np.ndarray:
+    """d(osim coordinates)/d(the joint's 6 velocities), central differences."""
+    return _central_jacobian(model.plant, pc, drake_joint, lambda c: _osim_coordinates(model, c, joint))
 
 
 def _damper_force(model, diagram, ctx, v) -> np.ndarray:
@@ -339,22 +344,7 @@ def _meniscus_coordinates(knee, pc, side) -> np.ndarray:
 
 
 def _meniscus_jacobian(knee, pc, side) -> np.ndarray:
-    plant = knee.plant
-    q = plant.GetPositions(pc).copy()
-    v0 = knee.menisci.joints[side].velocity_start()
-    J = np.zeros((6, 6))
-    h = 1e-6
-    for k in range(6):
-        v = np.zeros(plant.num_velocities())
-        v[v0 + k] = 1.0
-        dq = plant.MapVelocityToQDot(pc, v)
-        plant.SetPositions(pc, q + h * dq)
-        up = _meniscus_coordinates(knee, pc, side)
-        plant.SetPositions(pc, q - h * dq)
-        dn = _meniscus_coordinates(knee, pc, side)
-        J[:, k] = (up - dn) / (2 * h)
-    plant.SetPositions(pc, q)
-    return J
+    return _central_jacobian(knee.plant, pc, knee.menisci.joints[side], lambda c: _meniscus_coordinates(knee, c, side))
 
 
 @pytest.mark.parametrize("side", ["medial", "lateral"])

@@ -8,16 +8,13 @@ import numpy as np
 import pytest
 
 from knee_drake.app.scenarios import load_and_validate
-from knee_drake.data import jam_release
 from knee_drake.errors import KneeDrakeError
 from knee_drake.experiments import jam_audit as ja
 from knee_drake.laws.ligament import elastic_tension
 from knee_drake.model.knee_r_coordinates import joint_pose
 from knee_drake.paths import SCENARIOS_DIR
+from jam_mirror import needs_mirror  # noqa: E402
 
-needs_mirror = pytest.mark.skipif(jam_release.mirror() is None,
-                                  reason="no mirror of github clnsmith/opensim-jam at fb77705 "
-                                         "($KNEE_DRAKE_JAM_MIRROR): JAM's released files are not committed")
 K = {c: i for i, c in enumerate(ja.COORDINATES)}
 #: A pose near JAM's 30° state (rad, m): every coordinate non-zero so no term vanishes by symmetry.
 POSE = {"knee_flex_r": np.radians(30.0), "knee_add_r": np.radians(1.8), "knee_rot_r": np.radians(0.9),

@@ -9,10 +9,8 @@ import pytest
 from knee_drake.data import jam_release
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.jam_profiles import JAM_SAMPLE_S, constant_rate_pieces, jam_pchip, jam_pchip_samples
+from jam_mirror import needs_mirror  # noqa: E402
 
-needs_mirror = pytest.mark.skipif(jam_release.mirror() is None,
-                                  reason="no mirror of github clnsmith/opensim-jam at fb77705 "
-                                         "($KNEE_DRAKE_JAM_MIRROR): JAM's released input files are not committed")
 LAXITY = "opensim-jam-release/examples/anterior_laxity/inputs"
 #: generate_anterior_laxity_input_files.m's phase ends (s): settle, flex, settle, force.
 LAXITY_TIMES = [0.0, 0.5, 1.5, 2.0, 3.0]

@@ -13,17 +13,15 @@ import pytest
 
 from knee_drake.app.scenarios import load_and_validate
 from knee_drake.config.passive_flexion import PassiveFlexionConfig
-from knee_drake.data import jam_release, targets
+from knee_drake.data import targets
 from knee_drake.errors import KneeDrakeError
 from knee_drake.model.jam_profiles import jam_pchip
 from knee_drake.experiments.passive_flexion import schedule_for
 from knee_drake.experiments.passive_flexion_jam import ANGLES_DEG, QUANTITIES, jam_release_comparison
 from knee_drake.paths import SCENARIOS_DIR
+from jam_mirror import needs_mirror  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
-needs_mirror = pytest.mark.skipif(jam_release.mirror() is None,
-                                  reason="no mirror of github clnsmith/opensim-jam at fb77705 "
-                                         "($KNEE_DRAKE_JAM_MIRROR): JAM's released files are not committed")
 
 
 @needs_mirror

@@ -17,11 +17,9 @@ import pytest
 from knee_drake.data import jam_release, jam_walking, targets
 from knee_drake.gait import jam_reference
 from knee_drake.gait.muscle_walk import muscle_walk_summary, summary_lines
+from jam_mirror import needs_mirror  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
-needs_mirror = pytest.mark.skipif(jam_release.mirror() is None,
-                                  reason="no mirror of github clnsmith/opensim-jam at fb77705 "
-                                         "($KNEE_DRAKE_JAM_MIRROR): JAM's released files are not committed")
 
 
 @needs_mirror
