@@ -361,9 +361,13 @@ def test_knee_preset_lenhart_jam_builds_the_whole_authors_knee():
     from knee_drake.build.menisci import meniscus_poses
     from knee_drake.build.simulation import build_knee_sim
 
+    # passive_flexion.yaml sets its own joint damping (2), which wins over the preset's and is refused
+    # beside the preset's coordinate dampers (tests/test_knee_preset.py), so it is zeroed here
     s = validate_scenario(load_scenario(REPO / "scenarios" / "passive_flexion.yaml",
-                                        ["knee.preset=lenhart_jam", "knee.articular=cartilage"]))
+                                        ["knee.preset=lenhart_jam", "knee.articular=cartilage",
+                                         "knee.joint_angular_damping_N_m_s=0"]))
     knee = build_knee_sim(s).knee
+    assert knee.bodies.parts.get("coordinate_dampers")  # the .osim's per-coordinate dampers
     assert knee.articular == "cartilage" and knee.patella is not None and knee.menisci is not None
     names = knee.ligaments.bundle_names
     # the compiled tree kernel carries the meniscal ligaments too (no numpy fallback)
