@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from knee_drake.errors import KneeDrakeError
+from knee_drake.model.kinematics import R_from_jcs
 from knee_drake.model.knee_r_coordinates import joint_coordinates, joint_pose
 
 __all__ = ["KNEE_R_COORDINATES", "coordinate_contributions", "fibre_lengths", "fibre_strains", "knee_r_poses",
@@ -70,7 +71,7 @@ def pose_from_jcs(flexion_rad, adduction_rad, internal_rad, ref_translation_m, p
     reference point's translation (n,3) m as :func:`knee_drake.model.kinematics.reference_point_translation`
     reports it ([anterior, proximal, medial] on femur axes from the point's position at the
     coincident-frames pose ``p_ref_T_m``, tibia frame m)."""
-    R, _ = knee_r_poses({"knee_flex_r": flexion_rad, "knee_add_r": adduction_rad, "knee_rot_r": internal_rad})
+    R = R_from_jcs(flexion_rad, adduction_rad, internal_rad).reshape(-1, 3, 3)
     d = np.asarray(ref_translation_m, float).reshape(-1, 3) * np.array([1.0, 1.0, -1.0])  # medial = -z
     r = np.asarray(p_ref_T_m, float).reshape(3)
     p = d - np.einsum("nij,j->ni", R, r) + r[None]
