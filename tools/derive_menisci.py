@@ -48,7 +48,7 @@ import numpy as np
 import trimesh
 import yaml
 
-from knee_drake.data.meshes import read_vtk_tets
+from knee_drake.data.meshes import boundary_faces, read_vtk_tets
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_DATA = Path(os.environ.get("KNEE_DRAKE_SMITH_DATA", "/work/shared/data/smith2019"))
@@ -187,13 +187,6 @@ def write_vtk(path: Path, points, tets, title: str) -> None:
 def signed_volumes(points, tets):
     a, b, c, d = (points[tets[:, k]] for k in range(4))
     return np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
-
-
-def boundary_faces(tets):
-    f = np.vstack([tets[:, [0, 1, 2]], tets[:, [0, 1, 3]], tets[:, [0, 2, 3]], tets[:, [1, 2, 3]]])
-    s = np.sort(f, axis=1)
-    _, idx, cnt = np.unique(s, axis=0, return_index=True, return_counts=True)
-    return f[idx[cnt == 1]]
 
 
 def foundation_depth(points, tets) -> float:

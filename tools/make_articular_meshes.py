@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from knee_drake.data.meshes import read_vtk_tets
+from knee_drake.data.meshes import boundary_faces, read_vtk_tets
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_GEOMETRY = Path(os.environ.get("KNEE_DRAKE_LENHART_GEOMETRY",
@@ -147,13 +147,6 @@ def signed_volumes(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
     outside, i.e. d on the side the right-hand normal of abc points to)."""
     a, b, c, d = (points[tets[:, k]] for k in range(4))
     return np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
-
-
-def boundary_faces(tets: np.ndarray) -> np.ndarray:
-    f = np.vstack([tets[:, [0, 1, 2]], tets[:, [0, 1, 3]], tets[:, [0, 2, 3]], tets[:, [1, 2, 3]]])
-    s = np.sort(f, axis=1)
-    _, idx, cnt = np.unique(s, axis=0, return_index=True, return_counts=True)
-    return f[idx[cnt == 1]]
 
 
 def foundation_depth(points: np.ndarray, tets: np.ndarray) -> tuple[float, np.ndarray]:

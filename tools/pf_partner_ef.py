@@ -26,27 +26,20 @@ sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "tools"))
 from jam_state_audit import time_at_flexion  # noqa: E402
 from knee_drake.data import jam_release as jr  # noqa: E402
+from knee_drake.data.meshes import boundary_faces, read_vtk_tets  # noqa: E402
 from knee_drake.experiments import jam_audit as ja  # noqa: E402
+from knee_drake.laws.elastic_foundation import lumped_stiffness  # noqa: E402
 from knee_drake.model.knee_r_coordinates import joint_pose  # noqa: E402
 
 MESHES = REPO / "sdf" / "lenhart2015" / "meshes"
 E_PA, NU, H_M = 10e6, 0.45, 3e-3  # lenhart2015.osim Smith2018ContactMesh patella/femur_cartilage
-K_PA_PER_M = (1 - NU) * E_PA / ((1 + NU) * (1 - 2 * NU) * (H_M + H_M))
+K_PA_PER_M = lumped_stiffness(H_M, H_M, E_PA, NU, E_PA, NU)  # the lumped foundation's K = c / (h_p + h_f)
 
 
 def vtk_boundary(path: Path) -> trimesh.Trimesh:
     """The boundary triangles of a legacy ASCII VTK tet mesh (m)."""
-    lines = path.read_text().split("\n")
-    i = next(k for k, ln in enumerate(lines) if ln.startswith("POINTS"))
-    pts = np.array([[float(v) for v in lines[i + 1 + k].split()] for k in range(int(lines[i].split()[1]))])
-    j = next(k for k, ln in enumerate(lines) if ln.startswith("CELLS"))
-    tets = np.array([[int(v) for v in lines[j + 1 + k].split()[1:]] for k in range(int(lines[j].split()[1]))])
-    count = {}
-    for t in tets:
-        for f in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)):
-            key = tuple(sorted(t[list(f)]))
-            count[key] = count.get(key, 0) + 1
-    m = trimesh.Trimesh(pts, np.array([k for k, c in count.items() if c == 1]), process=True)
+    pts, tets, _ = read_vtk_tets(path)
+    m = trimesh.Trimesh(pts, boundary_faces(tets), process=True)
     m.fix_normals()
     return m
 

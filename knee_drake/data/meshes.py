@@ -10,7 +10,7 @@ import numpy as np
 
 from knee_drake.errors import KneeDrakeError
 
-__all__ = ["read_vtk_tets", "obj_vertex_box_if_clean"]
+__all__ = ["read_vtk_tets", "boundary_faces", "obj_vertex_box_if_clean"]
 
 
 def read_vtk_tets(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -31,6 +31,15 @@ def read_vtk_tets(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if not np.all(cells[:, 0] == 4):
         raise KneeDrakeError(f"{path}: only tetrahedra expected (a cell has {set(cells[:, 0]) - {4}} vertices)")
     return pts, cells[:, 1:], types
+
+
+def boundary_faces(tets: np.ndarray) -> np.ndarray:
+    """The boundary triangles (k, 3) of a tet mesh ``tets`` (m, 4) vertex indices: the faces that
+    belong to exactly one tetrahedron, with the vertex order of the tet they come from."""
+    f = np.vstack([tets[:, [0, 1, 2]], tets[:, [0, 1, 3]], tets[:, [0, 2, 3]], tets[:, [1, 2, 3]]])
+    s = np.sort(f, axis=1)
+    _, idx, cnt = np.unique(s, axis=0, return_index=True, return_counts=True)
+    return f[idx[cnt == 1]]
 
 
 # A vertex line "v x y z [...]" exactly as the tools write it; any other spelling of a "v" line
