@@ -128,6 +128,18 @@ def _osim_coordinates(model, pc, joint) -> np.ndarray:
     return np.array([q[c] for c in rot + trans])
 
 
+def _assert_energy_falls_every_step(sim, plant, pc, steps: int = 200, dt: float = 3e-3) -> None:
+    """The kinetic energy never rises from one ``dt`` step to the next over ``steps`` steps and
+    falls below half its start (a damper that only dissipates)."""
+    energies = []
+    for k in range(steps):
+        energies.append(plant.EvalKineticEnergy(pc))
+        sim.AdvanceTo((k + 1) * dt)
+    energies = np.array(energies)
+    assert np.all(np.diff(energies) <= 1e-12 * energies[0]), np.diff(energies).max()
+    assert energies[-1] < 0.5 * energies[0]
+
+
 def _central_jacobian(plant, pc, drake_joint, coordinates) -> np.ndarray:
     """d coordinates(pc) / d(the joint's 6 velocities), central differences (h = 1e-6 along each
     velocity's qdot); ``coordinates`` maps the plant context to the 6 .osim coordinates."""
@@ -288,13 +300,7 @@ def test_free_motion_loses_energy_every_step():
     v = np.array([2.0, -1.5, 3.0, 0.1, -0.05, 0.08, 5.0, -4.0, 6.0, 0.2, 0.1, -0.1])
     plant.SetVelocities(pc, v)
     dampers.set_previous_state(ctx, plant.GetPositionsAndVelocities(pc))
-    energies = []
-    for k in range(200):
-        energies.append(plant.EvalKineticEnergy(pc))
-        sim.AdvanceTo((k + 1) * 3e-3)
-    energies = np.array(energies)
-    assert np.all(np.diff(energies) <= 1e-12 * energies[0]), np.diff(energies).max()
-    assert energies[-1] < 0.5 * energies[0]
+    _assert_energy_falls_every_step(sim, plant, pc)
 
 
 @pytest.mark.parametrize("name", ["drawer_jam_protocol", "drawer_jam_protocol_cartilage", "passive_flexion_jam_protocol",
@@ -435,10 +441,4 @@ def test_meniscus_free_motion_loses_energy_every_step():
     joint.set_angles(pc, [0.1, -0.3, 0.2])
     plant.SetVelocities(pc, np.array([3.0, -2.0, 4.0, 0.1, -0.05, 0.08]))
     dampers.set_previous_state(ctx, plant.GetPositionsAndVelocities(pc))
-    energies = []
-    for k in range(200):
-        energies.append(plant.EvalKineticEnergy(pc))
-        sim.AdvanceTo((k + 1) * 3e-3)
-    energies = np.array(energies)
-    assert np.all(np.diff(energies) <= 1e-12 * energies[0]), np.diff(energies).max()
-    assert energies[-1] < 0.5 * energies[0]
+    _assert_energy_falls_every_step(sim, plant, pc)
